@@ -1,0 +1,64 @@
+"""``fmu-drill axial simulate``: integrate the decoupled axial equation (27)-(28)."""
+
+from __future__ import annotations
+
+from .common import add_axial_options, axial_from_args, print_json, print_table
+
+
+def register(sub) -> None:
+    p = sub.add_parser("axial", help="decoupled axial equation (27)-(28) with frozen delay")
+    s = p.add_subparsers(dest="axial_command", metavar="ACTION")
+    sim = s.add_parser(
+        "simulate", help="integrate, measure the cycle, write .npz/.png/JSON",
+        description="Integrate w1' = w2(t - tau) - w2, w2' = w1 + g(w2) from a small sine "
+        "history and report the settled cycle (last half of the run). All quantities are "
+        "dimensionless (MODEL.md section 3).")
+    add_axial_options(sim)
+    sim.add_argument("--out", help="write the trajectory to this .npz file")
+    sim.add_argument("--plot", help="write time series and phase portrait to this .png file")
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.set_defaults(func=run_simulate)
+    p.set_defaults(func=lambda a: p.print_help())
+
+
+def simulate_summary(params, opts, t_end, w1_0=None):
+    from ..measure import measure
+    from ..numerics.integrators import AxialIntegrator
+
+    integ = AxialIntegrator(params, opts, w1_0=w1_0)
+    integ.advance(t_end)
+    tr = integ.trajectory()
+    m = measure(tr)
+    summary = {"method": opts.method, "tau": params.tau, "lambda": params.lambda_,
+               "v0": params.v0, "t_end": tr.t[-1]}
+    summary.update(m.to_dict())
+    summary.update({"invariant": integ.invariant(), "invariant0": integ.invariant0,
+                    "invariant_drift": abs(integ.invariant() - integ.invariant0),
+                    "events": int(len(tr.events)), "steps": integ.steps,
+                    "wall_time": integ.wall_time, "units": "dimensionless"})
+    return tr, summary
+
+
+def run_simulate(args) -> int:
+    from ..errors import check_finite
+
+    params, opts = axial_from_args(args)
+    t_end = check_finite("t-end", args.t_end)
+    if not 0 < t_end <= 1e7:
+        from ..errors import ParameterError
+
+        raise ParameterError("t-end", t_end, "in (0, 1e7]")
+    tr, summary = simulate_summary(params, opts, t_end, args.w1_0)
+    if args.out:
+        tr.save(args.out)
+        summary["out"] = args.out
+    if args.plot:
+        from ..plotting import plot_axial
+
+        plot_axial(tr, args.plot)
+        summary["plot"] = args.plot
+    if args.json:
+        print_json(summary)
+    else:
+        print_table(summary)
+    return 0

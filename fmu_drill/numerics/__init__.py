@@ -1,0 +1,1 @@
+"""Numerics: dense delay history (Hermite), breaking points, integrators."""

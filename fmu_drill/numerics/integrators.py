@@ -1,0 +1,298 @@
+"""Resumable integrator of the axial equation: the Python side of :mod:`.axial_kernel`.
+
+``AxialIntegrator`` owns every buffer the kernel works on (history, breaking points, output,
+events) and nothing else, so its whole state can be copied, restored and serialized exactly:
+the FMU of the co-simulation calls :meth:`advance` once per communication step and rolls
+back with :meth:`get_state`/:meth:`set_state`.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError, check_finite
+from ..physics.axial import METHODS, AxialParams, MethodOptions, param_vector
+from . import axial_kernel as K
+from .hermite import hist_integral
+
+History = Callable[[np.ndarray], np.ndarray] | np.ndarray | None
+
+_OUT_CHUNK = 1 << 15
+_EV_CHUNK = 1 << 10
+
+
+class IntegrationError(RuntimeError):
+    """The integration cannot continue (no history for a delayed value, Zeno behaviour)."""
+
+
+def default_history(p: AxialParams) -> Callable[[np.ndarray], np.ndarray]:
+    """Small sine at the Hopf frequency sqrt(2), amplitude 0.1 v0 (well off Sigma)."""
+    amp = 0.1 * p.v0
+
+    def phi(theta):
+        return amp * np.sin(math.sqrt(2.0) * np.asarray(theta, dtype=float))
+
+    return phi
+
+
+def tabulate_history(history: History, p: AxialParams, h: float):
+    """Nodes (theta, w2, dw2/dtheta) on [-tau, 0] for a callable or an array history.
+
+    An array holds samples of w2 on a uniform grid over [-tau, 0] (at least 2 values); its
+    slopes come from a cubic spline (4 or more samples) or are piecewise linear.
+    """
+    tau = p.tau
+    if history is None:
+        history = default_history(p)
+    if callable(history):
+        m = max(4, math.ceil(tau / h - 1e-9))
+        th = np.linspace(-tau, 0.0, m + 1)
+        try:
+            y = np.asarray(history(th), dtype=float)
+        except Exception as exc:  # noqa: BLE001 - user code: report, do not crash
+            raise ParameterError("history", history, f"a callable w2(theta) ({exc})") from None
+        if y.shape != th.shape:
+            y = np.array([float(history(x)) for x in th])
+        d = 1e-6 * max(1.0, tau)
+        yp = np.asarray(history(th + d), dtype=float).reshape(th.shape)
+        ym = np.asarray(history(th - d), dtype=float).reshape(th.shape)
+        dy = (yp - ym) / (2 * d)
+    else:
+        y = np.asarray(history, dtype=float)
+        if y.ndim != 1 or y.size < 2:
+            raise ParameterError("history", f"array of shape {y.shape}",
+                                 "a 1-D array of >= 2 samples of w2 on [-tau, 0]")
+        th = np.linspace(-tau, 0.0, y.size)
+        if y.size >= 4:
+            from scipy.interpolate import CubicSpline
+
+            dy = CubicSpline(th, y)(th, 1)
+        else:
+            dy = np.gradient(y, th)
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(dy))):
+        raise ParameterError("history", "non-finite values", "finite values of w2 on [-tau, 0]")
+    return th, y, dy
+
+
+@dataclass
+class IntegratorState:
+    """A complete snapshot (deep copy) of an :class:`AxialIntegrator`."""
+
+    arrays: dict
+
+
+class AxialIntegrator:
+    """Integrator of (27)-(28) with a dense, bounded delay history.
+
+    Parameters: ``params`` (taubar, lambda, vbar0), ``options`` (method and settings),
+    ``history`` (w2 on [-tau, 0]: callable, uniform samples, or None for the default sine),
+    ``w1_0`` (w1(0); None applies the constraint (34) w1(0) = -int w2, i.e. I = 0),
+    ``record_stride`` (record every k-th node into the trajectory, 0 = none; events and mode
+    changes are always recorded when recording), ``bound`` (|w| beyond which the solution is
+    declared unbounded).
+    """
+
+    def __init__(self, params: AxialParams, options: MethodOptions | None = None,
+                 history: History = None, w1_0: float | None = None, record_stride: int = 1,
+                 bound: float | None = None):
+        self.params = params
+        self.options = options or MethodOptions()
+        o = self.options
+        if record_stride < 0:
+            raise ParameterError("record_stride", record_stride, "an integer >= 0")
+        if bound is None:
+            bound = 1e4 * max(1.0, params.lambda_, params.v0)
+        self.P = param_vector(params, o, bound)
+        h = self.P[K.P_H]
+        th, y, dy = tabulate_history(history, params, h)
+        m = th.size
+        cap = 4 * (math.ceil(params.tau / h) + m + 64)
+        self.HT = np.zeros(cap)
+        self.HY = np.zeros((cap, 2))
+        self.HFM = np.zeros((cap, 2))
+        self.HFP = np.zeros((cap, 2))
+        self.HT[:m] = th
+        self.HY[:m, 1] = y
+        self.HFM[:m, 1] = dy
+        self.HFP[:m, 1] = dy
+        S = np.zeros(K.N_SINT, dtype=np.int64)
+        S[K.S_N] = m
+        S[K.S_METHOD] = METHODS[o.method]
+        S[K.S_STRIDE] = record_stride
+        self.S = S
+        integral = hist_integral(self.HT, self.HY, self.HFM, self.HFP, 0, m, -params.tau, 0.0, 1)
+        if w1_0 is None:
+            w1 = -integral
+        else:
+            w1 = check_finite("w1_0", w1_0)
+        self.HY[:m, 0] = w1  # w1 is not delayed in (27)-(28); its history is not used
+        w2 = y[-1]
+        w2d = y[0]
+        mode = K.initial_mode(S[K.S_METHOD], w1, w2, w2d, self.P)
+        S[K.S_MODE] = mode
+        f1, f2 = K.field(mode, w1, w2, w2d, self.P)
+        self.HFP[m - 1] = (f1, f2)
+        self.HFM[m - 1, 0] = f1
+        self.BPT = np.zeros(256)
+        self.BPL = np.zeros(256, dtype=np.int64)
+        self.BPT[0] = params.tau
+        self.BPL[0] = 1
+        S[K.S_NBP] = 1
+        self.OUT = np.zeros((_OUT_CHUNK if record_stride else 4, K.OUT_COLS))
+        self.EV = np.zeros((_EV_CHUNK, K.EV_COLS))
+        self._chunks: list[np.ndarray] = []
+        self._ev_chunks: list[np.ndarray] = []
+        self.initial_history = (th.copy(), y.copy(), dy.copy())
+        self.invariant0 = w1 + integral
+        self.status = K.ST_DONE
+        self.wall_time = 0.0
+        if record_stride:
+            K._record(self.OUT, self.S, self.HT, self.HY, self.HFM, self.HFP, m - 1, mode)
+
+    # -- integration -------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return float(self.HT[self.S[K.S_N] - 1])
+
+    @property
+    def state(self) -> np.ndarray:
+        """Current (w1, w2)."""
+        return self.HY[self.S[K.S_N] - 1].copy()
+
+    @property
+    def mode(self) -> int:
+        return int(self.S[K.S_MODE])
+
+    @property
+    def steps(self) -> int:
+        return int(self.S[K.S_STEPS])
+
+    @property
+    def bounded(self) -> bool:
+        return self.status != K.ST_UNBOUNDED
+
+    def advance(self, t_end: float) -> int:
+        """Integrate to ``t_end`` (>= current time). Returns the kernel status.
+
+        Stops early, with ``status == ST_UNBOUNDED``, when |w| exceeds the bound.
+        """
+        t_end = check_finite("t_end", t_end)
+        if t_end < self.t - 1e-12 * (1 + abs(self.t)):
+            raise ParameterError("t_end", t_end, f">= the current time {self.t:g}")
+        if self.status == K.ST_UNBOUNDED:
+            return self.status
+        t0 = time.perf_counter()
+        while True:
+            st = K.advance(t_end, self.HT, self.HY, self.HFM, self.HFP, self.BPT, self.BPL,
+                           self.OUT, self.EV, self.S, self.P)
+            if st == K.ST_OUT_FULL:
+                self._flush_out()
+            elif st == K.ST_EV_FULL:
+                self._flush_events()
+            elif st == K.ST_HIST_FULL:
+                self._grow_history()
+            else:
+                break
+        self.wall_time += time.perf_counter() - t0
+        self.status = st
+        if st == K.ST_NO_HISTORY:
+            raise IntegrationError("a delayed value fell outside the stored history")
+        if st == K.ST_ZENO:
+            raise IntegrationError(f"Zeno behaviour (repeated events) at t = {self.t:.12g}")
+        return st
+
+    def _flush_out(self):
+        r = self.S[K.S_NREC]
+        if r:
+            self._chunks.append(self.OUT[:r].copy())
+        self.S[K.S_NREC] = 0
+
+    def _flush_events(self):
+        r = self.S[K.S_NEV]
+        if r:
+            self._ev_chunks.append(self.EV[:r].copy())
+        self.S[K.S_NEV] = 0
+
+    def _grow_history(self):
+        cap = self.HT.shape[0] * 2
+        for name in ("HT", "HY", "HFM", "HFP"):
+            old = getattr(self, name)
+            new = np.zeros((cap,) + old.shape[1:])
+            new[: old.shape[0]] = old
+            setattr(self, name, new)
+
+    # -- invariant ---------------------------------------------------------------------
+    def invariant(self) -> float:
+        """I(t) = w1(t) + int_{t - tau}^{t} w2, from the live history (exact quadrature)."""
+        n = int(self.S[K.S_N])
+        t = self.t
+        integral = hist_integral(self.HT, self.HY, self.HFM, self.HFP, 0, n,
+                                 t - self.params.tau, t, 1)
+        return float(self.HY[n - 1, 0] + integral)
+
+    # -- state -------------------------------------------------------------------------
+    _STATE = ("HT", "HY", "HFM", "HFP", "BPT", "BPL", "OUT", "EV", "S", "P")
+
+    def get_state(self) -> IntegratorState:
+        arrays = {k: getattr(self, k).copy() for k in self._STATE}
+        arrays["chunks"] = [c.copy() for c in self._chunks]
+        arrays["ev_chunks"] = [c.copy() for c in self._ev_chunks]
+        arrays["scalars"] = (self.status, self.wall_time)
+        return IntegratorState(arrays)
+
+    def set_state(self, state: IntegratorState) -> None:
+        a = state.arrays
+        for k in self._STATE:
+            setattr(self, k, a[k].copy())
+        self._chunks = [c.copy() for c in a["chunks"]]
+        self._ev_chunks = [c.copy() for c in a["ev_chunks"]]
+        self.status, self.wall_time = a["scalars"]
+
+    def to_bytes(self) -> bytes:
+        """Serialize the complete state (history included) exactly, as an .npz archive."""
+        buf = io.BytesIO()
+        extra = {f"chunk{i}": c for i, c in enumerate(self._chunks)}
+        extra.update({f"evchunk{i}": c for i, c in enumerate(self._ev_chunks)})
+        np.savez(buf, **{k: getattr(self, k) for k in self._STATE},
+                 scalars=np.array([self.status, self.wall_time]), **extra)
+        return buf.getvalue()
+
+    def from_bytes(self, data: bytes) -> None:
+        with np.load(io.BytesIO(data)) as z:
+            for k in self._STATE:
+                setattr(self, k, z[k].copy())
+            self.status = int(z["scalars"][0])
+            self.wall_time = float(z["scalars"][1])
+            self._chunks = [z[f"chunk{i}"].copy() for i in range(len(
+                [k for k in z.files if k.startswith("chunk")]))]
+            self._ev_chunks = [z[f"evchunk{i}"].copy() for i in range(len(
+                [k for k in z.files if k.startswith("evchunk")]))]
+
+    # -- results -----------------------------------------------------------------------
+    def recorded(self) -> tuple[np.ndarray, np.ndarray]:
+        """(nodes, events) recorded so far: arrays with ``K.OUT_COLS``/``K.EV_COLS`` columns."""
+        out = self._chunks + [self.OUT[: self.S[K.S_NREC]]]
+        ev = self._ev_chunks + [self.EV[: self.S[K.S_NEV]]]
+        return np.concatenate(out, axis=0), np.concatenate(ev, axis=0)
+
+    def trajectory(self):
+        from ..trajectory import Trajectory
+
+        return Trajectory.from_integrator(self)
+
+
+def simulate(params: AxialParams, options: MethodOptions | None = None, t_end: float = 200.0,
+             history: History = None, w1_0: float | None = None, record_stride: int = 1):
+    """Integrate (27)-(28) on [0, t_end]; return the :class:`~fmu_drill.trajectory.Trajectory`."""
+    t_end = check_finite("t_end", t_end)
+    if not 0.0 < t_end <= 1e7:
+        raise ParameterError("t_end", t_end, "in (0, 1e7]")
+    integ = AxialIntegrator(params, options, history, w1_0, record_stride)
+    integ.advance(t_end)
+    return integ.trajectory()
