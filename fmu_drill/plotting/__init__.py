@@ -1,0 +1,12 @@
+"""All figures of the project: one module per area (axial, analyzers, coupled, cosim).
+
+Every module uses the Agg backend and writes PNG files; import the functions from here.
+"""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+from .axial import draw_zones, phase_portrait, plot_axial  # noqa: E402
+
+__all__ = ["draw_zones", "phase_portrait", "plot_axial"]
