@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from .numerics import axial_kernel as K
 from .trajectory import Trajectory
@@ -57,12 +57,27 @@ def section_crossings(tr: Trajectory, level: float, t_min: float = 0.0) -> np.nd
     return np.asarray(out)
 
 
+def dense_extremum(tr: Trajectory, component: int, sel: np.ndarray, sign: float) -> float:
+    """Max (sign=+1) or min (sign=-1) of a component over the selected nodes, refined on the
+    dense output around the extreme node (node values alone carry an O(h^2) phase error)."""
+    idx = np.flatnonzero(sel)
+    v = tr.y[idx, component]
+    k = idx[np.argmax(sign * v)]
+    best = sign * tr.y[k, component]
+    lo, hi = tr.t[max(k - 1, idx[0])], tr.t[min(k + 1, idx[-1])]
+    if hi > lo:
+        r = minimize_scalar(lambda s: -sign * float(tr(s, component)), bounds=(lo, hi),
+                            method="bounded", options={"xatol": 1e-12})
+        best = max(best, -r.fun)
+    return float(sign * best)
+
+
 def measure(tr: Trajectory, settle: float = 0.5, n_cycles: int = 6) -> AxialMeasures:
     """Measures over the last ``1 - settle`` fraction of the run."""
     t_end = tr.t[-1]
     t_set = settle * t_end
     sel = tr.t >= t_set
-    w1, w2 = tr.w1[sel], tr.w2[sel]
+    w2 = tr.w2[sel]
     level = 0.5 * (w2.min() + w2.max())
     crossings = section_crossings(tr, level, t_set)
     d = np.diff(crossings)
@@ -85,6 +100,6 @@ def measure(tr: Trajectory, settle: float = 0.5, n_cycles: int = 6) -> AxialMeas
     amp0 = np.ptp(tr.w2[prev]) if prev.sum() > 1 else 0.0
     growth = float(amp / amp0) if amp0 > 0 else float("nan")
     bounded = bool(tr.bounded and not (np.isfinite(growth) and growth > 1.05 and amp > 1.0))
-    return AxialMeasures(period, spread, int(min(d.size, n_cycles)), float(w1.min()),
-                         float(w1.max()), float(w2.min()), float(w2.max()), frac, bounded,
+    ext = [dense_extremum(tr, c, sel, sg) for c in (0, 1) for sg in (-1.0, 1.0)]
+    return AxialMeasures(period, spread, int(min(d.size, n_cycles)), *ext, frac, bounded,
                          growth, float(t_set))

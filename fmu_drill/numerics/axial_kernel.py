@@ -377,9 +377,16 @@ def advance(t_end, HT, HY, HFM, HFP, BPT, BPL, OUT, EV, S, P):
         if mode == STICK and abs(w2 + P[P_V0]) > 1e-15 * (1.0 + P[P_V0]):
             te = min(te, t + P[P_TAUS])
         if mode == SMOOTH:
-            r = P[P_EPS] * (w2 + P[P_V0])
-            stiff = 1.0 + P[P_LAM] * P[P_EPS] / (math.pi * (1.0 + r * r))
+            # explicit RK4 on the stiff smoothed law: stay inside the stability interval
+            # (1.5 / stiffness) and resolve the boundary layer |w2 + v0| ~ 1/eps (move by at
+            # most 20 % of the distance to it per step)
+            eps = P[P_EPS]
+            r = eps * (w2 + P[P_V0])
+            stiff = 1.0 + P[P_LAM] * eps / (math.pi * (1.0 + r * r))
             te = min(te, t + 1.5 / stiff)
+            f2 = abs(HFP[n - 1, 1])
+            if f2 > 0.0:
+                te = min(te, t + 0.2 * (abs(w2 + P[P_V0]) + 1.0 / eps) / f2)
         if S[S_NBP] > 0 and BPT[0] < te:
             te = BPT[0]
         if t_end < te:

@@ -93,6 +93,8 @@ class AxialIntegrator:
     Parameters: ``params`` (taubar, lambda, vbar0), ``options`` (method and settings),
     ``history`` (w2 on [-tau, 0]: callable, uniform samples, or None for the default sine),
     ``w1_0`` (w1(0); None applies the constraint (34) w1(0) = -int w2, i.e. I = 0),
+    ``invariant`` (alternatively, the value of I: w1(0) = I - int w2; the member of the
+    continuum of cycles),
     ``record_stride`` (record every k-th node into the trajectory, 0 = none; events and mode
     changes are always recorded when recording), ``bound`` (|w| beyond which the solution is
     declared unbounded).
@@ -100,7 +102,7 @@ class AxialIntegrator:
 
     def __init__(self, params: AxialParams, options: MethodOptions | None = None,
                  history: History = None, w1_0: float | None = None, record_stride: int = 1,
-                 bound: float | None = None):
+                 bound: float | None = None, invariant: float | None = None):
         self.params = params
         self.options = options or MethodOptions()
         o = self.options
@@ -127,10 +129,12 @@ class AxialIntegrator:
         S[K.S_STRIDE] = record_stride
         self.S = S
         integral = hist_integral(self.HT, self.HY, self.HFM, self.HFP, 0, m, -params.tau, 0.0, 1)
-        if w1_0 is None:
-            w1 = -integral
-        else:
+        if w1_0 is not None and invariant is not None:
+            raise ParameterError("invariant", invariant, "None when w1_0 is given")
+        if w1_0 is not None:
             w1 = check_finite("w1_0", w1_0)
+        else:
+            w1 = (check_finite("invariant", invariant) if invariant is not None else 0.0) - integral
         self.HY[:m, 0] = w1  # w1 is not delayed in (27)-(28); its history is not used
         w2 = y[-1]
         w2d = y[0]
@@ -288,11 +292,12 @@ class AxialIntegrator:
 
 
 def simulate(params: AxialParams, options: MethodOptions | None = None, t_end: float = 200.0,
-             history: History = None, w1_0: float | None = None, record_stride: int = 1):
+             history: History = None, w1_0: float | None = None, record_stride: int = 1,
+             invariant: float | None = None):
     """Integrate (27)-(28) on [0, t_end]; return the :class:`~fmu_drill.trajectory.Trajectory`."""
     t_end = check_finite("t_end", t_end)
     if not 0.0 < t_end <= 1e7:
         raise ParameterError("t_end", t_end, "in (0, 1e7]")
-    integ = AxialIntegrator(params, options, history, w1_0, record_stride)
+    integ = AxialIntegrator(params, options, history, w1_0, record_stride, invariant=invariant)
     integ.advance(t_end)
     return integ.trajectory()

@@ -140,3 +140,27 @@ def _pvec(p: AxialParams, o: MethodOptions, bound: float = 1e8) -> np.ndarray:
 
 
 param_vector = _pvec
+
+
+def characteristic(s: complex, tau: float) -> complex:
+    """Characteristic function of (27)-(28) linearized off Sigma: s^2 + 1 - exp(-s tau)."""
+    return s * s + 1.0 - np.exp(-s * tau)
+
+
+def characteristic_root(tau: float, guess: complex | None = None, tol: float = 1e-14) -> complex:
+    """Root of s^2 + 1 - exp(-s tau) = 0 by Newton, from ``guess``.
+
+    The default guess follows the branch through the Hopf pair s = i sqrt(2) at
+    tau = pi/sqrt(2), whose real part grows at d Re(s)/d tau = 4/(8 + tau_c^2) there; for
+    delays near the Hopf point this branch is the rightmost non-zero root.
+    """
+    tau = check_positive("tau", tau)
+    s = complex(guess) if guess is not None else complex(
+        4.0 / (8.0 + TAU_HOPF**2) * (tau - TAU_HOPF), OMEGA_HOPF)
+    for _ in range(100):
+        e = np.exp(-s * tau)
+        step = (s * s + 1.0 - e) / (2.0 * s + tau * e)
+        s -= step
+        if abs(step) < tol * max(1.0, abs(s)):
+            return s
+    raise ArithmeticError(f"Newton for the characteristic root did not converge at tau={tau}")
