@@ -1,0 +1,111 @@
+"""``fmu-drill run``: the main job. Every part of the project, end to end, into one folder.
+
+Stages (each writes its figures and returns a JSON-able summary):
+  axial     the decoupled axial equation at the paper's parameters (Fig 4 phase portrait)
+  analyzers shooting, Floquet, DFM, FDM on the same cycle; the paper's Figs 7, 8, 9
+  coupled   the full model: anti-resonance (Fig 2) and stick-slip presets, regimes
+  fmu       build DrillBit.fmu and TopDrive.fmu, validate, co-simulate the three controllers
+The summary goes to ``summary.json`` and ``summary.md``. A stage that fails is reported in the
+summary with its error, the others still run, and the exit status is 1.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import traceback
+from pathlib import Path
+
+from .common import _clean
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="the main job: simulate, analyze, build and co-simulate "
+                       "the FMUs; write figures and a summary",
+                       description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--only", nargs="*", choices=STAGE_NAMES, help="run only these stages")
+    p.set_defaults(func=run_main)
+
+
+def stage_axial(out: Path) -> dict:
+    from ..cli.axial import simulate_summary
+    from ..physics.axial import AxialParams, MethodOptions
+    from ..plotting import plot_axial
+
+    params = AxialParams(4.5, 10.0, 1.0)
+    res = {}
+    for method in ("filippov", "switch", "smooth"):
+        tr, summary = simulate_summary(params, MethodOptions(method=method), 400.0)
+        res[method] = summary
+        if method == "filippov":
+            tr.save(out / "axial_filippov.npz")
+            plot_axial(tr, str(out / "fig4_axial_cycle.png"))
+    return res
+
+
+def stage_analyzers(out: Path) -> dict:
+    from analyzers.figures import write_all  # provided by the analyzers package
+
+    return write_all(out)
+
+
+def stage_coupled(out: Path) -> dict:
+    from ..studies.regimes import write_main_figures
+
+    return write_main_figures(out)
+
+
+def stage_fmu(out: Path) -> dict:
+    from ..fmi.main_job import run_fmu_stage
+
+    return run_fmu_stage(out)
+
+
+STAGES = {"axial": stage_axial, "analyzers": stage_analyzers, "coupled": stage_coupled,
+          "fmu": stage_fmu}
+STAGE_NAMES = tuple(STAGES)
+
+
+def run_main(args) -> int:
+    from tqdm import tqdm
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = args.only or list(STAGES)
+    summary: dict = {"output_folder": str(out.resolve()), "stages": {}}
+    failed = []
+    bar = tqdm(names, desc="fmu-drill run", unit="stage")
+    for name in bar:
+        bar.set_postfix_str(name)
+        t0 = time.perf_counter()
+        try:
+            res = STAGES[name](out)
+            summary["stages"][name] = {"ok": True, "seconds": time.perf_counter() - t0,
+                                       "result": res}
+        except Exception as exc:  # noqa: BLE001 - report every failing stage, run the others
+            failed.append(name)
+            summary["stages"][name] = {"ok": False, "seconds": time.perf_counter() - t0,
+                                       "error": f"{type(exc).__name__}: {exc}",
+                                       "traceback": traceback.format_exc()}
+    summary["figures"] = sorted(p.name for p in out.glob("*.png"))
+    (out / "summary.json").write_text(json.dumps(_clean(summary), indent=2))
+    (out / "summary.md").write_text(_markdown(summary))
+    for name in failed:
+        print(f"fmu-drill run: stage {name} failed: {summary['stages'][name]['error']}")
+    print(f"wrote {out / 'summary.json'}, {out / 'summary.md'} and "
+          f"{len(summary['figures'])} figures")
+    return 1 if failed else 0
+
+
+def _markdown(summary: dict) -> str:
+    lines = ["# fmu-drill run: summary", ""]
+    for name, st in summary["stages"].items():
+        lines.append(f"## {name} ({'ok' if st['ok'] else 'FAILED'}, {st['seconds']:.1f} s)")
+        lines.append("")
+        if not st["ok"]:
+            lines += ["```", st["error"], "```", ""]
+            continue
+        lines += ["```json", json.dumps(_clean(st["result"]), indent=1)[:6000], "```", ""]
+    lines.append("Figures: " + ", ".join(summary["figures"]))
+    return "\n".join(lines) + "\n"
