@@ -110,3 +110,38 @@ def test_bad_method_options_raise_errors():
     integ.advance(2.0)
     with pytest.raises(ParameterError, match="t_end"):
         integ.advance(1.0)
+
+
+def test_transversal_crossings_happen_in_their_zones():
+    # lambda = 2, tau = 3: the cycle crosses Sigma downwards in T- (V+ -> V-), comes back up
+    # onto Sigma in U and slides, then leaves sliding at w1 = 0 (into V+)
+    tr = simulate(AxialParams(3.0, 2.0, 1.0), t_end=100.0)
+    ev = tr.events
+    down = ev[(ev["mode_from"] == K.VPLUS) & (ev["mode_to"] == K.VMINUS)]
+    from_below = ev[(ev["mode_from"] == K.VMINUS) & (ev["mode_to"] == K.SLIDE)]
+    exits = ev[ev["mode_from"] == K.SLIDE]
+    assert len(down) > 5 and len(from_below) > 5
+    assert np.all(down["w1"] < -2.0)
+    assert np.all((from_below["w1"] > -2.0) & (from_below["w1"] < 0.0))
+    assert np.allclose(exits["w1"], 0.0, atol=1e-12)
+    assert np.all(np.abs(ev["w2"][ev["mode_from"] != K.SLIDE] + 1.0) < 1e-12)
+
+
+def test_plain_python_kernel_matches_the_compiled_one():
+    # the FMU runs the kernels without numba: both paths must agree
+    import json
+    import subprocess
+    import sys
+
+    code = ("from fmu_drill.numerics.integrators import simulate;"
+            "from fmu_drill.physics.axial import AxialParams;"
+            "import json; tr = simulate(AxialParams(3.0, 2.0, 1.0), t_end=12.0);"
+            "print(json.dumps([tr.y[-1].tolist(), len(tr.events)]))")
+    env = {**__import__("os").environ, "FMU_DRILL_NO_NUMBA": "1"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    y_py, n_py = json.loads(r.stdout)
+    tr = simulate(AxialParams(3.0, 2.0, 1.0), t_end=12.0)
+    assert n_py == len(tr.events)
+    assert np.allclose(y_py, tr.y[-1], rtol=0, atol=1e-12)
