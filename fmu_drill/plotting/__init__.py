@@ -8,5 +8,6 @@ import matplotlib
 matplotlib.use("Agg")
 
 from .axial import draw_zones, phase_portrait, plot_axial  # noqa: E402
+from .cosim import plot_cosim  # noqa: E402, F401
 
 __all__ = ["draw_zones", "phase_portrait", "plot_axial"]

@@ -1,0 +1,93 @@
+"""``fmu-drill build`` and ``fmu-drill cosim``: the FMUs and their co-simulation (docs/fmi.md)."""
+
+from __future__ import annotations
+
+from ..errors import ParameterError, check_finite
+from .common import print_json, print_table
+
+
+def register(sub) -> None:
+    b = sub.add_parser("build", help="build DrillBit.fmu and TopDrive.fmu (FMI 2.0 CS)",
+                       description="Build the FMUs from models/ with pythonfmu; each carries "
+                       "the parts of fmu_drill it needs and runs in any Python host with numpy "
+                       "and scipy.")
+    b.add_argument("--out", default=".", help="output folder (default: the current folder)")
+    b.set_defaults(func=run_build)
+
+    c = sub.add_parser("cosim", help="co-simulate DrillBit + TopDrive with the fmpy master",
+                       description="Fixed-step co-simulation of the DrillBit FMU (bit-rock "
+                       "model, SI) and the TopDrive FMU (inertia, torque limit, controller). "
+                       "Metrics (MODEL.md section 7) over the second half of the run.")
+    c.add_argument("--controller", choices=("stiff", "softspeed", "ztorque"),
+                   default="softspeed", help="top-drive controller (default softspeed)")
+    c.add_argument("--preset", default=None,
+                   help="SI preset of the drilling system (see `fmu-drill presets`); default: "
+                   "the FMU's built-in field-like set")
+    c.add_argument("--t-end", dest="t_end", type=float, default=20.0,
+                   help="simulated time in (0, 1e5] s (default 20)")
+    c.add_argument("--step", type=float, default=1e-3,
+                   help="communication step in [1e-6, 0.1] s (default 1e-3)")
+    c.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                   help="coupling (default gauss-seidel)")
+    c.add_argument("--fmus", default=None,
+                   help="folder with prebuilt FMUs (default: a cache, built when missing)")
+    c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.add_argument("--plot", help="write the time series to this .png file")
+    c.add_argument("--out", help="write the recorded trajectory to this .npz file")
+    c.set_defaults(func=run_cosim)
+
+
+def run_build(args) -> int:
+    from ..fmi.build import build_fmus
+
+    paths = build_fmus(args.out)
+    for name, path in paths.items():
+        print(f"{name}: {path}")
+    return 0
+
+
+def run_cosim(args) -> int:
+    from ..fmi.system import cosimulate
+
+    t_end = check_finite("t-end", args.t_end)
+    if not 0 < t_end <= 1e5:
+        raise ParameterError("t-end", t_end, "in (0, 1e5] s")
+    step = check_finite("step", args.step)
+    if not 1e-6 <= step <= 0.1:
+        raise ParameterError("step", step, "in [1e-6, 0.1] s")
+    n = round(t_end / step)
+    if n < 1 or abs(n * step - t_end) > 1e-9 * t_end:
+        raise ParameterError("t-end", t_end, f"a positive multiple of the step {step:g} s")
+    bar = None
+    if not args.json:
+        try:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n, unit="step", leave=False)
+        except ImportError:  # pragma: no cover
+            bar = None
+
+    def progress(k, total):
+        if bar is not None:
+            bar.n = k
+            bar.refresh()
+
+    try:
+        res, summary = cosimulate(args.controller, args.preset, t_end, step, args.algorithm,
+                                  fmus=args.fmus, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.out:
+        res.save(args.out)
+        summary["out"] = args.out
+    if args.plot:
+        from ..plotting import plot_cosim
+
+        plot_cosim(res, args.plot, title=f"{args.controller}, {args.preset or 'default'}")
+        summary["plot"] = args.plot
+    if args.json:
+        print_json(summary)
+    else:
+        print_table(summary)
+    return 0

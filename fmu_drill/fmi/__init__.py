@@ -1,0 +1,18 @@
+"""FMI 2.0 co-simulation: pythonfmu slaves (``slave``), FMU build (``build``), the fmpy master
+(``master``) and the SSP system file (``ssp``). See docs/fmi.md.
+
+This package is bundled into the FMUs: keep its ``__init__`` free of heavy imports.
+"""
+
+from __future__ import annotations
+
+
+def drillbit_classes():
+    """(SIParams, DrillBitModel) of the coupled model; the stub until issue 4 lands."""
+    try:
+        from ..physics.coupled import SIParams
+        from ..physics.drillbit import DrillBitModel
+    except ImportError:
+        from ._stub_drillbit import StubDrillBitModel as DrillBitModel
+        from ._stub_drillbit import StubSIParams as SIParams
+    return SIParams, DrillBitModel

@@ -1,0 +1,87 @@
+"""Build DrillBit.fmu and TopDrive.fmu from the definitions in ``models/`` (pythonfmu).
+
+Each FMU carries, as resources, pythonfmu's runtime and the parts of ``fmu_drill`` its slave
+needs (``BUNDLE``: no CLI, plotting or studies, hence no matplotlib), imported inside the FMU
+under a private package name with numba disabled, so it runs in any Python host that has numpy
+and scipy. The build runs in a fresh interpreter: pythonfmu's builder imports the slave script,
+and a host that has imported a module of that name would clash with the FMU (FMI-NOTES.md).
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import fmu_drill
+
+PACKAGE = Path(fmu_drill.__file__).resolve().parent
+MODELS = PACKAGE.parent / "models"
+SCRIPTS = {"DrillBit": "fmu_drill_drillbit_slave.py", "TopDrive": "fmu_drill_topdrive_slave.py"}
+BUNDLE = ("__init__.py", "errors.py", "trajectory.py", "measure.py", "numerics", "physics",
+          "fmi")
+# fmi modules that run on the host only (they import fmu_drill, fmpy or matplotlib)
+HOST_ONLY = ("build.py", "master.py", "ssp.py", "importers.py")
+_ABSOLUTE = re.compile(r"^(from|import)\s+fmu_drill\b", re.M)  # module-level imports
+
+
+class BuildError(RuntimeError):
+    """The FMU build failed (the message carries the builder's output)."""
+
+
+def make_bundle(dest: Path) -> Path:
+    """Copy the bundled part of fmu_drill into ``dest/fmu_drill``; refuse absolute imports.
+
+    Inside the FMU the package has a private name, so every module-level import within it must
+    be relative (a function-level absolute import is allowed only where the FMU never calls it).
+    """
+    root = dest / "fmu_drill"
+    root.mkdir(parents=True)
+    for name in BUNDLE:
+        src = PACKAGE / name
+        if not src.exists():
+            continue
+        if src.is_dir():
+            shutil.copytree(src, root / name,
+                            ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nb[ic]",
+                                                          *HOST_ONLY))
+        else:
+            shutil.copy2(src, root / name)
+    for f in root.rglob("*.py"):
+        if _ABSOLUTE.search(f.read_text()):
+            raise BuildError(f"{f.relative_to(dest)} imports fmu_drill absolutely; the FMU "
+                             "bundle needs relative imports")
+    return root
+
+
+_CHILD = """
+import sys
+from pythonfmu.builder import FmuBuilder
+script, out, bundle = sys.argv[1:4]
+FmuBuilder.build_FMU(script, dest=out, project_files=[bundle],
+                     canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+"""
+
+
+def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = ("DrillBit", "TopDrive"),
+               python: str | None = None) -> dict[str, Path]:
+    """Build the named FMUs into ``out_dir``; return {name: path of the .fmu}."""
+    out = Path(out_dir).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    result = {}
+    with tempfile.TemporaryDirectory(prefix="fmu_drill_bundle_") as tmp:
+        bundle = make_bundle(Path(tmp))
+        for name in names:
+            if name not in SCRIPTS:
+                raise ValueError(f"unknown FMU {name!r}: one of {', '.join(SCRIPTS)}")
+            proc = subprocess.run([python or sys.executable, "-c", _CHILD,
+                                   str(MODELS / SCRIPTS[name]), str(out), str(bundle)],
+                                  capture_output=True, text=True, cwd=tmp)
+            path = out / f"{name}.fmu"
+            if proc.returncode != 0 or not path.exists():
+                raise BuildError(f"building {name}.fmu failed:\n{proc.stdout}\n{proc.stderr}")
+            result[name] = path
+    return result

@@ -1,0 +1,172 @@
+"""Behaviour of the DrillBit FMU: the coupled bit-rock model (issue 4) behind FMI 2.0.
+
+Variables (SI; value references follow this order):
+
+* parameters: the ``SIParams`` of the coupled model (a, n, eps, zeta, sigma, l, mu, gamma, I, M,
+  C, W0, Omega0), ``friction`` (0 filippov, 1 switch, 2 smooth), ``h_internal`` [s] (internal
+  step, smaller than the communication step), ``wob_from_input`` (use the ``wob_in`` input
+  instead of W0);
+* inputs: ``omega_top`` [rad/s], ``wob_in`` [N]; probe inputs ``probe_dx_j``, ``probe_dxd_j``,
+  ``probe_du`` (perturbations of x, x(t - t_n), omega_top at which ``xdot_i`` is evaluated);
+* outputs: the contract's outputs, ``stuck``/``off_bottom`` as Booleans, the exported Jacobian
+  ``J_A_i_j`` = d xdot_i/d x_j, ``J_B_i_j`` = d xdot_i/d x_j(t - t_n), ``J_Bu_i`` = d xdot_i/d
+  omega_top (x = (phi_bit, omega_bit, depth, rop), i, j = 0..3) and the probe ``xdot_i``.
+
+The Jacobian and the probe are computed when read (lazily); they have no direct dependency on
+``omega_top`` except the probe outputs (declared in ModelStructure).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import drillbit_classes
+from .slave import FmuSlave, Var
+
+STATE = ("phi_bit", "omega_bit", "depth", "rop")
+FRICTIONS = ("filippov", "switch", "smooth")
+
+_P = [
+    Var("a", "parameter", "m", 0.108, "bit radius", lo=1e-3, hi=1.0),
+    Var("n", "parameter", "", 4, "number of blades", type="Integer", lo=1, hi=32),
+    Var("eps", "parameter", "Pa", 60e6, "intrinsic specific energy", lo=1e3, hi=1e11),
+    Var("zeta", "parameter", "1", 0.6, "cutting force inclination ratio", lo=1e-3, hi=10.0),
+    Var("sigma", "parameter", "Pa", 60e6, "contact strength", lo=0.0, hi=1e11),
+    Var("l", "parameter", "m", 1.2e-3, "wear-flat length", lo=0.0, hi=0.1),
+    Var("mu", "parameter", "1", 0.6, "friction coefficient", lo=0.0, hi=5.0),
+    Var("gamma", "parameter", "1", 1.0, "bit geometry number", lo=0.0, hi=5.0),
+    Var("I", "parameter", "kg.m2", 116.0, "BHA moment of inertia", lo=1e-3, hi=1e7),
+    Var("M", "parameter", "kg", 40e3, "BHA mass", lo=1e-3, hi=1e8),
+    Var("C", "parameter", "N.m/rad", 939.0, "torsional stiffness of the string", lo=1e-3,
+        hi=1e9),
+    Var("W0", "parameter", "N", 50e3, "weight on bit (hook load set-point)", lo=0.0, hi=1e8),
+    Var("Omega0", "parameter", "rad/s", 10.47, "steady angular velocity of the initial state",
+        lo=1e-3, hi=1e3),
+    Var("friction", "parameter", "", 0, "friction treatment: 0 filippov, 1 switch, 2 smooth",
+        type="Integer", lo=0, hi=2),
+    Var("h_internal", "parameter", "s", 1e-4, "internal step of the integrator", lo=1e-7,
+        hi=0.1),
+    Var("wob_from_input", "parameter", "", False, "take the weight on bit from input wob_in",
+        type="Boolean"),
+]
+_I = [
+    Var("omega_top", "input", "rad/s", 10.47, "top-drive angular velocity", lo=-1e3, hi=1e3),
+    Var("wob_in", "input", "N", 50e3, "weight on bit (used if wob_from_input)", lo=0.0, hi=1e8),
+]
+_PROBE_IN = ([Var(f"probe_dx_{j}", "input", "1", 0.0, f"probe: perturbation of {STATE[j]}")
+              for j in range(4)]
+             + [Var(f"probe_dxd_{j}", "input", "1", 0.0,
+                    f"probe: perturbation of delayed {STATE[j]}") for j in range(4)]
+             + [Var("probe_du", "input", "rad/s", 0.0, "probe: perturbation of omega_top")])
+_O = [
+    Var("omega_bit", "output", "rad/s", description="bit angular velocity"),
+    Var("torque_string", "output", "N.m", description="string torque at the surface"),
+    Var("torque_bit", "output", "N.m", description="torque on bit"),
+    Var("wob", "output", "N", description="weight on bit (bit-rock force)"),
+    Var("depth_of_cut", "output", "m", description="depth of cut per blade"),
+    Var("rop", "output", "m/s", description="rate of penetration"),
+    Var("depth", "output", "m", description="bit depth"),
+    Var("t_n", "output", "s", description="delay t_n"),
+    Var("stuck", "output", description="bit stuck (stick phase)", type="Boolean"),
+    Var("off_bottom", "output", description="bit off bottom (bouncing)", type="Boolean"),
+    Var("phi_bit", "output", "rad", description="bit angle"),
+    Var("phi_top", "output", "rad", description="top angle"),
+]
+_XU = ("rad", "rad/s", "m", "m/s")
+_DU = ("rad/s", "rad/s2", "m/s", "m/s2")
+
+
+_RATIO = {  # unit of d(num)/d(den) for the Jacobian entries
+    ("rad/s", "rad"): "1/s", ("rad/s", "rad/s"): "1", ("rad/s", "m"): "rad/(m.s)",
+    ("rad/s", "m/s"): "rad/m", ("rad/s2", "rad"): "1/s2", ("rad/s2", "rad/s"): "1/s",
+    ("rad/s2", "m"): "rad/(m.s2)", ("rad/s2", "m/s"): "rad/(m.s)", ("m/s", "rad"): "m/(rad.s)",
+    ("m/s", "rad/s"): "m/rad", ("m/s", "m"): "1/s", ("m/s", "m/s"): "1",
+    ("m/s2", "rad"): "m/(rad.s2)", ("m/s2", "rad/s"): "m/(rad.s)", ("m/s2", "m"): "1/s2",
+    ("m/s2", "m/s"): "1/s",
+}
+_J = ([Var(f"J_A_{i}_{j}", "output", _RATIO[_DU[i], _XU[j]],
+           description=f"d der({STATE[i]})/d {STATE[j]}") for i in range(4) for j in range(4)]
+      + [Var(f"J_B_{i}_{j}", "output", _RATIO[_DU[i], _XU[j]],
+             description=f"d der({STATE[i]})/d {STATE[j]}(t - t_n)")
+         for i in range(4) for j in range(4)]
+      + [Var(f"J_Bu_{i}", "output", _RATIO[_DU[i], "rad/s"],
+             description=f"d der({STATE[i]})/d omega_top") for i in range(4)])
+_PROBE_OUT = [Var(f"xdot_{i}", "output", _DU[i], description=f"probe: der({STATE[i]}) at the "
+                  "probe point", depends=tuple(v.name for v in _PROBE_IN) + ("omega_top",))
+              for i in range(4)]
+
+VARIABLES = tuple(_P + _I + _PROBE_IN + _O + _J + _PROBE_OUT)
+
+
+class DrillBitSlave(FmuSlave):
+    """pythonfmu slave of the DrillBit FMU (the class in models/ only names it)."""
+
+    VARIABLES = VARIABLES
+    description = ("Bit-rock interaction with delayed depth of cut (Richard-Germay-Detournay), "
+                   "fmu-drill; exports its Jacobian as outputs J_A_i_j, J_B_i_j, J_Bu_i")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._lazy_lo = self._vr["J_A_0_0"]
+        self._jac_stale = True
+        self._out_names = [v.name for v in _O]
+
+    # -- hooks ----------------------------------------------------------------------------
+    def _create(self) -> None:
+        si_cls, model_cls = drillbit_classes()
+        names = ("a", "n", "eps", "zeta", "sigma", "l", "mu", "gamma", "I", "M", "C", "W0",
+                 "Omega0")
+        params = si_cls(**{k: (int(self[k]) if k == "n" else float(self[k])) for k in names})
+        self.core = model_cls(params, friction=FRICTIONS[int(self["friction"])],
+                              h=float(self["h_internal"]))
+
+    def _step(self, t_end: float) -> str | None:
+        wob = float(self["wob_in"]) if self["wob_from_input"] else None
+        self.core.set_inputs(float(self["omega_top"]), wob)
+        self.core.advance(t_end)
+        out = self.core.outputs()
+        for k in ("omega_bit", "torque_string", "phi_bit", "depth"):
+            if not math.isfinite(out[k]):
+                return f"the model diverged at t = {t_end!r}: {k} = {out[k]!r}"
+        return None
+
+    def _outputs(self) -> None:
+        out = self.core.outputs()
+        vals, vr = self._vals, self._vr
+        for k in self._out_names:
+            vals[vr[k]] = bool(out[k]) if k in ("stuck", "off_bottom") else float(out[k])
+        self._jac_stale = True
+
+    def _refresh(self, vrs) -> None:
+        if self.core is None or max(vrs, default=-1) < self._lazy_lo:
+            return
+        vals, vr = self._vals, self._vr
+        if self._jac_stale:
+            jac = self.core.jacobian()
+            A, B, Bu = (np.asarray(jac[k], dtype=float) for k in ("A", "B", "Bu"))
+            for i in range(4):
+                vals[vr[f"J_Bu_{i}"]] = float(Bu.reshape(4)[i])
+                for j in range(4):
+                    vals[vr[f"J_A_{i}_{j}"]] = float(A[i, j])
+                    vals[vr[f"J_B_{i}_{j}"]] = float(B[i, j])
+            self._jac_stale = False
+        if max(vrs) >= vr["xdot_0"]:
+            xdot = self._probe()
+            for i in range(4):
+                vals[vr[f"xdot_{i}"]] = float(xdot[i])
+
+    def _probe(self) -> np.ndarray:
+        """Vector field at the probe point (needs the model's ``vector_field``)."""
+        f = getattr(self.core, "vector_field", None) or getattr(self.core, "rhs", None)
+        if f is None:
+            self.log("the DrillBit model has no vector_field(x, xd, omega_top): probe "
+                     "outputs are NaN")
+            return np.full(4, np.nan)
+        out = self.core.outputs()
+        x = np.array([out[k] for k in STATE])
+        xd = np.asarray(self.core.delayed_state(), dtype=float)
+        dx = np.array([self[f"probe_dx_{j}"] for j in range(4)], dtype=float)
+        dxd = np.array([self[f"probe_dxd_{j}"] for j in range(4)], dtype=float)
+        return np.asarray(f(x + dx, xd + dxd, float(self["omega_top"]) + self["probe_du"]))

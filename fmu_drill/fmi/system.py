@@ -1,0 +1,134 @@
+"""The drilling system: DrillBit + TopDrive FMUs, their connections, a preset, metrics.
+
+    TopDrive.omega_top   -> DrillBit.omega_top      [rad/s]
+    DrillBit.torque_string -> TopDrive.tau_string   [N m]
+
+``cosimulate`` builds the FMUs once per source version (cache folder), runs the master and
+returns the result with the drilling metrics of MODEL.md section 7 over the settled part.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..physics.topdrive import CONTROLLERS
+from .build import BUNDLE, HOST_ONLY, MODELS, PACKAGE, SCRIPTS, build_fmus
+from .master import CosimResult, FmuSpec, Master
+
+CONNECTIONS = [("topdrive.omega_top", "drillbit.omega_top"),
+               ("drillbit.torque_string", "topdrive.tau_string")]
+RECORD = ["drillbit.omega_bit", "drillbit.torque_string", "drillbit.torque_bit", "drillbit.wob",
+          "drillbit.depth_of_cut", "drillbit.rop", "drillbit.depth", "drillbit.t_n",
+          "drillbit.phi_bit", "drillbit.phi_top", "drillbit.stuck", "drillbit.off_bottom",
+          "topdrive.omega_top", "topdrive.tau_motor"]
+SI_NAMES = ("a", "n", "eps", "zeta", "sigma", "l", "mu", "gamma", "I", "M", "C", "W0", "Omega0")
+
+
+def source_digest() -> str:
+    """Hash of every file that goes into the FMUs (the cache key)."""
+    h = hashlib.sha256()
+    files = [MODELS / s for s in SCRIPTS.values()]
+    for name in BUNDLE:
+        p = PACKAGE / name
+        files += sorted(p.rglob("*.py")) if p.is_dir() else [p]
+    for f in files:
+        if f.exists() and f.name not in HOST_ONLY:
+            h.update(str(f.relative_to(PACKAGE.parent)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def fmu_dir(out: str | Path | None = None) -> Path:
+    """Folder holding DrillBit.fmu and TopDrive.fmu, built when missing or out of date."""
+    if out is None:
+        base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+        out = base / "fmu-drill" / f"fmus-{source_digest()}"
+    out = Path(out)
+    if not all((out / f"{n}.fmu").exists() for n in SCRIPTS):
+        build_fmus(out)
+    return out
+
+
+def drillbit_start(preset: str | None = None, friction: int = 0,
+                   h_internal: float = 1e-4) -> dict:
+    """Start values of the DrillBit FMU: the SI preset (default: the FMU's own defaults)."""
+    start = {"friction": friction, "h_internal": h_internal}
+    if preset:
+        from ..physics.coupled import SIParams, load_preset
+
+        p = load_preset(preset)
+        if not isinstance(p, SIParams):
+            raise ParameterError("preset", preset, "an SI preset (a field-like parameter set)")
+        start.update({k: getattr(p, k) for k in SI_NAMES})
+    return start
+
+
+def topdrive_start(controller: str, omega_sp: float, **extra) -> dict:
+    if controller not in CONTROLLERS:
+        raise ParameterError("controller", controller, "one of " + ", ".join(CONTROLLERS))
+    return {"controller": CONTROLLERS.index(controller), "omega_sp": omega_sp, **extra}
+
+
+def make_master(controller: str = "softspeed", preset: str | None = None,
+                algorithm: str = "gauss-seidel", fmus: str | Path | None = None,
+                drillbit: dict | None = None, topdrive: dict | None = None,
+                record: list[str] | None = RECORD) -> Master:
+    """A :class:`Master` of the two-FMU system (TopDrive first in Gauss-Seidel order)."""
+    d = fmu_dir(fmus)
+    db = drillbit_start(preset)
+    db.update(drillbit or {})
+    omega_sp = db.get("Omega0", 10.47)
+    td = topdrive_start(controller, omega_sp)
+    td.update(topdrive or {})
+    return Master([FmuSpec("topdrive", d / "TopDrive.fmu", td),
+                   FmuSpec("drillbit", d / "DrillBit.fmu", db)], CONNECTIONS,
+                  algorithm=algorithm, record=record)
+
+
+def metrics(res: CosimResult, a: float, settle: float = 0.5) -> dict:
+    """MODEL.md section 7 over the last ``1 - settle`` of the run.
+
+    ssi = (max - min omega_bit)/(2 mean omega_bit); stick_fraction, bounce_fraction: time
+    fractions; rop [m/s] mean rate of penetration; mse [Pa] = (mean(T omega) + mean(W rop)) /
+    (pi a^2 mean rop); torque_range [N m] of the surface torque.
+    """
+    k = int(settle * (res.t.size - 1))
+    w = res["drillbit.omega_bit"][k:]
+    rop = res["drillbit.rop"][k:]
+    tq = res["drillbit.torque_bit"][k:]
+    wob = res["drillbit.wob"][k:]
+    ts = res["drillbit.torque_string"][k:]
+    mw = float(np.mean(w))
+    mrop = float(np.mean(rop))
+    mse = ((float(np.mean(tq * w)) + float(np.mean(wob * rop))) / (math.pi * a * a * mrop)
+           if mrop > 0 else math.inf)
+    return {"ssi": float((w.max() - w.min()) / (2 * mw)) if mw > 0 else math.inf,
+            "stick_fraction": float(np.mean(res["drillbit.stuck"][k:])),
+            "bounce_fraction": float(np.mean(res["drillbit.off_bottom"][k:])),
+            "rop": mrop, "mse": mse, "omega_bit_mean": mw,
+            "torque_range": float(ts.max() - ts.min())}
+
+
+def cosimulate(controller: str = "softspeed", preset: str | None = None, t_end: float = 20.0,
+               step: float = 1e-3, algorithm: str = "gauss-seidel",
+               fmus: str | Path | None = None, drillbit: dict | None = None,
+               topdrive: dict | None = None, progress=None) -> tuple[CosimResult, dict]:
+    """Run the system; return (result, summary with the metrics and run figures)."""
+    with make_master(controller, preset, algorithm, fmus, drillbit, topdrive) as m:
+        a = m.fmus["drillbit"].vars["a"].start
+        if drillbit and "a" in drillbit:
+            a = drillbit["a"]
+        elif preset:
+            a = drillbit_start(preset)["a"]
+        res = m.run(t_end, step, progress=progress)
+    summary = {"controller": controller, "preset": preset, "algorithm": algorithm,
+               **metrics(res, float(a)), "steps": res.steps, "wall_time": res.wall_time,
+               "t_end": t_end, "step": step,
+               "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf}
+    return res, summary

@@ -1,0 +1,55 @@
+"""DrillBit FMU (FMI 2.0 co-simulation): the coupled bit-rock model of fmu_drill in SI.
+
+Wraps ``fmu_drill.physics.drillbit.DrillBitModel`` (never re-implements it). Input: top-drive
+angular velocity; outputs: the bit and the bit-rock interface, plus the exported Jacobian
+J_A_i_j = d xdot_i / d x_j, J_B_i_j = d xdot_i / d x_j(t - t_n), J_Bu_i = d xdot_i / d omega_top
+with x = (phi_bit, omega_bit, depth, rop), and a probe (inputs probe_dx_j, probe_dxd_j,
+probe_du; outputs xdot_i = f_i(x + dx, x(t - t_n) + dxd, omega_top + du)) through which a
+master checks the Jacobian by finite differences. See docs/fmi.md.
+
+The module name is unique on purpose (FMI-NOTES.md: scripts with one name clash in a host).
+"""
+
+import importlib
+import importlib.util
+import os
+import sys
+
+_RUNTIME = "_fmu_drill_rt_drillbit"
+
+
+def _runtime():
+    """fmu_drill as bundled in this FMU's resources, imported under a private name.
+
+    The private name keeps the bundle apart from a host that has its own fmu_drill; numba is
+    disabled while it is imported (FMI-NOTES.md: host aborts at exit with numba in an FMU).
+    Without a bundle (building from the source tree) the installed package is used.
+    """
+    bundle = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fmu_drill")
+    if not os.path.isfile(os.path.join(bundle, "__init__.py")):
+        return importlib.import_module("fmu_drill")
+    if _RUNTIME in sys.modules:
+        return sys.modules[_RUNTIME]
+    old = os.environ.get("FMU_DRILL_NO_NUMBA")
+    os.environ["FMU_DRILL_NO_NUMBA"] = "1"
+    try:
+        spec = importlib.util.spec_from_file_location(
+            _RUNTIME, os.path.join(bundle, "__init__.py"), submodule_search_locations=[bundle])
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[_RUNTIME] = mod
+        spec.loader.exec_module(mod)
+        for sub in ("fmi.slave", "fmi.drillbit_slave"):
+            importlib.import_module(f"{_RUNTIME}.{sub}")
+    finally:
+        if old is None:
+            os.environ.pop("FMU_DRILL_NO_NUMBA", None)
+        else:
+            os.environ["FMU_DRILL_NO_NUMBA"] = old
+    return mod
+
+
+_base = importlib.import_module(_runtime().__name__ + ".fmi.drillbit_slave").DrillBitSlave
+
+
+class DrillBit(_base):
+    """The DrillBit FMU (all behaviour in fmu_drill.fmi.drillbit_slave)."""

@@ -1,0 +1,51 @@
+"""TopDrive FMU (FMI 2.0 co-simulation): top-drive inertia with a torque limit and controllers.
+
+Wraps ``fmu_drill.physics.topdrive`` (MODEL.md section 6). Input: the string torque at the
+surface; outputs: top-drive speed, motor torque, top angle. See docs/fmi.md.
+
+The module name is unique on purpose (FMI-NOTES.md: scripts with one name clash in a host).
+"""
+
+import importlib
+import importlib.util
+import os
+import sys
+
+_RUNTIME = "_fmu_drill_rt_topdrive"
+
+
+def _runtime():
+    """fmu_drill as bundled in this FMU's resources, imported under a private name.
+
+    The private name keeps the bundle apart from a host that has its own fmu_drill; numba is
+    disabled while it is imported (FMI-NOTES.md: host aborts at exit with numba in an FMU).
+    Without a bundle (building from the source tree) the installed package is used.
+    """
+    bundle = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fmu_drill")
+    if not os.path.isfile(os.path.join(bundle, "__init__.py")):
+        return importlib.import_module("fmu_drill")
+    if _RUNTIME in sys.modules:
+        return sys.modules[_RUNTIME]
+    old = os.environ.get("FMU_DRILL_NO_NUMBA")
+    os.environ["FMU_DRILL_NO_NUMBA"] = "1"
+    try:
+        spec = importlib.util.spec_from_file_location(
+            _RUNTIME, os.path.join(bundle, "__init__.py"), submodule_search_locations=[bundle])
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[_RUNTIME] = mod
+        spec.loader.exec_module(mod)
+        for sub in ("fmi.slave", "fmi.topdrive_slave"):
+            importlib.import_module(f"{_RUNTIME}.{sub}")
+    finally:
+        if old is None:
+            os.environ.pop("FMU_DRILL_NO_NUMBA", None)
+        else:
+            os.environ["FMU_DRILL_NO_NUMBA"] = old
+    return mod
+
+
+_base = importlib.import_module(_runtime().__name__ + ".fmi.topdrive_slave").TopDriveSlave
+
+
+class TopDrive(_base):
+    """The TopDrive FMU (all behaviour in fmu_drill.fmi.topdrive_slave)."""
