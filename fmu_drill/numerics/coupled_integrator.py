@@ -1,0 +1,399 @@
+"""Resumable integrator of the coupled model (8)-(11): the Python side of :mod:`.coupled_kernel`.
+
+``CoupledIntegrator`` owns every buffer the kernel works on (bounded delay history, output,
+events, integer and float state, parameter and input vector) and nothing else, so its whole
+state is copied, restored and serialized exactly (a restored copy reproduces ``advance`` bit
+for bit). Without numba (``FMU_DRILL_NO_NUMBA=1``, as inside the FMUs) the kernel runs as plain
+Python on memoryviews of the same buffers, which index several times faster than arrays.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..errors import ParameterError, check_finite, check_positive
+from ..physics.coupled import (
+    P_HMAX,
+    P_OMTOP,
+    P_WIN,
+    STICK,
+    DimParams,
+    accelerations,
+    param_vector,
+)
+from . import coupled_kernel as K
+from .jit import ENABLED as NUMBA
+
+METHODS = {"filippov": K.METHOD_FILIPPOV, "switch": K.METHOD_SWITCH, "smooth": K.METHOD_SMOOTH}
+
+_OUT_CHUNK = 1 << 14
+_EV_CHUNK = 1 << 10
+
+History = Callable[[np.ndarray], tuple] | None
+
+
+class IntegrationError(RuntimeError):
+    """The integration cannot continue (no root of (10), Zeno behaviour)."""
+
+
+@dataclass(frozen=True)
+class CoupledOptions:
+    """Friction treatment and numerical settings of the coupled integrator.
+
+    method: 'filippov' (exact sliding on u' + v0 = 0), 'switch' (stick band of half-width
+    eta in w2 = u'/sqrt(n psi) units, relaxation time tau_s) or 'smooth' (arctan (30) with
+    slope eps on w2). h: nominal RK4 step (dimensionless time tau); None picks
+    :func:`default_step`. frozen: tau_n = tau_n0 and no stick or lift-off, i.e. equation (8)
+    with a constant delay (MODEL.md section 3).
+    """
+
+    method: str = "filippov"
+    h: float | None = None
+    eps: float = 1e3
+    eta: float = 1e-4
+    tau_s: float = 1e-3
+    frozen: bool = False
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ParameterError("method", self.method, "one of " + ", ".join(METHODS))
+        if self.h is not None:
+            check_positive("h", self.h)
+            if self.h > 1.0:
+                raise ParameterError("h", self.h, "in (0, 1] (dimensionless time)")
+        check_positive("eps", self.eps)
+        check_positive("eta", self.eta)
+        check_positive("tau_s", self.tau_s)
+
+
+def default_step(p: DimParams) -> float:
+    """About 60 steps per axial period 2 pi/sqrt(n psi), and at most tau_n0/8 and 0.02."""
+    return min(0.1 / math.sqrt(p.n * p.psi), p.tau_n0 / 8.0, 0.02)
+
+
+def default_history(p: DimParams, axial: float = 0.1, torsional: float = 0.05) -> Callable:
+    """Steady drilling perturbed by sines: u' = axial v0 cos(w_a s), phi' = torsional omega0
+    cos(s), w_a = sqrt(n psi) (both time scales), on s <= 0. Returns s -> (u, u', phi, phi')."""
+    wa = math.sqrt(p.n * p.psi)
+    au = axial * p.v0 / wa
+    af = torsional * p.omega0
+
+    def hist(s):
+        s = np.asarray(s, dtype=float)
+        return au * np.sin(wa * s), au * wa * np.cos(wa * s), af * np.sin(s), af * np.cos(s)
+
+    return hist
+
+
+def steady_history(s):
+    """Exact steady drilling: u = phi = 0."""
+    z = np.zeros_like(np.asarray(s, dtype=float))
+    return z, z, z, z
+
+
+def tabulate(history: History, p: DimParams, h: float, span: float):
+    """Nodes s on [-span, 0] and (u, u', phi, phi', u'', phi'') from a callable history.
+
+    The second derivatives (slopes of u', phi') come from centred differences.
+    """
+    m = max(8, math.ceil(span / h - 1e-9))
+    s = np.linspace(-span, 0.0, m + 1)
+
+    def ev(x):
+        try:
+            out = history(x)
+            arr = np.array([np.broadcast_to(np.asarray(c, dtype=float), x.shape) for c in out])
+        except Exception as exc:  # noqa: BLE001 - user code: report it as bad input
+            raise ParameterError("history", history,
+                                 f"a callable s -> (u, u', phi, phi') on s <= 0 ({exc})") from None
+        if arr.shape != (4,) + x.shape:
+            raise ParameterError("history", f"{arr.shape[0]} components",
+                                 "4 components (u, u', phi, phi')")
+        return arr
+
+    y = ev(s)
+    d = 1e-6 * max(1.0, span)
+    acc = (ev(s + d)[[1, 3]] - ev(s - d)[[1, 3]]) / (2 * d)
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(acc))):
+        raise ParameterError("history", "non-finite values", "finite values on [-span, 0]")
+    if np.any(p.omega0 + y[3] < 0.0):
+        raise ParameterError("history", "phi' < -omega0",
+                             "a history in which the bit never turns backwards (phi' >= -omega0)")
+    return s, y, acc
+
+
+@dataclass
+class CoupledState:
+    """A complete snapshot (deep copy) of a :class:`CoupledIntegrator`."""
+
+    arrays: dict
+
+
+class CoupledIntegrator:
+    """Integrator of (8)-(11) with stick phase, bit bouncing and a bounded dense history.
+
+    params: :class:`DimParams`; options: :class:`CoupledOptions`; history: callable s -> (u,
+    u', phi, phi') on [-span, 0] (None: :func:`default_history`; :func:`steady_history` for
+    exact steady drilling); record_stride: record every k-th node (0: none, as in the FMU;
+    events and mode changes are always recorded when recording); bound: |state| beyond which
+    the run is declared unbounded; span: length of the initial history (default 3 tau_n0).
+    """
+
+    _STATE = ("HT", "HY", "HFM", "HFP", "OUT", "EV", "S", "FS", "P")
+
+    def __init__(self, params: DimParams, options: CoupledOptions | None = None,
+                 history: History = None, record_stride: int = 1, bound: float | None = None,
+                 span: float | None = None):
+        if not isinstance(params, DimParams):
+            raise ParameterError("params", type(params).__name__, "a DimParams")
+        self.params = p = params
+        self.options = o = options or CoupledOptions()
+        if record_stride < 0 or int(record_stride) != record_stride:
+            raise ParameterError("record_stride", record_stride, "an integer >= 0")
+        h = o.h if o.h is not None else default_step(p)
+        if bound is None:
+            bound = 1e6 * max(1.0, p.v0, p.omega0, p.lambda_, p.delta0)
+        span = 3.0 * p.tau_n0 if span is None else check_positive("span", span)
+        self.h = h
+        self.P = param_vector(p, h, bound, o.eps, o.eta, o.tau_s, o.frozen)
+        s, y, acc = tabulate(history if history is not None else default_history(p), p, h, span)
+        m = s.size
+        cap = max(256, 2 * m + 64)
+        self.HT = np.zeros(cap)
+        self.HY = np.zeros((cap, K.NC))
+        self.HFM = np.zeros((cap, K.NC))
+        self.HFP = np.zeros((cap, K.NC))
+        self.HT[:m] = s
+        for c, v in ((K.C_U, y[0]), (K.C_UP, y[1]), (K.C_PHI, y[2]), (K.C_PHIP, y[3]),
+                     (K.C_RHO, y[0])):
+            self.HY[:m, c] = v
+        for F in (self.HFM, self.HFP):
+            F[:m, K.C_U] = y[1]
+            F[:m, K.C_UP] = acc[0]
+            F[:m, K.C_PHI] = y[3]
+            F[:m, K.C_PHIP] = acc[1]
+            F[:m, K.C_RHO] = y[1]
+        self.S = np.zeros(K.N_SINT, dtype=np.int64)
+        self.S[K.S_N] = m
+        self.S[K.S_METHOD] = METHODS[o.method]
+        self.S[K.S_STRIDE] = record_stride
+        self.FS = np.zeros(K.N_FS)
+        self.OUT = np.zeros((_OUT_CHUNK if record_stride else 4, K.OUT_COLS))
+        self.EV = np.zeros((_EV_CHUNK, K.EV_COLS))
+        self._chunks: list[np.ndarray] = []
+        self._ev_chunks: list[np.ndarray] = []
+        self.initial_history = (s.copy(), y.copy(), acc.copy())
+        self.status = K.ST_DONE
+        self.wall_time = 0.0
+        self._bind()
+        # initial delay, depth, mode and right derivatives
+        u0, up0, phi0, phip0 = (float(v) for v in y[:, -1])
+        a, b, D, sig = K.evaluate(K.VPLUS, 0.0, u0, up0, phi0, 0.0, *self._args[:4],
+                                  self._args[6], self._args[8])
+        if not math.isfinite(sig):
+            raise ParameterError("span", span, "long enough that theta(0) - 2 pi/n lies in the "
+                                 "initial history (no root of (10))")
+        mode = K.initial_mode(self.S[K.S_METHOD], up0, phip0, D, self.P)
+        if mode == STICK:
+            up0 = -p.v0
+            self.HY[m - 1, K.C_UP] = up0
+        self.S[K.S_MODE] = mode
+        a, b = accelerations(mode, up0, phi0, 0.0, D, self.P)
+        self.HFP[m - 1, K.C_U] = up0
+        self.HFP[m - 1, K.C_UP] = a
+        self.HFP[m - 1, K.C_PHIP] = b
+        self.HFP[m - 1, K.C_PHIT] = 0.0
+        self.FS[K.FS_SIG] = sig
+        self.FS[K.FS_TAUN] = -sig
+        self.FS[K.FS_D] = D
+        if record_stride:
+            K.record(self.OUT, self.S, self.HT, self.HY, self.HFM, self.HFP, self.FS, self.P,
+                     m - 1, mode)
+
+    def _bind(self):
+        arrs = tuple(getattr(self, k) for k in ("HT", "HY", "HFM", "HFP", "OUT", "EV", "S",
+                                                 "FS", "P"))
+        self._args = arrs if NUMBA else tuple(memoryview(a) for a in arrs)
+
+    # -- inputs --------------------------------------------------------------------------
+    def set_top_speed(self, omega_top: float) -> None:
+        """Dimensionless top angular velocity Omega_top t* (zero-order hold over the next
+        advance); the default is omega0."""
+        self.P[P_OMTOP] = check_finite("omega_top", omega_top)
+
+    def set_weight(self, w_in: float) -> None:
+        """Extra weight on bit (W - W0)/(n a zeta eps L*), held like the top speed."""
+        self.P[P_WIN] = check_finite("w_in", w_in)
+
+    # -- integration ---------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return float(self.HT[self.S[K.S_N] - 1])
+
+    @property
+    def steps(self) -> int:
+        return int(self.S[K.S_STEPS])
+
+    @property
+    def mode(self) -> int:
+        return int(self.S[K.S_MODE])
+
+    @property
+    def state(self) -> np.ndarray:
+        """Current (u, u', phi, phi', phi_top)."""
+        row = self.HY[self.S[K.S_N] - 1]
+        return row[[K.C_U, K.C_UP, K.C_PHI, K.C_PHIP, K.C_PHIT]].copy()
+
+    @property
+    def tau_n(self) -> float:
+        return float(self.FS[K.FS_TAUN])
+
+    @property
+    def depth_offset(self) -> float:
+        """D = delta - delta0 at the current node (perturbed depth of cut over L*)."""
+        return float(self.FS[K.FS_D])
+
+    @property
+    def acceleration(self) -> tuple[float, float]:
+        """(u'', phi'') leaving the current node."""
+        n = self.S[K.S_N] - 1
+        return float(self.HFP[n, K.C_UP]), float(self.HFP[n, K.C_PHIP])
+
+    @property
+    def bounded(self) -> bool:
+        return self.status != K.ST_UNBOUNDED
+
+    def advance(self, t_end: float) -> int:
+        """Integrate to ``t_end`` (>= t). Returns the kernel status (``ST_UNBOUNDED`` stops)."""
+        t_end = float(t_end)
+        if not math.isfinite(t_end):
+            raise ParameterError("t_end", t_end, "a finite time")
+        if self.status == K.ST_UNBOUNDED:
+            return self.status
+        t0 = time.perf_counter()
+        args = self._args
+        st = K.advance(t_end, *args)
+        while st in (K.ST_OUT_FULL, K.ST_EV_FULL, K.ST_HIST_FULL):
+            if st == K.ST_OUT_FULL:
+                self._flush_out()
+            elif st == K.ST_EV_FULL:
+                self._flush_events()
+            else:
+                self._grow_history()
+            st = K.advance(t_end, *self._args)
+        self.wall_time += time.perf_counter() - t0
+        self.status = st
+        if st == K.ST_NO_ROOT:
+            raise IntegrationError(
+                f"no root of (10) Phi(t) - Phi(t - t_n) = 2 pi/n at t = {self.t:.12g}: the "
+                "bit angle 2 pi/n back lies outside the stored history")
+        if st == K.ST_ZENO:
+            raise IntegrationError(f"Zeno behaviour (repeated events) at t = {self.t:.12g}")
+        return st
+
+    def _flush_out(self):
+        r = self.S[K.S_NREC]
+        if r:
+            self._chunks.append(self.OUT[:r].copy())
+        self.S[K.S_NREC] = 0
+
+    def _flush_events(self):
+        r = self.S[K.S_NEV]
+        if r:
+            self._ev_chunks.append(self.EV[:r].copy())
+        self.S[K.S_NEV] = 0
+
+    def _grow_history(self):
+        cap = self.HT.shape[0] * 2
+        for name in ("HT", "HY", "HFM", "HFP"):
+            old = getattr(self, name)
+            new = np.zeros((cap,) + old.shape[1:])
+            new[: old.shape[0]] = old
+            setattr(self, name, new)
+        self._bind()
+
+    def set_max_step(self, h_max: float) -> None:
+        """Cap the step below the grid step h (e.g. for a short communication step)."""
+        self.P[P_HMAX] = min(check_positive("h_max", h_max), self.h)
+
+    # -- state ---------------------------------------------------------------------------
+    def get_state(self) -> CoupledState:
+        arrays = {k: getattr(self, k).copy() for k in self._STATE}
+        arrays["chunks"] = [c.copy() for c in self._chunks]
+        arrays["ev_chunks"] = [c.copy() for c in self._ev_chunks]
+        arrays["scalars"] = (self.status, self.wall_time)
+        return CoupledState(arrays)
+
+    def set_state(self, state: CoupledState) -> None:
+        a = state.arrays
+        for k in self._STATE:
+            setattr(self, k, a[k].copy())
+        self._chunks = [c.copy() for c in a["chunks"]]
+        self._ev_chunks = [c.copy() for c in a["ev_chunks"]]
+        self.status, self.wall_time = a["scalars"]
+        self._bind()
+
+    def to_bytes(self) -> bytes:
+        """Serialize the complete state (delay history included) exactly, as .npz bytes."""
+        buf = io.BytesIO()
+        extra = {f"chunk{i}": c for i, c in enumerate(self._chunks)}
+        extra.update({f"evchunk{i}": c for i, c in enumerate(self._ev_chunks)})
+        np.savez(buf, **{k: getattr(self, k) for k in self._STATE},
+                 scalars=np.array([self.status, self.wall_time]), **extra)
+        return buf.getvalue()
+
+    def from_bytes(self, data: bytes) -> None:
+        with np.load(io.BytesIO(data)) as z:
+            for k in self._STATE:
+                setattr(self, k, z[k].copy())
+            self.status = int(z["scalars"][0])
+            self.wall_time = float(z["scalars"][1])
+            nc = sum(1 for k in z.files if k.startswith("chunk"))
+            ne = sum(1 for k in z.files if k.startswith("evchunk"))
+            self._chunks = [z[f"chunk{i}"].copy() for i in range(nc)]
+            self._ev_chunks = [z[f"evchunk{i}"].copy() for i in range(ne)]
+        self._bind()
+
+    # -- results -------------------------------------------------------------------------
+    def recorded(self) -> tuple[np.ndarray, np.ndarray]:
+        """(nodes, events) recorded so far (``K.OUT_COLS`` / ``K.EV_COLS`` columns)."""
+        out = self._chunks + [self.OUT[: self.S[K.S_NREC]]]
+        ev = self._ev_chunks + [self.EV[: self.S[K.S_NEV]]]
+        return np.concatenate(out, axis=0), np.concatenate(ev, axis=0)
+
+    def trajectory(self):
+        from ..coupled_trajectory import CoupledTrajectory
+
+        return CoupledTrajectory.from_integrator(self)
+
+    def options_dict(self) -> dict:
+        d = asdict(self.options)
+        d["h"] = self.h
+        return d
+
+
+def simulate(params: DimParams, options: CoupledOptions | None = None, t_end: float = 100.0,
+             history: History = None, record_stride: int = 1, progress: bool = False):
+    """Integrate (8)-(11) on [0, t_end]; return the :class:`CoupledTrajectory`."""
+    t_end = check_finite("t_end", t_end)
+    if not 0.0 < t_end <= 1e7:
+        raise ParameterError("t_end", t_end, "in (0, 1e7]")
+    integ = CoupledIntegrator(params, options, history, record_stride)
+    if progress:
+        from tqdm import tqdm
+
+        chunks = 50
+        with tqdm(total=chunks, desc="coupled", unit="%", leave=False) as bar:
+            for i in range(1, chunks + 1):
+                if integ.advance(t_end * i / chunks) == K.ST_UNBOUNDED:
+                    break
+                bar.update(1)
+    else:
+        integ.advance(t_end)
+    return integ.trajectory()

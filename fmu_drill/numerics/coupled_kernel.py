@@ -1,0 +1,670 @@
+"""Kernel of the coupled model (8)-(11) with state-dependent delay, stick phase and bouncing.
+
+The vector field comes from :mod:`fmu_drill.physics.coupled` (``accelerations``); this module
+is its integrator. All quantities are dimensionless (MODEL.md section 2).
+
+History (cubic Hermite on the integrator's nodes, :mod:`.hermite`), columns::
+
+    0 u, 1 u', 2 phi, 3 phi', 4 rho (rock surface, perturbed like u), 5 phi_top
+
+with left/right derivatives FM/FP (u' jumps at the stick entry: FM holds the value before).
+
+Per evaluation of the field at (t, state):
+
+* the delay: sigma = t - tau_n solves theta(sigma) = theta(t) - 2 pi/n with the bit angle
+  theta = omega0 t + phi, equation (10), by a safeguarded Newton iteration on the dense
+  history (theta is non-decreasing: the bit never turns backwards). No root (the target lies
+  before the stored history) is an error; a root beyond the last node means the step is too
+  long for the delay and the step is halved;
+* the surface: rho~ = rho(sigma). On bottom the surface is the bit path (rho = u); off bottom
+  it is carried over, rho(t) = rho(sigma) - v0 tau_n (the same absolute depth at the same
+  angle), so rho is the deepest cut ever made at that angle;
+* D = v0 (tau_n - tau_n0) + u - rho~ and the accelerations of the mode.
+
+RK4 on a global grid k*h (so results do not depend on how a run is cut into ``advance``
+calls), cut at events, at ``t_end`` and at half the current delay. Events are located by
+Illinois iteration on full RK4 steps (as the axial kernel), recorded with the state before and
+after. The STICK mode is integrated in closed form (both velocities held).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..physics.coupled import (
+    AIR,
+    BDOWN,
+    BSTICK,
+    BUP,
+    P_BOUND,
+    P_DELTA0,
+    P_EPS,
+    P_ETA,
+    P_FROZEN,
+    P_H,
+    P_HMAX,
+    P_LAM,
+    P_N,
+    P_OM0,
+    P_OMTOP,
+    P_PSI,
+    P_TAUN0,
+    P_TAUS,
+    P_V0,
+    P_WIN,
+    SLIDE,
+    SMOOTH,
+    STICK,
+    VMINUS,
+    VPLUS,
+    accelerations,
+    depth_offset,
+    net_torque,
+    sigma_decision,
+)
+from .hermite import hermite_slope, hermite_value, hist_find
+from .jit import njit
+
+METHOD_FILIPPOV = 0
+METHOD_SWITCH = 1
+METHOD_SMOOTH = 2
+
+NC = 6
+C_U, C_UP, C_PHI, C_PHIP, C_RHO, C_PHIT = range(NC)
+
+(S_MODE, S_N, S_SHINT, S_STEPS, S_NREC, S_NEV, S_ZENO, S_STRIDE, S_SINCE, S_METHOD,
+ S_NEVTOTAL, S_HALVINGS) = range(12)
+N_SINT = 12
+FS_SIG, FS_TAUN, FS_D = range(3)
+N_FS = 4
+
+ST_DONE, ST_OUT_FULL, ST_EV_FULL, ST_HIST_FULL, ST_UNBOUNDED, ST_NO_ROOT, ST_ZENO = range(7)
+
+# event types
+(E_SIG_DOWN, E_SIG_UP, E_AIR, E_LAND, E_STICK, E_SLIP, E_F0, E_FLAM, E_BTOP, E_BBOT, E_NEGF,
+ E_FLAM2) = range(12)
+EVENT_NAMES = ("reach u'+v0=0 from above", "reach u'+v0=0 from below", "lift off (d=0)",
+               "land (d=0)", "stick (Phi'=0)", "slip (net torque>0)", "leave sliding (F=0)",
+               "leave sliding (F=lambda)", "leave band upward", "leave band downward",
+               "band: F=0", "band: F=lambda")
+
+OUT_COLS = 1 + 3 * NC + 6  # t, Y, FM, FP, mode, tau_n, sigma, D, omega_top, w_in
+O_T = 0
+O_Y = 1
+O_FM = 1 + NC
+O_FP = 1 + 2 * NC
+O_MODE, O_TAUN, O_SIG, O_D, O_OMTOP, O_WIN = range(1 + 3 * NC, OUT_COLS)
+EV_COLS = 12  # t, from, to, type, u, u'(before), u'(after), phi, phi', phi_top, D, tau_n
+
+TWO_PI = 2.0 * math.pi
+
+
+# -- delay ------------------------------------------------------------------------------------
+@njit
+def _theta(HT, HY, k, om0):
+    return om0 * HT[k] + HY[k, C_PHI]
+
+
+@njit
+def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P):
+    """sigma with theta(sigma) = theta(t) - 2 pi/n on the history, (10).
+
+    Returns sigma; nan when the target angle lies before the stored history (no root);
+    +inf when it lies after the last node (the step is too long for the delay). Leaves the
+    segment index in S[S_SHINT].
+    """
+    n = S[S_N]
+    if P[P_FROZEN] != 0.0:
+        s = t - P[P_TAUN0]
+        if s > HT[n - 1] + 1e-12 * (1.0 + abs(s)):
+            return math.inf
+        k = hist_find(HT, 0, n, S[S_SHINT], s)
+        if k < 0:
+            return math.nan
+        S[S_SHINT] = k
+        return s
+    om0 = P[P_OM0]
+    target = om0 * t + phi - TWO_PI / P[P_N]
+    tol = 1e-13 * (1.0 + abs(target))
+    if target > _theta(HT, HY, n - 1, om0) + tol:
+        return math.inf
+    if target < _theta(HT, HY, 0, om0) - tol:
+        return math.nan
+    k = S[S_SHINT]
+    if k < 0 or k > n - 2:
+        k = 0
+    while k < n - 2 and _theta(HT, HY, k + 1, om0) < target:
+        k += 1
+    while k > 0 and _theta(HT, HY, k, om0) > target:
+        k -= 1
+    S[S_SHINT] = k
+    a = HT[k]
+    b = HT[k + 1]
+    fa = _theta(HT, HY, k, om0) - target
+    fb = _theta(HT, HY, k + 1, om0) - target
+    if fa >= 0.0:
+        return a
+    if fb <= 0.0:
+        return b
+    y0 = HY[k, C_PHI]
+    f0 = HFP[k, C_PHI]
+    y1 = HY[k + 1, C_PHI]
+    f1 = HFM[k + 1, C_PHI]
+    s = a - fa * (b - a) / (fb - fa)
+    for _ in range(50):
+        f = om0 * s + hermite_value(a, b, y0, f0, y1, f1, s) - target
+        if abs(f) <= tol:
+            break
+        if f > 0.0:
+            b = s
+        else:
+            a = s
+        d = om0 + hermite_slope(HT[k], HT[k + 1], y0, f0, y1, f1, s)
+        sn = s - f / d if d > 0.0 else 0.5 * (a + b)
+        if not (a < sn < b):
+            sn = 0.5 * (a + b)
+        if b - a < 1e-15 * (1.0 + abs(s)):
+            break
+        s = sn
+    return s
+
+
+@njit
+def _hval(HT, HY, HFM, HFP, k, s, c):
+    return hermite_value(HT[k], HT[k + 1], HY[k, c], HFP[k, c], HY[k + 1, c], HFM[k + 1, c], s)
+
+
+@njit
+def _hslope(HT, HY, HFM, HFP, k, s, c):
+    return hermite_slope(HT[k], HT[k + 1], HY[k, c], HFP[k, c], HY[k + 1, c], HFM[k + 1, c], s)
+
+
+@njit
+def evaluate(mode, t, u, up, phi, phit, HT, HY, HFM, HFP, S, P):
+    """(u'', phi'', D, sigma) at (t, state) in ``mode``: delay, surface, depth, field."""
+    sig = solve_sigma(HT, HY, HFM, HFP, S, t, phi, P)
+    if not math.isfinite(sig):
+        return math.nan, math.nan, math.nan, sig
+    rho_d = _hval(HT, HY, HFM, HFP, S[S_SHINT], sig, C_RHO)
+    D = depth_offset(u, t - sig, rho_d, P)
+    upp, phipp = accelerations(mode, up, phi, phit, D, P)
+    return upp, phipp, D, sig
+
+
+@njit
+def surface_node(on_bottom, t, u, up, phip, sig, HT, HY, HFM, HFP, S, P):
+    """(rho, rho') at a new node: the bit path on bottom, else the carried-over surface."""
+    if on_bottom:
+        return u, up
+    k = S[S_SHINT]
+    v0 = P[P_V0]
+    rho_d = _hval(HT, HY, HFM, HFP, k, sig, C_RHO)
+    q_d = _hslope(HT, HY, HFM, HFP, k, sig, C_RHO) + v0  # d(absolute surface)/d sigma
+    om_d = P[P_OM0] + _hslope(HT, HY, HFM, HFP, k, sig, C_PHI)
+    om = P[P_OM0] + phip
+    if om_d > 1e-12 * P[P_OM0]:
+        dq = q_d * om / om_d
+    else:
+        dq = 0.0
+    return rho_d - v0 * (t - sig), dq - v0
+
+
+# -- one step ---------------------------------------------------------------------------------
+@njit
+def step(mode, s, HT, HY, HFM, HFP, S, P):
+    """One step of length s from the last node in ``mode``.
+
+    Returns (u, u', phi, phi', phi_top, u'', phi'', D, sigma) at the step end (sigma = +inf:
+    step too long for the delay; nan: no root of (10)).
+    """
+    n = S[S_N]
+    t = HT[n - 1]
+    u = HY[n - 1, C_U]
+    up = HY[n - 1, C_UP]
+    phi = HY[n - 1, C_PHI]
+    phip = HY[n - 1, C_PHIP]
+    phit = HY[n - 1, C_PHIT]
+    dphit = P[P_OMTOP] - P[P_OM0]
+    if mode == STICK:
+        ue = u - P[P_V0] * s
+        phie = phi - P[P_OM0] * s
+        phite = phit + dphit * s
+        a, b, D, sig = evaluate(mode, t + s, ue, up, phie, phite, HT, HY, HFM, HFP, S, P)
+        return ue, up, phie, phip, phite, 0.0, 0.0, D, sig
+    a1 = HFP[n - 1, C_UP]
+    b1 = HFP[n - 1, C_PHIP]
+    hs = 0.5 * s
+    u2 = u + hs * up
+    up2 = up + hs * a1
+    phi2 = phi + hs * phip
+    phip2 = phip + hs * b1
+    phit2 = phit + hs * dphit
+    a2, b2, D, sig = evaluate(mode, t + hs, u2, up2, phi2, phit2, HT, HY, HFM, HFP, S, P)
+    if not math.isfinite(sig):
+        return u, up, phi, phip, phit, 0.0, 0.0, D, sig
+    u3 = u + hs * up2
+    up3 = up + hs * a2
+    phi3 = phi + hs * phip2
+    phip3 = phip + hs * b2
+    a3, b3, D, sig = evaluate(mode, t + hs, u3, up3, phi3, phit2, HT, HY, HFM, HFP, S, P)
+    if not math.isfinite(sig):
+        return u, up, phi, phip, phit, 0.0, 0.0, D, sig
+    u4 = u + s * up3
+    up4 = up + s * a3
+    phi4 = phi + s * phip3
+    phip4 = phip + s * b3
+    phite = phit + s * dphit
+    a4, b4, D, sig = evaluate(mode, t + s, u4, up4, phi4, phite, HT, HY, HFM, HFP, S, P)
+    if not math.isfinite(sig):
+        return u, up, phi, phip, phit, 0.0, 0.0, D, sig
+    s6 = s / 6.0
+    ue = u + s6 * (up + 2.0 * up2 + 2.0 * up3 + up4)
+    upe = up + s6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    phie = phi + s6 * (phip + 2.0 * phip2 + 2.0 * phip3 + phip4)
+    phipe = phip + s6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    ae, be, D, sig = evaluate(mode, t + s, ue, upe, phie, phite, HT, HY, HFM, HFP, S, P)
+    return ue, upe, phie, phipe, phite, ae, be, D, sig
+
+
+# -- events -----------------------------------------------------------------------------------
+@njit
+def mode_event(mode, method, frozen, j):
+    """Event type j of ``mode`` (-1 past the last). Frozen delay: no lift-off, no stick."""
+    if mode == VPLUS:
+        et = (E_SIG_DOWN, E_AIR, E_STICK)[j] if j < 3 else -1
+    elif mode == VMINUS:
+        et = (E_SIG_UP, E_AIR, E_STICK)[j] if j < 3 else -1
+    elif mode == SLIDE or mode == BSTICK:
+        et = (E_F0, E_FLAM, E_STICK)[j] if j < 3 else -1
+    elif mode == AIR:
+        et = (E_LAND, E_STICK)[j] if j < 2 else -1
+    elif mode == STICK:
+        et = E_SLIP if j == 0 else -1
+    elif mode == SMOOTH:
+        et = (E_AIR, E_STICK)[j] if j < 2 else -1
+    elif mode == BUP:
+        et = (E_BTOP, E_NEGF, E_BBOT, E_AIR, E_STICK)[j] if j < 5 else -1
+    elif mode == BDOWN:
+        et = (E_BBOT, E_FLAM2, E_BTOP, E_AIR, E_STICK)[j] if j < 5 else -1
+    else:
+        et = -1
+    if frozen and (et == E_AIR or et == E_STICK):
+        return -1
+    return et
+
+
+@njit
+def band_eta(method, P):
+    """Half-width of the switch-model band in u' units (eta is given in w2 units)."""
+    if method != METHOD_SWITCH:
+        return 0.0
+    return P[P_ETA] * math.sqrt(P[P_N] * P[P_PSI])
+
+
+@njit
+def event_value(et, method, up, phip, phi, phit, D, P):
+    """Event function of type ``et``; the event happens where it falls from > 0 to <= 0."""
+    r = up + P[P_V0]
+    eta = band_eta(method, P)
+    F = D - P[P_WIN]
+    if et == E_SIG_DOWN:
+        return r - eta
+    if et == E_SIG_UP:
+        return -r - eta
+    if et == E_AIR:
+        return D + P[P_DELTA0]
+    if et == E_LAND:
+        return -(D + P[P_DELTA0])
+    if et == E_STICK:
+        return phip + P[P_OM0]
+    if et == E_SLIP:
+        return -net_torque(D, phi, phit, P)
+    if et == E_F0:
+        return F
+    if et == E_FLAM:
+        return P[P_LAM] - F
+    if et == E_BTOP:
+        return eta - r
+    if et == E_BBOT:
+        return r + eta
+    if et == E_NEGF:
+        return -F
+    if et == E_FLAM2:
+        return F - P[P_LAM]
+    return 1.0
+
+
+@njit
+def band_decision(D, P):
+    m = sigma_decision(D, P)
+    if m == VPLUS:
+        return BUP
+    if m == VMINUS:
+        return BDOWN
+    return BSTICK
+
+
+@njit
+def contact_mode(method, r, D, P):
+    """Slip mode on bottom for axial velocity r = u' + v0 (after landing or slip)."""
+    if method == METHOD_SMOOTH:
+        return SMOOTH
+    eta = band_eta(method, P)
+    if r > eta:
+        return VPLUS
+    if r < -eta:
+        return VMINUS
+    if method == METHOD_SWITCH:
+        return band_decision(D, P)
+    if r > 0.0:
+        return VPLUS
+    if r < 0.0:
+        return VMINUS
+    return sigma_decision(D, P)
+
+
+@njit
+def transition(et, method, up, D, P):
+    """(new mode, snapped u') after an event of type ``et`` (nan: u' unchanged; STICK also
+    holds phi' = -omega0)."""
+    v0 = P[P_V0]
+    eta = band_eta(method, P)
+    if et == E_SIG_DOWN or et == E_SIG_UP:
+        snap = -v0 + eta if et == E_SIG_DOWN else -v0 - eta
+        if method == METHOD_SWITCH:
+            return band_decision(D, P), snap
+        return sigma_decision(D, P), snap
+    if et == E_AIR:
+        return AIR, math.nan
+    if et == E_LAND:
+        return contact_mode(method, up + v0, D, P), math.nan
+    if et == E_STICK:
+        return STICK, -v0
+    if et == E_SLIP:
+        if D + P[P_DELTA0] <= 0.0:
+            return AIR, math.nan
+        return contact_mode(method, 0.0, D, P), math.nan
+    if et == E_F0:
+        return (BUP if method == METHOD_SWITCH else VPLUS), math.nan
+    if et == E_FLAM:
+        return (BDOWN if method == METHOD_SWITCH else VMINUS), math.nan
+    if et == E_BTOP:
+        return VPLUS, -v0 + eta
+    if et == E_BBOT:
+        return VMINUS, -v0 - eta
+    return BSTICK, math.nan  # E_NEGF, E_FLAM2
+
+
+@njit
+def initial_mode(method, up, phip, D, P):
+    """Mode at t = 0 from the state."""
+    if P[P_OM0] + phip <= 0.0 and P[P_FROZEN] == 0.0:
+        return STICK
+    if D + P[P_DELTA0] <= 0.0 and P[P_FROZEN] == 0.0:
+        return AIR
+    return contact_mode(method, up + P[P_V0], D, P)
+
+
+# -- buffers ----------------------------------------------------------------------------------
+@njit
+def _compact(HT, HY, HFM, HFP, S):
+    """Drop history nodes older than the delayed point (keeping two before it)."""
+    n = S[S_N]
+    k = S[S_SHINT] - 2
+    if k <= 0:
+        return False
+    m = n - k
+    for i in range(m):
+        HT[i] = HT[k + i]
+        for c in range(NC):
+            HY[i, c] = HY[k + i, c]
+            HFM[i, c] = HFM[k + i, c]
+            HFP[i, c] = HFP[k + i, c]
+    S[S_N] = m
+    S[S_SHINT] -= k
+    return True
+
+
+@njit
+def record(OUT, S, HT, HY, HFM, HFP, FS, P, k, mode):
+    r = S[S_NREC]
+    OUT[r, O_T] = HT[k]
+    for c in range(NC):
+        OUT[r, O_Y + c] = HY[k, c]
+        OUT[r, O_FM + c] = HFM[k, c]
+        OUT[r, O_FP + c] = HFP[k, c]
+    OUT[r, O_MODE] = mode
+    OUT[r, O_TAUN] = FS[FS_TAUN]
+    OUT[r, O_SIG] = FS[FS_SIG]
+    OUT[r, O_D] = FS[FS_D]
+    OUT[r, O_OMTOP] = P[P_OMTOP]
+    OUT[r, O_WIN] = P[P_WIN]
+    S[S_NREC] = r + 1
+
+
+@njit
+def _write_event(EV, S, t, old, new, et, u, up0, up1, phi, phip, phit, D, taun):
+    r = S[S_NEV]
+    EV[r, 0] = t
+    EV[r, 1] = old
+    EV[r, 2] = new
+    EV[r, 3] = et
+    EV[r, 4] = u
+    EV[r, 5] = up0
+    EV[r, 6] = up1
+    EV[r, 7] = phi
+    EV[r, 8] = phip
+    EV[r, 9] = phit
+    EV[r, 10] = D
+    EV[r, 11] = taun
+    S[S_NEV] = r + 1
+    S[S_NEVTOTAL] += 1
+
+
+@njit
+def _locate(mode, method, et, s, e0, e1, HT, HY, HFM, HFP, S, P):
+    """Step length in (0, s] at which the event happens (Illinois on full RK4 steps)."""
+    sa = 0.0
+    ea = e0
+    sb = s
+    eb = e1
+    tol = 1e-13 * (1.0 + P[P_LAM] + P[P_V0] + P[P_OM0] + P[P_DELTA0])
+    side = 0
+    for _ in range(100):
+        if eb - ea == 0.0:
+            break
+        sc = sb - eb * (sb - sa) / (eb - ea)
+        if not (sa < sc < sb):
+            sc = 0.5 * (sa + sb)
+        ue, upe, phie, phipe, phite, a, b, D, sig = step(mode, sc, HT, HY, HFM, HFP, S, P)
+        ec = event_value(et, method, upe, phipe, phie, phite, D, P)
+        if ec <= 0.0:
+            sb = sc
+            eb = ec
+            if side == -1:
+                ea *= 0.5
+            side = -1
+        else:
+            sa = sc
+            ea = ec
+            if side == 1:
+                eb *= 0.5
+            side = 1
+        if abs(ec) < tol:
+            return sc
+        if sb - sa < 1e-15 * (1.0 + s):
+            break
+    return sb
+
+
+@njit
+def _commit(HT, HY, HFM, HFP, FS, S, P, t, u, upl, up, phi, phip, phit, al, bl, ar, br,
+            D, sig, mode_left, mode_right):
+    """Append a node (left derivatives al, bl of mode_left; right ar, br of mode_right)."""
+    n = S[S_N]
+    dphit = P[P_OMTOP] - P[P_OM0]
+    on_left = mode_left != AIR and not (mode_left == STICK and D + P[P_DELTA0] <= 0.0)
+    on_right = mode_right != AIR and not (mode_right == STICK and D + P[P_DELTA0] <= 0.0)
+    rho_l, drho_l = surface_node(on_left, t, u, upl, phip, sig, HT, HY, HFM, HFP, S, P)
+    rho_r, drho_r = surface_node(on_right, t, u, up, phip, sig, HT, HY, HFM, HFP, S, P)
+    HT[n] = t
+    HY[n, C_U] = u
+    HY[n, C_UP] = up
+    HY[n, C_PHI] = phi
+    HY[n, C_PHIP] = phip
+    HY[n, C_RHO] = rho_r if on_right else rho_l
+    HY[n, C_PHIT] = phit
+    HFM[n, C_U] = upl
+    HFM[n, C_UP] = al
+    HFM[n, C_PHI] = phip
+    HFM[n, C_PHIP] = bl
+    HFM[n, C_RHO] = drho_l
+    HFM[n, C_PHIT] = dphit
+    HFP[n, C_U] = up
+    HFP[n, C_UP] = ar
+    HFP[n, C_PHI] = phip
+    HFP[n, C_PHIP] = br
+    HFP[n, C_RHO] = drho_r
+    HFP[n, C_PHIT] = dphit
+    FS[FS_SIG] = sig
+    FS[FS_TAUN] = t - sig
+    FS[FS_D] = D
+    S[S_N] = n + 1
+
+
+@njit
+def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
+    """Integrate from the last history node to ``t_end``; returns a status code ``ST_*``.
+
+    Buffers are modified in place; the caller flushes OUT/EV, grows the history on
+    ``ST_*_FULL`` and calls again.
+    """
+    method = S[S_METHOD]
+    frozen = P[P_FROZEN] != 0.0
+    h0 = P[P_H]
+    bound = P[P_BOUND]
+    cap = HT.shape[0]
+    while True:
+        n = S[S_N]
+        t = HT[n - 1]
+        if t >= t_end - 1e-13 * (1.0 + abs(t_end)):
+            return ST_DONE
+        if S[S_NREC] >= OUT.shape[0] - 2:
+            return ST_OUT_FULL
+        if S[S_NEV] >= EV.shape[0] - 2:
+            return ST_EV_FULL
+        if n >= cap - 1:
+            if not _compact(HT, HY, HFM, HFP, S) or S[S_N] >= cap - 8:
+                return ST_HIST_FULL
+            n = S[S_N]
+        mode = S[S_MODE]
+        u = HY[n - 1, C_U]
+        up = HY[n - 1, C_UP]
+        phi = HY[n - 1, C_PHI]
+        phip = HY[n - 1, C_PHIP]
+        phit = HY[n - 1, C_PHIT]
+        D0 = FS[FS_D]
+        tg = (math.floor(t / h0 + 1e-9) + 1.0) * h0
+        te = tg
+        hmax = P[P_HMAX]
+        if mode != STICK:
+            hmax = min(hmax, 0.5 * FS[FS_TAUN])
+        if mode == BSTICK and abs(up + P[P_V0]) > 1e-14 * (1.0 + P[P_V0]):
+            hmax = min(hmax, 0.5 * P[P_TAUS])
+        if mode == SMOOTH:
+            r = P[P_EPS] * (up + P[P_V0]) / math.sqrt(P[P_N] * P[P_PSI])
+            stiff = P[P_LAM] * P[P_EPS] * math.sqrt(P[P_N] * P[P_PSI]) / (math.pi * (1.0 + r * r))
+            hmax = min(hmax, 1.5 / (1.0 + stiff))
+        te = min(te, t + hmax)
+        if t_end < te:
+            te = t_end
+        s = te - t
+        if s <= 1e-13 * (1.0 + abs(t)):
+            s = 1e-13 * (1.0 + abs(t))
+        ue, upe, phie, phipe, phite, ae, be, De, sige = step(mode, s, HT, HY, HFM, HFP, S, P)
+        halv = 0
+        while sige == math.inf and halv < 40:
+            s *= 0.5
+            halv += 1
+            ue, upe, phie, phipe, phite, ae, be, De, sige = step(mode, s, HT, HY, HFM, HFP,
+                                                                S, P)
+        S[S_HALVINGS] += halv
+        if not math.isfinite(sige):
+            return ST_NO_ROOT
+        if not (abs(ue - P[P_V0] * 0.0) < bound and abs(upe) < bound and abs(phie) < bound
+                and abs(phipe) < bound and abs(De) < bound):
+            return ST_UNBOUNDED
+        # events
+        jbest = -1
+        etbest = -1
+        sbest = s
+        for j in range(6):
+            et = mode_event(mode, method, frozen, j)
+            if et < 0:
+                break
+            e1 = event_value(et, method, upe, phipe, phie, phite, De, P)
+            if e1 <= 0.0:
+                e0 = event_value(et, method, up, phip, phi, phit, D0, P)
+                if e0 <= 0.0:
+                    sj = 0.0
+                else:
+                    sj = _locate(mode, method, et, s, e0, e1, HT, HY, HFM, HFP, S, P)
+                if jbest < 0 or sj < sbest:
+                    jbest = j
+                    etbest = et
+                    sbest = sj
+        if jbest >= 0:
+            if sbest <= 1e-13 * (1.0 + abs(t)):
+                # event at the current node: switch mode in place
+                S[S_ZENO] += 1
+                if S[S_ZENO] > 20:
+                    return ST_ZENO
+                new, snap = transition(etbest, method, up, D0, P)
+                up1 = up if math.isnan(snap) else snap
+                phip1 = -P[P_OM0] if new == STICK else phip
+                HY[n - 1, C_UP] = up1
+                HY[n - 1, C_PHIP] = phip1
+                a, b = accelerations(new, up1, phi, phit, D0, P)
+                HFP[n - 1, C_U] = up1
+                HFP[n - 1, C_UP] = a
+                HFP[n - 1, C_PHI] = phip1
+                HFP[n - 1, C_PHIP] = b
+                on = new != AIR and not (new == STICK and D0 + P[P_DELTA0] <= 0.0)
+                if on:
+                    HY[n - 1, C_RHO] = u
+                    HFP[n - 1, C_RHO] = up1
+                _write_event(EV, S, t, mode, new, etbest, u, up, up1, phi, phip1, phit, D0,
+                             FS[FS_TAUN])
+                S[S_MODE] = new
+                if S[S_STRIDE] > 0:
+                    if S[S_NREC] > 0 and OUT[S[S_NREC] - 1, O_T] == t:
+                        S[S_NREC] -= 1
+                    record(OUT, S, HT, HY, HFM, HFP, FS, P, n - 1, new)
+                continue
+            ue, upe, phie, phipe, phite, ae, be, De, sige = step(mode, sbest, HT, HY, HFM,
+                                                                HFP, S, P)
+            if not math.isfinite(sige):
+                return ST_NO_ROOT
+            tnew = t + sbest
+            new, snap = transition(etbest, method, upe, De, P)
+            up1 = upe if math.isnan(snap) else snap
+            phip1 = -P[P_OM0] if new == STICK else phipe
+            ar, br = accelerations(new, up1, phie, phite, De, P)
+            _commit(HT, HY, HFM, HFP, FS, S, P, tnew, ue, upe, up1, phie, phip1, phite,
+                    ae, be, ar, br, De, sige, mode, new)
+            _write_event(EV, S, tnew, mode, new, etbest, ue, upe, up1, phie, phip1, phite,
+                         De, tnew - sige)
+            S[S_MODE] = new
+        else:
+            tnew = t + s
+            new = mode
+            _commit(HT, HY, HFM, HFP, FS, S, P, tnew, ue, upe, upe, phie, phipe, phite,
+                    ae, be, ae, be, De, sige, mode, mode)
+        S[S_ZENO] = 0
+        S[S_STEPS] += 1
+        stride = S[S_STRIDE]
+        if stride > 0:
+            S[S_SINCE] += 1
+            if S[S_SINCE] >= stride or new != mode:
+                record(OUT, S, HT, HY, HFM, HFP, FS, P, S[S_N] - 1, new)
+                S[S_SINCE] = 0

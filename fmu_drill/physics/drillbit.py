@@ -1,0 +1,219 @@
+"""SI facade of the coupled model: the object the DrillBit FMU wraps (coupled-model contract).
+
+Inputs: top-drive angular velocity Omega_top [rad/s] (zero-order hold over each ``advance``)
+and optionally the weight on bit W [N] (default W0). Time in seconds. The physics is the
+dimensionless integrator :class:`~fmu_drill.numerics.coupled_integrator.CoupledIntegrator`;
+this module only converts units (scales of :class:`~fmu_drill.physics.coupled.SIParams`)::
+
+    t = t* tau,  Phi = Omega0 t - T0/C + phi,  Phi_top = Omega0 t + phi_top,
+    U = V0 t + L* u,  W = n a zeta eps L* (delta + lambda - g),  T = C n (delta + beta (lambda - g))
+
+with delta = D + delta0 the depth of cut over L* (W = T = 0 off bottom; while stuck the bit
+is held: W = the applied weight, T = the string torque).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ParameterError, check_finite
+from ..numerics import coupled_kernel as K
+from ..numerics.coupled_integrator import (
+    CoupledIntegrator,
+    CoupledOptions,
+    default_history,
+    steady_history,
+)
+from .coupled import AIR, STICK, SIParams, friction_g, jacobians
+
+OUTPUT_UNITS = {
+    "omega_bit": "rad/s", "torque_string": "N m", "torque_bit": "N m", "wob": "N",
+    "depth_of_cut": "m", "rop": "m/s", "depth": "m", "t_n": "s", "stuck": "1",
+    "off_bottom": "1", "phi_bit": "rad", "phi_top": "rad",
+}
+
+
+class DrillBitModel:
+    """Drill bit on a torsional string with axial BHA dynamics, in SI units.
+
+    params: :class:`SIParams`; friction in {"filippov", "switch", "smooth"}; h: internal
+    step [s] (None: a default resolving the axial period); perturbation: amplitude factor of
+    the initial history (0 = exact steady drilling, 1 = :func:`default_history`).
+
+    State x = (Phi, Phi', U, U') = ``state_names`` ("phi_bit", "omega_bit", "depth", "rop");
+    the top angle Phi_top and the delay history are internal state (saved by get_state).
+    """
+
+    state_names: tuple[str, ...] = ("phi_bit", "omega_bit", "depth", "rop")
+
+    def __init__(self, params: SIParams, friction: str = "filippov", h: float | None = None,
+                 perturbation: float = 0.0):
+        if not isinstance(params, SIParams):
+            raise ParameterError("params", type(params).__name__, "an SIParams")
+        self.params = params
+        self.dim = params.to_dimensionless()
+        ts = params.t_star
+        hd = None
+        if h is not None:
+            h = check_finite("h", h)
+            if not 0.0 < h / ts <= 1.0:
+                raise ParameterError("h", h, f"in (0, {ts:.6g}] s (at most t* = sqrt(I/C))")
+            hd = h / ts
+        perturbation = check_finite("perturbation", perturbation)
+        if not 0.0 <= perturbation <= 10.0:
+            raise ParameterError("perturbation", perturbation, "in [0, 10]")
+        opts = CoupledOptions(method=friction, h=hd)
+        hist = steady_history
+        if perturbation > 0.0:
+            hist = default_history(self.dim, 0.1 * perturbation, 0.05 * perturbation)
+        self._integ = CoupledIntegrator(self.dim, opts, history=hist, record_stride=0)
+        self._omega_top = params.Omega0
+        self._wob = params.W0
+
+    # -- inputs and time -----------------------------------------------------------------
+    @property
+    def integrator(self) -> CoupledIntegrator:
+        return self._integ
+
+    @property
+    def t(self) -> float:
+        """Time [s]."""
+        return self._integ.t * self.params.t_star
+
+    @property
+    def h(self) -> float:
+        """Internal step [s]."""
+        return self._integ.h * self.params.t_star
+
+    def set_inputs(self, omega_top: float, wob: float | None = None) -> None:
+        """Top-drive speed [rad/s] and weight on bit [N] (None keeps the current value)."""
+        p = self.params
+        omega_top = check_finite("omega_top", omega_top)
+        self._integ.set_top_speed(omega_top * p.t_star)
+        self._omega_top = omega_top
+        if wob is not None:
+            wob = check_finite("wob", wob)
+            if wob < 0.0:
+                raise ParameterError("wob", wob, ">= 0 N")
+            self._integ.set_weight((wob - p.W0) / p.W_scale)
+            self._wob = wob
+
+    def advance(self, t_end: float) -> None:
+        """Integrate to ``t_end`` [s] (>= t)."""
+        t_end = check_finite("t_end", t_end)
+        if t_end < self.t - 1e-12 * (1.0 + abs(self.t)):
+            raise ParameterError("t_end", t_end, f">= the current time {self.t:.12g} s")
+        self._integ.advance(t_end / self.params.t_star)
+
+    # -- outputs -------------------------------------------------------------------------
+    def outputs(self) -> dict[str, float]:
+        """Outputs with the units of ``OUTPUT_UNITS`` (depth_of_cut < 0: height above rock)."""
+        p = self.params
+        it = self._integ
+        ts, L = p.t_star, p.L_star
+        n = it.S[K.S_N] - 1
+        row = it.HY[n]
+        u, up, phi, phip, phit = (float(row[c]) for c in (K.C_U, K.C_UP, K.C_PHI, K.C_PHIP,
+                                                           K.C_PHIT))
+        tau = float(it.HT[n])
+        t = tau * ts
+        D = float(it.FS[K.FS_D])
+        mode = int(it.S[K.S_MODE])
+        d = self.dim
+        delta = D + d.delta0
+        off = mode == AIR or delta <= 0.0
+        torque_string = p.T0 + p.C * (phit - phi)
+        if mode == STICK:
+            wob = 0.0 if off else self._wob
+            torque_bit = 0.0 if off else torque_string
+        elif off:
+            wob = torque_bit = 0.0
+        else:
+            g = friction_g(mode, up, D, it.P)
+            wob = p.W_scale * (delta + d.lambda_ - g)
+            torque_bit = p.C * d.n * (delta + d.beta * (d.lambda_ - g))
+        return {
+            "omega_bit": (d.omega0 + phip) / ts,
+            "torque_string": torque_string,
+            "torque_bit": torque_bit,
+            "wob": wob,
+            "depth_of_cut": L * delta,
+            "rop": p.V0 + L / ts * up,
+            "depth": p.V0 * t + L * u,
+            "t_n": float(it.FS[K.FS_TAUN]) * ts,
+            "stuck": 1.0 if mode == STICK else 0.0,
+            "off_bottom": 1.0 if off else 0.0,
+            "phi_bit": p.Omega0 * t - p.T0 / p.C + phi,
+            "phi_top": p.Omega0 * t + phit,
+        }
+
+    @property
+    def state(self) -> np.ndarray:
+        """x = (Phi [rad], Phi' [rad/s], U [m], U' [m/s])."""
+        o = self.outputs()
+        return np.array([o["phi_bit"], o["omega_bit"], o["depth"], o["rop"]])
+
+    def jacobian(self) -> dict[str, np.ndarray]:
+        """Jacobians at the current point, SI, x = (Phi, Phi', U, U').
+
+        "A" = d xdot/d x, "B" = d xdot/d x(t - t_n), "Bu" = d xdot/d Omega_top (zero: the top
+        speed enters only through the top angle, whose column is "B_phi_top" = d xdot/d
+        Phi_top), "B_wob" = d xdot/d W; "A_ext"/"B_ext"/"Bu_ext" add Phi_top as a fifth state
+        (x_ext = (Phi, Phi', U, U', Phi_top), inputs (Omega_top, W)). Entry (i, j) of "A" is
+        exported by the FMU as J_A_i_j (0-based), likewise for the others.
+        """
+        p = self.params
+        it = self._integ
+        n = it.S[K.S_N] - 1
+        mode = int(it.S[K.S_MODE])
+        up = float(it.HY[n, K.C_UP])
+        D = float(it.FS[K.FS_D])
+        sig = float(it.FS[K.FS_SIG])
+        nh = int(it.S[K.S_N])
+        k = K.hist_find(it.HT, 0, nh, 0, sig)
+        if k < 0:
+            k = max(0, min(nh - 2, 0))
+        omega_d = self.dim.omega0 + K._hslope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
+        vel_d = self.dim.v0 + K._hslope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
+        A, B, Bu = jacobians(mode, up, D, omega_d, vel_d, it.P)
+        ts, L = p.t_star, p.L_star
+        # z = (u, u', phi, phi', phi_top) -> x_ext = (Phi, Phi', U, U', Phi_top)
+        order = [2, 3, 0, 1, 4]
+        scale = np.array([1.0, 1.0 / ts, L, L / ts, 1.0])
+        Ae = (scale[:, None] * A[np.ix_(order, order)] / scale[None, :]) / ts
+        Be = (scale[:, None] * B[np.ix_(order, order)] / scale[None, :]) / ts
+        Bue = scale[:, None] * Bu[order] / ts
+        Bue[:, 0] *= ts  # d/d omega_top = t* d/d Omega_top
+        Bue[:, 1] /= p.W_scale
+        return {"A": Ae[:4, :4], "B": Be[:4, :4], "Bu": np.zeros((4, 1)),
+                "B_phi_top": Ae[:4, 4:5], "B_wob": Bue[:4, 1:2], "A_ext": Ae, "B_ext": Be,
+                "Bu_ext": Bue}
+
+    # -- state ---------------------------------------------------------------------------
+    def get_state(self):
+        return (self._integ.get_state(), self._omega_top, self._wob)
+
+    def set_state(self, s) -> None:
+        st, self._omega_top, self._wob = s
+        self._integ.set_state(st)
+
+    def to_bytes(self) -> bytes:
+        head = np.array([self._omega_top, self._wob]).tobytes()
+        return head + self._integ.to_bytes()
+
+    def from_bytes(self, b: bytes) -> None:
+        self._omega_top, self._wob = (float(v) for v in np.frombuffer(b[:16], dtype=float))
+        self._integ.from_bytes(b[16:])
+
+
+def field_like_params() -> SIParams:
+    """The field-like SI preset (``models/presets/field.toml``)."""
+    from .coupled import load_preset
+
+    p = load_preset("field")
+    if not isinstance(p, SIParams):
+        raise ParameterError("preset field", type(p).__name__, "an SI preset")
+    return p
+
+
+__all__ = ["DrillBitModel", "OUTPUT_UNITS", "field_like_params"]
