@@ -41,7 +41,8 @@ class StubDrillBitModel:
 
     state_names = ("phi_bit", "omega_bit", "depth", "rop")
 
-    def __init__(self, params, friction: str = "filippov", h: float | None = None):
+    def __init__(self, params, friction: str = "filippov", h: float | None = None,
+                 perturbation: float = 0.0):
         p = params
         self.p = p
         self.friction = friction

@@ -2,7 +2,8 @@
 
 Variables (SI; value references follow this order):
 
-* parameters: the ``SIParams`` of the coupled model (a, n, eps, zeta, sigma, l, mu, gamma, I, M,
+* parameters (defaults: the field preset ``models/presets/field.toml``): the ``SIParams``
+  of the coupled model (a, n, eps, zeta, sigma, l, mu, gamma, I, M,
   C, W0, Omega0), ``friction`` (0 filippov, 1 switch, 2 smooth), ``h_internal`` [s] (internal
   step, smaller than the communication step), ``wob_from_input`` (use the ``wob_in`` input
   instead of W0);
@@ -37,23 +38,25 @@ _P = [
     Var("l", "parameter", "m", 1.2e-3, "wear-flat length", lo=0.0, hi=0.1),
     Var("mu", "parameter", "1", 0.6, "friction coefficient", lo=0.0, hi=5.0),
     Var("gamma", "parameter", "1", 1.0, "bit geometry number", lo=0.0, hi=5.0),
-    Var("I", "parameter", "kg.m2", 116.0, "BHA moment of inertia", lo=1e-3, hi=1e7),
-    Var("M", "parameter", "kg", 40e3, "BHA mass", lo=1e-3, hi=1e8),
-    Var("C", "parameter", "N.m/rad", 939.0, "torsional stiffness of the string", lo=1e-3,
+    Var("I", "parameter", "kg.m2", 374.0, "BHA moment of inertia", lo=1e-3, hi=1e7),
+    Var("M", "parameter", "kg", 20e3, "BHA mass", lo=1e-3, hi=1e8),
+    Var("C", "parameter", "N.m/rad", 473.0, "torsional stiffness of the string", lo=1e-3,
         hi=1e9),
-    Var("W0", "parameter", "N", 50e3, "weight on bit (hook load set-point)", lo=0.0, hi=1e8),
-    Var("Omega0", "parameter", "rad/s", 10.47, "steady angular velocity of the initial state",
+    Var("W0", "parameter", "N", 45e3, "weight on bit (hook load set-point)", lo=0.0, hi=1e8),
+    Var("Omega0", "parameter", "rad/s", 6.283, "steady angular velocity of the initial state",
         lo=1e-3, hi=1e3),
     Var("friction", "parameter", "", 0, "friction treatment: 0 filippov, 1 switch, 2 smooth",
         type="Integer", lo=0, hi=2),
-    Var("h_internal", "parameter", "s", 1e-4, "internal step of the integrator", lo=1e-7,
-        hi=0.1),
+    Var("h_internal", "parameter", "s", 0.0, "internal step of the integrator (0: the model's "
+        "default)", lo=0.0, hi=1.0),
+    Var("perturbation", "parameter", "1", 0.0, "amplitude factor of the initial history "
+        "(0: exact steady drilling)", lo=0.0, hi=10.0),
     Var("wob_from_input", "parameter", "", False, "take the weight on bit from input wob_in",
         type="Boolean"),
 ]
 _I = [
-    Var("omega_top", "input", "rad/s", 10.47, "top-drive angular velocity", lo=-1e3, hi=1e3),
-    Var("wob_in", "input", "N", 50e3, "weight on bit (used if wob_from_input)", lo=0.0, hi=1e8),
+    Var("omega_top", "input", "rad/s", 6.283, "top-drive angular velocity", lo=-1e3, hi=1e3),
+    Var("wob_in", "input", "N", 45e3, "weight on bit (used if wob_from_input)", lo=0.0, hi=1e8),
 ]
 _PROBE_IN = ([Var(f"probe_dx_{j}", "input", "1", 0.0, f"probe: perturbation of {STATE[j]}")
               for j in range(4)]
@@ -119,8 +122,10 @@ class DrillBitSlave(FmuSlave):
         names = ("a", "n", "eps", "zeta", "sigma", "l", "mu", "gamma", "I", "M", "C", "W0",
                  "Omega0")
         params = si_cls(**{k: (int(self[k]) if k == "n" else float(self[k])) for k in names})
+        h = float(self["h_internal"])
+        extra = {"perturbation": float(self["perturbation"])} if self["perturbation"] else {}
         self.core = model_cls(params, friction=FRICTIONS[int(self["friction"])],
-                              h=float(self["h_internal"]))
+                              h=h if h > 0.0 else None, **extra)
 
     def _step(self, t_end: float) -> str | None:
         wob = float(self["wob_in"]) if self["wob_from_input"] else None

@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+import sys
 from dataclasses import dataclass
 from xml.etree.ElementTree import Element, SubElement
 
@@ -67,6 +68,12 @@ class Var:
     depends: tuple[str, ...] = ()
 
 
+# pythonfmu 0.7 drops a reference it does not own to the slave module's __dict__ at every
+# instantiation (its class lookup); once the count reaches zero the dict is freed while the
+# module still uses it, and the next instance in the process fails ("[ctor] findClass ...
+# module has no attribute") or the host crashes. Each instance adds two references here.
+_KEEP_ALIVE: list = []
+
 _CAUS = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
          "output": Fmi2Causality.output}
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
@@ -81,6 +88,9 @@ class FmuSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        mod = sys.modules.get(type(self).__module__)
+        if mod is not None:
+            _KEEP_ALIVE.extend((vars(mod), vars(mod)))
         self._vals: list = []
         self._vr: dict[str, int] = {}
         self._inputs: list[int] = []
@@ -238,13 +248,18 @@ class FmuSlave(Fmi2Slave):
     def _core_from_bytes(self, b: bytes) -> None:
         self.core.from_bytes(b)
 
-    # -- FMU state: whole core, deep ------------------------------------------------------
+    # -- FMU state: whole core, deep ----------------------------------------------------
+    # pythonfmu calls the (de)serialisers on the class, so a state carries its owner, and a
+    # deserialised state is kept as bytes until an instance restores it.
     def _get_fmu_state(self):
         core = None if self.core is None else self._core_get_state()
-        return {"vals": list(self._vals), "time": self.time, "error": self._error,
-                "core": core}
+        return {"owner": self, "vals": list(self._vals), "time": self.time,
+                "error": self._error, "core": core}
 
     def _set_fmu_state(self, state):
+        if "bytes" in state:
+            self._restore_bytes(state["bytes"])
+            return
         self._vals = list(state["vals"])
         self.time = state["time"]
         self._error = state["error"]
@@ -253,7 +268,17 @@ class FmuSlave(Fmi2Slave):
                 self._create()
             self._core_set_state(state["core"])
 
-    def _fmu_state_to_bytes(self, state) -> bytes:
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        if "bytes" in state:
+            return state["bytes"]
+        return state["owner"]._serialize(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        return {"bytes": bytes(data)}
+
+    def _serialize(self, state) -> bytes:
         now = self._get_fmu_state()
         self._set_fmu_state(state)
         try:
@@ -265,20 +290,16 @@ class FmuSlave(Fmi2Slave):
         h = json.dumps(head).encode()
         return struct.pack("<Q", len(h)) + h + core
 
-    def _fmu_state_from_bytes(self, data: bytes):
+    def _restore_bytes(self, data: bytes) -> None:
         (n,) = struct.unpack("<Q", data[:8])
         head = json.loads(data[8:8 + n].decode())
-        now = self._get_fmu_state()
-        try:
-            if head["core"]:
-                if self.core is None:
-                    self._create()
-                self._core_from_bytes(data[8 + n:])
-            core = self._core_get_state() if head["core"] else None
-        finally:
-            self._set_fmu_state(now)
-        return {"vals": [_unpack(x) for x in head["vals"]], "time": _unpack(head["time"]),
-                "error": head["error"], "core": core}
+        self._vals = [_unpack(x) for x in head["vals"]]
+        self.time = _unpack(head["time"])
+        self._error = head["error"]
+        if head["core"]:
+            if self.core is None:
+                self._create()
+            self._core_from_bytes(data[8 + n:])
 
     # -- model description ----------------------------------------------------------------
     def to_xml(self, model_options=None) -> Element:

@@ -56,7 +56,7 @@ def fmu_dir(out: str | Path | None = None) -> Path:
 
 
 def drillbit_start(preset: str | None = None, friction: int = 0,
-                   h_internal: float = 1e-4) -> dict:
+                   h_internal: float = 0.0) -> dict:
     """Start values of the DrillBit FMU: the SI preset (default: the FMU's own defaults)."""
     start = {"friction": friction, "h_internal": h_internal}
     if preset:
@@ -83,7 +83,7 @@ def make_master(controller: str = "softspeed", preset: str | None = None,
     d = fmu_dir(fmus)
     db = drillbit_start(preset)
     db.update(drillbit or {})
-    omega_sp = db.get("Omega0", 10.47)
+    omega_sp = db.get("Omega0", 6.283)
     td = topdrive_start(controller, omega_sp)
     td.update(topdrive or {})
     return Master([FmuSpec("topdrive", d / "TopDrive.fmu", td),

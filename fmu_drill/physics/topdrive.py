@@ -46,13 +46,13 @@ class TopDriveParams:
 
     controller: str = "softspeed"
     J: float = 500.0
-    omega_sp: float = 10.47
+    omega_sp: float = 6.283
     tau_max: float = 40e3
     Z: float = pipe_impedance()
     kp_stiff: float = 50.0
     ki_stiff: float = 5.0
     k_soft: float = 2.0
-    f_t: float = 0.45
+    f_t: float = 0.18
     Jc: float = 0.0
     k_zt: float = 0.5
     f_hp: float = 0.05
