@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import importlib.metadata
+
 import numpy as np
 import pluggy
 
@@ -18,8 +20,15 @@ def make_manager(extra_plugins=(), entry_points: bool = True) -> pluggy.PluginMa
     """A fresh manager with the hook specification, the entry-point plugins and ``extra``."""
     pm = pluggy.PluginManager(hookspec.PROJECT)
     pm.add_hookspecs(hookspec)
+    pm.broken = {}  # entry-point name -> error: a broken plugin must not break the others
     if entry_points:
-        pm.load_setuptools_entrypoints(ENTRY_POINT_GROUP)
+        for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+            if pm.has_plugin(ep.name) or pm.is_blocked(ep.name):
+                continue
+            try:
+                pm.register(ep.load(), name=ep.name)
+            except Exception as exc:  # noqa: BLE001 - third-party code: report, go on
+                pm.broken[ep.name] = f"{type(exc).__name__}: {exc}"
     for plugin in extra_plugins:
         pm.register(plugin)
     return pm

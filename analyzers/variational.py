@@ -321,5 +321,5 @@ def monodromy(tr, t0: float, period: float, m: int, breaks=None) -> dict:
 
 
 def constrained(M2: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Monodromy restricted to the constraint (34) dw1(t0) = -q @ dw2 (perturbations with dI = 0)."""
+    """Monodromy restricted to (34), dw1(t0) = -q @ dw2 (the perturbations with dI = 0)."""
     return M2[:, 1:] - np.outer(M2[:, 0], q)
