@@ -8,11 +8,8 @@ from __future__ import annotations
 
 
 def drillbit_classes():
-    """(SIParams, DrillBitModel) of the coupled model; the stub until issue 4 lands."""
-    try:
-        from ..physics.coupled import SIParams
-        from ..physics.drillbit import DrillBitModel
-    except ImportError:
-        from ._stub_drillbit import StubDrillBitModel as DrillBitModel
-        from ._stub_drillbit import StubSIParams as SIParams
+    """(SIParams, DrillBitModel): the coupled model the DrillBit FMU wraps (issue 4)."""
+    from ..physics.coupled import SIParams
+    from ..physics.drillbit import DrillBitModel
+
     return SIParams, DrillBitModel

@@ -166,8 +166,10 @@ class DrillBitSlave(FmuSlave):
         """Vector field at the probe point (needs the model's ``vector_field``)."""
         f = getattr(self.core, "vector_field", None) or getattr(self.core, "rhs", None)
         if f is None:
-            self.log("the DrillBit model has no vector_field(x, xd, omega_top): probe "
-                     "outputs are NaN")
+            if not getattr(self, "_warned", False):
+                self.log("the DrillBit model has no vector_field(x, xd, omega_top): probe "
+                         "outputs are NaN")
+                self._warned = True
             return np.full(4, np.nan)
         out = self.core.outputs()
         x = np.array([out[k] for k in STATE])

@@ -1,0 +1,73 @@
+"""SSP 1.0 file of the drilling system: both FMUs, their parameters and connections.
+
+``write_ssp(path, fmus_dir, ...)`` writes an .ssp archive (SystemStructure.ssd plus the FMUs in
+resources/) that a second tool loads (tests: libcosim through libcosimpy).
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from .system import CONNECTIONS
+
+_NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+       'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+       'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"')
+
+
+def _param(name: str, value) -> str:
+    if isinstance(value, bool):
+        v = f'<ssv:Boolean value="{str(value).lower()}"/>'
+    elif isinstance(value, int):
+        v = f'<ssv:Integer value="{value}"/>'
+    else:
+        v = f'<ssv:Real value="{float(value)!r}"/>'
+    return f'<ssv:Parameter name={quoteattr(name)}>{v}</ssv:Parameter>'
+
+
+def system_description(start: dict[str, dict], t_end: float) -> str:
+    """SystemStructure.ssd text; start = {instance: {parameter: value}}.
+
+    The communication step is the importer's choice (libcosim: ``step_size`` in ns).
+    """
+    files = {"topdrive": "TopDrive.fmu", "drillbit": "DrillBit.fmu"}
+    conn = {}
+    for a, b in CONNECTIONS:
+        (ea, ca), (eb, cb) = a.split("."), b.split(".")
+        conn.setdefault(ea, []).append((ca, "output"))
+        conn.setdefault(eb, []).append((cb, "input"))
+    comps = []
+    for inst, fname in files.items():
+        connectors = "".join(f'<ssd:Connector name="{c}" kind="{k}"><ssc:Real/></ssd:Connector>'
+                             for c, k in conn.get(inst, []))
+        params = "".join(_param(k, v) for k, v in start.get(inst, {}).items())
+        binding = ("<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>"
+                   f'<ssv:ParameterSet version="1.0" name="{inst}"><ssv:Parameters>{params}'
+                   "</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>"
+                   "</ssd:ParameterBinding></ssd:ParameterBindings>") if params else ""
+        comps.append(f'<ssd:Component name="{inst}" source="resources/{fname}" '
+                     f'type="application/x-fmu-sharedlibrary"><ssd:Connectors>{connectors}'
+                     f"</ssd:Connectors>{binding}</ssd:Component>")
+    links = "".join(
+        f'<ssd:Connection startElement="{a.split(".")[0]}" startConnector="{a.split(".")[1]}" '
+        f'endElement="{b.split(".")[0]}" endConnector="{b.split(".")[1]}"/>'
+        for a, b in CONNECTIONS)
+    return (f'<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription {_NS} '
+            f'version="1.0" name="DrillingSystem"><ssd:System name="DrillingSystem">'
+            f"<ssd:Elements>{''.join(comps)}</ssd:Elements><ssd:Connections>{links}"
+            f'</ssd:Connections></ssd:System><ssd:DefaultExperiment startTime="0" '
+            f'stopTime="{t_end!r}"/>'
+            f"</ssd:SystemStructureDescription>\n")
+
+
+def write_ssp(path: str | Path, fmus_dir: str | Path, start: dict[str, dict] | None = None,
+              t_end: float = 10.0) -> Path:
+    """Write the .ssp archive (FMUs copied into it) and return its path."""
+    path, fmus_dir = Path(path), Path(fmus_dir)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", system_description(start or {}, t_end))
+        for name in ("TopDrive.fmu", "DrillBit.fmu"):
+            z.write(fmus_dir / name, f"resources/{name}")
+    return path
