@@ -1,0 +1,104 @@
+"""The fmpy master: DrillBit alone reproduces the core model; Gauss-Seidel and Jacobi
+converge together; rejection by rollback equals halved steps; the exported Jacobian equals
+the core's, and probing it with rollback leaves no trace."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_fmu_build import built_fmus
+
+from fmu_drill.fmi.master import FmuSpec, Master, check_jacobian
+from fmu_drill.fmi.system import CONNECTIONS, RECORD, metrics
+
+H = 1e-3
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    d = built_fmus(tmp_path_factory)
+    return d["DrillBit"].parent
+
+
+def _system(d, algorithm="gauss-seidel", controller=0):
+    return Master([FmuSpec("topdrive", d / "TopDrive.fmu", {"controller": controller}),
+                   FmuSpec("drillbit", d / "DrillBit.fmu", {"perturbation": 1.0})],
+                  CONNECTIONS, algorithm=algorithm, record=RECORD)
+
+
+def test_drillbit_at_constant_speed_reproduces_the_core_model(fmus):
+    """Issue item 8: same model, same communication points. The FMU runs the pure-Python
+    kernel, the host the compiled one: agreement to round-off growth, 1e-9 relative."""
+    from fmu_drill.physics.coupled import load_preset
+    from fmu_drill.physics.drillbit import DrillBitModel
+
+    p = load_preset("field")
+    core = DrillBitModel(p, perturbation=1.0)
+    keys = ("omega_bit", "torque_string", "rop", "depth", "t_n")
+    ref = []
+    for k in range(1, 2001):
+        core.set_inputs(7.0)
+        core.advance(k * H)
+        ref.append([core.outputs()[x] for x in keys])
+    ref = np.array(ref)
+    with Master([FmuSpec("drillbit", fmus / "DrillBit.fmu",
+                         {"perturbation": 1.0, "omega_top": 7.0})], [],
+                record=[f"drillbit.{k}" for k in keys]) as m:
+        r = m.run(2.0, H)
+    got = np.column_stack([r[f"drillbit.{k}"][1:] for k in keys])
+    scale = np.max(np.abs(ref), axis=0)
+    assert np.max(np.abs(got - ref) / scale) < 1e-9
+
+
+def test_gauss_seidel_and_jacobi_converge_at_first_order(fmus):
+    """Both are first-order splittings: their difference at t = 1 s halves with the step."""
+    diffs = []
+    for h in (4e-3, 2e-3, 1e-3):
+        out = []
+        for alg in ("gauss-seidel", "jacobi"):
+            with _system(fmus, alg) as m:
+                r = m.run(1.0, h)
+            out.append(r["drillbit.omega_bit"][-1])
+        diffs.append(abs(out[0] - out[1]))
+    assert diffs[0] > 0
+    for a, b in zip(diffs, diffs[1:], strict=False):
+        assert 1.6 < a / b < 2.5, diffs
+
+
+def test_rejected_steps_are_redone_as_half_steps_by_rollback(fmus):
+    with _system(fmus) as m:
+        plain = m.run(0.4, 2 * H)
+    with _system(fmus) as m:
+        same = m.run(0.4, 2 * H, reject=lambda a, b, c: False)
+    assert same.rejected == 0
+    for k in plain.data:
+        assert np.array_equal(plain[k], same[k])
+    with _system(fmus) as m:
+        halved = m.run(0.4, 2 * H, reject=lambda a, b, c: True, max_halvings=1)
+    with _system(fmus) as m:
+        fine = m.run(0.4, H)
+    assert halved.rejected == 200
+    for k in ("drillbit.omega_bit", "drillbit.torque_string", "topdrive.omega_top"):
+        np.testing.assert_allclose(halved[k], fine[k][::2], rtol=1e-12, atol=1e-9)
+
+
+def test_exported_jacobian_naming_and_probing_leaves_no_trace(fmus):
+    """J_A_i_j is entry (i, j) of d xdot/d x, x = (phi_bit, omega_bit, depth, rop): the
+    kinematic rows are exact; probing with rollback does not change the next step."""
+    with _system(fmus) as m:
+        m.run(1.5, H)
+        chk = check_jacobian(m)
+    assert chk.outputs_unchanged
+    A = chk.exported["A"]
+    assert A[0].tolist() == [0.0, 1.0, 0.0, 0.0]
+    assert A[2].tolist() == [0.0, 0.0, 0.0, 1.0]
+    assert np.all(np.isfinite(A)) and np.all(np.isfinite(chk.exported["B"]))
+
+
+def test_metrics_of_a_short_run(fmus):
+    with _system(fmus, controller=1) as m:
+        r = m.run(2.0, H)
+    s = metrics(r, a=0.108)
+    assert s["rop"] > 0 and s["mse"] > 0
+    assert 0.0 <= s["stick_fraction"] <= 1.0
+    assert s["ssi"] >= 0.0
