@@ -1,0 +1,145 @@
+"""Benchmark of the co-simulation (issue 5, item 10).
+
+1. 100 s of drilling at a 1 ms communication step with the SoftSpeed controller through the
+   fmpy master: wall time and real-time factor (target >= 50x).
+2. Master overhead: the master over two trivial pythonfmu FMUs against a bare fmpy loop
+   (FMU2Slave.setReal/doStep/getReal) over the same FMUs, in the same run (target <= 2x).
+3. Where the time goes: the DrillBit core (pure Python, as inside the FMU) per communication
+   step, the FMU call path, the TopDrive FMU.
+
+Run: python benchmarks/bench_cosim.py [--t-end 100]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from fmu_drill.fmi.build import build_fmus
+from fmu_drill.fmi.master import FmuSpec, Master
+from fmu_drill.fmi.system import CONNECTIONS, RECORD
+
+TRIVIAL = '''
+from pythonfmu import Fmi2Slave, Real, Fmi2Causality
+class {cls}(Fmi2Slave):
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        self.u = 0.0
+        self.y = 0.0
+        self.register_variable(Real("u", causality=Fmi2Causality.input, start=0.0))
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+    def do_step(self, t, h):
+        self.y = 0.5 * self.u + 1.0
+        return True
+'''
+
+
+def build_trivial(d: Path) -> dict:
+    out = {}
+    for cls in ("BenchTrivialA", "BenchTrivialB"):
+        script = d / f"fmu_drill_bench_{cls.lower()}.py"
+        script.write_text(TRIVIAL.format(cls=cls))
+        subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d",
+                        str(d)], check=True, capture_output=True, cwd=d)
+        out[cls] = d / f"{cls}.fmu"
+    return out
+
+
+def bare_loop(paths: dict, n: int, h: float) -> float:
+    fm = []
+    for name, p in paths.items():
+        md = read_model_description(str(p))
+        f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(p)),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        f.instantiate()
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        fm.append(f)
+    a, b = fm
+    ya = yb = 0.0
+    t0 = time.perf_counter()
+    for k in range(n):
+        t = k * h
+        a.setReal([0], [yb])
+        a.doStep(t, h)
+        ya = a.getReal([1])[0]
+        b.setReal([0], [ya])
+        b.doStep(t, h)
+        yb = b.getReal([1])[0]
+    wall = time.perf_counter() - t0
+    for f in fm:
+        f.terminate()
+        f.freeInstance()
+    return wall
+
+
+def master_loop(paths: dict, n: int, h: float) -> float:
+    specs = [FmuSpec("a", paths["BenchTrivialA"]), FmuSpec("b", paths["BenchTrivialB"])]
+    with Master(specs, [("b.y", "a.u"), ("a.y", "b.u")]) as m:
+        r = m.run(n * h, h)
+    return r.wall_time
+
+
+def core_cost(n: int, h: float) -> float:
+    """Seconds per communication step of the DrillBit core, pure Python (as in the FMU)."""
+    code = textwrap.dedent(f"""
+        import time
+        from fmu_drill.physics.coupled import load_preset
+        from fmu_drill.physics.drillbit import DrillBitModel
+        m = DrillBitModel(load_preset("field"), perturbation=1.0)
+        t0 = time.perf_counter()
+        for k in range(1, {n} + 1):
+            m.set_inputs(6.283)
+            m.advance(k * {h})
+            m.outputs()
+        print((time.perf_counter() - t0) / {n})
+    """)
+    env = dict(os.environ, FMU_DRILL_NO_NUMBA="1")
+    return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                env=env, check=True).stdout)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t-end", type=float, default=100.0, help="simulated seconds (100)")
+    ap.add_argument("--step", type=float, default=1e-3, help="communication step (1e-3 s)")
+    a = ap.parse_args(argv)
+    n = round(a.t_end / a.step)
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        fmus = build_fmus(d / "fmus")
+        triv = build_trivial(d)
+        bare = bare_loop(triv, n, a.step)
+        mast = master_loop(triv, n, a.step)
+        with Master([FmuSpec("topdrive", fmus["TopDrive"], {"controller": 1}),
+                     FmuSpec("drillbit", fmus["DrillBit"], {"perturbation": 1.0})],
+                    CONNECTIONS, record=RECORD) as m:
+            r = m.run(n * a.step, a.step)
+        with Master([FmuSpec("topdrive", fmus["TopDrive"], {"controller": 1})], [],
+                    record=["topdrive.omega_top"]) as m:
+            td = m.run(min(n, 20000) * a.step, a.step).wall_time / min(n, 20000)
+    core = core_cost(n, a.step)
+    per = r.wall_time / n
+    print(f"drilling, SoftSpeed, {a.t_end:g} s at h = {a.step:g} s: wall {r.wall_time:.2f} s,"
+          f" real-time factor {a.t_end / r.wall_time:.1f}x (target >= 50x)")
+    print(f"master overhead: master {mast:.3f} s vs bare fmpy loop {bare:.3f} s over two "
+          f"trivial FMUs, {n} steps: ratio {mast / bare:.2f} (target <= 2)")
+    print(f"per communication step: total {per * 1e6:.1f} us = DrillBit core (pure Python) "
+          f"{core * 1e6:.1f} us + TopDrive FMU {td * 1e6:.1f} us + FMU calls/master "
+          f"{(per - core - td) * 1e6:.1f} us")
+    print(f"for 50x real time the whole step must take <= {a.step / 50 * 1e6:.0f} us")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
