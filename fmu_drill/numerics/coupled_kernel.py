@@ -33,6 +33,7 @@ import math
 
 from ..physics.coupled import (
     AIR,
+    AIRSTICK,
     BDOWN,
     BSTICK,
     BUP,
@@ -88,12 +89,12 @@ EVENT_NAMES = ("reach u'+v0=0 from above", "reach u'+v0=0 from below", "lift off
                "leave sliding (F=lambda)", "leave band upward", "leave band downward",
                "band: F=0", "band: F=lambda")
 
-OUT_COLS = 1 + 3 * NC + 6  # t, Y, FM, FP, mode, tau_n, sigma, D, omega_top, w_in
+OUT_COLS = 1 + 3 * NC + 8  # t, Y, FM, FP, mode, tau_n, sigma, D, omega_top, w_in, om~, v~
 O_T = 0
 O_Y = 1
 O_FM = 1 + NC
 O_FP = 1 + 2 * NC
-O_MODE, O_TAUN, O_SIG, O_D, O_OMTOP, O_WIN = range(1 + 3 * NC, OUT_COLS)
+O_MODE, O_TAUN, O_SIG, O_D, O_OMTOP, O_WIN, O_OMD, O_VELD = range(1 + 3 * NC, OUT_COLS)
 EV_COLS = 12  # t, from, to, type, u, u'(before), u'(after), phi, phi', phi_top, D, tau_n
 
 TWO_PI = 2.0 * math.pi
@@ -225,12 +226,15 @@ def step(mode, s, HT, HY, HFM, HFP, S, P):
     phip = HY[n - 1, C_PHIP]
     phit = HY[n - 1, C_PHIT]
     dphit = P[P_OMTOP] - P[P_OM0]
-    if mode == STICK:
-        ue = u - P[P_V0] * s
+    if mode == STICK or mode == AIRSTICK:
+        # rotation held; on bottom the bit is held axially, off bottom it falls freely
+        acc = HFP[n - 1, C_UP]
+        ue = u + s * up + 0.5 * s * s * acc
+        upe = up + s * acc
         phie = phi - P[P_OM0] * s
         phite = phit + dphit * s
-        a, b, D, sig = evaluate(mode, t + s, ue, up, phie, phite, HT, HY, HFM, HFP, S, P)
-        return ue, up, phie, phip, phite, 0.0, 0.0, D, sig
+        a, b, D, sig = evaluate(mode, t + s, ue, upe, phie, phite, HT, HY, HFM, HFP, S, P)
+        return ue, upe, phie, phip, phite, a, b, D, sig
     a1 = HFP[n - 1, C_UP]
     b1 = HFP[n - 1, C_PHIP]
     hs = 0.5 * s
@@ -280,6 +284,8 @@ def mode_event(mode, method, frozen, j):
         et = (E_LAND, E_STICK)[j] if j < 2 else -1
     elif mode == STICK:
         et = E_SLIP if j == 0 else -1
+    elif mode == AIRSTICK:
+        et = (E_SLIP, E_LAND)[j] if j < 2 else -1
     elif mode == SMOOTH:
         et = (E_AIR, E_STICK)[j] if j < 2 else -1
     elif mode == BUP:
@@ -302,7 +308,7 @@ def band_eta(method, P):
 
 
 @njit
-def event_value(et, method, up, phip, phi, phit, D, P):
+def event_value(et, mode, method, up, phip, phi, phit, D, P):
     """Event function of type ``et``; the event happens where it falls from > 0 to <= 0."""
     r = up + P[P_V0]
     eta = band_eta(method, P)
@@ -318,7 +324,7 @@ def event_value(et, method, up, phip, phi, phit, D, P):
     if et == E_STICK:
         return phip + P[P_OM0]
     if et == E_SLIP:
-        return -net_torque(D, phi, phit, P)
+        return -net_torque(mode, D, phi, phit, P)
     if et == E_F0:
         return F
     if et == E_FLAM:
@@ -364,7 +370,7 @@ def contact_mode(method, r, D, P):
 
 
 @njit
-def transition(et, method, up, D, P):
+def transition(et, mode, method, up, D, P):
     """(new mode, snapped u') after an event of type ``et`` (nan: u' unchanged; STICK also
     holds phi' = -omega0)."""
     v0 = P[P_V0]
@@ -377,11 +383,15 @@ def transition(et, method, up, D, P):
     if et == E_AIR:
         return AIR, math.nan
     if et == E_LAND:
+        if mode == AIRSTICK:
+            return STICK, -v0  # landing while stuck: the bit is stopped (held)
         return contact_mode(method, up + v0, D, P), math.nan
     if et == E_STICK:
+        if mode == AIR:
+            return AIRSTICK, math.nan
         return STICK, -v0
     if et == E_SLIP:
-        if D + P[P_DELTA0] <= 0.0:
+        if mode == AIRSTICK:
             return AIR, math.nan
         return contact_mode(method, 0.0, D, P), math.nan
     if et == E_F0:
@@ -398,9 +408,10 @@ def transition(et, method, up, D, P):
 @njit
 def initial_mode(method, up, phip, D, P):
     """Mode at t = 0 from the state."""
+    air = D + P[P_DELTA0] <= 0.0 and P[P_FROZEN] == 0.0
     if P[P_OM0] + phip <= 0.0 and P[P_FROZEN] == 0.0:
-        return STICK
-    if D + P[P_DELTA0] <= 0.0 and P[P_FROZEN] == 0.0:
+        return AIRSTICK if air else STICK
+    if air:
         return AIR
     return contact_mode(method, up + P[P_V0], D, P)
 
@@ -439,6 +450,15 @@ def record(OUT, S, HT, HY, HFM, HFP, FS, P, k, mode):
     OUT[r, O_D] = FS[FS_D]
     OUT[r, O_OMTOP] = P[P_OMTOP]
     OUT[r, O_WIN] = P[P_WIN]
+    # delayed bit speed omega0 + phi'(sigma) and surface speed v0 + rho'(sigma) (Jacobians)
+    sig = FS[FS_SIG]
+    j = hist_find(HT, 0, S[S_N], S[S_SHINT], sig)
+    if j >= 0:
+        OUT[r, O_OMD] = P[P_OM0] + _hslope(HT, HY, HFM, HFP, j, sig, C_PHI)
+        OUT[r, O_VELD] = P[P_V0] + _hslope(HT, HY, HFM, HFP, j, sig, C_RHO)
+    else:
+        OUT[r, O_OMD] = math.nan
+        OUT[r, O_VELD] = math.nan
     S[S_NREC] = r + 1
 
 
@@ -462,12 +482,10 @@ def _write_event(EV, S, t, old, new, et, u, up0, up1, phi, phip, phit, D, taun):
 
 
 @njit
-def _locate(mode, method, et, s, e0, e1, HT, HY, HFM, HFP, S, P):
-    """Step length in (0, s] at which the event happens (Illinois on full RK4 steps)."""
-    sa = 0.0
-    ea = e0
-    sb = s
-    eb = e1
+def _locate(mode, method, et, sa, ea, sb, eb, HT, HY, HFM, HFP, S, P):
+    """Step length in (sa, sb] at which the event happens (Illinois on full RK4 steps);
+    ea > 0 >= eb are the event values at sa and sb."""
+    s = sb
     tol = 1e-13 * (1.0 + P[P_LAM] + P[P_V0] + P[P_OM0] + P[P_DELTA0])
     side = 0
     for _ in range(100):
@@ -477,7 +495,7 @@ def _locate(mode, method, et, s, e0, e1, HT, HY, HFM, HFP, S, P):
         if not (sa < sc < sb):
             sc = 0.5 * (sa + sb)
         ue, upe, phie, phipe, phite, a, b, D, sig = step(mode, sc, HT, HY, HFM, HFP, S, P)
-        ec = event_value(et, method, upe, phipe, phie, phite, D, P)
+        ec = event_value(et, mode, method, upe, phipe, phie, phite, D, P)
         if ec <= 0.0:
             sb = sc
             eb = ec
@@ -498,13 +516,36 @@ def _locate(mode, method, et, s, e0, e1, HT, HY, HFM, HFP, S, P):
 
 
 @njit
+def _grazing(mode, method, et, s, e1, HT, HY, HFM, HFP, S, P):
+    """Event time when the event function starts at <= 0 (the node is on the surface).
+
+    If the field leaves the surface into the admissible side and comes back within the step
+    (a grazing return), the first return inside the step is located; if the function never
+    becomes positive the event happens at the node itself (0).
+    """
+    sprev = 0.0
+    for i in range(1, 9):
+        sc = s * i / 8.0
+        ue, upe, phie, phipe, phite, a, b, D, sig = step(mode, sc, HT, HY, HFM, HFP, S, P)
+        ec = event_value(et, mode, method, upe, phipe, phie, phite, D, P) if i < 8 else e1
+        if ec > 0.0:
+            sprev = sc
+            epos = ec
+        elif sprev > 0.0:
+            return _locate(mode, method, et, sprev, epos, sc, ec, HT, HY, HFM, HFP, S, P)
+        elif i == 1:
+            return 0.0
+    return 0.0
+
+
+@njit
 def _commit(HT, HY, HFM, HFP, FS, S, P, t, u, upl, up, phi, phip, phit, al, bl, ar, br,
             D, sig, mode_left, mode_right):
     """Append a node (left derivatives al, bl of mode_left; right ar, br of mode_right)."""
     n = S[S_N]
     dphit = P[P_OMTOP] - P[P_OM0]
-    on_left = mode_left != AIR and not (mode_left == STICK and D + P[P_DELTA0] <= 0.0)
-    on_right = mode_right != AIR and not (mode_right == STICK and D + P[P_DELTA0] <= 0.0)
+    on_left = mode_left != AIR and mode_left != AIRSTICK
+    on_right = mode_right != AIR and mode_right != AIRSTICK
     rho_l, drho_l = surface_node(on_left, t, u, upl, phip, sig, HT, HY, HFM, HFP, S, P)
     rho_r, drho_r = surface_node(on_right, t, u, up, phip, sig, HT, HY, HFM, HFP, S, P)
     HT[n] = t
@@ -567,7 +608,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
         tg = (math.floor(t / h0 + 1e-9) + 1.0) * h0
         te = tg
         hmax = P[P_HMAX]
-        if mode != STICK:
+        if mode != STICK and mode != AIRSTICK:
             hmax = min(hmax, 0.5 * FS[FS_TAUN])
         if mode == BSTICK and abs(up + P[P_V0]) > 1e-14 * (1.0 + P[P_V0]):
             hmax = min(hmax, 0.5 * P[P_TAUS])
@@ -602,13 +643,13 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
             et = mode_event(mode, method, frozen, j)
             if et < 0:
                 break
-            e1 = event_value(et, method, upe, phipe, phie, phite, De, P)
+            e1 = event_value(et, mode, method, upe, phipe, phie, phite, De, P)
             if e1 <= 0.0:
-                e0 = event_value(et, method, up, phip, phi, phit, D0, P)
+                e0 = event_value(et, mode, method, up, phip, phi, phit, D0, P)
                 if e0 <= 0.0:
-                    sj = 0.0
+                    sj = _grazing(mode, method, et, s, e1, HT, HY, HFM, HFP, S, P)
                 else:
-                    sj = _locate(mode, method, et, s, e0, e1, HT, HY, HFM, HFP, S, P)
+                    sj = _locate(mode, method, et, 0.0, e0, s, e1, HT, HY, HFM, HFP, S, P)
                 if jbest < 0 or sj < sbest:
                     jbest = j
                     etbest = et
@@ -619,9 +660,9 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
                 S[S_ZENO] += 1
                 if S[S_ZENO] > 20:
                     return ST_ZENO
-                new, snap = transition(etbest, method, up, D0, P)
+                new, snap = transition(etbest, mode, method, up, D0, P)
                 up1 = up if math.isnan(snap) else snap
-                phip1 = -P[P_OM0] if new == STICK else phip
+                phip1 = -P[P_OM0] if (new == STICK or new == AIRSTICK) else phip
                 HY[n - 1, C_UP] = up1
                 HY[n - 1, C_PHIP] = phip1
                 a, b = accelerations(new, up1, phi, phit, D0, P)
@@ -629,7 +670,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
                 HFP[n - 1, C_UP] = a
                 HFP[n - 1, C_PHI] = phip1
                 HFP[n - 1, C_PHIP] = b
-                on = new != AIR and not (new == STICK and D0 + P[P_DELTA0] <= 0.0)
+                on = new != AIR and new != AIRSTICK
                 if on:
                     HY[n - 1, C_RHO] = u
                     HFP[n - 1, C_RHO] = up1
@@ -646,9 +687,9 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
             if not math.isfinite(sige):
                 return ST_NO_ROOT
             tnew = t + sbest
-            new, snap = transition(etbest, method, upe, De, P)
+            new, snap = transition(etbest, mode, method, upe, De, P)
             up1 = upe if math.isnan(snap) else snap
-            phip1 = -P[P_OM0] if new == STICK else phipe
+            phip1 = -P[P_OM0] if (new == STICK or new == AIRSTICK) else phipe
             ar, br = accelerations(new, up1, phie, phite, De, P)
             _commit(HT, HY, HFM, HFP, FS, S, P, tnew, ue, upe, up1, phie, phip1, phite,
                     ae, be, ar, br, De, sige, mode, new)

@@ -50,8 +50,11 @@ SMOOTH = 5  # on bottom, arctan-smoothed friction (30)
 BSTICK = 6  # switch model: stick band, u' + v0 relaxes to 0 with time constant tau_s
 BUP = 7  # switch model: in the band, slipping with g = 0
 BDOWN = 8  # switch model: in the band, slipping with g = lambda
+AIRSTICK = 9  # off bottom with the rotation stopped (Phi' = 0): the bit falls freely
 MODE_NAMES = ("V+", "V-", "sliding", "off-bottom", "stick", "smooth", "stick-band",
-              "band-slip+", "band-slip-")
+              "band-slip+", "band-slip-", "stuck off bottom")
+STUCK_MODES = (STICK, AIRSTICK)
+OFF_BOTTOM_MODES = (AIR, AIRSTICK)
 ON_BOTTOM_SLIP = (VPLUS, VMINUS, SLIDE, SMOOTH, BSTICK, BUP, BDOWN)
 
 # -- parameter vector of the kernel --------------------------------------------------------
@@ -69,7 +72,7 @@ def friction_g(mode, up, D, P):
     lam = P[P_LAM]
     if mode == VPLUS or mode == BUP:
         return 0.0
-    if mode == VMINUS or mode == BDOWN or mode == AIR:
+    if mode == VMINUS or mode == BDOWN or mode == AIR or mode == AIRSTICK:
         return lam
     if mode == SMOOTH:
         w = (up + P[P_V0]) / math.sqrt(P[P_N] * P[P_PSI])  # eps acts on w2 = u'/sqrt(n psi)
@@ -93,7 +96,7 @@ def accelerations(mode, up, phi, phit, D, P):
     if mode == STICK:
         return 0.0, 0.0
     n = P[P_N]
-    if mode == AIR:
+    if mode == AIR or mode == AIRSTICK:
         D = -P[P_DELTA0]
     g = friction_g(mode, up, D, P)
     if mode == SLIDE:
@@ -102,21 +105,22 @@ def accelerations(mode, up, phi, phit, D, P):
         upp = -(up + P[P_V0]) / P[P_TAUS]
     else:
         upp = P[P_PSI] * n * (-D + g + P[P_WIN])
+    if mode == AIRSTICK:
+        return upp, 0.0
     phipp = -n * D + n * P[P_BETA] * g - (phi - phit)
     return upp, phipp
 
 
 @njit
-def net_torque(D, phi, phit, P):
+def net_torque(mode, D, phi, phit, P):
     """Net torque on the resting bit, over C: string torque minus bit torque (stick rule).
 
     The bit at rest (Phi' = U' = 0) carries the cutting torque of its current depth of cut and
     the frictional torque of the contact force that holds it axially (the Filippov value of
-    g); off bottom it carries none. This equals phi'' of (9) at Phi' = U' = 0, so the bit
+    g); stuck off bottom (AIRSTICK) it carries none. This equals phi'' of (9) at Phi' = U' = 0, so the bit
     slips exactly when its slip dynamics would accelerate it forward.
     """
-    delta = D + P[P_DELTA0]
-    if delta <= 0.0:
+    if mode == AIRSTICK:
         return accelerations(AIR, -P[P_V0], phi, phit, D, P)[1]
     return accelerations(SLIDE, -P[P_V0], phi, phit, D, P)[1]
 
@@ -452,7 +456,7 @@ def jacobians(mode: int, up: float, D: float, omega_d: float, vel_d: float, P: n
     n, psi, beta = P[P_N], P[P_PSI], P[P_BETA]
     dD = np.zeros(5)
     dDd = np.zeros(5)
-    if mode != AIR and not (mode == STICK and D + P[P_DELTA0] <= 0.0):
+    if mode != AIR and mode != AIRSTICK:
         dD[0] = 1.0
         dDd[0] = -1.0
         if P[P_FROZEN] == 0.0 and omega_d > 1e-12 * P[P_OM0]:
@@ -469,6 +473,10 @@ def jacobians(mode: int, up: float, D: float, omega_d: float, vel_d: float, P: n
         dg, dgd, dg_w = dD.copy(), dDd.copy(), -1.0
     if mode == STICK:
         return A * 0.0, B, Bu * 0.0
+    if mode == AIRSTICK:
+        A[2, 3] = 0.0
+        Bu[1, 1] = psi * n
+        return A, B, Bu
     if mode == SLIDE:
         pass  # u'' = 0
     elif mode == BSTICK:

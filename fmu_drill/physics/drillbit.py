@@ -24,7 +24,7 @@ from ..numerics.coupled_integrator import (
     default_history,
     steady_history,
 )
-from .coupled import AIR, STICK, SIParams, friction_g, jacobians
+from .coupled import OFF_BOTTOM_MODES, STICK, STUCK_MODES, SIParams, friction_g, jacobians
 
 OUTPUT_UNITS = {
     "omega_bit": "rad/s", "torque_string": "N m", "torque_bit": "N m", "wob": "N",
@@ -121,11 +121,11 @@ class DrillBitModel:
         mode = int(it.S[K.S_MODE])
         d = self.dim
         delta = D + d.delta0
-        off = mode == AIR or delta <= 0.0
+        off = mode in OFF_BOTTOM_MODES
         torque_string = p.T0 + p.C * (phit - phi)
         if mode == STICK:
-            wob = 0.0 if off else self._wob
-            torque_bit = 0.0 if off else torque_string
+            wob = self._wob
+            torque_bit = torque_string
         elif off:
             wob = torque_bit = 0.0
         else:
@@ -141,7 +141,7 @@ class DrillBitModel:
             "rop": p.V0 + L / ts * up,
             "depth": p.V0 * t + L * u,
             "t_n": float(it.FS[K.FS_TAUN]) * ts,
-            "stuck": 1.0 if mode == STICK else 0.0,
+            "stuck": 1.0 if mode in STUCK_MODES else 0.0,
             "off_bottom": 1.0 if off else 0.0,
             "phi_bit": p.Omega0 * t - p.T0 / p.C + phi,
             "phi_top": p.Omega0 * t + phit,

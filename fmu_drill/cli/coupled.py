@@ -1,0 +1,128 @@
+"""``fmu-drill coupled simulate`` and ``fmu-drill presets``: the coupled model (8)-(11)."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import print_json, print_table
+
+
+def register(sub) -> None:
+    p = sub.add_parser("coupled", help="coupled axial-torsional model (8)-(11), state-"
+                       "dependent delay, stick phase, bit bouncing")
+    s = p.add_subparsers(dest="coupled_command", metavar="ACTION")
+    sim = s.add_parser(
+        "simulate", help="integrate, measure the drilling regime, write JSON/.npz/.png",
+        description="Integrate (8)-(11) from a perturbed steady state and report the metrics "
+        "of the settled second half of the run (dimensionless, MODEL.md section 2; SI presets "
+        "are converted and their metrics reported in SI).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    sim.add_argument("--preset", help="preset name (see `fmu-drill presets`)")
+    g = sim.add_argument_group("dimensionless parameters (all six, instead of --preset)")
+    g.add_argument("--n", type=int, help="number of blades, integer in [1, 64]")
+    g.add_argument("--psi", type=float, help="psi = a zeta eps I/(M C) > 0 (typical 1e2-1e3)")
+    g.add_argument("--lambda", dest="lambda_", type=float,
+                   help="bluntness lambda = a^2 l sigma/(2 zeta C) >= 0 (typical ~1)")
+    g.add_argument("--beta", type=float, help="beta = mu gamma zeta >= 0 (typical 0.1-1)")
+    g.add_argument("--omega0", type=float, help="omega0 = Omega0 sqrt(I/C) > 0 (typical 1-10)")
+    g.add_argument("--v0", type=float, help="v0 = V0 t*/L* > 0 (typical 1-10)")
+    o = sim.add_argument_group("run")
+    o.add_argument("--t-end", dest="t_end", type=float, default=None,
+                   help="end time (dimensionless) in (0, 1e6]; default: the preset's, else 300")
+    o.add_argument("--method", choices=("filippov", "switch", "smooth"), default="filippov",
+                   help="friction treatment on u' + v0 = 0")
+    o.add_argument("--h", type=float, default=None,
+                   help="RK4 step in (0, 1] (default 0.1/sqrt(n psi), at most tau_n0/8)")
+    o.add_argument("--frozen", action="store_true",
+                   help="freeze the delay at tau_n0 (no stick, no lift-off: equation (8) "
+                   "with a constant delay)")
+    o.add_argument("--settle", type=float, default=0.5,
+                   help="fraction of the run discarded before measuring, in [0, 0.95]")
+    o.add_argument("--json", action="store_true", help="print one JSON object")
+    o.add_argument("--plot", help="write the time series to this .png file")
+    o.add_argument("--out", help="write the trajectory to this .npz file")
+    o.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sim.set_defaults(func=run_simulate)
+    p.set_defaults(func=lambda a: p.print_help())
+    pr = sub.add_parser("presets", help="list the parameter presets (models/presets/*.toml)")
+    pr.add_argument("--json", action="store_true", help="print one JSON object")
+    pr.set_defaults(func=run_presets)
+
+
+def _params(args):
+    from ..errors import ParameterError
+    from ..physics.coupled import DimParams, SIParams, load_preset, preset_info
+
+    dims = ("n", "psi", "lambda_", "beta", "omega0", "v0")
+    given = [d for d in dims if getattr(args, d) is not None]
+    if args.preset and given:
+        raise ParameterError("--preset", args.preset, "given alone (not with --" +
+                             ", --".join(d.rstrip("_") for d in given) + ")")
+    if args.preset:
+        p = load_preset(args.preset)
+        run = preset_info(args.preset).get("run", {})
+        si = p if isinstance(p, SIParams) else None
+        return (p.to_dimensionless() if si else p), si, run
+    missing = [d for d in dims if getattr(args, d) is None]
+    if missing:
+        raise ParameterError("--" + missing[0].rstrip("_"), None,
+                             "given (either --preset NAME or all of --n --psi --lambda --beta "
+                             "--omega0 --v0)")
+    return DimParams(*(getattr(args, d) for d in dims)), None, {}
+
+
+def run_simulate(args) -> int:
+    from ..errors import ParameterError, check_range
+    from ..numerics.coupled_integrator import CoupledOptions, IntegrationError, simulate
+    from ..studies.metrics import coupled_metrics
+
+    p, si, run = _params(args)
+    t_end = args.t_end if args.t_end is not None else float(run.get("t_end", 300.0))
+    check_range("t-end", t_end, 0.0, 1e6, lo_open=True)
+    settle = check_range("settle", args.settle, 0.0, 0.95)
+    opts = CoupledOptions(method=args.method, h=args.h, frozen=args.frozen)
+    try:
+        tr = simulate(p, opts, t_end, progress=not (args.no_progress or args.json))
+    except IntegrationError as exc:
+        raise ParameterError("parameters", str(exc), "a set the integrator can follow") from None
+    m = coupled_metrics(tr, settle=settle, si=si)
+    summary = {"preset": args.preset, "params": p.to_dict(), "tau_n0": p.tau_n0,
+               "method": opts.method, "frozen": opts.frozen, "t_end": float(tr.t[-1]),
+               "h": tr.options["h"]}
+    summary.update(m.to_dict())
+    summary.update({"steps": tr.steps, "events": int(len(tr.events)),
+                    "wall_time": tr.wall_time})
+    if args.out:
+        tr.save(args.out)
+        summary["out"] = args.out
+    if args.plot:
+        from ..plotting import plot_coupled
+
+        plot_coupled(tr, args.plot, metrics=m, title=args.preset)
+        summary["plot"] = args.plot
+    if args.json:
+        print_json(summary)
+    else:
+        flat = {k: v for k, v in summary.items() if k != "params"}
+        flat.update({f"param {k}": v for k, v in p.to_dict().items()})
+        print_table({k: ("" if v is None else v) for k, v in flat.items()})
+    return 0
+
+
+def run_presets(args) -> int:
+    from ..physics.coupled import list_presets, preset_info, presets_dir
+
+    items = list_presets()
+    if args.json:
+        print_json({"folder": str(presets_dir()),
+                    "presets": [{"name": n, "description": d,
+                                 "kind": preset_info(n).get("preset", {}).get("kind", "")}
+                                for n, d in items]})
+        return 0
+    if not items:
+        print(f"no presets in {presets_dir()}")
+        return 0
+    w = max(len(n) for n, _ in items)
+    for n, d in items:
+        print(f"{n:<{w}}  {d}")
+    return 0
