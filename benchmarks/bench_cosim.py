@@ -134,9 +134,9 @@ def main(argv=None) -> int:
           f" real-time factor {a.t_end / r.wall_time:.1f}x (target >= 50x)")
     print(f"master overhead: master {mast:.3f} s vs bare fmpy loop {bare:.3f} s over two "
           f"trivial FMUs, {n} steps: ratio {mast / bare:.2f} (target <= 2)")
-    print(f"per communication step: total {per * 1e6:.1f} us = DrillBit core (pure Python) "
-          f"{core * 1e6:.1f} us + TopDrive FMU {td * 1e6:.1f} us + FMU calls/master "
-          f"{(per - core - td) * 1e6:.1f} us")
+    print(f"per communication step: whole system {per * 1e6:.1f} us; DrillBit core alone "
+          f"(pure Python, own process) {core * 1e6:.1f} us; TopDrive FMU alone "
+          f"{td * 1e6:.1f} us; trivial FMU pair through the master {mast / n * 1e6:.1f} us")
     print(f"for 50x real time the whole step must take <= {a.step / 50 * 1e6:.0f} us")
     return 0
 
