@@ -153,7 +153,7 @@ def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P):
     f1 = HFM[k + 1, C_PHI]
     s = a - fa * (b - a) / (fb - fa)
     for _ in range(50):
-        f = om0 * s + hermite_value(a, b, y0, f0, y1, f1, s) - target
+        f = om0 * s + hermite_value(HT[k], HT[k + 1], y0, f0, y1, f1, s) - target
         if abs(f) <= tol:
             break
         if f > 0.0:

@@ -117,8 +117,8 @@ def net_torque(mode, D, phi, phit, P):
 
     The bit at rest (Phi' = U' = 0) carries the cutting torque of its current depth of cut and
     the frictional torque of the contact force that holds it axially (the Filippov value of
-    g); stuck off bottom (AIRSTICK) it carries none. This equals phi'' of (9) at Phi' = U' = 0, so the bit
-    slips exactly when its slip dynamics would accelerate it forward.
+    g); stuck off bottom (AIRSTICK) it carries none. This equals phi'' of (9) at Phi' = U' = 0,
+    so the bit slips exactly when its slip dynamics would accelerate it forward.
     """
     if mode == AIRSTICK:
         return accelerations(AIR, -P[P_V0], phi, phit, D, P)[1]

@@ -176,8 +176,6 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
     bounded = tr.bounded and finite
     sel = tr.t >= t0
     stick = tr.mode_fraction(list(STUCK_MODES), t0)
-    dt_nodes = np.diff(tr.t)
-    mid = tr.t[:-1] >= t0
     bounce = tr.mode_fraction(list(OFF_BOTTOM_MODES), t0)
     # uniform resampling of the velocities (dense output) for the frequencies and ranges
     if samples_per_unit is None:

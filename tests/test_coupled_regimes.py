@@ -1,0 +1,100 @@
+"""Each regime preset gives its regime; the paper's descriptions of Fig 2 and of stick-slip."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fmu_drill.numerics.coupled_integrator import simulate
+from fmu_drill.physics.coupled import (
+    DimParams,
+    characteristic_roots,
+    list_presets,
+    load_preset,
+    preset_info,
+)
+from fmu_drill.studies.metrics import classify, coupled_metrics, fundamental_period
+
+REGIME_PRESETS = ("anti-resonance", "stick-slip", "bit-bouncing", "torsional-oscillation",
+                  "equilibrium")
+
+
+@pytest.fixture(scope="module")
+def runs():
+    out = {}
+    for name in REGIME_PRESETS:
+        p = load_preset(name)
+        tr = simulate(p, t_end=preset_info(name)["run"]["t_end"])
+        out[name] = (tr, coupled_metrics(tr))
+    return out
+
+
+@pytest.mark.parametrize("name", REGIME_PRESETS)
+def test_each_regime_preset_gives_its_regime(runs, name):
+    assert runs[name][1].regime == name
+
+
+def test_anti_resonance_matches_fig2(runs):
+    """Small oscillation of phi', one common frequency above the torsional natural one,
+    axial period close to 1, and the torsional time scale 2 pi visible in the transient."""
+    tr, m = runs["anti-resonance"]
+    assert m.ssi < 0.25 and m.stick_fraction == 0.0
+    assert m.freq_axial == pytest.approx(m.freq_torsional, rel=1e-3)
+    assert m.freq_torsional > 3.0  # well above the natural frequency 1
+    assert 0.8 < m.period_axial < 1.5
+    s = np.linspace(0.0, 60.0, 6001)
+    P = fundamental_period(tr(s, "phip"), s[1] - s[0])
+    assert 4.0 < P < 9.0  # slow torsional oscillation (~2 pi) in the transient
+
+
+def test_stick_slip_torsion_at_natural_frequency_axial_much_faster(runs):
+    tr, m = runs["stick-slip"]
+    assert m.freq_torsional == pytest.approx(1.0, abs=0.05)
+    assert m.ssi > 1.0 and m.stick_fraction > 0.01
+    # axial lunges (u' + v0 rising through v0) per torsional period
+    sel = tr.t > m.t_settle
+    up = tr.up[sel] + tr.params.v0
+    lunges = np.count_nonzero((up[:-1] < tr.params.v0) & (up[1:] >= tr.params.v0))
+    cycles = (m.t_end - m.t_settle) / m.period_torsional
+    assert lunges / cycles > 5
+
+
+def test_equilibrium_preset_is_linearly_stable_and_others_are_not():
+    assert characteristic_roots(load_preset("equilibrium"))[0].real < -0.05
+    for name in ("anti-resonance", "stick-slip", "torsional-oscillation"):
+        assert characteristic_roots(load_preset(name))[0].real > 0
+
+
+def test_anti_resonance_drills_faster_than_steady(runs):
+    # intermittent loss of frictional contact lowers the mean friction: ROP above V0
+    assert runs["anti-resonance"][1].rop_ratio > 1.2
+
+
+def test_fundamental_period_ignores_strong_harmonics():
+    dt = 0.001
+    t = np.arange(0, 50, dt)
+    x = np.cos(2 * np.pi * t / 1.3) + 0.95 * np.cos(2 * np.pi * 3 * t / 1.3)
+    # parabolic peak interpolation on the dt grid: error well below dt/P = 1e-3
+    assert fundamental_period(x, dt) == pytest.approx(1.3, rel=1e-4)
+    pulses = np.exp(-((t % 1.7) - 0.2) ** 2 / 0.001)  # short lunges: harmonics ~ fundamental
+    assert fundamental_period(pulses, dt) == pytest.approx(1.7, rel=1e-4)
+
+
+def test_classify_criteria():
+    assert classify(False, 0, 0, 0.1, 0.1, 1, 1)[0] == "unbounded"
+    assert classify(True, 0.1, 0.0, 1.0, 1.0, 1, 1)[0] == "stick-slip"
+    assert classify(True, 0.1, 0.2, 1.0, 1.0, 1, 1)[0] == "bit-bouncing"
+    assert classify(True, 0.0, 0.0, 1e-4, 1e-4, 1, 1)[0] == "equilibrium"
+    assert classify(True, 0.0, 0.0, 0.1, 1.0, 5.0, 5.01)[0] == "anti-resonance"
+    assert classify(True, 0.0, 0.0, 0.1, 1.0, 5.0, 1.0)[0] == "torsional-oscillation"
+    assert classify(True, 0.0, 0.0, 0.6, 1.0, 1.0, 1.0)[0] == "torsional-oscillation"
+
+
+def test_presets_are_listed_and_valid():
+    names = [n for n, _ in list_presets()]
+    assert set(REGIME_PRESETS) | {"field"} <= set(names)
+    for n in names:
+        p = load_preset(n)
+        assert isinstance(p, DimParams) or math.isfinite(p.to_dimensionless().psi)
