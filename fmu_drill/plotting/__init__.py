@@ -7,6 +7,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+from .analyzers import plot_analysis, plot_fig4, plot_fig7, plot_fig8, plot_fig9  # noqa: E402, F401
 from .axial import draw_zones, phase_portrait, plot_axial  # noqa: E402
 from .cosim import plot_cosim  # noqa: E402, F401
 from .coupled import plot_coupled  # noqa: E402, F401
