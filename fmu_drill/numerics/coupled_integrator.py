@@ -164,7 +164,7 @@ class CoupledIntegrator:
         self.P = param_vector(p, h, bound, o.eps, o.eta, o.tau_s, o.frozen)
         s, y, acc = tabulate(history if history is not None else default_history(p), p, h, span)
         m = s.size
-        cap = max(256, 2 * m + 64)
+        cap = max(1024, 8 * m + 64)  # room for ~7 delay spans between compactions
         self.HT = np.zeros(cap)
         self.HY = np.zeros((cap, K.NC))
         self.HFM = np.zeros((cap, K.NC))

@@ -127,22 +127,33 @@ def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P):
     om0 = P[P_OM0]
     target = om0 * t + phi - TWO_PI / P[P_N]
     tol = 1e-13 * (1.0 + abs(target))
-    if target > _theta(HT, HY, n - 1, om0) + tol:
-        return math.inf
-    if target < _theta(HT, HY, 0, om0) - tol:
-        return math.nan
     k = S[S_SHINT]
     if k < 0 or k > n - 2:
         k = 0
-    while k < n - 2 and _theta(HT, HY, k + 1, om0) < target:
-        k += 1
-    while k > 0 and _theta(HT, HY, k, om0) > target:
+    # walk from the hint to the segment with theta_k <= target <= theta_k+1 (theta is
+    # non-decreasing); targets beyond either end have no root in the stored history
+    tk = om0 * HT[k] + HY[k, C_PHI]
+    while tk > target:
+        if k == 0:
+            if tk > target + tol:
+                return math.nan
+            break
         k -= 1
+        tk = om0 * HT[k] + HY[k, C_PHI]
+    tk1 = om0 * HT[k + 1] + HY[k + 1, C_PHI]
+    while tk1 < target:
+        if k == n - 2:
+            if tk1 < target - tol:
+                return math.inf
+            break
+        k += 1
+        tk = tk1
+        tk1 = om0 * HT[k + 1] + HY[k + 1, C_PHI]
     S[S_SHINT] = k
     a = HT[k]
     b = HT[k + 1]
-    fa = _theta(HT, HY, k, om0) - target
-    fb = _theta(HT, HY, k + 1, om0) - target
+    fa = tk - target
+    fb = tk1 - target
     if fa >= 0.0:
         return a
     if fb <= 0.0:

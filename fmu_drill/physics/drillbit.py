@@ -112,9 +112,9 @@ class DrillBitModel:
         it = self._integ
         ts, L = p.t_star, p.L_star
         n = it.S[K.S_N] - 1
-        row = it.HY[n]
-        u, up, phi, phip, phit = (float(row[c]) for c in (K.C_U, K.C_UP, K.C_PHI, K.C_PHIP,
-                                                           K.C_PHIT))
+        row = it.HY[n].tolist()
+        u, up, phi, phip, phit = (row[K.C_U], row[K.C_UP], row[K.C_PHI], row[K.C_PHIP],
+                                  row[K.C_PHIT])
         tau = float(it.HT[n])
         t = tau * ts
         D = float(it.FS[K.FS_D])
