@@ -155,3 +155,21 @@ def test_facade_time_going_backwards_is_rejected():
     with pytest.raises(ParameterError, match="t_end"):
         m.advance(0.5)
     assert math.isfinite(m.t)
+
+
+@pytest.mark.parametrize("friction", ["switch", "smooth"])
+def test_facade_other_friction_treatments_run_and_agree_on_steady_values(friction):
+    p = load_preset("field")
+    m = DrillBitModel(p, friction=friction)
+    m.advance(0.5)
+    # steady drilling is on the V+ side (U' = V0 > 0): the switch model gives the exact
+    # forces; the arctan (30) leaves a friction deficit g = (lambda/2)(1 - (2/pi) atan(eps
+    # vbar0)) ~ lambda/(pi eps vbar0); started from the exact steady state the bit oscillates
+    # about the shifted equilibrium, so |W - W0| <= 2 g W_scale (0.46 % of W0 here)
+    d = p.to_dimensionless()
+    vb = d.v0 / math.sqrt(d.n * d.psi)
+    g = 0.5 * d.lambda_ * (1 - 2 / math.pi * math.atan(1e3 * vb)) if friction == "smooth" else 0
+    assert m.outputs()["wob"] == pytest.approx(p.W0, rel=1e-6 + 2.2 * g / (d.delta0 + d.lambda_))
+    m2 = DrillBitModel(p, friction=friction, perturbation=1.0)
+    m2.advance(20.0)
+    assert all(math.isfinite(v) for v in m2.outputs().values())

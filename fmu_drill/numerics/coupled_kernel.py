@@ -332,10 +332,16 @@ def event_value(et, mode, method, up, phip, phi, phit, D, P):
         return D + P[P_DELTA0]
     if et == E_LAND:
         return -(D + P[P_DELTA0])
+    # stick and slip fire a hair (1e-12 relative) past zero so that a slip at zero net torque
+    # cannot re-stick at the same instant (no Zeno loop at a grazing stick/slip)
     if et == E_STICK:
-        return phip + P[P_OM0]
+        return phip + P[P_OM0] + 1e-12 * (1.0 + P[P_OM0])
     if et == E_SLIP:
-        return -net_torque(mode, D, phi, phit, P)
+        tol = 1e-12 * (1.0 + P[P_N] * (P[P_DELTA0] + P[P_LAM]))
+        if method == METHOD_SMOOTH and mode == STICK:
+            # slip when the smoothed slip dynamics at U' = 0 accelerates the bit forward
+            return tol - accelerations(SMOOTH, -P[P_V0], phi, phit, D, P)[1]
+        return tol - net_torque(mode, D, phi, phit, P)
     if et == E_F0:
         return F
     if et == E_FLAM:
