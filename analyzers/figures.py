@@ -33,7 +33,7 @@ def fig4(path: str, params: AxialParams = PAPER, progress: bool = False) -> dict
 
     res = shoot(AxialProblem(params))
     ev = {}
-    t, w1, w2 = res.orbit_t, res.orbit_w1, res.orbit_w2
+    w1, w2 = res.orbit_w1, res.orbit_w2
     i_max = int(np.argmax(w2))
     ev["w2 max"] = (w1[i_max], w2[i_max])
     slide = np.flatnonzero(np.isclose(w2, -params.v0, atol=1e-12))

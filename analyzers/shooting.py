@@ -37,6 +37,9 @@ from .result import AnalysisResult, failure
 
 NAME = "shooting"
 RANK_TOL = 1e-9  # singular values below RANK_TOL * sigma_max count as rank deficiency
+# Below this residual the history breaks (event times) are frozen: the map is then one fixed
+# smooth map, on which Newton converges (moving breaks make it only piecewise consistent).
+FREEZE_BREAKS = 1e-8
 
 
 # -- dense output helpers ------------------------------------------------------------------
@@ -275,11 +278,14 @@ def shoot(problem: AxialProblem, guess=None, m: int | None = None, tol: float = 
                 if ok:
                     try:
                         tr_n = _run(problem, y_n, w1_n, T_n, breaks)
-                        b_n = _breaks(tr_n, T_n, p.tau)
-                        if b_n.size != breaks.size or np.any(np.abs(b_n - breaks) > 1e-13):
-                            tr_n = _run(problem, y_n, w1_n, T_n, b_n)  # events moved
+                        b_n = breaks
+                        if norm > FREEZE_BREAKS:  # the events moved: re-split the history
+                            b_n = _breaks(tr_n, T_n, p.tau)
+                            if b_n.size != breaks.size or np.any(np.abs(b_n - breaks) > 1e-13):
+                                tr_n = _run(problem, y_n, w1_n, T_n, b_n)
                         r_n = _residual(problem, tr_n, y_n, w1_n, T_n, c)
-                        ok = float(np.abs(r_n).max()) < norm or lam < 1 / 64
+                        norm_n = float(np.abs(r_n).max())
+                        ok = norm_n < norm or norm_n < tol
                     except RuntimeError:
                         ok = False
                 if ok or lam < 1 / 64:
@@ -302,8 +308,8 @@ def shoot(problem: AxialProblem, guess=None, m: int | None = None, tol: float = 
             "invariant": float(tr(0.0, 0) + tr.integral_w2(-p.tau, 0.0)),
             "time_guess_s": t_guess, "time_newton_s": t_newton}
     if svd:
-        if J is None or converged:
-            J, _ = _jacobian(problem, tr, y, T, breaks)
+        if J is None or converged:  # at the solution, split at its own events
+            J, _ = _jacobian(problem, tr, y, T, _breaks(tr, T, p.tau))
         s = np.linalg.svd(J, compute_uv=False)
         diag.update({"sigma_min": float(s[-1]), "sigma_max": float(s[0]),
                      "condition": float(s[0] / s[-1]) if s[-1] > 0 else math.inf,

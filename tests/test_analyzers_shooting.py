@@ -1,0 +1,142 @@
+"""Shooting and Floquet multipliers: the claims of the paper's section 3.2.3 and 3.3."""
+
+import math
+
+import numpy as np
+import pytest
+
+from analyzers import AxialProblem
+from analyzers.floquet import floquet_from_trajectory, monodromy_finite_difference
+from analyzers.shooting import shoot, simulate_guess
+from analyzers.variational import constrained
+from fmu_drill.measure import measure
+from fmu_drill.numerics.integrators import simulate
+from fmu_drill.physics.axial import TAU_HOPF, AxialParams, MethodOptions
+
+
+@pytest.fixture(scope="module")
+def paper():
+    p = AxialParams(4.5, 10.0, 1.0)
+    return {c: shoot(AxialProblem(p, constraint=c)) for c in (True, False)}
+
+
+@pytest.mark.parametrize("tau", [3.0, 4.5, 7.0])
+def test_shooting_period_equals_long_simulation(tau):
+    p = AxialParams(tau, 10.0, 1.0)
+    res = shoot(AxialProblem(p), svd=False, floquet=False)
+    ms = measure(simulate(p, MethodOptions(), t_end=40 * (tau + 2.1)))
+    assert res.converged and res.diagnostics["residual_norm"] < 1e-10
+    # both are 4th order at h = 0.01 (period error ~1e-10); 1e-6 is the issue's bound
+    assert abs(res.period - ms.period) < 1e-6 * ms.period
+
+
+def test_one_multiplier_at_one_with_constraint(paper):
+    mu = paper[True].multipliers
+    near = np.abs(mu - 1.0) < 1e-6
+    assert near.sum() == 1
+    assert np.abs(mu[~near]).max() < 0.2  # strictly inside: ~0.108, the rest near 0 (Fig 8)
+    assert np.sum(np.abs(mu) < 1e-3) > 0.95 * mu.size  # entering sliding kills w2 perturbations
+
+
+def test_two_multipliers_at_one_and_singular_newton_without_constraint(paper):
+    free, con = paper[False], paper[True]
+    assert free.converged
+    assert free.trivial_multipliers() == 2
+    d = free.diagnostics
+    assert d["rank_deficiency"] == 1 and d["sigma_min"] < 1e-9 * d["sigma_max"]
+    c = con.diagnostics
+    assert c["rank_deficiency"] == 0 and c["sigma_min"] > 1e-3 * c["sigma_max"]
+    # same period along the continuum
+    assert abs(free.period - con.period) < 1e-9 * con.period
+
+
+def test_trajectory_multipliers_agree_with_shooting(paper):
+    p = AxialParams(4.5, 10.0, 1.0)
+    tr = simulate(p, MethodOptions(), t_end=200)
+    fl = floquet_from_trajectory(tr, constraint=True)
+    assert fl.converged and fl.trivial_multipliers() == 1
+    mu_s, mu_t = paper[True].multipliers, fl.multipliers
+    assert abs(mu_t[0] - mu_s[0]) < 1e-6 and abs(mu_t[1] - mu_s[1]) < 1e-6
+    assert floquet_from_trajectory(tr, constraint=False).trivial_multipliers() == 2
+
+
+def test_variational_monodromy_agrees_with_finite_differences_of_the_history_map():
+    p = AxialParams(4.5, 10.0, 1.0)
+    m = 225
+    prob = AxialProblem(p, MethodOptions(h=0.02), constraint=False)
+    res = shoot(AxialProblem(p, MethodOptions(h=0.02)), m=m, svd=False)
+    assert res.converged
+    from analyzers.shooting import _run
+    from analyzers.variational import monodromy
+
+    th = -p.tau + p.tau / m * np.arange(m + 1)
+    y = np.interp(np.mod(th, res.period), res.orbit_t, res.orbit_w2)
+    b = np.array(res.diagnostics["history_breaks"])
+    orbit = _run(prob, y, res.orbit_w1[0], res.period, b)
+    Mv = monodromy(orbit, 0.0, res.period, m, b)["M"]
+    Mf = monodromy_finite_difference(prob, y, res.orbit_w1[0], res.period, b)
+    ev = [np.sort(np.abs(np.linalg.eigvals(M)))[::-1][:3] for M in (Mv, Mf)]
+    # the routes differ by the RK4 error of the variational equation and O(delta^2) of the
+    # central differences; the dominant multipliers (1, 1, 0.1079) agree to 1e-6
+    assert np.allclose(ev[0], ev[1], atol=1e-6)
+    assert np.linalg.norm(Mv - Mf) < 1e-4 * np.linalg.norm(Mf)
+
+
+def test_continuum_member_depends_on_initial_data():
+    p = AxialParams(4.5, 10.0, 1.0)
+    out = []
+    for w1_0 in (0.5, 3.0):
+        prob = AxialProblem(p, constraint=False)
+        res = shoot(prob, simulate_guess(prob, w1_0=w1_0), svd=False, floquet=False)
+        out.append(res)
+    assert abs(out[0].period - out[1].period) < 1e-9 * out[0].period
+    assert out[1].extrema()["w2_max"] - out[0].extrema()["w2_max"] > 1.0
+
+
+def test_switch_model_regularizes_and_matches_filippov(paper):
+    p = AxialParams(4.5, 10.0, 1.0)
+    res = shoot(AxialProblem(p, MethodOptions("switch", eta=1e-4, tau_s=1e-3)), svd=False)
+    assert res.converged
+    # one multiplier at 1, to 1.2e-5 only: the perturbations relax across the band in a layer
+    # of width tau_s = 1e-3, ten times thinner than the history nodes (hs = 0.01)
+    mu = res.multipliers
+    assert np.sum(np.abs(mu - 1) < 1e-4) == 1 and np.abs(mu[1:]).max() < 0.2
+    # the stick band perturbs the cycle by O(eta + tau_s); measured 4e-8
+    assert abs(res.period - paper[True].period) < 1e-3
+
+
+def test_slope_one_of_period_against_delay():
+    taus = np.array([4.0, 5.0, 6.0, 7.0, 8.0])
+    T = np.array([shoot(AxialProblem(AxialParams(t, 10.0, 1.0)), svd=False,
+                        floquet=False).period for t in taus])
+    slope = np.diff(T) / np.diff(taus)
+    assert np.all(np.abs(slope - 1.0) < 1e-3)
+    # measured: the slope is 1 to ~1e-10 on [4, 8]; below tau ~ 3.5 it is not (T - tau grows)
+    T3 = shoot(AxialProblem(AxialParams(3.0, 10.0, 1.0)), svd=False, floquet=False).period
+    assert (T3 - 3.0) - (T[0] - 4.0) > 1e-3
+
+
+def test_hopf_point_is_recovered():
+    # just above the Hopf point the cycle exists and its period tends to sqrt(2) pi
+    taus = TAU_HOPF * np.array([1.01, 1.03])
+    T = np.array([shoot(AxialProblem(AxialParams(t, 10.0, 1.0)), svd=False,
+                        floquet=False).period for t in taus])
+    assert np.all(np.isfinite(T))
+    tau_c = taus[0] - (T[0] - math.sqrt(2) * math.pi) * (taus[1] - taus[0]) / (T[1] - T[0])
+    assert abs(tau_c - TAU_HOPF) < 0.01 * TAU_HOPF
+    # below it the solution decays to the equilibrium: no cycle to shoot from
+    res = shoot(AxialProblem(AxialParams(0.97 * TAU_HOPF, 10.0, 1.0)))
+    assert not res.converged and res.reason
+
+
+def test_constrained_monodromy_keeps_the_invariant_subspace(paper):
+    tr = simulate(AxialParams(4.5, 10.0, 1.0), MethodOptions(), t_end=100)
+    from analyzers.variational import monodromy
+
+    k = np.searchsorted(tr.t, 80.0)
+    mono = monodromy(tr, tr.t[k], measure(tr).period, 450)
+    Mc = constrained(mono["M2"], mono["q"])
+    assert Mc.shape == (451, 451)
+    # dI = dw1 + q . dw2 is conserved: the row (1, q) is a left eigenvector with eigenvalue 1
+    row = np.concatenate([[1.0], mono["q"]])
+    assert np.abs(row @ mono["M"] - row).max() < 1e-6
