@@ -189,6 +189,59 @@ class DrillBitModel:
                 "B_phi_top": Ae[:4, 4:5], "B_wob": Bue[:4, 1:2], "A_ext": Ae, "B_ext": Be,
                 "Bu_ext": Bue}
 
+    # -- the vector field at a probe point (for finite-difference checks) ---------------------
+    def delayed_state(self) -> np.ndarray:
+        """x(t - t_n) = (Phi~, Phi'~, U~, U'~) in SI; U~ is the rock surface left one blade
+        earlier at the current angle (it equals the delayed bit depth while on bottom)."""
+        p, d, it = self.params, self.dim, self._integ
+        ts, L = p.t_star, p.L_star
+        n = int(it.S[K.S_N])
+        sig = float(it.FS[K.FS_SIG])
+        k = K.hist_find(it.HT, 0, n, 0, sig)
+        if k < 0:
+            return np.full(4, np.nan)
+        phi = K._hval(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
+        phip = K._hslope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
+        rho = K._hval(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
+        rhop = K._hslope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
+        return np.array([p.Omega0 * sig * ts - p.T0 / p.C + phi, (d.omega0 + phip) / ts,
+                         p.V0 * sig * ts + L * rho, p.V0 + L / ts * rhop])
+
+    def vector_field(self, x, xd, omega_top: float) -> np.ndarray:
+        """xdot = (Phi', Phi'', U', U'') [SI] of the current mode at the state ``x`` with the
+        delayed state ``xd`` and the top speed ``omega_top`` [rad/s].
+
+        The delay is solved again from (10) on the stored history, shifted by xd minus
+        :meth:`delayed_state` (a uniform shift of the past angle and surface), so that
+        central differences of this function reproduce the exported "A", "B" and "Bu",
+        delay elimination included. The stored state is left untouched.
+        """
+        p, d, it = self.params, self.dim, self._integ
+        ts, L = p.t_star, p.L_star
+        x = np.asarray(x, dtype=float)
+        dxd = np.asarray(xd, dtype=float) - self.delayed_state()
+        n = int(it.S[K.S_N]) - 1
+        tau = float(it.HT[n])
+        t = tau * ts
+        u = (x[2] - p.V0 * t) / L
+        up = (x[3] - p.V0) * ts / L
+        phi = x[0] - (p.Omega0 * t - p.T0 / p.C)
+        phip = x[1] * ts - d.omega0
+        phit = float(it.HY[n, K.C_PHIT])
+        HY = it.HY.copy()
+        HY[:, K.C_PHI] += dxd[0]
+        HY[:, K.C_RHO] += dxd[2] / L
+        S = it.S.copy()
+        P = it.P.copy()
+        mode = int(it.S[K.S_MODE])
+        upp, phipp, _, _ = K.evaluate(mode, tau, u, up, phi, phit, it.HT, HY, it.HFM, it.HFP,
+                                      S, P)
+        del omega_top  # acts only through the top angle: d xdot/d Omega_top = 0 (see "Bu")
+        if mode == STICK:
+            return np.zeros(4)
+        return np.array([(d.omega0 + phip) / ts, phipp / ts**2, p.V0 + L / ts * up,
+                         L / ts**2 * upp])
+
     # -- state ---------------------------------------------------------------------------
     def get_state(self):
         return (self._integ.get_state(), self._omega_top, self._wob)
