@@ -82,17 +82,22 @@ def test_rejected_steps_are_redone_as_half_steps_by_rollback(fmus):
         np.testing.assert_allclose(halved[k], fine[k][::2], rtol=1e-12, atol=1e-9)
 
 
-def test_exported_jacobian_naming_and_probing_leaves_no_trace(fmus):
-    """J_A_i_j is entry (i, j) of d xdot/d x, x = (phi_bit, omega_bit, depth, rop): the
-    kinematic rows are exact; probing with rollback does not change the next step."""
+def test_exported_jacobian_matches_master_finite_differences_with_rollback(fmus):
+    """Issue item 7: J_A_i_j is entry (i, j) of d xdot/d x, x = (phi_bit, omega_bit, depth,
+    rop); J_B of d xdot/d x(t - t_n); J_Bu of d xdot/d omega_top. The master takes central
+    differences of the FMU's probe around a saved state, at several communication points,
+    and restores the state: the next step equals one from a never-probed copy, bit for bit."""
     with _system(fmus) as m:
-        m.run(1.5, H)
-        chk = check_jacobian(m)
-    assert chk.outputs_unchanged
-    A = chk.exported["A"]
-    assert A[0].tolist() == [0.0, 1.0, 0.0, 0.0]
-    assert A[2].tolist() == [0.0, 0.0, 0.0, 1.0]
-    assert np.all(np.isfinite(A)) and np.all(np.isfinite(chk.exported["B"]))
+        for t_check in (1.5, 2.7, 4.1):
+            m.run(t_check, H)
+            chk = check_jacobian(m)
+            assert chk.outputs_unchanged
+            assert chk.max_error < 1e-6, chk.error
+            A = chk.exported["A"]
+            assert A[0].tolist() == [0.0, 1.0, 0.0, 0.0]
+            assert A[2].tolist() == [0.0, 0.0, 0.0, 1.0]
+            assert np.abs(chk.exported["B"]).max() > 0
+            assert np.all(chk.exported["Bu"] == 0.0)  # the speed acts through the top angle
 
 
 def test_metrics_of_a_short_run(fmus):
