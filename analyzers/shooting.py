@@ -27,8 +27,7 @@ import numpy as np
 
 from fmu_drill.errors import ParameterError, check_int, check_range
 from fmu_drill.measure import measure, section_crossings
-from fmu_drill.numerics import axial_kernel as K
-from fmu_drill.numerics.integrators import AxialIntegrator, IntegrationError
+from fmu_drill.numerics.integrators import AxialIntegrator, HistoryNodes, IntegrationError
 
 from . import variational as V
 from .hookspec import AnalyzerInfo, hookimpl
@@ -45,21 +44,7 @@ FREEZE_BREAKS = 1e-8
 # -- dense output helpers ------------------------------------------------------------------
 def dense_slope(tr, s: np.ndarray, component: int = 1) -> np.ndarray:
     """Slope of the Hermite dense output of ``tr`` at s (left limit at nodes)."""
-    s = np.asarray(s, dtype=float)
-    if component == 1:
-        th, y, dy = tr.history
-        t = np.concatenate([th[:-1], tr.t])
-        v = np.concatenate([y[:-1], tr.y[:, 1]])
-        fm = np.concatenate([dy[:-1], tr.fm[:, 1]])
-        fp = np.concatenate([dy[:-1], tr.fp[:, 1]])
-    else:
-        t, v, fm, fp = tr.t, tr.y[:, 0], tr.fm[:, 0], tr.fp[:, 0]
-    k = np.clip(np.searchsorted(t, s, side="left") - 1, 0, t.size - 2)
-    h = t[k + 1] - t[k]
-    hh = np.where(h > 0, h, 1.0)
-    x = (s - t[k]) / hh
-    return ((6 * x * x - 6 * x) * (v[k] - v[k + 1]) / hh + (3 * x * x - 4 * x + 1) * fp[k]
-            + (3 * x * x - 2 * x) * fm[k + 1])
+    return tr.slope(s, component)
 
 
 # -- starting guesses -----------------------------------------------------------------------
@@ -116,12 +101,10 @@ def guess_from_result(res: AnalysisResult, tau: float, m: int):
 def start_integrator(problem: AxialProblem, y: np.ndarray, w1_0: float, breaks=()):
     """Integrator started from the history interpolant of the samples y, split at ``breaks``.
 
-    The integrator takes samples (a single spline) or a callable; a history with a kink (the
-    entry into sliding) needs the split interpolant of :func:`.variational.history_basis`,
-    whose nodes (each break twice, with one-sided slopes) are written into the integrator's
-    history buffers here, with the breaking points break + tau scheduled. Without breaks this
-    is exactly ``AxialIntegrator(params, options, y, w1_0)``. (A core constructor taking
-    history nodes would make this unnecessary; see docs/analyzers.md.)
+    A history with a kink (the entry into sliding) needs the split interpolant of
+    :func:`.variational.history_basis` (each break a node with one-sided slopes); the core
+    schedules the breaking points break + tau. Without breaks this is exactly
+    ``AxialIntegrator(params, options, y, w1_0)``.
     """
     p = problem.params
     m = y.size - 1
@@ -129,33 +112,10 @@ def start_integrator(problem: AxialProblem, y: np.ndarray, w1_0: float, breaks=(
     th, Yb, Db, q = V.history_basis(m, hs, breaks)
     if problem.constraint:
         w1_0 = -float(q @ y)
-    integ = AxialIntegrator(p, problem.options, y, w1_0, record_stride=1)
     if len(breaks) == 0 or th.size == m + 1:
-        return integ
-    n = th.size
-    vals = Yb @ y
-    slopes = Db @ y
-    cap = integ.HT.shape[0]
-    if n + 8 > cap:
-        integ._grow_history()
-    S = integ.S
-    f1, f2 = integ.HFP[m]
-    integ.HT[:n] = th - p.tau
-    integ.HT[n - 1] = 0.0
-    integ.HY[:n, 1] = vals
-    integ.HY[:n, 0] = w1_0
-    integ.HFM[:n, 1] = slopes
-    integ.HFP[:n, 1] = slopes
-    integ.HFP[n - 1] = (f1, f2)
-    integ.HFM[n - 1, 0] = f1
-    S[K.S_N] = n
-    integ.OUT[0, 4] = slopes[-1]
-    for b in breaks:
-        if 0.0 < b < p.tau:
-            K._push_bp(integ.BPT, integ.BPL, S, float(b), 1)
-    integ.initial_history = (th - p.tau, vals, slopes)
-    integ.invariant0 = w1_0 + float(q @ y)
-    return integ
+        return AxialIntegrator(p, problem.options, y, w1_0, record_stride=1)
+    nodes = HistoryNodes.from_duplicated(th - p.tau, Yb @ y, Db @ y)
+    return AxialIntegrator(p, problem.options, nodes, w1_0, record_stride=1)
 
 
 def _run(problem: AxialProblem, y: np.ndarray, w1_0: float, T: float, breaks=()):

@@ -39,7 +39,8 @@ class Trajectory:
 
     t: node times; y: (N, 2) states (w1, w2); fm, fp: left/right derivatives at the nodes;
     mode: mode of the segment that starts at each node; events: structured array
-    (``EVENT_DTYPE``); history: initial (theta, w2, dw2) on [-tau, 0]; invariant0: I at t = 0.
+    (``EVENT_DTYPE``); history: initial (theta, w2, dw2 left, dw2 right) on [-tau, 0];
+    invariant0: I at t = 0.
     """
 
     params: AxialParams
@@ -82,12 +83,17 @@ class Trajectory:
 
     def _all_nodes(self):
         """Initial-history nodes followed by the solution nodes (w2 component)."""
-        th, y, dy = self.history
+        th, y, dyl, dyr = self.history
         t = np.concatenate([th[:-1], self.t])
         v = np.concatenate([y[:-1], self.y[:, 1]])
-        fm = np.concatenate([dy[:-1], self.fm[:, 1]])
-        fp = np.concatenate([dy[:-1], self.fp[:, 1]])
+        fm = np.concatenate([dyl[:-1], self.fm[:, 1]])
+        fp = np.concatenate([dyr[:-1], self.fp[:, 1]])
         return t, v, fm, fp
+
+    def _nodes(self, component: int):
+        if component == 1:
+            return self._all_nodes()
+        return self.t, self.y[:, 0], self.fm[:, 0], self.fp[:, 0]
 
     def __call__(self, s, component: int = 1) -> np.ndarray:
         """Dense output (cubic Hermite) of w1 (component 0) or w2 (1) at times s >= 0.
@@ -95,16 +101,24 @@ class Trajectory:
         For w2, times in [-tau, 0) use the initial history.
         """
         s = np.asarray(s, dtype=float)
-        if component == 1:
-            t, v, fm, fp = self._all_nodes()
-        else:
-            t, v, fm, fp = self.t, self.y[:, 0], self.fm[:, 0], self.fp[:, 0]
+        t, v, fm, fp = self._nodes(component)
         k = np.clip(np.searchsorted(t, s, side="right") - 1, 0, t.size - 2)
         h = t[k + 1] - t[k]
         th = np.where(h > 0, (s - t[k]) / np.where(h > 0, h, 1.0), 1.0)
         th2, th3 = th * th, th * th * th
         return ((2 * th3 - 3 * th2 + 1) * v[k] + (th3 - 2 * th2 + th) * h * fp[k]
                 + (-2 * th3 + 3 * th2) * v[k + 1] + (th3 - th2) * h * fm[k + 1])
+
+    def slope(self, s, component: int = 1) -> np.ndarray:
+        """Derivative of the dense output at times s (the left limit at a node)."""
+        s = np.asarray(s, dtype=float)
+        t, v, fm, fp = self._nodes(component)
+        k = np.clip(np.searchsorted(t, s, side="left") - 1, 0, t.size - 2)
+        h = t[k + 1] - t[k]
+        hh = np.where(h > 0, h, 1.0)
+        x = (s - t[k]) / hh
+        return ((6 * x * x - 6 * x) * (v[k] - v[k + 1]) / hh + (3 * x * x - 4 * x + 1) * fp[k]
+                + (3 * x * x - 2 * x) * fm[k + 1])
 
     def integral_w2(self, a, b) -> np.ndarray:
         """Exact integral of the dense w2 over [a, b] (vectorized over a, b)."""
@@ -157,6 +171,7 @@ class Trajectory:
         np.savez_compressed(path, t=self.t, y=self.y, fm=self.fm, fp=self.fp, mode=self.mode,
                             events=self.events, hist_theta=self.history[0],
                             hist_w2=self.history[1], hist_dw2=self.history[2],
+                            hist_dw2_right=self.history[3],
                             meta=np.array(json.dumps(meta)))
 
     @classmethod
@@ -166,7 +181,8 @@ class Trajectory:
             return cls(params=AxialParams(**meta["params"]),
                        options=MethodOptions(**meta["options"]), t=z["t"], y=z["y"],
                        fm=z["fm"], fp=z["fp"], mode=z["mode"], events=z["events"],
-                       history=(z["hist_theta"], z["hist_w2"], z["hist_dw2"]),
+                       history=(z["hist_theta"], z["hist_w2"], z["hist_dw2"],
+                                z["hist_dw2_right"]),
                        invariant0=meta["invariant0"], steps=meta["steps"],
                        wall_time=meta["wall_time"], bounded=meta["bounded"],
                        record_stride=meta["record_stride"], meta=meta["meta"])

@@ -145,3 +145,28 @@ def test_plain_python_kernel_matches_the_compiled_one():
     tr = simulate(AxialParams(3.0, 2.0, 1.0), t_end=12.0)
     assert n_py == len(tr.events)
     assert np.allclose(y_py, tr.y[-1], rtol=0, atol=1e-12)
+
+
+def test_history_nodes_with_a_kink_schedule_its_breaking_point():
+    from fmu_drill.numerics.integrators import HistoryNodes
+
+    tau = PAPER.tau
+    th = np.linspace(-tau, 0.0, 46)
+    kink = th[20]
+    w2 = 0.2 * np.abs(th - kink)
+    left = np.where(th < kink, -0.2, 0.2)
+    right = np.where(th <= kink, -0.2, 0.2)
+    left[20], right[20] = -0.2, 0.2
+    nodes = HistoryNodes(th, w2, left, right)
+    assert np.allclose(nodes.breaks(), [kink])
+    integ = AxialIntegrator(PAPER, history=nodes)
+    pending = integ.BPT[: integ.S[K.S_NBP]]
+    assert np.any(np.isclose(pending, kink + tau, atol=1e-12))
+    integ.advance(2 * tau)
+    tr = integ.trajectory()
+    assert np.any(np.isclose(tr.t, kink + tau, atol=1e-12))  # a step lands on it
+    # the piecewise-linear history is reproduced exactly by its Hermite nodes
+    s = np.linspace(-tau, 0, 301)
+    assert np.allclose(tr(s), 0.2 * np.abs(s - kink), atol=1e-14)
+    with pytest.raises(ParameterError, match="history"):
+        AxialIntegrator(PAPER, history=HistoryNodes(th[::-1], w2, left, right))

@@ -21,7 +21,39 @@ from ..physics.axial import METHODS, AxialParams, MethodOptions, param_vector
 from . import axial_kernel as K
 from .hermite import hist_integral
 
-History = Callable[[np.ndarray], np.ndarray] | np.ndarray | None
+
+@dataclass(frozen=True)
+class HistoryNodes:
+    """An initial history of w2 given as cubic Hermite nodes on [-tau, 0].
+
+    theta: non-decreasing times from -tau to 0; w2: values; slope_left, slope_right: one-sided
+    slopes dw2/dtheta. A kink is a node whose slopes differ; a jump is a time written twice
+    (the left value and slope first, then the right ones), as a perturbation of a history
+    with a kink has (the shooting method's split basis). Every interior kink or jump schedules
+    the breaking point theta + tau, where the delayed term has it.
+    """
+
+    theta: np.ndarray
+    w2: np.ndarray
+    slope_left: np.ndarray
+    slope_right: np.ndarray
+
+    @classmethod
+    def from_duplicated(cls, theta, w2, slope) -> HistoryNodes:
+        """Nodes in which every break is written twice, each copy with its one-sided slope."""
+        slope = np.asarray(slope, dtype=float)
+        return cls(np.asarray(theta, dtype=float), np.asarray(w2, dtype=float), slope, slope)
+
+    def breaks(self) -> np.ndarray:
+        """Interior times of the kinks and jumps."""
+        th = self.theta
+        dup = np.concatenate([np.diff(th) == 0, [False]])
+        kink = self.slope_left != self.slope_right
+        inner = (th > th[0]) & (th < th[-1])
+        return np.unique(th[(dup | kink) & inner])
+
+
+History = Callable[[np.ndarray], np.ndarray] | np.ndarray | HistoryNodes | None
 
 _OUT_CHUNK = 1 << 15
 _EV_CHUNK = 1 << 10
@@ -41,8 +73,8 @@ def default_history(p: AxialParams) -> Callable[[np.ndarray], np.ndarray]:
     return phi
 
 
-def tabulate_history(history: History, p: AxialParams, h: float):
-    """Nodes (theta, w2, dw2/dtheta) on [-tau, 0] for a callable or an array history.
+def tabulate_history(history: History, p: AxialParams, h: float) -> HistoryNodes:
+    """Hermite nodes on [-tau, 0] of a callable, an array or a :class:`HistoryNodes` history.
 
     An array holds samples of w2 on a uniform grid over [-tau, 0] (at least 2 values); its
     slopes come from a cubic spline (4 or more samples) or are piecewise linear.
@@ -50,6 +82,24 @@ def tabulate_history(history: History, p: AxialParams, h: float):
     tau = p.tau
     if history is None:
         history = default_history(p)
+    if isinstance(history, HistoryNodes):
+        th = np.asarray(history.theta, dtype=float)
+        arrays = [np.asarray(a, dtype=float) for a in
+                  (history.w2, history.slope_left, history.slope_right)]
+        if th.ndim != 1 or th.size < 2 or any(a.shape != th.shape for a in arrays):
+            raise ParameterError("history", "HistoryNodes of mismatched shapes",
+                                 "1-D arrays of equal length >= 2")
+        if not (np.all(np.diff(th) >= 0) and np.all(th[2:] > th[:-2])
+                and abs(th[0] + tau) <= 1e-9 * tau and abs(th[-1]) <= 1e-9 * tau
+                and th[1] > th[0] and th[-1] > th[-2]):
+            raise ParameterError("history", "HistoryNodes.theta",
+                                 f"non-decreasing from -tau = {-tau:g} to 0 (no time more "
+                                 "than twice, none at the ends)")
+        if not all(np.all(np.isfinite(a)) for a in arrays):
+            raise ParameterError("history", "non-finite values", "finite nodes")
+        th = th.copy()
+        th[0], th[-1] = -tau, 0.0
+        return HistoryNodes(th, *arrays)
     if callable(history):
         m = max(4, math.ceil(tau / h - 1e-9))
         th = np.linspace(-tau, 0.0, m + 1)
@@ -77,7 +127,7 @@ def tabulate_history(history: History, p: AxialParams, h: float):
             dy = np.gradient(y, th)
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(dy))):
         raise ParameterError("history", "non-finite values", "finite values of w2 on [-tau, 0]")
-    return th, y, dy
+    return HistoryNodes(th, y, dy, dy.copy())
 
 
 @dataclass
@@ -112,7 +162,8 @@ class AxialIntegrator:
             bound = 1e4 * max(1.0, params.lambda_, params.v0)
         self.P = param_vector(params, o, bound)
         h = self.P[K.P_H]
-        th, y, dy = tabulate_history(history, params, h)
+        nodes = tabulate_history(history, params, h)
+        th, y = nodes.theta, nodes.w2
         m = th.size
         cap = 4 * (math.ceil(params.tau / h) + m + 64)
         self.HT = np.zeros(cap)
@@ -121,8 +172,8 @@ class AxialIntegrator:
         self.HFP = np.zeros((cap, 2))
         self.HT[:m] = th
         self.HY[:m, 1] = y
-        self.HFM[:m, 1] = dy
-        self.HFP[:m, 1] = dy
+        self.HFM[:m, 1] = nodes.slope_left
+        self.HFP[:m, 1] = nodes.slope_right
         S = np.zeros(K.N_SINT, dtype=np.int64)
         S[K.S_N] = m
         S[K.S_METHOD] = METHODS[o.method]
@@ -145,14 +196,15 @@ class AxialIntegrator:
         self.HFM[m - 1, 0] = f1
         self.BPT = np.zeros(256)
         self.BPL = np.zeros(256, dtype=np.int64)
-        self.BPT[0] = params.tau
-        self.BPL[0] = 1
-        S[K.S_NBP] = 1
+        S[K.S_NBP] = 0
+        for tb in np.concatenate([nodes.breaks() + params.tau, [params.tau]]):
+            K._push_bp(self.BPT, self.BPL, S, float(tb), 1)
         self.OUT = np.zeros((_OUT_CHUNK if record_stride else 4, K.OUT_COLS))
         self.EV = np.zeros((_EV_CHUNK, K.EV_COLS))
         self._chunks: list[np.ndarray] = []
         self._ev_chunks: list[np.ndarray] = []
-        self.initial_history = (th.copy(), y.copy(), dy.copy())
+        self.initial_history = (th.copy(), y.copy(), nodes.slope_left.copy(),
+                                nodes.slope_right.copy())
         self.invariant0 = w1 + integral
         self.status = K.ST_DONE
         self.wall_time = 0.0
