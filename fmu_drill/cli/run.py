@@ -45,21 +45,70 @@ def stage_axial(out: Path) -> dict:
 
 
 def stage_analyzers(out: Path) -> dict:
-    from analyzers.figures import write_all  # provided by the analyzers package
+    from analyzers import figures
+    from analyzers.manager import analyze
+    from analyzers.problem import AxialProblem
 
-    return write_all(out)
+    from ..physics.axial import AxialParams, MethodOptions
+
+    params = AxialParams(4.5, 10.0, 1.0)
+    res = {}
+    for name in ("shooting", "floquet", "dfm", "fdm"):
+        opts = MethodOptions(method="smooth", eps=100.0) if name == "fdm" else MethodOptions()
+        r = analyze(name, AxialProblem(params, opts, constraint=True), None)
+        r.write_json(str(out / f"analysis_{name}.json"))
+        r.plot(str(out / f"analysis_{name}.png"))
+        d = r.to_dict()
+        d["multipliers"] = (d.get("multipliers") or [])[:4]
+        d.pop("orbit", None)
+        res[name] = d
+    for fig in ("fig4", "fig7", "fig8", "fig9"):
+        res[fig] = getattr(figures, fig)(str(out / f"{fig}_{'analyzer'}.png"))
+    return res
 
 
 def stage_coupled(out: Path) -> dict:
-    from ..studies.regimes import write_main_figures
+    from ..numerics.coupled_integrator import CoupledOptions, simulate
+    from ..physics.coupled import SIParams, list_presets, load_preset, preset_info
+    from ..plotting import plot_coupled
+    from ..studies.metrics import coupled_metrics
 
-    return write_main_figures(out)
+    res = {}
+    for name, _ in list_presets():
+        p = load_preset(name)
+        si = p if isinstance(p, SIParams) else None
+        dim = p.to_dimensionless() if si else p
+        run = preset_info(name).get("run", {})
+        tr = simulate(dim, CoupledOptions(), float(run.get("t_end", 300.0)))
+        m = coupled_metrics(tr, si=si)
+        fig = "fig2_anti_resonance.png" if name == "anti-resonance" else f"coupled_{name}.png"
+        plot_coupled(tr, str(out / fig), metrics=m, title=name)
+        res[name] = {**m.to_dict(), "steps": tr.steps, "wall_time": tr.wall_time,
+                     "expected_regime": preset_info(name).get("preset", {}).get("regime")}
+    return res
 
 
 def stage_fmu(out: Path) -> dict:
-    from ..fmi.main_job import run_fmu_stage
+    import subprocess
+    import sys
 
-    return run_fmu_stage(out)
+    from ..fmi.build import build_fmus
+    from ..fmi.system import cosimulate
+    from ..plotting import plot_cosim
+
+    fmus = out / "fmus"
+    paths = build_fmus(fmus)
+    res: dict = {"fmus": [str(p) for p in (paths.values() if isinstance(paths, dict)
+                                           else paths)]}
+    for f in sorted(fmus.glob("*.fmu")):
+        r = subprocess.run([sys.executable, "-m", "fmpy.command_line", "validate", str(f)],
+                           capture_output=True, text=True)
+        res[f"validate {f.name}"] = (r.stdout.strip().splitlines() or [""])[-1]
+    for controller in ("stiff", "softspeed", "ztorque"):
+        r, summary = cosimulate(controller, "field", 20.0, 1e-3, fmus=fmus)
+        plot_cosim(r, str(out / f"cosim_{controller}.png"), title=f"{controller}, field preset")
+        res[controller] = summary
+    return res
 
 
 STAGES = {"axial": stage_axial, "analyzers": stage_analyzers, "coupled": stage_coupled,
