@@ -5,18 +5,20 @@ w2 = b + sum_k (W_k e^{i k theta} + c.c.), theta = omega t, each harmonic k >= 1
 
     (1 - k^2 omega^2 - e^{-i k omega tau}) W_k = i k omega G_k,                      (HB_k)
 
-G_k the Fourier coefficients of g(w2(theta)) = lambda [w2 < -v0], computed exactly from the
-crossings of w2 = -v0. The mean of (28) gives mean(w1) = -G_0, which does not fix the bias b
-(the continuum of cycles); the constraint (34), I = 0, gives mean(w1) = -tau b, hence
+G_k the Fourier coefficients of g(w2(theta)). The mean of (28) gives mean(w1) = -G_0, which
+does not fix the bias b (the continuum of cycles); the constraint (34), I = 0, gives
+mean(w1) = -tau b, hence tau b = G_0                                                (HB_0).
 
-    tau b = G_0.                                                                  (HB_0)
+K = 1 with the sign law is the describing function of the paper: with c = (b + v0)/a (a the
+amplitude of w2) the first harmonic gives N = -(2 lambda / (pi a)) sqrt(1 - c^2) and omega
+from 1 - omega^2 = cos(omega tau) (independent of the amplitude, and of the law for any
+single-valued g(w2)) with sin(omega tau) = omega N < 0; then (HB_0) is one equation in c,
+which may have no root (the method then reports no solution).
 
-K = 1 is the describing function of the paper: with c = (b + v0)/a (a = 2|W_1|, the
-amplitude of w2) the first harmonic gives N = -(2 lambda / (pi a)) sqrt(1 - c^2) and
-omega from 1 - omega^2 = cos(omega tau) (independent of the amplitude) with
-sin(omega tau) = omega N < 0; then (HB_0) is one equation in c, which may have no root:
-then the method finds no solution although a cycle exists. K > 1 is solved by Newton-type
-iteration (scipy ``root``), continued from K - 1, with the phase fixed by Im W_1 = 0.
+K > 1: a finite Fourier series cannot balance the sliding phase with the single-valued sign
+law (Newton on the exact-crossing coefficients converged only for K = 2 at one delay), so
+the harmonic balance (module :mod:`.harmonic_balance`, AFT) uses the smoothing (30) for a
+'smooth' problem and the projected, Filippov-consistent law for a Filippov problem.
 """
 
 from __future__ import annotations
@@ -24,16 +26,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq, root
+from scipy.optimize import brentq
 
-from fmu_drill.errors import ParameterError, check_int
+from fmu_drill.errors import ParameterError, check_int, check_positive
 
+from . import harmonic_balance as hb
 from .hookspec import AnalyzerInfo, hookimpl
 from .problem import AxialProblem
 from .result import AnalysisResult, failure
 
 NAME = "dfm"
-N_THETA = 4096  # samples of one period used to locate the crossings of Sigma
 
 
 def dfm_frequencies(tau: float) -> np.ndarray:
@@ -69,119 +71,89 @@ def describing_function(p) -> dict:
             f"(frequencies tried: {dfm_frequencies(p.tau).round(6).tolist()})"}
 
 
-def _w2(theta, b, W):
-    k = np.arange(1, W.size + 1)
-    return b + 2.0 * np.real(np.exp(1j * np.outer(theta, k)) @ W)
+def powers_of_two(K: int) -> list[int]:
+    """The continuation sequence 1, 2, 4, ... below K, then K."""
+    out = [1]
+    while out[-1] * 2 < K:
+        out.append(out[-1] * 2)
+    return out + ([K] if K > 1 else [])
 
 
-def _friction_coeffs(b, W, p, K):
-    """G_0..G_K of lambda [w2 < -v0] over one period, from the located crossings."""
-    th = np.linspace(0.0, 2 * math.pi, N_THETA + 1)
-    r = _w2(th, b, W) + p.v0
-    idx = np.flatnonzero(np.sign(r[:-1]) != np.sign(r[1:]))
-    cross = []
-    for i in idx:
-        if r[i] == 0.0:
-            cross.append(th[i])
-            continue
-        cross.append(brentq(lambda x: float(_w2(np.array([x]), b, W)[0]) + p.v0, th[i],
-                            th[i + 1], xtol=1e-14))
-    edges = np.concatenate([[0.0], cross, [2 * math.pi]])
-    mids = 0.5 * (edges[:-1] + edges[1:])
-    on = _w2(mids, b, W) + p.v0 < 0
-    k = np.arange(K + 1)
-    G = np.zeros(K + 1, dtype=complex)
-    for (lo, hi), o in zip(zip(edges[:-1], edges[1:], strict=True), on, strict=True):
-        if not o:
-            continue
-        G[0] += (hi - lo)
-        kk = k[1:]
-        G[1:] += (np.exp(-1j * kk * hi) - np.exp(-1j * kk * lo)) / (-1j * kk)
-    return p.lambda_ * G / (2 * math.pi)
+def hb_law(problem: AxialProblem) -> tuple[str, float]:
+    """The friction law of the harmonic balance for the problem's method: the smoothing (30)
+    at the problem's eps for 'smooth', the projected (Filippov-consistent) law otherwise."""
+    if problem.options.method == "smooth":
+        return "smooth", problem.options.eps
+    return "projected", math.nan
 
 
-def harmonic_balance(p, K: int, start: tuple | None = None) -> dict:
-    """Solve (HB_0), (HB_1..K) for (b, W_1..W_K, omega); ``start`` = (b, W, omega)."""
-    if start is None:
-        d = describing_function(p)
-        if "none" in d:
-            return d
-        start = (d["b"], np.array([d["a"] / 2]), d["omega"])
-    b0, W0, om0 = start
-    W0 = np.concatenate([W0, np.zeros(max(0, K - W0.size), dtype=complex)])[:K]
+def run_dfm(problem: AxialProblem, harmonics: int = 1, reference=None, kappa: float = 1e3,
+            sweep=None, n_samples: int | None = None, progress=None,
+            orbits: dict | None = None) -> AnalysisResult:
+    """DFM (harmonics = 1, Filippov or switch problem) or harmonic balance (AFT, module
+    :mod:`.harmonic_balance`) with K = ``harmonics``, continued through K = 1, 2, 4, ...
 
-    def pack(b, W, om):
-        rest = np.column_stack([W[1:].real, W[1:].imag]).ravel()
-        return np.concatenate([[b, math.log(max(W[0].real, 1e-300))], rest, [om]])
-
-    def unpack(x):
-        W = np.zeros(K, dtype=complex)
-        W[0] = math.exp(min(x[1], 50.0))  # log keeps W_1 > 0: no collapse onto w2 = 0
-        if K > 1:
-            W[1:] = x[2:-1:2] + 1j * x[3:-1:2]
-        return x[0], W, x[-1]
-
-    def F(x):
-        b, W, om = unpack(x)
-        G = _friction_coeffs(b, W, p, K)
-        k = np.arange(1, K + 1)
-        R = (1 - k**2 * om**2 - np.exp(-1j * k * om * p.tau)) * W - 1j * k * om * G[1:]
-        out = np.concatenate([[p.tau * b - G[0].real], np.column_stack([R.real, R.imag]).ravel()])
-        return out
-
-    sol = root(F, pack(b0, W0.astype(complex), om0), method="hybr", options={"xtol": 1e-12})
-    b, W, om = unpack(sol.x)
-    res = float(np.abs(F(sol.x)).max())
-    if not sol.success or res > 1e-8 or om <= 0:
-        return {"none": f"harmonic balance K={K} did not converge ({sol.message.strip()}, "
-                f"residual {res:.3g})", "b": b, "W": W, "omega": om, "residual": res}
-    return {"b": b, "W": W, "omega": om, "residual": res, "nfev": int(sol.nfev)}
-
-
-def _estimate(p, b, W, omega):
-    T = 2 * math.pi / omega
-    th = np.linspace(0, 2 * math.pi, 1024, endpoint=False)
-    w2 = _w2(th, b, W)
-    k = np.arange(1, W.size + 1)
-    # w1 from (27) harmonic by harmonic, mean -tau b from (34)
-    W1 = (np.exp(-1j * k * omega * p.tau) - 1.0) * W / (1j * k * omega)
-    w1 = -p.tau * b + 2.0 * np.real(np.exp(1j * np.outer(th, k)) @ W1)
-    return T, th / omega, w1, w2
-
-
-def run_dfm(problem: AxialProblem, harmonics: int = 1, reference=None) -> AnalysisResult:
-    """DFM (harmonics = 1) or harmonic balance; ``reference``: the true cycle (a converged
-    AnalysisResult, e.g. from shooting) to report the estimate against."""
+    ``reference``: the true cycle (a converged AnalysisResult of the same problem, e.g. from
+    shooting) to report the estimate against; with it diagnostics["error_vs_k"] holds the
+    errors of every K of the continuation (and of ``sweep``, extra K values). ``orbits``: a
+    dict to fill with {K: (t, w1, w2)} of every converged K (for the figure)."""
     p = problem.params
-    K = check_int("harmonics", harmonics, 1, 200)
+    K = check_int("harmonics", harmonics, 1, hb.K_MAX)
+    kappa = check_positive("kappa", kappa)
+    Ks = sorted(set(powers_of_two(K)) | {check_int("harmonics", int(k), 1, hb.K_MAX)
+                                          for k in (sweep or ())})
     params, opts = problem.describe()
     if not problem.constraint:
         return failure(NAME, "without the constraint (34) the bias b is free (a continuum): "
                        "the balance of the mean is 0 = 0", problem)
-    sol = describing_function(p)
-    if "none" not in sol:
-        sol = {"b": sol["b"], "W": np.array([sol["a"] / 2], dtype=complex),
-               "omega": sol["omega"]}
-        for k in range(2, K + 1):
-            nxt = harmonic_balance(p, k, (sol["b"], sol["W"], sol["omega"]))
-            if "none" in nxt:
-                sol = nxt
-                break
-            sol = nxt
+    d = describing_function(p)
+    classic = K == 1 and problem.options.method != "smooth" and not sweep
     diag = {"harmonics": K}
-    if "none" in sol:
-        r = failure(NAME, "no solution: " + sol["none"], problem, **diag)
+    if "none" in d:
+        r = failure(NAME, "no solution: " + d["none"], problem, **diag)
         _compare(r, reference, None)
         return r
-    T, t, w1, w2 = _estimate(p, sol["b"], sol["W"], sol["omega"])
+    if classic:
+        sol = {"b": d["b"], "W": np.array([d["a"] / 2], dtype=complex), "omega": d["omega"],
+               "residual": 0.0}
+    else:
+        law, eps = hb_law(problem)
+        diag.update({"law": law, "eps": eps if law == "smooth" else None,
+                     "kappa": kappa if law == "projected" else None})
+        sols = hb.harmonic_balance(p, Ks, (d["b"], np.array([d["a"] / 2]), d["omega"]), law,
+                                   eps if law == "smooth" else 10.0, kappa, n_samples,
+                                   progress=progress)
+        spec = hb.reference_spectrum(reference) if _usable(reference) else None
+        rows = []
+        for s in sols:
+            row = {"K": s["K"], "converged": bool(s["converged"]), "reason": s["reason"]}
+            if s["converged"]:
+                row.update({"N": s["N"], "residual": s["residual"], "tail": s["tail"],
+                            "period": 2 * math.pi / s["omega"]})
+                if spec is not None:
+                    row.update(hb.orbit_errors(p, s, spec))
+                if orbits is not None:
+                    orbits[s["K"]] = hb.sample_orbit(p, s, 512)
+            rows.append(row)
+        diag["error_vs_k"] = rows
+        sol = next(s for s in sols if s["K"] == K)
+        if not sol["converged"]:
+            r = failure(NAME, "harmonic balance: " + sol["reason"], problem, **diag)
+            _compare(r, reference, None)
+            return r
+    t, w1, w2 = hb.sample_orbit(p, sol)
     diag.update({"omega": sol["omega"], "bias_w2": sol["b"],
                  "amplitude_w2": 0.5 * float(w2.max() - w2.min()),
                  "first_harmonic_amplitude": 2 * abs(sol["W"][0]),
                  "residual": sol.get("residual", 0.0)})
-    r = AnalysisResult(NAME, True, period=T, orbit_t=t, orbit_w1=w1, orbit_w2=w2,
-                       diagnostics=diag, params=params, options=opts)
+    r = AnalysisResult(NAME, True, period=2 * math.pi / sol["omega"], orbit_t=t, orbit_w1=w1,
+                       orbit_w2=w2, diagnostics=diag, params=params, options=opts)
     _compare(r, reference, diag)
     return r
+
+
+def _usable(ref) -> bool:
+    return ref is not None and ref.converged and ref.orbit_t.size > 8
 
 
 def cycle_measures(res: AnalysisResult) -> dict:
@@ -209,7 +181,14 @@ def _compare(r: AnalysisResult, reference, diag) -> None:
 @hookimpl
 def fmu_drill_analyzers():
     return [AnalyzerInfo(NAME, "describing function (bias + first harmonic) or harmonic "
-                         "balance with K harmonics; compared with the true cycle", False)]
+                         "balance (AFT) with K harmonics; errors against the true cycle", False)]
+
+
+def _k_list(text: str) -> list[int]:
+    try:
+        return [int(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        raise ParameterError("sweep", text, "comma-separated integers, e.g. 1,2,4,8") from None
 
 
 @hookimpl
@@ -217,7 +196,17 @@ def fmu_drill_analyzer_options(name, parser):
     if name != NAME:
         return
     parser.add_argument("--harmonics", type=int, default=1,
-                        help="number of harmonics K in [1, 200] (1 = the paper's DFM)")
+                        help=f"number of harmonics K in [1, {hb.K_MAX}] (1 = the paper's DFM; "
+                        "K > 1: harmonic balance, smoothing (30) with --method smooth --eps, "
+                        "else the projected Filippov-consistent law)")
+    parser.add_argument("--kappa", type=float, default=1e3,
+                        help="rate kappa > 0 of the projected law (Filippov problems; 1e3)")
+    parser.add_argument("--sweep", type=_k_list, default=None,
+                        help="extra K values for the error-vs-K table, e.g. 1,2,4,...,64")
+    parser.add_argument("--samples", type=int, default=None,
+                        help="time samples N >= 4K of the AFT (default max(8K, 256))")
+    parser.add_argument("--hb-figure", dest="hb_figure", default=None,
+                        help="write the error-vs-K figure (log-log, and orbits) to this PNG")
     parser.add_argument("--no-reference", dest="reference", action="store_false",
                         help="do not compute the true cycle by shooting for comparison")
 
@@ -234,4 +223,15 @@ def fmu_drill_analyze(name, problem, guess, settings):
                     floquet=False)
     if ref is not None and not isinstance(ref, AnalysisResult):
         raise ParameterError("guess", type(ref).__name__, "an AnalysisResult (the true cycle)")
-    return run_dfm(problem, settings.get("harmonics", 1), ref)
+    samples = settings.get("samples")
+    if samples is not None:
+        check_int("samples", samples, 4, 1 << 16)
+    fig = settings.get("hb_figure")
+    orbits = {} if fig else None
+    res = run_dfm(problem, settings.get("harmonics", 1), ref, settings.get("kappa", 1e3),
+                  settings.get("sweep"), samples, orbits=orbits)
+    if fig:
+        from fmu_drill.plotting import plot_hb_error
+
+        plot_hb_error(res, orbits, ref, fig)
+    return res

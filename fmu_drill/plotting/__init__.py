@@ -11,5 +11,6 @@ from .analyzers import plot_analysis, plot_fig4, plot_fig7, plot_fig8, plot_fig9
 from .axial import draw_zones, phase_portrait, plot_axial  # noqa: E402
 from .cosim import plot_cosim  # noqa: E402, F401
 from .coupled import plot_coupled  # noqa: E402, F401
+from .harmonic_balance import plot_hb_error  # noqa: E402, F401
 
 __all__ = ["draw_zones", "phase_portrait", "plot_axial"]
