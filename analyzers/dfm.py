@@ -120,13 +120,16 @@ def run_dfm(problem: AxialProblem, harmonics: int = 1, reference=None, kappa: fl
         law, eps = hb_law(problem)
         diag.update({"law": law, "eps": eps if law == "smooth" else None,
                      "kappa": kappa if law == "projected" else None})
+        spec = hb.reference_spectrum(reference) if _usable(reference) else None
+        guess = None if spec is None else (spec["C2"][0].real, spec["C2"][1:],
+                                           2 * math.pi / spec["T"])
         sols = hb.harmonic_balance(p, Ks, (d["b"], np.array([d["a"] / 2]), d["omega"]), law,
                                    eps if law == "smooth" else 10.0, kappa, n_samples,
-                                   progress=progress)
-        spec = hb.reference_spectrum(reference) if _usable(reference) else None
+                                   progress=progress, spectrum=guess)
         rows = []
         for s in sols:
-            row = {"K": s["K"], "converged": bool(s["converged"]), "reason": s["reason"]}
+            row = {"K": s["K"], "converged": bool(s["converged"]), "reason": s["reason"],
+                   "start": s.get("start", "")}
             if s["converged"]:
                 row.update({"N": s["N"], "residual": s["residual"], "tail": s["tail"],
                             "period": 2 * math.pi / s["omega"]})

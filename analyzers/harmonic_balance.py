@@ -192,11 +192,16 @@ def solve_k(p: AxialParams, K: int, start: tuple, law: str = "smooth", eps: floa
 
 def continuation_in_k(p: AxialParams, Ks, start: tuple, law: str = "smooth",
                       eps: float = 100.0, kappa: float = 1e3, n_samples: int | None = None,
-                      tol: float = 1e-10, progress=None) -> list[dict]:
+                      tol: float = 1e-10, progress=None, spectrum: tuple | None = None
+                      ) -> list[dict]:
     """Solve for every K of ``Ks`` (increasing), each started from the previous solution.
 
-    A K that fails is retried from intermediate sizes (K_prev + K)/2; after a failure the
-    later K are not attempted (their entries say so)."""
+    With ``spectrum`` = (b, W, omega) of a simulated or shot cycle, each K starts from it
+    truncated to K (continuation from K_prev is the fallback: at large delays the
+    continuation can follow a spurious branch of the truncated balance, measured at tau = 8).
+    A K that fails is retried from the intermediate size (K_prev + K)/2; after a failure
+    the later K are not attempted (their entries say so). Each entry's ``start`` says where
+    it started from."""
     Ks = sorted({check_int("harmonics", int(K), 1, K_MAX) for K in Ks})
     check_positive("eps", eps)
     check_positive("kappa", kappa)
@@ -208,7 +213,17 @@ def continuation_in_k(p: AxialParams, Ks, start: tuple, law: str = "smooth",
             out.append({"K": K, "converged": False, "reason": f"not attempted ({broken})"})
             continue
         t0 = time.perf_counter()
-        s = solve_k(p, K, cur, law, eps, kappa, n_samples, tol)
+        s = {"converged": False}
+        if spectrum is not None and K > 1:  # the known cycle's spectrum: it picks its branch
+            s = solve_k(p, K, (spectrum[0], spectrum[1][:K], spectrum[2]), law, eps, kappa,
+                        n_samples, tol)
+            s["start"] = "reference spectrum"
+        if not s["converged"]:
+            first = s.get("reason", "")
+            s = solve_k(p, K, cur, law, eps, kappa, n_samples, tol)
+            s["start"] = "continuation in K"
+            if first and not s["converged"]:
+                s["reason"] = f"from the reference spectrum: {first}; then: {s['reason']}"
         if not s["converged"] and len(cur[1]) < K:  # refine the continuation step
             mid = (len(cur[1]) + K) // 2
             if mid > len(cur[1]):
@@ -216,11 +231,12 @@ def continuation_in_k(p: AxialParams, Ks, start: tuple, law: str = "smooth",
                 if m["converged"]:
                     s = solve_k(p, K, (m["b"], m["W"], m["omega"]), law, eps, kappa,
                                 n_samples, tol)
+                    s["start"] = f"continuation in K via K={mid}"
         s["time_s"] = time.perf_counter() - t0
         out.append(s)
         if s["converged"]:
             cur = (s["b"], s["W"], s["omega"])
-        else:
+        elif spectrum is None:  # later K have no start left
             broken = f"K={K} failed"
         if progress is not None:
             progress(K)
@@ -259,14 +275,17 @@ EASY = 10.0  # eps or kappa at which continuation in K from the DFM converges (m
 
 def harmonic_balance(p: AxialParams, Ks, start: tuple, law: str = "smooth",
                      eps: float = 100.0, kappa: float = 1e3, n_samples: int | None = None,
-                     tol: float = 1e-10, progress=None) -> list[dict]:
-    """Harmonic balance for every K of ``Ks``: continuation in K at the target stiffness; a
-    K that fails there is redone from the continuation in K at the easy stiffness EASY = 10
+                     tol: float = 1e-10, progress=None, spectrum: tuple | None = None
+                     ) -> list[dict]:
+    """Harmonic balance for every K of ``Ks``: continuation in K at the target stiffness
+    (with ``spectrum``, the truncated spectrum of a known cycle, as a second start); a K that
+    fails there is redone from the continuation in K at the easy stiffness EASY = 10
     followed by a homotopy in eps (or kappa) up to the target. Failures are entries with
     converged False and the reason."""
     target = eps if law == "smooth" else kappa
     easy = min(EASY, target)
-    direct = continuation_in_k(p, Ks, start, law, eps, kappa, n_samples, tol)
+    direct = continuation_in_k(p, Ks, start, law, eps, kappa, n_samples, tol,
+                               spectrum=spectrum)
     if all(s["converged"] for s in direct):
         if progress is not None:
             progress(len(direct))
@@ -282,6 +301,7 @@ def harmonic_balance(p: AxialParams, Ks, start: tuple, law: str = "smooth",
         else:
             t0 = time.perf_counter()
             s = homotopy(p, b["K"], b, law, eps, kappa, easy, n_samples, tol)
+            s["start"] = f"{b['start']} at {easy:g}, homotopy to {target:g}"
             s["time_s"] = b.get("time_s", 0.0) + time.perf_counter() - t0
             out.append(s)
         if progress is not None:
