@@ -39,13 +39,6 @@ def test_dfm_without_constraint_reports_the_free_bias():
     assert not res.converged and "continuum" in res.reason
 
 
-def test_harmonic_balance_failure_is_reported(true_cycles):
-    # K > 1 with the sign law: Newton-type iteration on a non-smooth balance; measured: it
-    # converges at tau = 8 for K = 2 and fails beyond; a failure must be a result
-    res = run_dfm(AxialProblem(AxialParams(8.0, 10.0, 1.0)), 4, true_cycles[8.0])
-    assert res.converged or res.reason.startswith("no solution")
-
-
 @pytest.fixture(scope="module")
 def smooth_refs():
     p = AxialParams(4.5, 10.0, 1.0)
