@@ -145,7 +145,7 @@ def run_dfm(problem: AxialProblem, harmonics: int = 1, reference=None, kappa: fl
             _compare(r, reference, None)
             return r
     t, w1, w2 = hb.sample_orbit(p, sol)
-    diag.update({"omega": sol["omega"], "bias_w2": sol["b"],
+    diag.update({"omega": float(sol["omega"]), "bias_w2": float(sol["b"]),
                  "amplitude_w2": 0.5 * float(w2.max() - w2.min()),
                  "first_harmonic_amplitude": 2 * abs(sol["W"][0]),
                  "residual": sol.get("residual", 0.0)})
@@ -178,7 +178,7 @@ def _compare(r: AnalysisResult, reference, diag) -> None:
            "amplitude_w2": diag["amplitude_w2"]}
     r.diagnostics["estimate"] = est
     r.diagnostics["relative_error"] = {
-        k: abs(est[k] - true[k]) / max(abs(true[k]), 1e-300) for k in est}
+        k: float(abs(est[k] - true[k]) / max(abs(true[k]), 1e-300)) for k in est}
 
 
 @hookimpl
