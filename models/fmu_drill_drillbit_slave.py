@@ -22,7 +22,8 @@ def _runtime():
     """fmu_drill as bundled in this FMU's resources, imported under a private name.
 
     The private name keeps the bundle apart from a host that has its own fmu_drill; numba is
-    disabled while it is imported (FMI-NOTES.md: host aborts at exit with numba in an FMU).
+    disabled while it is imported, the physics included (docs/fmi.md: with numba inside the FMU
+    the host aborted at exit in 9-19 of 60 fresh processes; without it in none).
     Without a bundle (building from the source tree) the installed package is used.
     """
     bundle = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fmu_drill")
@@ -38,7 +39,9 @@ def _runtime():
         mod = importlib.util.module_from_spec(spec)
         sys.modules[_RUNTIME] = mod
         spec.loader.exec_module(mod)
-        for sub in ("fmi.slave", "fmi.drillbit_slave"):
+        # every module that imports numerics.jit must be imported here, while numba
+        # is disabled: jit reads FMU_DRILL_NO_NUMBA once, at its import
+        for sub in ("fmi.slave", "fmi.drillbit_slave", "physics.coupled", "physics.drillbit"):
             importlib.import_module(f"{_RUNTIME}.{sub}")
     finally:
         if old is None:
