@@ -50,8 +50,9 @@ def main() -> None:
                        ("guess: 30-period simulation (default)", res_d, t_d),
                        ("default, without the SVD diagnostics", res_n, t_n)):
         d = r.diagnostics
+        res = ", ".join(f"{x:.1e}" for x in d["residual_history"])
         print(f"  {name:<40s} {t:7.3f} s  (target 0.3 s)  iterations {d['iterations']}, "
-              f"residuals {['%.1e' % x for x in d['residual_history']]}, T = {r.period:.12f}, "
+              f"residuals [{res}], T = {r.period:.12f}, "
               f"|mu_1 - 1| = {d['multiplier_one_error']:.1e}, "
               f"max |mu| others = {d['max_nontrivial_modulus']:.6f}")
     d = res_s.diagnostics

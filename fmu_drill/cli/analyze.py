@@ -92,7 +92,7 @@ def run_analyzer(args) -> int:
         if d.get("multipliers"):
             short["largest_multipliers"] = [complex(*z) for z in d["multipliers"][:3]]
         for k in ("iterations", "residual_norm", "sigma_min", "rank_deficiency", "estimate",
-                  "true_cycle", "relative_error"):
+                  "true_cycle", "relative_error", "error_vs_k"):
             if k in d["diagnostics"]:
                 short[k] = d["diagnostics"][k]
         print_table(short)
