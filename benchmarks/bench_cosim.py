@@ -4,8 +4,9 @@
    fmpy master: wall time and real-time factor (target >= 50x).
 2. Master overhead: the master over two trivial pythonfmu FMUs against a bare fmpy loop
    (FMU2Slave.setReal/doStep/getReal) over the same FMUs, in the same run (target <= 2x).
-3. Where the time goes: the DrillBit core (pure Python, as inside the FMU) per communication
-   step, the FMU call path, the TopDrive FMU.
+3. Where the time goes: the DrillBit core per communication step, pure Python (as inside the
+   FMU) and numba-compiled (host only: numba inside the FMU made the host abort at exit, see
+   docs/fmi.md), the FMU call path, the TopDrive FMU.
 
 Run: python benchmarks/bench_cosim.py [--t-end 100]
 """
@@ -90,21 +91,26 @@ def master_loop(paths: dict, n: int, h: float) -> float:
     return r.wall_time
 
 
-def core_cost(n: int, h: float) -> float:
-    """Seconds per communication step of the DrillBit core, pure Python (as in the FMU)."""
+def core_cost(n: int, h: float, numba: bool = False) -> float:
+    """Seconds per communication step of the DrillBit core in its own process.
+
+    numba False: pure Python, as inside the FMU; True: compiled (first step, which compiles or
+    loads the cache, not timed)."""
     code = textwrap.dedent(f"""
         import time
         from fmu_drill.physics.coupled import load_preset
         from fmu_drill.physics.drillbit import DrillBitModel
         m = DrillBitModel(load_preset("field"), perturbation=1.0)
+        m.set_inputs(6.283)
+        m.advance({h})
         t0 = time.perf_counter()
-        for k in range(1, {n} + 1):
+        for k in range(2, {n} + 2):
             m.set_inputs(6.283)
             m.advance(k * {h})
             m.outputs()
         print((time.perf_counter() - t0) / {n})
     """)
-    env = dict(os.environ, FMU_DRILL_NO_NUMBA="1")
+    env = dict(os.environ, FMU_DRILL_NO_NUMBA="0" if numba else "1")
     return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                 env=env, check=True).stdout)
 
@@ -129,15 +135,22 @@ def main(argv=None) -> int:
                     record=["topdrive.omega_top"]) as m:
             td = m.run(min(n, 20000) * a.step, a.step).wall_time / min(n, 20000)
     core = core_cost(n, a.step)
+    core_nb = core_cost(min(n, 20000), a.step, numba=True)
     per = r.wall_time / n
-    print(f"drilling, SoftSpeed, {a.t_end:g} s at h = {a.step:g} s: wall {r.wall_time:.2f} s,"
-          f" real-time factor {a.t_end / r.wall_time:.1f}x (target >= 50x)")
-    print(f"master overhead: master {mast:.3f} s vs bare fmpy loop {bare:.3f} s over two "
-          f"trivial FMUs, {n} steps: ratio {mast / bare:.2f} (target <= 2)")
-    print(f"per communication step: whole system {per * 1e6:.1f} us; DrillBit core alone "
-          f"(pure Python, own process) {core * 1e6:.1f} us; TopDrive FMU alone "
-          f"{td * 1e6:.1f} us; trivial FMU pair through the master {mast / n * 1e6:.1f} us")
+    rtf = a.t_end / r.wall_time
+    print(f"drilling, SoftSpeed, {a.t_end:g} s at h = {a.step:g} s, {n} steps: wall "
+          f"{r.wall_time:.2f} s")
+    print(f"master overhead: master {mast:.3f} s vs bare fmpy loop {bare:.3f} s (baseline, "
+          f"same run) over two trivial FMUs, {n} steps")
+    print(f"per communication step: whole system {per * 1e6:.1f} us; DrillBit core alone, "
+          f"pure Python as in the FMU {core * 1e6:.1f} us, numba-compiled (host only) "
+          f"{core_nb * 1e6:.1f} us; TopDrive FMU alone {td * 1e6:.1f} us; trivial FMU pair "
+          f"through the master {mast / n * 1e6:.1f} us")
     print(f"for 50x real time the whole step must take <= {a.step / 50 * 1e6:.0f} us")
+    print(f"REAL-TIME FACTOR      {rtf:7.1f}x   (target >= 50x: "
+          f"{'met' if rtf >= 50 else 'NOT met'})")
+    print(f"MASTER OVERHEAD RATIO {mast / bare:7.2f}    (target <= 2: "
+          f"{'met' if mast / bare <= 2 else 'NOT met'}; baseline: bare fmpy loop, same run)")
     return 0
 
 
