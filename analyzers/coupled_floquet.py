@@ -1,0 +1,569 @@
+"""Floquet multipliers of a periodic orbit of the coupled model (8)-(11) from its Jacobians.
+
+Along a periodic solution z(t) = (u, u', phi, phi') (dimensionless, MODEL.md section 2; the
+top angle phi_top is an input held at its steady value: constant top-drive speed) the
+perturbation obeys the variational DDE with state-dependent delay
+
+    dz'(t) = A(t) dz(t) + B(t) dz(t - tau_n(t))                                        (V)
+
+with A = d f/d z, B = d f/d z(t - tau_n) the exported Jacobians (the delay is eliminated
+through (10), :func:`fmu_drill.physics.coupled.jacobians`), and a jump dz+ = S dz- at every
+event (saltation). B acts only on the delayed positions (the surface rho~ = u~ on bottom and
+phi~), so the state of (V) at t0 is (du, dphi) on [t0 - r, t0] with r = max(tau_n(t) - (t - t0))
+over the period, plus (du', dphi') at t0.
+
+Discretization (as the axial analyzer, :mod:`.variational`): du and dphi on m+1 uniform
+nodes of [t0 - r, t0] (not-a-knot cubic splines split at the orbit's events, where du and
+dphi have kinks), du'(t0), dphi'(t0): 2 m + 4 unknowns. All basis perturbations are
+integrated at once along the orbit's nodes by classical RK4; the perturbation history is the
+cubic Hermite interpolant of (du, du') and (dphi, dphi') on those nodes (left and right slopes
+at events). Coefficients: the Jacobians at the nodes, linear in time over each step (a node at
+an event carries none: the neighbour of the same mode is held), tau_n linear between nodes.
+The image of the basis sampled on [t0 + T - r, t0 + T] gives the (2m+4) x (2m+4) monodromy
+matrix; its eigenvalues approximate the Floquet multipliers (error O(h^2) from the linear
+coefficients, O(hs^4) from the history mesh).
+
+Saltation matrices of the events the supported orbits visit (Filippov, on bottom):
+
+* entering sliding from V+ or V- (u' + v0 = 0 with 0 <= F <= lambda): the generic formula
+  S = I + (f+ - f-) e_{u'}^T / u''-  gives du'+ = 0 and dphi'+ = dphi'- - (beta/psi) du'-,
+  independently of F;
+* leaving sliding (F = 0 to V+, F = lambda to V-): the field is continuous there, S = I.
+
+Other events (stick, lift-off, V+ <-> V- crossings, band modes) are refused (``ParameterError``
+naming the event). Trivial multipliers: 1 (the time shift of the autonomous orbit) and 1 (the
+depth translation u -> u + c of the whole history: D depends only on u - u~).
+
+The input is a :class:`CoupledOrbit`; :func:`orbit_from_trajectory` makes one from a core
+:class:`~fmu_drill.coupled_trajectory.CoupledTrajectory`, and
+:func:`fmu_drill.fmi.trajectory.orbit_from_cosim` from a co-simulation record of the DrillBit
+FMU (its exported J_A, J_B, t_n, mode and event times).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from fmu_drill.errors import ParameterError, check_int
+from fmu_drill.physics.coupled import MODE_NAMES, SLIDE, VMINUS, VPLUS, DimParams
+
+from .hookspec import AnalyzerInfo, hookimpl
+from .result import AnalysisResult
+
+NAME = "coupled-floquet"
+TRIVIAL_TOL = 1e-6
+SLIP_MODES = (VPLUS, VMINUS)
+
+
+@dataclass
+class CoupledOrbit:
+    """Nodes of a recorded solution of (8)-(11) with the Jacobians of (V), dimensionless.
+
+    t (N,): node times; z (N, 4): (u, u', phi, phi') at the nodes (right values); A, B
+    (N, 4, 4): d f/d z and d f/d z(t - tau_n) for the mode leaving each node (NaN allowed at
+    event nodes: not used); tau_n (N,); mode (N,): mode leaving each node; event_node (N,):
+    True where an event sits; events: times, mode_from, mode_to (arrays); source: a label.
+    """
+
+    params: DimParams
+    t: np.ndarray
+    z: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    tau_n: np.ndarray
+    mode: np.ndarray
+    event_node: np.ndarray
+    events_t: np.ndarray
+    events_from: np.ndarray
+    events_to: np.ndarray
+    source: str = ""
+    meta: dict = field(default_factory=dict)
+
+    def entries(self) -> np.ndarray:
+        """Times of the entries into sliding (a Poincare section of the orbit)."""
+        sel = np.isin(self.events_from, SLIP_MODES) & (self.events_to == SLIDE)
+        return self.events_t[sel]
+
+
+def orbit_from_trajectory(tr) -> CoupledOrbit:
+    """:class:`CoupledOrbit` of a core trajectory recorded with every node (record_stride 1)."""
+    if tr.record_stride != 1:
+        raise ParameterError("trajectory", f"record_stride {tr.record_stride}",
+                             "a trajectory with every node recorded (record_stride = 1)")
+    A, B, _ = tr.jacobians()
+    ev = tr.events
+    et = ev["t"] if len(ev) else np.zeros(0)
+    is_ev = np.isin(tr.t, et)
+    return CoupledOrbit(params=tr.params, t=tr.t.copy(), z=tr.y[:, :4].copy(),
+                        A=A[:, :4, :4].copy(), B=B[:, :4, :4].copy(), tau_n=tr.tau_n.copy(),
+                        mode=tr.mode.copy(), event_node=is_ev, events_t=et.copy(),
+                        events_from=ev["mode_from"].astype(int) if len(ev) else np.zeros(0, int),
+                        events_to=ev["mode_to"].astype(int) if len(ev) else np.zeros(0, int),
+                        source="core")
+
+
+# -- saltation ---------------------------------------------------------------------------------
+def saltation(mode_from: int, mode_to: int, p: DimParams) -> np.ndarray:
+    """Jump dz+ = S dz- of (V) at an event from ``mode_from`` to ``mode_to`` (z = (u, u',
+    phi, phi')); see the module docstring for the derivation."""
+    S = np.eye(4)
+    if mode_from in SLIP_MODES and mode_to == SLIDE:
+        S[1, 1] = 0.0
+        S[3, 1] = -p.beta / p.psi
+        return S
+    if mode_from == SLIDE and mode_to in SLIP_MODES:
+        return S
+    raise ParameterError("event", f"{MODE_NAMES[mode_from]} -> {MODE_NAMES[mode_to]}",
+                         "an entry into or exit from sliding (the saltation of other events "
+                         "is not implemented)")
+
+
+# -- coefficients of (V) on the steps ------------------------------------------------------------
+def _lagrange(tj: np.ndarray, s: float) -> np.ndarray:
+    """Weights of the Lagrange interpolant through the times tj, at s."""
+    w = np.ones(tj.size)
+    for i in range(tj.size):
+        for j in range(tj.size):
+            if i != j:
+                w[i] *= (s - tj[j]) / (tj[i] - tj[j])
+    return w
+
+
+class _Coefficients:
+    """A(s), B(s), tau_n(s) on a step: cubic Lagrange through the nearest (up to 4) regular
+    nodes of the step's own stretch between events (a node at an event carries none).
+
+    Exact at the nodes; O(h^4) in between; near events the stretch may hold fewer nodes (the
+    order drops: quadratic, linear, or the one node held)."""
+
+    def __init__(self, orb: CoupledOrbit):
+        self.orb = orb
+        A = orb.A.reshape(orb.t.size, -1)
+        self.ok = ~orb.event_node & np.all(np.isfinite(A), axis=1) & np.isfinite(orb.tau_n)
+        self.stretch = np.cumsum(orb.event_node)
+
+    def __call__(self, k: int, s: float):
+        o = self.orb
+        lo, hi = max(0, k - 3), min(o.t.size, k + 5)
+        j = np.arange(lo, hi)
+        j = j[self.ok[lo:hi] & (self.stretch[lo:hi] == self.stretch[k])]
+        if j.size == 0:
+            same = np.flatnonzero(self.ok & (o.mode == o.mode[k]))
+            if same.size == 0:
+                raise ParameterError("orbit", f"mode {MODE_NAMES[o.mode[k]]} at t = "
+                                     f"{o.t[k]:.9g}", "a mode with a node carrying a Jacobian")
+            j = same[np.argsort(np.abs(o.t[same] - s))[:1]]
+        j = j[np.argsort(np.abs(o.t[j] - s))[:4]]
+        w = _lagrange(o.t[j], s)
+        return (np.tensordot(w, o.A[j], 1), np.tensordot(w, o.B[j], 1),
+                float(w @ o.tau_n[j]))
+
+
+def history_knots(r: float, m: int, breaks) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                    np.ndarray]:
+    """Continuous cardinal interpolants on [0, r] with kinks allowed at ``breaks``.
+
+    Knots: the uniform mesh r i/m (those within hs/4 of a break dropped) plus the breaks;
+    between breaks each piece is a not-a-knot cubic spline through its knots (the breaks are
+    shared knots, so the functions are continuous there: du and dphi are continuous with
+    kinks at the events). Returns (knots, th, Y, D): the nodes th (each break twice), the values
+    Y and slopes D (len(th), len(knots)) of the cardinal functions there (left, then right
+    slope at a break)."""
+    hs = r / m
+    grid = hs * np.arange(m + 1)
+    br = np.array(sorted(b for b in breaks if 0.25 * hs < b < r - 0.25 * hs))
+    keep = np.ones(grid.size, bool)
+    for b in br:
+        keep &= np.abs(grid - b) >= 0.25 * hs
+    knots = np.union1d(grid[keep], br)
+    cuts = np.concatenate([[0.0], br, [r]])
+    th, Y, D = [], [], []
+    nk = knots.size
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        idx = np.flatnonzero((knots >= a - 1e-12 * r) & (knots <= b + 1e-12 * r))
+        x = knots[idx]
+        bc = "not-a-knot" if idx.size >= 4 else "natural"
+        sp = CubicSpline(x, np.eye(idx.size), bc_type=bc)
+        vals = np.zeros((x.size, nk))
+        slopes = np.zeros((x.size, nk))
+        vals[:, idx] = sp(x)
+        slopes[:, idx] = sp(x, 1)
+        th.append(x)
+        Y.append(vals)
+        D.append(slopes)
+    return knots, np.concatenate(th), np.vstack(Y), np.vstack(D)
+
+
+class _History:
+    """Growing cubic Hermite history of (du, dphi) for nc columns, with left/right slopes."""
+
+    def __init__(self, cap: int, nc: int):
+        self.T = np.zeros(cap)
+        self.Y = np.zeros((cap, 2, nc))  # values of du, dphi
+        self.FM = np.zeros((cap, 2, nc))  # left slopes du', dphi'
+        self.FP = np.zeros((cap, 2, nc))  # right slopes
+        self.n = 0
+
+    def append(self, t, y, fm, fp):
+        i = self.n
+        self.T[i] = t
+        self.Y[i] = y
+        self.FM[i] = fm
+        self.FP[i] = fp
+        self.n = i + 1
+
+    def value(self, s: float) -> np.ndarray:
+        n = self.n
+        k = int(np.searchsorted(self.T[:n], s, side="right")) - 1
+        k = min(max(k, 0), n - 2)
+        t0, t1 = self.T[k], self.T[k + 1]
+        h = t1 - t0
+        th = (s - t0) / h
+        th2, th3 = th * th, th * th * th
+        return ((2 * th3 - 3 * th2 + 1) * self.Y[k] + (th3 - 2 * th2 + th) * h * self.FP[k]
+                + (-2 * th3 + 3 * th2) * self.Y[k + 1] + (th3 - th2) * h * self.FM[k + 1])
+
+
+def _field(A, B, z, zd):
+    """(V) for all columns: A (4,4) @ z (4, nc) + B[:, (0, 2)] @ (du~, dphi~) (2, nc)."""
+    return A @ z + B[:, (0, 2)] @ zd
+
+
+def monodromy(orb: CoupledOrbit, t0: float, period: float, m: int, r: float | None = None,
+              breaks=None) -> dict:
+    """Monodromy matrix of (V) over [t0, t0 + period] on the history mesh (module docstring).
+
+    t0 must be a node of ``orb`` outside sliding, not at an event. r: history length (default
+    the largest t0 - (t - tau_n(t)) over the period, rounded up to 1e-3). Returns {"M", "r",
+    "hs", "breaks", "unknowns"}; unknowns are du(t0 - r + i hs), dphi(t0 - r + i hs) (i = 0..m),
+    du'(t0), dphi'(t0).
+    """
+    p = orb.params
+    t = orb.t
+    k0 = int(np.argmin(np.abs(t - t0)))
+    if abs(t[k0] - t0) > 1e-9 * (1 + abs(t0)):
+        raise ParameterError("t0", t0, "a node time of the orbit")
+    t0 = float(t[k0])
+    if orb.event_node[k0] or orb.mode[k0] not in SLIP_MODES:
+        raise ParameterError("t0", t0, "a node inside a slipping stretch (V+ or V-), not at "
+                             "an event")
+    t_end = t0 + period
+    if t_end > t[-1] + 1e-12:
+        raise ParameterError("period", period, f"at most t_end - t0 = {t[-1] - t0:.9g}")
+    k1 = int(np.searchsorted(t, t_end - 1e-12 * (1 + abs(t_end))))
+    TF = np.append(t[k0:k1], t_end) if t[k1] > t_end + 1e-12 * (1 + t_end) else t[k0:k1 + 1]
+    nsteps = TF.size - 1
+    coef = _Coefficients(orb)
+    stages = []  # per step: (A, B, sigma) at its start, middle and end
+    for k in range(nsteps):
+        a, b = TF[k], TF[k + 1]
+        st = []
+        for s_ in (a, 0.5 * (a + b), b):
+            A_, B_, tn = coef(k0 + k, s_)
+            st.append((A_, B_, s_ - tn))
+        stages.append(st)
+    sigma = np.array([st[0][2] for st in stages] + [stages[-1][2][2]])
+    if r is None:
+        r = _history_length(orb, t0, float(np.max(t0 - sigma)))
+    if t0 - r < t[0] - 1e-12:
+        raise ParameterError("t0", t0, f"at least r = {r:.6g} after the start of the orbit")
+    m = check_int("m", m, 8, 20000)
+    hs = r / m
+    et = orb.events_t
+    if breaks is None:
+        win = (et > t_end - r) & (et < t_end)
+        breaks = np.unique(et[win] - (t_end - r))
+    knots, th, Yb, Db = history_knots(r, m, breaks)
+    nk = knots.size
+    nc = 2 * nk + 2
+    hist = _History(th.size + 2 * nsteps + 4, nc)
+    for i in range(th.size):
+        y = np.zeros((2, nc))
+        d = np.zeros((2, nc))
+        y[0, :nk] = Yb[i]
+        y[1, nk:2 * nk] = Yb[i]
+        d[0, :nk] = Db[i]
+        d[1, nk:2 * nk] = Db[i]
+        hist.append(t0 - r + th[i], y, d, d)
+    hist.T[hist.n - 1] = t0
+    z = np.zeros((4, nc))
+    z[0] = hist.Y[hist.n - 1, 0]
+    z[2] = hist.Y[hist.n - 1, 1]
+    z[1, 2 * nk] = 1.0
+    z[3, 2 * nk + 1] = 1.0
+    hist.FP[hist.n - 1] = z[(1, 3), :]
+    # saltation at the nodes of the window (events exactly at TF[j])
+    tol = 1e-11 * (1.0 + abs(t_end))
+    sal = {}
+    for te, mf, mt in zip(et, orb.events_from, orb.events_to, strict=True):
+        if t0 + tol < te <= t_end + tol:
+            j = int(np.argmin(np.abs(TF - te)))
+            if abs(TF[j] - te) > tol:
+                raise ParameterError("orbit", f"event at t = {te:.12g}",
+                                     "events at node times (record every node)")
+            sal[j] = saltation(int(mf), int(mt), p) @ sal.get(j, np.eye(4))
+    for k in range(nsteps):
+        s = TF[k + 1] - TF[k]
+        (A0, B0, s0), (Am, Bm, sm), (A1, B1, s1) = stages[k]
+        d0, dm, d1 = hist.value(s0), hist.value(sm), hist.value(s1)
+        k1_ = _field(A0, B0, z, d0)
+        hist.FP[hist.n - 1] = k1_[(0, 2), :]
+        k2_ = _field(Am, Bm, z + 0.5 * s * k1_, dm)
+        k3_ = _field(Am, Bm, z + 0.5 * s * k2_, dm)
+        k4_ = _field(A1, B1, z + s * k3_, d1)
+        z = z + s * (k1_ + 2.0 * k2_ + 2.0 * k3_ + k4_) / 6.0
+        fm = _field(A1, B1, z, d1)[(0, 2), :]
+        if k + 1 in sal:
+            z = sal[k + 1] @ z
+        hist.append(TF[k + 1], z[(0, 2), :], fm, z[(1, 3), :])
+    samples = t_end - r + knots
+    du = np.zeros((nk, nc))
+    dphi = np.zeros((nk, nc))
+    for i, s in enumerate(samples[:-1]):
+        v = hist.value(s)
+        du[i], dphi[i] = v[0], v[1]
+    du[-1], dphi[-1] = z[0], z[2]
+    M = np.vstack([du, dphi, z[1][None, :], z[3][None, :]])
+    return {"M": M, "r": r, "hs": hs, "breaks": np.asarray(breaks), "t0": t0, "knots": knots,
+            "unknowns": "du(t0-r+knots), dphi(t0-r+knots), du'(t0), dphi'(t0)"}
+
+
+def _basis_at(th: np.ndarray, Y: np.ndarray, D: np.ndarray, s: np.ndarray, left: bool = False):
+    """Values and slopes at s of the cardinal history functions given on their knots th
+    (values Y, slopes D, breaks twice): cubic Hermite between knots reproduces each spline
+    piece exactly; at a break the piece on the right is used (on the left if ``left``)."""
+    if left:
+        k = np.clip(np.searchsorted(th, s, side="left") - 1, 0, th.size - 2)
+        while np.any(th[k + 1] == th[k]):  # zero-length segment (a break): step left
+            k = np.where(th[k + 1] == th[k], np.maximum(k - 1, 0), k)
+    else:
+        k = np.clip(np.searchsorted(th, s, side="right") - 1, 0, th.size - 2)
+        while np.any(th[k + 1] == th[k]):  # zero-length segment (a break): step right
+            k = np.where(th[k + 1] == th[k], np.minimum(k + 1, th.size - 2), k)
+    h = (th[k + 1] - th[k])[:, None]
+    x = (s - th[k])[:, None] / h
+    x2, x3 = x * x, x * x * x
+    val = ((2 * x3 - 3 * x2 + 1) * Y[k] + (x3 - 2 * x2 + x) * h * D[k]
+           + (-2 * x3 + 3 * x2) * Y[k + 1] + (x3 - x2) * h * D[k + 1])
+    der = ((6 * x2 - 6 * x) * Y[k] / h + (3 * x2 - 4 * x + 1) * D[k]
+           + (-6 * x2 + 6 * x) * Y[k + 1] / h + (3 * x2 - 2 * x) * D[k + 1])
+    return val, der
+
+
+def _sample(integ, s: np.ndarray, c: int) -> np.ndarray:
+    """Cubic Hermite value of history column c of the integrator at times s."""
+    n = int(integ.S[1])  # S_N
+    T = integ.HT[:n]
+    k = np.clip(np.searchsorted(T, s, side="right") - 1, 0, n - 2)
+    h = T[k + 1] - T[k]
+    x = (s - T[k]) / h
+    x2, x3 = x * x, x * x * x
+    return ((2 * x3 - 3 * x2 + 1) * integ.HY[k, c] + (x3 - 2 * x2 + x) * h * integ.HFP[k, c]
+            + (-2 * x3 + 3 * x2) * integ.HY[k + 1, c] + (x3 - x2) * h * integ.HFM[k + 1, c])
+
+
+def monodromy_finite_difference(integ, period: float, m: int, r: float, breaks,
+                                delta: float = 1e-7, columns=None) -> np.ndarray:
+    """Monodromy of the period map of the core integrator by central differences, with
+    state rollback (independent of the Jacobians and of the saltation matrices).
+
+    ``integ``: a :class:`~fmu_drill.numerics.coupled_integrator.CoupledIntegrator` standing at
+    t0 (recording every node), in a slipping mode. Each unknown of :func:`monodromy` (same
+    history mesh and ``breaks``) is perturbed by +-delta in the stored history (u and the
+    surface rho together, phi; slopes included), the accelerations, delay and depth at t0 are
+    re-evaluated, the integrator runs to t0 + period and the image is sampled on the same
+    mesh; ``get_state``/``set_state`` restore the clean state between runs.
+    """
+    from fmu_drill.numerics import coupled_kernel as K
+
+    knots, th, Yb, Db = history_knots(r, m, breaks)
+    nk = knots.size
+    n = int(integ.S[K.S_N])
+    t0 = float(integ.HT[n - 1])
+    lo = int(np.searchsorted(integ.HT[:n], t0 - r - 1e-12))
+    if lo == 0 and integ.HT[0] > t0 - r + 1e-9:
+        raise ParameterError("r", r, "at most the stored history length")
+    kk = np.arange(lo, n)
+    val, der = _basis_at(th, Yb, Db, integ.HT[kk] - (t0 - r))
+    _, der_left = _basis_at(th, Yb, Db, integ.HT[kk] - (t0 - r), left=True)
+    clean = integ.get_state()
+    samples = t0 + period - r + knots
+    nc = 2 * nk + 2
+    cols = range(nc) if columns is None else columns
+
+    def image(j, sgn):
+        integ.set_state(clean)
+        d = sgn * delta
+        HY, HFM, HFP = integ.HY, integ.HFM, integ.HFP
+        if j < 2 * nk:
+            cu, cs = ((K.C_U, K.C_RHO), K.C_UP) if j < nk else ((K.C_PHI,), K.C_PHIP)
+            i = j if j < nk else j - nk
+            for c in cu:
+                HY[kk, c] += d * val[:, i]
+                HFM[kk, c] += d * der_left[:, i]
+                HFP[kk, c] += d * der[:, i]
+            HY[kk, cs] += d * der[:, i]
+            HY[n - 1, cs] -= d * der[-1, i]  # the current velocity is its own unknown
+            HFP[n - 1, cu[0]] = HY[n - 1, cs]
+            if j < nk:
+                HFP[n - 1, K.C_RHO] = HY[n - 1, cs]
+        else:
+            cs, cp = (K.C_UP, K.C_U) if j == 2 * nk else (K.C_PHIP, K.C_PHI)
+            HY[n - 1, cs] += d
+            HFP[n - 1, cp] += d
+            if cs == K.C_UP:
+                HFP[n - 1, K.C_RHO] += d
+        row = HY[n - 1]
+        a, b, D, sig = K.evaluate(int(integ.S[K.S_MODE]), t0, row[K.C_U], row[K.C_UP],
+                                  row[K.C_PHI], row[K.C_PHIT], *integ._args[:4],
+                                  integ._args[6], integ._args[8])
+        HFP[n - 1, K.C_UP], HFP[n - 1, K.C_PHIP] = a, b
+        integ.FS[K.FS_D], integ.FS[K.FS_SIG], integ.FS[K.FS_TAUN] = D, sig, t0 - sig
+        integ.advance(t0 + period)
+        z = integ.state
+        return np.concatenate([_sample(integ, samples[:-1], K.C_U), [z[0]],
+                               _sample(integ, samples[:-1], K.C_PHI), [z[2]], [z[1], z[3]]])
+
+    M = np.zeros((nc, nc))
+    for j in cols:
+        M[:, j] = (image(j, 1.0) - image(j, -1.0)) / (2.0 * delta)
+    integ.set_state(clean)
+    return M
+
+
+def _history_length(orb: CoupledOrbit, t0: float, r_min: float) -> float:
+    """r >= r_min with the window start t0 - r in the middle of a gap between events (the
+    kinks of du, dphi): the midpoint of the gap holding t0 - r_min, or of the gap before if
+    that midpoint lies after t0 - r_min."""
+    s = t0 - r_min
+    et = np.unique(orb.events_t)
+    j = int(np.searchsorted(et, s))
+    if j == 0 or j >= et.size:
+        return r_min
+    mid = 0.5 * (et[j - 1] + et[j])
+    if mid > s:
+        if j < 2:
+            return r_min
+        mid = 0.5 * (et[j - 2] + et[j - 1])
+    return t0 - mid
+
+
+def measure_period(orb: CoupledOrbit, n_last: int = 4) -> tuple[float, float]:
+    """(period, spread) from the last entries into sliding (exact event times): the mean of
+    the last ``n_last`` intervals and their max - min. (nan, nan) with fewer entries."""
+    e = orb.entries()
+    if e.size < 2:
+        return math.nan, math.nan
+    d = np.diff(e)[-n_last:]
+    return float(np.mean(d[-1:])), float(np.ptp(d))
+
+
+def choose_t0(orb: CoupledOrbit, period: float) -> float:
+    """A node in the middle of the last slipping stretch that leaves one period behind it."""
+    t = orb.t
+    e = orb.entries()
+    e = e[e <= t[-1] - 1e-9]
+    limit = t[-1] - period
+    cand = e[e <= limit + 1e-12]
+    if cand.size == 0:
+        raise ParameterError("orbit", f"length {t[-1] - t[0]:.6g}", "at least one period "
+                             "after an entry into sliding plus the delay")
+    te = cand[-1]
+    ex = orb.events_t[(orb.events_t < te) & (orb.events_to != SLIDE)]
+    ts = ex[-1] if ex.size else te - 0.1 * period
+    mid = 0.5 * (ts + te)
+    ok = np.flatnonzero(~orb.event_node & np.isin(orb.mode, SLIP_MODES) & (t > ts) & (t < te))
+    if ok.size == 0:
+        raise ParameterError("orbit", "no node in a slipping stretch", "record every node")
+    return float(t[ok[np.argmin(np.abs(t[ok] - mid))]])
+
+
+def coupled_floquet(orb: CoupledOrbit, m: int | None = None, period: float | None = None,
+                    t0: float | None = None) -> AnalysisResult:
+    """Floquet multipliers of the periodic orbit recorded in ``orb`` (its last full period)."""
+    t_start = time.perf_counter()
+    p = orb.params
+    T, spread = measure_period(orb)
+    if period is not None:
+        T = float(period)
+    params = p.to_dict()
+    opts = {"source": orb.source}
+    if not math.isfinite(T):
+        return AnalysisResult(NAME, False, reason="no periodic sliding sequence in the orbit",
+                              params=params, options=opts)
+    if t0 is None:
+        t0 = choose_t0(orb, T)
+    h = float(np.median(np.diff(orb.t)))
+    if m is None:
+        m = max(8, int(round(float(np.max(orb.tau_n)) / (2.0 * h))))
+    mono = monodromy(orb, t0, T, m)
+    mu = np.linalg.eigvals(mono["M"])
+    mu = mu[np.argsort(-np.abs(mu))]
+    settled = bool(spread <= 1e-4 * T)
+    near1 = np.abs(mu - 1.0)
+    nontrivial = mu[np.argsort(near1)[2:]] if mu.size > 2 else mu[:0]
+    sel = (orb.t >= mono["t0"]) & (orb.t <= mono["t0"] + T)
+    diag = {"m": m, "r": mono["r"], "hs": mono["hs"], "t0": mono["t0"], "h": h,
+            "period_spread": spread, "history_breaks": mono["breaks"].tolist(),
+            "trivial_multipliers": int(np.sum(near1 < TRIVIAL_TOL)),
+            "multiplier_one_errors": sorted(float(x) for x in near1)[:2],
+            "max_nontrivial_modulus": float(np.abs(nontrivial).max()) if nontrivial.size
+            else 0.0, "source": orb.source, "time_s": time.perf_counter() - t_start}
+    D_or_u = orb.z[sel, 0] - np.interp(orb.t[sel] - orb.tau_n[sel], orb.t, orb.z[:, 0])
+    return AnalysisResult(NAME, settled, period=T, multipliers=mu,
+                          orbit_t=orb.t[sel] - mono["t0"], orbit_w1=D_or_u,
+                          orbit_w2=orb.z[sel, 1].copy(), diagnostics=diag,
+                          reason="" if settled else
+                          f"the orbit is not settled (period spread {spread:.3g})",
+                          params=params, options=opts)
+
+
+# -- plugin ----------------------------------------------------------------------------------------
+@hookimpl
+def fmu_drill_analyzers():
+    return [AnalyzerInfo(NAME, "Floquet multipliers of a periodic orbit of the coupled model "
+                         "(8)-(11) (state-dependent delay, sliding) from its Jacobians",
+                         True, ("filippov",))]
+
+
+@hookimpl
+def fmu_drill_analyzer_options(name, parser):
+    if name != NAME:
+        return
+    parser.add_argument("--preset", default="anti-resonance",
+                        help="coupled preset simulated when no trajectory is given "
+                        "(default anti-resonance)")
+    parser.add_argument("--trajectory", default=None,
+                        help="coupled trajectory .npz ('coupled simulate --out', every node)")
+    parser.add_argument("--t-end", dest="t_end", type=float, default=600.0,
+                        help="simulated time (dimensionless, in (10, 1e5]; default 600)")
+    parser.add_argument("--m", type=int, default=None,
+                        help="history nodes m in [8, 20000] (default r/(2h))")
+
+
+@hookimpl
+def fmu_drill_analyze(name, problem, guess, settings):
+    if name != NAME:
+        return None
+    from fmu_drill.coupled_trajectory import CoupledTrajectory
+    from fmu_drill.numerics.coupled_integrator import simulate
+    from fmu_drill.physics.coupled import as_dimensionless, load_preset
+
+    del problem  # the axial problem of the CLI does not apply to the coupled model
+    path = settings.get("trajectory")
+    if path:
+        tr = CoupledTrajectory.load(path)
+    elif isinstance(guess, CoupledTrajectory):
+        tr = guess
+    else:
+        t_end = float(settings.get("t_end") or 600.0)
+        if not 10.0 < t_end <= 1e5:
+            raise ParameterError("t-end", t_end, "in (10, 1e5]")
+        tr = simulate(as_dimensionless(load_preset(settings.get("preset") or
+                                                   "anti-resonance")), t_end=t_end)
+    return coupled_floquet(orbit_from_trajectory(tr), settings.get("m"))
