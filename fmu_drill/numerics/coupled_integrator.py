@@ -9,7 +9,6 @@ Python on memoryviews of the same buffers, which index several times faster than
 
 from __future__ import annotations
 
-import io
 import math
 import time
 from collections.abc import Callable
@@ -28,6 +27,7 @@ from ..physics.coupled import (
     param_vector,
 )
 from . import coupled_kernel as K
+from .buffers import BufferedKernelDriver, IntegratorState
 from .jit import ENABLED as NUMBA
 
 METHODS = {"filippov": K.METHOD_FILIPPOV, "switch": K.METHOD_SWITCH, "smooth": K.METHOD_SMOOTH}
@@ -128,14 +128,10 @@ def tabulate(history: History, p: DimParams, h: float, span: float):
     return s, y, acc
 
 
-@dataclass
-class CoupledState:
-    """A complete snapshot (deep copy) of a :class:`CoupledIntegrator`."""
-
-    arrays: dict
+CoupledState = IntegratorState  # a complete snapshot (deep copy) of a CoupledIntegrator
 
 
-class CoupledIntegrator:
+class CoupledIntegrator(BufferedKernelDriver):
     """Integrator of (8)-(11) with stick phase, bit bouncing and a bounded dense history.
 
     params: :class:`DimParams`; options: :class:`CoupledOptions`; history: callable s -> (u,
@@ -146,6 +142,7 @@ class CoupledIntegrator:
     """
 
     _STATE = ("HT", "HY", "HFM", "HFP", "OUT", "EV", "S", "FS", "P")
+    _K = K
 
     def __init__(self, params: DimParams, options: CoupledOptions | None = None,
                  history: History = None, record_stride: int = 1, bound: float | None = None,
@@ -297,75 +294,9 @@ class CoupledIntegrator:
             raise IntegrationError(f"Zeno behaviour (repeated events) at t = {self.t:.12g}")
         return st
 
-    def _flush_out(self):
-        r = self.S[K.S_NREC]
-        if r:
-            self._chunks.append(self.OUT[:r].copy())
-        self.S[K.S_NREC] = 0
-
-    def _flush_events(self):
-        r = self.S[K.S_NEV]
-        if r:
-            self._ev_chunks.append(self.EV[:r].copy())
-        self.S[K.S_NEV] = 0
-
-    def _grow_history(self):
-        cap = self.HT.shape[0] * 2
-        for name in ("HT", "HY", "HFM", "HFP"):
-            old = getattr(self, name)
-            new = np.zeros((cap,) + old.shape[1:])
-            new[: old.shape[0]] = old
-            setattr(self, name, new)
-        self._bind()
-
     def set_max_step(self, h_max: float) -> None:
         """Cap the step below the grid step h (e.g. for a short communication step)."""
         self.P[P_HMAX] = min(check_positive("h_max", h_max), self.h)
-
-    # -- state ---------------------------------------------------------------------------
-    def get_state(self) -> CoupledState:
-        arrays = {k: getattr(self, k).copy() for k in self._STATE}
-        arrays["chunks"] = [c.copy() for c in self._chunks]
-        arrays["ev_chunks"] = [c.copy() for c in self._ev_chunks]
-        arrays["scalars"] = (self.status, self.wall_time)
-        return CoupledState(arrays)
-
-    def set_state(self, state: CoupledState) -> None:
-        a = state.arrays
-        for k in self._STATE:
-            setattr(self, k, a[k].copy())
-        self._chunks = [c.copy() for c in a["chunks"]]
-        self._ev_chunks = [c.copy() for c in a["ev_chunks"]]
-        self.status, self.wall_time = a["scalars"]
-        self._bind()
-
-    def to_bytes(self) -> bytes:
-        """Serialize the complete state (delay history included) exactly, as .npz bytes."""
-        buf = io.BytesIO()
-        extra = {f"chunk{i}": c for i, c in enumerate(self._chunks)}
-        extra.update({f"evchunk{i}": c for i, c in enumerate(self._ev_chunks)})
-        np.savez(buf, **{k: getattr(self, k) for k in self._STATE},
-                 scalars=np.array([self.status, self.wall_time]), **extra)
-        return buf.getvalue()
-
-    def from_bytes(self, data: bytes) -> None:
-        with np.load(io.BytesIO(data)) as z:
-            for k in self._STATE:
-                setattr(self, k, z[k].copy())
-            self.status = int(z["scalars"][0])
-            self.wall_time = float(z["scalars"][1])
-            nc = sum(1 for k in z.files if k.startswith("chunk"))
-            ne = sum(1 for k in z.files if k.startswith("evchunk"))
-            self._chunks = [z[f"chunk{i}"].copy() for i in range(nc)]
-            self._ev_chunks = [z[f"evchunk{i}"].copy() for i in range(ne)]
-        self._bind()
-
-    # -- results -------------------------------------------------------------------------
-    def recorded(self) -> tuple[np.ndarray, np.ndarray]:
-        """(nodes, events) recorded so far (``K.OUT_COLS`` / ``K.EV_COLS`` columns)."""
-        out = self._chunks + [self.OUT[: self.S[K.S_NREC]]]
-        ev = self._ev_chunks + [self.EV[: self.S[K.S_NEV]]]
-        return np.concatenate(out, axis=0), np.concatenate(ev, axis=0)
 
     def trajectory(self):
         from ..coupled_trajectory import CoupledTrajectory

@@ -8,7 +8,6 @@ back with :meth:`get_state`/:meth:`set_state`.
 
 from __future__ import annotations
 
-import io
 import math
 import time
 from collections.abc import Callable
@@ -19,6 +18,7 @@ import numpy as np
 from ..errors import ParameterError, check_finite
 from ..physics.axial import METHODS, AxialParams, MethodOptions, param_vector
 from . import axial_kernel as K
+from .buffers import BufferedKernelDriver, IntegratorState  # noqa: F401 (re-exported)
 from .hermite import hist_integral
 
 
@@ -130,14 +130,7 @@ def tabulate_history(history: History, p: AxialParams, h: float) -> HistoryNodes
     return HistoryNodes(th, y, dy, dy.copy())
 
 
-@dataclass
-class IntegratorState:
-    """A complete snapshot (deep copy) of an :class:`AxialIntegrator`."""
-
-    arrays: dict
-
-
-class AxialIntegrator:
+class AxialIntegrator(BufferedKernelDriver):
     """Integrator of (27)-(28) with a dense, bounded delay history.
 
     Parameters: ``params`` (taubar, lambda, vbar0), ``options`` (method and settings),
@@ -149,6 +142,9 @@ class AxialIntegrator:
     changes are always recorded when recording), ``bound`` (|w| beyond which the solution is
     declared unbounded).
     """
+
+    _STATE = ("HT", "HY", "HFM", "HFP", "BPT", "BPL", "OUT", "EV", "S", "P")
+    _K = K
 
     def __init__(self, params: AxialParams, options: MethodOptions | None = None,
                  history: History = None, w1_0: float | None = None, record_stride: int = 1,
@@ -263,26 +259,6 @@ class AxialIntegrator:
             raise IntegrationError(f"Zeno behaviour (repeated events) at t = {self.t:.12g}")
         return st
 
-    def _flush_out(self):
-        r = self.S[K.S_NREC]
-        if r:
-            self._chunks.append(self.OUT[:r].copy())
-        self.S[K.S_NREC] = 0
-
-    def _flush_events(self):
-        r = self.S[K.S_NEV]
-        if r:
-            self._ev_chunks.append(self.EV[:r].copy())
-        self.S[K.S_NEV] = 0
-
-    def _grow_history(self):
-        cap = self.HT.shape[0] * 2
-        for name in ("HT", "HY", "HFM", "HFP"):
-            old = getattr(self, name)
-            new = np.zeros((cap,) + old.shape[1:])
-            new[: old.shape[0]] = old
-            setattr(self, name, new)
-
     # -- invariant ---------------------------------------------------------------------
     def invariant(self) -> float:
         """I(t) = w1(t) + int_{t - tau}^{t} w2, from the live history (exact quadrature)."""
@@ -291,51 +267,6 @@ class AxialIntegrator:
         integral = hist_integral(self.HT, self.HY, self.HFM, self.HFP, 0, n,
                                  t - self.params.tau, t, 1)
         return float(self.HY[n - 1, 0] + integral)
-
-    # -- state -------------------------------------------------------------------------
-    _STATE = ("HT", "HY", "HFM", "HFP", "BPT", "BPL", "OUT", "EV", "S", "P")
-
-    def get_state(self) -> IntegratorState:
-        arrays = {k: getattr(self, k).copy() for k in self._STATE}
-        arrays["chunks"] = [c.copy() for c in self._chunks]
-        arrays["ev_chunks"] = [c.copy() for c in self._ev_chunks]
-        arrays["scalars"] = (self.status, self.wall_time)
-        return IntegratorState(arrays)
-
-    def set_state(self, state: IntegratorState) -> None:
-        a = state.arrays
-        for k in self._STATE:
-            setattr(self, k, a[k].copy())
-        self._chunks = [c.copy() for c in a["chunks"]]
-        self._ev_chunks = [c.copy() for c in a["ev_chunks"]]
-        self.status, self.wall_time = a["scalars"]
-
-    def to_bytes(self) -> bytes:
-        """Serialize the complete state (history included) exactly, as an .npz archive."""
-        buf = io.BytesIO()
-        extra = {f"chunk{i}": c for i, c in enumerate(self._chunks)}
-        extra.update({f"evchunk{i}": c for i, c in enumerate(self._ev_chunks)})
-        np.savez(buf, **{k: getattr(self, k) for k in self._STATE},
-                 scalars=np.array([self.status, self.wall_time]), **extra)
-        return buf.getvalue()
-
-    def from_bytes(self, data: bytes) -> None:
-        with np.load(io.BytesIO(data)) as z:
-            for k in self._STATE:
-                setattr(self, k, z[k].copy())
-            self.status = int(z["scalars"][0])
-            self.wall_time = float(z["scalars"][1])
-            self._chunks = [z[f"chunk{i}"].copy() for i in range(len(
-                [k for k in z.files if k.startswith("chunk")]))]
-            self._ev_chunks = [z[f"evchunk{i}"].copy() for i in range(len(
-                [k for k in z.files if k.startswith("evchunk")]))]
-
-    # -- results -----------------------------------------------------------------------
-    def recorded(self) -> tuple[np.ndarray, np.ndarray]:
-        """(nodes, events) recorded so far: arrays with ``K.OUT_COLS``/``K.EV_COLS`` columns."""
-        out = self._chunks + [self.OUT[: self.S[K.S_NREC]]]
-        ev = self._ev_chunks + [self.EV[: self.S[K.S_NEV]]]
-        return np.concatenate(out, axis=0), np.concatenate(ev, axis=0)
 
     def trajectory(self):
         from ..trajectory import Trajectory
