@@ -33,6 +33,7 @@ import numpy as np
 
 from .hermite import hist_find, hist_integral, hist_value
 from .jit import njit
+from .rootfind import illinois_point, illinois_update
 
 METHOD_FILIPPOV = 0
 METHOD_SWITCH = 1
@@ -319,23 +320,10 @@ def _locate(mode, method, j, s, e0, e1, HT, HY, HFM, HFP, S, P):
     for _ in range(100):
         if eb - ea == 0.0:
             break
-        sc = sb - eb * (sb - sa) / (eb - ea)
-        if not (sa < sc < sb):
-            sc = 0.5 * (sa + sb)
+        sc = illinois_point(sa, ea, sb, eb)
         w1, w2, f1, f2 = step(mode, sc, False, 0.0, HT, HY, HFM, HFP, S, P)
         ec = event_value(mode, method, j, w1, w2, P)
-        if ec <= 0.0:
-            sb = sc
-            eb = ec
-            if side == -1:
-                ea *= 0.5
-            side = -1
-        else:
-            sa = sc
-            ea = ec
-            if side == 1:
-                eb *= 0.5
-            side = 1
+        sa, ea, sb, eb, side = illinois_update(sa, ea, sb, eb, sc, ec, side)
         if abs(ec) < tol:
             return sc
         if sb - sa < 1e-15 * (1.0 + s):

@@ -65,6 +65,7 @@ from ..physics.coupled import (
 )
 from .hermite import hermite_slope, hermite_value, hist_find
 from .jit import njit
+from .rootfind import illinois_point, illinois_update
 
 METHOD_FILIPPOV = 0
 METHOD_SWITCH = 1
@@ -508,23 +509,10 @@ def _locate(mode, method, et, sa, ea, sb, eb, HT, HY, HFM, HFP, S, P):
     for _ in range(100):
         if eb - ea == 0.0:
             break
-        sc = sb - eb * (sb - sa) / (eb - ea)
-        if not (sa < sc < sb):
-            sc = 0.5 * (sa + sb)
+        sc = illinois_point(sa, ea, sb, eb)
         ue, upe, phie, phipe, phite, a, b, D, sig = step(mode, sc, HT, HY, HFM, HFP, S, P)
         ec = event_value(et, mode, method, upe, phipe, phie, phite, D, P)
-        if ec <= 0.0:
-            sb = sc
-            eb = ec
-            if side == -1:
-                ea *= 0.5
-            side = -1
-        else:
-            sa = sc
-            ea = ec
-            if side == 1:
-                eb *= 0.5
-            side = 1
+        sa, ea, sb, eb, side = illinois_update(sa, ea, sb, eb, sc, ec, side)
         if abs(ec) < tol:
             return sc
         if sb - sa < 1e-15 * (1.0 + s):
