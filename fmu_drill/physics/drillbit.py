@@ -29,7 +29,8 @@ from .coupled import OFF_BOTTOM_MODES, STICK, STUCK_MODES, SIParams, friction_g,
 OUTPUT_UNITS = {
     "omega_bit": "rad/s", "torque_string": "N m", "torque_bit": "N m", "wob": "N",
     "depth_of_cut": "m", "rop": "m/s", "depth": "m", "t_n": "s", "stuck": "1",
-    "off_bottom": "1", "phi_bit": "rad", "phi_top": "rad",
+    "off_bottom": "1", "phi_bit": "rad", "phi_top": "rad", "mode": "1", "t_event": "s",
+    "n_events": "1",
 }
 
 
@@ -145,7 +146,20 @@ class DrillBitModel:
             "off_bottom": 1.0 if off else 0.0,
             "phi_bit": p.Omega0 * t - p.T0 / p.C + phi,
             "phi_top": p.Omega0 * t + phit,
+            "mode": float(mode),  # index into physics.coupled.MODE_NAMES (mode leaving now)
+            "t_event": self._last_event_time(),
+            "n_events": float(it.S[K.S_NEVTOTAL]),
         }
+
+    def _last_event_time(self) -> float:
+        """Time [s] of the last event (mode change) so far; -1 before the first."""
+        it = self._integ
+        r = int(it.S[K.S_NEV])
+        if r:
+            return float(it.EV[r - 1, 0]) * self.params.t_star
+        if it._ev_chunks:
+            return float(it._ev_chunks[-1][-1, 0]) * self.params.t_star
+        return -1.0
 
     @property
     def state(self) -> np.ndarray:
