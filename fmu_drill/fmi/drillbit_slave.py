@@ -53,8 +53,6 @@ _P = [
         "(0: exact steady drilling)", lo=0.0, hi=10.0),
     Var("wob_from_input", "parameter", "", False, "take the weight on bit from input wob_in",
         type="Boolean"),
-    Var("compiled_kernel", "parameter", "", True, "run the kernel compiled ahead of time "
-        "(shipped for the build platform; false or missing: pure Python)", type="Boolean"),
 ]
 _I = [
     Var("omega_top", "input", "rad/s", 6.283, "top-drive angular velocity", lo=-1e3, hi=1e3),
@@ -133,17 +131,6 @@ class DrillBitSlave(FmuSlave):
         extra = {"perturbation": float(self["perturbation"])} if self["perturbation"] else {}
         self.core = model_cls(params, friction=FRICTIONS[int(self["friction"])],
                               h=h if h > 0.0 else None, **extra)
-        self._use_compiled_kernel()
-
-    def _use_compiled_kernel(self) -> None:
-        """The AOT-compiled coupled kernel if wanted and importable, else pure Python (logged)."""
-        from ..numerics.coupled_aot import load
-
-        adv, where = load() if self["compiled_kernel"] else (None, "compiled_kernel = false")
-        self.core.integrator.use_kernel(adv)
-        self.kernel = "compiled" if adv is not None else "python"
-        self.log(f"coupled kernel: {'compiled ahead of time, ' if adv else 'pure Python ('}"
-                 f"{where}{'' if adv else ')'}")
 
     def _step(self, t_end: float) -> str | None:
         wob = float(self["wob_in"]) if self["wob_from_input"] else None
