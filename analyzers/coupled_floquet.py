@@ -56,7 +56,7 @@ from .hookspec import AnalyzerInfo, hookimpl
 from .result import AnalysisResult
 
 NAME = "coupled-floquet"
-TRIVIAL_TOL = 1e-6
+TRIVIAL_TOL = 1e-3  # the time-shift multiplier is O(h^2)-accurate (4e-5 at h = 0.005)
 SLIP_MODES = (VPLUS, VMINUS)
 
 
@@ -136,22 +136,41 @@ def _lagrange(tj: np.ndarray, s: float) -> np.ndarray:
 
 class _Coefficients:
     """A(s), B(s), tau_n(s) on a step: cubic Lagrange through the nearest (up to 4) regular
-    nodes of the step's own stretch between events (a node at an event carries none).
+    nodes of the step's own smooth segment (a node at an event carries none).
 
-    Exact at the nodes; O(h^4) in between; near events the stretch may hold fewer nodes (the
-    order drops: quadratic, linear, or the one node held)."""
+    Segments are bounded by the events and by the breaking points t_b - tau_n(t_b) = t_e of
+    the past events t_e, where the delayed velocities in the Jacobians (omega~, v~) have a
+    kink (the accelerations jump at t_e). Exact at the nodes, O(h^4) in between; near a cut
+    the segment may hold fewer nodes (the order drops: quadratic, linear, one node held)."""
 
-    def __init__(self, orb: CoupledOrbit):
+    def __init__(self, orb: CoupledOrbit, k_lo: int = 0, k_hi: int | None = None):
         self.orb = orb
         A = orb.A.reshape(orb.t.size, -1)
         self.ok = ~orb.event_node & np.all(np.isfinite(A), axis=1) & np.isfinite(orb.tau_n)
-        self.stretch = np.cumsum(orb.event_node)
+        lo = max(0, k_lo - 8)
+        hi = orb.t.size if k_hi is None else min(orb.t.size, k_hi + 9)
+        t, sig = orb.t[lo:hi], orb.t[lo:hi] - orb.tau_n[lo:hi]
+        et = orb.events_t
+        cuts = list(et[(et >= t[0]) & (et <= t[-1])])
+        for te in et[(et >= sig.min()) & (et <= sig.max())]:  # breaking points: sigma = te
+            j = np.flatnonzero((sig[:-1] < te) & (sig[1:] >= te))
+            for i in j:
+                w = (te - sig[i]) / (sig[i + 1] - sig[i])
+                cuts.append(t[i] + w * (t[i + 1] - t[i]))
+        t = orb.t
+        self.cuts = np.unique(cuts)
+        # a node's segment: cuts at or before it (an event node starts the next segment)
+        self.seg = np.searchsorted(self.cuts, t + 1e-12 * (1.0 + np.abs(t)), side="right")
+        self.seg[~orb.event_node] = np.searchsorted(self.cuts, t[~orb.event_node], side="right")
 
-    def __call__(self, k: int, s: float):
+    def __call__(self, k: int, s: float, inside: float):
+        """Coefficients at s for step k; ``inside`` is a time strictly inside the step on the
+        side of s (it picks the segment of s when a cut lies at s)."""
         o = self.orb
+        seg = np.searchsorted(self.cuts, inside, side="right")
         lo, hi = max(0, k - 3), min(o.t.size, k + 5)
         j = np.arange(lo, hi)
-        j = j[self.ok[lo:hi] & (self.stretch[lo:hi] == self.stretch[k])]
+        j = j[self.ok[lo:hi] & (self.seg[lo:hi] == seg)]
         if j.size == 0:
             same = np.flatnonzero(self.ok & (o.mode == o.mode[k]))
             if same.size == 0:
@@ -258,13 +277,14 @@ def monodromy(orb: CoupledOrbit, t0: float, period: float, m: int, r: float | No
     k1 = int(np.searchsorted(t, t_end - 1e-12 * (1 + abs(t_end))))
     TF = np.append(t[k0:k1], t_end) if t[k1] > t_end + 1e-12 * (1 + t_end) else t[k0:k1 + 1]
     nsteps = TF.size - 1
-    coef = _Coefficients(orb)
+    coef = _Coefficients(orb, k0, k0 + nsteps)
     stages = []  # per step: (A, B, sigma) at its start, middle and end
     for k in range(nsteps):
         a, b = TF[k], TF[k + 1]
         st = []
-        for s_ in (a, 0.5 * (a + b), b):
-            A_, B_, tn = coef(k0 + k, s_)
+        for s_, ins in ((a, a + 1e-9 * (b - a)), (0.5 * (a + b), 0.5 * (a + b)),
+                        (b, b - 1e-9 * (b - a))):
+            A_, B_, tn = coef(k0 + k, s_, ins)
             st.append((A_, B_, s_ - tn))
         stages.append(st)
     sigma = np.array([st[0][2] for st in stages] + [stages[-1][2][2]])
@@ -500,7 +520,7 @@ def coupled_floquet(orb: CoupledOrbit, m: int | None = None, period: float | Non
         t0 = choose_t0(orb, T)
     h = float(np.median(np.diff(orb.t)))
     if m is None:
-        m = max(8, int(round(float(np.max(orb.tau_n)) / (2.0 * h))))
+        m = max(8, int(round(p.tau_n0 / (2.0 * h))))
     mono = monodromy(orb, t0, T, m)
     mu = np.linalg.eigvals(mono["M"])
     mu = mu[np.argsort(-np.abs(mu))]
@@ -514,10 +534,11 @@ def coupled_floquet(orb: CoupledOrbit, m: int | None = None, period: float | Non
             "multiplier_one_errors": sorted(float(x) for x in near1)[:2],
             "max_nontrivial_modulus": float(np.abs(nontrivial).max()) if nontrivial.size
             else 0.0, "source": orb.source, "time_s": time.perf_counter() - t_start}
-    D_or_u = orb.z[sel, 0] - np.interp(orb.t[sel] - orb.tau_n[sel], orb.t, orb.z[:, 0])
+    # the orbit in the axial variables w1 = -(u - u~), w2 = u'/sqrt(n psi) (time: tau)
+    w1 = np.interp(orb.t[sel] - orb.tau_n[sel], orb.t, orb.z[:, 0]) - orb.z[sel, 0]
     return AnalysisResult(NAME, settled, period=T, multipliers=mu,
-                          orbit_t=orb.t[sel] - mono["t0"], orbit_w1=D_or_u,
-                          orbit_w2=orb.z[sel, 1].copy(), diagnostics=diag,
+                          orbit_t=orb.t[sel] - mono["t0"], orbit_w1=w1,
+                          orbit_w2=orb.z[sel, 1] / math.sqrt(p.n * p.psi), diagnostics=diag,
                           reason="" if settled else
                           f"the orbit is not settled (period spread {spread:.3g})",
                           params=params, options=opts)
@@ -543,7 +564,7 @@ def fmu_drill_analyzer_options(name, parser):
     parser.add_argument("--t-end", dest="t_end", type=float, default=600.0,
                         help="simulated time (dimensionless, in (10, 1e5]; default 600)")
     parser.add_argument("--m", type=int, default=None,
-                        help="history nodes m in [8, 20000] (default r/(2h))")
+                        help="history mesh m in [8, 20000] (default tau_n0/(2h))")
 
 
 @hookimpl

@@ -24,15 +24,19 @@ M = 53  # history mesh (hs = r/M ~ 0.022)
 T_SETTLE = 600.0  # the period spread is ~3e-6 from t ~ 600 on
 
 
-@pytest.fixture(scope="module")
-def core():
+def _core(h: float):
     p = load_preset("anti-resonance")
-    integ = CoupledIntegrator(p, CoupledOptions(h=H), record_stride=1)
+    integ = CoupledIntegrator(p, CoupledOptions(h=h), record_stride=1)
     integ.advance(T_SETTLE)
     clean = integ.get_state()
     integ.advance(T_SETTLE + 3.5)
     orb = orbit_from_trajectory(integ.trajectory())
     return p, integ, clean, orb, coupled_floquet(orb, m=M)
+
+
+@pytest.fixture(scope="module")
+def core():
+    return _core(H)
 
 
 def _sorted(mu):
@@ -51,8 +55,8 @@ def test_core_cycle_has_the_two_trivial_multipliers(core):
     assert np.sort(np.abs(mu))[-5] < 0.2  # the rest are strongly contracting
 
 
-def test_core_multipliers_agree_with_finite_differences_of_the_period_map(core):
-    p, integ, clean, orb, res = core
+def test_core_multipliers_agree_with_finite_differences_of_the_period_map():
+    p, integ, clean, orb, res = _core(H / 2)
     d = res.diagnostics
     integ.set_state(clean)
     integ.advance(d["t0"])
@@ -62,17 +66,19 @@ def test_core_multipliers_agree_with_finite_differences_of_the_period_map(core):
     fd = fd[np.argsort(-np.abs(fd))]
     # two multipliers at 1 in the nonlinear period map too
     assert np.sort(np.abs(fd - 1.0))[1] < 5e-4  # 2.2e-4 measured (mesh hs = 0.022)
-    # dominant nontrivial multipliers: the torsional pair and the real one near -0.11.
-    # Measured differences 2.5e-3 (h = 0.005) and 2.4e-3 (h = 0.0025): the grid phase of the
-    # sliding events and the O(h^2) coefficients of the variational run; 1e-2 bounds them.
+    # dominant nontrivial multipliers: the torsional pair (|mu| = 0.964) and the real one near
+    # -0.119. Both routes lose order where the delayed time crosses past events (breaking
+    # points, not stepped on), so their difference depends on the grid phase of the cycle:
+    # over six consecutive periods it is 1.4e-3 to 7.4e-3 at h = 0.005 and 3e-4 to 1.7e-3
+    # at h = 0.0025 (pair), 0.6e-3 to 1e-3 (real); 3e-3 bounds them at h = 0.0025.
     for mu in (res.multipliers, fd):
         assert np.sum(np.abs(mu.imag) > 1e-3) >= 2
     pa = res.multipliers[res.multipliers.imag > 1e-3][0]
     pf = fd[fd.imag > 1e-3][0]
-    assert abs(pa - pf) < 1e-2
+    assert abs(pa - pf) < 3e-3
     ra = res.multipliers[(np.abs(res.multipliers.imag) < 1e-9) & (res.multipliers.real < -0.05)]
     rf = fd[(np.abs(fd.imag) < 1e-9) & (fd.real < -0.05)]
-    assert abs(ra[0] - rf[0]) < 1e-2
+    assert abs(ra[0] - rf[0]) < 3e-3
 
 
 def test_cosim_record_gives_the_core_multipliers(core):
