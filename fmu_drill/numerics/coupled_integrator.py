@@ -5,6 +5,8 @@ events, integer and float state, parameter and input vector) and nothing else, s
 state is copied, restored and serialized exactly (a restored copy reproduces ``advance`` bit
 for bit). Without numba (``FMU_DRILL_NO_NUMBA=1``, as inside the FMUs) the kernel runs as plain
 Python on memoryviews of the same buffers, which index several times faster than arrays.
+:meth:`CoupledIntegrator.use_kernel` swaps in another compiled ``advance`` with the same
+signature (the ahead-of-time compiled one of :mod:`.coupled_aot`, used by the DrillBit FMU).
 """
 
 from __future__ import annotations
@@ -188,6 +190,7 @@ class CoupledIntegrator(BufferedKernelDriver):
         self.initial_history = (s.copy(), y.copy(), acc.copy())
         self.status = K.ST_DONE
         self.wall_time = 0.0
+        self._kernel: Callable | None = None
         self._bind()
         # initial delay, depth, mode and right derivatives
         u0, up0, phi0, phip0 = (float(v) for v in y[:, -1])
@@ -216,7 +219,19 @@ class CoupledIntegrator(BufferedKernelDriver):
     def _bind(self):
         arrs = tuple(getattr(self, k) for k in ("HT", "HY", "HFM", "HFP", "OUT", "EV", "S",
                                                  "FS", "P"))
-        self._args = arrs if NUMBA else tuple(memoryview(a) for a in arrs)
+        compiled = NUMBA or self._kernel is not None
+        self._args = arrs if compiled else tuple(memoryview(a) for a in arrs)
+
+    def use_kernel(self, advance: Callable | None = None) -> None:
+        """Run ``advance`` instead of ``coupled_kernel.advance`` (None: back to it).
+
+        ``advance`` must have the kernel's signature and in-place semantics on C-contiguous
+        arrays, e.g. :func:`.coupled_aot.load`'s ahead-of-time compiled one; it is compiled
+        from the same source, so results agree bit for bit (tests/test_fmu_aot.py). The choice
+        belongs to this instance and is not part of its state.
+        """
+        self._kernel = advance
+        self._bind()
 
     # -- inputs --------------------------------------------------------------------------
     def set_top_speed(self, omega_top: float) -> None:
@@ -274,8 +289,8 @@ class CoupledIntegrator(BufferedKernelDriver):
         if self.status == K.ST_UNBOUNDED:
             return self.status
         t0 = time.perf_counter()
-        args = self._args
-        st = K.advance(t_end, *args)
+        adv = self._kernel or K.advance
+        st = adv(t_end, *self._args)
         while st in (K.ST_OUT_FULL, K.ST_EV_FULL, K.ST_HIST_FULL):
             if st == K.ST_OUT_FULL:
                 self._flush_out()
@@ -283,7 +298,7 @@ class CoupledIntegrator(BufferedKernelDriver):
                 self._flush_events()
             else:
                 self._grow_history()
-            st = K.advance(t_end, *self._args)
+            st = adv(t_end, *self._args)
         self.wall_time += time.perf_counter() - t0
         self.status = st
         if st == K.ST_NO_ROOT:

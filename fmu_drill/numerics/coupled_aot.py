@@ -1,0 +1,77 @@
+"""Ahead-of-time compiled coupled kernel: :func:`.coupled_kernel.advance` as a CPython extension.
+
+numba's AOT compiler (``numba.pycc``) compiles the same njit source that the host JIT-compiles
+(``coupled_kernel.advance.py_func`` and, through it, every kernel function it calls) into a
+plain extension module ``_coupled_aot_ext`` that needs neither numba nor llvmlite at run time
+(only numpy). The DrillBit FMU ships it for the build platform (``fmu-drill build``) and runs it
+instead of the pure-Python kernel: JIT-compiled numba inside the FMU made hosts abort at exit
+(docs/fmi.md). :func:`compile_extension` runs on the build host (it needs numba and a C
+compiler); :func:`load` runs anywhere and returns None when the extension is missing or does not
+import, so the caller falls back to the pure-Python kernel.
+
+The exported ``advance`` has the signature and the in-place semantics of the njit kernel; its
+buffers must be C-contiguous numpy arrays of the dtypes of :class:`.CoupledIntegrator`
+(``S`` int64, all others float64); :meth:`.CoupledIntegrator.use_kernel` plugs it in.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+EXT = "_coupled_aot_ext"
+SIGNATURE = ("i8(f8, f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], "
+             "i8[::1], f8[::1], f8[::1])")  # (t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
+_SOURCES = ("numerics", "physics")  # kernel sources: any change invalidates a compiled module
+
+
+def source_key() -> str:
+    """Hash of the kernel sources, the interpreter and numba's version (the build cache key)."""
+    from importlib.metadata import version
+
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256(f"{sys.version}|{sys.platform}|{version('numba')}|{SIGNATURE}".encode())
+    for sub in _SOURCES:
+        for f in sorted((root / sub).rglob("*.py")):
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def compile_extension(out_dir: str | Path) -> Path:
+    """Compile ``coupled_kernel.advance`` ahead of time into ``out_dir``; return the file.
+
+    Needs numba with ``numba.pycc`` enabled in this process (not ``FMU_DRILL_NO_NUMBA``) and a
+    C compiler. Raises ImportError or RuntimeError otherwise.
+    """
+    from numba.pycc import CC  # noqa: PLC0415 - build host only
+
+    from . import coupled_kernel as K
+
+    fn = getattr(K.advance, "py_func", None)
+    if fn is None:
+        raise RuntimeError("the coupled kernel is not numba-compiled in this process "
+                           "(FMU_DRILL_NO_NUMBA set?): nothing to compile ahead of time")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cc = CC(EXT)
+    cc.output_dir = str(out)
+    cc.verbose = False
+    cc.export("advance", SIGNATURE)(fn)
+    cc.compile()
+    files = sorted(out.glob(EXT + ".*"))
+    if not files:
+        raise RuntimeError(f"numba.pycc produced no {EXT} module in {out}")
+    return files[0]
+
+
+def load() -> tuple[Callable | None, str]:
+    """(the compiled ``advance``, where it came from), or (None, why it is not available)."""
+    try:
+        mod = importlib.import_module(f"{__package__}.{EXT}")
+    except Exception as exc:  # noqa: BLE001 - missing or broken: the caller falls back
+        return None, f"{type(exc).__name__}: {exc}"
+    return mod.advance, str(getattr(mod, "__file__", EXT))
