@@ -5,10 +5,17 @@ needs (``BUNDLE``: no CLI, plotting or studies, hence no matplotlib), imported i
 under a private package name with numba disabled, so it runs in any Python host that has numpy
 and scipy. The build runs in a fresh interpreter: pythonfmu's builder imports the slave script,
 and a host that has imported a module of that name would clash with the FMU (FMI-NOTES.md).
+
+DrillBit.fmu also carries the coupled kernel compiled ahead of time for this platform
+(:mod:`fmu_drill.numerics.coupled_aot`, numba.pycc; cached per kernel source in
+``~/.cache/fmu-drill/aot-<key>``). Without numba.pycc or a C compiler the FMU is built without
+it (a warning is logged) and runs the pure-Python kernel.
 """
 
 from __future__ import annotations
 
+import logging
+import os
 import re
 import shutil
 import subprocess
@@ -26,6 +33,8 @@ BUNDLE = ("__init__.py", "errors.py", "trajectory.py", "measure.py", "numerics",
 # fmi modules that run on the host only (they import fmu_drill, fmpy or matplotlib)
 HOST_ONLY = ("build.py", "master.py", "ssp.py", "importers.py")
 _ABSOLUTE = re.compile(r"^(from|import)\s+fmu_drill\b", re.M)  # module-level imports
+AOT_FMUS = ("DrillBit",)  # FMUs that carry the ahead-of-time compiled coupled kernel
+log = logging.getLogger(__name__)
 
 
 class BuildError(RuntimeError):
@@ -65,18 +74,65 @@ FmuBuilder.build_FMU(script, dest=out, project_files=[bundle],
                      canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 """
 
+_AOT_CHILD = """
+import sys
+from fmu_drill.numerics.coupled_aot import compile_extension
+print(compile_extension(sys.argv[1]))
+"""
+
+
+def aot_kernel(python: str | None = None) -> Path | None:
+    """The ahead-of-time compiled coupled kernel for this platform (built once per kernel
+    source, in a fresh interpreter with numba enabled), or None with a logged warning."""
+    from ..numerics.coupled_aot import EXT, source_key
+
+    try:
+        key = source_key()
+    except Exception as exc:  # noqa: BLE001 - numba not installed
+        log.warning("no compiled kernel in DrillBit.fmu (pure Python inside the FMU): %s", exc)
+        return None
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+    cache = base / "fmu-drill" / f"aot-{key}"
+    found = sorted(cache.glob(EXT + ".*"))
+    if found:
+        return found[0]
+    env = {k: v for k, v in os.environ.items() if k != "FMU_DRILL_NO_NUMBA"}
+    with tempfile.TemporaryDirectory(prefix="fmu_drill_aot_") as tmp:
+        proc = subprocess.run([python or sys.executable, "-c", _AOT_CHILD, tmp],
+                              capture_output=True, text=True, env=env, cwd=tmp)
+        files = sorted(Path(tmp).glob(EXT + ".*"))
+        if proc.returncode != 0 or not files:
+            err = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+            log.warning("numba.pycc could not compile the coupled kernel (%s): DrillBit.fmu "
+                        "runs the pure-Python kernel", err)
+            return None
+        cache.mkdir(parents=True, exist_ok=True)
+        dst = cache / files[0].name
+        shutil.copy2(files[0], dst.with_suffix(".tmp"))
+        os.replace(dst.with_suffix(".tmp"), dst)  # atomic for concurrent builds
+    return dst
+
 
 def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = ("DrillBit", "TopDrive"),
-               python: str | None = None) -> dict[str, Path]:
-    """Build the named FMUs into ``out_dir``; return {name: path of the .fmu}."""
+               python: str | None = None, compiled_kernel: bool = True) -> dict[str, Path]:
+    """Build the named FMUs into ``out_dir``; return {name: path of the .fmu}.
+
+    compiled_kernel: ship the ahead-of-time compiled coupled kernel in DrillBit.fmu (when it
+    can be built; see :func:`aot_kernel`).
+    """
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     result = {}
     with tempfile.TemporaryDirectory(prefix="fmu_drill_bundle_") as tmp:
         bundle = make_bundle(Path(tmp))
+        ext = aot_kernel(python) if compiled_kernel and set(names) & set(AOT_FMUS) else None
         for name in names:
             if name not in SCRIPTS:
                 raise ValueError(f"unknown FMU {name!r}: one of {', '.join(SCRIPTS)}")
+            for old in (bundle / "numerics").glob("_coupled_aot_ext.*"):
+                old.unlink()
+            if ext is not None and name in AOT_FMUS:
+                shutil.copy2(ext, bundle / "numerics" / ext.name)
             proc = subprocess.run([python or sys.executable, "-c", _CHILD,
                                    str(MODELS / SCRIPTS[name]), str(out), str(bundle)],
                                   capture_output=True, text=True, cwd=tmp)
