@@ -53,6 +53,8 @@ _P = [
         "(0: exact steady drilling)", lo=0.0, hi=10.0),
     Var("wob_from_input", "parameter", "", False, "take the weight on bit from input wob_in",
         type="Boolean"),
+    Var("compiled_kernel", "parameter", "", True, "run the kernel compiled ahead of time "
+        "(shipped for the build platform; false or missing: pure Python)", type="Boolean"),
 ]
 _I = [
     Var("omega_top", "input", "rad/s", 6.283, "top-drive angular velocity", lo=-1e3, hi=1e3),
@@ -120,6 +122,7 @@ class DrillBitSlave(FmuSlave):
         self._lazy_lo = self._vr["J_A_0_0"]
         self._jac_stale = True
         self._out_names = [v.name for v in _O]
+        self._last_out: dict | None = None  # outputs() of the last _step, used once by _outputs
 
     # -- hooks ----------------------------------------------------------------------------
     def _create(self) -> None:
@@ -131,19 +134,31 @@ class DrillBitSlave(FmuSlave):
         extra = {"perturbation": float(self["perturbation"])} if self["perturbation"] else {}
         self.core = model_cls(params, friction=FRICTIONS[int(self["friction"])],
                               h=h if h > 0.0 else None, **extra)
+        self._last_out = None
+        self._use_compiled_kernel()
+
+    def _use_compiled_kernel(self) -> None:
+        """The AOT-compiled coupled kernel if wanted and importable, else pure Python (logged)."""
+        from ..numerics.coupled_aot import load
+
+        adv, where = load() if self["compiled_kernel"] else (None, "compiled_kernel = false")
+        self.core.integrator.use_kernel(adv)
+        self.kernel = "compiled" if adv is not None else "python"
+        self.log(f"coupled kernel: {'compiled ahead of time, ' if adv else 'pure Python ('}"
+                 f"{where}{'' if adv else ')'}")
 
     def _step(self, t_end: float) -> str | None:
         wob = float(self["wob_in"]) if self["wob_from_input"] else None
         self.core.set_inputs(float(self["omega_top"]), wob)
         self.core.advance(t_end)
-        out = self.core.outputs()
+        self._last_out = out = self.core.outputs()
         for k in ("omega_bit", "torque_string", "phi_bit", "depth"):
             if not math.isfinite(out[k]):
                 return f"the model diverged at t = {t_end!r}: {k} = {out[k]!r}"
         return None
 
     def _outputs(self) -> None:
-        out = self.core.outputs()
+        out, self._last_out = self._last_out or self.core.outputs(), None
         vals, vr = self._vals, self._vr
         for k in self._out_names:
             vals[vr[k]] = bool(out[k]) if k in ("stuck", "off_bottom") else float(out[k])
