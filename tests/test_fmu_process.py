@@ -1,8 +1,10 @@
-"""The DrillBit FMU in fresh host processes: numba stays out of it, and the host exits cleanly.
+"""The DrillBit FMU in fresh host processes: it runs its ahead-of-time compiled kernel, no numba
+JIT (numba and llvmlite are not even imported), and the host exits cleanly.
 
-With numba-compiled kernels inside the FMU the host aborted at exit (glibc "corrupted
+With numba JIT-compiled kernels inside the FMU the host aborted at exit (glibc "corrupted
 double-linked list", status 134) in 9 to 19 of 60 fresh processes, the pythonfmu reference
-workaround notwithstanding; without numba in none (docs/fmi.md). The abort was triggered most
+workaround notwithstanding; without numba in none; with the kernel compiled ahead of time
+(numba.pycc, a plain extension module) in 0 of 200 (docs/fmi.md). The abort was triggered most
 reliably by a garbage collection after fmpy had unloaded the FMU's library (12 of 16 runs), so
 each process here does exactly that. At a per-run abort rate of 0.15 the chance that 16 clean
 runs hide it is 0.85**16 = 7 %; at the measured 0.3, 0.3 %.
@@ -44,7 +46,9 @@ _CHILD = textwrap.dedent("""
             f.doStep(k * 1e-3, 1e-3)      # fmpy raises on an error status
     w = fs[0].getReal([vr["omega_bit"]])[0]
     jit = sys.modules["_fmu_drill_rt_drillbit.numerics.jit"]
-    print("numba-in-fmu", jit.ENABLED, "numba-imported", "numba" in sys.modules, "w", w)
+    aot = "_fmu_drill_rt_drillbit.numerics._coupled_aot_ext" in sys.modules
+    print("aot", aot, "numba-in-fmu", jit.ENABLED, "numba-imported", "numba" in sys.modules,
+          "llvmlite-imported", "llvmlite" in sys.modules, "w", w)
     for f in fs:
         f.terminate()
         f.freeInstance()          # fmi2FreeInstance, then fmpy unloads the library
@@ -64,7 +68,8 @@ def _run(args):
     return p.returncode, p.stdout, p.stderr[-300:]
 
 
-def test_drillbit_fmu_keeps_numba_out_and_every_fresh_host_exits_with_status_0(fmus):
+def test_drillbit_fmu_runs_aot_kernel_without_numba_and_every_fresh_host_exits_with_status_0(
+        fmus):
     """16 fresh processes (every fourth with two instances): exit status 0 in all of them."""
     jobs = [(fmus["DrillBit"], 2 if k % 4 == 3 else 1) for k in range(RUNS)]
     with ThreadPoolExecutor(2) as ex:
@@ -72,7 +77,9 @@ def test_drillbit_fmu_keeps_numba_out_and_every_fresh_host_exits_with_status_0(f
     statuses = [rc for rc, _, _ in results]
     assert statuses == [0] * RUNS, [(rc, err) for rc, _, err in results if rc][:3]
     for _, out, _ in results:
-        # the host has numba installed, yet the FMU neither compiles nor imports it
-        assert "numba-in-fmu False numba-imported False" in out, out
+        # the host has numba installed, yet the FMU neither JIT-compiles nor imports it (or
+        # llvmlite): the compiled kernel is the plain extension module shipped in the FMU
+        assert ("aot True numba-in-fmu False numba-imported False llvmlite-imported False"
+                in out), out
         w = float(out.split()[-1])
         assert 0.0 <= w < 20.0, w      # a running drill bit [rad/s], not a diverged state
