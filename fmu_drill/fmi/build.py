@@ -108,8 +108,9 @@ def aot_kernel(python: str | None = None) -> Path | None:
             return None
         cache.mkdir(parents=True, exist_ok=True)
         dst = cache / files[0].name
-        shutil.copy2(files[0], dst.with_suffix(".tmp"))
-        os.replace(dst.with_suffix(".tmp"), dst)  # atomic for concurrent builds
+        part = cache / f".part-{os.getpid()}-{files[0].name}"  # not matched by the glob above
+        shutil.copy2(files[0], part)
+        os.replace(part, dst)  # atomic for concurrent builds
     return dst
 
 
