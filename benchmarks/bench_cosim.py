@@ -4,8 +4,9 @@
    fmpy master: wall time and real-time factor (target >= 50x).
 2. Master overhead: the master over two trivial pythonfmu FMUs against a bare fmpy loop
    (FMU2Slave.setReal/doStep/getReal) over the same FMUs, in the same run (target <= 2x).
-3. Where the time goes: the DrillBit core per communication step, pure Python (as inside the
-   FMU) and numba-compiled (host only: numba inside the FMU made the host abort at exit, see
+3. Where the time goes: the DrillBit core per communication step with the kernel compiled
+   ahead of time (numba.pycc, as inside the FMU), in pure Python (the FMU's fallback) and
+   numba JIT-compiled (host only: JIT inside the FMU made the host abort at exit, see
    docs/fmi.md), the FMU call path, the TopDrive FMU.
 
 Run: python benchmarks/bench_cosim.py [--t-end 100]
@@ -25,7 +26,7 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from fmu_drill.fmi.build import build_fmus
+from fmu_drill.fmi.build import aot_kernel, build_fmus
 from fmu_drill.fmi.master import FmuSpec, Master
 from fmu_drill.fmi.system import CONNECTIONS, RECORD
 
@@ -91,16 +92,24 @@ def master_loop(paths: dict, n: int, h: float) -> float:
     return r.wall_time
 
 
-def core_cost(n: int, h: float, numba: bool = False) -> float:
+def core_cost(n: int, h: float, kernel: str = "python") -> float:
     """Seconds per communication step of the DrillBit core in its own process.
 
-    numba False: pure Python, as inside the FMU; True: compiled (first step, which compiles or
-    loads the cache, not timed)."""
+    kernel "python": pure Python (the FMU's fallback); "aot": the extension compiled ahead of
+    time, as inside the FMU; "numba": JIT-compiled (first step, which compiles or loads the
+    cache, not timed)."""
+    ext = aot_kernel() if kernel == "aot" else None
+    if kernel == "aot" and ext is None:
+        return float("nan")
     code = textwrap.dedent(f"""
-        import time
+        import sys, time
         from fmu_drill.physics.coupled import load_preset
         from fmu_drill.physics.drillbit import DrillBitModel
         m = DrillBitModel(load_preset("field"), perturbation=1.0)
+        if {str(ext.parent) if ext else ""!r}:
+            sys.path.insert(0, {str(ext.parent) if ext else ""!r})
+            import _coupled_aot_ext
+            m.integrator.use_kernel(_coupled_aot_ext.advance)
         m.set_inputs(6.283)
         m.advance({h})
         t0 = time.perf_counter()
@@ -110,7 +119,7 @@ def core_cost(n: int, h: float, numba: bool = False) -> float:
             m.outputs()
         print((time.perf_counter() - t0) / {n})
     """)
-    env = dict(os.environ, FMU_DRILL_NO_NUMBA="0" if numba else "1")
+    env = dict(os.environ, FMU_DRILL_NO_NUMBA="0" if kernel == "numba" else "1")
     return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                 env=env, check=True).stdout)
 
@@ -134,18 +143,20 @@ def main(argv=None) -> int:
         with Master([FmuSpec("topdrive", fmus["TopDrive"], {"controller": 1})], [],
                     record=["topdrive.omega_top"]) as m:
             td = m.run(min(n, 20000) * a.step, a.step).wall_time / min(n, 20000)
-    core = core_cost(n, a.step)
-    core_nb = core_cost(min(n, 20000), a.step, numba=True)
+    core_aot = core_cost(n, a.step, "aot")
+    core = core_cost(min(n, 20000), a.step)
+    core_nb = core_cost(min(n, 20000), a.step, "numba")
     per = r.wall_time / n
     rtf = a.t_end / r.wall_time
     print(f"drilling, SoftSpeed, {a.t_end:g} s at h = {a.step:g} s, {n} steps: wall "
           f"{r.wall_time:.2f} s")
     print(f"master overhead: master {mast:.3f} s vs bare fmpy loop {bare:.3f} s (baseline, "
           f"same run) over two trivial FMUs, {n} steps")
-    print(f"per communication step: whole system {per * 1e6:.1f} us; DrillBit core alone, "
-          f"pure Python as in the FMU {core * 1e6:.1f} us, numba-compiled (host only) "
-          f"{core_nb * 1e6:.1f} us; TopDrive FMU alone {td * 1e6:.1f} us; trivial FMU pair "
-          f"through the master {mast / n * 1e6:.1f} us")
+    print(f"per communication step: whole system {per * 1e6:.1f} us; DrillBit core alone: "
+          f"compiled ahead of time as in the FMU {core_aot * 1e6:.1f} us, pure Python (the "
+          f"FMU's fallback) {core * 1e6:.1f} us, numba JIT (host only) {core_nb * 1e6:.1f} us; "
+          f"TopDrive FMU alone {td * 1e6:.1f} us; trivial FMU pair through the master "
+          f"{mast / n * 1e6:.1f} us")
     print(f"for 50x real time the whole step must take <= {a.step / 50 * 1e6:.0f} us")
     print(f"REAL-TIME FACTOR      {rtf:7.1f}x   (target >= 50x: "
           f"{'met' if rtf >= 50 else 'NOT met'})")
