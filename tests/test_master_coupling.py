@@ -107,3 +107,23 @@ def test_metrics_of_a_short_run(fmus):
     assert s["rop"] > 0 and s["mse"] > 0
     assert 0.0 <= s["stick_fraction"] <= 1.0
     assert s["ssi"] >= 0.0
+
+
+def test_flags_derived_from_the_recorded_mode_equal_the_boolean_outputs(fmus):
+    """The system records drillbit.mode (one Real read) instead of the two Boolean outputs;
+    the flags derived from it must equal the Booleans the FMU exports."""
+    from fmu_drill.fmi.master import CosimResult
+    from fmu_drill.fmi.system import drillbit_flags
+
+    rec = RECORD + ["drillbit.stuck", "drillbit.off_bottom"]
+    # a top drive slowed to 1 rad/s makes the field-preset bit stick
+    with Master([FmuSpec("topdrive", fmus / "TopDrive.fmu", {"controller": 0,
+                                                             "omega_sp": 1.0}),
+                 FmuSpec("drillbit", fmus / "DrillBit.fmu", {"perturbation": 1.0})],
+                CONNECTIONS, record=rec) as m:
+        r = m.run(12.0, H)
+    assert r["drillbit.stuck"].sum() > 100
+    derived = drillbit_flags(CosimResult(r.t, {"drillbit.mode": r["drillbit.mode"]}, {}, 0, 0,
+                                         0.0, "", H))
+    assert np.array_equal(derived["drillbit.stuck"], r["drillbit.stuck"])
+    assert np.array_equal(derived["drillbit.off_bottom"], r["drillbit.off_bottom"])

@@ -122,7 +122,8 @@ class DrillBitSlave(FmuSlave):
         self._lazy_lo = self._vr["J_A_0_0"]
         self._jac_stale = True
         self._out_names = [v.name for v in _O]
-        self._last_out: dict | None = None  # outputs() of the last _step, used once by _outputs
+        self._out_map: list | None = None  # (value reference, index in output_values, bool)
+        self._last_out: tuple | None = None  # output_values() of the last _step
 
     # -- hooks ----------------------------------------------------------------------------
     def _create(self) -> None:
@@ -148,20 +149,38 @@ class DrillBitSlave(FmuSlave):
                  f"{where}{'' if adv else ')'}")
 
     def _step(self, t_end: float) -> str | None:
-        wob = float(self["wob_in"]) if self["wob_from_input"] else None
-        self.core.set_inputs(float(self["omega_top"]), wob)
+        vals, vr = self._vals, self._vr
+        wob = float(vals[vr["wob_in"]]) if vals[vr["wob_from_input"]] else None
+        self.core.set_inputs(float(vals[vr["omega_top"]]), wob)
         self.core.advance(t_end)
-        self._last_out = out = self.core.outputs()
-        for k in ("omega_bit", "torque_string", "phi_bit", "depth"):
-            if not math.isfinite(out[k]):
-                return f"the model diverged at t = {t_end!r}: {k} = {out[k]!r}"
+        self._last_out = out = self.core.output_values()
+        if not math.isfinite(sum(out)):
+            names = self.core.OUTPUT_NAMES
+            bad = next(k for k, x in zip(names, out, strict=True) if not math.isfinite(x))
+            return f"the model diverged at t = {t_end!r}: {bad} = {out[names.index(bad)]!r}"
         return None
 
     def _outputs(self) -> None:
-        out, self._last_out = self._last_out or self.core.outputs(), None
-        vals, vr = self._vals, self._vr
-        for k in self._out_names:
-            vals[vr[k]] = bool(out[k]) if k in ("stuck", "off_bottom") else float(out[k])
+        out, self._last_out = self._last_out or self.core.output_values(), None
+        vals = self._vals
+        if self._out_map is None:
+            names = self.core.OUTPUT_NAMES
+            vrs = [self._vr[k] for k in self._out_names]
+            idx = [names.index(k) for k in self._out_names]
+            lo = vrs[0]
+            # outputs declared in the order of output_values: one slice copy per step
+            contiguous = vrs == list(range(lo, lo + len(vrs))) and idx == list(range(len(idx)))
+            self._out_map = (contiguous, lo, len(vrs), [self._vr[k] for k in ("stuck",
+                             "off_bottom")], [names.index(k) for k in ("stuck", "off_bottom")],
+                             list(zip(vrs, idx, strict=True)))
+        contiguous, lo, m, bvr, bidx, pairs = self._out_map
+        if contiguous:
+            vals[lo:lo + m] = out[:m]
+        else:
+            for vr, i in pairs:
+                vals[vr] = out[i]
+        for vr, i in zip(bvr, bidx, strict=True):
+            vals[vr] = bool(out[i])
         self._jac_stale = True
 
     def _refresh(self, vrs) -> None:

@@ -14,6 +14,7 @@ identical communication points.
 from __future__ import annotations
 
 import ctypes
+import gc
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -249,24 +250,40 @@ class Master:
         fmus = [self.fmus[name] for name in self.order]
         plan = self._plan(fmus, rec)
         rowb = rec.strides[0]
+        rec0 = rec.ctypes.data  # numpy builds a ctypes helper per access: read it once
+        bplan = self._bool_plan(brec)
+        browb = brec.strides[0]
         every = max(1, n // 100)
-        for k in range(n):
-            t = t0 + k * step
-            if rollback:
-                self._step_checked(t, step, k, rec, brec, reject, max_halvings)
-            else:
-                base = rec.ctypes.data + k * rowb
-                for f, comp, feeds, start, nread, rvr in plan:
-                    for offb, nv, vr in feeds:
-                        f.set_real(comp, vr, nv, base + offb)
-                    st = f.do_step(comp, t, step, 1)
-                    if st:
-                        self._fail(f, "fmi2DoStep", st, t)
-                    f.get_real(comp, rvr, nread, base + rowb + 8 * start)
-                if self.bools:
-                    self._read_bools(brec, k + 1)
-            if progress is not None and k % every == 0:
-                progress(k, n)
+        # the loop allocates only short-lived floats and tuples: the cyclic collector's
+        # automatic generation-0 passes (~5 % of a step) run instead every 8192 steps, which
+        # bounds whatever cyclic garbage an FMU may leave (rollback runs keep the default)
+        gc_was_on = gc.isenabled()
+        if not rollback:
+            gc.disable()
+        try:
+            for k in range(n):
+                t = t0 + k * step
+                if not rollback and k & 8191 == 8191:
+                    gc.collect(1)
+                if rollback:
+                    self._step_checked(t, step, k, rec, brec, reject, max_halvings)
+                else:
+                    base = rec0 + k * rowb
+                    for f, comp, feeds, start, nread, rvr in plan:
+                        for offb, nv, vr in feeds:
+                            f.set_real(comp, vr, nv, base + offb)
+                        st = f.do_step(comp, t, step, 1)
+                        if st:
+                            self._fail(f, "fmi2DoStep", st, t)
+                        f.get_real(comp, rvr, nread, base + rowb + 8 * start)
+                    bbase = bplan[0] + (k + 1) * browb
+                    for get_bool, comp, vr, nv, off in bplan[1]:
+                        get_bool(comp, vr, nv, bbase + off)
+                if progress is not None and k % every == 0:
+                    progress(k, n)
+        finally:
+            if gc_was_on:
+                gc.enable()
         self.t = t0 + n * step
         wall = time.perf_counter() - t_start
         tt = t0 + step * np.arange(n + 1)
@@ -307,6 +324,15 @@ class Master:
                     self._fail(f, "fmi2GetReal", st, self.t)
         if self.bools:
             self._read_bools(brec, k)
+
+    def _bool_plan(self, brec):
+        """(base address, [(fmi2GetBoolean, component, vrs pointer, count, byte offset)])."""
+        items = []
+        for name, (start, vr) in self.bool_read.items():
+            f = self.fmus[name]
+            if len(vr):
+                items.append((f.get_bool, f.comp, vr.ctypes.data, len(vr), 4 * start))
+        return brec.ctypes.data, items
 
     def _read_bools(self, brec, k) -> None:
         base = brec.ctypes.data + k * brec.strides[0]

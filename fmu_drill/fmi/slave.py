@@ -94,6 +94,7 @@ class FmuSlave(Fmi2Slave):
         self._vals: list = []
         self._vr: dict[str, int] = {}
         self._inputs: list[int] = []
+        self._bad_inputs: dict[int, str] = {}  # input vr -> why its current value is refused
         self._error: str | None = None
         self.core = None
         self.time = 0.0
@@ -117,6 +118,10 @@ class FmuSlave(Fmi2Slave):
                 setter=(lambda x, vr=vr: self._store(vr, x)), **kw), nested=False)
             if v.causality == "input":
                 self._inputs.append(vr)
+        self._input_set = frozenset(self._inputs)
+        big = 1.7976931348623157e308  # the bounds are made finite so that +-inf fails them
+        self._input_ranges = {vr: (max(self.VARIABLES[vr].lo, -big),
+                                   min(self.VARIABLES[vr].hi, big)) for vr in self._inputs}
 
     @staticmethod
     def _default(v: Var):
@@ -133,11 +138,31 @@ class FmuSlave(Fmi2Slave):
 
     def _store(self, vr: int, x) -> None:
         self._vals[vr] = x
+        if vr in self._input_set:
+            self._check_input(vr, x)
 
     def set_real(self, vrs, values):
-        vals = self._vals
+        vals, ranges = self._vals, self._input_ranges
         for vr, x in zip(vrs, values, strict=False):
             vals[vr] = x
+            r = ranges.get(vr)
+            if r is not None:
+                if r[0] <= x <= r[1]:  # fast path; NaN and +-inf fail (finite bounds)
+                    if self._bad_inputs:
+                        self._bad_inputs.pop(vr, None)
+                else:
+                    self._check_input(vr, x)
+
+    def _check_input(self, vr: int, x) -> None:
+        """Record (or clear) why an input value is refused; doStep reports it (fmi2Discard)."""
+        v = self.VARIABLES[vr]
+        if not math.isfinite(x):
+            self._bad_inputs[vr] = f"input {v.name} = {x!r} is not finite"
+        elif not v.lo <= x <= v.hi:
+            self._bad_inputs[vr] = (f"input {v.name} = {x!r} is out of range [{v.lo:g}, "
+                                    f"{v.hi:g}] {v.unit}")
+        else:
+            self._bad_inputs.pop(vr, None)
 
     def get_real(self, vrs):
         self._refresh(vrs)
@@ -201,16 +226,8 @@ class FmuSlave(Fmi2Slave):
             kind = "backwards" if current_time < self.time else "with a gap"
             return self._fail(f"doStep at t = {current_time!r} steps {kind}: the instance is "
                               f"at t = {self.time!r} (restore an FMU state to go back)")
-        vals = self._vals
-        for vr in self._inputs:
-            x = vals[vr]
-            if not math.isfinite(x):
-                v = self.VARIABLES[vr]
-                return self._fail(f"input {v.name} = {x!r} is not finite")
-            v = self.VARIABLES[vr]
-            if not v.lo <= x <= v.hi:
-                return self._fail(f"input {v.name} = {x!r} is out of range [{v.lo:g}, "
-                                  f"{v.hi:g}] {v.unit}")
+        if self._bad_inputs:  # checked when set (set_real), reported here
+            return self._fail(next(iter(self._bad_inputs.values())))
         try:
             msg = self._step(current_time + step_size)
         except Exception as exc:  # noqa: BLE001 - report, never raise into the host

@@ -25,8 +25,10 @@ CONNECTIONS = [("topdrive.omega_top", "drillbit.omega_top"),
                ("drillbit.torque_string", "topdrive.tau_string")]
 RECORD = ["drillbit.omega_bit", "drillbit.torque_string", "drillbit.torque_bit", "drillbit.wob",
           "drillbit.depth_of_cut", "drillbit.rop", "drillbit.depth", "drillbit.t_n",
-          "drillbit.phi_bit", "drillbit.phi_top", "drillbit.stuck", "drillbit.off_bottom",
+          "drillbit.phi_bit", "drillbit.phi_top", "drillbit.mode",
           "topdrive.omega_top", "topdrive.tau_motor"]
+# The stick and off-bottom flags are derived from the recorded mode (drillbit_flags): one Real
+# read per step instead of a second FMI call for the two Boolean outputs, which stay exported.
 SI_NAMES = ("a", "n", "eps", "zeta", "sigma", "l", "mu", "gamma", "I", "M", "C", "W0", "Omega0")
 
 
@@ -91,6 +93,19 @@ def make_master(controller: str = "softspeed", preset: str | None = None,
                   algorithm=algorithm, record=record)
 
 
+def drillbit_flags(res: CosimResult) -> CosimResult:
+    """Add "drillbit.stuck" and "drillbit.off_bottom" (0/1) from the recorded "drillbit.mode"
+    (the index into physics.coupled.MODE_NAMES the DrillBit FMU outputs) where missing."""
+    from ..physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES
+
+    mode = res.data.get("drillbit.mode")
+    if mode is not None:
+        res.data.setdefault("drillbit.stuck", np.isin(mode, STUCK_MODES).astype(float))
+        res.data.setdefault("drillbit.off_bottom",
+                            np.isin(mode, OFF_BOTTOM_MODES).astype(float))
+    return res
+
+
 def metrics(res: CosimResult, a: float, settle: float = 0.5) -> dict:
     """MODEL.md section 7 over the last ``1 - settle`` of the run.
 
@@ -98,6 +113,7 @@ def metrics(res: CosimResult, a: float, settle: float = 0.5) -> dict:
     fractions; rop [m/s] mean rate of penetration; mse [Pa] = (mean(T omega) + mean(W rop)) /
     (pi a^2 mean rop); torque_range [N m] of the surface torque.
     """
+    drillbit_flags(res)
     k = int(settle * (res.t.size - 1))
     w = res["drillbit.omega_bit"][k:]
     rop = res["drillbit.rop"][k:]
@@ -126,7 +142,7 @@ def cosimulate(controller: str = "softspeed", preset: str | None = None, t_end: 
             a = drillbit["a"]
         elif preset:
             a = drillbit_start(preset)["a"]
-        res = m.run(t_end, step, progress=progress)
+        res = drillbit_flags(m.run(t_end, step, progress=progress))
     summary = {"controller": controller, "preset": preset, "algorithm": algorithm,
                **metrics(res, float(a)), "steps": res.steps, "wall_time": res.wall_time,
                "t_end": t_end, "step": step,

@@ -55,18 +55,20 @@ class TopDriveSlave(FmuSlave):
                            **{k: float(self[k]) for k in _FIELDS})
         self.core = TopDrive(p)
         self._fresh = bool(self["hold_initial_torque"])
+        self._vr_tau = self._vr["tau_string"]
+        self._vr_out = (self._vr["omega_top"], self._vr["tau_motor"], self._vr["phi_top"])
 
     def _step(self, t_end: float) -> str | None:
+        tau = float(self._vals[self._vr_tau])
         if self._fresh and self.core.t == 0.0:
-            self.core.preload(float(self["tau_string"]))
-        self.core.step(t_end - self.time, float(self["tau_string"]))
+            self.core.preload(tau)
+        self.core.step(t_end - self.time, tau)
         return None
 
     def _outputs(self) -> None:
-        c = self.core
-        self._vals[self._vr["omega_top"]] = c.omega
-        self._vals[self._vr["tau_motor"]] = c.tau_m
-        self._vals[self._vr["phi_top"]] = c.phi
+        c, vals = self.core, self._vals
+        a, b, d = self._vr_out
+        vals[a], vals[b], vals[d] = c.omega, c.tau_m, c.phi
 
     def _core_to_bytes(self) -> bytes:
         import struct

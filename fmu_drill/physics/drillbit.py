@@ -14,6 +14,8 @@ is held: W = the applied weight, T = the string torque).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..errors import ParameterError, check_finite
@@ -24,7 +26,7 @@ from ..numerics.coupled_integrator import (
     default_history,
     steady_history,
 )
-from .coupled import OFF_BOTTOM_MODES, STICK, STUCK_MODES, SIParams, friction_g, jacobians
+from .coupled import OFF_BOTTOM_MODES, P_OMTOP, STICK, STUCK_MODES, SIParams, friction_g, jacobians
 
 OUTPUT_UNITS = {
     "omega_bit": "rad/s", "torque_string": "N m", "torque_bit": "N m", "wob": "N",
@@ -70,6 +72,10 @@ class DrillBitModel:
         self._integ = CoupledIntegrator(self.dim, opts, history=hist, record_stride=0)
         self._omega_top = params.Omega0
         self._wob = params.W0
+        d = self.dim
+        p = params
+        self._scales = (p.t_star, p.L_star, p.V0, p.T0, p.C, p.Omega0, p.W_scale, d.n, d.beta,
+                        d.lambda_, d.omega0, d.delta0, p.T0 / p.C)
 
     # -- inputs and time -----------------------------------------------------------------
     @property
@@ -89,8 +95,9 @@ class DrillBitModel:
     def set_inputs(self, omega_top: float, wob: float | None = None) -> None:
         """Top-drive speed [rad/s] and weight on bit [N] (None keeps the current value)."""
         p = self.params
-        omega_top = check_finite("omega_top", omega_top)
-        self._integ.set_top_speed(omega_top * p.t_star)
+        if not math.isfinite(omega_top):
+            raise ParameterError("omega_top", omega_top, "a finite angular velocity [rad/s]")
+        self._integ.P[P_OMTOP] = omega_top * self._scales[0]
         self._omega_top = omega_top
         if wob is not None:
             wob = check_finite("wob", wob)
@@ -101,29 +108,30 @@ class DrillBitModel:
 
     def advance(self, t_end: float) -> None:
         """Integrate to ``t_end`` [s] (>= t)."""
-        t_end = check_finite("t_end", t_end)
-        if t_end < self.t - 1e-12 * (1.0 + abs(self.t)):
-            raise ParameterError("t_end", t_end, f">= the current time {self.t:.12g} s")
-        self._integ.advance(t_end / self.params.t_star)
+        ts = self._scales[0]
+        it = self._integ
+        t = float(it.HT[it.S[K.S_N] - 1]) * ts
+        if not (t_end >= t - 1e-12 * (1.0 + abs(t)) and math.isfinite(t_end)):
+            raise ParameterError("t_end", t_end, f"finite and >= the current time {t:.12g} s")
+        it.advance(t_end / ts)
 
     # -- outputs -------------------------------------------------------------------------
-    def outputs(self) -> dict[str, float]:
-        """Outputs with the units of ``OUTPUT_UNITS`` (depth_of_cut < 0: height above rock)."""
-        p = self.params
+    OUTPUT_NAMES = tuple(OUTPUT_UNITS)
+
+    def output_values(self) -> tuple[float, ...]:
+        """The outputs in the order of ``OUTPUT_NAMES`` (the allocation-light path the FMU
+        calls every communication step; :meth:`outputs` is the same as a dict)."""
+        ts, L, V0, T0, C, Om0, Wsc, nb, beta, lam, om0, delta0, T0C = self._scales
         it = self._integ
-        ts, L = p.t_star, p.L_star
-        n = it.S[K.S_N] - 1
-        row = it.HY[n].tolist()
-        u, up, phi, phip, phit = (row[K.C_U], row[K.C_UP], row[K.C_PHI], row[K.C_PHIP],
-                                  row[K.C_PHIT])
-        tau = float(it.HT[n])
-        t = tau * ts
-        D = float(it.FS[K.FS_D])
-        mode = int(it.S[K.S_MODE])
-        d = self.dim
-        delta = D + d.delta0
+        S = it.S.tolist()  # one conversion, then plain Python ints
+        n = S[K.S_N] - 1
+        u, up, phi, phip, _, phit = it.HY[n].tolist()
+        t = float(it.HT[n]) * ts
+        taun, D = it.FS[K.FS_TAUN:K.FS_D + 1].tolist()
+        mode = S[K.S_MODE]
+        delta = D + delta0
         off = mode in OFF_BOTTOM_MODES
-        torque_string = p.T0 + p.C * (phit - phi)
+        torque_string = T0 + C * (phit - phi)
         if mode == STICK:
             wob = self._wob
             torque_bit = torque_string
@@ -131,35 +139,27 @@ class DrillBitModel:
             wob = torque_bit = 0.0
         else:
             g = friction_g(mode, up, D, it.P)
-            wob = p.W_scale * (delta + d.lambda_ - g)
-            torque_bit = p.C * d.n * (delta + d.beta * (d.lambda_ - g))
-        return {
-            "omega_bit": (d.omega0 + phip) / ts,
-            "torque_string": torque_string,
-            "torque_bit": torque_bit,
-            "wob": wob,
-            "depth_of_cut": L * delta,
-            "rop": p.V0 + L / ts * up,
-            "depth": p.V0 * t + L * u,
-            "t_n": float(it.FS[K.FS_TAUN]) * ts,
-            "stuck": 1.0 if mode in STUCK_MODES else 0.0,
-            "off_bottom": 1.0 if off else 0.0,
-            "phi_bit": p.Omega0 * t - p.T0 / p.C + phi,
-            "phi_top": p.Omega0 * t + phit,
-            "mode": float(mode),  # index into physics.coupled.MODE_NAMES (mode leaving now)
-            "t_event": self._last_event_time(),
-            "n_events": float(it.S[K.S_NEVTOTAL]),
-        }
+            wob = Wsc * (delta + lam - g)
+            torque_bit = C * nb * (delta + beta * (lam - g))
+        return ((om0 + phip) / ts, torque_string, torque_bit, wob, L * delta, V0 + L / ts * up,
+                V0 * t + L * u, taun * ts, 1.0 if mode in STUCK_MODES else 0.0,
+                1.0 if off else 0.0, Om0 * t - T0C + phi, Om0 * t + phit,
+                float(mode),  # index into physics.coupled.MODE_NAMES (mode leaving now)
+                self._last_event_time(S[K.S_NEV]), float(S[K.S_NEVTOTAL]))
 
-    def _last_event_time(self) -> float:
+    def _last_event_time(self, r: int | None = None) -> float:
         """Time [s] of the last event (mode change) so far; -1 before the first."""
         it = self._integ
-        r = int(it.S[K.S_NEV])
+        r = int(it.S[K.S_NEV]) if r is None else r
         if r:
-            return float(it.EV[r - 1, 0]) * self.params.t_star
+            return float(it.EV[r - 1, 0]) * self._scales[0]
         if it._ev_chunks:
-            return float(it._ev_chunks[-1][-1, 0]) * self.params.t_star
+            return float(it._ev_chunks[-1][-1, 0]) * self._scales[0]
         return -1.0
+
+    def outputs(self) -> dict[str, float]:
+        """Outputs with the units of ``OUTPUT_UNITS`` (depth_of_cut < 0: height above rock)."""
+        return dict(zip(self.OUTPUT_NAMES, self.output_values(), strict=True))
 
     @property
     def state(self) -> np.ndarray:
