@@ -62,6 +62,18 @@ def stage_analyzers(out: Path) -> dict:
         d["multipliers"] = (d.get("multipliers") or [])[:4]
         d.pop("orbit", None)
         res[name] = d
+    hb = analyze("dfm", AxialProblem(params, MethodOptions(), constraint=True), None,
+                 harmonics=64, sweep=[1, 2, 4, 8, 16, 32],
+                 hb_figure=str(out / "harmonic_balance_error_vs_K.png"))
+    res["harmonic_balance"] = {k: hb.diagnostics.get(k) for k in ("law", "kappa", "error_vs_k")}
+    cf = analyze("coupled-floquet", None, None, preset="anti-resonance", t_end=600.0)
+    cf.write_json(str(out / "analysis_coupled_floquet.json"))
+    cf.plot(str(out / "analysis_coupled_floquet.png"))
+    res["coupled_floquet_anti_resonance"] = {
+        "converged": cf.converged, "period": cf.period,
+        "largest_multipliers": [[z.real, z.imag] for z in (cf.multipliers[:5]
+                                                           if cf.multipliers is not None
+                                                           else [])]}
     for fig in ("fig4", "fig7", "fig8", "fig9"):
         res[fig] = getattr(figures, fig)(str(out / f"{fig}_{'analyzer'}.png"))
     return res

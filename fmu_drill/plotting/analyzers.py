@@ -25,19 +25,26 @@ def _multipliers(ax, mu, label=None, **kw) -> None:
 def plot_analysis(res, path: str) -> None:
     """Orbit in (w1, w2) with the zones of Sigma, time series, multipliers if any."""
     p = res.params
+    axial = all(k in p for k in ("tau", "lambda_", "v0"))  # else another model's orbit
     n = 3 if res.multipliers is not None else 2
     fig, axes = plt.subplots(1, n, figsize=(5 * n, 4.4))
     a0, a1 = axes[0], axes[1]
     if res.orbit_t.size:
-        draw_zones(a0, p["lambda_"], p["v0"], (res.orbit_w1.min(), res.orbit_w1.max()))
+        if axial:
+            draw_zones(a0, p["lambda_"], p["v0"], (res.orbit_w1.min(), res.orbit_w1.max()))
+            a1.axhline(-p["v0"], color="k", ls="--", lw=0.7)
         a0.plot(res.orbit_w1, res.orbit_w2, "k", lw=1.2)
-        a1.plot(res.orbit_t, res.orbit_w1, label="w1")
-        a1.plot(res.orbit_t, res.orbit_w2, label="w2")
-        a1.axhline(-p["v0"], color="k", ls="--", lw=0.7)
+        a1.plot(res.orbit_t, res.orbit_w1, label="w1 = -(u - u~)")
+        a1.plot(res.orbit_t, res.orbit_w2, label="w2 = u'/sqrt(n psi)")
         a1.legend(fontsize=8)
     a0.set_xlabel("w1")
     a0.set_ylabel("w2")
-    a0.set_title(f"{res.analyzer}: tau={p['tau']:g}, lambda={p['lambda_']:g}, v0={p['v0']:g}")
+    if axial:
+        a0.set_title(f"{res.analyzer}: tau={p['tau']:g}, lambda={p['lambda_']:g}, "
+                     f"v0={p['v0']:g}")
+    else:
+        a0.set_title(f"{res.analyzer}: " + ", ".join(
+            f"{k}={v:g}" for k, v in p.items() if isinstance(v, (int, float)))[:70], fontsize=9)
     a1.set_xlabel("t over one period")
     status = f"T = {res.period:.10g}" if res.converged else f"not converged: {res.reason}"
     a1.set_title(status[:70], fontsize=9)
