@@ -75,10 +75,16 @@ NC = 6
 C_U, C_UP, C_PHI, C_PHIP, C_RHO, C_PHIT = range(NC)
 
 (S_MODE, S_N, S_SHINT, S_STEPS, S_NREC, S_NEV, S_ZENO, S_STRIDE, S_SINCE, S_METHOD,
- S_NEVTOTAL, S_HALVINGS) = range(12)
-N_SINT = 12
+ S_NEVTOTAL, S_HALVINGS, S_NBP, S_BPHIT, S_BPDROP) = range(15)
+# breaking points: a queue of N_BP pending times (FS[FS_BP:], non-decreasing) and their levels
+# (S[S_BPL:]); N_BP_LEVELS levels are stepped on, as in the axial kernel
+N_BP = 48
+N_BP_LEVELS = 3
+S_BPL = 15
+N_SINT = S_BPL + N_BP
 FS_SIG, FS_TAUN, FS_D = range(3)
-N_FS = 4
+FS_BP = 4
+N_FS = FS_BP + N_BP
 
 ST_DONE, ST_OUT_FULL, ST_EV_FULL, ST_HIST_FULL, ST_UNBOUNDED, ST_NO_ROOT, ST_ZENO = range(7)
 
@@ -543,6 +549,82 @@ def _grazing(mode, method, et, s, e1, HT, HY, HFM, HFP, S, P):
     return 0.0
 
 
+# -- breaking points --------------------------------------------------------------------------
+@njit
+def _bp_tol(tb):
+    """Tolerance on sigma (time units) within which a breaking point counts as reached."""
+    return 1e-12 * (1.0 + abs(tb))
+
+
+@njit
+def push_breaking_point(FS, S, tb, level):
+    """Queue the derivative jump at time ``tb`` (a node) of level ``level`` (1: an event).
+
+    Times are pushed at the current node, so the queue stays sorted. A second jump at the same
+    time keeps the lower level. A full queue evicts its newest entry of the highest level
+    above ``level``; if there is none the new point is dropped (counted in S[S_BPDROP]).
+    """
+    nb = S[S_NBP]
+    if nb > 0 and abs(FS[FS_BP + nb - 1] - tb) <= _bp_tol(tb):
+        if level < S[S_BPL + nb - 1]:
+            S[S_BPL + nb - 1] = level
+        return
+    if nb >= N_BP:
+        j = -1
+        for i in range(nb - 1, -1, -1):
+            if S[S_BPL + i] > level and (j < 0 or S[S_BPL + i] > S[S_BPL + j]):
+                j = i
+        S[S_BPDROP] += 1
+        if j < 0:
+            return
+        for i in range(j, nb - 1):
+            FS[FS_BP + i] = FS[FS_BP + i + 1]
+            S[S_BPL + i] = S[S_BPL + i + 1]
+        nb -= 1
+    FS[FS_BP + nb] = tb
+    S[S_BPL + nb] = level
+    S[S_NBP] = nb + 1
+
+
+@njit
+def _reach_breaking_points(FS, S, t, sig):
+    """Pop the breaking points the delayed argument ``sig`` = sigma(t) has reached; each of
+    level k < N_BP_LEVELS makes t a breaking point of level k + 1 (the jump it carries into
+    the delayed terms at t reappears when sigma passes t)."""
+    while S[S_NBP] > 0 and FS[FS_BP] <= sig + 2.0 * _bp_tol(sig):
+        nb = S[S_NBP]
+        lev = S[S_BPL]
+        for i in range(nb - 1):
+            FS[FS_BP + i] = FS[FS_BP + i + 1]
+            S[S_BPL + i] = S[S_BPL + i + 1]
+        S[S_NBP] = nb - 1
+        S[S_BPHIT] += 1
+        if lev < N_BP_LEVELS:
+            push_breaking_point(FS, S, t, lev + 1)
+
+
+@njit
+def _locate_bp(mode, tb, ea, sb, eb, HT, HY, HFM, HFP, S, P):
+    """Step length in (0, sb] at which sigma reaches the breaking point ``tb`` (Illinois on
+    full RK4 steps of the event function tb - sigma; ea > 0 >= eb at 0 and sb)."""
+    sa = 0.0
+    tol = _bp_tol(tb)
+    side = 0
+    for _ in range(60):
+        if eb - ea == 0.0:
+            break
+        sc = illinois_point(sa, ea, sb, eb)
+        ec = tb - step(mode, sc, HT, HY, HFM, HFP, S, P)[8]
+        if not math.isfinite(ec):
+            break
+        sa, ea, sb, eb, side = illinois_update(sa, ea, sb, eb, sc, ec, side)
+        if abs(ec) < tol:
+            return sc
+        if sb - sa < 1e-15 * (1.0 + sb):
+            break
+    return sb
+
+
 @njit
 def _commit(HT, HY, HFM, HFP, FS, S, P, t, u, upl, up, phi, phip, phit, al, bl, ar, br,
             D, sig, mode_left, mode_right):
@@ -659,7 +741,26 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
                     jbest = j
                     etbest = et
                     sbest = sj
-        if jbest >= 0:
+        # breaking point: sigma reaches the next pending jump time (no mode change)
+        sbp = -1.0
+        if S[S_NBP] > 0 and sige >= FS[FS_BP]:
+            tb = FS[FS_BP]
+            e0 = tb - FS[FS_SIG]
+            if e0 <= _bp_tol(tb):
+                _reach_breaking_points(FS, S, t, max(FS[FS_SIG], tb))
+                continue
+            sbp = _locate_bp(mode, tb, e0, s, tb - sige, HT, HY, HFM, HFP, S, P)
+        evented = jbest >= 0 and not (sbp > 0.0 and sbp < sbest)
+        if sbp > 0.0 and not evented:
+            ue, upe, phie, phipe, phite, ae, be, De, sige = step(mode, sbp, HT, HY, HFM, HFP,
+                                                                S, P)
+            if not math.isfinite(sige):
+                return ST_NO_ROOT
+            tnew = t + sbp
+            new = mode
+            _commit(HT, HY, HFM, HFP, FS, S, P, tnew, ue, upe, upe, phie, phipe, phite,
+                    ae, be, ae, be, De, sige, mode, mode)
+        elif evented:
             if sbest <= 1e-13 * (1.0 + abs(t)):
                 # event at the current node: switch mode in place
                 S[S_ZENO] += 1
@@ -681,6 +782,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
                     HFP[n - 1, C_RHO] = up1
                 _write_event(EV, S, t, mode, new, etbest, u, up, up1, phi, phip1, phit, D0,
                              FS[FS_TAUN])
+                push_breaking_point(FS, S, t, 1)
                 S[S_MODE] = new
                 if S[S_STRIDE] > 0:
                     if S[S_NREC] > 0 and OUT[S[S_NREC] - 1, O_T] == t:
@@ -706,10 +808,16 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
             new = mode
             _commit(HT, HY, HFM, HFP, FS, S, P, tnew, ue, upe, upe, phie, phipe, phite,
                     ae, be, ae, be, De, sige, mode, mode)
+        if S[S_NBP] > 0 and FS[FS_BP] <= sige + 2.0 * _bp_tol(sige):
+            _reach_breaking_points(FS, S, tnew, sige)
+        if evented:
+            push_breaking_point(FS, S, tnew, 1)
         S[S_ZENO] = 0
         S[S_STEPS] += 1
         stride = S[S_STRIDE]
-        if stride > 0:
+        if stride > 0 and not (sbp > 0.0 and not evented):
+            # breaking-point nodes are not recorded: the recorded nodes stay the grid points
+            # and the events (a record at the communication points of the FMU has the same)
             S[S_SINCE] += 1
             if S[S_SINCE] >= stride or new != mode:
                 record(OUT, S, HT, HY, HFM, HFP, FS, P, S[S_N] - 1, new)
