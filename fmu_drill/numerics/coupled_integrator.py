@@ -214,7 +214,7 @@ class CoupledIntegrator(BufferedKernelDriver):
         self.FS[K.FS_D] = D
         # the history's last node carries the first derivative jump (its right derivatives
         # come from the field): t = 0 is a breaking point, like every event
-        K.push_breaking_point(self.FS, self.S, 0.0, 1)
+        K.push_breaking_point(self.FS, self.S, K.delay_phase(0.0, phi0, self.P), 1)
         if record_stride:
             K.record(self.OUT, self.S, self.HT, self.HY, self.HFM, self.HFP, self.FS, self.P,
                      m - 1, mode)

@@ -212,20 +212,31 @@ def evaluate(mode, t, u, up, phi, phit, HT, HY, HFM, HFP, S, P):
 
 @njit
 def surface_node(on_bottom, t, u, up, phip, sig, HT, HY, HFM, HFP, S, P):
-    """(rho, rho') at a new node: the bit path on bottom, else the carried-over surface."""
+    """(rho, rho') at a new node: the bit path on bottom, else the carried-over surface.
+
+    The carried-over slope follows the chain rule d sigma/dt = om/om_d. Where the delayed bit
+    was about to stick or had just slipped (om_d < 1e-3 om: sigma at the edge of a stick in
+    the history, where the surface against the angle can have a square-root profile and the
+    chain rule divides by ~0) the slope is the secant from the previous node instead, which
+    keeps the Hermite interpolant of rho bounded.
+    """
     if on_bottom:
         return u, up
     k = S[S_SHINT]
     v0 = P[P_V0]
     rho_d = _hval(HT, HY, HFM, HFP, k, sig, C_RHO)
+    rho = rho_d - v0 * (t - sig)
     q_d = _hslope(HT, HY, HFM, HFP, k, sig, C_RHO) + v0  # d(absolute surface)/d sigma
     om_d = P[P_OM0] + _hslope(HT, HY, HFM, HFP, k, sig, C_PHI)
     om = P[P_OM0] + phip
+    if om > 0.0 and om_d <= 1e-3 * om:
+        j = S[S_N] - 1
+        return rho, (rho - HY[j, C_RHO]) / (t - HT[j])
     if om_d > 1e-12 * P[P_OM0]:
         dq = q_d * om / om_d
     else:
         dq = 0.0
-    return rho_d - v0 * (t - sig), dq - v0
+    return rho, dq - v0
 
 
 # -- one step ---------------------------------------------------------------------------------
@@ -550,22 +561,47 @@ def _grazing(mode, method, et, s, e1, HT, HY, HFM, HFP, S, P):
 
 
 # -- breaking points --------------------------------------------------------------------------
+# A derivative jump at a node t_b (an event, or t = 0) enters the delayed terms when the
+# delayed argument sigma(t) passes t_b. By (10) that is when the delayed bit angle
+# theta(t) - 2 pi/n reaches theta(t_b): the queue holds the phases xi_b = theta(t_b), and the
+# event function xi_b - (theta(t) - 2 pi/n) is smooth and monotone in t even where sigma jumps
+# (over a stick in the history theta is constant and sigma jumps across the stuck interval).
+# With a frozen delay the phase is the time itself and the lag tau_n0 (t_b + k tau_n0).
 @njit
-def _bp_tol(tb):
-    """Tolerance on sigma (time units) within which a breaking point counts as reached."""
-    return 1e-12 * (1.0 + abs(tb))
+def delay_phase(t, phi, P):
+    """Phase xi in which the delay is a constant lag: theta = omega0 t + phi, or t (frozen)."""
+    if P[P_FROZEN] != 0.0:
+        return t
+    return P[P_OM0] * t + phi
 
 
 @njit
-def push_breaking_point(FS, S, tb, level):
-    """Queue the derivative jump at time ``tb`` (a node) of level ``level`` (1: an event).
+def delayed_phase(t, phi, P):
+    """xi(sigma(t)): theta(t) - 2 pi/n by (10), or t - tau_n0 (frozen)."""
+    if P[P_FROZEN] != 0.0:
+        return t - P[P_TAUN0]
+    return P[P_OM0] * t + phi - TWO_PI / P[P_N]
 
-    Times are pushed at the current node, so the queue stays sorted. A second jump at the same
-    time keeps the lower level. A full queue evicts its newest entry of the highest level
-    above ``level``; if there is none the new point is dropped (counted in S[S_BPDROP]).
+
+@njit
+def _bp_tol(xb):
+    """Location tolerance of a breaking point in the phase (a point within twice this counts
+    as reached). Misplacing the node by ~1e-10 (1 + |xi|)/(omega0 + phi') in time costs far
+    less than the RK4 error it removes (local error ~ jump x offset x h^2 at a stick entry)."""
+    return 1e-10 * (1.0 + abs(xb))
+
+
+@njit
+def push_breaking_point(FS, S, xb, level):
+    """Queue the derivative jump at phase ``xb`` (of the current node) of level ``level``.
+
+    Level 1 is an event (or t = 0). Phases are pushed at the current node and never decrease,
+    so the queue stays sorted. A second jump at the same phase keeps the lower level. A full
+    queue evicts its newest entry of the highest level above ``level``; if there is none the
+    new point is dropped. Either way S[S_BPDROP] counts it.
     """
     nb = S[S_NBP]
-    if nb > 0 and abs(FS[FS_BP + nb - 1] - tb) <= _bp_tol(tb):
+    if nb > 0 and abs(FS[FS_BP + nb - 1] - xb) <= _bp_tol(xb):
         if level < S[S_BPL + nb - 1]:
             S[S_BPL + nb - 1] = level
         return
@@ -581,17 +617,18 @@ def push_breaking_point(FS, S, tb, level):
             FS[FS_BP + i] = FS[FS_BP + i + 1]
             S[S_BPL + i] = S[S_BPL + i + 1]
         nb -= 1
-    FS[FS_BP + nb] = tb
+    FS[FS_BP + nb] = xb
     S[S_BPL + nb] = level
     S[S_NBP] = nb + 1
 
 
 @njit
-def _reach_breaking_points(FS, S, t, sig):
-    """Pop the breaking points the delayed argument ``sig`` = sigma(t) has reached; each of
-    level k < N_BP_LEVELS makes t a breaking point of level k + 1 (the jump it carries into
-    the delayed terms at t reappears when sigma passes t)."""
-    while S[S_NBP] > 0 and FS[FS_BP] <= sig + 2.0 * _bp_tol(sig):
+def _reach_breaking_points(FS, S, t, phi, P):
+    """Pop the breaking points the delayed phase at the node (t, phi) has reached; each of
+    level k < N_BP_LEVELS makes this node a breaking point of level k + 1 (the jump it
+    carries into the delayed terms here reappears when the delayed phase passes this one)."""
+    xd = delayed_phase(t, phi, P)
+    while S[S_NBP] > 0 and FS[FS_BP] <= xd + 2.0 * _bp_tol(xd):
         nb = S[S_NBP]
         lev = S[S_BPL]
         for i in range(nb - 1):
@@ -600,29 +637,60 @@ def _reach_breaking_points(FS, S, t, sig):
         S[S_NBP] = nb - 1
         S[S_BPHIT] += 1
         if lev < N_BP_LEVELS:
-            push_breaking_point(FS, S, t, lev + 1)
+            push_breaking_point(FS, S, delay_phase(t, phi, P), lev + 1)
 
 
 @njit
-def _locate_bp(mode, tb, ea, sb, eb, HT, HY, HFM, HFP, S, P):
-    """Step length in (0, sb] at which sigma reaches the breaking point ``tb`` (Illinois on
-    full RK4 steps of the event function tb - sigma; ea > 0 >= eb at 0 and sb)."""
+def _bp_guess(xb, t, s, phi0, dphi0, phi1, dphi1, P):
+    """First trial for :func:`_locate_bp`: the root in (0, s) of xb - xi(sigma) on the cubic
+    Hermite interpolant of phi over the step (error O(s^4), so the full RK4 step at this
+    trial usually meets the tolerance at once); -1 if Newton leaves the bracket."""
+    if P[P_FROZEN] != 0.0:
+        return t - P[P_TAUN0]  # the caller's secant is exact: xi is linear in t
+    om0 = P[P_OM0]
+    target = xb + TWO_PI / P[P_N] - om0 * t  # om0 x + phi(x) = target, x in (0, s)
+    x = s * (target - phi0) / (om0 * s + phi1 - phi0)
+    for _ in range(4):
+        if not (0.0 < x < s):
+            return -1.0
+        f = om0 * x + hermite_value(0.0, s, phi0, dphi0, phi1, dphi1, x) - target
+        d = om0 + hermite_slope(0.0, s, phi0, dphi0, phi1, dphi1, x)
+        if d <= 0.0:
+            return -1.0
+        x -= f / d
+    return x if 0.0 < x < s else -1.0
+
+
+@njit
+def _locate_bp(mode, xb, ea, sb, eb, phi0, dphi0, phi1, dphi1, HT, HY, HFM, HFP, S, P):
+    """Step length in (0, sb] at which the delayed phase reaches ``xb``: Illinois on full RK4
+    steps of the event function xb - xi(sigma(t + s)), with ea > 0 >= eb at 0 and sb; the
+    first trial comes from :func:`_bp_guess` (phi, phi' at both ends of the full step).
+
+    Returns (s, fresh, step result at s); fresh is False when the step result is not computed
+    (the bracket end sb was returned: the caller steps again).
+    """
     sa = 0.0
-    tol = _bp_tol(tb)
+    t = HT[S[S_N] - 1]
+    tol = _bp_tol(xb)
     side = 0
+    sc = -1.0
+    if P[P_FROZEN] == 0.0:
+        sc = _bp_guess(xb, t, sb, phi0, dphi0, phi1, dphi1, P)
     for _ in range(60):
         if eb - ea == 0.0:
             break
-        sc = illinois_point(sa, ea, sb, eb)
-        ec = tb - step(mode, sc, HT, HY, HFM, HFP, S, P)[8]
-        if not math.isfinite(ec):
-            break
+        if sc <= sa or sc >= sb:
+            sc = illinois_point(sa, ea, sb, eb)
+        r = step(mode, sc, HT, HY, HFM, HFP, S, P)
+        ec = xb - delayed_phase(t + sc, r[2], P)
+        if abs(ec) < tol and math.isfinite(r[8]):
+            return sc, True, r
         sa, ea, sb, eb, side = illinois_update(sa, ea, sb, eb, sc, ec, side)
-        if abs(ec) < tol:
-            return sc
+        sc = -1.0
         if sb - sa < 1e-15 * (1.0 + sb):
             break
-    return sb
+    return sb, False, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @njit
@@ -741,19 +809,25 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
                     jbest = j
                     etbest = et
                     sbest = sj
-        # breaking point: sigma reaches the next pending jump time (no mode change)
+        # breaking point: the delayed phase reaches the next pending jump (no mode change)
         sbp = -1.0
-        if S[S_NBP] > 0 and sige >= FS[FS_BP]:
-            tb = FS[FS_BP]
-            e0 = tb - FS[FS_SIG]
-            if e0 <= _bp_tol(tb):
-                _reach_breaking_points(FS, S, t, max(FS[FS_SIG], tb))
-                continue
-            sbp = _locate_bp(mode, tb, e0, s, tb - sige, HT, HY, HFM, HFP, S, P)
+        if S[S_NBP] > 0:
+            xb = FS[FS_BP]
+            e1 = xb - delayed_phase(t + s, phie, P)
+            if e1 <= 0.0:
+                e0 = xb - delayed_phase(t, phi, P)
+                if e0 <= _bp_tol(xb):
+                    _reach_breaking_points(FS, S, t, phi, P)
+                    continue
+                sbp, fresh, rbp = _locate_bp(mode, xb, e0, s, e1, phi, phip, phie, phipe,
+                                             HT, HY, HFM, HFP, S, P)
         evented = jbest >= 0 and not (sbp > 0.0 and sbp < sbest)
         if sbp > 0.0 and not evented:
-            ue, upe, phie, phipe, phite, ae, be, De, sige = step(mode, sbp, HT, HY, HFM, HFP,
-                                                                S, P)
+            if fresh:
+                ue, upe, phie, phipe, phite, ae, be, De, sige = rbp
+            else:
+                ue, upe, phie, phipe, phite, ae, be, De, sige = step(mode, sbp, HT, HY, HFM,
+                                                                    HFP, S, P)
             if not math.isfinite(sige):
                 return ST_NO_ROOT
             tnew = t + sbp
@@ -782,7 +856,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
                     HFP[n - 1, C_RHO] = up1
                 _write_event(EV, S, t, mode, new, etbest, u, up, up1, phi, phip1, phit, D0,
                              FS[FS_TAUN])
-                push_breaking_point(FS, S, t, 1)
+                push_breaking_point(FS, S, delay_phase(t, phi, P), 1)
                 S[S_MODE] = new
                 if S[S_STRIDE] > 0:
                     if S[S_NREC] > 0 and OUT[S[S_NREC] - 1, O_T] == t:
@@ -808,10 +882,10 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
             new = mode
             _commit(HT, HY, HFM, HFP, FS, S, P, tnew, ue, upe, upe, phie, phipe, phite,
                     ae, be, ae, be, De, sige, mode, mode)
-        if S[S_NBP] > 0 and FS[FS_BP] <= sige + 2.0 * _bp_tol(sige):
-            _reach_breaking_points(FS, S, tnew, sige)
+        if S[S_NBP] > 0:
+            _reach_breaking_points(FS, S, tnew, phie, P)
         if evented:
-            push_breaking_point(FS, S, tnew, 1)
+            push_breaking_point(FS, S, delay_phase(tnew, phie, P), 1)
         S[S_ZENO] = 0
         S[S_STEPS] += 1
         stride = S[S_STRIDE]
