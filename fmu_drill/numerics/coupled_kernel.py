@@ -22,9 +22,18 @@ Per evaluation of the field at (t, state):
 * D = v0 (tau_n - tau_n0) + u - rho~ and the accelerations of the mode.
 
 RK4 on a global grid k*h (so results do not depend on how a run is cut into ``advance``
-calls), cut at events, at ``t_end`` and at half the current delay. Events are located by
-Illinois iteration on full RK4 steps (as the axial kernel), recorded with the state before and
-after. The STICK mode is integrated in closed form (both velocities held).
+calls), cut at events, at breaking points, at ``t_end`` and at half the current delay. Events
+are located by Illinois iteration on full RK4 steps (as the axial kernel), recorded with the
+state before and after. The STICK mode is integrated in closed form (both velocities held).
+
+Breaking points: every event (and t = 0) leaves a derivative jump at its node, which the delayed
+terms carry again when sigma(t) passes that node. A bounded queue (``N_BP`` entries in FS/S,
+part of the state) holds the bit angles theta of recent jumps; "the delayed angle theta(t) -
+2 pi/n reaches the next one" is an event without a mode change, located like the others, at
+which the step ends (the node is not recorded). Reaching a level-k point makes the node a
+level-(k+1) point, up to ``N_BP_LEVELS``; entries leave the queue when reached, so it only
+holds points inside the delay window. With these nodes the order stays 4 across events
+(docs/coupled-model.md section 7).
 """
 
 from __future__ import annotations
