@@ -749,6 +749,10 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
     h0 = P[P_H]
     bound = P[P_BOUND]
     cap = HT.shape[0]
+    # delayed phase xi(sigma(t)) = xa t + xp phi - lag, inlined on every step (delayed_phase)
+    xa = 1.0 if frozen else P[P_OM0]
+    xp = 0.0 if frozen else 1.0
+    lag = P[P_TAUN0] if frozen else TWO_PI / P[P_N]
     while True:
         n = S[S_N]
         t = HT[n - 1]
@@ -820,16 +824,15 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
                     sbest = sj
         # breaking point: the delayed phase reaches the next pending jump (no mode change)
         sbp = -1.0
-        if S[S_NBP] > 0:
+        xe = xa * (t + s) + xp * phie - lag
+        if S[S_NBP] > 0 and FS[FS_BP] <= xe:
             xb = FS[FS_BP]
-            e1 = xb - delayed_phase(t + s, phie, P)
-            if e1 <= 0.0:
-                e0 = xb - delayed_phase(t, phi, P)
-                if e0 <= _bp_tol(xb):
-                    _reach_breaking_points(FS, S, t, phi, P)
-                    continue
-                sbp, fresh, rbp = _locate_bp(mode, xb, e0, s, e1, phi, phip, phie, phipe,
-                                             HT, HY, HFM, HFP, S, P)
+            e0 = xb - delayed_phase(t, phi, P)
+            if e0 <= _bp_tol(xb):
+                _reach_breaking_points(FS, S, t, phi, P)
+                continue
+            sbp, fresh, rbp = _locate_bp(mode, xb, e0, s, xb - xe, phi, phip, phie, phipe,
+                                         HT, HY, HFM, HFP, S, P)
         evented = jbest >= 0 and not (sbp > 0.0 and sbp < sbest)
         if sbp > 0.0 and not evented:
             if fresh:
@@ -891,7 +894,8 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
             new = mode
             _commit(HT, HY, HFM, HFP, FS, S, P, tnew, ue, upe, upe, phie, phipe, phite,
                     ae, be, ae, be, De, sige, mode, mode)
-        if S[S_NBP] > 0:
+        xe = xa * tnew + xp * phie - lag
+        if S[S_NBP] > 0 and FS[FS_BP] <= xe + 2.0 * _bp_tol(xe):
             _reach_breaking_points(FS, S, tnew, phie, P)
         if evented:
             push_breaking_point(FS, S, delay_phase(tnew, phie, P), 1)
