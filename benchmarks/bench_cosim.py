@@ -128,28 +128,35 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=100.0, help="simulated seconds (100)")
     ap.add_argument("--step", type=float, default=1e-3, help="communication step (1e-3 s)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of the drilling system (3)")
     a = ap.parse_args(argv)
     n = round(a.t_end / a.step)
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         fmus = build_fmus(d / "fmus")
+        walls = []
+        for _ in range(a.repeat):  # fresh instances each time; best and median reported
+            with Master([FmuSpec("topdrive", fmus["TopDrive"], {"controller": 1}),
+                         FmuSpec("drillbit", fmus["DrillBit"], {"perturbation": 1.0})],
+                        CONNECTIONS, record=RECORD) as m:
+                r = m.run(n * a.step, a.step)
+            walls.append(r.wall_time)
         triv = build_trivial(d)
         bare = bare_loop(triv, n, a.step)
         mast = master_loop(triv, n, a.step)
-        with Master([FmuSpec("topdrive", fmus["TopDrive"], {"controller": 1}),
-                     FmuSpec("drillbit", fmus["DrillBit"], {"perturbation": 1.0})],
-                    CONNECTIONS, record=RECORD) as m:
-            r = m.run(n * a.step, a.step)
         with Master([FmuSpec("topdrive", fmus["TopDrive"], {"controller": 1})], [],
                     record=["topdrive.omega_top"]) as m:
             td = m.run(min(n, 20000) * a.step, a.step).wall_time / min(n, 20000)
     core_aot = core_cost(n, a.step, "aot")
     core = core_cost(min(n, 20000), a.step)
     core_nb = core_cost(min(n, 20000), a.step, "numba")
-    per = r.wall_time / n
-    rtf = a.t_end / r.wall_time
-    print(f"drilling, SoftSpeed, {a.t_end:g} s at h = {a.step:g} s, {n} steps: wall "
-          f"{r.wall_time:.2f} s")
+    best, median = min(walls), sorted(walls)[len(walls) // 2]
+    per = median / n
+    rtf = a.t_end / median
+    print(f"drilling, SoftSpeed, {a.t_end:g} s at h = {a.step:g} s, {n} steps, every output "
+          f"recorded at every step: wall {', '.join(f'{w:.2f}' for w in walls)} s over "
+          f"{len(walls)} runs (real-time factor best {a.t_end / best:.1f}x, median "
+          f"{rtf:.1f}x)")
     print(f"master overhead: master {mast:.3f} s vs bare fmpy loop {bare:.3f} s (baseline, "
           f"same run) over two trivial FMUs, {n} steps")
     print(f"per communication step: whole system {per * 1e6:.1f} us; DrillBit core alone: "
@@ -158,7 +165,7 @@ def main(argv=None) -> int:
           f"TopDrive FMU alone {td * 1e6:.1f} us; trivial FMU pair through the master "
           f"{mast / n * 1e6:.1f} us")
     print(f"for 50x real time the whole step must take <= {a.step / 50 * 1e6:.0f} us")
-    print(f"REAL-TIME FACTOR      {rtf:7.1f}x   (target >= 50x: "
+    print(f"REAL-TIME FACTOR      {rtf:7.1f}x   (median of {len(walls)}; target >= 50x: "
           f"{'met' if rtf >= 50 else 'NOT met'})")
     print(f"MASTER OVERHEAD RATIO {mast / bare:7.2f}    (target <= 2: "
           f"{'met' if mast / bare <= 2 else 'NOT met'}; baseline: bare fmpy loop, same run)")
