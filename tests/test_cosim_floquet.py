@@ -67,10 +67,10 @@ def test_core_multipliers_agree_with_finite_differences_of_the_period_map():
     # two multipliers at 1 in the nonlinear period map too
     assert np.sort(np.abs(fd - 1.0))[1] < 5e-4  # 2.2e-4 measured (mesh hs = 0.022)
     # dominant nontrivial multipliers: the torsional pair (|mu| = 0.964) and the real one near
-    # -0.119. Both routes lose order where the delayed time crosses past events (breaking
-    # points, not stepped on), so their difference depends on the grid phase of the cycle:
-    # over six consecutive periods it is 1.4e-3 to 7.4e-3 at h = 0.005 and 3e-4 to 1.7e-3
-    # at h = 0.0025 (pair), 0.6e-3 to 1e-3 (real); 3e-3 bounds them at h = 0.0025.
+    # -0.119. Measured before the kernel stepped on the breaking points of the delay (where
+    # the delayed time crosses past events), their difference depended on the grid phase of
+    # the cycle: over six consecutive periods 1.4e-3 to 7.4e-3 at h = 0.005 and 3e-4 to
+    # 1.7e-3 at h = 0.0025 (pair), 0.6e-3 to 1e-3 (real); 3e-3 bounds them at h = 0.0025.
     for mu in (res.multipliers, fd):
         assert np.sum(np.abs(mu.imag) > 1e-3) >= 2
     pa = res.multipliers[res.multipliers.imag > 1e-3][0]
