@@ -59,6 +59,10 @@ def test_stick_slip_torsion_at_natural_frequency_axial_much_faster(runs):
     lunges = np.count_nonzero((up[:-1] < tr.params.v0) & (up[1:] >= tr.params.v0))
     cycles = (m.t_end - m.t_settle) / m.period_torsional
     assert lunges / cycles > 5
+    # the metric counts the same lunges (on the dense output, not on the nodes)
+    assert m.freq_axial_lunges > 5 * m.freq_torsional
+    assert m.freq_axial_lunges == pytest.approx(2 * np.pi * lunges / (m.t_end - m.t_settle),
+                                                rel=0.05)
 
 
 def test_equilibrium_preset_is_linearly_stable_and_others_are_not():

@@ -95,8 +95,7 @@ def stage_coupled(out: Path) -> dict:
         m = coupled_metrics(tr, si=si)
         fig = "fig2_anti_resonance.png" if name == "anti-resonance" else f"coupled_{name}.png"
         plot_coupled(tr, str(out / fig), metrics=m, title=name)
-        res[name] = {**m.to_dict(), "steps": tr.steps, "wall_time": tr.wall_time,
-                     "expected_regime": preset_info(name).get("preset", {}).get("regime")}
+        res[name] = {**m.to_dict(), "steps": tr.steps, "wall_time": tr.wall_time}
     return res
 
 

@@ -64,6 +64,9 @@ class CoupledMetrics:
     period_torsional: float
     freq_axial_peak: float  # largest FFT peak of u' (for comparison only)
     freq_torsional_peak: float
+    freq_axial_lunges: float  # 2 pi x lunges per unit time: the bit's fast axial motion
+    # (upward crossings of U' through its mean V0; in stick-slip it is much faster than the
+    # torsion while freq_axial, the fundamental, follows the slow stick-slip cycle)
     omega_bit_mean: float
     omega_bit_min: float
     omega_bit_max: float
@@ -221,6 +224,9 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
         mse0 = (si.T0 * si.Omega0 + si.W0 * si.V0) / (A * si.V0)
         tq_scale, w_scale = si.T0, si.W0
         rop_out = rop_si
+    vel = up + p.v0  # U' t*/L*: count its upward crossings of the steady value v0
+    lunges = int(np.count_nonzero((vel[:-1] < p.v0) & (vel[1:] >= p.v0)))
+    lunge_rate = 2 * math.pi * lunges / T if T > 0 else math.nan
     freq_a = 2 * math.pi / Pa if Pa == Pa else math.nan
     freq_t = 2 * math.pi / Pt if Pt == Pt else math.nan
     regime, detail = classify(bounded, stick, bounce, ssi, float(np.ptp(up)) / p.v0, freq_a,
@@ -232,7 +238,8 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
         torque_max=float(Tq.max()) * tq_scale, wob_min=float(W.min()) * w_scale,
         wob_max=float(W.max()) * w_scale, freq_axial=freq_a, freq_torsional=freq_t,
         period_axial=Pa, period_torsional=Pt, freq_axial_peak=fft_peak(up, ds),
-        freq_torsional_peak=fft_peak(phip, ds), omega_bit_mean=ombar,
+        freq_torsional_peak=fft_peak(phip, ds), freq_axial_lunges=lunge_rate,
+        omega_bit_mean=ombar,
         omega_bit_min=float(om.min()), omega_bit_max=float(om.max()), t_settle=t0,
         t_end=t_end, bounded=bounded, units=units)
 
