@@ -100,8 +100,7 @@ def stage_coupled(out: Path) -> dict:
 
 
 def stage_fmu(out: Path) -> dict:
-    import subprocess
-    import sys
+    from fmpy.validation import validate_fmu
 
     from ..fmi.build import build_fmus
     from ..fmi.system import cosimulate
@@ -112,9 +111,11 @@ def stage_fmu(out: Path) -> dict:
     res: dict = {"fmus": [str(p) for p in (paths.values() if isinstance(paths, dict)
                                            else paths)]}
     for f in sorted(fmus.glob("*.fmu")):
-        r = subprocess.run([sys.executable, "-m", "fmpy.command_line", "validate", str(f)],
-                           capture_output=True, text=True)
-        res[f"validate {f.name}"] = (r.stdout.strip().splitlines() or [""])[-1]
+        problems = validate_fmu(str(f))  # what `fmpy validate` checks
+        res[f"validate {f.name}"] = ("No problems found" if not problems
+                                     else f"{len(problems)} problems: " + "; ".join(problems))
+        if problems:
+            raise RuntimeError(f"fmpy validate {f.name}: " + "; ".join(problems))
     for controller in ("stiff", "softspeed", "ztorque"):
         r, summary = cosimulate(controller, "field", 20.0, 1e-3, fmus=fmus)
         plot_cosim(r, str(out / f"cosim_{controller}.png"), title=f"{controller}, field preset")
