@@ -8,6 +8,8 @@ probe_du; outputs xdot_i = f_i(x + dx, x(t - t_n) + dxd, omega_top + du)) throug
 master checks the Jacobian by finite differences. See docs/fmi.md.
 
 The module name is unique on purpose (FMI-NOTES.md: scripts with one name clash in a host).
+The bundle loader below is the same in both FMU scripts on purpose too: it runs before the
+bundled package is importable, and a shared helper module would clash between two FMUs.
 """
 
 import importlib

@@ -4,6 +4,8 @@ Wraps ``fmu_drill.physics.topdrive`` (MODEL.md section 6). Input: the string tor
 surface; outputs: top-drive speed, motor torque, top angle. See docs/fmi.md.
 
 The module name is unique on purpose (FMI-NOTES.md: scripts with one name clash in a host).
+The bundle loader below is the same in both FMU scripts on purpose too: it runs before the
+bundled package is importable, and a shared helper module would clash between two FMUs.
 """
 
 import importlib

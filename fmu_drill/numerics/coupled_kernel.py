@@ -73,6 +73,8 @@ from ..physics.coupled import (
     sigma_decision,
 )
 from .hermite import hermite_slope, hermite_value, hist_find
+from .hermite import hist_slope as _hslope
+from .hermite import hist_value as _hval
 from .jit import njit
 from .rootfind import illinois_point, illinois_update
 
@@ -195,16 +197,6 @@ def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P):
             break
         s = sn
     return s
-
-
-@njit
-def _hval(HT, HY, HFM, HFP, k, s, c):
-    return hermite_value(HT[k], HT[k + 1], HY[k, c], HFP[k, c], HY[k + 1, c], HFM[k + 1, c], s)
-
-
-@njit
-def _hslope(HT, HY, HFM, HFP, k, s, c):
-    return hermite_slope(HT[k], HT[k + 1], HY[k, c], HFP[k, c], HY[k + 1, c], HFM[k + 1, c], s)
 
 
 @njit
