@@ -79,6 +79,20 @@ def history_basis(m: int, hs: float, breaks=()) -> tuple[np.ndarray, np.ndarray,
 
 
 @njit
+def _apply_saltation(S, w1, w2, nc):
+    """Apply the 2x2 saltation matrix S to the perturbations (w1[c], w2[c]) in place;
+    False (nothing done) when S is the identity."""
+    if S[0, 0] == 1.0 and S[0, 1] == 0.0 and S[1, 0] == 0.0 and S[1, 1] == 1.0:
+        return False
+    for c in range(nc):
+        u1 = S[0, 0] * w1[c] + S[0, 1] * w2[c]
+        u2 = S[1, 0] * w1[c] + S[1, 1] * w2[c]
+        w1[c] = u1
+        w2[c] = u2
+    return True
+
+
+@njit
 def _find(T, n, s, left):
     """Segment k of nodes T[:n] containing s; ``left`` picks T[k] < s <= T[k+1] (left limit).
 
@@ -160,13 +174,7 @@ def propagate(tau, TH, Y0, D0, W10, TF, KIND, AC, SAL, TS):
     w1 = W10.copy()
     w2 = Y0[m1 - 1].copy()
     # jump at the first node (an event exactly at t0)
-    S = SAL[0]
-    if S[0, 0] != 1.0 or S[0, 1] != 0.0 or S[1, 0] != 0.0 or S[1, 1] != 1.0:
-        for c in range(nc):
-            u1 = S[0, 0] * w1[c] + S[0, 1] * w2[c]
-            u2 = S[1, 0] * w1[c] + S[1, 1] * w2[c]
-            w1[c] = u1
-            w2[c] = u2
+    if _apply_saltation(SAL[0], w1, w2, nc):
         VT[n] = TF[0]
         for c in range(nc):
             VY[n, c] = w2[c]
@@ -218,14 +226,9 @@ def propagate(tau, TH, Y0, D0, W10, TF, KIND, AC, SAL, TS):
             w2[c] = w2e
         VT[n] = TF[k + 1]
         n += 1
-        S = SAL[k + 1]
-        if S[0, 0] != 1.0 or S[0, 1] != 0.0 or S[1, 0] != 0.0 or S[1, 1] != 1.0:
+        if _apply_saltation(SAL[k + 1], w1, w2, nc):
             for c in range(nc):
-                u1 = S[0, 0] * w1[c] + S[0, 1] * w2[c]
-                u2 = S[1, 0] * w1[c] + S[1, 1] * w2[c]
-                w1[c] = u1
-                w2[c] = u2
-                VY[n, c] = u2
+                VY[n, c] = w2[c]
             VT[n] = TF[k + 1]
             n += 1
     # right slope of the last node (needed by samples that end exactly there)
