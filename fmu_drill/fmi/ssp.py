@@ -27,15 +27,21 @@ def _param(name: str, value) -> str:
     return f'<ssv:Parameter name={quoteattr(name)}>{v}</ssv:Parameter>'
 
 
-def system_description(start: dict[str, dict], t_end: float) -> str:
+def system_description(start: dict[str, dict], t_end: float,
+                       components: dict[str, str] | None = None,
+                       connections: list[tuple[str, str]] | None = None,
+                       name: str = "DrillingSystem") -> str:
     """SystemStructure.ssd text; start = {instance: {parameter: value}}.
 
+    components: {instance: FMU file name in resources/} (default: the two-FMU drilling
+    system); connections: ("instance.output", "instance.input") pairs (default CONNECTIONS).
     The communication step is the importer's choice (libcosim: ``step_size`` in ns).
     """
-    files = {"topdrive": "TopDrive.fmu", "drillbit": "DrillBit.fmu"}
+    files = components or {"topdrive": "TopDrive.fmu", "drillbit": "DrillBit.fmu"}
+    links_ = CONNECTIONS if connections is None else connections
     conn = {}
-    for a, b in CONNECTIONS:
-        (ea, ca), (eb, cb) = a.split("."), b.split(".")
+    for a, b in links_:
+        (ea, ca), (eb, cb) = a.split(".", 1), b.split(".", 1)
         conn.setdefault(ea, []).append((ca, "output"))
         conn.setdefault(eb, []).append((cb, "input"))
     comps = []
@@ -51,23 +57,39 @@ def system_description(start: dict[str, dict], t_end: float) -> str:
                      f'type="application/x-fmu-sharedlibrary"><ssd:Connectors>{connectors}'
                      f"</ssd:Connectors>{binding}</ssd:Component>")
     links = "".join(
-        f'<ssd:Connection startElement="{a.split(".")[0]}" startConnector="{a.split(".")[1]}" '
-        f'endElement="{b.split(".")[0]}" endConnector="{b.split(".")[1]}"/>'
-        for a, b in CONNECTIONS)
+        f'<ssd:Connection startElement="{a.split(".", 1)[0]}" '
+        f'startConnector="{a.split(".", 1)[1]}" '
+        f'endElement="{b.split(".", 1)[0]}" endConnector="{b.split(".", 1)[1]}"/>'
+        for a, b in links_)
     return (f'<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription {_NS} '
-            f'version="1.0" name="DrillingSystem"><ssd:System name="DrillingSystem">'
+            f'version="1.0" name="{name}"><ssd:System name="{name}">'
             f"<ssd:Elements>{''.join(comps)}</ssd:Elements><ssd:Connections>{links}"
             f'</ssd:Connections></ssd:System><ssd:DefaultExperiment startTime="0" '
             f'stopTime="{t_end!r}"/>'
             f"</ssd:SystemStructureDescription>\n")
 
 
+def write_system(path: str | Path, fmus: dict[str, str | Path],
+                 connections: list[tuple[str, str]], start: dict[str, dict] | None = None,
+                 t_end: float = 10.0, name: str = "System") -> Path:
+    """Write an .ssp archive of any system: fmus = {instance: path of its .fmu}."""
+    path = Path(path)
+    files = {inst: Path(f).name for inst, f in fmus.items()}
+    tmp = path.with_name(path.name + ".part")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd",
+                   system_description(start or {}, t_end, files, connections, name))
+        for inst, f in fmus.items():
+            if f"resources/{files[inst]}" not in z.namelist():
+                z.write(f, f"resources/{files[inst]}")
+    tmp.replace(path)
+    return path
+
+
 def write_ssp(path: str | Path, fmus_dir: str | Path, start: dict[str, dict] | None = None,
               t_end: float = 10.0) -> Path:
-    """Write the .ssp archive (FMUs copied into it) and return its path."""
-    path, fmus_dir = Path(path), Path(fmus_dir)
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", system_description(start or {}, t_end))
-        for name in ("TopDrive.fmu", "DrillBit.fmu"):
-            z.write(fmus_dir / name, f"resources/{name}")
-    return path
+    """Write the .ssp archive of the two-FMU drilling system (FMUs copied into it)."""
+    fmus_dir = Path(fmus_dir)
+    return write_system(path, {"topdrive": fmus_dir / "TopDrive.fmu",
+                               "drillbit": fmus_dir / "DrillBit.fmu"}, CONNECTIONS, start,
+                        t_end, "DrillingSystem")

@@ -1,0 +1,320 @@
+"""Read an SSP 1.0 system (``.ssp`` archive or a bare ``SystemStructure.ssd``) and run it.
+
+Any system of FMI 2.0 co-simulation FMUs can be described this way, so a user can swap in an
+own drill-string or controller FMU: ``read_ssp`` returns the components (instance name, FMU
+path, parameter values), the connections and the default experiment; ``run_ssp`` runs them
+with the fmpy :class:`~fmu_drill.fmi.master.Master` (Gauss-Seidel in the order of the file).
+
+What is read: ``ssd:Component`` (``name``, ``source``), inline ``ssd:ParameterBinding`` values
+and external ``.ssv`` parameter files (``source=``), ``ssd:Connection`` (Real connectors),
+``ssd:DefaultExperiment`` (``startTime``, ``stopTime``). Nested systems, signal dictionaries
+and parameter mappings are refused with a message naming them.
+
+Every defect of the file is a :class:`~fmu_drill.errors.ParameterError` naming the file, the
+element and what is wrong (a missing FMU, an unknown variable, a connector that is not an
+output/input of its FMU), raised before any FMU is instantiated.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import ParameterError
+
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
+_FMU_TYPES = ("application/x-fmu-sharedlibrary", None)
+
+
+@dataclass
+class SspComponent:
+    """One FMU of the system: instance ``name``, ``path`` of the extracted .fmu, ``start``."""
+
+    name: str
+    path: Path
+    start: dict = field(default_factory=dict)
+
+
+@dataclass
+class SspSystem:
+    """A system read from an SSP file; ``workdir`` (extracted archive) is removed by close()."""
+
+    name: str
+    components: list[SspComponent]
+    connections: list[tuple[str, str]]
+    start_time: float = 0.0
+    stop_time: float | None = None
+    workdir: Path | None = None
+
+    def close(self) -> None:
+        if self.workdir is not None:
+            shutil.rmtree(self.workdir, ignore_errors=True)
+            self.workdir = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _bad(path, what: str) -> ParameterError:
+    return ParameterError("--ssp", str(path), f"a valid SSP 1.0 system file ({what})")
+
+
+def _param_values(elem, path) -> dict:
+    out = {}
+    for p in elem.iterfind(".//ssv:Parameter", NS):
+        name = p.get("name")
+        if not name:
+            raise _bad(path, "an ssv:Parameter without a name")
+        v = next(iter(p), None)
+        if v is None or v.get("value") is None:
+            raise _bad(path, f"parameter {name!r} has no value")
+        kind = v.tag.rsplit("}", 1)[-1]
+        raw = v.get("value")
+        try:
+            if kind == "Real":
+                out[name] = float(raw)
+            elif kind in ("Integer", "Enumeration"):
+                out[name] = int(raw)
+            elif kind == "Boolean":
+                if raw not in ("true", "false", "1", "0"):
+                    raise ValueError(raw)
+                out[name] = raw in ("true", "1")
+            elif kind == "String":
+                out[name] = raw
+            else:
+                raise _bad(path, f"parameter {name!r} has the unsupported type {kind}")
+        except ValueError:
+            raise _bad(path, f"parameter {name!r}: {raw!r} is not a {kind}") from None
+    return out
+
+
+def _parse_xml(text: bytes, path, what: str):
+    try:
+        return ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise _bad(path, f"{what} is not well-formed XML: {exc}") from None
+
+
+def read_ssp(path: str | Path) -> SspSystem:
+    """Read (and for an archive, extract) an SSP system; check every FMU and connection."""
+    path = Path(path)
+    if not path.exists():
+        raise ParameterError("--ssp", str(path), "an existing .ssp or .ssd file")
+    if path.is_dir():
+        raise ParameterError("--ssp", str(path), "a file (.ssp archive or .ssd), not a folder")
+    workdir = None
+    if zipfile.is_zipfile(path):
+        workdir = Path(tempfile.mkdtemp(prefix="fmu-drill-ssp-"))
+        try:
+            with zipfile.ZipFile(path) as z:
+                bad = z.testzip()
+                if bad is not None:
+                    raise _bad(path, f"archive member {bad} is corrupted")
+                for member in z.namelist():  # no member may leave the extraction folder
+                    target = (workdir / member).resolve()
+                    if not str(target).startswith(str(workdir.resolve())):
+                        raise _bad(path, f"archive member {member} points outside the archive")
+                z.extractall(workdir)
+        except (zipfile.BadZipFile, OSError, EOFError) as exc:
+            shutil.rmtree(workdir, ignore_errors=True)
+            raise _bad(path, f"unreadable archive: {exc}") from None
+        except ParameterError:
+            shutil.rmtree(workdir, ignore_errors=True)
+            raise
+        ssd = workdir / "SystemStructure.ssd"
+        if not ssd.exists():
+            shutil.rmtree(workdir, ignore_errors=True)
+            raise _bad(path, "no SystemStructure.ssd in the archive")
+        base = workdir
+    else:
+        ssd, base = path, path.parent
+    try:
+        return _read_ssd(ssd, base, path, workdir)
+    except BaseException:
+        if workdir is not None:
+            shutil.rmtree(workdir, ignore_errors=True)
+        raise
+
+
+def _read_ssd(ssd: Path, base: Path, path: Path, workdir) -> SspSystem:
+    root = _parse_xml(ssd.read_bytes(), path, ssd.name)
+    if root.tag != f"{{{NS['ssd']}}}SystemStructureDescription":
+        raise _bad(path, "the root element is not ssd:SystemStructureDescription")
+    system = root.find("ssd:System", NS)
+    if system is None:
+        raise _bad(path, "no ssd:System")
+    comps: list[SspComponent] = []
+    for c in system.iterfind("ssd:Elements/*", NS):
+        tag = c.tag.rsplit("}", 1)[-1]
+        if tag != "Component":
+            raise _bad(path, f"element {c.get('name')!r} is a {tag}; only FMU components "
+                       "are supported")
+        name, source = c.get("name"), c.get("source")
+        if not name or not source:
+            raise _bad(path, "a component without name or source")
+        if c.get("type") not in _FMU_TYPES:
+            raise _bad(path, f"component {name!r} has type {c.get('type')}; only FMUs")
+        fmu = (base / source).resolve()
+        if not fmu.is_file():
+            raise ParameterError(f"component {name}", source,
+                                 f"an FMU present in the system ({fmu} is missing)")
+        start: dict = {}
+        for b in c.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+            if b.find("ssd:ParameterMapping", NS) is not None:
+                raise _bad(path, f"component {name!r}: parameter mappings are not supported")
+            src = b.get("source")
+            if src:
+                f = (base / src).resolve()
+                if not f.is_file():
+                    raise ParameterError(f"component {name}", src,
+                                         "an existing parameter file (.ssv)")
+                start.update(_param_values(_parse_xml(f.read_bytes(), path, src), path))
+            else:
+                pv = b.find("ssd:ParameterValues", NS)
+                if pv is not None:
+                    start.update(_param_values(pv, path))
+        if any(x.name == name for x in comps):
+            raise _bad(path, f"two components named {name!r}")
+        comps.append(SspComponent(name, fmu, start))
+    if not comps:
+        raise _bad(path, "no FMU components")
+    conns = []
+    for c in system.iterfind("ssd:Connections/ssd:Connection", NS):
+        a = (c.get("startElement"), c.get("startConnector"))
+        b = (c.get("endElement"), c.get("endConnector"))
+        if not all(a) or not all(b):
+            raise _bad(path, "a connection to or from the system boundary (startElement "
+                       "and endElement must name components)")
+        conns.append((f"{a[0]}.{a[1]}", f"{b[0]}.{b[1]}"))
+    exp = root.find("ssd:DefaultExperiment", NS)
+    t0, t1 = 0.0, None
+    if exp is not None:
+        try:
+            t0 = float(exp.get("startTime", 0.0))
+            t1 = float(exp.get("stopTime")) if exp.get("stopTime") else None
+        except ValueError:
+            raise _bad(path, "DefaultExperiment times are not numbers") from None
+    sys_ = SspSystem(system.get("name") or ssd.stem, comps, conns, t0, t1, workdir)
+    _check_variables(sys_, path)
+    return sys_
+
+
+def _check_variables(system: SspSystem, path) -> None:
+    """Every parameter and connector names a variable of its FMU with the right causality."""
+    from fmpy import read_model_description
+
+    mds = {}
+    for c in system.components:
+        try:
+            md = read_model_description(str(c.path))
+        except Exception as exc:  # noqa: BLE001 - any unreadable FMU is the file's defect
+            raise ParameterError(f"component {c.name}", c.path.name,
+                                 f"a readable FMI 2.0 FMU ({type(exc).__name__}: {exc})") from None
+        if md.fmiVersion != "2.0" or md.coSimulation is None:
+            raise ParameterError(f"component {c.name}", c.path.name,
+                                 "an FMI 2.0 co-simulation FMU")
+        mds[c.name] = {v.name: v for v in md.modelVariables}
+        for p in c.start:
+            if p not in mds[c.name]:
+                raise ParameterError(f"{c.name}.{p}", c.start[p],
+                                     f"a variable of {md.modelName}")
+    for a, b in system.connections:
+        for key, want in ((a, "output"), (b, "input")):
+            inst, _, var = key.partition(".")
+            if inst not in mds:
+                raise ParameterError("connection", key, "'instance.variable' with instance "
+                                     "in " + ", ".join(mds))
+            v = mds[inst].get(var)
+            if v is None:
+                raise ParameterError("connection", key, f"a variable of {inst}")
+            if v.causality != want:
+                raise ParameterError("connection", key, f"an {want} of {inst} (it is "
+                                     f"{v.causality})")
+            if v.type != "Real":
+                raise ParameterError("connection", key, "a Real variable")
+
+
+def can_roll_back(system: SspSystem) -> list[str]:
+    """Names of the components that cannot save and restore their state."""
+    from fmpy import read_model_description
+
+    out = []
+    for c in system.components:
+        cs = read_model_description(str(c.path)).coSimulation
+        if not cs.canGetAndSetFMUstate:
+            out.append(c.name)
+    return out
+
+
+def run_ssp(path: str | Path, t_end: float | None = None, step: float = 1e-3,
+            record: list[str] | None = None, progress=None, max_halvings: int = 4,
+            chunk: int = 1000):
+    """Run an SSP system; return (CosimResult, summary).
+
+    t_end [s]: default the file's stopTime. The run goes in chunks of ``chunk`` steps with the
+    FMU states saved before each (where every FMU can save its state): a step that an FMU
+    discards (fmi2Discard) sends the run back to the chunk's start, which is redone with a
+    state saved before every step, so the discarded step is rolled back and redone as halves
+    (the fast loop costs nothing extra until a discard). Without state saving a discard is an
+    error naming the FMU, the call and the time.
+    """
+    import numpy as np
+
+    from .master import CosimError, CosimResult, FmuSpec, Master
+
+    step = float(step)
+    with read_ssp(path) as system:
+        if t_end is None:
+            if system.stop_time is None:
+                raise ParameterError("--t-end", None, "given (the SSP file has no stopTime)")
+            t_end = system.stop_time - system.start_time
+        n = int(round(t_end / step))
+        if n < 1 or abs(n * step - t_end) > 1e-9 * max(1.0, t_end):
+            raise ParameterError("--t-end", t_end, f"a positive multiple of the step {step:g} s")
+        specs = [FmuSpec(c.name, c.path, c.start) for c in system.components]
+        roll = not can_roll_back(system)
+        parts, rejected, wall = [], 0, 0.0
+        with Master(specs, system.connections, record=record, t0=system.start_time) as m:
+            k = 0
+            while k < n:
+                kk = min(n, k + chunk)
+                t_to = system.start_time + kk * step
+                states = m.get_states() if roll else None
+                try:
+                    r = m.run(t_to, step)
+                except CosimError as exc:
+                    if not (roll and "returned discard" in str(exc)):
+                        raise
+                    m.set_states(states)
+                    r = m.run(t_to, step, reject=lambda prev, new, cols: False,
+                              max_halvings=max_halvings)
+                finally:
+                    if states is not None:
+                        m.free_states(states)
+                parts.append(r)
+                rejected += r.rejected
+                wall += r.wall_time
+                k = kk
+                if progress is not None:
+                    progress(k, n)
+        t = np.concatenate([parts[0].t] + [p.t[1:] for p in parts[1:]])
+        data = {c: np.concatenate([parts[0].data[c]] + [p.data[c][1:] for p in parts[1:]])
+                for c in parts[0].data}
+        res = CosimResult(t=t, data=data, units=parts[0].units, steps=n, rejected=rejected,
+                          wall_time=wall, algorithm=parts[0].algorithm, step=step,
+                          meta={"ssp": str(path)})
+        summary = {"system": system.name, "components": [c.name for c in system.components],
+                   "connections": len(system.connections), "t_end": t_end, "step": step,
+                   "steps": n, "rejected": rejected, "rollback": roll, "wall_time": wall,
+                   "real_time_factor": t_end / wall if wall > 0 else None,
+                   "final": {k: float(v[-1]) for k, v in res.data.items()}}
+        return res, summary
