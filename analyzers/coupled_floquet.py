@@ -35,7 +35,7 @@ naming the event). Trivial multipliers: 1 (the time shift of the autonomous orbi
 depth translation u -> u + c of the whole history: D depends only on u - u~).
 
 The input is a :class:`CoupledOrbit`; :func:`orbit_from_trajectory` makes one from a core
-:class:`~fmu_drill.coupled_trajectory.CoupledTrajectory`, and
+:class:`~fmu_drill.numerics.coupled_trajectory.CoupledTrajectory`, and
 :func:`fmu_drill.fmi.trajectory.orbit_from_cosim` from a co-simulation record of the DrillBit
 FMU (its exported J_A, J_B, t_n, mode and event times).
 """
@@ -571,8 +571,8 @@ def fmu_drill_analyzer_options(name, parser):
 def fmu_drill_analyze(name, problem, guess, settings):
     if name != NAME:
         return None
-    from fmu_drill.coupled_trajectory import CoupledTrajectory
     from fmu_drill.numerics.coupled_integrator import simulate
+    from fmu_drill.numerics.coupled_trajectory import CoupledTrajectory
     from fmu_drill.physics.coupled import as_dimensionless, load_preset
 
     del problem  # the axial problem of the CLI does not apply to the coupled model

@@ -157,7 +157,7 @@ def fdm(problem: AxialProblem, n_nodes: int = 800, guess=None, tol: float = 1e-1
 
     if guess is None:
         guess = simulate_guess(AxialProblem(p, MethodOptions("smooth", o.h, eps), True))
-    from fmu_drill.measure import measure, section_crossings
+    from fmu_drill.numerics.measure import measure, section_crossings
 
     ms = measure(guess)
     if not (ms.bounded and np.isfinite(ms.period)):

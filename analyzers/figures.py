@@ -57,7 +57,7 @@ def coexisting_cycles(params: AxialParams = PAPER, w1_starts=W1_STARTS, progress
 def fig7(path: str, params: AxialParams = PAPER, progress: bool = False) -> dict:
     """Coexisting cycles from different initial data without the constraint (34); the cycle
     with I = 0 (the solution of (8), the one shooting with (34) finds) is drawn bold."""
-    from fmu_drill.measure import measure
+    from fmu_drill.numerics.measure import measure
     from fmu_drill.plotting import plot_fig7
 
     orbits, rows = [], []

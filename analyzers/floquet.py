@@ -1,6 +1,6 @@
 """Floquet multipliers of a recorded cycle: the trajectory plus its exported Jacobians.
 
-Works on any :class:`~fmu_drill.trajectory.Trajectory` recorded with every node (a simulation,
+Works on any ``Trajectory`` (fmu_drill.numerics.trajectory) recorded with every node (a simulation,
 a file, later a run of the FMU): the period comes from ``measure``, the monodromy of the
 sampled history map over the last full period from the variational equation along the
 recorded nodes (``Trajectory.jacobians`` / ``saltation_matrices`` through
@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from fmu_drill.errors import ParameterError, check_int
-from fmu_drill.measure import measure
+from fmu_drill.numerics.measure import measure
 
 from . import variational as V
 from .hookspec import AnalyzerInfo, hookimpl
@@ -117,7 +117,7 @@ def fmu_drill_analyzer_options(name, parser):
 def fmu_drill_analyze(name, problem, guess, settings):
     if name != NAME:
         return None
-    from fmu_drill.trajectory import Trajectory
+    from fmu_drill.numerics.trajectory import Trajectory
 
     from .shooting import simulate_guess
 

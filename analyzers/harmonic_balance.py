@@ -34,8 +34,8 @@ import numpy as np
 from scipy.optimize import root
 
 from fmu_drill.errors import ParameterError, check_int, check_positive
+from fmu_drill.jit import njit
 from fmu_drill.numerics import axial_kernel as AK
-from fmu_drill.numerics.jit import njit
 from fmu_drill.physics.axial import AxialParams, MethodOptions, _pvec, friction_slope
 
 LAWS = ("smooth", "projected")

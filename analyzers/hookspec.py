@@ -55,7 +55,7 @@ def fmu_drill_analyze(name: str, problem, guess, settings: dict):
     :class:`~analyzers.result.AnalysisResult`; return None for a name that is not yours.
 
     problem: :class:`~analyzers.problem.AxialProblem` (parameters, method, constraint (34));
-    guess: None, a :class:`~fmu_drill.trajectory.Trajectory` or a previous AnalysisResult
+    guess: None, a :class:`~fmu_drill.numerics.trajectory.Trajectory` or a previous AnalysisResult
     (continuation); settings: analyzer-specific keywords (defaults when absent).
     Contract: bad settings raise :class:`~fmu_drill.errors.ParameterError` naming the setting
     and its range; a method that fails (no convergence, no solution, singular matrix) returns

@@ -26,8 +26,8 @@ import time
 import numpy as np
 
 from fmu_drill.errors import ParameterError, check_int, check_range
-from fmu_drill.measure import measure, section_crossings
 from fmu_drill.numerics.integrators import AxialIntegrator, HistoryNodes, IntegrationError
+from fmu_drill.numerics.measure import measure, section_crossings
 
 from . import variational as V
 from .hookspec import AnalyzerInfo, hookimpl

@@ -24,9 +24,9 @@ import math
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from fmu_drill.jit import njit
 from fmu_drill.numerics import axial_kernel as K
 from fmu_drill.numerics.hermite import hermite_integral, hermite_value
-from fmu_drill.numerics.jit import njit
 from fmu_drill.physics.axial import jacobians
 
 KIND_RK4 = 0  # dw2 coupled to dw1 (slipping modes): classical RK4

@@ -15,9 +15,9 @@ import time
 
 import numpy as np
 
-from fmu_drill.measure import measure
 from fmu_drill.numerics.dde import solve_dde
 from fmu_drill.numerics.integrators import AxialIntegrator
+from fmu_drill.numerics.measure import measure
 from fmu_drill.physics.axial import AxialParams, MethodOptions
 
 P = AxialParams(4.5, 10.0, 1.0)

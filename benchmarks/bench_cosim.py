@@ -104,7 +104,7 @@ def core_cost(n: int, h: float, kernel: str = "python") -> float:
     code = textwrap.dedent(f"""
         import sys, time
         from fmu_drill.physics.coupled import load_preset
-        from fmu_drill.physics.drillbit import DrillBitModel
+        from fmu_drill.numerics.drillbit_model import DrillBitModel
         m = DrillBitModel(load_preset("field"), perturbation=1.0)
         if {str(ext.parent) if ext else ""!r}:
             sys.path.insert(0, {str(ext.parent) if ext else ""!r})

@@ -15,11 +15,11 @@ from __future__ import annotations
 import sys
 import time
 
+from fmu_drill.jit import ENABLED
 from fmu_drill.numerics.coupled_integrator import CoupledIntegrator, CoupledOptions, default_step
-from fmu_drill.numerics.jit import ENABLED
+from fmu_drill.numerics.drillbit_model import DrillBitModel
+from fmu_drill.numerics.metrics import coupled_metrics
 from fmu_drill.physics.coupled import load_preset
-from fmu_drill.physics.drillbit import DrillBitModel
-from fmu_drill.studies.metrics import coupled_metrics
 
 
 def long_run():

@@ -18,8 +18,8 @@ import numpy as np
 from analyzers import AxialProblem
 from analyzers.floquet import monodromy_finite_difference
 from analyzers.shooting import shoot, simulate_guess
-from fmu_drill.measure import measure
 from fmu_drill.numerics.integrators import simulate
+from fmu_drill.numerics.measure import measure
 from fmu_drill.physics.axial import AxialParams, MethodOptions
 
 P = AxialParams(4.5, 10.0, 1.0)

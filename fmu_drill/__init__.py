@@ -1,9 +1,10 @@
 """fmu-drill: drill-string stick-slip dynamics with the Richard-Germay-Detournay bit-rock model.
 
-Layout: ``physics`` (model equations), ``numerics`` (delay history, integrators),
-``trajectory``/``measure`` (results and measurements), ``fmi`` (FMUs, master),
-``studies`` (sweeps, metrics), ``cli`` (command line). Analyzer plugins live in the
-separate top-level package ``analyzers``.
+Layers, lowest first (docs/architecture.md; enforced by import-linter): base modules
+(``errors``, ``jit``, ``ranges``, ``jsonutil``), ``physics`` (equations and laws),
+``numerics`` (history, kernels, integrators, trajectories, measures, metrics), ``plotting``,
+then ``fmi`` and the separate top-level package ``analyzers`` (independent of each other),
+``studies`` (sweeps) and ``cli`` (command line).
 """
 
 __version__ = "0.1.0"

@@ -1,6 +1,6 @@
 """DrillBit FMU (FMI 2.0 co-simulation): the coupled bit-rock model of fmu_drill in SI.
 
-Wraps ``fmu_drill.physics.drillbit.DrillBitModel`` (never re-implements it). Input: top-drive
+Wraps ``fmu_drill.numerics.drillbit_model.DrillBitModel`` (never re-implements it). Input: top-drive
 angular velocity; outputs: the bit and the bit-rock interface, plus the exported Jacobian
 J_A_i_j = d xdot_i / d x_j, J_B_i_j = d xdot_i / d x_j(t - t_n), J_Bu_i = d xdot_i / d omega_top
 with x = (phi_bit, omega_bit, depth, rop), and a probe (inputs probe_dx_j, probe_dxd_j,
@@ -41,9 +41,10 @@ def _runtime():
         mod = importlib.util.module_from_spec(spec)
         sys.modules[_RUNTIME] = mod
         spec.loader.exec_module(mod)
-        # every module that imports numerics.jit must be imported here, while numba
+        # every module that imports fmu_drill.jit must be imported here, while numba
         # is disabled: jit reads FMU_DRILL_NO_NUMBA once, at its import
-        for sub in ("fmi.slave", "fmi.drillbit_slave", "physics.coupled", "physics.drillbit"):
+        for sub in ("jit", "fmi.slave", "fmi.drillbit_slave", "physics.coupled",
+                    "numerics.drillbit_model"):
             importlib.import_module(f"{_RUNTIME}.{sub}")
     finally:
         if old is None:

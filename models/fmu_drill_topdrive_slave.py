@@ -37,9 +37,9 @@ def _runtime():
         mod = importlib.util.module_from_spec(spec)
         sys.modules[_RUNTIME] = mod
         spec.loader.exec_module(mod)
-        # every module that imports numerics.jit must be imported here, while numba
+        # every module that imports fmu_drill.jit must be imported here, while numba
         # is disabled: jit reads FMU_DRILL_NO_NUMBA once, at its import
-        for sub in ("fmi.slave", "fmi.topdrive_slave", "physics.topdrive"):
+        for sub in ("jit", "fmi.slave", "fmi.topdrive_slave", "physics.topdrive"):
             importlib.import_module(f"{_RUNTIME}.{sub}")
     finally:
         if old is None:

@@ -15,8 +15,8 @@ from analyzers import harmonic_balance as hb
 from analyzers.dfm import describing_function, run_dfm
 from analyzers.shooting import shoot
 from fmu_drill.cli import main
-from fmu_drill.measure import measure
 from fmu_drill.numerics.integrators import simulate
+from fmu_drill.numerics.measure import measure
 from fmu_drill.physics.axial import AxialParams, MethodOptions
 
 P = AxialParams(4.5, 10.0, 1.0)

@@ -9,8 +9,8 @@ from analyzers import AxialProblem
 from analyzers.floquet import floquet_from_trajectory, monodromy_finite_difference
 from analyzers.shooting import shoot, simulate_guess
 from analyzers.variational import constrained
-from fmu_drill.measure import measure
 from fmu_drill.numerics.integrators import simulate
+from fmu_drill.numerics.measure import measure
 from fmu_drill.physics.axial import TAU_HOPF, AxialParams, MethodOptions
 
 

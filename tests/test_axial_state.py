@@ -8,8 +8,8 @@ import pytest
 from fmu_drill.errors import ParameterError
 from fmu_drill.numerics import axial_kernel as K
 from fmu_drill.numerics.integrators import AxialIntegrator, simulate
+from fmu_drill.numerics.trajectory import Trajectory
 from fmu_drill.physics.axial import AxialParams, MethodOptions
-from fmu_drill.trajectory import Trajectory
 
 PAPER = AxialParams(4.5, 10.0, 1.0)
 

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from fmu_drill.trajectory import Trajectory
+from fmu_drill.numerics.trajectory import Trajectory
 
 
 def fmu_drill(*args):

@@ -16,8 +16,8 @@ from analyzers.coupled_floquet import (
 )
 from fmu_drill.errors import ParameterError
 from fmu_drill.numerics.coupled_integrator import CoupledIntegrator, CoupledOptions
+from fmu_drill.numerics.drillbit_model import field_like_params
 from fmu_drill.physics.coupled import STICK, VPLUS, load_preset
-from fmu_drill.physics.drillbit import field_like_params
 
 H = 0.005  # internal step (dimensionless), also the communication step of the record
 M = 53  # history mesh (hs = r/M ~ 0.022)

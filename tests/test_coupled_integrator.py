@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from fmu_drill.coupled_trajectory import CoupledTrajectory
 from fmu_drill.errors import ParameterError
 from fmu_drill.numerics.coupled_integrator import CoupledIntegrator, CoupledOptions
+from fmu_drill.numerics.coupled_trajectory import CoupledTrajectory
+from fmu_drill.numerics.drillbit_model import DrillBitModel
 from fmu_drill.physics.coupled import STICK, DimParams, load_preset
-from fmu_drill.physics.drillbit import DrillBitModel
 
 AR = load_preset("anti-resonance")
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fmu_drill.physics.drillbit import DrillBitModel, field_like_params
+from fmu_drill.numerics.drillbit_model import DrillBitModel, field_like_params
 
 
 @pytest.mark.parametrize("t", [1.0, 3.7, 8.2])

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from fmu_drill.numerics.coupled_integrator import simulate
+from fmu_drill.numerics.metrics import classify, coupled_metrics, fundamental_period
 from fmu_drill.physics.coupled import (
     DimParams,
     characteristic_roots,
@@ -15,7 +16,6 @@ from fmu_drill.physics.coupled import (
     load_preset,
     preset_info,
 )
-from fmu_drill.studies.metrics import classify, coupled_metrics, fundamental_period
 
 REGIME_PRESETS = ("anti-resonance", "stick-slip", "bit-bouncing", "torsional-oscillation",
                   "equilibrium")

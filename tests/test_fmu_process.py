@@ -45,7 +45,7 @@ _CHILD = textwrap.dedent("""
             f.setReal([vr["omega_top"]], [6.283])
             f.doStep(k * 1e-3, 1e-3)      # fmpy raises on an error status
     w = fs[0].getReal([vr["omega_bit"]])[0]
-    jit = sys.modules["_fmu_drill_rt_drillbit.numerics.jit"]
+    jit = sys.modules["_fmu_drill_rt_drillbit.jit"]
     aot = "_fmu_drill_rt_drillbit.numerics._coupled_aot_ext" in sys.modules
     print("aot", aot, "numba-in-fmu", jit.ENABLED, "numba-imported", "numba" in sys.modules,
           "llvmlite-imported", "llvmlite" in sys.modules, "w", w)

@@ -29,8 +29,8 @@ def _system(d, algorithm="gauss-seidel", controller=0):
 def test_drillbit_at_constant_speed_reproduces_the_core_model(fmus):
     """Issue item 8: same model, same communication points. The FMU runs the pure-Python
     kernel, the host the compiled one: agreement to round-off growth, 1e-9 relative."""
+    from fmu_drill.numerics.drillbit_model import DrillBitModel
     from fmu_drill.physics.coupled import load_preset
-    from fmu_drill.physics.drillbit import DrillBitModel
 
     p = load_preset("field")
     core = DrillBitModel(p, perturbation=1.0)

@@ -22,8 +22,8 @@ def register(sub) -> None:
 
 
 def simulate_summary(params, opts, t_end, w1_0=None):
-    from ..measure import measure
     from ..numerics.integrators import AxialIntegrator
+    from ..numerics.measure import measure
 
     integ = AxialIntegrator(params, opts, w1_0=w1_0)
     integ.advance(t_end)

@@ -74,7 +74,7 @@ def _params(args):
 def run_simulate(args) -> int:
     from ..errors import ParameterError, check_range
     from ..numerics.coupled_integrator import CoupledOptions, IntegrationError, simulate
-    from ..studies.metrics import coupled_metrics
+    from ..numerics.metrics import coupled_metrics
 
     p, si, run = _params(args)
     t_end = args.t_end if args.t_end is not None else float(run.get("t_end", 300.0))

@@ -81,9 +81,9 @@ def stage_analyzers(out: Path) -> dict:
 
 def stage_coupled(out: Path) -> dict:
     from ..numerics.coupled_integrator import CoupledOptions, simulate
+    from ..numerics.metrics import coupled_metrics
     from ..physics.coupled import SIParams, list_presets, load_preset, preset_info
     from ..plotting import plot_coupled
-    from ..studies.metrics import coupled_metrics
 
     res = {}
     for name, _ in list_presets():

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 def drillbit_classes():
     """(SIParams, DrillBitModel): the coupled model the DrillBit FMU wraps (issue 4)."""
+    from ..numerics.drillbit_model import DrillBitModel
     from ..physics.coupled import SIParams
-    from ..physics.drillbit import DrillBitModel
 
     return SIParams, DrillBitModel

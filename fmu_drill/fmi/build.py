@@ -28,7 +28,7 @@ import fmu_drill
 PACKAGE = Path(fmu_drill.__file__).resolve().parent
 MODELS = PACKAGE.parent / "models"
 SCRIPTS = {"DrillBit": "fmu_drill_drillbit_slave.py", "TopDrive": "fmu_drill_topdrive_slave.py"}
-BUNDLE = ("__init__.py", "errors.py", "trajectory.py", "measure.py", "numerics", "physics",
+BUNDLE = ("__init__.py", "errors.py", "jit.py", "ranges.py", "jsonutil.py", "numerics", "physics",
           "fmi")
 # fmi modules that run on the host only (they import fmu_drill, fmpy or matplotlib)
 HOST_ONLY = ("build.py", "master.py", "ssp.py", "importers.py")

@@ -4,7 +4,7 @@ The master records, at every communication point, the DrillBit outputs (SI) and 
 Jacobian J_A_i_j, J_B_i_j (x = (phi_bit, omega_bit, depth, rop)), t_n, ``mode`` and the
 time of the last event ``t_event`` with the event counter ``n_events``. This module maps them
 to the dimensionless coupled model (MODEL.md section 2, the inverse of the facade's scaling in
-:mod:`fmu_drill.physics.drillbit`)::
+:mod:`fmu_drill.numerics.drillbit_model`)::
 
     tau = t/t*,  u = (U - V0 t)/L*,  u' = (U' - V0) t*/L*,
     phi = Phi - (Omega0 t - T0/C),  phi' = Phi' t* - omega0,  tau_n = t_n/t*,

@@ -31,8 +31,8 @@ import math
 
 import numpy as np
 
+from ..jit import njit
 from .hermite import hist_find, hist_integral, hist_value
-from .jit import njit
 from .rootfind import illinois_point, illinois_update
 
 METHOD_FILIPPOV = 0

@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..errors import ParameterError, check_finite, check_positive
+from ..jit import ENABLED as NUMBA
 from ..physics.coupled import (
     P_HMAX,
     P_OMTOP,
@@ -30,7 +31,6 @@ from ..physics.coupled import (
 )
 from . import coupled_kernel as K
 from .buffers import BufferedKernelDriver, IntegratorState
-from .jit import ENABLED as NUMBA
 
 METHODS = {"filippov": K.METHOD_FILIPPOV, "switch": K.METHOD_SWITCH, "smooth": K.METHOD_SMOOTH}
 
@@ -317,7 +317,7 @@ class CoupledIntegrator(BufferedKernelDriver):
         self.P[P_HMAX] = min(check_positive("h_max", h_max), self.h)
 
     def trajectory(self):
-        from ..coupled_trajectory import CoupledTrajectory
+        from .coupled_trajectory import CoupledTrajectory
 
         return CoupledTrajectory.from_integrator(self)
 

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 
+from ..jit import njit
 from ..physics.coupled import (
     AIR,
     AIRSTICK,
@@ -75,7 +76,6 @@ from ..physics.coupled import (
 from .hermite import hermite_slope, hermite_value, hist_find
 from .hermite import hist_slope as _hslope
 from .hermite import hist_value as _hval
-from .jit import njit
 from .rootfind import illinois_point, illinois_update
 
 METHOD_FILIPPOV = 0

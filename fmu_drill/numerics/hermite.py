@@ -12,7 +12,7 @@ part ``[lo, n)`` of the buffers.
 
 from __future__ import annotations
 
-from .jit import njit
+from ..jit import njit
 
 
 @njit

@@ -269,7 +269,7 @@ class AxialIntegrator(BufferedKernelDriver):
         return float(self.HY[n - 1, 0] + integral)
 
     def trajectory(self):
-        from ..trajectory import Trajectory
+        from .trajectory import Trajectory
 
         return Trajectory.from_integrator(self)
 
@@ -277,7 +277,7 @@ class AxialIntegrator(BufferedKernelDriver):
 def simulate(params: AxialParams, options: MethodOptions | None = None, t_end: float = 200.0,
              history: History = None, w1_0: float | None = None, record_stride: int = 1,
              invariant: float | None = None):
-    """Integrate (27)-(28) on [0, t_end]; return the :class:`~fmu_drill.trajectory.Trajectory`."""
+    """Integrate (27)-(28) on [0, t_end]; return the :class:`~.trajectory.Trajectory`."""
     t_end = check_finite("t_end", t_end)
     if not 0.0 < t_end <= 1e7:
         raise ParameterError("t_end", t_end, "in (0, 1e7]")

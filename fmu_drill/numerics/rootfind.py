@@ -6,7 +6,7 @@ own mode, then an event function) differs per kernel; these two pieces are the m
 
 from __future__ import annotations
 
-from .jit import njit
+from ..jit import njit
 
 
 @njit

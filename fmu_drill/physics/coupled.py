@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError, check_int, check_range
-from ..numerics.jit import njit
+from ..jit import njit
 
 # -- modes of the coupled kernel (shared by the field, the kernel and the Jacobians) --------
 VPLUS = 0  # on bottom, slipping, u' + v0 > 0 (bit moving down: frictional contact, g = 0)

@@ -1,5 +1,5 @@
 """Drilling studies on the coupled model: metrics and regime labels (sweeps build on them)."""
 
-from .metrics import CoupledMetrics, classify, coupled_metrics, fundamental_period
+from ..numerics.metrics import CoupledMetrics, classify, coupled_metrics, fundamental_period
 
 __all__ = ["CoupledMetrics", "classify", "coupled_metrics", "fundamental_period"]

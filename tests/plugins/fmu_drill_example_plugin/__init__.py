@@ -26,8 +26,8 @@ def fmu_drill_analyze(name, problem, guess, settings):
     if name != NAME:
         return None
     from fmu_drill.errors import check_range
-    from fmu_drill.measure import measure
     from fmu_drill.numerics.integrators import simulate
+    from fmu_drill.numerics.measure import measure
 
     t_sim = check_range("t_sim", settings.get("t_sim", 200.0), 1.0, 1e5)
     tr = simulate(problem.params, problem.options, t_end=t_sim)

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .numerics import axial_kernel as K
-from .physics.axial import AxialParams, MethodOptions, jacobians, saltation
+from ..physics.axial import AxialParams, MethodOptions, jacobians, saltation
+from . import axial_kernel as K
 
 EVENT_DTYPE = np.dtype([("t", float), ("mode_from", int), ("mode_to", int), ("w1", float),
                         ("w2", float), ("w2_delayed", float), ("surface", int)])

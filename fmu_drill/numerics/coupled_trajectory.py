@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .numerics import coupled_kernel as K
-from .physics.coupled import MODE_NAMES, P_WIN, DimParams, jacobians, param_vector
+from ..physics.coupled import MODE_NAMES, P_WIN, DimParams, jacobians, param_vector
+from . import coupled_kernel as K
 
 EVENT_DTYPE = np.dtype([("t", float), ("mode_from", int), ("mode_to", int), ("kind", int),
                         ("u", float), ("up_before", float), ("up_after", float),

@@ -19,14 +19,22 @@ import math
 import numpy as np
 
 from ..errors import ParameterError, check_finite
-from ..numerics import coupled_kernel as K
-from ..numerics.coupled_integrator import (
+from ..physics.coupled import (
+    OFF_BOTTOM_MODES,
+    P_OMTOP,
+    STICK,
+    STUCK_MODES,
+    SIParams,
+    friction_g,
+    jacobians,
+)
+from . import coupled_kernel as K
+from .coupled_integrator import (
     CoupledIntegrator,
     CoupledOptions,
     default_history,
     steady_history,
 )
-from .coupled import OFF_BOTTOM_MODES, P_OMTOP, STICK, STUCK_MODES, SIParams, friction_g, jacobians
 
 OUTPUT_UNITS = {
     "omega_bit": "rad/s", "torque_string": "N m", "torque_bit": "N m", "wob": "N",
@@ -275,7 +283,7 @@ class DrillBitModel:
 
 def field_like_params() -> SIParams:
     """The field-like SI preset (``models/presets/field.toml``)."""
-    from .coupled import load_preset
+    from ..physics.coupled import load_preset
 
     p = load_preset("field")
     if not isinstance(p, SIParams):

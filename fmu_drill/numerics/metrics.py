@@ -171,7 +171,7 @@ def _forces(tr, sel):
 
 def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
                     samples_per_unit: float | None = None) -> CoupledMetrics:
-    """Metrics of a :class:`~fmu_drill.coupled_trajectory.CoupledTrajectory`."""
+    """Metrics of a :class:`~fmu_drill.numerics.coupled_trajectory.CoupledTrajectory`."""
     p = tr.params
     t_end = float(tr.t[-1])
     t0 = float(tr.t[0]) + settle * (t_end - float(tr.t[0]))
