@@ -5,8 +5,10 @@ Stages (each writes its figures and returns a JSON-able summary):
   analyzers shooting, Floquet, DFM, FDM on the same cycle; the paper's Figs 7, 8, 9
   coupled   the full model: anti-resonance (Fig 2) and stick-slip presets, regimes
   fmu       build DrillBit.fmu and TopDrive.fmu, validate, co-simulate the three controllers
-The summary goes to ``summary.json`` and ``summary.md``. A stage that fails is reported in the
-summary with its error, the others still run, and the exit status is 1.
+The summary goes to ``summary.json`` and ``summary.md``, and the report to ``index.html``
+(the paper's claims against this run, the speed figures, every figure). A stage that fails is
+reported in the summary with its error, the others still run, and the exit status is 1.
+``fmu-drill report`` is the same job (its name for those who want the page).
 """
 
 from __future__ import annotations
@@ -26,6 +28,13 @@ def register(sub) -> None:
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--only", nargs="*", choices=STAGE_NAMES, help="run only these stages")
     p.set_defaults(func=run_main)
+    r = sub.add_parser("report", help="the main job, for its report: every stage, then "
+                       "index.html with the paper's claims against this run and every figure",
+                       description="Run every stage of the main job and write index.html "
+                       "(self-contained apart from the PNG figures beside it), summary.json "
+                       "and summary.md into --out.")
+    r.add_argument("--out", default="results", help="output folder (default: results)")
+    r.set_defaults(func=run_main, only=None)
 
 
 def stage_axial(out: Path) -> dict:
@@ -152,9 +161,12 @@ def run_main(args) -> int:
     summary["figures"] = sorted(p.name for p in out.glob("*.png"))
     (out / "summary.json").write_text(json.dumps(_clean(summary), indent=2))
     (out / "summary.md").write_text(_markdown(summary))
+    from ..studies.report import write_report
+
+    report = write_report(out, summary)
     for name in failed:
         print(f"fmu-drill run: stage {name} failed: {summary['stages'][name]['error']}")
-    print(f"wrote {out / 'summary.json'}, {out / 'summary.md'} and "
+    print(f"wrote {report}, {out / 'summary.json'}, {out / 'summary.md'} and "
           f"{len(summary['figures'])} figures")
     return 1 if failed else 0
 
