@@ -153,3 +153,26 @@ def test_bad_ssp_file_is_one_clear_error(fmus, tmp_path, case, make, message):
     path = make(tmp_path, fmus)
     with pytest.raises(ParameterError, match=message):
         read_ssp(path)
+
+
+def test_cli_cosim_ssp_runs_a_file_and_refuses_a_bad_one(fmus, tmp_path):
+    import json
+
+    start = {"topdrive": topdrive_start("stiff", 6.283), "drillbit": drillbit_start(None)}
+    path = write_ssp(tmp_path / "sys.ssp", Path(fmus["DrillBit"]).parent, start, t_end=0.25)
+    cmd = [sys.executable, "-m", "fmu_drill", "cosim", "--ssp", str(path), "--json",
+           "--record", "drillbit.omega_bit,topdrive.*", "--plot", str(tmp_path / "s.png")]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["steps"] == 250 and out["t_end"] == 0.25  # the file's stopTime
+    assert set(out["final"]) == {"drillbit.omega_bit", "topdrive.omega_top",
+                                 "topdrive.tau_motor", "topdrive.phi_top"}
+    assert (tmp_path / "s.png").stat().st_size > 10_000
+    for bad, what in (([str(tmp_path / "none.ssp")], "--ssp"),
+                      ([str(path), "--record", "nope.*"], "--record"),
+                      ([str(path), "--t-end", "-1"], "t-end")):
+        r = subprocess.run([sys.executable, "-m", "fmu_drill", "cosim", "--ssp", *bad],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and what in r.stderr

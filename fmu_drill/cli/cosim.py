@@ -23,14 +23,22 @@ def register(sub) -> None:
     c.add_argument("--preset", default=None,
                    help="SI preset of the drilling system (see `fmu-drill presets`); default: "
                    "the FMU's built-in field-like set")
-    c.add_argument("--t-end", dest="t_end", type=float, default=20.0,
-                   help="simulated time in (0, 1e5] s (default 20)")
+    c.add_argument("--t-end", dest="t_end", type=float, default=None,
+                   help="simulated time in (0, 1e5] s (default 20, or the SSP file's stopTime)")
     c.add_argument("--step", type=float, default=1e-3,
                    help="communication step in [1e-6, 0.1] s (default 1e-3)")
     c.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
                    help="coupling (default gauss-seidel)")
     c.add_argument("--fmus", default=None,
                    help="folder with prebuilt FMUs (default: a cache, built when missing)")
+    c.add_argument("--ssp", default=None, metavar="FILE",
+                   help="run this SSP 1.0 system (.ssp archive or .ssd) of any FMI 2.0 "
+                   "co-simulation FMUs instead of the built-in system; --t-end defaults to "
+                   "the file's stopTime; a discarded step is rolled back and halved where the "
+                   "FMUs can save their state")
+    c.add_argument("--record", default=None, metavar="PATTERNS",
+                   help="with --ssp: comma-separated 'instance.variable' patterns (globs) of "
+                   "the outputs to record (default: every output but exported Jacobians)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.add_argument("--plot", help="write the time series to this .png file")
     c.add_argument("--out", help="write the recorded trajectory to this .npz file")
@@ -49,7 +57,9 @@ def run_build(args) -> int:
 def run_cosim(args) -> int:
     from ..fmi.system import cosimulate
 
-    t_end = check_finite("t-end", args.t_end)
+    if args.ssp:
+        return run_ssp_file(args)
+    t_end = check_finite("t-end", 20.0 if args.t_end is None else args.t_end)
     if not 0 < t_end <= 1e5:
         raise ParameterError("t-end", t_end, "in (0, 1e5] s")
     step = check_finite("step", args.step)
@@ -90,4 +100,45 @@ def run_cosim(args) -> int:
         print_json(summary)
     else:
         print_table(summary)
+    return 0
+
+
+def run_ssp_file(args) -> int:
+    """``cosim --ssp FILE``: any SSP system; summary with the final value of every output."""
+    from ..fmi.ssp_reader import read_ssp, run_ssp
+
+    step = check_finite("step", args.step)
+    if not 1e-6 <= step <= 0.1:
+        raise ParameterError("step", step, "in [1e-6, 0.1] s")
+    with read_ssp(args.ssp) as system:  # every defect of the file before any FMU starts
+        t_end = args.t_end if args.t_end is not None else (
+            system.stop_time - system.start_time if system.stop_time is not None else None)
+    if t_end is None:
+        raise ParameterError("t-end", None, "given: the SSP file has no stopTime")
+    t_end = check_finite("t-end", t_end)
+    if not 0 < t_end <= 1e5:
+        raise ParameterError("t-end", t_end, "in (0, 1e5] s")
+    from ..fmi.master import CosimError
+
+    try:
+        res, summary = run_ssp(args.ssp, t_end, step, record=(
+            [p.strip() for p in args.record.split(",") if p.strip()] if args.record else None))
+    except CosimError as exc:  # the system failed while running: one line, status 1
+        import sys
+
+        print(f"fmu-drill: error: {args.ssp}: {exc}", file=sys.stderr)
+        return 1
+    if args.out:
+        res.save(args.out)
+        summary["out"] = args.out
+    if args.plot:
+        from ..plotting.cosim import plot_records
+
+        plot_records(res, args.plot, title=f"{summary['system']} ({args.ssp})")
+        summary["plot"] = args.plot
+    if args.json:
+        print_json(summary)
+    else:
+        print_table({k: v for k, v in summary.items() if k != "final"})
+        print_table(summary["final"])
     return 0

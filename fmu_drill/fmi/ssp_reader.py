@@ -255,10 +255,40 @@ def can_roll_back(system: SspSystem) -> list[str]:
     return out
 
 
+# outputs left out of the default record: the exported Jacobian blocks and their probe of
+# the DrillBit FMU (each read evaluates the model's Jacobians: 10x the cost of a step)
+DEFAULT_SKIP = ("*.J_*", "*.xdot_*")
+
+
+def record_list(system: SspSystem, patterns: list[str] | None = None) -> list[str]:
+    """Outputs to record: those matching any of ``patterns`` ("instance.name" globs; default
+    every Real or Boolean output except DEFAULT_SKIP)."""
+    from fnmatch import fnmatchcase
+
+    from fmpy import read_model_description
+
+    names = []
+    for c in system.components:
+        for v in read_model_description(str(c.path)).modelVariables:
+            if v.causality == "output" and v.type in ("Real", "Boolean"):
+                names.append(f"{c.name}.{v.name}")
+    if patterns is None:
+        return [n for n in names if not any(fnmatchcase(n, p) for p in DEFAULT_SKIP)]
+    out = [n for n in names if any(fnmatchcase(n, p) for p in patterns)]
+    for p in patterns:
+        if not any(fnmatchcase(n, p) for n in names):
+            raise ParameterError("--record", p, "a pattern matching an output of the system ("
+                                 + ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
+                                 + ")")
+    return out
+
+
 def run_ssp(path: str | Path, t_end: float | None = None, step: float = 1e-3,
             record: list[str] | None = None, progress=None, max_halvings: int = 4,
             chunk: int = 1000):
     """Run an SSP system; return (CosimResult, summary).
+
+    record: output name patterns to record ("instance.variable" globs, see ``record_list``).
 
     t_end [s]: default the file's stopTime. The run goes in chunks of ``chunk`` steps with the
     FMU states saved before each (where every FMU can save its state): a step that an FMU
@@ -282,6 +312,7 @@ def run_ssp(path: str | Path, t_end: float | None = None, step: float = 1e-3,
             raise ParameterError("--t-end", t_end, f"a positive multiple of the step {step:g} s")
         specs = [FmuSpec(c.name, c.path, c.start) for c in system.components]
         roll = not can_roll_back(system)
+        record = record_list(system, record)
         parts, rejected, wall = [], 0, 0.0
         with Master(specs, system.connections, record=record, t0=system.start_time) as m:
             k = 0

@@ -38,3 +38,24 @@ def plot_cosim(res, path, title: str = "") -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_records(res, path, names: list[str] | None = None, title: str = "",
+                 most: int = 8) -> None:
+    """Stacked panels of recorded outputs against time [s] (any system; units from the FMUs).
+
+    names: the outputs to draw (default: the first ``most`` recorded ones).
+    """
+    names = list(names or res.data)[:most]
+    fig, ax = plt.subplots(len(names), 1, figsize=(9, 1.6 * len(names) + 1), sharex=True,
+                           squeeze=False)
+    for a, name in zip(ax[:, 0], names, strict=True):
+        a.plot(res.t, res.data[name], lw=0.8)
+        unit = res.units.get(name, "")
+        a.set_ylabel(f"{name}" + (f"\n[{unit}]" if unit else ""), fontsize=8)
+    ax[-1, 0].set_xlabel("time [s]")
+    if title:
+        ax[0, 0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
