@@ -166,8 +166,10 @@ def test_cli_cosim_ssp_runs_a_file_and_refuses_a_bad_one(fmus, tmp_path):
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["steps"] == 250 and out["t_end"] == 0.25  # the file's stopTime
+    # the patterns' outputs, plus the connected ones (the master always reads those)
     assert set(out["final"]) == {"drillbit.omega_bit", "topdrive.omega_top",
-                                 "topdrive.tau_motor", "topdrive.phi_top"}
+                                 "topdrive.tau_motor", "topdrive.phi_top",
+                                 "drillbit.torque_string"}
     assert (tmp_path / "s.png").stat().st_size > 10_000
     for bad, what in (([str(tmp_path / "none.ssp")], "--ssp"),
                       ([str(path), "--record", "nope.*"], "--record"),

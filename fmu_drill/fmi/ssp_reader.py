@@ -262,7 +262,8 @@ DEFAULT_SKIP = ("*.J_*", "*.xdot_*")
 
 def record_list(system: SspSystem, patterns: list[str] | None = None) -> list[str]:
     """Outputs to record: those matching any of ``patterns`` ("instance.name" globs; default
-    every Real or Boolean output except DEFAULT_SKIP)."""
+    every Real or Boolean output except DEFAULT_SKIP). Connected outputs are recorded in any
+    case: the master reads them to feed the inputs."""
     from fnmatch import fnmatchcase
 
     from fmpy import read_model_description
