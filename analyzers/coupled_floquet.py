@@ -44,50 +44,19 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from fmu_drill.errors import ParameterError, check_int
-from fmu_drill.physics.coupled import MODE_NAMES, SLIDE, VMINUS, VPLUS, DimParams
+from fmu_drill.numerics.coupled_orbit import SLIP_MODES, CoupledOrbit
+from fmu_drill.physics.coupled import MODE_NAMES, SLIDE, DimParams
 
 from .hookspec import AnalyzerInfo, hookimpl
 from .result import AnalysisResult
 
 NAME = "coupled-floquet"
 TRIVIAL_TOL = 1e-3  # the time-shift multiplier is O(h^2)-accurate (4e-5 at h = 0.005)
-SLIP_MODES = (VPLUS, VMINUS)
-
-
-@dataclass
-class CoupledOrbit:
-    """Nodes of a recorded solution of (8)-(11) with the Jacobians of (V), dimensionless.
-
-    t (N,): node times; z (N, 4): (u, u', phi, phi') at the nodes (right values); A, B
-    (N, 4, 4): d f/d z and d f/d z(t - tau_n) for the mode leaving each node (NaN allowed at
-    event nodes: not used); tau_n (N,); mode (N,): mode leaving each node; event_node (N,):
-    True where an event sits; events: times, mode_from, mode_to (arrays); source: a label.
-    """
-
-    params: DimParams
-    t: np.ndarray
-    z: np.ndarray
-    A: np.ndarray
-    B: np.ndarray
-    tau_n: np.ndarray
-    mode: np.ndarray
-    event_node: np.ndarray
-    events_t: np.ndarray
-    events_from: np.ndarray
-    events_to: np.ndarray
-    source: str = ""
-    meta: dict = field(default_factory=dict)
-
-    def entries(self) -> np.ndarray:
-        """Times of the entries into sliding (a Poincare section of the orbit)."""
-        sel = np.isin(self.events_from, SLIP_MODES) & (self.events_to == SLIDE)
-        return self.events_t[sel]
 
 
 def orbit_from_trajectory(tr) -> CoupledOrbit:
@@ -439,9 +408,8 @@ def monodromy_finite_difference(integ, period: float, m: int, r: float, breaks,
             if cs == K.C_UP:
                 HFP[n - 1, K.C_RHO] += d
         row = HY[n - 1]
-        a, b, D, sig = K.evaluate(int(integ.S[K.S_MODE]), t0, row[K.C_U], row[K.C_UP],
-                                  row[K.C_PHI], row[K.C_PHIT], *integ._args[:4],
-                                  integ._args[6], integ._args[8])
+        a, b, D, sig = integ.evaluate(int(integ.S[K.S_MODE]), t0, row[K.C_U], row[K.C_UP],
+                                      row[K.C_PHI], row[K.C_PHIT])
         HFP[n - 1, K.C_UP], HFP[n - 1, K.C_PHIP] = a, b
         integ.FS[K.FS_D], integ.FS[K.FS_SIG], integ.FS[K.FS_TAUN] = D, sig, t0 - sig
         integ.advance(t0 + period)

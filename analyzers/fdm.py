@@ -21,7 +21,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from fmu_drill.errors import ParameterError, check_int, check_range
-from fmu_drill.physics.axial import MethodOptions
+from fmu_drill.physics.axial import SMOOTH, MethodOptions, field_array, friction_slope, param_vector
 
 from .hookspec import AnalyzerInfo, hookimpl
 from .problem import AxialProblem
@@ -31,13 +31,17 @@ NAME = "fdm"
 RANK_TOL = 1e-9
 
 
-def _g(w2, p, eps):
-    return 0.5 * p.lambda_ * (1.0 - (2.0 / math.pi) * np.arctan(eps * (w2 + p.v0)))
+def _field(w1, w2, w2d, p, eps):
+    """(27)-(28) with the smoothed law (30) at the nodes (physics.axial.field, mode SMOOTH)."""
+    P = param_vector(p, MethodOptions("smooth", eps=eps))
+    return field_array(SMOOTH, np.ascontiguousarray(w1, dtype=float),
+                       np.ascontiguousarray(w2, dtype=float),
+                       np.ascontiguousarray(w2d, dtype=float), P)
 
 
 def _dg(w2, p, eps):
-    r = eps * (w2 + p.v0)
-    return -(p.lambda_ / math.pi) * eps / (1.0 + r * r)
+    """d g_eps/d w2 of (30) at the nodes."""
+    return friction_slope(np.full(np.shape(w2), SMOOTH), w2, p, MethodOptions("smooth", eps=eps))
 
 
 def _delay(N, T, tau):
@@ -66,8 +70,7 @@ def _residual(x, N, p, eps, c, constraint):
     h = T / N
     i0, i1, a = _delay(N, T, p.tau)
     d = (1 - a) * w2[i0] + a * w2[i1]
-    f1 = d - w2
-    f2 = w1 + _g(w2, p, eps)
+    f1, f2 = _field(w1, w2, d, p, eps)
     E1 = np.roll(w1, -1) - w1 - 0.5 * h * (f1 + np.roll(f1, -1))
     E2 = np.roll(w2, -1) - w2 - 0.5 * h * (f2 + np.roll(f2, -1))
     if constraint:

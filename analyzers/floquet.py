@@ -77,14 +77,14 @@ def monodromy_finite_difference(problem: AxialProblem, y: np.ndarray, w1_0: floa
                                 breaks=(), delta: float = 1e-6) -> np.ndarray:
     """Monodromy of the discretized history map (w1(0), w2(theta_i)) -> (w1(T), w2(T+theta_i))
     by central differences of the core integrator (2 (m+2) runs); unconstrained unknowns."""
-    from .shooting import _run
+    from .shooting import run_orbit
 
     m = y.size - 1
     th = -problem.params.tau + (problem.params.tau / m) * np.arange(m + 1)
     free = AxialProblem(problem.params, problem.options, constraint=False)
 
     def image(yy, w1):
-        tr = _run(free, yy, w1, T, breaks)
+        tr = run_orbit(free, yy, w1, T, breaks)
         return np.concatenate([[float(tr(T, 0))], tr(T + th)])
 
     M = np.zeros((m + 2, m + 2))

@@ -36,7 +36,7 @@ from scipy.optimize import root
 from fmu_drill.errors import ParameterError, check_int, check_positive
 from fmu_drill.jit import njit
 from fmu_drill.numerics import axial_kernel as AK
-from fmu_drill.physics.axial import AxialParams, MethodOptions, _pvec, friction_slope
+from fmu_drill.physics.axial import AxialParams, MethodOptions, friction_slope, param_vector
 
 LAWS = ("smooth", "projected")
 K_MAX = 512
@@ -55,7 +55,7 @@ def friction_samples(law: str, w1: np.ndarray, w2: np.ndarray, p: AxialParams,
     """g and its partial derivatives (dg/dw1, dg/dw2) at the samples, for ``law``."""
     if law == "smooth":
         o = MethodOptions("smooth", eps=eps)
-        g = _smooth_samples(np.ascontiguousarray(w2, dtype=float), _pvec(p, o))
+        g = _smooth_samples(np.ascontiguousarray(w2, dtype=float), param_vector(p, o))
         return g, np.zeros_like(w2), friction_slope(np.full(w2.shape, AK.SMOOTH), w2, p, o)
     u = -w1 - kappa * (w2 + p.v0)
     inside = (u > 0.0) & (u < p.lambda_)

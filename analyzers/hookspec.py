@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import pluggy
 
+from fmu_drill.ranges import FRICTIONS
+
 PROJECT = "fmu_drill"
 hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)
@@ -29,7 +31,7 @@ class AnalyzerInfo:
     name: str
     summary: str
     multipliers: bool = False
-    methods: tuple[str, ...] = ("filippov", "switch", "smooth")
+    methods: tuple[str, ...] = FRICTIONS
 
 
 @hookspec

@@ -75,9 +75,9 @@ class AnalysisResult:
         return d
 
     def to_json(self, orbit: bool = False) -> str:
-        from fmu_drill.cli.common import _clean
+        from fmu_drill.jsonutil import json_clean
 
-        return json.dumps(_clean(self.to_dict(orbit)), allow_nan=False)
+        return json.dumps(json_clean(self.to_dict(orbit)), allow_nan=False)
 
     def write_json(self, path, orbit: bool = True) -> None:
         with open(path, "w") as f:

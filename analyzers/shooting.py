@@ -118,7 +118,8 @@ def start_integrator(problem: AxialProblem, y: np.ndarray, w1_0: float, breaks=(
     return AxialIntegrator(p, problem.options, nodes, w1_0, record_stride=1)
 
 
-def _run(problem: AxialProblem, y: np.ndarray, w1_0: float, T: float, breaks=()):
+def run_orbit(problem: AxialProblem, y: np.ndarray, w1_0: float, T: float, breaks=()):
+    """Trajectory of ``problem`` from the history ``y`` (w1(0) = w1_0) over [0, T]."""
     integ = start_integrator(problem, y, w1_0, breaks)
     integ.advance(T)
     if not integ.bounded:
@@ -212,9 +213,9 @@ def shoot(problem: AxialProblem, guess=None, m: int | None = None, tol: float = 
     tr = None
     it = 0
     try:
-        tr = _run(problem, y, w1_0, T)
+        tr = run_orbit(problem, y, w1_0, T)
         breaks = _breaks(tr, T, p.tau)
-        tr = _run(problem, y, w1_0, T, breaks)
+        tr = run_orbit(problem, y, w1_0, T, breaks)
         r = _residual(problem, tr, y, w1_0, T, c)
         for it in range(1, max_iter + 1):
             norm = float(np.abs(r).max())
@@ -237,12 +238,12 @@ def shoot(problem: AxialProblem, guess=None, m: int | None = None, tol: float = 
                 ok = T_n > p.tau
                 if ok:
                     try:
-                        tr_n = _run(problem, y_n, w1_n, T_n, breaks)
+                        tr_n = run_orbit(problem, y_n, w1_n, T_n, breaks)
                         b_n = breaks
                         if norm > FREEZE_BREAKS:  # the events moved: re-split the history
                             b_n = _breaks(tr_n, T_n, p.tau)
                             if b_n.size != breaks.size or np.any(np.abs(b_n - breaks) > 1e-13):
-                                tr_n = _run(problem, y_n, w1_n, T_n, b_n)
+                                tr_n = run_orbit(problem, y_n, w1_n, T_n, b_n)
                         r_n = _residual(problem, tr_n, y_n, w1_n, T_n, c)
                         norm_n = float(np.abs(r_n).max())
                         ok = norm_n < norm or norm_n < tol

@@ -66,7 +66,7 @@ def test_variational_monodromy_agrees_with_finite_differences_of_the_history_map
     prob = AxialProblem(p, MethodOptions(h=0.02), constraint=False)
     res = shoot(AxialProblem(p, MethodOptions(h=0.02)), m=m, svd=False)
     assert res.converged
-    from analyzers.shooting import _run
+    from analyzers.shooting import run_orbit as _run
     from analyzers.variational import monodromy
 
     th = -p.tau + p.tau / m * np.arange(m + 1)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..ranges import FRICTIONS
 from .common import print_json, print_table
 
 FIGURES = ("fig4", "fig7", "fig8", "fig9")
@@ -24,7 +25,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     g.add_argument("--lambda", dest="lambda_", type=float, default=10.0,
                    help="bluntness number lambda > 0 (default 10)")
     g.add_argument("--v0", type=float, default=1.0, help="scaled velocity vbar0 > 0 (default 1)")
-    g.add_argument("--method", choices=("filippov", "switch", "smooth"), default=None,
+    g.add_argument("--method", choices=FRICTIONS, default=None,
                    help="friction treatment (default filippov; smooth for fdm)")
     g.add_argument("--eps", type=float, default=None,
                    help="arctan slope eps > 0 of (30) (default 1e3; 100 for fdm)")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..ranges import DIM, FRICTIONS
 from .common import print_json, print_table
 
 
@@ -19,17 +20,16 @@ def register(sub) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     sim.add_argument("--preset", help="preset name (see `fmu-drill presets`)")
     g = sim.add_argument_group("dimensionless parameters (all six, instead of --preset)")
-    g.add_argument("--n", type=int, help="number of blades, integer in [1, 64]")
-    g.add_argument("--psi", type=float, help="psi = a zeta eps I/(M C) > 0 (typical 1e2-1e3)")
-    g.add_argument("--lambda", dest="lambda_", type=float,
-                   help="bluntness lambda = a^2 l sigma/(2 zeta C) >= 0 (typical ~1)")
-    g.add_argument("--beta", type=float, help="beta = mu gamma zeta >= 0 (typical 0.1-1)")
-    g.add_argument("--omega0", type=float, help="omega0 = Omega0 sqrt(I/C) > 0 (typical 1-10)")
-    g.add_argument("--v0", type=float, help="v0 = V0 t*/L* > 0 (typical 1-10)")
+    g.add_argument("--n", type=int, help=DIM["n"].help())
+    g.add_argument("--psi", type=float, help=DIM["psi"].help())
+    g.add_argument("--lambda", dest="lambda_", type=float, help=DIM["lambda_"].help())
+    g.add_argument("--beta", type=float, help=DIM["beta"].help())
+    g.add_argument("--omega0", type=float, help=DIM["omega0"].help())
+    g.add_argument("--v0", type=float, help=DIM["v0"].help())
     o = sim.add_argument_group("run")
     o.add_argument("--t-end", dest="t_end", type=float, default=None,
                    help="end time (dimensionless) in (0, 1e6]; default: the preset's, else 300")
-    o.add_argument("--method", choices=("filippov", "switch", "smooth"), default="filippov",
+    o.add_argument("--method", choices=FRICTIONS, default="filippov",
                    help="friction treatment on u' + v0 = 0")
     o.add_argument("--h", type=float, default=None,
                    help="RK4 step in (0, 1] (default 0.1/sqrt(n psi), at most tau_n0/8)")

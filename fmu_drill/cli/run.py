@@ -18,6 +18,7 @@ import time
 import traceback
 from pathlib import Path
 
+from ..ranges import FRICTIONS
 from .common import _clean
 
 
@@ -44,7 +45,7 @@ def stage_axial(out: Path) -> dict:
 
     params = AxialParams(4.5, 10.0, 1.0)
     res = {}
-    for method in ("filippov", "switch", "smooth"):
+    for method in FRICTIONS:
         tr, summary = simulate_summary(params, MethodOptions(method=method), 400.0)
         res[method] = summary
         if method == "filippov":

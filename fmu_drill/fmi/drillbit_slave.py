@@ -23,43 +23,22 @@ import math
 
 import numpy as np
 
+from ..ranges import DRILLBIT, FRICTIONS, SI
 from . import drillbit_classes
-from .slave import FmuSlave, Var
+from .slave import FmuSlave, Var, ranged
 
 STATE = ("phi_bit", "omega_bit", "depth", "rop")
-FRICTIONS = ("filippov", "switch", "smooth")
 
 _P = [
-    Var("a", "parameter", "m", 0.108, "bit radius", lo=1e-3, hi=1.0),
-    Var("n", "parameter", "", 4, "number of blades", type="Integer", lo=1, hi=32),
-    Var("eps", "parameter", "Pa", 60e6, "intrinsic specific energy", lo=1e3, hi=1e11),
-    Var("zeta", "parameter", "1", 0.6, "cutting force inclination ratio", lo=1e-3, hi=10.0),
-    Var("sigma", "parameter", "Pa", 60e6, "contact strength", lo=0.0, hi=1e11),
-    Var("l", "parameter", "m", 1.2e-3, "wear-flat length", lo=0.0, hi=0.1),
-    Var("mu", "parameter", "1", 0.6, "friction coefficient", lo=0.0, hi=5.0),
-    Var("gamma", "parameter", "1", 1.0, "bit geometry number", lo=0.0, hi=5.0),
-    Var("I", "parameter", "kg.m2", 374.0, "BHA moment of inertia", lo=1e-3, hi=1e7),
-    Var("M", "parameter", "kg", 20e3, "BHA mass", lo=1e-3, hi=1e8),
-    Var("C", "parameter", "N.m/rad", 473.0, "torsional stiffness of the string", lo=1e-3,
-        hi=1e9),
-    Var("W0", "parameter", "N", 45e3, "weight on bit (hook load set-point)", lo=0.0, hi=1e8),
-    Var("Omega0", "parameter", "rad/s", 6.283, "steady angular velocity of the initial state",
-        lo=1e-3, hi=1e3),
-    Var("friction", "parameter", "", 0, "friction treatment: 0 filippov, 1 switch, 2 smooth",
-        type="Integer", lo=0, hi=2),
-    Var("h_internal", "parameter", "s", 0.0, "internal step of the integrator (0: the model's "
-        "default)", lo=0.0, hi=1.0),
-    Var("perturbation", "parameter", "1", 0.0, "amplitude factor of the initial history "
-        "(0: exact steady drilling)", lo=0.0, hi=10.0),
+    *(ranged(SI[name], "parameter") for name in SI),
+    *(ranged(DRILLBIT[name], "parameter") for name in ("friction", "h_internal",
+                                                       "perturbation")),
     Var("wob_from_input", "parameter", "", False, "take the weight on bit from input wob_in",
         type="Boolean"),
     Var("compiled_kernel", "parameter", "", True, "run the kernel compiled ahead of time "
         "(shipped for the build platform; false or missing: pure Python)", type="Boolean"),
 ]
-_I = [
-    Var("omega_top", "input", "rad/s", 6.283, "top-drive angular velocity", lo=-1e3, hi=1e3),
-    Var("wob_in", "input", "N", 45e3, "weight on bit (used if wob_from_input)", lo=0.0, hi=1e8),
-]
+_I = [ranged(DRILLBIT["omega_top"], "input"), ranged(DRILLBIT["wob_in"], "input")]
 _PROBE_IN = ([Var(f"probe_dx_{j}", "input", "1", 0.0, f"probe: perturbation of {STATE[j]}")
               for j in range(4)]
              + [Var(f"probe_dxd_{j}", "input", "1", 0.0,
@@ -128,8 +107,7 @@ class DrillBitSlave(FmuSlave):
     # -- hooks ----------------------------------------------------------------------------
     def _create(self) -> None:
         si_cls, model_cls = drillbit_classes()
-        names = ("a", "n", "eps", "zeta", "sigma", "l", "mu", "gamma", "I", "M", "C", "W0",
-                 "Omega0")
+        names = tuple(SI)
         params = si_cls(**{k: (int(self[k]) if k == "n" else float(self[k])) for k in names})
         h = float(self["h_internal"])
         extra = {"perturbation": float(self["perturbation"])} if self["perturbation"] else {}

@@ -68,6 +68,15 @@ class Var:
     depends: tuple[str, ...] = ()
 
 
+
+def ranged(r, causality: str, start=None, **kw) -> Var:
+    """A Var whose unit, start, description and min/max come from row ``r`` of the one range
+    table (:mod:`fmu_drill.ranges`); ``start`` overrides the table's default."""
+    lo, hi = r.fmi_bounds()
+    return Var(r.name, causality, "" if r.integer else r.unit,
+               r.default if start is None else start, r.description,
+               type="Integer" if r.integer else "Real", lo=lo, hi=hi, **kw)
+
 # pythonfmu 0.7 drops a reference it does not own to the slave module's __dict__ at every
 # instantiation (its class lookup); once the count reaches zero the dict is freed while the
 # module still uses it, and the next instance in the process fails ("[ctor] findClass ...

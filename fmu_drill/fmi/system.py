@@ -14,8 +14,6 @@ import math
 import os
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import ParameterError
 from ..physics.topdrive import CONTROLLERS
 from .build import BUNDLE, HOST_ONLY, MODELS, PACKAGE, SCRIPTS, build_fmus
@@ -95,40 +93,27 @@ def make_master(controller: str = "softspeed", preset: str | None = None,
 
 def drillbit_flags(res: CosimResult) -> CosimResult:
     """Add "drillbit.stuck" and "drillbit.off_bottom" (0/1) from the recorded "drillbit.mode"
-    (the index into physics.coupled.MODE_NAMES the DrillBit FMU outputs) where missing."""
-    from ..physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES
+    (physics.coupled.stuck_flags of the CoupledMode codes the FMU outputs) where missing."""
+    from ..physics.coupled import stuck_flags
 
     mode = res.data.get("drillbit.mode")
     if mode is not None:
-        res.data.setdefault("drillbit.stuck", np.isin(mode, STUCK_MODES).astype(float))
-        res.data.setdefault("drillbit.off_bottom",
-                            np.isin(mode, OFF_BOTTOM_MODES).astype(float))
+        stuck, off = stuck_flags(mode)
+        res.data.setdefault("drillbit.stuck", stuck)
+        res.data.setdefault("drillbit.off_bottom", off)
     return res
 
 
 def metrics(res: CosimResult, a: float, settle: float = 0.5) -> dict:
-    """MODEL.md section 7 over the last ``1 - settle`` of the run.
+    """MODEL.md section 7 over the last ``1 - settle`` of the run
+    (:func:`fmu_drill.numerics.metrics.sampled_metrics`)."""
+    from ..numerics.metrics import sampled_metrics
 
-    ssi = (max - min omega_bit)/(2 mean omega_bit); stick_fraction, bounce_fraction: time
-    fractions; rop [m/s] mean rate of penetration; mse [Pa] = (mean(T omega) + mean(W rop)) /
-    (pi a^2 mean rop); torque_range [N m] of the surface torque.
-    """
     drillbit_flags(res)
     k = int(settle * (res.t.size - 1))
-    w = res["drillbit.omega_bit"][k:]
-    rop = res["drillbit.rop"][k:]
-    tq = res["drillbit.torque_bit"][k:]
-    wob = res["drillbit.wob"][k:]
-    ts = res["drillbit.torque_string"][k:]
-    mw = float(np.mean(w))
-    mrop = float(np.mean(rop))
-    mse = ((float(np.mean(tq * w)) + float(np.mean(wob * rop))) / (math.pi * a * a * mrop)
-           if mrop > 0 else math.inf)
-    return {"ssi": float((w.max() - w.min()) / (2 * mw)) if mw > 0 else math.inf,
-            "stick_fraction": float(np.mean(res["drillbit.stuck"][k:])),
-            "bounce_fraction": float(np.mean(res["drillbit.off_bottom"][k:])),
-            "rop": mrop, "mse": mse, "omega_bit_mean": mw,
-            "torque_range": float(ts.max() - ts.min())}
+    return sampled_metrics(*(res[f"drillbit.{n}"][k:] for n in (
+        "omega_bit", "rop", "torque_bit", "wob", "stuck", "off_bottom", "torque_string")),
+        a=a)
 
 
 def cosimulate(controller: str = "softspeed", preset: str | None = None, t_end: float = 20.0,

@@ -11,30 +11,20 @@ communication point come from the state; they do not depend directly on the inpu
 from __future__ import annotations
 
 from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams, pipe_impedance
-from .slave import FmuSlave, Var
+from ..ranges import TOPDRIVE
+from .slave import FmuSlave, Var, ranged
 
 _D = TopDriveParams()
 
 VARIABLES = (
-    Var("controller", "parameter", "", 1, "controller: 0 stiff PI, 1 SoftSpeed, 2 ZTorque",
-        type="Integer", lo=0, hi=2),
-    Var("J", "parameter", "kg.m2", _D.J, "top-drive inertia", lo=1e-3, hi=1e7),
-    Var("omega_sp", "parameter", "rad/s", _D.omega_sp, "speed set-point", lo=-1e3, hi=1e3),
-    Var("tau_max", "parameter", "N.m", _D.tau_max, "motor torque limit", lo=1e-3, hi=1e9),
-    Var("Z", "parameter", "N.m.s/rad", pipe_impedance(), "pipe torsional impedance",
-        lo=1e-6, hi=1e9),
-    Var("kp_stiff", "parameter", "1", _D.kp_stiff, "stiff PI: Kp = kp_stiff Z", lo=1e-6, hi=1e6),
-    Var("ki_stiff", "parameter", "1/s2", _D.ki_stiff, "stiff PI: Ki = ki_stiff J", lo=0.0,
-        hi=1e6),
-    Var("k_soft", "parameter", "1", _D.k_soft, "SoftSpeed: Kp = k_soft Z", lo=1e-6, hi=1e3),
-    Var("f_t", "parameter", "Hz", _D.f_t, "SoftSpeed tuning frequency", lo=1e-6, hi=1e3),
-    Var("Jc", "parameter", "kg.m2", _D.Jc, "SoftSpeed inertia compensation (< J)", lo=0.0,
-        hi=1e7),
-    Var("k_zt", "parameter", "1", _D.k_zt, "ZTorque feedback gain", lo=0.0, hi=1.0),
-    Var("f_hp", "parameter", "Hz", _D.f_hp, "ZTorque high-pass corner", lo=1e-6, hi=1e3),
+    ranged(TOPDRIVE["controller"], "parameter"),
+    *(ranged(TOPDRIVE[k], "parameter", getattr(_D, k)) for k in ("J", "omega_sp", "tau_max")),
+    ranged(TOPDRIVE["Z"], "parameter", pipe_impedance()),
+    *(ranged(TOPDRIVE[k], "parameter", getattr(_D, k))
+      for k in ("kp_stiff", "ki_stiff", "k_soft", "f_t", "Jc", "k_zt", "f_hp")),
     Var("hold_initial_torque", "parameter", "", True, "preload the integrator with the string "
         "torque of the first step (steady start)", type="Boolean"),
-    Var("tau_string", "input", "N.m", 0.0, "string torque at the surface", lo=-1e9, hi=1e9),
+    ranged(TOPDRIVE["tau_string"], "input"),
     Var("omega_top", "output", "rad/s", description="top-drive angular velocity"),
     Var("tau_motor", "output", "N.m", description="motor torque"),
     Var("phi_top", "output", "rad", description="top-drive angle"),

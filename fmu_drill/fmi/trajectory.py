@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
+from ..numerics.coupled_orbit import CoupledOrbit
 from ..physics.coupled import SIParams
 
 ORDER = (2, 3, 0, 1)  # x index i -> z index (z = (u, u', phi, phi'))
@@ -36,15 +37,13 @@ def jacobian_to_dimensionless(J: np.ndarray, p: SIParams) -> np.ndarray:
 
 
 def orbit_from_cosim(res, params: SIParams, instance: str = "drillbit"):
-    """:class:`analyzers.coupled_floquet.CoupledOrbit` of the DrillBit outputs in ``res`` (a
+    """:class:`~fmu_drill.numerics.coupled_orbit.CoupledOrbit` of the DrillBit outputs in ``res`` (a
     :class:`~fmu_drill.fmi.master.CosimResult`) at the SI parameters ``params``.
 
     The top speed must have been constant (= Omega0): the orbit is then one of the autonomous
     coupled model with phi_top = 0. At most one event per communication step (else the step
     is too long: ParameterError).
     """
-    from analyzers.coupled_floquet import CoupledOrbit
-
     p, d = params, params.to_dimensionless()
     ts, L = p.t_star, p.L_star
 

@@ -3,10 +3,11 @@
     w1' = w2(t - tau) - w2(t)                                   (27)
     w2' = w1 + g(w2),   g(w2) = (lambda/2) (1 - sign(w2 + v0))  (28)
 
-One kernel serves the three friction treatments (``METHOD_*``); the vector field of each
-mode is defined once, in :func:`field`, and used by the stages, by the node derivatives and by
-the mode decisions. The physics-level description of the same law (zones, Jacobians,
-saltation matrices) lives in :mod:`fmu_drill.physics.axial`; this module is its integrator.
+One kernel serves the three friction treatments (``METHOD_*`` of
+:mod:`fmu_drill.physics.friction`); the modes, the parameter layout and the vector field of
+each mode (``field``) are defined once, in :mod:`fmu_drill.physics.axial` (with the zones,
+Jacobians and saltation matrices), and used here by the stages, by the node derivatives and by
+the mode decisions; this module is the integrator.
 
 Scheme
 ------
@@ -32,25 +33,31 @@ import math
 import numpy as np
 
 from ..jit import njit
+from ..physics.axial import (  # noqa: F401 (re-exported: the kernel's modes and P layout)
+    BANDDOWN,
+    BANDUP,
+    MODE_NAMES,
+    P_BOUND,
+    P_EPS,
+    P_ETA,
+    P_H,
+    P_LAM,
+    P_TAU,
+    P_TAUS,
+    P_V0,
+    SLIDE,
+    SMOOTH,
+    STICK,
+    VMINUS,
+    VPLUS,
+    AxialMode,
+    field,
+    friction,
+)
+from ..physics.friction import METHOD_FILIPPOV, METHOD_SMOOTH, METHOD_SWITCH  # noqa: F401
 from .hermite import hist_find, hist_integral, hist_value
 from .rootfind import illinois_point, illinois_update
 
-METHOD_FILIPPOV = 0
-METHOD_SWITCH = 1
-METHOD_SMOOTH = 2
-
-VPLUS = 0  # w2 > -v0 (contact off, g = 0)
-VMINUS = 1  # w2 < -v0 (contact on, g = lambda)
-SLIDE = 2  # Filippov sliding on Sigma (w2 = -v0)
-STICK = 3  # switch model: stick band, w2 relaxes to -v0 with time constant tau_s
-BANDUP = 4  # switch model: in the band, slipping with g = 0
-BANDDOWN = 5  # switch model: in the band, slipping with g = lambda
-SMOOTH = 6  # arctan smoothing (30)
-
-MODE_NAMES = ("V+", "V-", "sliding", "stick-band", "band-slip+", "band-slip-", "smooth")
-
-# parameter vector P
-P_TAU, P_LAM, P_V0, P_EPS, P_ETA, P_TAUS, P_H, P_BOUND = range(8)
 # integer state vector S
 (S_MODE, S_N, S_HINT, S_NBP, S_STEPS, S_NREC, S_NEV, S_ZENO, S_STRIDE, S_SINCE,
  S_METHOD, S_NEVTOTAL) = range(12)
@@ -61,29 +68,6 @@ ST_DONE, ST_OUT_FULL, ST_EV_FULL, ST_HIST_FULL, ST_UNBOUNDED, ST_NO_HISTORY, ST_
 N_BP_LEVELS = 3
 OUT_COLS = 8  # t, w1, w2, fm1, fm2, fp1, fp2, mode
 EV_COLS = 7  # t, from, to, w1, w2, w2(t - tau), event index
-
-
-@njit
-def friction(mode, w2, P):
-    """g in mode ``mode``: the friction term of (28), or of its smoothing (30)."""
-    if mode == VPLUS or mode == BANDUP:
-        return 0.0
-    if mode == VMINUS or mode == BANDDOWN:
-        return P[P_LAM]
-    if mode == SMOOTH:
-        return 0.5 * P[P_LAM] * (1.0 - (2.0 / math.pi) * math.atan(P[P_EPS] * (w2 + P[P_V0])))
-    return 0.0
-
-
-@njit
-def field(mode, w1, w2, w2d, P):
-    """Vector field (w1', w2') of mode ``mode`` given the delayed value w2d = w2(t - tau)."""
-    f1 = w2d - w2
-    if mode == SLIDE:
-        return f1, 0.0
-    if mode == STICK:
-        return f1, -(w2 + P[P_V0]) / P[P_TAUS]
-    return f1, w1 + friction(mode, w2, P)
 
 
 @njit

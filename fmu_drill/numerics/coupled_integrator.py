@@ -29,10 +29,11 @@ from ..physics.coupled import (
     accelerations,
     param_vector,
 )
+from ..ranges import FRICTIONS
 from . import coupled_kernel as K
 from .buffers import BufferedKernelDriver, IntegratorState
 
-METHODS = {"filippov": K.METHOD_FILIPPOV, "switch": K.METHOD_SWITCH, "smooth": K.METHOD_SMOOTH}
+METHODS = {name: code for code, name in enumerate(FRICTIONS)}  # the kernel codes
 
 _OUT_CHUNK = 1 << 14
 _EV_CHUNK = 1 << 10
@@ -237,6 +238,12 @@ class CoupledIntegrator(BufferedKernelDriver):
         self._bind()
 
     # -- inputs --------------------------------------------------------------------------
+    def evaluate(self, mode: int, t: float, u: float, up: float, phi: float, phit: float):
+        """(u'', phi'', D, sigma) of the kernel's ``evaluate`` at a state, with this
+        integrator's history and parameters."""
+        a = self._args
+        return K.evaluate(mode, t, u, up, phi, phit, *a[:4], a[6], a[8])
+
     def set_top_speed(self, omega_top: float) -> None:
         """Dimensionless top angular velocity Omega_top t* (zero-order hold over the next
         advance); the default is omega0."""

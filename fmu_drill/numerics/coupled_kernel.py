@@ -73,14 +73,11 @@ from ..physics.coupled import (
     net_torque,
     sigma_decision,
 )
+from ..physics.friction import METHOD_FILIPPOV, METHOD_SMOOTH, METHOD_SWITCH  # noqa: F401
 from .hermite import hermite_slope, hermite_value, hist_find
 from .hermite import hist_slope as _hslope
 from .hermite import hist_value as _hval
 from .rootfind import illinois_point, illinois_update
-
-METHOD_FILIPPOV = 0
-METHOD_SWITCH = 1
-METHOD_SMOOTH = 2
 
 NC = 6
 C_U, C_UP, C_PHI, C_PHIP, C_RHO, C_PHIT = range(NC)

@@ -25,7 +25,7 @@ from ..physics.coupled import (
     STICK,
     STUCK_MODES,
     SIParams,
-    friction_g,
+    bit_forces,
     jacobians,
 )
 from . import coupled_kernel as K
@@ -35,6 +35,7 @@ from .coupled_integrator import (
     default_history,
     steady_history,
 )
+from .hermite import hist_slope, hist_value
 
 OUTPUT_UNITS = {
     "omega_bit": "rad/s", "torque_string": "N m", "torque_bit": "N m", "wob": "N",
@@ -140,15 +141,13 @@ class DrillBitModel:
         delta = D + delta0
         off = mode in OFF_BOTTOM_MODES
         torque_string = T0 + C * (phit - phi)
-        if mode == STICK:
+        if mode == STICK:  # held bit: exactly the applied weight and the string torque
             wob = self._wob
             torque_bit = torque_string
-        elif off:
-            wob = torque_bit = 0.0
         else:
-            g = friction_g(mode, up, D, it.P)
-            wob = Wsc * (delta + lam - g)
-            torque_bit = C * nb * (delta + beta * (lam - g))
+            wob, torque_bit = bit_forces(mode, up, D, phi, phit, it.P)
+            wob *= Wsc
+            torque_bit *= C
         return ((om0 + phip) / ts, torque_string, torque_bit, wob, L * delta, V0 + L / ts * up,
                 V0 * t + L * u, taun * ts, 1.0 if mode in STUCK_MODES else 0.0,
                 1.0 if off else 0.0, Om0 * t - T0C + phi, Om0 * t + phit,
@@ -195,8 +194,8 @@ class DrillBitModel:
         k = K.hist_find(it.HT, 0, nh, 0, sig)
         if k < 0:
             k = max(0, min(nh - 2, 0))
-        omega_d = self.dim.omega0 + K._hslope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
-        vel_d = self.dim.v0 + K._hslope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
+        omega_d = self.dim.omega0 + hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
+        vel_d = self.dim.v0 + hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
         A, B, Bu = jacobians(mode, up, D, omega_d, vel_d, it.P)
         ts, L = p.t_star, p.L_star
         # z = (u, u', phi, phi', phi_top) -> x_ext = (Phi, Phi', U, U', Phi_top)
@@ -222,10 +221,10 @@ class DrillBitModel:
         k = K.hist_find(it.HT, 0, n, 0, sig)
         if k < 0:
             return np.full(4, np.nan)
-        phi = K._hval(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
-        phip = K._hslope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
-        rho = K._hval(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
-        rhop = K._hslope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
+        phi = hist_value(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
+        phip = hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
+        rho = hist_value(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
+        rhop = hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
         return np.array([p.Omega0 * sig * ts - p.T0 / p.C + phi, (d.omega0 + phip) / ts,
                          p.V0 * sig * ts + L * rho, p.V0 + L / ts * rhop])
 

@@ -32,7 +32,13 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..physics.coupled import AIRSTICK, OFF_BOTTOM_MODES, STICK, STUCK_MODES, SIParams
+from ..physics.coupled import (
+    OFF_BOTTOM_MODES,
+    STUCK_MODES,
+    SIParams,
+    bit_forces_array,
+    param_vector,
+)
 
 STICK_MIN = 1e-3
 BOUNCE_MIN = 1e-3
@@ -144,29 +150,43 @@ def _parabolic(a, k):
 
 
 def _forces(tr, sel):
-    """Torque/T0 and weight/W0 on the nodes ``sel`` (zero off bottom; held while stuck)."""
+    """Torque/T0 and weight/W0 on the nodes ``sel`` (physics.coupled.bit_forces)."""
     p = tr.params
-    mode = tr.mode[sel]
-    delta = tr.delta[sel]
-    lam, beta = p.lambda_, p.beta
-    g = np.where(np.isin(mode, (1, 3, 8, AIRSTICK)), lam, 0.0)  # V-, off bottom, band-slip-
-    geq = np.clip(tr.D[sel] - tr.w_in[sel], 0.0, lam)
-    g = np.where(np.isin(mode, (2, 4, 6)), geq, g)  # sliding, stick, stick band
-    w = np.sqrt(p.n * p.psi)
-    smooth = mode == 5
-    eps = tr.options.get("eps", 1e3)
-    g = np.where(smooth, 0.5 * lam * (1 - 2 / np.pi * np.arctan(eps * (tr.up[sel] + p.v0) / w)),
-                 g)
-    off = np.isin(mode, OFF_BOTTOM_MODES)
-    T = np.where(off, 0.0, (delta + beta * (lam - g)) / (p.delta0 + beta * lam))
-    W = np.where(off, 0.0, (delta + lam - g) / (p.delta0 + lam))
-    # while stuck the bit is held: torque = string torque, weight = applied weight
-    stuck = mode == STICK
-    T_string = (p.n * (p.delta0 + beta * lam) + tr.phi_top[sel] - tr.phi[sel]) / (
-        p.n * (p.delta0 + beta * lam))
-    T = np.where(stuck, T_string, T)
-    W = np.where(stuck, 1.0 + tr.w_in[sel] / (p.delta0 + lam), W)
-    return T, W
+    P = param_vector(p, 0.1, 1e8, eps=tr.options.get("eps", 1e3))
+    W, T = bit_forces_array(np.ascontiguousarray(tr.mode[sel], dtype=np.int64),
+                            np.ascontiguousarray(tr.up[sel], dtype=float),
+                            np.ascontiguousarray(tr.D[sel], dtype=float),
+                            np.ascontiguousarray(tr.phi[sel], dtype=float),
+                            np.ascontiguousarray(tr.phi_top[sel], dtype=float),
+                            np.ascontiguousarray(tr.w_in[sel], dtype=float), P)
+    return T / (p.n * (p.delta0 + p.beta * p.lambda_)), W / (p.delta0 + p.lambda_)
+
+
+def ssi(omega: np.ndarray) -> float:
+    """Stick-slip index (max - min)/(2 mean) of the bit angular velocity (MODEL.md section 7)."""
+    m = float(np.mean(omega))
+    return float((np.max(omega) - np.min(omega)) / (2 * m)) if m > 0 else math.inf
+
+
+def mse(mean_torque_power: float, mean_weight_power: float, area: float, rop: float) -> float:
+    """Mechanical specific energy (<T Phi'> + <W U'>)/(A ROP) (MODEL.md section 7)."""
+    return (mean_torque_power + mean_weight_power) / (area * rop) if rop > 0 else math.inf
+
+
+def sampled_metrics(omega, rop, torque_bit, wob, stuck, off_bottom, torque_string,
+                    a: float) -> dict:
+    """MODEL.md section 7 from uniformly sampled SI series (a co-simulation record).
+
+    ssi; stick_fraction, bounce_fraction: time fractions; rop [m/s] mean rate of penetration;
+    mse [Pa] = (mean(T omega) + mean(W rop))/(pi a^2 mean rop); torque_range [N m].
+    """
+    mrop = float(np.mean(rop))
+    return {"ssi": ssi(omega), "stick_fraction": float(np.mean(stuck)),
+            "bounce_fraction": float(np.mean(off_bottom)), "rop": mrop,
+            "mse": mse(float(np.mean(torque_bit * omega)), float(np.mean(wob * rop)),
+                       math.pi * a * a, mrop),
+            "omega_bit_mean": float(np.mean(omega)),
+            "torque_range": float(np.max(torque_string) - np.min(torque_string))}
 
 
 def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
@@ -190,7 +210,7 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
     phip = tr(s, "phip")
     om = p.omega0 + phip
     ombar = float(np.mean(om))
-    ssi = float((om.max() - om.min()) / (2 * ombar)) if ombar > 0 else math.inf
+    ssi_ = ssi(om)
     # rate of penetration: exact mean of v0 + u' from the node values of u
     T = t_end - t0
     u0 = float(tr(np.array([t0]), "u")[0])
@@ -207,10 +227,10 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
     T0c = p.n * (p.delta0 + p.beta * p.lambda_)  # T0 / C
     # torque part of the MSE over eps: n <T/C/n (omega)> ... see docs/coupled-model.md
     work_t = float(np.sum(w * Tq * T0c * om_nodes) / max(w.sum(), 1e-300))
-    mse_t = work_t / (2 * math.pi * rop) if rop > 0 else math.inf
-    mse0_t = T0c * p.omega0 / (2 * math.pi * p.v0)
+    mse_t = mse(work_t, 0.0, 2 * math.pi, rop)
+    mse0_t = mse(T0c * p.omega0, 0.0, 2 * math.pi, p.v0)
     units = "dimensionless"
-    mse, mse0 = mse_t, mse0_t
+    mse_, mse0 = mse_t, mse0_t
     tq_scale = w_scale = 1.0
     rop_out = rop
     if si is not None:
@@ -220,8 +240,8 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
         mean_tw = work_t * si.C / si.t_star  # <T Phi'> [W]
         mean_wv = float(np.sum(w * W * si.W0 * (p.v0 + tr.up[sel])) / max(w.sum(), 1e-300)
                         ) * si.L_star / si.t_star
-        mse = (mean_tw + mean_wv) / (A * rop_si) if rop_si > 0 else math.inf
-        mse0 = (si.T0 * si.Omega0 + si.W0 * si.V0) / (A * si.V0)
+        mse_ = mse(mean_tw, mean_wv, A, rop_si)
+        mse0 = mse(si.T0 * si.Omega0, si.W0 * si.V0, A, si.V0)
         tq_scale, w_scale = si.T0, si.W0
         rop_out = rop_si
     vel = up + p.v0  # U' t*/L*: count its upward crossings of the steady value v0
@@ -229,12 +249,12 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
     lunge_rate = 2 * math.pi * lunges / T if T > 0 else math.nan
     freq_a = 2 * math.pi / Pa if Pa == Pa else math.nan
     freq_t = 2 * math.pi / Pt if Pt == Pt else math.nan
-    regime, detail = classify(bounded, stick, bounce, ssi, float(np.ptp(up)) / p.v0, freq_a,
+    regime, detail = classify(bounded, stick, bounce, ssi_, float(np.ptp(up)) / p.v0, freq_a,
                               freq_t)
     return CoupledMetrics(
-        regime=regime, regime_detail=detail, ssi=ssi, stick_fraction=stick,
-        bounce_fraction=bounce, rop=rop_out, rop_ratio=rop / p.v0, mse=mse,
-        mse_ratio=mse / mse0, torque_min=float(Tq.min()) * tq_scale,
+        regime=regime, regime_detail=detail, ssi=ssi_, stick_fraction=stick,
+        bounce_fraction=bounce, rop=rop_out, rop_ratio=rop / p.v0, mse=mse_,
+        mse_ratio=mse_ / mse0, torque_min=float(Tq.min()) * tq_scale,
         torque_max=float(Tq.max()) * tq_scale, wob_min=float(W.min()) * w_scale,
         wob_max=float(W.max()) * w_scale, freq_axial=freq_a, freq_torsional=freq_t,
         period_axial=Pa, period_torsional=Pt, freq_axial_peak=fft_peak(up, ds),

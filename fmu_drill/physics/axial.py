@@ -5,25 +5,98 @@ All quantities are dimensionless (time tbar = tau sqrt(n psi), see MODEL.md sect
     w1' = w2(t - taubar) - w2(t)                                              (27)
     w2' = w1 + gbar(w2),   gbar(w2) = (lambda/2) (1 - sign(w2 + vbar0))      (28)
 
-The vector field of each mode is defined once, in :mod:`fmu_drill.numerics.axial_kernel`
-(``field``); this module gives the pieces the analyzers consume: the Jacobians with respect
-to the current and the delayed state, and the saltation matrices at the switching events.
+The modes (``AxialMode``), the kernel's parameter vector layout (``P_*``) and the vector
+field of each mode (:func:`field`, numba-compiled; used by the kernel
+:mod:`fmu_drill.numerics.axial_kernel` for its stages, node derivatives and mode decisions)
+are defined once, here, with the pieces the analyzers consume: the Jacobians with respect to
+the current and the delayed state, and the saltation matrices at the switching events.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from enum import IntEnum
 
 import numpy as np
 
 from ..errors import ParameterError, check_positive
-from ..numerics import axial_kernel as K
+from ..jit import njit
+from ..ranges import AXIAL, METHOD
+from .friction import (
+    FRICTIONS,
+    METHOD_FILIPPOV,
+    METHOD_SMOOTH,
+    METHOD_SWITCH,
+    arctan_g,
+    arctan_slope_array,
+)
+
+
+class AxialMode(IntEnum):
+    """Modes of the axial equation (27)-(28) (the kernel's ``mode`` codes)."""
+
+    VPLUS = 0  # w2 > -v0 (contact off, g = 0)
+    VMINUS = 1  # w2 < -v0 (contact on, g = lambda)
+    SLIDE = 2  # Filippov sliding on Sigma (w2 = -v0)
+    STICK_BAND = 3  # switch model: stick band, w2 relaxes to -v0 with time constant tau_s
+    BAND_UP = 4  # switch model: in the band, slipping with g = 0
+    BAND_DOWN = 5  # switch model: in the band, slipping with g = lambda
+    SMOOTH = 6  # arctan smoothing (30)
+
+
+MODE_NAMES = ("V+", "V-", "sliding", "stick-band", "band-slip+", "band-slip-", "smooth")
+# plain-int copies of AxialMode for the numba kernels (numba folds int globals to constants)
+VPLUS = int(AxialMode.VPLUS)
+VMINUS = int(AxialMode.VMINUS)
+SLIDE = int(AxialMode.SLIDE)
+STICK = int(AxialMode.STICK_BAND)
+BANDUP = int(AxialMode.BAND_UP)
+BANDDOWN = int(AxialMode.BAND_DOWN)
+SMOOTH = int(AxialMode.SMOOTH)
+
+# parameter vector P of the axial kernel
+P_TAU, P_LAM, P_V0, P_EPS, P_ETA, P_TAUS, P_H, P_BOUND = range(8)
+
+METHODS = {name: i for i, name in enumerate(FRICTIONS)}
+assert METHODS == {"filippov": METHOD_FILIPPOV, "switch": METHOD_SWITCH, "smooth": METHOD_SMOOTH}
+
+
+@njit
+def friction(mode, w2, P):
+    """g in mode ``mode``: the friction term of (28), or of its smoothing (30)."""
+    if mode == VPLUS or mode == BANDUP:
+        return 0.0
+    if mode == VMINUS or mode == BANDDOWN:
+        return P[P_LAM]
+    if mode == SMOOTH:
+        return arctan_g(P[P_LAM], P[P_EPS], w2 + P[P_V0])
+    return 0.0
+
+
+@njit
+def field(mode, w1, w2, w2d, P):
+    """Vector field (w1', w2') of mode ``mode`` given the delayed value w2d = w2(t - tau)."""
+    f1 = w2d - w2
+    if mode == SLIDE:
+        return f1, 0.0
+    if mode == STICK:
+        return f1, -(w2 + P[P_V0]) / P[P_TAUS]
+    return f1, w1 + friction(mode, w2, P)
+
+
+@njit
+def field_array(mode, w1, w2, w2d, P):
+    """:func:`field` of one mode at every sample of the arrays w1, w2, w2d (same arithmetic)."""
+    f1 = np.empty(w1.size)
+    f2 = np.empty(w1.size)
+    for i in range(w1.size):
+        f1[i], f2[i] = field(mode, w1[i], w2[i], w2d[i], P)
+    return f1, f2
+
 
 TAU_HOPF = math.pi / math.sqrt(2.0)  # first purely imaginary pair of s^2 + 1 - exp(-s tau)
 OMEGA_HOPF = math.sqrt(2.0)
-
-METHODS = {"filippov": K.METHOD_FILIPPOV, "switch": K.METHOD_SWITCH, "smooth": K.METHOD_SMOOTH}
 
 
 @dataclass(frozen=True)
@@ -39,11 +112,8 @@ class AxialParams:
     v0: float
 
     def __post_init__(self):
-        for name, label in (("tau", "tau"), ("lambda_", "lambda"), ("v0", "v0")):
-            v = check_positive(label, getattr(self, name))
-            if v > 1e6:
-                raise ParameterError(label, v, "in (0, 1e6]")
-            object.__setattr__(self, name, v)
+        for name, r in AXIAL.items():
+            object.__setattr__(self, name, r.check(getattr(self, name)))
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -70,13 +140,9 @@ class MethodOptions:
 
     def __post_init__(self):
         if self.method not in METHODS:
-            raise ParameterError("method", self.method, "one of " + ", ".join(METHODS))
-        check_positive("h", self.h)
-        if self.h > 1.0:
-            raise ParameterError("h", self.h, "in (0, 1]")
-        check_positive("eps", self.eps)
-        check_positive("eta", self.eta)
-        check_positive("tau_s", self.tau_s)
+            raise ParameterError("method", self.method, "one of " + ", ".join(FRICTIONS))
+        for name, r in METHOD.items():
+            r.check(getattr(self, name))
 
 
 def zone(w1: np.ndarray, lambda_: float) -> np.ndarray:
@@ -88,9 +154,8 @@ def zone(w1: np.ndarray, lambda_: float) -> np.ndarray:
 def friction_slope(mode: np.ndarray, w2: np.ndarray, p: AxialParams, o: MethodOptions):
     """d g / d w2 of the mode (non-zero only for the smoothed law (30))."""
     mode = np.asarray(mode)
-    r = o.eps * (np.asarray(w2, dtype=float) + p.v0)
-    slope = -(p.lambda_ / math.pi) * o.eps / (1.0 + r * r)
-    return np.where(mode == K.SMOOTH, slope, 0.0)
+    slope = arctan_slope_array(p.lambda_, o.eps, np.asarray(w2, dtype=float) + p.v0)
+    return np.where(mode == SMOOTH, slope, 0.0)
 
 
 def jacobians(mode, w2, p: AxialParams, o: MethodOptions):
@@ -106,10 +171,10 @@ def jacobians(mode, w2, p: AxialParams, o: MethodOptions):
     B = np.zeros((n, 2, 2))
     A[:, 0, 1] = -1.0
     B[:, 0, 1] = 1.0
-    free = np.isin(mode, (K.VPLUS, K.VMINUS, K.BANDUP, K.BANDDOWN, K.SMOOTH))
+    free = np.isin(mode, (VPLUS, VMINUS, BANDUP, BANDDOWN, SMOOTH))
     A[free, 1, 0] = 1.0
     A[:, 1, 1] = friction_slope(mode, np.broadcast_to(w2, mode.shape), p, o)
-    stick = mode == K.STICK
+    stick = mode == STICK
     A[stick, 1, 1] = -1.0 / o.tau_s
     return A, B
 
@@ -123,10 +188,10 @@ def saltation(mode_from: int, mode_to: int, w1: float, w2: float, w2d: float,
     S = diag(1, 0); leaving it at w1 = 0 or -lambda (n = (1, 0)) the field is continuous and
     S = I. The delayed argument is continuous (w2 is), so no delayed saltation term arises.
     """
-    f_minus = np.array(K.field(mode_from, w1, w2, w2d, _pvec(p, o)))
-    f_plus = np.array(K.field(mode_to, w1, w2, w2d, _pvec(p, o)))
-    on_w2_surface = mode_from in (K.VPLUS, K.VMINUS) or (
-        mode_from in (K.BANDUP, K.BANDDOWN) and mode_to in (K.VPLUS, K.VMINUS))
+    f_minus = np.array(field(mode_from, w1, w2, w2d, param_vector(p, o)))
+    f_plus = np.array(field(mode_to, w1, w2, w2d, param_vector(p, o)))
+    on_w2_surface = mode_from in (VPLUS, VMINUS) or (
+        mode_from in (BANDUP, BANDDOWN) and mode_to in (VPLUS, VMINUS))
     normal = np.array([0.0, 1.0]) if on_w2_surface else np.array([1.0, 0.0])
     denom = float(normal @ f_minus)
     if abs(denom) < 1e-300:
@@ -134,12 +199,10 @@ def saltation(mode_from: int, mode_to: int, w1: float, w2: float, w2d: float,
     return np.eye(2) + np.outer(f_plus - f_minus, normal) / denom
 
 
-def _pvec(p: AxialParams, o: MethodOptions, bound: float = 1e8) -> np.ndarray:
+def param_vector(p: AxialParams, o: MethodOptions, bound: float = 1e8) -> np.ndarray:
+    """The axial kernel's parameter vector P (layout ``P_*``); the step is capped at tau/2."""
     h = min(o.h, 0.5 * p.tau)
     return np.array([p.tau, p.lambda_, p.v0, o.eps, o.eta, o.tau_s, h, bound], dtype=float)
-
-
-param_vector = _pvec
 
 
 def characteristic(s: complex, tau: float) -> complex:

@@ -33,26 +33,50 @@ import math
 import os
 import tomllib
 from dataclasses import asdict, dataclass, fields
+from enum import IntEnum
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError, check_int, check_range
+from ..errors import ParameterError
 from ..jit import njit
+from ..ranges import DIM, SI
+from .friction import arctan_g, arctan_slope
+
 
 # -- modes of the coupled kernel (shared by the field, the kernel and the Jacobians) --------
-VPLUS = 0  # on bottom, slipping, u' + v0 > 0 (bit moving down: frictional contact, g = 0)
-VMINUS = 1  # on bottom, slipping, u' + v0 < 0 (moving up: no contact, g = lambda)
-SLIDE = 2  # on bottom, Filippov sliding on u' + v0 = 0 (g = g_eq in [0, lambda])
-AIR = 3  # off bottom (d <= 0): no cutting, no contact (bit bouncing)
-STICK = 4  # bit stuck: Phi' = 0 and U' = 0 (RGD assumption)
-SMOOTH = 5  # on bottom, arctan-smoothed friction (30)
-BSTICK = 6  # switch model: stick band, u' + v0 relaxes to 0 with time constant tau_s
-BUP = 7  # switch model: in the band, slipping with g = 0
-BDOWN = 8  # switch model: in the band, slipping with g = lambda
-AIRSTICK = 9  # off bottom with the rotation stopped (Phi' = 0): the bit falls freely
+class CoupledMode(IntEnum):
+    """Modes of the coupled model (8)-(11) (the coupled kernel's ``mode`` codes).
+
+    Distinct from :class:`fmu_drill.physics.axial.AxialMode`: coupled STICK (4) is the stuck
+    bit, axial STICK_BAND (3) the switch model's band (BSTICK here).
+    """
+
+    VPLUS = 0  # on bottom, slipping, u' + v0 > 0 (bit moving down: frictional contact, g = 0)
+    VMINUS = 1  # on bottom, slipping, u' + v0 < 0 (moving up: no contact, g = lambda)
+    SLIDE = 2  # on bottom, Filippov sliding on u' + v0 = 0 (g = g_eq in [0, lambda])
+    AIR = 3  # off bottom (d <= 0): no cutting, no contact (bit bouncing)
+    STICK = 4  # bit stuck: Phi' = 0 and U' = 0 (RGD assumption)
+    SMOOTH = 5  # on bottom, arctan-smoothed friction (30)
+    BSTICK = 6  # switch model: stick band, u' + v0 relaxes to 0 with time constant tau_s
+    BUP = 7  # switch model: in the band, slipping with g = 0
+    BDOWN = 8  # switch model: in the band, slipping with g = lambda
+    AIRSTICK = 9  # off bottom with the rotation stopped (Phi' = 0): the bit falls freely
+
+
 MODE_NAMES = ("V+", "V-", "sliding", "off-bottom", "stick", "smooth", "stick-band",
               "band-slip+", "band-slip-", "stuck off bottom")
+# plain-int copies of CoupledMode for the numba kernels (numba folds int globals to constants)
+VPLUS = int(CoupledMode.VPLUS)
+VMINUS = int(CoupledMode.VMINUS)
+SLIDE = int(CoupledMode.SLIDE)
+AIR = int(CoupledMode.AIR)
+STICK = int(CoupledMode.STICK)
+SMOOTH = int(CoupledMode.SMOOTH)
+BSTICK = int(CoupledMode.BSTICK)
+BUP = int(CoupledMode.BUP)
+BDOWN = int(CoupledMode.BDOWN)
+AIRSTICK = int(CoupledMode.AIRSTICK)
 STUCK_MODES = (STICK, AIRSTICK)
 OFF_BOTTOM_MODES = (AIR, AIRSTICK)
 ON_BOTTOM_SLIP = (VPLUS, VMINUS, SLIDE, SMOOTH, BSTICK, BUP, BDOWN)
@@ -76,7 +100,7 @@ def friction_g(mode, up, D, P):
         return lam
     if mode == SMOOTH:
         w = (up + P[P_V0]) / math.sqrt(P[P_N] * P[P_PSI])  # eps acts on w2 = u'/sqrt(n psi)
-        return 0.5 * lam * (1.0 - (2.0 / math.pi) * math.atan(P[P_EPS] * w))
+        return arctan_g(lam, P[P_EPS], w)
     # SLIDE, BSTICK, STICK: equivalent (Filippov) value, clipped to the admissible set
     geq = D - P[P_WIN]
     if geq < 0.0:
@@ -109,6 +133,45 @@ def accelerations(mode, up, phi, phit, D, P):
         return upp, 0.0
     phipp = -n * D + n * P[P_BETA] * g - (phi - phit)
     return upp, phipp
+
+
+@njit
+def bit_forces(mode, up, D, phi, phit, P):
+    """(W, T) on the bit over the scales (n a zeta eps L*, C): MODEL.md section 1 scaled.
+
+    On bottom W = delta + lambda - g and T = n (delta + beta (lambda - g)), delta = D + delta0
+    the depth of cut over L* and g of (11) (:func:`friction_g`, the Filippov value on the
+    sliding and stuck modes); off bottom (AIR, AIRSTICK) both are zero; while stuck (STICK)
+    the bit is held: W is the applied weight delta0 + lambda + w_in and T the string torque
+    n (delta0 + beta lambda) + phi_top - phi.
+    """
+    if mode == STICK:
+        return (P[P_DELTA0] + P[P_LAM] + P[P_WIN],
+                P[P_N] * (P[P_DELTA0] + P[P_BETA] * P[P_LAM]) + phit - phi)
+    if mode == AIR or mode == AIRSTICK:
+        return 0.0, 0.0
+    g = friction_g(mode, up, D, P)
+    delta = D + P[P_DELTA0]
+    return delta + P[P_LAM] - g, P[P_N] * (delta + P[P_BETA] * (P[P_LAM] - g))
+
+
+@njit
+def bit_forces_array(mode, up, D, phi, phit, w_in, P):
+    """:func:`bit_forces` at every sample (w_in per sample; P is not modified)."""
+    Q = P.copy()
+    W = np.empty(mode.size)
+    T = np.empty(mode.size)
+    for i in range(mode.size):
+        Q[P_WIN] = w_in[i]
+        W[i], T[i] = bit_forces(mode[i], up[i], D[i], phi[i], phit[i], Q)
+    return W, T
+
+
+def stuck_flags(mode) -> tuple[np.ndarray, np.ndarray]:
+    """(stuck, off_bottom) as 0/1 floats from an array of :class:`CoupledMode` codes."""
+    mode = np.asarray(mode)
+    return (np.isin(mode, STUCK_MODES).astype(float),
+            np.isin(mode, OFF_BOTTOM_MODES).astype(float))
 
 
 @njit
@@ -148,17 +211,7 @@ def sigma_decision(D, P):
 
 
 # -- parameters -----------------------------------------------------------------------------
-_SI_RANGES = {  # name: (lo, hi, unit)
-    "a": (1e-3, 10.0, "m"), "eps": (1.0, 1e12, "Pa"), "zeta": (1e-3, 10.0, ""),
-    "sigma": (1.0, 1e12, "Pa"), "l": (1e-7, 1.0, "m"), "mu": (1e-3, 10.0, ""),
-    "gamma": (1e-3, 10.0, ""), "I": (1e-6, 1e8, "kg m^2"), "M": (1e-3, 1e9, "kg"),
-    "C": (1e-3, 1e12, "N m/rad"), "W0": (1e-3, 1e10, "N"), "Omega0": (1e-3, 1e3, "rad/s"),
-}
-_DIM_RANGES = {
-    "psi": (1e-3, 1e7), "lambda_": (0.0, 1e4), "beta": (0.0, 1e3), "omega0": (1e-3, 1e3),
-    "v0": (1e-6, 1e4),
-}
-_LABEL = {"lambda_": "lambda"}
+# ranges: the one table, fmu_drill.ranges (DIM, SI)
 
 
 @dataclass(frozen=True)
@@ -178,11 +231,8 @@ class DimParams:
     v0: float
 
     def __post_init__(self):
-        object.__setattr__(self, "n", check_int("n", self.n, 1, 64))
-        for name, (lo, hi) in _DIM_RANGES.items():
-            v = check_range(_LABEL.get(name, name), getattr(self, name), lo, hi,
-                            lo_open=name not in ("lambda_", "beta"))
-            object.__setattr__(self, name, v)
+        for name, r in DIM.items():
+            object.__setattr__(self, name, r.check(getattr(self, name)))
 
     @property
     def tau_n0(self) -> float:
@@ -241,10 +291,8 @@ class SIParams:
     Omega0: float
 
     def __post_init__(self):
-        object.__setattr__(self, "n", check_int("n", self.n, 1, 64))
-        for name, (lo, hi, unit) in _SI_RANGES.items():
-            object.__setattr__(self, name, check_range(name, getattr(self, name), lo, hi,
-                                                       unit=unit))
+        for name, r in SI.items():
+            object.__setattr__(self, name, r.check(getattr(self, name)))
         wf = self.n * self.a * self.l * self.sigma
         if self.W0 <= wf:
             raise ParameterError("W0", self.W0, f"> the full contact force n a l sigma = "
@@ -467,8 +515,7 @@ def jacobians(mode: int, up: float, D: float, omega_d: float, vel_d: float, P: n
     dg_w = 0.0
     if mode == SMOOTH:
         s = math.sqrt(n * psi)
-        w = P[P_EPS] * (up + P[P_V0]) / s
-        dg[1] = -P[P_LAM] / math.pi * P[P_EPS] / s / (1.0 + w * w)
+        dg[1] = arctan_slope(P[P_LAM], P[P_EPS], (up + P[P_V0]) / s) / s
     elif mode in (SLIDE, BSTICK, STICK) and 0.0 < D - P[P_WIN] < P[P_LAM]:
         dg, dgd, dg_w = dD.copy(), dDd.copy(), -1.0
     if mode == STICK:

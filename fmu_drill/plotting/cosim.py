@@ -24,9 +24,10 @@ def plot_cosim(res, path, title: str = "") -> None:
     ax[2].plot(t, res["drillbit.wob"] / 1e3, lw=0.8)
     ax[2].set_ylabel("weight on bit [kN]")
     ax[3].plot(t, res["drillbit.rop"] * 3600.0, lw=0.8)
-    from ..fmi.system import drillbit_flags
+    from ..physics.coupled import stuck_flags
 
-    stuck = drillbit_flags(res)["drillbit.stuck"] > 0.5
+    stuck = (res.data["drillbit.stuck"] if "drillbit.stuck" in res.data
+             else stuck_flags(res["drillbit.mode"])[0]) > 0.5
     if stuck.any():
         ax[3].fill_between(t, 0, 1, where=stuck, transform=ax[3].get_xaxis_transform(),
                            color="r", alpha=0.15, label="stuck")
