@@ -56,6 +56,7 @@ from ..physics.axial import (  # noqa: F401 (re-exported: the kernel's modes and
 )
 from ..physics.friction import METHOD_FILIPPOV, METHOD_SMOOTH, METHOD_SWITCH  # noqa: F401
 from .hermite import hist_find, hist_integral, hist_value
+from .kernel_common import compact_rows, zeno_tick
 from .rootfind import illinois_point, illinois_update
 
 # integer state vector S
@@ -266,14 +267,7 @@ def _compact(HT, HY, HFM, HFP, S, keep_from):
     k = hist_find(HT, 0, n, 0, keep_from)
     if k <= 0:
         return False
-    m = n - k
-    for i in range(m):
-        HT[i] = HT[k + i]
-        for c in range(2):
-            HY[i, c] = HY[k + i, c]
-            HFM[i, c] = HFM[k + i, c]
-            HFP[i, c] = HFP[k + i, c]
-    S[S_N] = m
+    S[S_N] = compact_rows(HT, HY, HFM, HFP, k, n)
     S[S_HINT] = 0
     return True
 
@@ -397,8 +391,7 @@ def advance(t_end, HT, HY, HFM, HFP, BPT, BPL, OUT, EV, S, P):
             wdn = _delayed(HT, HY, HFM, HFP, S, tnew - tau)
             if sbest <= 1e-13 * (1.0 + abs(t)):
                 # event at the current node: switch mode in place (no zero-length segment)
-                S[S_ZENO] += 1
-                if S[S_ZENO] > 20:
+                if zeno_tick(S, S_ZENO):
                     return ST_ZENO
                 if snap:
                     HY[n - 1, 1] = snap_w2

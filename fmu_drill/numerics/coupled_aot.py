@@ -25,7 +25,8 @@ from pathlib import Path
 EXT = "_coupled_aot_ext"
 SIGNATURE = ("i8(f8, f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], "
              "i8[::1], f8[::1], f8[::1])")  # (t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
-_SOURCES = ("numerics", "physics")  # kernel sources: any change invalidates a compiled module
+_SOURCES = ("numerics", "physics", "jit.py", "ranges.py")  # kernel sources: any change
+# invalidates a compiled module
 
 
 def source_key() -> str:
@@ -35,7 +36,8 @@ def source_key() -> str:
     root = Path(__file__).resolve().parent.parent
     h = hashlib.sha256(f"{sys.version}|{sys.platform}|{version('numba')}|{SIGNATURE}".encode())
     for sub in _SOURCES:
-        for f in sorted((root / sub).rglob("*.py")):
+        files = [root / sub] if sub.endswith(".py") else sorted((root / sub).rglob("*.py"))
+        for f in files:
             h.update(str(f.relative_to(root)).encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]

@@ -77,6 +77,7 @@ from ..physics.friction import METHOD_FILIPPOV, METHOD_SMOOTH, METHOD_SWITCH  # 
 from .hermite import hermite_slope, hermite_value, hist_find
 from .hermite import hist_slope as _hslope
 from .hermite import hist_value as _hval
+from .kernel_common import compact_rows, zeno_tick
 from .rootfind import illinois_point, illinois_update
 
 NC = 6
@@ -457,14 +458,7 @@ def _compact(HT, HY, HFM, HFP, S):
     k = S[S_SHINT] - 2
     if k <= 0:
         return False
-    m = n - k
-    for i in range(m):
-        HT[i] = HT[k + i]
-        for c in range(NC):
-            HY[i, c] = HY[k + i, c]
-            HFM[i, c] = HFM[k + i, c]
-            HFP[i, c] = HFP[k + i, c]
-    S[S_N] = m
+    S[S_N] = compact_rows(HT, HY, HFM, HFP, k, n)
     S[S_SHINT] -= k
     return True
 
@@ -838,8 +832,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
         elif evented:
             if sbest <= 1e-13 * (1.0 + abs(t)):
                 # event at the current node: switch mode in place
-                S[S_ZENO] += 1
-                if S[S_ZENO] > 20:
+                if zeno_tick(S, S_ZENO):
                     return ST_ZENO
                 new, snap = transition(etbest, mode, method, up, D0, P)
                 up1 = up if math.isnan(snap) else snap

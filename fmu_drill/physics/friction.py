@@ -29,8 +29,6 @@ METHOD_SWITCH = FRICTIONS.index("switch")
 METHOD_SMOOTH = FRICTIONS.index("smooth")
 
 
-
-
 @njit
 def arctan_g(lam, eps, x):
     """Smoothed friction deficit (30): (lambda/2) (1 - (2/pi) arctan(eps x))."""
