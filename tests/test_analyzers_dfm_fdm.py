@@ -26,7 +26,9 @@ def test_dfm_frequency_within_ten_percent_amplitude_and_mean_bad(true_cycles, ta
     # the paper: amplitude and mean "badly estimated" (no stick phase in one harmonic)
     # (measured: amplitude 20-70 % off, mean 26-83 % off)
     assert err["amplitude_w2"] > 0.15 and err["mean_w2"] > 0.15
-    assert res.diagnostics["true_cycle"] == cycle_measures(ref)
+    w_true, w_dfm = 2 * np.pi / ref.period, 2 * np.pi / res.period
+    assert err["omega"] == pytest.approx(abs(w_dfm - w_true) / w_true, rel=1e-12)
+    assert cycle_measures(ref)["period"] == ref.period
 
 
 def test_dfm_says_when_it_finds_no_solution():

@@ -73,9 +73,18 @@ def test_k1_member_is_the_describing_function():
         if prev is not None:
             assert err < prev / 5
         prev = err
-    # the Filippov problem with K = 1 is the classic DFM itself
+    # the Filippov problem with K = 1 is the classic DFM: its answer solves the first-harmonic
+    # balance (HB_1) and the mean balance (HB_0) of the relay law, whose Fourier coefficients
+    # are computed here by quadrature (not by the closed forms of describing_function)
     res = run_dfm(AxialProblem(P), 1)
-    assert res.period == 2 * math.pi / d["omega"] and res.diagnostics["bias_w2"] == d["b"]
+    w, b = 2 * math.pi / res.period, res.diagnostics["bias_w2"]
+    W1 = res.diagnostics["first_harmonic_amplitude"] / 2  # w2 = b + 2 W1 cos(theta)
+    th = (np.arange(200_000) + 0.5) * 2 * math.pi / 200_000
+    g = 0.5 * P.lambda_ * (1 - np.sign(b + 2 * W1 * np.cos(th) + P.v0))
+    G0, G1 = g.mean(), (g * np.exp(-1j * th)).mean()
+    # midpoint rule on a relay: error ~ 1/200000 per crossing
+    assert abs((1 - w**2 - np.exp(-1j * w * P.tau)) * W1 - 1j * w * G1) < 1e-4 * abs(w * G1)
+    assert abs(P.tau * b - G0) < 1e-4 * abs(G0)
 
 
 def test_smoothed_hb_converges_spectrally_to_the_smoothed_cycle(smooth10):

@@ -101,8 +101,8 @@ def test_switch_model_regularizes_and_matches_filippov(paper):
     # of width tau_s = 1e-3, ten times thinner than the history nodes (hs = 0.01)
     mu = res.multipliers
     assert np.sum(np.abs(mu - 1) < 1e-4) == 1 and np.abs(mu[1:]).max() < 0.2
-    # the stick band perturbs the cycle by O(eta + tau_s); measured 4e-8
-    assert abs(res.period - paper[True].period) < 1e-3
+    # the stick band perturbs the cycle by O(eta + tau_s); measured 4.1e-8
+    assert abs(res.period - paper[True].period) < 2e-7
 
 
 def test_slope_one_of_period_against_delay():
@@ -110,8 +110,9 @@ def test_slope_one_of_period_against_delay():
     T = np.array([shoot(AxialProblem(AxialParams(t, 10.0, 1.0)), svd=False,
                         floquet=False).period for t in taus])
     slope = np.diff(T) / np.diff(taus)
-    assert np.all(np.abs(slope - 1.0) < 1e-3)
-    # measured: the slope is 1 to ~1e-10 on [4, 8]; below tau ~ 3.5 it is not (T - tau grows)
+    # measured: the slope is 1 to 4e-12 on [4, 8] (periods to ~1e-12 from shooting); below
+    # tau ~ 3.5 it is not (T - tau grows)
+    assert np.all(np.abs(slope - 1.0) < 1e-10)
     T3 = shoot(AxialProblem(AxialParams(3.0, 10.0, 1.0)), svd=False, floquet=False).period
     assert (T3 - 3.0) - (T[0] - 4.0) > 1e-3
 

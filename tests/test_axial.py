@@ -80,16 +80,19 @@ def test_equilibrium_perturbations_grow_at_the_rate_of_the_characteristic_root(t
      ("switch", AxialParams(3.0, 2.0, 1.0), {K.VPLUS, K.VMINUS, K.STICK, K.BANDUP, K.BANDDOWN}),
      ("smooth", AxialParams(4.5, 10.0, 1.0), {K.SMOOTH})])
 def test_invariant_is_conserved_to_round_off_in_every_mode(method, params, modes):
-    integ = AxialIntegrator(params, MethodOptions(method=method, eps=300.0), invariant=0.05)
+    # explicit initial data: I0 = w1(0) + int_{-tau}^0 w2 in closed form (not the integrator's)
+    c = 0.3
+    hist = lambda th: c * np.sin(2 * np.pi * th / params.tau) + 0.05  # noqa: E731
+    w1_0 = -0.2
+    I0 = w1_0 + 0.05 * params.tau
+    integ = AxialIntegrator(params, MethodOptions(method=method, eps=300.0), history=hist,
+                            w1_0=w1_0)
     integ.advance(150.0)
     tr = integ.trajectory()
-    assert modes <= set(tr.mode.tolist())
-    assert integ.bounded and integ.invariant0 == pytest.approx(0.05, abs=1e-15)
-    I = tr.invariant()
-    assert I[0] == pytest.approx(integ.invariant0, abs=1e-15)
+    assert modes <= set(tr.mode.tolist()) and integ.bounded
     # ~1.5e4 steps on O(1) numbers: the drift is a random walk of ulps (measured ~1e-13)
-    assert np.abs(I - integ.invariant0).max() < 1e-12
-    assert abs(integ.invariant() - integ.invariant0) < 1e-12
+    assert np.abs(tr.invariant() - I0).max() < 1e-12
+    assert abs(integ.invariant() - I0) < 1e-12
 
 
 def test_cycles_with_different_invariant_have_equal_periods_and_different_amplitudes():

@@ -23,13 +23,14 @@ def _end_state(p, h, t_end):
 
 
 def test_convergence_with_the_step():
-    """Differences between successive halvings shrink (order ~4 between events)."""
+    """Differences between successive halvings shrink at order 4 across the events (measured
+    5.0e-5, 2.7e-6, 1.6e-7 for h = 0.01 .. 0.00125: orders 4.20, 4.14)."""
     p = DimParams(n=4, psi=100.0, lambda_=1.0, beta=0.3, omega0=5.0, v0=0.5)
     h = 0.01
     z = [_end_state(p, h / 2 ** k, 8.0) for k in range(3)]
     d1 = np.abs(z[0] - z[1]).max()
     d2 = np.abs(z[1] - z[2]).max()
-    assert d2 < 1e-5 and d2 < d1 / 4
+    assert d2 < 5e-6 and np.log2(d1 / d2) > 3.7
 
 
 def test_restored_state_reproduces_advance_bit_for_bit():
@@ -81,12 +82,18 @@ def test_facade_steady_outputs_are_the_steady_drilling_values():
     m.set_inputs(p.Omega0, p.W0)
     m.advance(0.5)
     o = m.outputs()
-    assert o["wob"] == pytest.approx(p.W0, rel=1e-9)
-    assert o["torque_bit"] == pytest.approx(p.T0, rel=1e-9)
-    assert o["rop"] == pytest.approx(p.V0, rel=1e-9)
-    assert o["depth_of_cut"] == pytest.approx(p.d0, rel=1e-9)
-    assert o["t_n"] == pytest.approx(p.t_n0, rel=1e-9)
-    assert o["omega_bit"] == pytest.approx(p.Omega0, rel=1e-9)
+    # MODEL.md section 1 from the raw fields (not the facade's own d0, V0, T0 properties)
+    d0 = (p.W0 - p.n * p.a * p.l * p.sigma) / (p.n * p.a * p.zeta * p.eps)
+    t_n0 = 2 * math.pi / (p.n * p.Omega0)
+    T0 = p.n * p.a**2 / 2 * p.eps * d0 + p.mu * p.gamma * p.a / 2 * p.n * p.a * p.l * p.sigma
+    # steady drilling is exact (zero residual); the outputs carry the round-off of the scaling
+    assert o["wob"] == pytest.approx(p.W0, rel=1e-12)
+    assert o["torque_bit"] == pytest.approx(T0, rel=1e-12)
+    assert o["torque_string"] == pytest.approx(T0, rel=1e-12)
+    assert o["rop"] == pytest.approx(d0 / t_n0, rel=1e-12)
+    assert o["depth_of_cut"] == pytest.approx(d0, rel=1e-12)
+    assert o["t_n"] == pytest.approx(t_n0, rel=1e-12)
+    assert o["omega_bit"] == pytest.approx(p.Omega0, rel=1e-12)
 
 
 def test_facade_jacobian_matches_finite_differences_of_the_field():
