@@ -14,7 +14,6 @@ from fmu_drill.physics.axial import (
     characteristic,
     characteristic_root,
     jacobians,
-    saltation,
 )
 
 PAPER = AxialParams(4.5, 10.0, 1.0)  # the paper's Figs 7-8 parameters
@@ -183,16 +182,25 @@ def test_exported_jacobians_match_finite_differences_of_the_vector_field():
             assert np.allclose(B[0][:, j], fb, atol=1e-6)
 
 
-def test_saltation_matrices_map_the_field_before_onto_the_field_after():
-    p, o = PAPER, MethodOptions()
+def test_saltation_matrices_are_the_textbook_jump_of_the_sensitivity():
+    # S = I + (f+ - f-) n^T / (n^T f-) with the surface normal n of each event (Leine and
+    # Nijmeijer), written here entry by entry from the two fields, instead of checking
+    # S f- = f+ (which every rank-one update of that form satisfies by construction)
+    p, o = AxialParams(3.0, 2.0, 1.0), MethodOptions()
     tr = simulate(p, o, t_end=60)
     S = tr.saltation_matrices()
-    assert len(S) > 10
     P = np.array([p.tau, p.lambda_, p.v0, o.eps, o.eta, o.tau_s, o.h, 1e8])
+    kinds = set()
     for e, s in zip(tr.events, S, strict=True):
-        fm = np.array(K.field(int(e["mode_from"]), e["w1"], e["w2"], e["w2_delayed"], P))
-        fp = np.array(K.field(int(e["mode_to"]), e["w1"], e["w2"], e["w2_delayed"], P))
-        assert np.allclose(s @ fm, fp, atol=1e-9)
-        if e["mode_to"] == K.SLIDE:  # entering sliding annihilates w2 perturbations
-            assert np.allclose(s, np.diag([1.0, 0.0]), atol=1e-9)
-    assert np.allclose(saltation(K.SLIDE, K.VPLUS, 0.0, -1.0, 2.0, p, o), np.eye(2))
+        a, b = int(e["mode_from"]), int(e["mode_to"])
+        fm = np.array(K.field(a, e["w1"], e["w2"], e["w2_delayed"], P))
+        fp = np.array(K.field(b, e["w1"], e["w2"], e["w2_delayed"], P))
+        kinds.add((a, b))
+        if a == K.SLIDE:  # leaving sliding at w1 = 0 (n = (1, 0)): the field is continuous
+            assert np.allclose(fm, fp, atol=1e-12) and np.allclose(s, np.eye(2), atol=1e-12)
+        else:  # crossing or reaching Sigma = {w2 = -v0}, n = (0, 1)
+            want = np.array([[1.0, (fp[0] - fm[0]) / fm[1]], [0.0, fp[1] / fm[1]]])
+            assert np.allclose(s, want, rtol=1e-12, atol=1e-12), (a, b, s, want)
+            if b == K.SLIDE:  # reaching sliding annihilates w2 perturbations
+                assert s[1, 1] == 0.0 and abs(s[0, 1]) < 1e-12
+    assert {(K.VPLUS, K.VMINUS), (K.VMINUS, K.SLIDE), (K.SLIDE, K.VPLUS)} <= kinds
