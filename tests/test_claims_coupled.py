@@ -16,8 +16,8 @@ from fmu_drill.numerics.coupled_integrator import (
     simulate,
     steady_history,
 )
+from fmu_drill.numerics.metrics import coupled_metrics
 from fmu_drill.physics.coupled import AIR, AIRSTICK, STICK, load_preset
-from fmu_drill.studies.metrics import coupled_metrics
 
 # torsional-oscillation preset started with a violent axial history (u' = 30 v0 cos(...)): the
 # bit lifts off 22 times in t = 0..3 (26 % of t = 0..20 off bottom), never sticks, and the
@@ -177,7 +177,7 @@ def test_section_7_metrics_at_steady_drilling_are_their_closed_forms():
 def test_cosim_metrics_at_steady_drilling_are_their_closed_forms():
     from fmu_drill.fmi.master import CosimResult
     from fmu_drill.fmi.system import metrics
-    from fmu_drill.physics.drillbit import DrillBitModel
+    from fmu_drill.numerics.drillbit_model import DrillBitModel
 
     s, _, V0, _, mse = _steady_si()
     core = DrillBitModel(s)

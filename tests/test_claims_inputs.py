@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from test_fmu_build import built_fmus
 
+from fmu_drill.numerics.drillbit_model import DrillBitModel
 from fmu_drill.physics.coupled import load_preset
-from fmu_drill.physics.drillbit import DrillBitModel
 
 
 def _ext(m: DrillBitModel) -> np.ndarray:
