@@ -14,7 +14,6 @@ from fmu_drill.physics.axial import (
     characteristic,
     characteristic_root,
     jacobians,
-    saltation,
 )
 
 PAPER = AxialParams(4.5, 10.0, 1.0)  # the paper's Figs 7-8 parameters
@@ -80,16 +79,19 @@ def test_equilibrium_perturbations_grow_at_the_rate_of_the_characteristic_root(t
      ("switch", AxialParams(3.0, 2.0, 1.0), {K.VPLUS, K.VMINUS, K.STICK, K.BANDUP, K.BANDDOWN}),
      ("smooth", AxialParams(4.5, 10.0, 1.0), {K.SMOOTH})])
 def test_invariant_is_conserved_to_round_off_in_every_mode(method, params, modes):
-    integ = AxialIntegrator(params, MethodOptions(method=method, eps=300.0), invariant=0.05)
+    # explicit initial data: I0 = w1(0) + int_{-tau}^0 w2 in closed form (not the integrator's)
+    c = 0.3
+    hist = lambda th: c * np.sin(2 * np.pi * th / params.tau) + 0.05  # noqa: E731
+    w1_0 = -0.2
+    I0 = w1_0 + 0.05 * params.tau
+    integ = AxialIntegrator(params, MethodOptions(method=method, eps=300.0), history=hist,
+                            w1_0=w1_0)
     integ.advance(150.0)
     tr = integ.trajectory()
-    assert modes <= set(tr.mode.tolist())
-    assert integ.bounded and integ.invariant0 == pytest.approx(0.05, abs=1e-15)
-    I = tr.invariant()
-    assert I[0] == pytest.approx(integ.invariant0, abs=1e-15)
+    assert modes <= set(tr.mode.tolist()) and integ.bounded
     # ~1.5e4 steps on O(1) numbers: the drift is a random walk of ulps (measured ~1e-13)
-    assert np.abs(I - integ.invariant0).max() < 1e-12
-    assert abs(integ.invariant() - integ.invariant0) < 1e-12
+    assert np.abs(tr.invariant() - I0).max() < 1e-12
+    assert abs(integ.invariant() - I0) < 1e-12
 
 
 def test_cycles_with_different_invariant_have_equal_periods_and_different_amplitudes():
@@ -180,16 +182,25 @@ def test_exported_jacobians_match_finite_differences_of_the_vector_field():
             assert np.allclose(B[0][:, j], fb, atol=1e-6)
 
 
-def test_saltation_matrices_map_the_field_before_onto_the_field_after():
-    p, o = PAPER, MethodOptions()
+def test_saltation_matrices_are_the_textbook_jump_of_the_sensitivity():
+    # S = I + (f+ - f-) n^T / (n^T f-) with the surface normal n of each event (Leine and
+    # Nijmeijer), written here entry by entry from the two fields, instead of checking
+    # S f- = f+ (which every rank-one update of that form satisfies by construction)
+    p, o = AxialParams(3.0, 2.0, 1.0), MethodOptions()
     tr = simulate(p, o, t_end=60)
     S = tr.saltation_matrices()
-    assert len(S) > 10
     P = np.array([p.tau, p.lambda_, p.v0, o.eps, o.eta, o.tau_s, o.h, 1e8])
+    kinds = set()
     for e, s in zip(tr.events, S, strict=True):
-        fm = np.array(K.field(int(e["mode_from"]), e["w1"], e["w2"], e["w2_delayed"], P))
-        fp = np.array(K.field(int(e["mode_to"]), e["w1"], e["w2"], e["w2_delayed"], P))
-        assert np.allclose(s @ fm, fp, atol=1e-9)
-        if e["mode_to"] == K.SLIDE:  # entering sliding annihilates w2 perturbations
-            assert np.allclose(s, np.diag([1.0, 0.0]), atol=1e-9)
-    assert np.allclose(saltation(K.SLIDE, K.VPLUS, 0.0, -1.0, 2.0, p, o), np.eye(2))
+        a, b = int(e["mode_from"]), int(e["mode_to"])
+        fm = np.array(K.field(a, e["w1"], e["w2"], e["w2_delayed"], P))
+        fp = np.array(K.field(b, e["w1"], e["w2"], e["w2_delayed"], P))
+        kinds.add((a, b))
+        if a == K.SLIDE:  # leaving sliding at w1 = 0 (n = (1, 0)): the field is continuous
+            assert np.allclose(fm, fp, atol=1e-12) and np.allclose(s, np.eye(2), atol=1e-12)
+        else:  # crossing or reaching Sigma = {w2 = -v0}, n = (0, 1)
+            want = np.array([[1.0, (fp[0] - fm[0]) / fm[1]], [0.0, fp[1] / fm[1]]])
+            assert np.allclose(s, want, rtol=1e-12, atol=1e-12), (a, b, s, want)
+            if b == K.SLIDE:  # reaching sliding annihilates w2 perturbations
+                assert s[1, 1] == 0.0 and abs(s[0, 1]) < 1e-12
+    assert {(K.VPLUS, K.VMINUS), (K.VMINUS, K.SLIDE), (K.SLIDE, K.VPLUS)} <= kinds
