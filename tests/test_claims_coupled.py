@@ -17,7 +17,7 @@ from fmu_drill.numerics.coupled_integrator import (
     steady_history,
 )
 from fmu_drill.numerics.metrics import coupled_metrics
-from fmu_drill.physics.coupled import AIR, AIRSTICK, STICK, load_preset
+from fmu_drill.physics.coupled import AIR, AIRSTICK, STICK, SIParams, load_preset
 
 # torsional-oscillation preset started with a violent axial history (u' = 30 v0 cos(...)): the
 # bit lifts off 22 times in t = 0..3 (26 % of t = 0..20 off bottom), never sticks, and the
@@ -153,9 +153,12 @@ def test_t_n_grows_at_rate_one_during_stick_and_the_bit_does_not_move():
 
 def _steady_si():
     """Closed forms of MODEL.md section 1 from the raw SI fields of the field preset."""
-    # the equilibrium preset's dimensionless set on the field preset's bit, rock and string:
-    # linearly stable, so a steady start stays steady
-    s = load_preset("equilibrium").to_si(load_preset("field"))
+    # the equilibrium preset's dimensionless set on the field preset's bit, rock and string
+    # (linearly stable, so a steady start stays steady), with a 20x lighter BHA inertia so
+    # that the mass M = a zeta eps I / (psi C) stays in its range (<= 1e8 kg)
+    base = load_preset("field")
+    base = SIParams(**(base.to_dict() | {"I": base.I / 20}))
+    s = load_preset("equilibrium").to_si(base)
     d0 = (s.W0 - s.n * s.a * s.l * s.sigma) / (s.n * s.a * s.zeta * s.eps)
     V0 = d0 * s.n * s.Omega0 / (2 * math.pi)
     T0 = s.n * s.a**2 * s.eps * d0 / 2 + s.mu * s.gamma * s.a / 2 * s.n * s.a * s.l * s.sigma
