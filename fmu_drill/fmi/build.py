@@ -10,10 +10,17 @@ DrillBit.fmu also carries the coupled kernel compiled ahead of time for this pla
 (:mod:`fmu_drill.numerics.coupled_aot`, numba.pycc; cached per kernel source in
 ``~/.cache/fmu-drill/aot-<key>``). Without numba.pycc or a C compiler the FMU is built without
 it (a warning is logged) and runs the pure-Python kernel.
+
+Both FMUs' Linux binary is the status guard (``fmi2_guard.c``, compiled here with the C
+compiler, cached in ``~/.cache/fmu-drill/guard-<key>``) in front of pythonfmu's library, which
+moves to ``binaries/linux64/<model>_pythonfmu.so``: it gives the FMUs FMI 2.0 error statuses
+and keeps a host from crashing after a failure inside pythonfmu (docs/fmi.md, "Errors").
+Without a C compiler the FMUs are built without it (a warning is logged).
 """
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
 import re
@@ -21,6 +28,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import zipfile
 from pathlib import Path
 
 import fmu_drill
@@ -56,7 +64,7 @@ def make_bundle(dest: Path) -> Path:
         if src.is_dir():
             shutil.copytree(src, root / name,
                             ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nb[ic]",
-                                                          *HOST_ONLY))
+                                                          "*.c", *HOST_ONLY))
         else:
             shutil.copy2(src, root / name)
     for f in root.rglob("*.py"):
@@ -114,6 +122,56 @@ def aot_kernel(python: str | None = None) -> Path | None:
     return dst
 
 
+GUARD_SOURCE = Path(__file__).with_name("fmi2_guard.c")
+
+
+def guard_library() -> Path | None:
+    """The FMI status guard compiled for this platform (cached per source), or None with a
+    logged warning when no C compiler works."""
+    src = GUARD_SOURCE.read_bytes()
+    key = hashlib.sha256(src).hexdigest()[:16]
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+    lib = base / "fmu-drill" / f"guard-{key}" / "fmi2_guard.so"
+    if lib.exists():
+        return lib
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        log.warning("no C compiler: the FMUs are built without the FMI status guard (errors "
+                    "are reported as fmi2OK or fmi2Discard, see docs/fmi.md)")
+        return None
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    part = lib.with_name(f".part-{os.getpid()}.so")
+    proc = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-o", str(part),
+                           str(GUARD_SOURCE), "-ldl", "-lpthread"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        err = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        log.warning("the FMI status guard does not compile (%s): the FMUs are built without it",
+                    err)
+        part.unlink(missing_ok=True)
+        return None
+    os.replace(part, lib)
+    return lib
+
+
+def install_guard(fmu: Path, guard: Path) -> None:
+    """Put ``guard`` in front of pythonfmu's Linux binary inside ``fmu`` (rewritten in place)."""
+    name = f"binaries/linux64/{fmu.stem}.so"
+    core = f"binaries/linux64/{fmu.stem}_pythonfmu.so"
+    tmp = fmu.with_suffix(".fmu.part")
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        names = zin.namelist()
+        if name not in names:
+            raise BuildError(f"{fmu.name} has no {name}")
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == name:
+                zout.writestr(core, data)
+                zout.write(guard, name)
+            elif item.filename != core:
+                zout.writestr(item, data)
+    os.replace(tmp, fmu)
+
+
 def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = ("DrillBit", "TopDrive"),
                python: str | None = None, compiled_kernel: bool = True) -> dict[str, Path]:
     """Build the named FMUs into ``out_dir``; return {name: path of the .fmu}.
@@ -127,6 +185,7 @@ def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = ("DrillBit", 
     with tempfile.TemporaryDirectory(prefix="fmu_drill_bundle_") as tmp:
         bundle = make_bundle(Path(tmp))
         ext = aot_kernel(python) if compiled_kernel and set(names) & set(AOT_FMUS) else None
+        guard = guard_library()
         for name in names:
             if name not in SCRIPTS:
                 raise ValueError(f"unknown FMU {name!r}: one of {', '.join(SCRIPTS)}")
@@ -140,5 +199,7 @@ def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = ("DrillBit", 
             path = out / f"{name}.fmu"
             if proc.returncode != 0 or not path.exists():
                 raise BuildError(f"building {name}.fmu failed:\n{proc.stdout}\n{proc.stderr}")
+            if guard is not None:
+                install_guard(path, guard)
             result[name] = path
     return result
