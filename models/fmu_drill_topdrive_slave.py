@@ -49,8 +49,16 @@ def _runtime():
     return mod
 
 
-_base = importlib.import_module(_runtime().__name__ + ".fmi.topdrive_slave").TopDriveSlave
+def _slave_base():
+    return importlib.import_module(_runtime().__name__ + ".fmi.topdrive_slave").TopDriveSlave
 
 
-class TopDrive(_base):
-    """The TopDrive FMU (all behaviour in fmu_drill.fmi.topdrive_slave)."""
+# pythonfmu 0.7 executes this script again at every instantiation (in this module's globals,
+# with fresh locals) and keeps every class that run defines alive for good (a list of its MRO
+# that it never frees): a class defined anew per instance is a leak of a few kB per instance
+# (docs/fmi.md, "Memory"). The class made at the first import is therefore reused.
+if "TopDrive" in globals():
+    TopDrive = globals()["TopDrive"]
+else:
+    class TopDrive(_slave_base()):
+        """The TopDrive FMU (all behaviour in fmu_drill.fmi.topdrive_slave)."""

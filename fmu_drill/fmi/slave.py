@@ -7,10 +7,15 @@ variables in an FMU state and writes a ModelStructure without dependencies or In
 * declares every variable once (:class:`Var`: causality, unit, start, description, direct
   dependencies of outputs on inputs) and writes units, ``Outputs`` dependencies and
   ``InitialUnknowns`` into the model description;
-* never raises: a bad input, parameter or step is logged with its cause (status error) and the
-  next ``fmi2DoStep`` returns fmi2Discard, so the host can still terminate and free the instance;
+* never raises into pythonfmu: every FMI call checks its arguments and the instance's state
+  (a small FMI state machine: instantiated, initialization mode, step mode, terminated, error)
+  and refuses a wrong call by logging why with status error; the call then has no effect, and
+  the FMU's status guard (``fmi2_guard.c``, the FMU's binary in front of pythonfmu's) returns
+  fmi2Error for it. A doStep that cannot be done because of an input value or a model failure
+  is logged with status discard and returns fmi2Discard. See docs/fmi.md, "Errors";
 * snapshots the whole core (delay history included) in ``fmi2GetFMUstate`` and serialises it
-  exactly (floats as IEEE bits) for ``fmi2SerializeFMUstate``.
+  exactly (floats as IEEE bits) for ``fmi2SerializeFMUstate``; a blob that is not a state of
+  this FMU is refused, the instance unchanged.
 
 Subclasses set ``VARIABLES`` and implement :meth:`_create`, :meth:`_step`, :meth:`_outputs` and
 the four ``_core_*`` state hooks.
@@ -18,6 +23,7 @@ the four ``_core_*`` state hooks.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import struct
@@ -54,7 +60,9 @@ class Var:
 
     causality: 'parameter' (fixed), 'input' or 'output'; type: 'Real', 'Integer', 'Boolean';
     lo, hi: closed range of a parameter or input (checked, the cause is logged);
-    depends: names of the inputs an output depends on directly (direct feedthrough).
+    depends: names of the inputs an output depends on directly (direct feedthrough);
+    tunable: a parameter that may be set in step mode (default: fixed, refused after
+    initialization).
     """
 
     name: str
@@ -66,13 +74,25 @@ class Var:
     lo: float = -math.inf
     hi: float = math.inf
     depends: tuple[str, ...] = ()
+    tunable: bool = False
 
 
 # pythonfmu 0.7 drops a reference it does not own to the slave module's __dict__ at every
-# instantiation (its class lookup); once the count reaches zero the dict is freed while the
-# module still uses it, and the next instance in the process fails ("[ctor] findClass ...
-# module has no attribute") or the host crashes. Each instance adds two references here.
-_KEEP_ALIVE: list = []
+# instantiation (``Py_DECREF(PyModule_GetDict(...))`` in its class lookup); once the count
+# reaches zero the dict is freed while the module still uses it, and the next instance in the
+# process fails ("[ctor] findClass ... module has no attribute") or the host crashes. Each
+# instance gives the dict one reference back (an integer, no memory kept per instance).
+def _give_back_reference(obj) -> None:
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+
+
+# states of the FMI 2.0 co-simulation state machine (as named in the log messages)
+INSTANTIATED = "instantiated"
+INITIALIZATION = "initialization mode"
+STEP = "step mode"
+TERMINATED = "terminated"
+ERROR = "error"
+STATE_MAGIC = b"fmu-drill-state\x02"  # first bytes of a serialised state (format 2)
 
 _CAUS = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
          "output": Fmi2Causality.output}
@@ -89,13 +109,15 @@ class FmuSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         mod = sys.modules.get(type(self).__module__)
-        if mod is not None:
-            _KEEP_ALIVE.extend((vars(mod), vars(mod)))
+        if mod is not None and kwargs.get("resources") is not None and kwargs.get(
+                "logger") is not None:  # created by pythonfmu's C++ (not by the builder)
+            _give_back_reference(vars(mod))
         self._vals: list = []
         self._vr: dict[str, int] = {}
         self._inputs: list[int] = []
         self._bad_inputs: dict[int, str] = {}  # input vr -> why its current value is refused
-        self._error: str | None = None
+        self._mode = INSTANTIATED
+        self._checked: set = set()  # (kind, vrs) known valid in the current mode
         self.core = None
         self.time = 0.0
         for v in self.VARIABLES:
@@ -141,7 +163,41 @@ class FmuSlave(Fmi2Slave):
         if vr in self._input_set:
             self._check_input(vr, x)
 
-    def set_real(self, vrs, values):
+    def _set_mode(self, mode: str) -> None:
+        self._mode = mode
+        self._checked.clear()
+
+    def _invalid(self, vrs, kind: str, setting: bool) -> str | None:
+        """Why ``vrs`` cannot be read (or set) as ``kind`` now, or None (cached per mode)."""
+        key = (kind, setting, tuple(vrs))
+        if key in self._checked:
+            return None
+        call = f"fmi2{'Set' if setting else 'Get'}{kind}"
+        if setting and self._mode in (TERMINATED, ERROR):
+            return f"{call} called in state {self._mode}: values can only be read now"
+        n = len(self.VARIABLES)
+        for vr in vrs:
+            if not 0 <= vr < n:  # pythonfmu passes value references as C int: 2**32 - 1 is -1
+                return (f"{call}: unknown value reference {vr & 0xFFFFFFFF} (this FMU has "
+                        f"0..{n - 1})")
+            v = self.VARIABLES[vr]
+            if v.type != kind:
+                return f"{call}: {v.name} (value reference {vr}) is {v.type}, not {kind}"
+            if setting and v.causality == "output":
+                return f"{call}: {v.name} is an output and cannot be set"
+            if (setting and v.causality == "parameter" and not v.tunable
+                    and self._mode not in (INSTANTIATED, INITIALIZATION)):
+                return (f"{call}: parameter {v.name} is fixed: it can be set only before "
+                        f"fmi2ExitInitializationMode (state: {self._mode}); the value is "
+                        f"unchanged")
+        self._checked.add(key)
+        return None
+
+    def _set(self, vrs, values, kind: str) -> None:
+        why = self._invalid(vrs, kind, True)
+        if why:
+            self._refuse(why)
+            return
         vals, ranges = self._vals, self._input_ranges
         for vr, x in zip(vrs, values, strict=False):
             vals[vr] = x
@@ -152,6 +208,27 @@ class FmuSlave(Fmi2Slave):
                         self._bad_inputs.pop(vr, None)
                 else:
                     self._check_input(vr, x)
+
+    def set_real(self, vrs, values):
+        try:
+            self._set(vrs, values, "Real")
+        except Exception as exc:  # noqa: BLE001 - never raise into pythonfmu (fmi2Fatal)
+            self._internal("fmi2SetReal", exc)
+
+    def set_integer(self, vrs, values):
+        try:
+            self._set(vrs, values, "Integer")
+        except Exception as exc:  # noqa: BLE001
+            self._internal("fmi2SetInteger", exc)
+
+    def set_boolean(self, vrs, values):
+        try:
+            self._set(vrs, values, "Boolean")
+        except Exception as exc:  # noqa: BLE001
+            self._internal("fmi2SetBoolean", exc)
+
+    def set_string(self, vrs, values):
+        self._refuse("fmi2SetString: this FMU has no String variables")
 
     def _check_input(self, vr: int, x) -> None:
         """Record (or clear) why an input value is refused; doStep reports it (fmi2Discard)."""
@@ -164,28 +241,67 @@ class FmuSlave(Fmi2Slave):
         else:
             self._bad_inputs.pop(vr, None)
 
+    def _get(self, vrs, kind: str, cast, bad):
+        """Values of ``vrs``; a wrong request is logged (fmi2Error) and gives ``bad`` values.
+
+        pythonfmu's C++ reads exactly len(vrs) items from the list returned, so a list of that
+        length is always returned.
+        """
+        try:
+            why = self._invalid(vrs, kind, False)
+            if why:
+                self._refuse(why)
+                return [bad] * len(vrs)
+            self._refresh(vrs)
+            vals = self._vals
+            if cast is None:
+                return [vals[vr] for vr in vrs]
+            return [cast(vals[vr]) for vr in vrs]
+        except Exception as exc:  # noqa: BLE001 - never raise into pythonfmu (fmi2Fatal)
+            self._internal(f"fmi2Get{kind}", exc, keep_mode=True)
+            return [bad] * len(vrs)
+
     def get_real(self, vrs):
-        self._refresh(vrs)
-        vals = self._vals
-        return [vals[vr] for vr in vrs]
+        return self._get(vrs, "Real", None, math.nan)
 
     def get_integer(self, vrs):
-        return [int(self._vals[vr]) for vr in vrs]
+        return self._get(vrs, "Integer", int, 0)
 
     def get_boolean(self, vrs):
-        return [bool(self._vals[vr]) for vr in vrs]
+        return self._get(vrs, "Boolean", bool, False)
 
-    set_integer = set_real
-    set_boolean = set_real
+    def get_string(self, vrs):
+        self._refuse("fmi2GetString: this FMU has no String variables")
+        return [""] * len(vrs)
 
     def _refresh(self, vrs) -> None:
         """Hook: compute lazily evaluated outputs among ``vrs`` (default: nothing)."""
 
     # -- errors ---------------------------------------------------------------------------
-    def _fail(self, msg: str) -> bool:
-        """Log ``msg`` with status error and make this doStep return fmi2Discard."""
-        self.log(f"{self.modelName} '{self.instance_name}': {msg}", Fmi2Status.error)
+    def _say(self, msg: str, status: Fmi2Status) -> None:
+        self.log(f"{self.modelName} '{self.instance_name}': {msg}", status)
+
+    def _refuse(self, msg: str) -> bool:
+        """Refuse the current call: log ``msg`` with status error (the call returns fmi2Error,
+        and has no effect). Returns False (for doStep)."""
+        self._say(msg, Fmi2Status.error)
         return False
+
+    def _fail(self, msg: str) -> bool:
+        """Log ``msg`` with status discard: this doStep returns fmi2Discard."""
+        self._say(msg, Fmi2Status.discard)
+        return False
+
+    def _internal(self, call: str, exc: BaseException, keep_mode: bool = False) -> bool:
+        """An unexpected exception in ``call``: logged (fmi2Error), the instance goes to the
+        error state (only reading values, fmi2SetFMUstate, fmi2Reset, fmi2Terminate and
+        fmi2FreeInstance are then accepted), unless ``keep_mode``."""
+        if not keep_mode:
+            self._set_mode(ERROR)
+        return self._refuse(f"{call} failed: {type(exc).__name__}: {exc}")
+
+    def _wrong_state(self, call: str, allowed: str) -> bool:
+        return self._refuse(f"{call} called in state {self._mode}; it is allowed only {allowed}")
 
     def check_parameters(self) -> str | None:
         """First out-of-range parameter as a message, else None."""
@@ -200,32 +316,52 @@ class FmuSlave(Fmi2Slave):
         return None
 
     # -- FMI calls ------------------------------------------------------------------------
-    def setup_experiment(self, start_time, stop_time, tolerance):
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self._mode != INSTANTIATED:
+            self._wrong_state("fmi2SetupExperiment", "after fmi2Instantiate")
+            return
+        if not math.isfinite(start_time):
+            self._refuse(f"fmi2SetupExperiment: start time {start_time!r} is not finite")
+            return
         self.time = float(start_time)
 
+    def enter_initialization_mode(self):
+        if self._mode != INSTANTIATED:
+            self._wrong_state("fmi2EnterInitializationMode", "once, after fmi2Instantiate "
+                              "(and fmi2SetupExperiment)")
+            return
+        self._set_mode(INITIALIZATION)
+
     def exit_initialization_mode(self):
-        self.core = None
-        self._error = self.check_parameters()
-        if self._error is None:
+        if self._mode != INITIALIZATION:
+            self._wrong_state("fmi2ExitInitializationMode",
+                              "in initialization mode (after fmi2EnterInitializationMode)")
+            return
+        why = self.check_parameters()
+        if why is None:
             try:
                 self._create()
                 self._outputs()
             except Exception as exc:  # noqa: BLE001 - report, never raise into the host
-                self._error = f"cannot create the model: {type(exc).__name__}: {exc}"
-                self.core = None
-        if self._error:
-            self._fail(self._error)
+                why = f"cannot create the model: {type(exc).__name__}: {exc}"
+        if why:
+            self.core = None  # still in initialization mode: correct the parameters, retry
+            self._refuse(f"fmi2ExitInitializationMode refused: {why}")
+            return
+        self._set_mode(STEP)
 
     def do_step(self, current_time, step_size):
-        if self._error:
-            return self._fail(self._error)
+        if self._mode != STEP:
+            return self._wrong_state("fmi2DoStep", "in step mode (after "
+                                     "fmi2ExitInitializationMode, before fmi2Terminate)")
         if not (math.isfinite(step_size) and step_size > 0.0):
-            return self._fail(f"communication step size {step_size!r} must be finite and > 0")
+            return self._refuse(f"fmi2DoStep: communication step size {step_size!r} must be "
+                                "finite and > 0")
         if not math.isfinite(current_time) or abs(current_time - self.time) > 1e-9 * (
                 1.0 + abs(self.time)):
             kind = "backwards" if current_time < self.time else "with a gap"
-            return self._fail(f"doStep at t = {current_time!r} steps {kind}: the instance is "
-                              f"at t = {self.time!r} (restore an FMU state to go back)")
+            return self._refuse(f"fmi2DoStep at t = {current_time!r} steps {kind}: the instance "
+                                f"is at t = {self.time!r} (restore an FMU state to go back)")
         if self._bad_inputs:  # checked when set (set_real), reported here
             return self._fail(next(iter(self._bad_inputs.values())))
         try:
@@ -235,12 +371,20 @@ class FmuSlave(Fmi2Slave):
         if msg:
             return self._fail(msg)
         self.time = current_time + step_size
-        self._outputs()
+        try:
+            self._outputs()
+        except Exception as exc:  # noqa: BLE001
+            return self._internal("fmi2DoStep (outputs)", exc)
         return True
 
+    def terminate(self):
+        self._set_mode(TERMINATED)  # allowed in every state: it only ends the run
+
     def reset(self):
+        # pythonfmu 0.7 implements fmi2Reset by creating a new slave object; kept for others
         self.core = None
-        self._error = None
+        self._bad_inputs.clear()
+        self._set_mode(INSTANTIATED)
 
     # -- subclass hooks -------------------------------------------------------------------
     def _create(self) -> None:  # pragma: no cover - abstract
@@ -269,21 +413,60 @@ class FmuSlave(Fmi2Slave):
     # pythonfmu calls the (de)serialisers on the class, so a state carries its owner, and a
     # deserialised state is kept as bytes until an instance restores it.
     def _get_fmu_state(self):
-        core = None if self.core is None else self._core_get_state()
-        return {"owner": self, "vals": list(self._vals), "time": self.time,
-                "error": self._error, "core": core}
+        try:
+            core = None if self.core is None else self._core_get_state()
+        except Exception as exc:  # noqa: BLE001
+            self._internal("fmi2GetFMUstate", exc, keep_mode=True)
+            core = None
+        return {"owner": self, "model": self.modelName, "vals": list(self._vals),
+                "time": self.time, "mode": self._mode, "bad": dict(self._bad_inputs),
+                "core": core}
 
     def _set_fmu_state(self, state):
+        try:
+            why = self._restore(state)
+        except Exception as exc:  # noqa: BLE001 - never raise into pythonfmu (fmi2Fatal)
+            why = f"{type(exc).__name__}: {exc}"
+        if why:
+            self._refuse(f"fmi2SetFMUstate refused: {why}; the instance is unchanged")
+
+    def _restore(self, state) -> str | None:
+        """Apply ``state`` (in memory or deserialised bytes) atomically; or say why not."""
+        if not isinstance(state, dict):
+            return f"not an FMU state of {self.modelName} ({type(state).__name__})"
         if "bytes" in state:
-            self._restore_bytes(state["bytes"])
-            return
-        self._vals = list(state["vals"])
-        self.time = state["time"]
-        self._error = state["error"]
-        if state["core"] is not None:
+            parsed = self._parse_bytes(state["bytes"])
+            if isinstance(parsed, str):
+                return parsed
+        else:
+            if state.get("model") != self.modelName or len(state.get("vals", ())) != len(
+                    self._vals):
+                return (f"a state of {state.get('model')!r}, not of {self.modelName} (states "
+                        f"of one FMU cannot be given to another)")
+            parsed = state
+        before = self._get_fmu_state()
+        try:
+            self._apply(parsed)
+        except Exception as exc:  # noqa: BLE001 - undo, then report
+            self._apply(before)
+            return f"the state does not fit this instance ({type(exc).__name__}: {exc})"
+        return None
+
+    def _apply(self, st: dict) -> None:
+        self._vals = list(st["vals"])
+        self.time = st["time"]
+        self._bad_inputs = dict(st["bad"])
+        self._set_mode(st["mode"])
+        if st.get("core_bytes") is not None:
             if self.core is None:
                 self._create()
-            self._core_set_state(state["core"])
+            self._core_from_bytes(st["core_bytes"])
+        elif st["core"] is not None:
+            if self.core is None:
+                self._create()
+            self._core_set_state(st["core"])
+        else:
+            self.core = None
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:
@@ -293,30 +476,48 @@ class FmuSlave(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_from_bytes(data: bytes):
+        # pythonfmu calls this on the class: no instance to report to, so the bytes are
+        # checked when an instance restores them (fmi2SetFMUstate)
         return {"bytes": bytes(data)}
 
     def _serialize(self, state) -> bytes:
         now = self._get_fmu_state()
-        self._set_fmu_state(state)
+        self._apply(state)
         try:
             core = b"" if self.core is None else self._core_to_bytes()
-            head = {"vals": [_pack(x) for x in self._vals], "time": _pack(self.time),
-                    "error": self._error, "core": self.core is not None}
+            head = {"model": self.modelName, "vals": [_pack(x) for x in self._vals],
+                    "time": _pack(self.time), "mode": self._mode,
+                    "bad": [[k, v] for k, v in self._bad_inputs.items()],
+                    "core": self.core is not None}
         finally:
-            self._set_fmu_state(now)
+            self._apply(now)
         h = json.dumps(head).encode()
-        return struct.pack("<Q", len(h)) + h + core
+        return STATE_MAGIC + struct.pack("<Q", len(h)) + h + core
 
-    def _restore_bytes(self, data: bytes) -> None:
-        (n,) = struct.unpack("<Q", data[:8])
-        head = json.loads(data[8:8 + n].decode())
-        self._vals = [_unpack(x) for x in head["vals"]]
-        self.time = _unpack(head["time"])
-        self._error = head["error"]
-        if head["core"]:
-            if self.core is None:
-                self._create()
-            self._core_from_bytes(data[8 + n:])
+    def _parse_bytes(self, data: bytes) -> dict | str:
+        """The state in ``data`` (ready for :meth:`_apply`), or why it is not one of ours."""
+        m = len(STATE_MAGIC)
+        if len(data) < m + 8 or data[:m] != STATE_MAGIC:
+            return (f"{len(data)} bytes that are not a serialised fmu-drill FMU state "
+                    f"(they must start with {STATE_MAGIC!r})")
+        (n,) = struct.unpack("<Q", data[m:m + 8])
+        if n > len(data) - m - 8:
+            return f"truncated state: header of {n} bytes in {len(data)} bytes"
+        try:
+            head = json.loads(data[m + 8:m + 8 + n].decode())
+            model = head["model"]
+            vals = [_unpack(x) for x in head["vals"]]
+            st = {"vals": vals, "time": _unpack(head["time"]), "mode": head["mode"],
+                  "bad": {int(k): str(v) for k, v in head["bad"]}, "core": None,
+                  "core_bytes": data[m + 8 + n:] if head["core"] else None}
+        except (ValueError, KeyError, TypeError) as exc:
+            return f"corrupt state header ({type(exc).__name__}: {exc})"
+        if model != self.modelName or len(vals) != len(self._vals):
+            return (f"a state of {model!r} with {len(vals)} variables, not of {self.modelName} "
+                    f"({len(self._vals)} variables)")
+        if st["mode"] not in (INSTANTIATED, INITIALIZATION, STEP, TERMINATED, ERROR):
+            return f"corrupt state header (mode {st['mode']!r})"
+        return st
 
     # -- model description ----------------------------------------------------------------
     def to_xml(self, model_options=None) -> Element:
