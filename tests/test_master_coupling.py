@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from test_fmu_build import built_fmus
 
-from fmu_drill.fmi.master import FmuSpec, Master, check_jacobian
+from fmu_drill.fmi.jacobian_check import check_jacobian
+from fmu_drill.fmi.master import FmuSpec, Master
 from fmu_drill.fmi.system import CONNECTIONS, RECORD, metrics
 
 H = 1e-3

@@ -39,7 +39,7 @@ SCRIPTS = {"DrillBit": "fmu_drill_drillbit_slave.py", "TopDrive": "fmu_drill_top
 BUNDLE = ("__init__.py", "errors.py", "jit.py", "ranges.py", "jsonutil.py", "numerics", "physics",
           "fmi")
 # fmi modules that run on the host only (they import fmu_drill, fmpy or matplotlib)
-HOST_ONLY = ("build.py", "master.py", "ssp.py", "importers.py")
+HOST_ONLY = ("build.py", "master.py", "jacobian_check.py", "ssp.py", "importers.py")
 _ABSOLUTE = re.compile(r"^(from|import)\s+fmu_drill\b", re.M)  # module-level imports
 AOT_FMUS = ("DrillBit",)  # FMUs that carry the ahead-of-time compiled coupled kernel
 log = logging.getLogger(__name__)

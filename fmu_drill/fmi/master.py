@@ -1,6 +1,12 @@
 """Fixed-step co-simulation master over fmpy's ``FMU2Slave``: Gauss-Seidel or Jacobi coupling,
-optional step rejection by rollback, a recorded trajectory, and finite-difference checks of
-the Jacobians a DrillBit FMU exports.
+optional step rejection by rollback and a recorded trajectory, for any FMI 2.0 co-simulation
+FMUs (the DrillBit Jacobian check is in :mod:`fmu_drill.fmi.jacobian_check`).
+
+Statuses: every FMI call's status is checked. fmi2OK goes on; fmi2Warning is logged (python
+``logging``, logger ``fmu_drill.fmi.master``) and the run goes on; fmi2Discard of a doStep
+is a rejected step when rollback is on, else an error; fmi2Error and fmi2Fatal raise
+:class:`CosimError` naming the FMU, the call, the time and the FMU's last messages. The FMUs'
+own log messages go to the same logger (debug for ok, info for discard, warning, error).
 
 The loop calls the FMI functions of the loaded libraries directly (fmpy's ``_functions``, with
 prototypes that take addresses), reads outputs straight into the rows of the record array and
@@ -15,12 +21,14 @@ from __future__ import annotations
 
 import ctypes
 import gc
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from ..errors import ParameterError, check_positive
@@ -30,6 +38,10 @@ _DOSTEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctype
 _RW = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
                        ctypes.c_void_p)
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+LEVELS = (logging.DEBUG, logging.WARNING, logging.INFO, logging.ERROR, logging.CRITICAL,
+          logging.DEBUG)
+LOG_KEEP = 1000  # FMU messages kept in Master.log (the newest)
+LOG = logging.getLogger(__name__)
 
 
 class CosimError(RuntimeError):
@@ -93,8 +105,13 @@ class _Fmu:
         self.log = log
 
         def logger(env, instance, status, category, message):
-            self.log.append((spec.name, STATUS[status] if status < 6 else str(status),
-                             message.decode(errors="replace") if message else ""))
+            text = message.decode(errors="replace") if message else ""
+            name = STATUS[status] if 0 <= status < 6 else str(status)
+            self.log.append((spec.name, name, text))
+            if len(self.log) > 2 * LOG_KEEP:
+                del self.log[:-LOG_KEEP]
+            LOG.log(LEVELS[status] if 0 <= status < 6 else logging.ERROR, "%s (%s): %s",
+                    spec.name, name, text)
 
         self._logger = fmi2CallbackLoggerTYPE(logger)
         self.slave.instantiate(callbacks=self._make_callbacks(), loggingOn=True)
@@ -122,6 +139,21 @@ class _Fmu:
                                  f"a variable of {self.md.modelName}")
         return self.vars[name].valueReference
 
+    def call(self, name: str, *args, t: float | None = None, **kwargs):
+        """fmpy's ``FMU2Slave.<name>(*args, **kwargs)``; fmi2Error/fmi2Fatal raise CosimError
+        (fmi2Warning: the FMU's message is logged by the callback)."""
+        try:
+            return getattr(self.slave, name)(*args, **kwargs)
+        except FMICallException as exc:
+            raise CosimError(self.failure(f"fmi2{name[0].upper()}{name[1:]}", exc.status,
+                                          t)) from None
+
+    def failure(self, call: str, st: int, t: float | None) -> str:
+        msgs = "; ".join(m for n, s, m in self.log[-8:] if n == self.name and s != "ok")
+        when = "" if t is None else f" at t = {t:.9g} s"
+        return (f"{self.name}: {call} returned {STATUS[st] if 0 <= st < 6 else st}{when}"
+                + (f": {msgs}" if msgs else ""))
+
     def set_start(self, start: dict) -> None:
         for name, value in start.items():
             v = self.vars.get(name)
@@ -129,11 +161,11 @@ class _Fmu:
                 raise ParameterError(f"{self.name}.{name}", value,
                                      f"a variable of {self.md.modelName}")
             if v.type == "Real":
-                self.slave.setReal([v.valueReference], [float(value)])
+                self.call("setReal", [v.valueReference], [float(value)])
             elif v.type == "Integer":
-                self.slave.setInteger([v.valueReference], [int(value)])
+                self.call("setInteger", [v.valueReference], [int(value)])
             elif v.type == "Boolean":
-                self.slave.setBoolean([v.valueReference], [bool(value)])
+                self.call("setBoolean", [v.valueReference], [bool(value)])
 
 
 def _u32(vrs) -> np.ndarray:
@@ -177,8 +209,8 @@ class Master:
     def _setup(self, specs, connections, record):
         for spec in specs:
             f = self.fmus[spec.name]
-            f.slave.setupExperiment(startTime=self.t0)
-            f.slave.enterInitializationMode()
+            f.call("setupExperiment", startTime=self.t0)
+            f.call("enterInitializationMode")
             f.set_start(spec.start)
         conns = [(self._split(a), self._split(b)) for a, b in connections]
         if record is None:
@@ -217,7 +249,7 @@ class Master:
             f, v = self._split(k)
             self.units[k] = f.vars[v].unit or ""
         for f in self.fmus.values():
-            f.slave.exitInitializationMode()
+            f.call("exitInitializationMode", t=self.t0)
         self._check_log("initialization")
         self.t = self.t0
 
@@ -271,14 +303,20 @@ class Master:
                     base = rec0 + k * rowb
                     for f, comp, feeds, start, nread, rvr in plan:
                         for offb, nv, vr in feeds:
-                            f.set_real(comp, vr, nv, base + offb)
+                            st = f.set_real(comp, vr, nv, base + offb)
+                            if st:
+                                self._check(f, "fmi2SetReal", st, t)
                         st = f.do_step(comp, t, step, 1)
                         if st:
-                            self._fail(f, "fmi2DoStep", st, t)
-                        f.get_real(comp, rvr, nread, base + rowb + 8 * start)
+                            self._check(f, "fmi2DoStep", st, t)
+                        st = f.get_real(comp, rvr, nread, base + rowb + 8 * start)
+                        if st:
+                            self._check(f, "fmi2GetReal", st, t + step)
                     bbase = bplan[0] + (k + 1) * browb
-                    for get_bool, comp, vr, nv, off in bplan[1]:
-                        get_bool(comp, vr, nv, bbase + off)
+                    for f, get_bool, comp, vr, nv, off in bplan[1]:
+                        st = get_bool(comp, vr, nv, bbase + off)
+                        if st:
+                            self._check(f, "fmi2GetBoolean", st, t + step)
                 if progress is not None and k % every == 0:
                     progress(k, n)
         finally:
@@ -320,42 +358,46 @@ class Master:
             start, rvr = self.read[f.name]
             if len(rvr):
                 st = f.get_real(f.comp, rvr.ctypes.data, len(rvr), base + 8 * start)
-                if st:
-                    self._fail(f, "fmi2GetReal", st, self.t)
+                self._check(f, "fmi2GetReal", st, self.t)
         if self.bools:
             self._read_bools(brec, k)
 
     def _bool_plan(self, brec):
-        """(base address, [(fmi2GetBoolean, component, vrs pointer, count, byte offset)])."""
+        """(base address, [(fmu, fmi2GetBoolean, component, vrs pointer, count, offset)])."""
         items = []
         for name, (start, vr) in self.bool_read.items():
             f = self.fmus[name]
             if len(vr):
-                items.append((f.get_bool, f.comp, vr.ctypes.data, len(vr), 4 * start))
+                items.append((f, f.get_bool, f.comp, vr.ctypes.data, len(vr), 4 * start))
         return brec.ctypes.data, items
 
     def _read_bools(self, brec, k) -> None:
         base = brec.ctypes.data + k * brec.strides[0]
         for name, (start, vr) in self.bool_read.items():
             f = self.fmus[name]
-            f.get_bool(f.comp, vr.ctypes.data, len(vr), base + 4 * start)
+            st = f.get_bool(f.comp, vr.ctypes.data, len(vr), base + 4 * start)
+            self._check(f, "fmi2GetBoolean", st, self.t)
 
-    def _fail(self, f, call, st, t):
-        msgs = "; ".join(m for n, _, m in self.log[-5:] if n == f.name)
-        raise CosimError(f"{f.name}: {call} returned {STATUS[st] if st < 6 else st} at "
-                         f"t = {t:.9g} s" + (f": {msgs}" if msgs else ""))
+    def _check(self, f, call: str, st: int, t: float) -> None:
+        """fmi2OK: nothing; fmi2Warning: logged; anything else: CosimError."""
+        if st == 0:
+            return
+        if st == 1:
+            LOG.warning("%s", f.failure(call, st, t))
+            return
+        raise CosimError(f.failure(call, st, t))
 
     # -- rollback -----------------------------------------------------------------------------
     def get_states(self) -> dict:
-        return {name: f.slave.getFMUstate() for name, f in self.fmus.items()}
+        return {name: f.call("getFMUstate", t=self.t) for name, f in self.fmus.items()}
 
     def set_states(self, states: dict) -> None:
         for name, s in states.items():
-            self.fmus[name].slave.setFMUstate(s)
+            self.fmus[name].call("setFMUstate", s, t=self.t)
 
     def free_states(self, states: dict) -> None:
         for name, s in states.items():
-            self.fmus[name].slave.freeFMUstate(s)
+            self.fmus[name].call("freeFMUstate", s, t=self.t)
 
     def _step_checked(self, t, h, k, rec, brec, reject, depth):
         """One macro step with rollback: redo as two halves when rejected or discarded."""
@@ -389,15 +431,16 @@ class Master:
                 for src, off, vr in self.feed[f.name]:
                     use_new = self.algorithm == "gauss-seidel" and pos[src] < pos[f.name]
                     vals = np.ascontiguousarray((new if use_new else row)[off:off + len(vr)])
-                    f.set_real(f.comp, vr.ctypes.data, len(vr), vals.ctypes.data)
+                    st = f.set_real(f.comp, vr.ctypes.data, len(vr), vals.ctypes.data)
+                    self._check(f, "fmi2SetReal", st, t + j * hs)
                 st = f.do_step(f.comp, t + j * hs, hs, 1)
                 if st == 2:
                     return False
-                if st:
-                    self._fail(f, "fmi2DoStep", st, t + j * hs)
+                self._check(f, "fmi2DoStep", st, t + j * hs)
                 start, rvr = self.read[f.name]
                 out = np.zeros(len(rvr))
-                f.get_real(f.comp, rvr.ctypes.data, len(rvr), out.ctypes.data)
+                st = f.get_real(f.comp, rvr.ctypes.data, len(rvr), out.ctypes.data)
+                self._check(f, "fmi2GetReal", st, t + (j + 1) * hs)
                 new[start:start + len(rvr)] = out
             row = new
         rec[k + 1] = row
@@ -422,92 +465,3 @@ class Master:
 
     def __exit__(self, *exc):
         self.close()
-
-
-@dataclass
-class JacobianCheck:
-    """Exported Jacobian blocks of a DrillBit FMU and their finite-difference estimates.
-
-    exported, fd: {"A": (4, 4), "B": (4, 4), "Bu": (4,)}; error: {block: max over entries of
-    |fd - exported| / max(|exported row|)} (row-relative; 0 where the row is zero and fd is);
-    t [s] of the check; outputs_unchanged: a step after the probes and the rollback equals a
-    step without them, bit for bit.
-    """
-
-    t: float
-    exported: dict
-    fd: dict
-    error: dict
-    outputs_unchanged: bool
-
-    @property
-    def max_error(self) -> float:
-        return max(self.error.values())
-
-
-def _row_error(fd: np.ndarray, ex: np.ndarray) -> float:
-    fd2, ex2 = np.atleast_2d(fd), np.atleast_2d(ex)
-    if fd.ndim == 1:
-        fd2, ex2 = fd2.T, ex2.T
-    err = 0.0
-    for r_fd, r_ex in zip(fd2, ex2, strict=True):
-        scale = float(np.max(np.abs(r_ex)))
-        diff = float(np.max(np.abs(r_fd - r_ex)))
-        err = max(err, diff / scale if scale > 0 else (0.0 if diff < 1e-12 else np.inf))
-    return err
-
-
-def check_jacobian(master: Master, instance: str = "drillbit",
-                   delta=(1e-7, 1e-7, 1e-10, 1e-10), delta_u: float = 1e-7,
-                   step: float = 1e-3) -> JacobianCheck:
-    """Check the exported J_A, J_B, J_Bu of ``instance`` by central differences of its probe.
-
-    With the FMU state saved (fmi2GetFMUstate), each probe input (perturbation of x_j, of the
-    delayed x_j and of omega_top) is set to +-delta and ``xdot`` read back; the state is then
-    restored and one step is compared, bit for bit, with the same step taken from a copy of the
-    state that never saw a probe (deserialised bytes), which proves the probes leave no trace.
-    ``delta`` [rad, rad/s, m, m/s] per state component: small against the smoothing widths.
-    """
-    f = master.fmus[instance]
-    s = f.slave
-    vr = f.vr
-    out = [vr(f"xdot_{i}") for i in range(4)]
-    ex = {"A": np.array(s.getReal([vr(f"J_A_{i}_{j}") for i in range(4) for j in range(4)]))
-          .reshape(4, 4),
-          "B": np.array(s.getReal([vr(f"J_B_{i}_{j}") for i in range(4) for j in range(4)]))
-          .reshape(4, 4),
-          "Bu": np.array(s.getReal([vr(f"J_Bu_{i}") for i in range(4)]))}
-    state = s.getFMUstate()
-    clean = s.serializeFMUstate(state)
-    fd = {"A": np.zeros((4, 4)), "B": np.zeros((4, 4)), "Bu": np.zeros(4)}
-    probes = ([("A", j, f"probe_dx_{j}", delta[j]) for j in range(4)]
-              + [("B", j, f"probe_dxd_{j}", delta[j]) for j in range(4)]
-              + [("Bu", 0, "probe_du", delta_u)])
-    for block, j, name, d in probes:
-        s.setReal([vr(name)], [d])
-        plus = np.array(s.getReal(out))
-        s.setReal([vr(name)], [-d])
-        minus = np.array(s.getReal(out))
-        s.setReal([vr(name)], [0.0])
-        col = (plus - minus) / (2 * d)
-        if block == "Bu":
-            fd["Bu"] = col
-        else:
-            fd[block][:, j] = col
-    # rollback, then the same step from the probed and from the clean state
-    t = master.t
-    s.setFMUstate(state)
-    rec = [v.valueReference for v in f.md.modelVariables
-           if v.causality == "output" and v.type == "Real" and not v.name.startswith("xdot")]
-    s.doStep(t, step)
-    after_probe = s.getReal(rec)
-    clean_state = s.deSerializeFMUstate(clean)
-    s.setFMUstate(clean_state)
-    s.doStep(t, step)
-    after_clean = s.getReal(rec)
-    s.setFMUstate(state)
-    s.freeFMUstate(state)
-    s.freeFMUstate(clean_state)
-    err = {k: _row_error(fd[k], ex[k]) for k in ex}
-    return JacobianCheck(t=t, exported=ex, fd=fd, error=err,
-                         outputs_unchanged=after_probe == after_clean)
