@@ -1,0 +1,72 @@
+"""Memory per instance: instantiate / initialize / 10 doStep / terminate / freeInstance cycles
+through fmpy, RSS measured in a child host process (tests/hosts/fmu_leak_cycles.py).
+
+pythonfmu 0.7 itself keeps memory per instantiation (docs/fmi.md, "Memory"): a trivial
+pythonfmu FMU (one input, one output, built here) grows the host by about 7 kB per cycle,
+because the slave script is executed again and the class it defines is never freed. The
+DrillBit and TopDrive scripts reuse one class, so they must stay well below that floor.
+Measured (500-3000 cycles): trivial 6.7-7.2 kB/cycle (spread of three 800-cycle runs 0.02);
+DrillBit 0.8-1.5, TopDrive 1.2 (before the fix 5.6-6.1 and 4.8). The bound, half the floor
+measured in the same test, leaves a margin of about 2x over the largest value seen.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_fmu_build import built_fmus
+
+CYCLES, WARMUP = 500, 60
+_HOST = Path(__file__).with_name("hosts") / "fmu_leak_cycles.py"
+
+TRIVIAL = textwrap.dedent('''
+    from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+    class Trivial(Fmi2Slave):
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.u = 0.0
+            self.y = 0.0
+            self.register_variable(Real("u", causality=Fmi2Causality.input, start=0.0))
+            self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+        def do_step(self, current_time, step_size):
+            self.y = self.u
+            return True
+    ''')
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    out = dict(built_fmus(tmp_path_factory))
+    d = tmp_path_factory.mktemp("trivial")
+    (d / "fmu_drill_trivial_leak.py").write_text(TRIVIAL)
+    subprocess.run([sys.executable, "-c", "from pythonfmu.builder import FmuBuilder; "
+                    "FmuBuilder.build_FMU('fmu_drill_trivial_leak.py', dest='.')"],
+                   cwd=d, check=True, capture_output=True, timeout=300)
+    out["Trivial"] = d / "Trivial.fmu"
+    return out
+
+
+def _slope(path) -> float:
+    """Growth of the host's RSS in bytes per cycle (least squares over the checkpoints)."""
+    proc = subprocess.run([sys.executable, str(_HOST), str(path), str(CYCLES), str(WARMUP)],
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    pts = np.array(json.loads(proc.stdout.strip().splitlines()[-1])["points"], dtype=float)
+    return float(np.polyfit(pts[:, 0], pts[:, 1], 1)[0])
+
+
+def test_fmus_stay_below_the_pythonfmu_floor(fmus):
+    floor = _slope(fmus["Trivial"])
+    assert floor > 3000.0, floor  # the harness sees pythonfmu's own leak (positive control)
+    for name in ("DrillBit", "TopDrive"):
+        ours = _slope(fmus[name])
+        assert ours < 0.5 * floor, (name, ours, floor)
