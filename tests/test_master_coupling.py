@@ -128,3 +128,98 @@ def test_flags_derived_from_the_recorded_mode_equal_the_boolean_outputs(fmus):
                                          0.0, "", H))
     assert np.array_equal(derived["drillbit.stuck"], r["drillbit.stuck"])
     assert np.array_equal(derived["drillbit.off_bottom"], r["drillbit.off_bottom"])
+
+
+# -- statuses: a generic FMU that reports a warning or an error in a chosen call ---------------
+NOISY = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Integer, Real
+from pythonfmu.enums import Fmi2Status, Fmi2Variability
+
+
+class Noisy(Fmi2Slave):
+    """y = u + 1; at its third step it logs a warning (mode 0) or an error in doStep (1),
+    getReal (2) or setReal (3)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u, self.y, self.mode, self.k = 0.0, 0.0, 0, 0
+        self.register_variable(Real("u", causality=Fmi2Causality.input, start=0.0))
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+        self.register_variable(Integer("mode", causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed, start=0))
+
+    def do_step(self, current_time, step_size):
+        self.k += 1
+        self.y = self.u + 1.0
+        if self.k == 3 and self.mode == 0:
+            self.log("something odd", Fmi2Status.warning)
+        if self.k == 3 and self.mode == 1:
+            self.log("the step failed", Fmi2Status.error)
+            return False
+        return True
+
+    def get_real(self, vrs):
+        if self.k == 3 and self.mode == 2:
+            self.log("cannot read", Fmi2Status.error)
+        return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        if self.k == 3 and self.mode == 3:
+            self.log("cannot set", Fmi2Status.error)
+        super().set_real(vrs, values)
+'''
+
+
+@pytest.fixture(scope="module")
+def noisy(tmp_path_factory):
+    import subprocess
+    import sys
+
+    from fmu_drill.fmi.build import guard_library, install_guard
+
+    guard = guard_library()
+    if guard is None:
+        pytest.skip("no C compiler: the FMI status guard cannot be built")
+    d = tmp_path_factory.mktemp("noisy")
+    (d / "fmu_drill_test_noisy.py").write_text(NOISY)
+    subprocess.run([sys.executable, "-c", "from pythonfmu.builder import FmuBuilder; "
+                    "FmuBuilder.build_FMU('fmu_drill_test_noisy.py', dest='.')"],
+                   cwd=d, check=True, capture_output=True, timeout=300)
+    install_guard(d / "Noisy.fmu", guard)
+    return d / "Noisy.fmu"
+
+
+def _pair(path, mode_a, mode_b=0):
+    return Master([FmuSpec("a", path, {"mode": mode_a}), FmuSpec("b", path, {"mode": mode_b})],
+                  [("a.y", "b.u"), ("b.y", "a.u")], order=["a", "b"])
+
+
+def test_a_warning_is_logged_not_fatal(noisy, caplog):
+    import logging
+
+    with caplog.at_level(logging.WARNING, logger="fmu_drill.fmi.master"), \
+            _pair(noisy, 0) as m:
+        res = m.run(6 * H, H)
+    assert res.steps == 6
+    np.testing.assert_array_equal(res["b.y"][1:], res["a.y"][1:] + 1.0)  # the run went on
+    texts = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert any("a: fmi2DoStep returned warning" in t and "something odd" in t for t in texts)
+
+
+@pytest.mark.parametrize("mode,call", [(1, "fmi2DoStep"), (2, "fmi2GetReal"),
+                                       (3, "fmi2SetReal")])
+def test_an_error_status_of_any_call_stops_the_run(noisy, mode, call):
+    from fmu_drill.fmi.master import CosimError
+
+    with _pair(noisy, mode) as m, pytest.raises(CosimError) as e:
+        m.run(6 * H, H)
+    assert f"a: {call} returned error" in str(e.value)
+
+
+def test_a_refused_parameter_stops_at_initialization_naming_it(fmus):
+    from fmu_drill.fmi.master import CosimError
+
+    with pytest.raises(CosimError) as e:
+        Master([FmuSpec("drillbit", fmus / "DrillBit.fmu", {"a": -0.1})], [])
+    msg = str(e.value)
+    assert "fmi2ExitInitializationMode returned error" in msg and "parameter a" in msg, msg
