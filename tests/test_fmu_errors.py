@@ -195,3 +195,32 @@ def test_many_instances_in_one_process(fmus):
             f.doStep(0.0, 1e-3)
             f.terminate()
             f.freeInstance()
+
+
+_LIBCOSIM_CHILD = """
+import sys
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimManipulator import CosimManipulator
+from libcosimpy.CosimSlave import CosimLocalSlave
+ex = CosimExecution.from_step_size(step_size=1_000_000)
+idx = ex.add_local_slave(CosimLocalSlave(fmu_path=sys.argv[1], instance_name="drillbit"))
+vs = {v.name.decode(): v.reference for v in ex.slave_variables(idx)}
+man = CosimManipulator.create_override()
+ex.add_manipulator(man)
+print("first", ex.step(2))
+man.slave_real_values(idx, [vs["a"]], [0.2])  # a fixed parameter, in step mode
+print("second", ex.step(2))
+print("time", ex.status().current_time)
+"""
+
+
+def test_libcosim_sees_the_error_of_a_wrong_call(fmus):
+    """The independent importer: libcosim (FMI Library) gets fmi2Error from fmi2SetReal on a
+    fixed parameter in step mode, logs the FMU's message and fails the step; no crash."""
+    pytest.importorskip("libcosimpy")
+    proc = subprocess.run([sys.executable, "-c", _LIBCOSIM_CHILD, str(fmus["DrillBit"])],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "first True" in proc.stdout and "second False" in proc.stdout, proc.stdout
+    assert "time 2000000" in proc.stdout  # the failed step did not advance
+    assert "parameter a is fixed" in proc.stdout + proc.stderr
