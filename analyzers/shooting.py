@@ -160,6 +160,46 @@ def _jacobian(problem, tr, y, T, breaks=()):
     return J, mono
 
 
+# -- public entry points of the sampled map (used by the continuation) ---------------------
+def period_map(problem: AxialProblem, y: np.ndarray, T: float, w1_0: float = 0.0,
+               breaks=None):
+    """One run of the sampled history map from the samples ``y`` over [0, T].
+
+    Returns (trajectory, breaks). ``breaks`` None: the history is split at the events of the
+    run's last window (one run to find them, a second split at them, as :func:`shoot` does);
+    otherwise it is split at the given breaks (times in [0, tau] after -tau). Raises
+    RuntimeError when the orbit leaves the bound, IntegrationError when it cannot go on.
+    With the constraint (34) ``w1_0`` is ignored.
+    """
+    y = np.asarray(y, dtype=float)
+    tau = problem.params.tau
+    if breaks is None:
+        tr = _run(problem, y, w1_0, T)
+        breaks = _breaks(tr, T, tau)
+    tr = _run(problem, y, w1_0, T, breaks)
+    return tr, np.asarray(breaks, dtype=float)
+
+
+def orbit_breaks(tr, T: float, tau: float) -> np.ndarray:
+    """Events of the run ``tr`` in its last window [T - tau, T], relative to T - tau (where
+    the history of a periodic orbit has its kinks)."""
+    return _breaks(tr, T, tau)
+
+
+def residual(problem: AxialProblem, tr, y: np.ndarray, T: float, c: float,
+             w1_0: float = 0.0) -> np.ndarray:
+    """Shooting residual (32) with the anchor: [x_T - x0 (w1 row only without (34)),
+    y[-1] - c]."""
+    return _residual(problem, tr, np.asarray(y, dtype=float), w1_0, T, c)
+
+
+def newton_matrix(problem: AxialProblem, tr, y: np.ndarray, T: float, breaks=()):
+    """Jacobian of :func:`residual` with respect to (w1(0) without (34), y, T) and the
+    monodromy dict it was built from (``mono['M2']``, ``mono['q']``: the multipliers with (34)
+    are the eigenvalues of ``variational.constrained(M2, q)``)."""
+    return _jacobian(problem, tr, np.asarray(y, dtype=float), T, breaks)
+
+
 def multipliers(problem: AxialProblem, tr, T: float, m: int) -> tuple[np.ndarray, dict]:
     """Floquet multipliers of the orbit ``tr`` on [0, T] (a shooting run), largest first."""
     mono = V.monodromy(tr, 0.0, T, m)
