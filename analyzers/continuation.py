@@ -810,3 +810,26 @@ def threshold_curve(lambdas, v0: float, method: str = "filippov", eps: float = 1
 def refine(br_kwargs: dict, settings: Settings, **changes) -> Branch:
     """The same branch with some settings changed (convergence studies)."""
     return continue_branch(**br_kwargs, settings=replace(settings, **changes))
+
+
+def join_branches(down: Branch, up: Branch) -> Branch:
+    """One branch from two legs started at the same cycle (decreasing, increasing p)."""
+    pts = down.points[::-1] + up.points[1:]
+    orbits = down.orbits[::-1] + up.orbits[1:]
+    br = Branch(up.param, up.method, up.eps, up.base, pts, None, down.folds + up.folds,
+                None, f"down: {down.end_reason}; up: {up.end_reason}", up.settings,
+                {k: down.timings.get(k, 0) + up.timings.get(k, 0) for k in up.timings},
+                down.corners + up.corners, orbits)
+    return br
+
+
+def fig9_from_branch(br: Branch, path: str) -> dict:
+    """The paper's Fig 9 (period against delay, slope one) from a tau branch."""
+    from fmu_drill.plotting.continuation import plot_fig9_branch
+
+    sl = br.slope()
+    tau = br.values("tau")
+    plot_fig9_branch(tau, br.values("period"), np.array([p.stable for p in br.points]), sl,
+                     path, f"Fig 9 from the continuation ({br.method}, lambda="
+                     f"{br.base['lambda']:g}, v0={br.base['v0']:g}): T against taubar")
+    return {"figure": "fig9", **sl}

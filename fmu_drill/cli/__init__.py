@@ -12,7 +12,7 @@ import sys
 
 from ..errors import ParameterError
 
-COMMAND_MODULES = ("axial", "analyze", "coupled", "cosim", "plugins", "run")
+COMMAND_MODULES = ("axial", "analyze", "coupled", "cosim", "plugins", "run", "continuation")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,196 @@
+"""``fmu-drill continuation``: follow the axial limit cycle (or a coupled-model cycle) as a
+parameter moves; Hopf point, folds, threshold, multipliers along the branch.
+
+Every input is checked before any work starts (one line, exit status 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ..errors import ParameterError, check_positive
+from .common import print_json, print_table
+
+METHODS = ("filippov", "switch", "smooth")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "continuation", help="pseudo-arclength continuation of the axial cycle (Hopf, folds, "
+        "threshold) or of a coupled-model cycle in omega0",
+        description="Continue the limit cycle of the axial equation (27)-(28) with (34) "
+        "(dimensionless, MODEL.md section 3) in taubar from its Hopf point (detected), or in "
+        "lambda or vbar0 from the cycle at --tau; or (--model coupled) the cycle of a coupled "
+        "preset in omega0. Prints the Hopf point, the folds, the threshold taubar* and the "
+        "branch.")
+    p.add_argument("--model", default="axial", help="axial (default) or coupled")
+    g = p.add_argument_group("axial model (dimensionless)")
+    g.add_argument("--lambda", dest="lambda_", type=float, default=10.0,
+                   help="bluntness number lambda > 0 (default 10)")
+    g.add_argument("--v0", type=float, default=1.0,
+                   help="scaled steady axial velocity vbar0 > 0 (default 1)")
+    g.add_argument("--param", default="tau",
+                   help="continuation parameter: tau (default; from the Hopf point), lambda or "
+                   "v0 (from the cycle at --tau)")
+    g.add_argument("--tau", type=float, default=4.5,
+                   help="delay taubar > 0 of the start cycle for --param lambda|v0 (default 4.5)")
+    g.add_argument("--tau-min", dest="tau_min", type=float, default=0.5,
+                   help="smallest taubar > 0 followed (--param tau; default 0.5)")
+    g.add_argument("--tau-max", dest="tau_max", type=float, default=30.0,
+                   help="largest taubar > tau-min followed (--param tau; default 30)")
+    g.add_argument("--p-min", dest="p_min", type=float, default=None,
+                   help="smallest lambda or v0 > 0 followed (--param lambda|v0; default p/4)")
+    g.add_argument("--p-max", dest="p_max", type=float, default=None,
+                   help="largest lambda or v0 > p-min followed (default 4 p)")
+    g.add_argument("--method", default="filippov",
+                   help="friction treatment: filippov (default), switch or smooth")
+    g.add_argument("--eps", type=float, default=100.0,
+                   help="arctan smoothing slope eps > 0 of (30) for --method smooth (default 100)")
+    g.add_argument("--m", type=int, default=100,
+                   help="history samples m in [16, 5000], fixed along the branch (default 100)")
+    g.add_argument("--h", type=float, default=0.01,
+                   help="integrator step in [1e-4, 0.1] (dimensionless time; default 0.01)")
+    g.add_argument("--ds-max", dest="ds_max", type=float, default=0.12,
+                   help="largest arclength step > 0 (history samples weighted 1/(m+1); "
+                   "default 0.12)")
+    g.add_argument("--threshold-tol", dest="threshold_tol", type=float, default=1e-3,
+                   help="tolerance of the threshold bisection in (0, 1] (default 1e-3)")
+    g.add_argument("--fig9", default=None,
+                   help="write Fig 9 (period against delay from the branch, slope) to this PNG")
+    g.add_argument("--threshold-curve", dest="threshold_curve", default=None,
+                   help="comma-separated lambdas > 0: the threshold curve taubar*(lambda) "
+                   "(one branch per lambda), printed and drawn with --curve-plot")
+    g.add_argument("--curve-plot", dest="curve_plot", default=None,
+                   help="PNG of the threshold curve")
+    c = p.add_argument_group("coupled model (--model coupled)")
+    c.add_argument("--preset", default="anti-resonance",
+                   help="coupled preset whose cycle is followed (default anti-resonance)")
+    c.add_argument("--omega-min", dest="omega_min", type=float, default=1.0,
+                   help="smallest omega0 > 0 (dimensionless top speed; default 1.0)")
+    c.add_argument("--omega-max", dest="omega_max", type=float, default=2.5,
+                   help="largest omega0 > omega-min (default 2.5)")
+    c.add_argument("--dw", type=float, default=0.1,
+                   help="omega0 step in [1e-4, 1] (halved near changes; default 0.1)")
+    c.add_argument("--settle", type=float, default=100.0,
+                   help="time units simulated per point > 0 (default 100)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", default=None, help="write the branch figure to this PNG file")
+    p.add_argument("--no-progress", dest="no_progress", action="store_true",
+                   help="no progress bar on stderr")
+    p.set_defaults(func=run)
+
+
+def _check(args) -> None:
+    if args.model not in ("axial", "coupled"):
+        raise ParameterError("model", args.model, "axial or coupled")
+    if args.model == "coupled":
+        from ..physics.coupled import list_presets
+
+        names = [n for n, _ in list_presets()]
+        if args.preset not in names:
+            raise ParameterError("preset", args.preset, "one of " + ", ".join(names))
+        from analyzers.continuation import check_interval
+
+        check_interval("omega", args.omega_min, args.omega_max)
+        if not 1e-4 <= args.dw <= 1.0:
+            raise ParameterError("dw", args.dw, "in [1e-4, 1]")
+        check_positive("settle", args.settle)
+        return
+    from analyzers.continuation import Settings, check_interval, check_method, check_param
+
+    check_method(args.method)
+    check_param(args.param)
+    check_positive("lambda", args.lambda_)
+    check_positive("v0", args.v0)
+    check_positive("eps", args.eps)
+    check_positive("tau", args.tau)
+    if args.param == "tau":
+        check_interval("tau", args.tau_min, args.tau_max)
+    else:
+        p0 = args.lambda_ if args.param == "lambda" else args.v0
+        lo = p0 / 4 if args.p_min is None else args.p_min
+        hi = 4 * p0 if args.p_max is None else args.p_max
+        check_interval("p", lo, hi)
+        if not lo <= p0 <= hi:
+            raise ParameterError("p range", f"[{lo:g}, {hi:g}]", f"a range containing "
+                                 f"{args.param} = {p0:g}")
+    Settings(m=args.m, h=args.h, ds_max=args.ds_max, ds=min(0.05, args.ds_max),
+             threshold_tol=args.threshold_tol).check()
+    if args.threshold_curve is not None:
+        _lambdas(args.threshold_curve)
+
+
+def _lambdas(text: str) -> list[float]:
+    try:
+        vals = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ParameterError("threshold-curve", text, "comma-separated numbers > 0") from None
+    if not vals:
+        raise ParameterError("threshold-curve", text, "at least one lambda > 0")
+    return [check_positive("threshold-curve lambda", v) for v in vals]
+
+
+def run(args: argparse.Namespace) -> int:
+    _check(args)  # all input errors before any work
+    progress = not args.no_progress
+    if args.model == "coupled":
+        from analyzers.coupled_continuation import continue_coupled
+
+        br = continue_coupled(args.preset, args.omega_min, args.omega_max, args.dw,
+                              settle=args.settle, progress=progress)
+        if args.plot:
+            br.plot(args.plot)
+        d = br.to_dict()
+        if args.json:
+            print_json(d)
+        else:
+            print_table({k: d[k] for k in ("preset", "loses_stability", "starts_to_stick",
+                                            "n_points", "end_reason")})
+        return 0
+    from analyzers.continuation import Settings, continue_branch, threshold_curve
+
+    cfg = Settings(m=args.m, h=args.h, ds_max=args.ds_max, ds=min(0.05, args.ds_max),
+                   threshold_tol=args.threshold_tol)
+    if args.param == "tau":
+        br = continue_branch(args.lambda_, args.v0, param="tau", p_min=args.tau_min,
+                             p_max=args.tau_max, method=args.method, eps=args.eps,
+                             settings=cfg, progress=progress)
+    else:
+        from analyzers.continuation import join_branches
+
+        p0 = args.lambda_ if args.param == "lambda" else args.v0
+        lo = p0 / 4 if args.p_min is None else args.p_min
+        hi = 4 * p0 if args.p_max is None else args.p_max
+        legs = [continue_branch(args.lambda_, args.v0, param=args.param, tau=args.tau,
+                                p_min=lo, p_max=hi, method=args.method, eps=args.eps,
+                                settings=cfg, progress=progress, direction=d)
+                for d in (-1, 1)]
+        br = join_branches(*legs)
+    if args.plot:
+        br.plot(args.plot)
+    if args.fig9 and args.param == "tau":
+        from analyzers.continuation import fig9_from_branch
+
+        fig9_from_branch(br, args.fig9)
+    d = br.to_dict()
+    if args.threshold_curve is not None:
+        curve = threshold_curve(_lambdas(args.threshold_curve), args.v0, args.method, args.eps,
+                                cfg, progress=progress)
+        d["threshold_curve"] = curve
+        if args.curve_plot:
+            from ..plotting.continuation import plot_threshold_curve
+
+            curve["label"] = args.method
+            plot_threshold_curve([curve], args.curve_plot)
+    if args.json:
+        print_json(d)
+    else:
+        out = {k: d[k] for k in ("param", "method", "hopf_tau", "threshold_tau", "n_points",
+                                 "end_reason") if k in d}
+        out["folds"] = ", ".join(f"{x:.6f}" for x in d["folds"]) or "none"
+        if d.get("slope_points"):
+            out["slope dT/dtau (tau in [4, 10])"] = d["slope_mean"]
+        out["branch time [s]"] = d["timings"].get("branch_s", math.nan)
+        print_table(out)
+    return 0
