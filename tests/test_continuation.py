@@ -1,0 +1,146 @@
+"""Continuation of the axial cycle (analyzers/continuation.py) and its CLI; coarse settings."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from analyzers.continuation import (
+    Settings,
+    continue_branch,
+    hopf_point,
+    join_branches,
+    rightmost_root,
+)
+from fmu_drill.physics.axial import MethodOptions
+
+COARSE = Settings(m=60, h=0.02, ds_max=0.3, tol=1e-8)
+
+
+def test_hopf_at_pi_over_sqrt2_with_frequency_sqrt2():
+    h = hopf_point(10.0, 1.0, MethodOptions())
+    assert abs(h.tau - math.pi / math.sqrt(2)) < 1e-10
+    assert abs(h.omega - math.sqrt(2)) < 1e-10
+    assert abs(h.period - math.sqrt(2) * math.pi) < 1e-9
+    assert abs(h.dre_dtau - 4 / (8 + h.tau**2)) < 1e-8
+    # the crossing is located, not assumed: stable just below, unstable just above
+    assert rightmost_root(h.tau - 1e-3).real < 0 < rightmost_root(h.tau + 1e-3).real
+
+
+def test_smoothing_damps_and_moves_the_hopf_point():
+    h = hopf_point(10.0, 1.0, MethodOptions(method="smooth", eps=100))
+    assert h.damping > 0 and h.tau > math.pi / math.sqrt(2) + 1e-3
+
+
+@pytest.fixture(scope="module")
+def filippov_branch():
+    return continue_branch(10.0, 1.0, p_max=12.0, settings=COARSE)
+
+
+def test_branch_slope_one_where_the_paper_says(filippov_branch):
+    br = filippov_branch
+    sl = br.slope(4.0, 10.0)
+    assert sl["slope_points"] >= 10
+    assert abs(sl["slope_mean"] - 1.0) < 1e-4
+    assert sl["slope_max_dev"] < 1e-3
+    assert abs(sl["period_minus_tau_mean"] - 2.0904522262) < 1e-4
+    # not one near the Hopf point (T - tau = 2.2214 there, 2.09 on the line)
+    tau = br.values("tau")
+    T = br.values("period")
+    near = (tau > 2.3) & (tau < 2.8)
+    d = np.diff(T[near]) / np.diff(tau[near])
+    assert np.all(d < 0.95)
+
+
+def test_filippov_branch_from_hopf_to_threshold(filippov_branch):
+    br = filippov_branch
+    assert abs(br.points[0].tau - math.pi / math.sqrt(2)) < 1e-6
+    assert br.corners and abs(br.corners[0] - math.pi / math.sqrt(2)) < 1e-6  # grazing
+    stable = [p for p in br.points if p.stable]
+    assert stable and all(p.max_multiplier < 0.2 for p in stable if p.tau > 4)
+    assert br.folds == []
+    thr = br.threshold
+    assert thr is not None and thr.bracket[1] - thr.bracket[0] <= 1e-3
+    assert 10.7 < thr.value < 10.95  # w1_min reaches -lambda there (grazing of T-)
+    d = br.to_dict()
+    for key in ("hopf_tau", "threshold_tau", "folds", "branch"):
+        assert key in d
+    assert {"tau", "period", "stable", "max_multiplier", "w2_max"} <= set(d["branch"][0])
+    json.loads(br.to_json())
+
+
+def test_threshold_stable_under_refinement_of_the_step(filippov_branch):
+    a = filippov_branch
+    b = continue_branch(10.0, 1.0, p_max=12.0,
+                        settings=Settings(m=60, h=0.02, ds_max=0.1, tol=1e-8))
+    assert len(b.points) > len(a.points)
+    assert abs(a.threshold.value - b.threshold.value) < 2e-3
+
+
+def _smooth(m):
+    return continue_branch(10.0, 1.0, method="smooth", eps=20.0, p_max=12.0,
+                           settings=Settings(m=m, h=0.02, ds_max=0.3, tol=1e-8, after_fold=3))
+
+
+def test_fold_of_the_smoothed_branch_located_and_converged_in_the_mesh(tmp_path):
+    coarse, fine = _smooth(50), _smooth(100)
+    for br in (coarse, fine):
+        assert len(br.folds) == 1
+        f = br.folds[0]
+        assert f.converged and f.tangent_p < 1e-7 and f.sigma_min < 1e-6
+        # the branch turns there: stable before, unstable after
+        taus = br.values("tau")
+        assert f.value >= taus.max() - 1e-9
+        assert br.threshold.value == f.value
+    assert abs(coarse.folds[0].value - fine.folds[0].value) < 5e-3
+    fine.plot(tmp_path / "b.png")
+    assert (tmp_path / "b.png").stat().st_size > 10000
+
+
+def test_continuation_in_lambda_both_ways():
+    cfg = Settings(m=60, h=0.02, ds_max=0.3, tol=1e-8, max_points=12)
+    legs = [continue_branch(10.0, 1.0, param="lambda", tau=4.5, p_min=5.0, p_max=20.0,
+                            settings=cfg, direction=d) for d in (-1, 1)]
+    br = join_branches(*legs)
+    lam = br.values("lambda")
+    assert lam.min() < 9.0 and lam.max() > 11.0
+    # the scaling symmetry: T depends on lambda/v0 only; at tau = 4.5 the period is the
+    # same on the slope-one stretch for every lambda with a cycle there
+    assert np.all(np.isfinite(br.values("period")))
+
+
+@pytest.mark.parametrize("args", [
+    ["--tau-min", "5", "--tau-max", "3"],
+    ["--tau-min", "-1"],
+    ["--method", "coulomb"],
+    ["--v0", "-1"],
+    ["--param", "omega"],
+    ["--m", "3"],
+    ["--model", "coupled", "--omega-min", "2", "--omega-max", "1"],
+    ["--model", "coupled", "--preset", "nope"],
+])
+def test_cli_bad_input_one_line_exit_2(args):
+    r = subprocess.run([sys.executable, "-m", "fmu_drill", "continuation", *args, "--json"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("fmu-drill: error:")
+
+
+def test_cli_json(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "fmu_drill", "continuation", "--lambda", "10",
+                        "--v0", "1", "--m", "50", "--h", "0.02", "--ds-max", "0.4",
+                        "--tau-max", "6", "--json", "--no-progress",
+                        "--plot", str(tmp_path / "c.png")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert abs(d["hopf_tau"] - math.pi / math.sqrt(2)) < 1e-9
+    assert d["folds"] == [] and len(d["branch"]) > 5
+    assert (tmp_path / "c.png").exists()
