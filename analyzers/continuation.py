@@ -43,9 +43,9 @@ import scipy.linalg as sla
 from scipy.optimize import brentq
 
 from fmu_drill.errors import ParameterError, check_int, check_positive, check_range
-from fmu_drill.measure import measure
 from fmu_drill.numerics import axial_kernel as K
 from fmu_drill.numerics.integrators import AxialIntegrator, IntegrationError
+from fmu_drill.numerics.measure import measure
 from fmu_drill.physics.axial import (
     METHODS,
     AxialParams,
@@ -61,6 +61,23 @@ from .problem import AxialProblem
 
 PARAMETERS = ("tau", "lambda", "v0")
 FREEZE_BREAKS = S.FREEZE_BREAKS
+
+
+def jsonable(o):
+    """Plain JSON types (numpy scalars and arrays converted, non-finite floats to None)."""
+    if isinstance(o, dict):
+        return {k: jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return jsonable(o.tolist())
+    if isinstance(o, (bool, np.bool_)):
+        return bool(o)
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (float, np.floating)):
+        return float(o) if math.isfinite(o) else None
+    return o
 
 
 # -- results --------------------------------------------------------------------------------
@@ -182,9 +199,7 @@ class Branch:
         return d
 
     def to_json(self) -> str:
-        from fmu_drill.cli.common import _clean
-
-        return json.dumps(_clean(self.to_dict()), allow_nan=False)
+        return json.dumps(jsonable(self.to_dict()), allow_nan=False)
 
     def plot(self, path) -> None:
         from fmu_drill.plotting.continuation import plot_branch

@@ -41,6 +41,7 @@ from fmu_drill.errors import ParameterError, check_positive, check_range
 from fmu_drill.numerics.coupled_integrator import CoupledIntegrator, CoupledOptions
 from fmu_drill.physics.coupled import STUCK_MODES, DimParams, as_dimensionless, load_preset
 
+from .continuation import jsonable
 from .coupled_floquet import coupled_floquet, measure_period, orbit_from_trajectory
 
 
@@ -77,9 +78,7 @@ class CoupledBranch:
                 "n_points": len(self.points), "branch": [asdict(p) for p in self.points]}
 
     def to_json(self) -> str:
-        from fmu_drill.cli.common import _clean
-
-        return json.dumps(_clean(self.to_dict()), allow_nan=False)
+        return json.dumps(jsonable(self.to_dict()), allow_nan=False)
 
     def plot(self, path) -> None:
         from fmu_drill.plotting.continuation import plot_coupled_branch
