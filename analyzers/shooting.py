@@ -175,9 +175,9 @@ def period_map(problem: AxialProblem, y: np.ndarray, T: float, w1_0: float = 0.0
     y = np.asarray(y, dtype=float)
     tau = problem.params.tau
     if breaks is None:
-        tr = _run(problem, y, w1_0, T)
+        tr = run_orbit(problem, y, w1_0, T)
         breaks = _breaks(tr, T, tau)
-    tr = _run(problem, y, w1_0, T, breaks)
+    tr = run_orbit(problem, y, w1_0, T, breaks)
     return tr, np.asarray(breaks, dtype=float)
 
 
