@@ -12,7 +12,8 @@ import sys
 
 from ..errors import ParameterError
 
-COMMAND_MODULES = ("axial", "analyze", "coupled", "cosim", "plugins", "run", "continuation")
+COMMAND_MODULES = ("axial", "analyze", "coupled", "cosim", "plugins", "run", "continuation",
+                   "string")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -111,13 +111,17 @@ def run_simulate(args) -> int:
 
 def run_presets(args) -> int:
     from ..physics.coupled import list_presets, preset_info, presets_dir
+    from ..physics.string import list_string_presets
 
     items = list_presets()
+    strings = list_string_presets()
     if args.json:
         print_json({"folder": str(presets_dir()),
                     "presets": [{"name": n, "description": d,
                                  "kind": preset_info(n).get("preset", {}).get("kind", "")}
-                                for n, d in items]})
+                                for n, d in items]
+                    + [{"name": n, "description": d, "kind": "string", "length": L}
+                       for n, d, L in strings]})
         return 0
     if not items:
         print(f"no presets in {presets_dir()}")
@@ -125,4 +129,6 @@ def run_presets(args) -> int:
     w = max(len(n) for n, _ in items)
     for n, d in items:
         print(f"{n:<{w}}  {d}")
+    for n, d, L in strings:
+        print(f"{n:<{w}}  {L:.0f} m  {d}")
     return 0

@@ -1,0 +1,148 @@
+"""``fmu-drill string modes|run``: the distributed drill string (docs/string.md)."""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import ParameterError, check_finite, check_int
+from .common import print_json, print_table
+
+
+def register(sub) -> None:
+    s = sub.add_parser("string", help="the distributed drill string: natural frequencies, "
+                       "in-process drilling system (docs/string.md)")
+    ss = s.add_subparsers(dest="string_command", metavar="SUBCOMMAND")
+
+    m = ss.add_parser("modes", help="natural frequencies of the discretised string",
+                      description="Natural frequencies of the discretised torsional string "
+                      "(eigenvalues of its one-step map at CFL 1) beside the continuum's exact "
+                      "ones (uniform sections: closed forms / transfer matrix). SI units.")
+    m.add_argument("--preset", help="string preset (models/presets/strings; see "
+                   "`fmu-drill presets`)")
+    m.add_argument("--length", type=float, help="uniform string length in (0, 20000] m")
+    m.add_argument("--od", type=float, default=0.127,
+                   help="outer diameter in (0.001, 2] m (default 0.127, 5 in pipe)")
+    m.add_argument("--id", dest="id_", type=float, default=0.1086,
+                   help="inner diameter in [0, od) m (default 0.1086)")
+    m.add_argument("--damping", type=float, default=0.0,
+                   help="distributed damping k_t in [0, 1000] 1/s (default 0: natural "
+                   "frequencies; > 0 gives damped frequencies)")
+    m.add_argument("--end-inertia", dest="end_inertia", type=float, default=None,
+                   help="inertia J_B in [0, 1e7] kg m^2 lumped at the bottom (default 0, or "
+                   "the preset's)")
+    m.add_argument("--top", choices=("clamped", "free"), default="clamped",
+                   help="top boundary: clamped (the top drive holds the speed) or free")
+    m.add_argument("--cells", type=int, default=200,
+                   help="cells over the string, integer in [1, 20000] (default 200)")
+    m.add_argument("--count", type=int, default=5,
+                   help="number of frequencies, integer in [1, 100] (default 5)")
+    m.add_argument("--json", action="store_true", help="print one JSON object")
+    m.set_defaults(func=run_modes)
+
+    r = ss.add_parser("run", help="in-process drilling system: top drive + string + bit",
+                      description="Top drive + distributed string + bit-rock model in one "
+                      "process at a fixed communication step; metrics (MODEL.md section 7) "
+                      "over the second half.")
+    r.add_argument("--preset", default="well-3km", help="string preset (default well-3km)")
+    r.add_argument("--controller", choices=("stiff", "softspeed", "ztorque"),
+                   default="softspeed", help="top-drive controller (default softspeed)")
+    r.add_argument("--rpm", type=float, default=None,
+                   help="surface speed set-point in [1, 400] rpm (default: the preset's)")
+    r.add_argument("--wob", type=float, default=None, help="weight on bit [N] (default: "
+                   "the preset's)")
+    r.add_argument("--t-end", dest="t_end", type=float, default=60.0,
+                   help="simulated time in (0, 1e5] s (default 60)")
+    r.add_argument("--step", type=float, default=1e-3,
+                   help="communication step in [1e-5, 0.01] s (default 1e-3)")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.set_defaults(func=run_run)
+    s.set_defaults(func=lambda args: (s.print_help(), 0)[1])
+
+
+def _string_from_args(args):
+    from ..physics.string import load_string_preset, uniform_string
+
+    if args.preset:
+        if args.length is not None:
+            raise ParameterError("length", args.length, "not given with --preset")
+        return load_string_preset(args.preset).string
+    if args.length is None:
+        raise ParameterError("length", None, "given (in (0, 20000] m) when --preset is not")
+    length = check_finite("length", args.length)
+    if not 0.0 < length <= 2e4:
+        raise ParameterError("length", length, "in (0, 20000] m")
+    return uniform_string(length, check_finite("od", args.od), check_finite("id", args.id_))
+
+
+def run_modes(args) -> int:
+    from ..numerics.string_kernel import StringModel, modes
+    from ..physics.string import continuum_frequencies, uniform_frequencies
+
+    cells = check_int("cells", args.cells, 1, 20000)
+    count = check_int("count", args.count, 1, 100)
+    string = _string_from_args(args)
+    damping = check_finite("damping", args.damping)
+    if not 0.0 <= damping <= 1e3:
+        raise ParameterError("damping", damping, "in [0, 1000] 1/s")
+    secs = tuple(s.__class__(s.length, s.od, s.id, s.material, damping, s.name)
+                 for s in string.sections)
+    jb = string.end_inertia if args.end_inertia is None else args.end_inertia
+    string = string.with_(sections=secs, end_inertia=check_finite("end-inertia", jb))
+    model = StringModel(string, cells=cells, top="velocity" if args.top == "clamped"
+                        else "torque")
+    f = modes(model, count)
+    uniform = len([s for s in string.sections if s.length > 0]) == 1
+    top = string.sections[0]
+    if uniform:
+        cont = uniform_frequencies(top.c, top.length, top.inertia, string.end_inertia,
+                                   count, args.top)
+        method = "uniform closed form"
+    else:
+        cont = continuum_frequencies(string, count, args.top)
+        method = "transfer matrix of the uniform sections"
+    out = {"frequencies_hz": [float(x) for x in f],
+           "continuum_hz": [float(x) for x in cont] if damping == 0.0 else None,
+           "continuum_method": method if damping == 0.0 else "none with damping",
+           "cells": model.cells, "dt": model.dt, "wave_speed": top.c, "impedance": top.Z,
+           "top": args.top, "end_inertia": string.end_inertia, "damping": damping,
+           "length": string.length, "travel_time": string.travel_time,
+           "sections": [{"name": s.name, "length": s.length, "od": s.od, "id": s.id,
+                         "cells": int(n), "wave_speed": s.c, "impedance": s.Z}
+                        for s, n in zip([s for s in string.sections if s.length > 0],
+                                        model.cells_per_section, strict=True)]}
+    if args.json:
+        print_json(out)
+    else:
+        print_table({k: v for k, v in out.items() if k != "sections"})
+    return 0
+
+
+def run_run(args) -> int:
+    from ..numerics.drilling_system import DrillingSystem, drilling_metrics, first_mode_hz
+
+    t_end = check_finite("t-end", args.t_end)
+    if not 0 < t_end <= 1e5:
+        raise ParameterError("t-end", t_end, "in (0, 1e5] s")
+    step = check_finite("step", args.step)
+    if not 1e-5 <= step <= 0.01:
+        raise ParameterError("step", step, "in [1e-5, 0.01] s")
+    n = round(t_end / step)
+    if n < 1 or abs(n * step - t_end) > 1e-9 * t_end:
+        raise ParameterError("t-end", t_end, f"a positive multiple of the step {step:g} s")
+    if args.rpm is not None and not 1.0 <= check_finite("rpm", args.rpm) <= 400.0:
+        raise ParameterError("rpm", args.rpm, "in [1, 400] rpm")
+    if args.wob is not None and not 0.0 < check_finite("wob", args.wob) <= 1e7:
+        raise ParameterError("wob", args.wob, "in (0, 1e7] N")
+    sys_ = DrillingSystem.from_preset(args.preset, controller=args.controller, rpm=args.rpm,
+                                      wob=args.wob, step=step, h_bit=min(step, 1e-3))
+    res = sys_.run(t_end)
+    out = {"controller": args.controller, "preset": args.preset,
+           **drilling_metrics(res, sys_.bit_params.a), "steps": res.steps,
+           "wall_time": res.wall_time, "cells": sys_.string.cells,
+           "first_mode_hz": first_mode_hz(sys_.string.string, sys_.bit_params.I),
+           "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf}
+    if args.json:
+        print_json(out)
+    else:
+        print_table({k: ("" if v is None else v) for k, v in out.items()})
+    return 0

@@ -1,0 +1,450 @@
+"""The distributed drill string (MODEL.md section 8): sections, wave properties, closed forms.
+
+Torsion of a section of length L, outer/inner diameter D/d, shear modulus G, density rho::
+
+    rho J omega_t = -T_x - k_t rho J omega,    T_t = -G J omega_x,    J = pi (D^4 - d^4)/32
+
+with omega the angular velocity and T the transmitted torque (positive when the top leads the
+bottom, i.e. the drilling torque; T = -G J phi_x, x measured down from the surface). Wave speed
+c = sqrt(G/rho), impedance Z = J sqrt(G rho) [N m s/rad]; the Riemann invariants
+a = omega + T/Z (travels down at +c) and b = omega - T/Z (up at -c). Axial likewise with E, the
+area A, c_a = sqrt(E/rho) and Z_a = A sqrt(E rho) [N s/m].
+
+At a change of section a torque wave reflects with (Z2 - Z1)/(Z2 + Z1) (a velocity wave with the
+opposite sign) and transmits 2 Z2/(Z1 + Z2). A top drive with the boundary impedance Zc(s)
+(T = -Zc(s) omega_top in perturbation) reflects an arriving torque wave with
+R = (Zc - Z)/(Zc + Z): :func:`controller_impedance`, :func:`top_reflection`.
+
+Closed forms (undamped): :func:`uniform_frequencies` (clamped or free top, end inertia J_B at
+the bottom: beta tan beta = rho J L/J_B when clamped, f_k = (2k-1) c/(4L) for J_B = 0),
+:func:`two_section_frequencies` (pipe + collars, clamped top, free bit:
+tan(w L_p/c_p) tan(w L_c/c_c) = Z_p/Z_c) and, for any string of uniform sections,
+:func:`continuum_frequencies` (the exact transfer matrix of each section; it contains the two).
+
+numpy/math only. SI units throughout.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ParameterError, check_finite, check_range
+from .topdrive import TopDriveParams
+
+TOPS = ("clamped", "free")
+
+
+# -- section properties ---------------------------------------------------------------------
+def polar_moment(od: float, id_: float) -> float:
+    """J = pi (D^4 - d^4)/32 [m^4]."""
+    return math.pi * (od**4 - id_**4) / 32.0
+
+
+def cross_section(od: float, id_: float) -> float:
+    """A = pi (D^2 - d^2)/4 [m^2]."""
+    return math.pi * (od**2 - id_**2) / 4.0
+
+
+@dataclass(frozen=True)
+class Material:
+    """G [Pa] shear modulus, E [Pa] Young's modulus, rho [kg/m^3] density (steel default)."""
+
+    G: float = 79.3e9
+    E: float = 210e9
+    rho: float = 7850.0
+
+    def __post_init__(self):
+        check_range("shear_modulus", self.G, 1e6, 1e13, unit="Pa")
+        check_range("youngs_modulus", self.E, 1e6, 1e13, unit="Pa")
+        check_range("density", self.rho, 1.0, 1e5, unit="kg/m^3")
+
+
+STEEL = Material()
+
+
+@dataclass(frozen=True)
+class Section:
+    """A uniform piece of string: length [m], od/id outer/inner diameter [m], material,
+    damping k_t [1/s] (distributed viscous, acting on the angular velocity)."""
+
+    length: float
+    od: float
+    id: float
+    material: Material = STEEL
+    damping: float = 0.0
+    name: str = ""
+
+    def __post_init__(self):
+        check_range("length", self.length, 0.0, 2e4, unit="m")
+        check_range("od", self.od, 1e-3, 2.0, lo_open=True, unit="m")
+        check_range("id", self.id, 0.0, self.od, hi_open=True, unit="m (< od)")
+        check_range("damping", self.damping, 0.0, 1e3, unit="1/s")
+
+    # torsion
+    @property
+    def J(self) -> float:
+        return polar_moment(self.od, self.id)
+
+    @property
+    def c(self) -> float:
+        """Torsional wave speed sqrt(G/rho) [m/s]."""
+        return math.sqrt(self.material.G / self.material.rho)
+
+    @property
+    def Z(self) -> float:
+        """Torsional impedance J sqrt(G rho) [N m s/rad]."""
+        return self.J * math.sqrt(self.material.G * self.material.rho)
+
+    @property
+    def inertia(self) -> float:
+        """Rotary inertia rho J L [kg m^2]."""
+        return self.material.rho * self.J * self.length
+
+    @property
+    def stiffness(self) -> float:
+        """Torsional stiffness G J / L [N m/rad] (inf for a zero length)."""
+        return self.material.G * self.J / self.length if self.length > 0 else math.inf
+
+    @property
+    def travel_time(self) -> float:
+        """L/c [s]."""
+        return self.length / self.c
+
+    # axial
+    @property
+    def area(self) -> float:
+        return cross_section(self.od, self.id)
+
+    @property
+    def c_axial(self) -> float:
+        return math.sqrt(self.material.E / self.material.rho)
+
+    @property
+    def Z_axial(self) -> float:
+        """Axial impedance A sqrt(E rho) [N s/m]."""
+        return self.area * math.sqrt(self.material.E * self.material.rho)
+
+    @property
+    def mass(self) -> float:
+        return self.material.rho * self.area * self.length
+
+
+@dataclass(frozen=True)
+class WaveLine:
+    """A section seen by the wave kernel: length [m], speed [m/s], impedance, damping [1/s]."""
+
+    length: float
+    c: float
+    Z: float
+    damping: float = 0.0
+
+    @property
+    def travel_time(self) -> float:
+        return self.length / self.c
+
+
+@dataclass(frozen=True)
+class DrillString:
+    """Sections listed from the surface down, and an end inertia J_B [kg m^2] at the bottom."""
+
+    sections: tuple[Section, ...]
+    end_inertia: float = 0.0
+    name: str = ""
+
+    def __post_init__(self):
+        object.__setattr__(self, "sections", tuple(self.sections))
+        if not all(isinstance(s, Section) for s in self.sections):
+            raise ParameterError("sections", self.sections, "a sequence of Section")
+        check_range("end_inertia", self.end_inertia, 0.0, 1e7, unit="kg m^2")
+
+    @property
+    def length(self) -> float:
+        return sum(s.length for s in self.sections)
+
+    @property
+    def travel_time(self) -> float:
+        return sum(s.travel_time for s in self.sections)
+
+    @property
+    def inertia(self) -> float:
+        return sum(s.inertia for s in self.sections)
+
+    @property
+    def compliance(self) -> float:
+        """Series torsional compliance sum L/(G J) [rad/(N m)]."""
+        return sum(s.length / (s.material.G * s.J) for s in self.sections)
+
+    def lines(self, kind: str = "torsional") -> tuple[WaveLine, ...]:
+        """The sections as wave lines (``kind`` "torsional" or "axial"); zero lengths dropped."""
+        if kind not in ("torsional", "axial"):
+            raise ParameterError("kind", kind, "'torsional' or 'axial'")
+        if kind == "torsional":
+            return tuple(WaveLine(s.length, s.c, s.Z, s.damping)
+                         for s in self.sections if s.length > 0)
+        return tuple(WaveLine(s.length, s.c_axial, s.Z_axial, s.damping)
+                     for s in self.sections if s.length > 0)
+
+    def with_(self, **kw) -> DrillString:
+        return replace(self, **kw)
+
+
+def uniform_string(length: float, od: float = 0.127, id_: float = 0.1086,
+                   material: Material = STEEL, damping: float = 0.0,
+                   end_inertia: float = 0.0) -> DrillString:
+    return DrillString((Section(length, od, id_, material, damping, "pipe"),), end_inertia)
+
+
+# -- closed forms ---------------------------------------------------------------------------
+def _roots(g, w_max: float, dw: float, count: int) -> list[float]:
+    """First ``count`` positive roots of g (sign changes on a grid of step dw, bisected)."""
+    out: list[float] = []
+    w0, g0 = dw * 1e-3, g(dw * 1e-3)
+    w = w0
+    while len(out) < count and w < w_max:
+        w1 = w + dw
+        g1 = g(w1)
+        if g0 == 0.0:
+            out.append(w)
+        elif g0 * g1 < 0.0:
+            lo, hi, glo = w, w1, g0
+            for _ in range(200):
+                mid = 0.5 * (lo + hi)
+                gm = g(mid)
+                if gm == 0.0 or hi - lo < 1e-15 * hi:
+                    lo = hi = mid
+                    break
+                if glo * gm < 0.0:
+                    hi = mid
+                else:
+                    lo, glo = mid, gm
+            out.append(0.5 * (lo + hi))
+        w, g0 = w1, g1
+    return out
+
+
+def uniform_frequencies(c: float, length: float, inertia: float, end_inertia: float = 0.0,
+                        count: int = 5, top: str = "clamped") -> np.ndarray:
+    """Natural frequencies [Hz] of a uniform string: omega_k = c beta_k / L.
+
+    top "clamped": beta tan beta = rho J L / J_B (J_B = 0: beta = (2k-1) pi/2);
+    top "free": tan beta = -beta J_B/(rho J L) (J_B = 0: beta = k pi), the rigid-body
+    mode at 0 Hz left out. ``inertia`` is the string's rho J L [kg m^2].
+    """
+    if top not in TOPS:
+        raise ParameterError("top", top, "one of " + ", ".join(TOPS))
+    f0 = c / (2 * math.pi * length)
+    k = np.arange(1, count + 1)
+    if end_inertia <= 0.0:
+        beta = (k - 0.5) * math.pi if top == "clamped" else k * math.pi
+        return beta * f0
+    r = inertia / end_inertia
+    betas = []
+    for j in range(1, count + 1):
+        # clamped: root of beta sin - r cos in ((j-1) pi, (j-1/2) pi);
+        # free: root of sin + beta cos / r in ((j-1/2) pi, j pi)
+        if top == "clamped":
+            lo, hi = (j - 1) * math.pi, (j - 0.5) * math.pi
+            g = lambda b: b * math.sin(b) - r * math.cos(b)  # noqa: E731
+        else:
+            lo, hi = (j - 0.5) * math.pi, j * math.pi
+            g = lambda b: r * math.sin(b) + b * math.cos(b)  # noqa: E731
+        glo = g(lo)
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            gm = g(mid)
+            if glo * gm <= 0.0:
+                hi = mid
+            else:
+                lo, glo = mid, gm
+        betas.append(0.5 * (lo + hi))
+    return np.array(betas) * f0
+
+
+def two_section_frequencies(pipe: Section, collars: Section, count: int = 5) -> np.ndarray:
+    """Clamped top, free bit: roots of tan(w L_p/c_p) tan(w L_c/c_c) = Z_p/Z_c [Hz]."""
+    tp, tc, zp, zc = pipe.travel_time, collars.travel_time, pipe.Z, collars.Z
+
+    def g(w):  # the equation times cos cos (no poles)
+        return zc * math.sin(w * tp) * math.sin(w * tc) - zp * math.cos(w * tp) * math.cos(w * tc)
+
+    dw = math.pi / (tp + tc) / 64.0
+    return np.array(_roots(g, 1e9, dw, count)) / (2 * math.pi)
+
+
+def continuum_frequencies(string: DrillString, count: int = 5, top: str = "clamped",
+                          end_inertia: float | None = None) -> np.ndarray:
+    """Exact natural frequencies [Hz] of an undamped string of uniform sections.
+
+    Transfer matrix of a section for (angle, torque) at frequency w:
+    [[cos wt, -sin wt/(Z w)], [Z w sin wt, cos wt]] (t = L/c); top clamped (angle 0) or free
+    (torque 0); bottom J_B: T(L) + J_B w^2 phi(L) = 0 (J_B = 0: free bit). Rigid-body mode of a
+    free string (0 Hz) left out.
+    """
+    if top not in TOPS:
+        raise ParameterError("top", top, "one of " + ", ".join(TOPS))
+    jb = string.end_inertia if end_inertia is None else end_inertia
+    secs = [s for s in string.sections if s.length > 0]
+    if not secs:
+        raise ParameterError("sections", "none", "at least one section of positive length")
+
+    def g(w):
+        x = np.array([0.0, 1.0]) if top == "clamped" else np.array([1.0, 0.0])
+        for s in secs:
+            th = w * s.travel_time
+            cs, sn = math.cos(th), math.sin(th)
+            x = np.array([cs * x[0] - sn * x[1] / (s.Z * w), s.Z * w * sn * x[0] + cs * x[1]])
+        val = x[1] + jb * w * w * x[0]
+        return float(val / max(1.0, abs(x[0]) * w * max(s.Z for s in secs), abs(x[1])))
+
+    tt = sum(s.travel_time for s in secs)
+    dw = math.pi / tt / 64.0 / max(1.0, max(s.travel_time for s in secs) / min(
+        s.travel_time for s in secs) / 16.0)
+    return np.array(_roots(g, 1e9, dw, count)) / (2 * math.pi)
+
+
+def reflection_coefficient(z1: float, z2: float) -> float:
+    """Torque-wave reflection (Z2 - Z1)/(Z2 + Z1) for a wave in Z1 arriving at Z2."""
+    return (z2 - z1) / (z2 + z1)
+
+
+# -- top-drive boundary impedance -----------------------------------------------------------
+def controller_impedance(p: TopDriveParams, s: complex | np.ndarray) -> complex | np.ndarray:
+    """Zc(s) [N m s/rad] of the top drive with its controller (linear, torque limit off).
+
+    stiff PI and SoftSpeed: Zc = Kp + Ki/s + (J - Jc) s (Jc: inertia compensation);
+    ZTorque: Zc = (Kp + Ki/s + J s)/(1 + (Kp + Ki/s) k_zt HP(s)/Z), HP(s) = s/(s + 2 pi f_hp),
+    from J s w = tau_m - T, tau_m = (Kp + Ki/s)(-w - k_zt HP(s) T/Z) and tau0 = T.
+    """
+    kp, ki, jc = p.gains()
+    s = np.asarray(s, dtype=complex)
+    pi = kp + ki / s
+    if p.controller == "ztorque":
+        hp = s / (s + 2 * math.pi * p.f_hp)
+        return (pi + p.J * s) / (1.0 + pi * p.k_zt * hp / p.Z)
+    return pi + (p.J - jc) * s
+
+
+def top_reflection(p: TopDriveParams, freq_hz, z_pipe: float | None = None) -> np.ndarray:
+    """Complex torque-wave reflection R = (Zc(i w) - Z)/(Zc(i w) + Z) at the top [-]."""
+    z = p.Z if z_pipe is None else z_pipe
+    w = 2 * math.pi * np.asarray(freq_hz, dtype=float)
+    zc = controller_impedance(p, 1j * w)
+    return (zc - z) / (zc + z)
+
+
+# -- string presets (models/presets/strings/*.toml) -----------------------------------------
+@dataclass(frozen=True)
+class StringPreset:
+    """A drilling system: the string, the bit/rock (SI fields of the DrillBit model) and the
+    top drive (fields of TopDriveParams; the controller chosen at run time)."""
+
+    name: str
+    description: str
+    string: DrillString
+    bit: dict = field(default_factory=dict)
+    topdrive: dict = field(default_factory=dict)
+    rpm: float = 60.0
+    lumped_length: float = 0.0  # m of BHA lumped in the bit model (its I and C)
+
+    @property
+    def length(self) -> float:
+        """Well length [m]: the distributed string plus the lumped bottom part."""
+        return self.string.length + self.lumped_length
+
+
+def strings_dir() -> Path:
+    from .coupled import presets_dir
+
+    return presets_dir() / "strings"
+
+
+def list_string_presets() -> list[tuple[str, str, float]]:
+    """(name, description, length [m]) of every string preset, sorted by name."""
+    d = strings_dir()
+    if not d.is_dir():
+        return []
+    out = []
+    for f in sorted(d.glob("*.toml")):
+        p = load_string_preset(f.stem)
+        out.append((p.name, p.description, p.length))
+    return out
+
+
+_SECTION_KEYS = {"name", "length", "od", "id", "shear_modulus", "youngs_modulus", "density",
+                 "damping"}
+
+
+def string_from_dict(data: dict, name: str = "") -> DrillString:
+    """A DrillString from the ``[string]`` table and ``[[section]]`` array of a preset."""
+    st = dict(data.get("string", {}))
+    unknown = set(st) - {"damping", "end_inertia", "lumped_length"}
+    if unknown:
+        raise ParameterError(f"string preset {name} [string]", sorted(unknown),
+                             "keys among damping, end_inertia, lumped_length")
+    damping = check_finite("damping", st.get("damping", 0.0))
+    secs = []
+    raw = data.get("section", [])
+    if not raw:
+        raise ParameterError(f"string preset {name}", "no [[section]]", "at least one section")
+    for i, s in enumerate(raw):
+        bad = set(s) - _SECTION_KEYS
+        if bad:
+            raise ParameterError(f"section {i + 1}", sorted(bad),
+                                 "keys among " + ", ".join(sorted(_SECTION_KEYS)))
+        for req in ("length", "od", "id"):
+            if req not in s:
+                raise ParameterError(f"section {i + 1} {req}", "missing", "a value in m")
+        mat = Material(s.get("shear_modulus", STEEL.G), s.get("youngs_modulus", STEEL.E),
+                       s.get("density", STEEL.rho))
+        secs.append(Section(s["length"], s["od"], s["id"], mat, s.get("damping", damping),
+                            str(s.get("name", f"section {i + 1}"))))
+    return DrillString(tuple(secs), check_finite("end_inertia", st.get("end_inertia", 0.0)),
+                       name)
+
+
+def load_string_preset(name: str) -> StringPreset:
+    """Read and validate ``models/presets/strings/<name>.toml`` (bad values: ParameterError)."""
+    path = strings_dir() / f"{name}.toml"
+    if not path.is_file():
+        d = strings_dir()
+        names = ", ".join(sorted(f.stem for f in d.glob("*.toml"))) if d.is_dir() else ""
+        raise ParameterError("preset", name, f"one of: {names or '(none found)'} (folder {d})")
+    with open(path, "rb") as f:
+        data = tomllib.load(f)
+    meta = data.get("preset", {})
+    if meta.get("kind") != "string":
+        raise ParameterError(f"preset {name} kind", meta.get("kind"), "'string'")
+    string = string_from_dict(data, name)
+    bit = dict(data.get("bit", {}))
+    td = dict(data.get("topdrive", {}))
+    rpm = check_range("rpm", td.pop("rpm", 60.0), 1.0, 400.0, unit="rpm")
+    fields_td = set(TopDriveParams.__dataclass_fields__) - {"controller", "omega_sp"}
+    bad = set(td) - fields_td
+    if bad:
+        raise ParameterError(f"preset {name} [topdrive]", sorted(bad),
+                             "keys among rpm, " + ", ".join(sorted(fields_td)))
+    TopDriveParams(omega_sp=rpm * math.pi / 30.0, **td)  # validates the values
+    if bit:
+        from .coupled import SIParams
+
+        bit.setdefault("Omega0", rpm * math.pi / 30.0)
+        try:
+            SIParams(**bit)
+        except TypeError as exc:
+            raise ParameterError(f"preset {name} [bit]", sorted(bit),
+                                 f"the SIParams fields ({exc})") from None
+    lumped = check_range("lumped_length", data.get("string", {}).get("lumped_length", 0.0),
+                         0.0, 1e3, unit="m")
+    return StringPreset(name, str(meta.get("description", "")), string, bit, td, rpm, lumped)
+
+
+__all__ = ["Material", "STEEL", "Section", "WaveLine", "DrillString", "uniform_string",
+           "polar_moment", "cross_section", "uniform_frequencies", "two_section_frequencies",
+           "continuum_frequencies", "reflection_coefficient", "controller_impedance",
+           "top_reflection", "StringPreset", "strings_dir", "list_string_presets",
+           "load_string_preset", "string_from_dict", "TOPS"]
