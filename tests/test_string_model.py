@@ -1,0 +1,235 @@
+"""The distributed string: closed forms, the CFL-1 stepper's modes, travel time, reflection,
+energy, state (MODEL.md section 8; docs/string.md)."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fmu_drill.errors import ParameterError
+from fmu_drill.numerics.string_kernel import StringModel, modes
+from fmu_drill.physics.string import (
+    DrillString,
+    Section,
+    continuum_frequencies,
+    controller_impedance,
+    load_string_preset,
+    reflection_coefficient,
+    top_reflection,
+    two_section_frequencies,
+    uniform_frequencies,
+    uniform_string,
+)
+from fmu_drill.physics.topdrive import TopDriveParams
+
+PIPE = Section(2000.0, 0.127, 0.1086)
+COLLARS = Section(500.0, 0.17145, 0.07144)
+
+
+def test_5in_pipe_impedance_and_wave_speed():
+    assert PIPE.Z == pytest.approx(296.5, abs=0.05)
+    assert PIPE.c == pytest.approx(3178.35, abs=0.01)
+
+
+def test_closed_forms_agree_with_the_transfer_matrix():
+    s = uniform_string(1000.0, end_inertia=50.0)
+    sec = s.sections[0]
+    for top in ("clamped", "free"):
+        np.testing.assert_allclose(uniform_frequencies(sec.c, 1000.0, sec.inertia, 50.0, 4, top),
+                                   continuum_frequencies(s, 4, top), rtol=1e-10)
+    np.testing.assert_allclose(two_section_frequencies(PIPE, COLLARS, 4),
+                               continuum_frequencies(DrillString((PIPE, COLLARS)), 4),
+                               rtol=1e-10)
+    # f_k = (2k - 1) c/(4 L)
+    np.testing.assert_allclose(uniform_frequencies(sec.c, 1000.0, sec.inertia, 0.0, 3),
+                               [(2 * k - 1) * sec.c / 4000.0 for k in (1, 2, 3)], rtol=1e-14)
+
+
+def test_uniform_modes_exact_without_end_inertia():
+    s = uniform_string(1000.0)
+    ref = continuum_frequencies(s, 5)
+    for cells in (10, 40, 100):
+        np.testing.assert_allclose(modes(StringModel(s, cells=cells), 5), ref, rtol=1e-11)
+
+
+@pytest.mark.parametrize("top", ["clamped", "free"])
+def test_uniform_modes_with_end_inertia_converge_at_second_order(top):
+    s = uniform_string(1000.0, end_inertia=50.0)
+    ref = continuum_frequencies(s, 3, top)
+    kind = "velocity" if top == "clamped" else "torque"
+    err = [np.abs(modes(StringModel(s, cells=n, top=kind), 3) / ref - 1).max()
+           for n in (16, 32, 64, 128)]
+    order = np.log2(np.array(err[:-1]) / np.array(err[1:]))
+    assert np.all((order > 1.9) & (order < 2.1)), order  # measured 2.00
+    assert err[-1] < 3e-5
+
+
+def test_two_sections_exact_when_the_cells_fit_the_sections():
+    s = DrillString((PIPE, COLLARS))  # same c, lengths 4:1: 500 cells fit both exactly
+    m = StringModel(s, cells=500)
+    np.testing.assert_allclose(m.represented_lengths, [2000.0, 500.0], rtol=1e-12)
+    np.testing.assert_allclose(modes(m, 4), two_section_frequencies(PIPE, COLLARS, 4),
+                               rtol=1e-10)
+
+
+def test_two_sections_rounded_to_cells_are_exact_for_the_represented_lengths():
+    s = DrillString((PIPE, Section(170.0, 0.17145, 0.07144)))
+    m = StringModel(s, cells=400)
+    rep = m.represented_lengths
+    assert np.all(np.abs(rep - [2000.0, 170.0]) <= 0.5 * PIPE.c * m.dt + 1e-9)
+    rounded = DrillString(tuple(Section(L, x.od, x.id) for L, x in
+                                zip(rep, s.sections, strict=True)))
+    np.testing.assert_allclose(modes(m, 3), continuum_frequencies(rounded, 3), rtol=1e-9)
+
+
+def test_travel_time_is_L_over_c():
+    s = uniform_string(3000.0)
+    m = StringModel(s, cells=300)
+    m.set_inputs(omega_top=1.0, torque_bottom=0.0)  # a velocity step at the top
+    t, wb = [], []
+    for k in range(1, 400):
+        m.advance(k * m.dt)
+        t.append(m.t)
+        wb.append(m.omega_bottom())
+    first = t[int(np.argmax(np.abs(np.array(wb)) > 1e-12))]
+    assert first == pytest.approx(s.travel_time, rel=1e-12)
+    assert wb[int(np.argmax(np.abs(np.array(wb)) > 1e-12))] == pytest.approx(2.0)  # free end
+
+
+def test_reflection_at_a_section_change():
+    s = DrillString((PIPE, COLLARS))
+    m = StringModel(s, cells=500)  # 400 + 100 cells, dt = travel time / 500
+    m.set_inputs(omega_top=1.0, torque_bottom=0.0)
+    m.advance(20 * m.dt)  # a 20-cell pulse
+    m.set_inputs(omega_top=0.0)
+    m.advance(450 * m.dt)  # past the junction (cell 400), before the bottom echo returns
+    pr = m.profile()
+    tq = pr["torque"]
+    incident = PIPE.Z * 1.0
+    up = tq[:400][np.abs(tq[:400]) > 1e-9]
+    down = tq[400:][np.abs(tq[400:]) > 1e-9]
+    assert up.size == 20 and down.size == 20
+    np.testing.assert_allclose(up, incident * reflection_coefficient(PIPE.Z, COLLARS.Z),
+                               rtol=1e-12)
+    np.testing.assert_allclose(down, incident * 2 * COLLARS.Z / (PIPE.Z + COLLARS.Z),
+                               rtol=1e-12)
+
+
+def _pulse_energy(jb, steps=4000, dt=5e-3):
+    m = StringModel(DrillString((PIPE, COLLARS), jb), dt=dt)  # 126 + 31 cells
+    m.a[:40] = 1.0
+    e0 = m.energy()
+    e = np.empty(steps)
+    for k in range(steps):  # 20 s, 25 round trips
+        m.advance((k + 1) * dt)
+        e[k] = m.energy()
+    return m, e / e0 - 1
+
+
+def test_energy_is_kept_without_damping():
+    _, rel = _pulse_energy(0.0)
+    assert np.abs(rel).max() < 1e-12
+    m, rel = _pulse_energy(30.0)
+    # the trapezoidal end mass is lossless (|z| = 1) ...
+    z = np.abs(np.linalg.eigvals(m.linear_map().toarray()))
+    assert z.max() < 1 + 1e-12 and z.min() > 1 - 1e-12
+    # ... the cell-sum energy swings while the wave is at the mass (by O(dt): 1.7 % at
+    # dt = 5 ms, 0.6 % at 1 ms), without a trend over 25 round trips
+    assert np.abs(rel).max() < 0.03
+    assert abs(rel[:1000].mean() - rel[-1000:].mean()) < 1e-3
+
+
+def test_damping_decays_a_rigid_rotation_exactly():
+    s = DrillString((PIPE.__class__(2000.0, 0.127, 0.1086, damping=0.5),), 0.0)
+    m = StringModel(s, dt=1e-3, top="torque")  # both ends free
+    m.a[:] = m.b[:] = 1.0  # omega = 1 rad/s, no torque
+    m.set_inputs(torque_top=0.0, torque_bottom=0.0)
+    m.advance(2.0)
+    np.testing.assert_allclose(m.profile()["omega"], math.exp(-1.0), rtol=1e-12)
+
+
+def test_state_round_trip_bit_for_bit():
+    m = StringModel(DrillString((PIPE, COLLARS), 10.0), dt=1e-3)
+    m.set_steady(6.0, 3000.0)
+    m.set_inputs(omega_top=6.5, torque_bottom=2500.0)
+    m.advance(0.5)
+    x = m.get_state()
+    b = m.to_bytes()
+    m.advance(1.2345)
+    y = m.output_values()
+    m.set_state(x)
+    m.advance(1.2345)
+    assert m.output_values() == y
+    m.from_bytes(b)
+    m.advance(1.2345)
+    assert m.output_values() == y
+    with pytest.raises(ParameterError, match="state"):
+        m.set_state(x[:-1])
+
+
+def test_partial_steps_stay_stable_and_lossless_or_dissipative():
+    m = StringModel(DrillString((PIPE, COLLARS)), dt=1e-3)
+    m.a[:100] = 1.0
+    e0 = m.energy()
+    for k in range(4000):
+        m.advance((k + 1) * 0.7e-3)  # CFL 0.7 steps mixed with full ones
+    assert m.energy() <= e0 * (1 + 1e-12)
+    assert m.t == pytest.approx(2.8)
+
+
+def test_zero_length_string_passes_through():
+    m = StringModel(DrillString(()), dt=1e-3)
+    m.set_inputs(omega_top=5.0, torque_bottom=1234.0)
+    m.advance(0.1)
+    o = m.outputs()
+    assert o["omega_bottom"] == 5.0 and o["torque_top"] == 1234.0
+    assert o["phi_bottom"] == pytest.approx(0.5)
+
+
+def test_numpy_path_equals_the_numba_path():
+    code = ("from fmu_drill.numerics.string_kernel import StringModel\n"
+            "from fmu_drill.physics.string import load_string_preset\n"
+            "m = StringModel(load_string_preset('well-3km').string, dt=1e-3)\n"
+            "m.set_steady(6.0, 3000.0); m.set_inputs(omega_top=6.5)\n"
+            "[m.advance(k * 1.3e-3) for k in range(1, 300)]\n"
+            "print(repr(m.output_values()))\n")
+    out = []
+    for flag in ("1", "0"):
+        env = dict(os.environ, FMU_DRILL_NO_NUMBA=flag)
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           env=env, check=True)
+        out.append(np.array(eval(r.stdout)))
+    np.testing.assert_allclose(out[0], out[1], rtol=1e-12, atol=1e-9)
+
+
+def test_controller_reflection_analytic():
+    z = PIPE.Z
+    stiff = TopDriveParams(controller="stiff", J=2000.0, Z=z)
+    assert np.abs(top_reflection(stiff, [0.2, 1.0])).min() > 0.9
+    soft = TopDriveParams(controller="softspeed", J=2000.0, Z=z, k_soft=2.0, f_t=0.2)
+    r = top_reflection(soft, 0.2)
+    assert complex(r) == pytest.approx((2 * z - z) / (2 * z + z), abs=1e-12)
+    zt = TopDriveParams(controller="ztorque", J=2000.0, Z=z, k_zt=1.0, f_hp=0.01)
+    assert abs(complex(top_reflection(zt, 0.2))) < 0.1  # 0.057 near the first mode
+    assert controller_impedance(stiff, 1j).imag == pytest.approx(2000.0 - stiff.gains()[1])
+
+
+def test_presets_load_and_bad_values_name_the_parameter(tmp_path, monkeypatch):
+    for name, length in (("well-2km", 2000.0), ("well-3km", 3000.0), ("well-5km", 5000.0)):
+        p = load_string_preset(name)
+        assert p.length == pytest.approx(length)
+        assert p.string.sections[0].Z == pytest.approx(296.5, abs=0.05)
+    src = load_string_preset.__globals__["strings_dir"]() / "well-3km.toml"
+    d = tmp_path / "presets" / "strings"
+    d.mkdir(parents=True)
+    (d / "bad.toml").write_text(src.read_text().replace("id = 0.07144", "id = 0.5", 1))
+    monkeypatch.setenv("FMU_DRILL_MODELS", str(tmp_path))
+    with pytest.raises(ParameterError, match=r"^id = 0.5 .*\(< od\)"):
+        load_string_preset("bad")
+    with pytest.raises(ParameterError, match="preset"):
+        load_string_preset("nope")
