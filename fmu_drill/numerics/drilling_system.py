@@ -68,17 +68,19 @@ class DrillingSystem:
 
     string_dt: internal step of the string (cell travel time) [s], default = ``step`` (each
     communication step is one exact CFL-1 step); friction, h_bit: the bit model's friction
-    law and internal step [s] (None: its default).
+    law and internal step [s] (None: its default); perturbation: the bit model's initial
+    history perturbation (0: steady drilling).
     """
 
     def __init__(self, string: DrillString, bit: SIParams, topdrive: TopDriveParams,
                  step: float = 1e-3, string_dt: float | None = None,
-                 friction: str = "filippov", h_bit: float | None = None):
+                 friction: str = "filippov", h_bit: float | None = None,
+                 perturbation: float = 0.0):
         self.h = check_positive("step", step, "s")
         if not isinstance(bit, SIParams):
             raise ParameterError("bit", type(bit).__name__, "an SIParams")
         self.string = StringModel(string, dt=string_dt or self.h)
-        self.bit = DrillBitModel(bit, friction=friction, h=h_bit)
+        self.bit = DrillBitModel(bit, friction=friction, h=h_bit, perturbation=perturbation)
         self.td = TopDrive(topdrive, omega0=bit.Omega0)
         self.bit_params = bit
         self.td_params = topdrive
@@ -88,6 +90,7 @@ class DrillingSystem:
         self._tau_top = self.string.output_values()[0]
         self.td.preload(self._tau_top)
         self.t = 0.0
+        self.k = 0  # communication steps taken (time = k h, no accumulated round-off)
 
     @classmethod
     def from_preset(cls, preset: str | StringPreset, controller: str = "softspeed",
@@ -117,7 +120,7 @@ class DrillingSystem:
     # -- stepping ----------------------------------------------------------------------
     def step_once(self) -> None:
         """One communication step (Gauss-Seidel: top drive, string, bit)."""
-        t1 = self.t + self.h
+        t1 = (self.k + 1) * self.h
         td, st, bit = self.td, self.string, self.bit
         td.step(self.h, self._tau_top)
         st.set_inputs(omega_top=td.omega)
@@ -127,6 +130,7 @@ class DrillingSystem:
         st.set_inputs(torque_bottom=bit.output_values()[1])
         self._tau_top = st.torque_top()
         self.t = t1
+        self.k += 1
 
     def run(self, t_end: float, record_every: int = 1) -> SystemResult:
         """Advance to ``t_end`` [s] (a multiple of the step from now), recording every
@@ -144,10 +148,11 @@ class DrillingSystem:
         rec[0] = self._row()
         tt[0] = t
         tau_top = self._tau_top
+        k0 = self.k
         w0 = time.perf_counter()
         r = 1
         for k in range(1, n + 1):
-            t1 = t + h
+            t1 = (k0 + k) * h
             td.step(h, tau_top)
             st.omega_top = td.omega
             st.advance(t1)
@@ -158,11 +163,11 @@ class DrillingSystem:
             tau_top = st.torque_top()
             t = t1
             if k % every == 0:
-                self._tau_top, self.t = tau_top, t
+                self._tau_top, self.t, self.k = tau_top, t, k0 + k
                 rec[r] = self._row(ob)
                 tt[r] = t
                 r += 1
-        self._tau_top, self.t = tau_top, t
+        self._tau_top, self.t, self.k = tau_top, t, k0 + n
         wall = time.perf_counter() - w0
         data = {c: rec[:r, i].copy() for i, c in enumerate(RECORD)}
         return SystemResult(t=tt[:r], data=data, step=h * every, steps=n, wall_time=wall)
@@ -176,10 +181,10 @@ class DrillingSystem:
     # -- state (rollback) --------------------------------------------------------------
     def get_state(self):
         return (self.td.get_state(), self.string.get_state(), self.bit.get_state(),
-                self._tau_top, self.t)
+                self._tau_top, self.t, self.k)
 
     def set_state(self, s) -> None:
-        td, st, bit, self._tau_top, self.t = s
+        td, st, bit, self._tau_top, self.t, self.k = s
         self.td.set_state(td)
         self.string.set_state(st)
         self.bit.set_state(bit)
