@@ -51,6 +51,18 @@ def test_bad_input_prints_one_line_and_exits_with_status_2():
         assert len(lines) == 1 and name in lines[0] and "Traceback" not in r.stderr
 
 
+def test_non_numbers_zeno_and_directories_are_one_line(tmp_path):
+    base = ["axial", "simulate", "--tau", "4.5", "--lambda", "10", "--v0", "1", "--t-end", "20"]
+    for extra, needle in ((["--tau", "abc"], "--tau: 'abc' is not a number; allowed: in (0, 1e6]"),
+                          (["--method", "switch", "--eta", "10"], "--eta 10"),
+                          (["--out", str(tmp_path)], "--out: "),
+                          (["--plot", str(tmp_path / "no" / "a.png")], "does not exist")):
+        r = fmu_drill(*base, *extra)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert needle in r.stderr and "Traceback" not in r.stderr and "usage" not in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_help_states_units_and_ranges():
     r = fmu_drill("axial", "simulate", "--help")
     assert r.returncode == 0

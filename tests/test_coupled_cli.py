@@ -42,3 +42,25 @@ def test_presets_command(capsys):
     assert main(["presets", "--json"]) == 0
     names = {p["name"] for p in json.loads(capsys.readouterr().out)["presets"]}
     assert {"anti-resonance", "stick-slip", "field"} <= names
+
+
+def test_preset_is_a_listed_name_or_a_toml_path(capsys, tmp_path):
+    from fmu_drill.physics.coupled import presets_dir
+
+    own = tmp_path / "mine.toml"
+    own.write_text((presets_dir() / "equilibrium.toml").read_text())
+    assert main(["coupled", "simulate", "--preset", str(own), "--t-end", "20", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["preset"] == str(own)
+    for bad in ("../presets/equilibrium", str(tmp_path), str(tmp_path / "none.toml")):
+        assert main(["coupled", "simulate", "--preset", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "anti-resonance" in err and ".toml" in err, err
+
+
+def test_outputs_appear_only_on_success(capsys, tmp_path):
+    out = tmp_path / "c.npz"
+    assert main(["coupled", "simulate", "--preset", "equilibrium", "--t-end", "20", "--json",
+                 "--out", str(out)]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["c.npz"]
+    assert main(["coupled", "simulate", "--preset", "equilibrium", "--out", str(tmp_path)]) == 2
+    assert "--out" in capsys.readouterr().err

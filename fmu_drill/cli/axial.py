@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
-from .common import add_axial_options, axial_from_args, print_json, print_table
+from .common import (
+    NPZ_OUT,
+    PLOT_OUT,
+    Outputs,
+    add_axial_options,
+    axial_from_args,
+    method_numerics,
+    print_json,
+    print_table,
+)
 
 
 def register(sub) -> None:
@@ -14,10 +23,12 @@ def register(sub) -> None:
         "history and report the settled cycle (last half of the run). All quantities are "
         "dimensionless (MODEL.md section 3).")
     add_axial_options(sim)
-    sim.add_argument("--out", help="write the trajectory to this .npz file")
-    sim.add_argument("--plot", help="write time series and phase portrait to this .png file")
+    sim.add_argument("--out", type=NPZ_OUT,
+                     help="write the trajectory to this .npz file (in an existing folder)")
+    sim.add_argument("--plot", type=PLOT_OUT,
+                     help="write time series and phase portrait to this .png (.pdf, .svg) file")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
-    sim.set_defaults(func=run_simulate)
+    sim.set_defaults(func=run_simulate, numerics=method_numerics)
     p.set_defaults(func=lambda a: p.print_help())
 
 
@@ -49,14 +60,15 @@ def run_simulate(args) -> int:
 
         raise ParameterError("t-end", t_end, "in (0, 1e7]")
     tr, summary = simulate_summary(params, opts, t_end, args.w1_0)
-    if args.out:
-        tr.save(args.out)
-        summary["out"] = args.out
-    if args.plot:
-        from ..plotting import plot_axial
+    with Outputs() as out:
+        if args.out:
+            tr.save(out.path(args.out))
+            summary["out"] = args.out
+        if args.plot:
+            from ..plotting import plot_axial
 
-        plot_axial(tr, args.plot)
-        summary["plot"] = args.plot
+            plot_axial(tr, out.path(args.plot))
+            summary["plot"] = args.plot
     if args.json:
         print_json(summary)
     else:

@@ -3,7 +3,19 @@
 from __future__ import annotations
 
 from ..errors import ParameterError, check_finite
-from .common import print_json, print_table
+from .common import (
+    NPZ_OUT,
+    PLOT_OUT,
+    PRESET,
+    InDir,
+    InFile,
+    Number,
+    OutDir,
+    Outputs,
+    Patterns,
+    print_json,
+    print_table,
+)
 
 
 def register(sub) -> None:
@@ -11,7 +23,9 @@ def register(sub) -> None:
                        description="Build the FMUs from models/ with pythonfmu; each carries "
                        "the parts of fmu_drill it needs and runs in any Python host with numpy "
                        "and scipy.")
-    b.add_argument("--out", default=".", help="output folder (default: the current folder)")
+    b.add_argument("--out", type=OutDir(), default=".",
+                   help="output folder, existing or new in an existing folder (default: the "
+                   "current folder); the FMUs appear there only when the build succeeds")
     b.set_defaults(func=run_build)
 
     c = sub.add_parser("cosim", help="co-simulate DrillBit + TopDrive with the fmpy master",
@@ -20,35 +34,50 @@ def register(sub) -> None:
                        "Metrics (MODEL.md section 7) over the second half of the run.")
     c.add_argument("--controller", choices=("stiff", "softspeed", "ztorque"),
                    default="softspeed", help="top-drive controller (default softspeed)")
-    c.add_argument("--preset", default=None,
-                   help="SI preset of the drilling system (see `fmu-drill presets`); default: "
-                   "the FMU's built-in field-like set")
-    c.add_argument("--t-end", dest="t_end", type=float, default=None,
+    c.add_argument("--preset", type=PRESET, default=None,
+                   help="SI preset of the drilling system (a name of `fmu-drill presets`, or a "
+                   "path to a .toml file); default: the FMU's built-in field-like set")
+    c.add_argument("--t-end", dest="t_end", type=Number(0.0, 1e5, lo_open=True, unit="s"),
+                   default=None,
                    help="simulated time in (0, 1e5] s (default 20, or the SSP file's stopTime)")
-    c.add_argument("--step", type=float, default=1e-3,
+    c.add_argument("--step", type=Number(1e-6, 0.1, unit="s"), default=1e-3,
                    help="communication step in [1e-6, 0.1] s (default 1e-3)")
     c.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
                    help="coupling (default gauss-seidel)")
-    c.add_argument("--fmus", default=None,
-                   help="folder with prebuilt FMUs (default: a cache, built when missing)")
-    c.add_argument("--ssp", default=None, metavar="FILE",
+    c.add_argument("--fmus", type=InDir("DrillBit.fmu", "TopDrive.fmu"), default=None,
+                   help="existing folder with DrillBit.fmu and TopDrive.fmu (`fmu-drill build "
+                   "--out DIR`); default: a cache, built when missing")
+    c.add_argument("--ssp", type=InFile(".ssp", ".ssd"), default=None, metavar="FILE",
                    help="run this SSP 1.0 system (.ssp archive or .ssd) of any FMI 2.0 "
                    "co-simulation FMUs instead of the built-in system; --t-end defaults to "
                    "the file's stopTime; a discarded step is rolled back and halved where the "
                    "FMUs can save their state")
-    c.add_argument("--record", default=None, metavar="PATTERNS",
+    c.add_argument("--record", type=Patterns(), default=None, metavar="PATTERNS",
                    help="with --ssp: comma-separated 'instance.variable' patterns (globs) of "
                    "the outputs to record (default: every output but exported Jacobians)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
-    c.add_argument("--plot", help="write the time series to this .png file")
-    c.add_argument("--out", help="write the recorded trajectory to this .npz file")
-    c.set_defaults(func=run_cosim)
+    c.add_argument("--plot", type=PLOT_OUT,
+                   help="write the time series to this .png (.pdf, .svg) file")
+    c.add_argument("--out", type=NPZ_OUT, help="write the recorded trajectory to this .npz file")
+    c.set_defaults(func=run_cosim, numerics=("step", "algorithm"))
 
 
 def run_build(args) -> int:
+    import os
+    import tempfile
+    from pathlib import Path
+
     from ..fmi.build import build_fmus
 
-    paths = build_fmus(args.out)
+    out = Path(args.out)
+    out.mkdir(exist_ok=True)
+    # build beside the final place, move the FMUs there only when every build succeeded
+    with tempfile.TemporaryDirectory(prefix=".fmu-drill-build-", dir=out) as tmp:
+        built = build_fmus(tmp)
+        paths = {}
+        for name, path in built.items():
+            paths[name] = out.resolve() / Path(path).name
+            os.replace(path, paths[name])
     for name, path in paths.items():
         print(f"{name}: {path}")
     return 0
@@ -69,33 +98,41 @@ def run_cosim(args) -> int:
     if n < 1 or abs(n * step - t_end) > 1e-9 * t_end:
         raise ParameterError("t-end", t_end, f"a positive multiple of the step {step:g} s")
     bar = None
-    if not args.json:
-        try:
-            from tqdm import tqdm
 
-            bar = tqdm(total=n, unit="step", leave=False)
-        except ImportError:  # pragma: no cover
-            bar = None
+    def progress(k, total):  # the bar starts with the first step (after the FMUs are open)
+        nonlocal bar
+        if args.json:
+            return
+        if bar is None:
+            try:
+                from tqdm import tqdm
+            except ImportError:  # pragma: no cover
+                return
+            bar = tqdm(total=total, unit="step", leave=False)
+        bar.n = k
+        bar.refresh()
 
-    def progress(k, total):
-        if bar is not None:
-            bar.n = k
-            bar.refresh()
+    from ..errors import NumericalError
+    from ..fmi.master import CosimError
 
     try:
         res, summary = cosimulate(args.controller, args.preset, t_end, step, args.algorithm,
                                   fmus=args.fmus, progress=progress)
+    except CosimError as exc:  # an FMU refused a step: reported naming --step (exit 2)
+        raise NumericalError(str(exc)) from None
     finally:
         if bar is not None:
             bar.close()
-    if args.out:
-        res.save(args.out)
-        summary["out"] = args.out
-    if args.plot:
-        from ..plotting import plot_cosim
+    with Outputs() as out:
+        if args.out:
+            res.save(out.path(args.out))
+            summary["out"] = args.out
+        if args.plot:
+            from ..plotting import plot_cosim
 
-        plot_cosim(res, args.plot, title=f"{args.controller}, {args.preset or 'default'}")
-        summary["plot"] = args.plot
+            plot_cosim(res, out.path(args.plot),
+                       title=f"{args.controller}, {args.preset or 'default'}")
+            summary["plot"] = args.plot
     if args.json:
         print_json(summary)
     else:
@@ -128,14 +165,15 @@ def run_ssp_file(args) -> int:
 
         print(f"fmu-drill: error: {args.ssp}: {exc}", file=sys.stderr)
         return 1
-    if args.out:
-        res.save(args.out)
-        summary["out"] = args.out
-    if args.plot:
-        from ..plotting.cosim import plot_records
+    with Outputs() as out:
+        if args.out:
+            res.save(out.path(args.out))
+            summary["out"] = args.out
+        if args.plot:
+            from ..plotting.cosim import plot_records
 
-        plot_records(res, args.plot, title=f"{summary['system']} ({args.ssp})")
-        summary["plot"] = args.plot
+            plot_records(res, out.path(args.plot), title=f"{summary['system']} ({args.ssp})")
+            summary["plot"] = args.plot
     if args.json:
         print_json(summary)
     else:

@@ -4,8 +4,17 @@ from __future__ import annotations
 
 import argparse
 
-from ..ranges import DIM, FRICTIONS
-from .common import print_json, print_table
+from ..ranges import DIM, FRICTIONS, METHOD
+from .common import (
+    NPZ_OUT,
+    PLOT_OUT,
+    PRESET,
+    Number,
+    Outputs,
+    method_numerics,
+    print_json,
+    print_table,
+)
 
 
 def register(sub) -> None:
@@ -18,31 +27,34 @@ def register(sub) -> None:
         "of the settled second half of the run (dimensionless, MODEL.md section 2; SI presets "
         "are converted and their metrics reported in SI).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    sim.add_argument("--preset", help="preset name (see `fmu-drill presets`)")
+    sim.add_argument("--preset", type=PRESET,
+                     help="preset name (see `fmu-drill presets`), or a path to a .toml file")
     g = sim.add_argument_group("dimensionless parameters (all six, instead of --preset)")
-    g.add_argument("--n", type=int, help=DIM["n"].help())
-    g.add_argument("--psi", type=float, help=DIM["psi"].help())
-    g.add_argument("--lambda", dest="lambda_", type=float, help=DIM["lambda_"].help())
-    g.add_argument("--beta", type=float, help=DIM["beta"].help())
-    g.add_argument("--omega0", type=float, help=DIM["omega0"].help())
-    g.add_argument("--v0", type=float, help=DIM["v0"].help())
+    g.add_argument("--n", type=Number.of(DIM["n"]), help=DIM["n"].help())
+    g.add_argument("--psi", type=Number.of(DIM["psi"]), help=DIM["psi"].help())
+    g.add_argument("--lambda", dest="lambda_", type=Number.of(DIM["lambda_"]),
+                   help=DIM["lambda_"].help())
+    g.add_argument("--beta", type=Number.of(DIM["beta"]), help=DIM["beta"].help())
+    g.add_argument("--omega0", type=Number.of(DIM["omega0"]), help=DIM["omega0"].help())
+    g.add_argument("--v0", type=Number.of(DIM["v0"]), help=DIM["v0"].help())
     o = sim.add_argument_group("run")
-    o.add_argument("--t-end", dest="t_end", type=float, default=None,
+    o.add_argument("--t-end", dest="t_end", type=Number(0.0, 1e6, lo_open=True), default=None,
                    help="end time (dimensionless) in (0, 1e6]; default: the preset's, else 300")
     o.add_argument("--method", choices=FRICTIONS, default="filippov",
                    help="friction treatment on u' + v0 = 0")
-    o.add_argument("--h", type=float, default=None,
+    o.add_argument("--h", type=Number.of(METHOD["h"]), default=None,
                    help="RK4 step in (0, 1] (default 0.1/sqrt(n psi), at most tau_n0/8)")
     o.add_argument("--frozen", action="store_true",
                    help="freeze the delay at tau_n0 (no stick, no lift-off: equation (8) "
                    "with a constant delay)")
-    o.add_argument("--settle", type=float, default=0.5,
+    o.add_argument("--settle", type=Number(0.0, 0.95), default=0.5,
                    help="fraction of the run discarded before measuring, in [0, 0.95]")
     o.add_argument("--json", action="store_true", help="print one JSON object")
-    o.add_argument("--plot", help="write the time series to this .png file")
-    o.add_argument("--out", help="write the trajectory to this .npz file")
+    o.add_argument("--plot", type=PLOT_OUT,
+                   help="write the time series to this .png (.pdf, .svg) file")
+    o.add_argument("--out", type=NPZ_OUT, help="write the trajectory to this .npz file")
     o.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sim.set_defaults(func=run_simulate)
+    sim.set_defaults(func=run_simulate, numerics=method_numerics)
     p.set_defaults(func=lambda a: p.print_help())
     pr = sub.add_parser("presets", help="list the parameter presets (models/presets/*.toml)")
     pr.add_argument("--json", action="store_true", help="print one JSON object")
@@ -72,8 +84,8 @@ def _params(args):
 
 
 def run_simulate(args) -> int:
-    from ..errors import ParameterError, check_range
-    from ..numerics.coupled_integrator import CoupledOptions, IntegrationError, simulate
+    from ..errors import check_range
+    from ..numerics.coupled_integrator import CoupledOptions, simulate
     from ..numerics.metrics import coupled_metrics
 
     p, si, run = _params(args)
@@ -81,10 +93,8 @@ def run_simulate(args) -> int:
     check_range("t-end", t_end, 0.0, 1e6, lo_open=True)
     settle = check_range("settle", args.settle, 0.0, 0.95)
     opts = CoupledOptions(method=args.method, h=args.h, frozen=args.frozen)
-    try:
-        tr = simulate(p, opts, t_end, progress=not (args.no_progress or args.json))
-    except IntegrationError as exc:
-        raise ParameterError("parameters", str(exc), "a set the integrator can follow") from None
+    # a numerical failure (NumericalError) is reported by the CLI naming the options given
+    tr = simulate(p, opts, t_end, progress=not (args.no_progress or args.json))
     m = coupled_metrics(tr, settle=settle, si=si)
     summary = {"preset": args.preset, "params": p.to_dict(), "tau_n0": p.tau_n0,
                "method": opts.method, "frozen": opts.frozen, "t_end": float(tr.t[-1]),
@@ -92,14 +102,15 @@ def run_simulate(args) -> int:
     summary.update(m.to_dict())
     summary.update({"steps": tr.steps, "events": int(len(tr.events)),
                     "wall_time": tr.wall_time})
-    if args.out:
-        tr.save(args.out)
-        summary["out"] = args.out
-    if args.plot:
-        from ..plotting import plot_coupled
+    with Outputs() as out:
+        if args.out:
+            tr.save(out.path(args.out))
+            summary["out"] = args.out
+        if args.plot:
+            from ..plotting import plot_coupled
 
-        plot_coupled(tr, args.plot, metrics=m, title=args.preset)
-        summary["plot"] = args.plot
+            plot_coupled(tr, out.path(args.plot), metrics=m, title=args.preset)
+            summary["plot"] = args.plot
     if args.json:
         print_json(summary)
     else:

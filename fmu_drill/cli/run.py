@@ -19,14 +19,15 @@ import traceback
 from pathlib import Path
 
 from ..ranges import FRICTIONS
-from .common import _clean
+from .common import OutDir, Outputs, _clean
 
 
 def register(sub) -> None:
     p = sub.add_parser("run", help="the main job: simulate, analyze, build and co-simulate "
                        "the FMUs; write figures and a summary",
                        description=__doc__.split("\n\n")[0])
-    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--out", type=OutDir(), default="results",
+                   help="output folder, existing or new in an existing folder (default: results)")
     p.add_argument("--only", nargs="*", choices=STAGE_NAMES, help="run only these stages")
     p.set_defaults(func=run_main)
     r = sub.add_parser("report", help="the main job, for its report: every stage, then "
@@ -34,7 +35,8 @@ def register(sub) -> None:
                        description="Run every stage of the main job and write index.html "
                        "(self-contained apart from the PNG figures beside it), summary.json "
                        "and summary.md into --out.")
-    r.add_argument("--out", default="results", help="output folder (default: results)")
+    r.add_argument("--out", type=OutDir(), default="results",
+                   help="output folder, existing or new in an existing folder (default: results)")
     r.set_defaults(func=run_main, only=None)
 
 
@@ -160,8 +162,9 @@ def run_main(args) -> int:
                                        "error": f"{type(exc).__name__}: {exc}",
                                        "traceback": traceback.format_exc()}
     summary["figures"] = sorted(p.name for p in out.glob("*.png"))
-    (out / "summary.json").write_text(json.dumps(_clean(summary), indent=2))
-    (out / "summary.md").write_text(_markdown(summary))
+    with Outputs() as o:
+        Path(o.path(out / "summary.json")).write_text(json.dumps(_clean(summary), indent=2))
+        Path(o.path(out / "summary.md")).write_text(_markdown(summary))
     from ..studies.report import write_report
 
     report = write_report(out, summary)

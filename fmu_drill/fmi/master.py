@@ -31,7 +31,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
-from ..errors import ParameterError, check_positive
+from ..errors import ParameterError, check_positive, reading
 
 _DOSTEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
                            ctypes.c_int)
@@ -96,8 +96,9 @@ class _Fmu:
 
     def __init__(self, spec: FmuSpec, log: list):
         self.name = spec.name
-        self.md = read_model_description(str(spec.path))
-        self.dir = extract(str(spec.path))
+        with reading(spec.path, "an FMI 2.0 FMU", broad=True):
+            self.md = read_model_description(str(spec.path))
+            self.dir = extract(str(spec.path))
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
                                instanceName=spec.name)

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..errors import ParameterError, check_finite, check_positive
+from ..errors import NumericalError, ParameterError, check_finite, check_positive
 from ..jit import ENABLED as NUMBA
 from ..physics.coupled import (
     P_HMAX,
@@ -41,7 +41,7 @@ _EV_CHUNK = 1 << 10
 History = Callable[[np.ndarray], tuple] | None
 
 
-class IntegrationError(RuntimeError):
+class IntegrationError(NumericalError):
     """The integration cannot continue (no root of (10), Zeno behaviour)."""
 
 

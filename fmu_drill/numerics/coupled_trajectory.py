@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import npz_kind, reading
 from ..physics.coupled import MODE_NAMES, P_WIN, DimParams, jacobians, param_vector
 from . import coupled_kernel as K
 
@@ -184,10 +185,23 @@ class CoupledTrajectory:
 
     @classmethod
     def load(cls, path) -> CoupledTrajectory:
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            arrays = {k: z[k] for k in cls._ARRAYS}
-            return cls(params=DimParams(**meta["params"]), options=meta["options"],
-                       history=(z["hist_s"], z["hist_y"], z["hist_acc"]), steps=meta["steps"],
-                       wall_time=meta["wall_time"], status=meta["status"],
-                       record_stride=meta["record_stride"], meta=meta["meta"], **arrays)
+        """Read a file written by :meth:`save`; a missing, corrupted or other kind of file
+        raises :class:`~fmu_drill.errors.FileFormatError`."""
+        with reading(path, "an fmu-drill coupled trajectory file") as r:
+            with np.load(path, allow_pickle=False) as z:
+                if not {"meta", "tau_n", "hist_s", *cls._ARRAYS} <= set(z.files):
+                    raise r.fail(npz_kind(z.files))
+                meta = json.loads(str(z["meta"]))
+                arrays = {k: z[k] for k in cls._ARRAYS}
+                tr = cls(params=DimParams(**meta["params"]), options=meta["options"],
+                         history=(z["hist_s"], z["hist_y"], z["hist_acc"]),
+                         steps=meta["steps"], wall_time=meta["wall_time"],
+                         status=meta["status"], record_stride=meta["record_stride"],
+                         meta=meta["meta"], **arrays)
+            n = tr.t.size
+            if (tr.t.ndim != 1 or n < 2 or tr.y.ndim != 2 or tr.y.shape[0] != n
+                    or tr.fm.shape != tr.y.shape or tr.fp.shape != tr.y.shape
+                    or any(getattr(tr, k).shape != (n,) for k in cls._ARRAYS[4:-1])
+                    or tr.events.dtype != EVENT_DTYPE or not isinstance(tr.options, dict)):
+                raise r.fail("arrays of inconsistent shapes")
+        return tr

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError, check_finite
+from ..errors import NumericalError, ParameterError, check_finite
 from ..physics.axial import METHODS, AxialParams, MethodOptions, param_vector
 from . import axial_kernel as K
 from .buffers import BufferedKernelDriver, IntegratorState  # noqa: F401 (re-exported)
@@ -59,7 +59,7 @@ _OUT_CHUNK = 1 << 15
 _EV_CHUNK = 1 << 10
 
 
-class IntegrationError(RuntimeError):
+class IntegrationError(NumericalError):
     """The integration cannot continue (no history for a delayed value, Zeno behaviour)."""
 
 

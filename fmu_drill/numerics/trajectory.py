@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import npz_kind, reading
 from ..physics.axial import AxialParams, MethodOptions, jacobians, saltation
 from . import axial_kernel as K
 
@@ -176,13 +177,25 @@ class Trajectory:
 
     @classmethod
     def load(cls, path) -> Trajectory:
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            return cls(params=AxialParams(**meta["params"]),
-                       options=MethodOptions(**meta["options"]), t=z["t"], y=z["y"],
-                       fm=z["fm"], fp=z["fp"], mode=z["mode"], events=z["events"],
-                       history=(z["hist_theta"], z["hist_w2"], z["hist_dw2"],
-                                z["hist_dw2_right"]),
-                       invariant0=meta["invariant0"], steps=meta["steps"],
-                       wall_time=meta["wall_time"], bounded=meta["bounded"],
-                       record_stride=meta["record_stride"], meta=meta["meta"])
+        """Read a file written by :meth:`save`; a missing, corrupted or other kind of file
+        raises :class:`~fmu_drill.errors.FileFormatError`."""
+        with reading(path, "an fmu-drill axial trajectory file") as r:
+            with np.load(path, allow_pickle=False) as z:
+                if not {"meta", "t", "y", "hist_theta"} <= set(z.files):
+                    raise r.fail(npz_kind(z.files))
+                meta = json.loads(str(z["meta"]))
+                tr = cls(params=AxialParams(**meta["params"]),
+                         options=MethodOptions(**meta["options"]), t=z["t"], y=z["y"],
+                         fm=z["fm"], fp=z["fp"], mode=z["mode"], events=z["events"],
+                         history=(z["hist_theta"], z["hist_w2"], z["hist_dw2"],
+                                  z["hist_dw2_right"]),
+                         invariant0=meta["invariant0"], steps=meta["steps"],
+                         wall_time=meta["wall_time"], bounded=meta["bounded"],
+                         record_stride=meta["record_stride"], meta=meta["meta"])
+            n = tr.t.size
+            if (tr.t.ndim != 1 or n < 2 or tr.y.shape != (n, 2) or tr.fm.shape != (n, 2)
+                    or tr.fp.shape != (n, 2) or tr.mode.shape != (n,)
+                    or tr.events.dtype != EVENT_DTYPE
+                    or len({len(a) for a in tr.history}) != 1):
+                raise r.fail("arrays of inconsistent shapes")
+        return tr

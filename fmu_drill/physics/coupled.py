@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import FileFormatError, ParameterError, reading
 from ..jit import njit
 from ..ranges import DIM, SI
 from .friction import arctan_g, arctan_slope
@@ -452,13 +452,30 @@ def list_presets() -> list[tuple[str, str]]:
     return out
 
 
+def preset_path(name: str) -> Path:
+    """The file of preset ``name``: a listed name (``presets_dir()/NAME.toml``) or, explicitly,
+    a path ending in ``.toml``. Anything else raises ParameterError naming the list."""
+    s = str(name)
+    names = ", ".join(n for n, _ in list_presets()) or "(none found)"
+    if s.endswith(".toml"):
+        path = Path(s)
+        if not path.is_file():
+            raise FileFormatError(s, f"no such file; a preset is one of: {names} "
+                                  f"(folder {presets_dir()}), or a path to a .toml file",
+                                  "a preset .toml file")
+        return path
+    path = presets_dir() / f"{s}.toml"
+    if not s or "/" in s or "\\" in s or s.startswith(".") or not path.is_file():
+        raise ParameterError("preset", name, f"one of: {names} (folder {presets_dir()}), "
+                             "or a path to a .toml file")
+    return path
+
+
 def preset_info(name: str) -> dict:
     """The whole preset file as a dict (sections ``preset``, ``params``, ``run``)."""
-    path = presets_dir() / f"{name}.toml"
-    if not path.is_file():
-        names = ", ".join(n for n, _ in list_presets()) or "(none found)"
-        raise ParameterError("preset", name, f"one of: {names} (folder {presets_dir()})")
-    return _read(path)
+    path = preset_path(name)
+    with reading(path, "a preset .toml file"):
+        return _read(path)
 
 
 def load_preset(name: str) -> SIParams | DimParams:
