@@ -447,7 +447,9 @@ def test_random_strings_for_numeric_options(k, text, sep, capsys, monkeypatch, t
     code, _, err = _run(capsys, monkeypatch, GUARDED, argv, tmp_path)
     lines = err.strip("\n").split("\n")
     assert code == 2 and len(lines) == 1 and "Traceback" not in err, (argv, err)
-    assert lines[0].startswith(f"fmu-drill: error: {action.option_strings[0]}: "), lines[0]
+    assert lines[0].startswith("fmu-drill: error: "), lines[0]
+    if not (sep and text.startswith("-")):  # "--tau --e" may be an (ambiguous) option
+        assert lines[0].startswith(f"fmu-drill: error: {opt}: "), lines[0]
 
 
 # -- a few through a real process, as a user calls it -----------------------------------------
