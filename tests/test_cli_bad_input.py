@@ -26,7 +26,17 @@ from hypothesis import strategies as st
 
 import fmu_drill.cli as cli
 from fmu_drill.cli.analyze import KList
-from fmu_drill.cli.common import InDir, InFile, Number, OutDir, OutFile, Patterns, Preset
+from fmu_drill.cli.common import (
+    InDir,
+    InFile,
+    Named,
+    Number,
+    NumberList,
+    OutDir,
+    OutFile,
+    Patterns,
+    Preset,
+)
 from fmu_drill.errors import FileFormatError
 
 # -- the parser's commands ------------------------------------------------------------------
@@ -51,7 +61,9 @@ BASE = {("axial", "simulate"): ["--tau", "4.5", "--lambda", "10", "--v0", "1", "
         ("coupled", "simulate"): ["--preset", "anti-resonance", "--t-end", "20"],
         ("cosim",): ["--t-end", "0.01"]}
 NO_BASE = {("analyze", n) for n in ("shooting", "floquet", "dfm", "fdm", "coupled-floquet")}
-NO_BASE |= {("presets",), ("build",), ("plugins",), ("run",), ("report",)}
+NO_BASE |= {("presets",), ("build",), ("plugins",), ("run",), ("report",), ("continuation",),
+            ("string", "run")}
+BASE[("string", "modes")] = ["--preset", "well-3km"]
 
 
 def _options(parser):
@@ -212,6 +224,10 @@ def bad_values(action, fs: Files) -> list[str] | None:
     if isinstance(t, Preset):
         return ["nope", "../models/presets/field", str(fs.root / "missing.toml"),
                 str(fs.root), "", "field.toml"]
+    if isinstance(t, NumberList):
+        return ["", "a", "1,x", ",", *[f"1,{v}" for v in _number_cases(t.item)[2:]]]
+    if isinstance(t, Named):
+        return ["nope", "", "../well-3km"]
     if isinstance(t, Patterns):
         return ["", ",", "drillbit.*,,x", " "]
     if isinstance(t, KList):

@@ -96,7 +96,8 @@ def test_cli_modes_bad_input_one_line_exit_2(capsys, argv, name):
     cap = capsys.readouterr()
     assert cap.out == ""
     lines = cap.err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"fmu-drill: error: {name} = ")
+    assert len(lines) == 1 and lines[0].startswith((f"fmu-drill: error: {name} = ",
+                                                    f"fmu-drill: error: --{name}: "))
 
 
 def test_presets_lists_the_strings_with_their_length(capsys):

@@ -237,7 +237,55 @@ class Patterns:
         return text
 
 
+class NumberList:
+    """argparse type of comma-separated numbers, each allowed by ``item`` (a Number)."""
+
+    def __init__(self, item: Number):
+        self.item = item
+        self.__name__ = "number list"
+
+    @property
+    def allowed(self) -> str:
+        return f"comma-separated numbers, each {self.item.allowed}"
+
+    def __call__(self, text: str) -> list:
+        parts = [x for x in str(text).split(",") if x.strip()]
+        if not parts:
+            raise argparse.ArgumentTypeError(f"{text!r} is empty; allowed: {self.allowed}")
+        try:
+            return [self.item(x.strip()) for x in parts]
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not allowed; allowed: {self.allowed}") from None
+
+
+class Named:
+    """argparse type of a name from a list known at run time (e.g. string presets)."""
+
+    def __init__(self, what: str, names):
+        self.what, self.names = what, names
+        self.__name__ = what
+
+    @property
+    def allowed(self) -> str:
+        return "one of " + (", ".join(self.names()) or "(none found)")
+
+    def __call__(self, text: str) -> str:
+        if text not in self.names():
+            raise argparse.ArgumentTypeError(f"{text!r} is not a {self.what}; allowed: "
+                                             f"{self.allowed}")
+        return text
+
+
+def _string_presets() -> list[str]:
+    from ..physics.string import strings_dir
+
+    d = strings_dir()
+    return sorted(f.stem for f in d.glob("*.toml")) if d.is_dir() else []
+
+
 PRESET = Preset()
+STRING_PRESET = Named("string preset", _string_presets)
 NPZ_OUT = OutFile(".npz")
 PLOT_OUT = OutFile(".png", ".pdf", ".svg")
 JSON_OUT = OutFile(".json")

@@ -10,9 +10,19 @@ import argparse
 import math
 
 from ..errors import ParameterError, check_positive
-from .common import print_json, print_table
+from ..ranges import FRICTIONS
+from .common import (
+    PLOT_OUT,
+    POSITIVE,
+    PRESET,
+    Number,
+    NumberList,
+    Outputs,
+    print_json,
+    print_table,
+)
 
-METHODS = ("filippov", "switch", "smooth")
+METHODS = FRICTIONS
 
 
 def register(sub) -> None:
@@ -24,58 +34,61 @@ def register(sub) -> None:
         "lambda or vbar0 from the cycle at --tau; or (--model coupled) the cycle of a coupled "
         "preset in omega0. Prints the Hopf point, the folds, the threshold taubar* and the "
         "branch.")
-    p.add_argument("--model", default="axial", help="axial (default) or coupled")
+    p.add_argument("--model", choices=("axial", "coupled"), default="axial",
+                   help="axial (default) or coupled")
     g = p.add_argument_group("axial model (dimensionless)")
-    g.add_argument("--lambda", dest="lambda_", type=float, default=10.0,
+    g.add_argument("--lambda", dest="lambda_", type=POSITIVE, default=10.0,
                    help="bluntness number lambda > 0 (default 10)")
-    g.add_argument("--v0", type=float, default=1.0,
+    g.add_argument("--v0", type=POSITIVE, default=1.0,
                    help="scaled steady axial velocity vbar0 > 0 (default 1)")
-    g.add_argument("--param", default="tau",
+    g.add_argument("--param", choices=("tau", "lambda", "v0"), default="tau",
                    help="continuation parameter: tau (default; from the Hopf point), lambda or "
                    "v0 (from the cycle at --tau)")
-    g.add_argument("--tau", type=float, default=4.5,
+    g.add_argument("--tau", type=POSITIVE, default=4.5,
                    help="delay taubar > 0 of the start cycle for --param lambda|v0 (default 4.5)")
-    g.add_argument("--tau-min", dest="tau_min", type=float, default=0.5,
+    g.add_argument("--tau-min", dest="tau_min", type=POSITIVE, default=0.5,
                    help="smallest taubar > 0 followed (--param tau; default 0.5)")
-    g.add_argument("--tau-max", dest="tau_max", type=float, default=30.0,
+    g.add_argument("--tau-max", dest="tau_max", type=POSITIVE, default=30.0,
                    help="largest taubar > tau-min followed (--param tau; default 30)")
-    g.add_argument("--p-min", dest="p_min", type=float, default=None,
+    g.add_argument("--p-min", dest="p_min", type=POSITIVE, default=None,
                    help="smallest lambda or v0 > 0 followed (--param lambda|v0; default p/4)")
-    g.add_argument("--p-max", dest="p_max", type=float, default=None,
+    g.add_argument("--p-max", dest="p_max", type=POSITIVE, default=None,
                    help="largest lambda or v0 > p-min followed (default 4 p)")
-    g.add_argument("--method", default="filippov",
+    g.add_argument("--method", choices=METHODS, default="filippov",
                    help="friction treatment: filippov (default), switch or smooth")
-    g.add_argument("--eps", type=float, default=100.0,
+    g.add_argument("--eps", type=POSITIVE, default=100.0,
                    help="arctan smoothing slope eps > 0 of (30) for --method smooth (default 100)")
-    g.add_argument("--m", type=int, default=100,
+    g.add_argument("--m", type=Number(16, 5000, integer=True), default=100,
                    help="history samples m in [16, 5000], fixed along the branch (default 100)")
-    g.add_argument("--h", type=float, default=0.01,
+    g.add_argument("--h", type=Number(1e-4, 0.1), default=0.01,
                    help="integrator step in [1e-4, 0.1] (dimensionless time; default 0.01)")
-    g.add_argument("--ds-max", dest="ds_max", type=float, default=0.12,
+    g.add_argument("--ds-max", dest="ds_max", type=POSITIVE, default=0.12,
                    help="largest arclength step > 0 (history samples weighted 1/(m+1); "
                    "default 0.12)")
-    g.add_argument("--threshold-tol", dest="threshold_tol", type=float, default=1e-3,
+    g.add_argument("--threshold-tol", dest="threshold_tol", type=Number(1e-8, 1.0), default=1e-3,
                    help="tolerance of the threshold bisection in (0, 1] (default 1e-3)")
-    g.add_argument("--fig9", default=None,
+    g.add_argument("--fig9", type=PLOT_OUT, default=None,
                    help="write Fig 9 (period against delay from the branch, slope) to this PNG")
-    g.add_argument("--threshold-curve", dest="threshold_curve", default=None,
+    g.add_argument("--threshold-curve", dest="threshold_curve",
+                   type=NumberList(POSITIVE), default=None,
                    help="comma-separated lambdas > 0: the threshold curve taubar*(lambda) "
                    "(one branch per lambda), printed and drawn with --curve-plot")
-    g.add_argument("--curve-plot", dest="curve_plot", default=None,
+    g.add_argument("--curve-plot", dest="curve_plot", type=PLOT_OUT, default=None,
                    help="PNG of the threshold curve")
     c = p.add_argument_group("coupled model (--model coupled)")
-    c.add_argument("--preset", default="anti-resonance",
+    c.add_argument("--preset", type=PRESET, default="anti-resonance",
                    help="coupled preset whose cycle is followed (default anti-resonance)")
-    c.add_argument("--omega-min", dest="omega_min", type=float, default=1.0,
+    c.add_argument("--omega-min", dest="omega_min", type=POSITIVE, default=1.0,
                    help="smallest omega0 > 0 (dimensionless top speed; default 1.0)")
-    c.add_argument("--omega-max", dest="omega_max", type=float, default=2.5,
+    c.add_argument("--omega-max", dest="omega_max", type=POSITIVE, default=2.5,
                    help="largest omega0 > omega-min (default 2.5)")
-    c.add_argument("--dw", type=float, default=0.1,
+    c.add_argument("--dw", type=Number(1e-4, 1.0), default=0.1,
                    help="omega0 step in [1e-4, 1] (halved near changes; default 0.1)")
-    c.add_argument("--settle", type=float, default=100.0,
+    c.add_argument("--settle", type=POSITIVE, default=100.0,
                    help="time units simulated per point > 0 (default 100)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", default=None, help="write the branch figure to this PNG file")
+    p.add_argument("--plot", type=PLOT_OUT, default=None,
+                   help="write the branch figure to this PNG file")
     p.add_argument("--no-progress", dest="no_progress", action="store_true",
                    help="no progress bar on stderr")
     p.set_defaults(func=run)
@@ -84,12 +97,7 @@ def register(sub) -> None:
 def _check(args) -> None:
     if args.model not in ("axial", "coupled"):
         raise ParameterError("model", args.model, "axial or coupled")
-    if args.model == "coupled":
-        from ..physics.coupled import list_presets
-
-        names = [n for n, _ in list_presets()]
-        if args.preset not in names:
-            raise ParameterError("preset", args.preset, "one of " + ", ".join(names))
+    if args.model == "coupled":  # --preset: a listed name or a .toml path (its type)
         from analyzers.continuation import check_interval
 
         check_interval("omega", args.omega_min, args.omega_max)
@@ -121,7 +129,9 @@ def _check(args) -> None:
         _lambdas(args.threshold_curve)
 
 
-def _lambdas(text: str) -> list[float]:
+def _lambdas(text) -> list[float]:
+    if isinstance(text, list):  # parsed by its type (NumberList)
+        return [check_positive("threshold-curve lambda", v) for v in text]
     try:
         vals = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
@@ -140,7 +150,8 @@ def run(args: argparse.Namespace) -> int:
         br = continue_coupled(args.preset, args.omega_min, args.omega_max, args.dw,
                               settle=args.settle, progress=progress)
         if args.plot:
-            br.plot(args.plot)
+            with Outputs() as out:
+                br.plot(out.path(args.plot))
         d = br.to_dict()
         if args.json:
             print_json(d)
@@ -167,22 +178,23 @@ def run(args: argparse.Namespace) -> int:
                                 settings=cfg, progress=progress, direction=d)
                 for d in (-1, 1)]
         br = join_branches(*legs)
-    if args.plot:
-        br.plot(args.plot)
-    if args.fig9 and args.param == "tau":
-        from analyzers.continuation import fig9_from_branch
+    with Outputs() as files:  # the figures appear only when everything succeeded
+        if args.plot:
+            br.plot(files.path(args.plot))
+        if args.fig9 and args.param == "tau":
+            from analyzers.continuation import fig9_from_branch
 
-        fig9_from_branch(br, args.fig9)
-    d = br.to_dict()
-    if args.threshold_curve is not None:
-        curve = threshold_curve(_lambdas(args.threshold_curve), args.v0, args.method, args.eps,
-                                cfg, progress=progress)
-        d["threshold_curve"] = curve
-        if args.curve_plot:
-            from ..plotting.continuation import plot_threshold_curve
+            fig9_from_branch(br, files.path(args.fig9))
+        d = br.to_dict()
+        if args.threshold_curve is not None:
+            curve = threshold_curve(_lambdas(args.threshold_curve), args.v0, args.method,
+                                    args.eps, cfg, progress=progress)
+            d["threshold_curve"] = curve
+            if args.curve_plot:
+                from ..plotting.continuation import plot_threshold_curve
 
-            curve["label"] = args.method
-            plot_threshold_curve([curve], args.curve_plot)
+                curve["label"] = args.method
+                plot_threshold_curve([curve], files.path(args.curve_plot))
     if args.json:
         print_json(d)
     else:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..errors import ParameterError, check_finite, check_int
-from .common import print_json, print_table
+from .common import STRING_PRESET, Number, print_json, print_table
 
 
 def register(sub) -> None:
@@ -17,24 +17,28 @@ def register(sub) -> None:
                       description="Natural frequencies of the discretised torsional string "
                       "(eigenvalues of its one-step map at CFL 1) beside the continuum's exact "
                       "ones (uniform sections: closed forms / transfer matrix). SI units.")
-    m.add_argument("--preset", help="string preset (models/presets/strings; see "
+    m.add_argument("--preset", type=STRING_PRESET,
+                   help="string preset (models/presets/strings; see "
                    "`fmu-drill presets`)")
-    m.add_argument("--length", type=float, help="uniform string length in (0, 20000] m")
-    m.add_argument("--od", type=float, default=0.127,
+    m.add_argument("--length", type=Number(0.0, 2e4, lo_open=True, unit="m"),
+                   help="uniform string length in (0, 20000] m")
+    m.add_argument("--od", type=Number(0.001, 2.0, lo_open=True, unit="m"), default=0.127,
                    help="outer diameter in (0.001, 2] m (default 0.127, 5 in pipe)")
-    m.add_argument("--id", dest="id_", type=float, default=0.1086,
+    m.add_argument("--id", dest="id_", type=Number(0.0, 2.0, hi_open=True, unit="m"),
+                   default=0.1086,
                    help="inner diameter in [0, od) m (default 0.1086)")
-    m.add_argument("--damping", type=float, default=0.0,
+    m.add_argument("--damping", type=Number(0.0, 1e3, unit="1/s"), default=0.0,
                    help="distributed damping k_t in [0, 1000] 1/s (default 0: natural "
                    "frequencies; > 0 gives damped frequencies)")
-    m.add_argument("--end-inertia", dest="end_inertia", type=float, default=None,
+    m.add_argument("--end-inertia", dest="end_inertia", type=Number(0.0, 1e7, unit="kg m^2"),
+                   default=None,
                    help="inertia J_B in [0, 1e7] kg m^2 lumped at the bottom (default 0, or "
                    "the preset's)")
     m.add_argument("--top", choices=("clamped", "free"), default="clamped",
                    help="top boundary: clamped (the top drive holds the speed) or free")
-    m.add_argument("--cells", type=int, default=200,
+    m.add_argument("--cells", type=Number(1, 20000, integer=True), default=200,
                    help="cells over the string, integer in [1, 20000] (default 200)")
-    m.add_argument("--count", type=int, default=5,
+    m.add_argument("--count", type=Number(1, 100, integer=True), default=5,
                    help="number of frequencies, integer in [1, 100] (default 5)")
     m.add_argument("--json", action="store_true", help="print one JSON object")
     m.set_defaults(func=run_modes)
@@ -43,16 +47,19 @@ def register(sub) -> None:
                       description="Top drive + distributed string + bit-rock model in one "
                       "process at a fixed communication step; metrics (MODEL.md section 7) "
                       "over the second half.")
-    r.add_argument("--preset", default="well-3km", help="string preset (default well-3km)")
+    r.add_argument("--preset", type=STRING_PRESET, default="well-3km",
+                   help="string preset (default well-3km)")
     r.add_argument("--controller", choices=("stiff", "softspeed", "ztorque"),
                    default="softspeed", help="top-drive controller (default softspeed)")
-    r.add_argument("--rpm", type=float, default=None,
+    r.add_argument("--rpm", type=Number(1.0, 400.0, unit="rpm"), default=None,
                    help="surface speed set-point in [1, 400] rpm (default: the preset's)")
-    r.add_argument("--wob", type=float, default=None, help="weight on bit [N] (default: "
+    r.add_argument("--wob", type=Number(0.0, 1e7, lo_open=True, unit="N"), default=None,
+                   help="weight on bit [N] (default: "
                    "the preset's)")
-    r.add_argument("--t-end", dest="t_end", type=float, default=60.0,
+    r.add_argument("--t-end", dest="t_end", type=Number(0.0, 1e5, lo_open=True, unit="s"),
+                   default=60.0,
                    help="simulated time in (0, 1e5] s (default 60)")
-    r.add_argument("--step", type=float, default=1e-3,
+    r.add_argument("--step", type=Number(1e-5, 0.01, unit="s"), default=1e-3,
                    help="communication step in [1e-5, 0.01] s (default 1e-3)")
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.set_defaults(func=run_run)
