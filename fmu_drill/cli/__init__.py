@@ -13,7 +13,7 @@ import sys
 from ..errors import ParameterError
 
 COMMAND_MODULES = ("axial", "analyze", "coupled", "cosim", "plugins", "run", "continuation",
-                   "string")
+                   "string", "sweep")
 
 
 def build_parser() -> argparse.ArgumentParser:

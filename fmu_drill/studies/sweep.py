@@ -303,8 +303,9 @@ def _check_analyzer(model: str, name: str) -> None:
 
 def check_points(spec: SweepSpec, points: Iterable[dict]) -> None:
     """Every name of every point is a parameter of the model (before any work starts)."""
+    fixed = dict(spec.fixed)
     for k, p in enumerate(points):
-        spec.check_names(p, "parameter" if k == 0 else f"parameter (point {k})")
+        spec.check_names({**fixed, **p}, "parameter" if k == 0 else f"parameter (point {k})")
 
 
 def _canonical(obj) -> str:
@@ -316,7 +317,7 @@ def header(spec: SweepSpec, points: Sequence[dict]) -> dict:
     ph = hashlib.sha256(_canonical(points).encode()).hexdigest()[:16]
     ident = spec.identity()
     sid = hashlib.sha256(_canonical({"spec": ident, "points": ph}).encode()).hexdigest()[:16]
-    names = sorted(set().union(*(p.keys() for p in points)))
+    names = list(dict.fromkeys(k for p in points for k in p))  # order of first appearance
     return {"fmu_drill_sweep": FORMAT, "id": sid, "model": spec.model, "spec": ident,
             "names": names, "points": len(points), "points_hash": ph}
 
@@ -733,4 +734,4 @@ def _dask_results(client, spec, points, todo, stack: ExitStack) -> Iterator[dict
     futs = client.map(run_point, [spec] * len(todo), todo, [points[i] for i in todo],
                       pure=False)
     stack.callback(client.cancel, futs)
-    return (f.result() for f in as_completed(futs))
+    return (f.result() for f in as_completed(futs, loop=client.loop))
