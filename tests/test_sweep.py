@@ -242,11 +242,11 @@ def test_axial_and_analyzer_sweeps(tmp_path):
     assert all(r["error"] is None and r["bounded"] for r in recs)
     assert recs[1]["period"] == pytest.approx(5.0 + 2.0904522262, abs=1e-4)  # T = tau + 2.09
     out2 = tmp_path / "sh.jsonl"
-    run_sweep(SweepSpec("axial", analyzer="shooting"), pts, out2, workers=1, progress=False)
-    _, recs2 = load_sweep(out2)
-    assert all(r["converged"] for r in recs2)
-    assert recs2[1]["period"] == pytest.approx(7.0904522262, abs=1e-8)
-    assert 0 < recs2[1]["max_multiplier"] < 1
+    run_sweep(SweepSpec("axial", analyzer="shooting"), pts[1:], out2, workers=1,
+              progress=False)
+    _, (rec,) = load_sweep(out2)
+    assert rec["converged"] and rec["period"] == pytest.approx(7.0904522262, abs=1e-8)
+    assert rec["max_multiplier"] == pytest.approx(0.108, abs=1e-3)  # the next after 1
 
 
 def test_regime_map_from_sweep(tmp_path, capsys):

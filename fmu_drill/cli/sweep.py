@@ -61,7 +61,7 @@ def register(sub) -> None:
                    help="local worker processes, integer in [1, 1024] (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a dask.distributed scheduler (tcp://HOST:PORT) instead of the "
-                   "local pool (needs fmu-drill[dask]); checked with a 5 s connect timeout")
+                   "local pool (needs fmu-drill[dask]); checked with a 3 s connect timeout")
     p.add_argument("--map", dest="map_png", default=None, metavar="F.png",
                    help="after the sweep, draw the regime map of a two-parameter coupled "
                    "sweep to this PNG (as `fmu-drill regime-map`)")

@@ -43,7 +43,7 @@ def _edges(v: np.ndarray, log: bool) -> np.ndarray:
 def plot_regime_map(x, y, regime, ssi, path: str, *, xlabel: str = "", ylabel: str = "",
                     title: str | None = None, xlog: bool = False, ylog: bool = False,
                     markers: list[tuple[float, float, str]] | None = None,
-                    note: str | None = None) -> dict:
+                    note: str | None = None, failed_label: str | None = None) -> dict:
     """Draw the map to ``path`` (PNG); return the count of points per regime."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -90,7 +90,8 @@ def plot_regime_map(x, y, regime, ssi, path: str, *, xlabel: str = "", ylabel: s
     handles = [Patch(color=colours[k], label=f"{REGIME_STYLE[n][1] if n in REGIME_STYLE else n}"
                      f" ({counts[n]})") for k, n in enumerate(names) if counts[n]]
     if counts["failed"]:
-        handles.append(Patch(color=FAILED[0], label=f"{FAILED[1]} ({counts['failed']})"))
+        handles.append(Patch(color=FAILED[0], label=f"{failed_label or FAILED[1]} "
+                             f"({counts['failed']})"))
     handles.append(plt.Line2D([], [], color="k", lw=1.0,
                               label="SSI contours: (max - min)/(2 mean)\nof the bit speed"))
     if note:

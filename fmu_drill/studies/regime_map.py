@@ -16,6 +16,8 @@ weight on bit [kN] - the stability map drilling engineers read.
 from __future__ import annotations
 
 import math
+import re
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -133,6 +135,16 @@ def _markers(head: dict, x: str, y: str, xs, ys) -> list[tuple[float, float, str
     return out
 
 
+def _failed_label(errors: list[str]) -> str | None:
+    """'failed: <most common error kind>' for the legend (e.g. the integrator's Zeno stop)."""
+    if not errors:
+        return None
+    kinds = Counter(re.split(r" \(| at t = | = ", e)[0][:48] for e in errors)
+    kind, k = kinds.most_common(1)[0]
+    more = f" and {len(kinds) - 1} other kinds" if len(kinds) > 1 else ""
+    return f"failed: {kind}{more}" if k else None
+
+
 def _base_text(head: dict, swept) -> str:
     """The parameters held fixed on the map, for its legend."""
     from ..physics.coupled import SIParams, load_preset
@@ -177,6 +189,6 @@ def regime_map(path: str | Path, out: str | Path, x: str | None = None, y: str |
     counts = plot_regime_map(g["xs"] * sx[1], g["ys"] * sy[1], g["regime"], g["ssi"], str(out),
                              xlabel=sx[0], ylabel=sy[0], title=title,
                              xlog=_spacing_log(g["xs"]), ylog=_spacing_log(g["ys"]),
-                             markers=marks, note=note)
+                             markers=marks, note=note, failed_label=_failed_label(g["errors"]))
     return {"x": x, "y": y, "points": g["points"], "counts": counts,
             "errors": sorted(set(g["errors"]))[:5], "markers": [m[2] for m in marks]}

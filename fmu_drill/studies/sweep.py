@@ -634,7 +634,7 @@ class SweepSummary:
         return dict(self.__dict__)
 
 
-def connect(address: str, timeout: float = 5.0):
+def connect(address: str, timeout: float = 3.0):
     """A dask.distributed Client on ``address``; unreachable -> ParameterError (one line)."""
     try:
         from distributed import Client
