@@ -46,6 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
+from ..jsonutil import json_clean as clean
 
 FORMAT = 1
 MODELS = ("axial", "coupled", "cosim")
@@ -322,28 +323,6 @@ def header(spec: SweepSpec, points: Sequence[dict]) -> dict:
             "names": names, "points": len(points), "points_hash": ph}
 
 
-def clean(o):
-    """JSON-safe copy: numpy scalars and arrays to Python, non-finite floats to None."""
-    if isinstance(o, dict):
-        return {str(k): clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [clean(v) for v in o]
-    if isinstance(o, np.ndarray):
-        if np.iscomplexobj(o):
-            return [[clean(float(z.real)), clean(float(z.imag))] for z in o.ravel()]
-        return clean(o.tolist())
-    if isinstance(o, (bool, np.bool_)):
-        return bool(o)
-    if isinstance(o, (int, np.integer)):
-        return int(o)
-    if isinstance(o, (float, np.floating)):
-        f = float(o)
-        return f if math.isfinite(f) else None
-    if isinstance(o, complex):
-        return [clean(o.real), clean(o.imag)]
-    return o
-
-
 # -- one point ------------------------------------------------------------------------------------
 def run_point(spec: SweepSpec, index: int, params: dict) -> dict:
     """Evaluate one point; never raises: a failure is a record with ``error`` set."""
@@ -356,7 +335,14 @@ def run_point(spec: SweepSpec, index: int, params: dict) -> dict:
         msg = str(exc).splitlines()[0] if str(exc) else ""
         rec = {"index": index, "params": params, "error": f"{type(exc).__name__}: {msg}"}
     rec["elapsed"] = time.perf_counter() - t0
-    return clean(rec)
+    rec = clean(rec)
+    try:
+        json.dumps(rec, allow_nan=False)
+    except (TypeError, ValueError) as exc:  # an output JSON cannot hold: record that
+        rec = {"index": index, "params": clean(params),
+               "error": f"{type(exc).__name__}: an output is not JSON ({exc})",
+               "elapsed": rec["elapsed"]}
+    return rec
 
 
 def evaluate(spec: SweepSpec, params: dict) -> dict:
@@ -367,14 +353,6 @@ def evaluate(spec: SweepSpec, params: dict) -> dict:
     if spec.model == "coupled":
         return _coupled(spec, merged)
     return _cosim(spec, merged)
-
-
-def _measure_module():
-    try:
-        from ..numerics import measure as m  # the numerics layer (after the arch move)
-    except ImportError:  # pragma: no cover - before it
-        from .. import measure as m
-    return m
 
 
 def _axial(spec: SweepSpec, q: dict) -> dict:
@@ -407,7 +385,9 @@ def _axial(spec: SweepSpec, q: dict) -> dict:
     integ = AxialIntegrator(params, MethodOptions(**kw), w1_0=b.get("w1_0"))
     integ.advance(t_end)
     tr = integ.trajectory()
-    m = _measure_module().measure(tr, settle=float(b.get("settle", 0.5)))
+    from ..numerics.measure import measure
+
+    m = measure(tr, settle=float(b.get("settle", 0.5)))
     out = m.to_dict()
     out.update({"t_end": float(tr.t[-1]), "events": int(len(tr.events)), "steps": integ.steps,
                 "invariant_drift": abs(integ.invariant() - integ.invariant0),
@@ -440,8 +420,8 @@ def si_params(base, q: dict):
 
 def _coupled(spec: SweepSpec, q: dict) -> dict:
     from ..numerics.coupled_integrator import CoupledOptions, simulate
+    from ..numerics.metrics import coupled_metrics
     from ..physics.coupled import DimParams, SIParams
-    from . import coupled_metrics
 
     base, run = _preset(spec.preset)
     si = None
@@ -514,7 +494,7 @@ def warm(spec: SweepSpec) -> None:
 
             base, _ = _preset(spec.preset)
             simulate(as_dimensionless(base), None, 1.0)
-            from . import coupled_metrics  # noqa: F401 - import it too
+            from ..numerics import metrics  # noqa: F401 - import it too
     except Exception:  # noqa: BLE001 - a bad base shows in the points themselves
         pass
 
