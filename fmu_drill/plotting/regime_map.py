@@ -86,7 +86,7 @@ def plot_regime_map(x, y, regime, ssi, path: str, *, xlabel: str = "", ylabel: s
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
-        ax.set_title(title)
+        fig.suptitle(title, fontsize=12)
     handles = [Patch(color=colours[k], label=f"{REGIME_STYLE[n][1] if n in REGIME_STYLE else n}"
                      f" ({counts[n]})") for k, n in enumerate(names) if counts[n]]
     if counts["failed"]:
