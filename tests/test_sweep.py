@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -135,8 +136,22 @@ def test_kill_mid_sweep_and_resume(tmp_path):
     assert [comparable(a) for a in recs] == [comparable(b) for b in recs_ref]
 
 
-def test_dask_local_cluster_equals_local(tmp_path):
+def _without_fmu_bundles(monkeypatch):
+    """Drop the resources folders of FMUs loaded in this process from sys.path: pythonfmu puts
+    them there, and dask's spawned workers (which inherit sys.path) would import the FMU's
+    bundled copy of fmu_drill instead of this one."""
+    import fmu_drill
+
+    real = Path(fmu_drill.__file__).resolve().parent
+    keep = [p for p in sys.path
+            if not ((Path(p or ".") / "fmu_drill").is_dir()
+                    and (Path(p or ".") / "fmu_drill").resolve() != real)]
+    monkeypatch.setattr(sys, "path", keep)
+
+
+def test_dask_local_cluster_equals_local(tmp_path, monkeypatch):
     distributed = pytest.importorskip("distributed")
+    _without_fmu_bundles(monkeypatch)
     spec = SweepSpec("coupled", t_end=T_END)
     pts = _points(["omega0=1:3:3", "v0=0.5:1:2"])
     local = tmp_path / "local.jsonl"
@@ -150,6 +165,25 @@ def test_dask_local_cluster_equals_local(tmp_path):
     h2, r2 = load_sweep(d)
     assert h1 == h2
     assert [comparable(a) for a in r1] == [comparable(b) for b in r2]
+    assert all(r["error"] is None for r in r2)
+
+
+def test_dask_workers_with_other_code_are_refused(tmp_path, monkeypatch):
+    """Workers that import another fmu_drill (here the copy bundled in an FMU) are refused
+    before any point runs: their results could differ."""
+    distributed = pytest.importorskip("distributed")
+    import fmu_drill.studies.sweep as sw
+
+    monkeypatch.setattr(sw, "code_digest", lambda: "not-the-workers")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            monkeypatch.setattr(sw, "worker_code", lambda: ("other", "/elsewhere"))
+            out = tmp_path / "x.jsonl"
+            with pytest.raises(ParameterError, match="workers running this fmu_drill"):
+                run_sweep(SweepSpec("coupled", t_end=T_END), _points(), out, client=client,
+                          progress=False)
+    assert not out.exists()
 
 
 def test_failing_point_is_recorded(tmp_path):

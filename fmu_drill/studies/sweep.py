@@ -480,6 +480,28 @@ def _cosim(spec: SweepSpec, q: dict) -> dict:
     return summary
 
 
+@functools.lru_cache(maxsize=1)
+def code_digest() -> str:
+    """Hash of the fmu_drill and analyzers sources this process runs (workers must match)."""
+    import analyzers
+    import fmu_drill
+
+    h = hashlib.sha256()
+    for pkg in (fmu_drill, analyzers):
+        root = Path(pkg.__file__).resolve().parent
+        for f in sorted(root.rglob("*.py")):
+            h.update(str(f.relative_to(root.parent)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def worker_code() -> tuple[str, str]:
+    """(code digest, fmu_drill folder) of the calling process (run on every dask worker)."""
+    import fmu_drill
+
+    return code_digest(), str(Path(fmu_drill.__file__).resolve().parent)
+
+
 def warm(spec: SweepSpec) -> None:
     """Load the compiled kernels (numba cache) in this process: a tiny run of the model."""
     try:
@@ -651,6 +673,8 @@ def run_sweep(spec: SweepSpec, points: Sequence[dict], out: str | Path, *,
         if scheduler is not None and client is None:
             client = connect(scheduler)
             stack.callback(client.close)
+        if client is not None:
+            check_workers(client, scheduler)
         if spec.model == "cosim" and todo:
             from ..fmi.system import fmu_dir
 
@@ -680,6 +704,25 @@ def run_sweep(spec: SweepSpec, points: Sequence[dict], out: str | Path, *,
                     bar.set_postfix(failed=failed)
     return SweepSummary(str(out), head["id"], len(points), len(done), len(todo), failed,
                         nworkers, time.perf_counter() - t0)
+
+
+def check_workers(client, address=None) -> None:
+    """Every dask worker runs this very fmu_drill source (else its results could differ)."""
+    mine = code_digest()
+    try:
+        theirs = client.run(worker_code)
+    except Exception as exc:  # noqa: BLE001 - workers without fmu_drill, etc.
+        raise ParameterError("--scheduler", address or "client", "a cluster whose workers can "
+                             f"import fmu_drill ({type(exc).__name__}: {exc})") from None
+    if not theirs:
+        raise ParameterError("--scheduler", address or "client", "a cluster with at least "
+                             "one worker (it has none)")
+    bad = {w: v for w, v in theirs.items() if v[0] != mine}
+    if bad:
+        w, (dig, where) = next(iter(bad.items()))
+        raise ParameterError("--scheduler", address or "client", f"workers running this "
+                             f"fmu_drill source (digest {mine}); worker {w} runs {dig} from "
+                             f"{where}")
 
 
 def _with_fmus(spec: SweepSpec, fmus: str) -> SweepSpec:
