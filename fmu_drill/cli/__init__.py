@@ -23,7 +23,7 @@ import sys
 from ..errors import FileFormatError, NumericalError, ParameterError
 
 COMMAND_MODULES = ("axial", "analyze", "coupled", "cosim", "plugins", "run", "continuation",
-                   "string")
+                   "string", "sweep")
 PROG = "fmu-drill"
 
 
