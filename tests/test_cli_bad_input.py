@@ -36,6 +36,7 @@ from fmu_drill.cli.common import (
     OutFile,
     Patterns,
     Preset,
+    Text,
 )
 from fmu_drill.errors import FileFormatError
 
@@ -64,6 +65,13 @@ NO_BASE = {("analyze", n) for n in ("shooting", "floquet", "dfm", "fdm", "couple
 NO_BASE |= {("presets",), ("build",), ("plugins",), ("run",), ("report",), ("continuation",),
             ("string", "run")}
 BASE[("string", "modes")] = ["--preset", "well-3km"]
+BASE[("sweep",)] = ["coupled", "--grid", "omega0=1:2:2", "--t-end", "1"]
+BASE[("regime-map",)] = ["{root}/sweep.jsonl"]  # placeholders: files of the fixture
+
+
+def _base(cmd, files) -> list[str]:
+    """The valid base arguments of ``cmd`` with the fixture's files filled in."""
+    return [a.format(root=files.root) for a in BASE.get(cmd, [])]
 
 
 def _options(parser):
@@ -179,6 +187,7 @@ def files(tmp_path_factory) -> Files:
     Path(fs.broken_toml).write_text("[params\nn = = 4\n")
     Path(fs.wrong_toml).write_text('[preset]\nkind = "si"\n[params]\nfoo = 1\n')
     Path(fs.file_txt).write_text("a file\n")
+    Path(fs.sweep_jsonl).write_text('{"sweep": "header"}\n')
     Path(fs.broken_ssd).write_text("<not xml")
     with zipfile.ZipFile(fs.whole_ssp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", "<x/>" + " " * 3000)
@@ -230,6 +239,8 @@ def bad_values(action, fs: Files) -> list[str] | None:
         return ["nope", "", "../well-3km"]
     if isinstance(t, Patterns):
         return ["", ",", "drillbit.*,,x", " "]
+    if isinstance(t, Text):
+        return list(t.bad)
     if isinstance(t, KList):
         return ["a,b", "0", "1,600", "", "1;2"]
     return None
@@ -332,26 +343,24 @@ def test_every_default_is_allowed():
 def test_bad_values_are_refused_by_the_parser(cmd, dest, files, tmp_path, capsys, monkeypatch):
     action = _action(cmd, dest)
     values = bad_values(action, files)
-    base = BASE.get(cmd, [])
+    base = _base(cmd, files)
     for value in values:
         argv = _argv(cmd, base, action, value)
         work = tmp_path / f"w{values.index(value)}"
         work.mkdir()
         code, _out, err = _run(capsys, monkeypatch, GUARDED, argv, work)
-        name = (action.option_strings or [action.dest])[0]
-        if not action.option_strings:
-            name = "figure"
+        name = (action.option_strings or [action.dest])[0]  # a positional: its name
         _check(code, err, argv, name, work, files.root)
 
 
 @pytest.mark.parametrize("cmd", list(LEAVES), ids=lambda c: " ".join(c))
 def test_unknown_options_and_missing_required_ones(cmd, files, tmp_path, capsys, monkeypatch):
-    code, _, err = _run(capsys, monkeypatch, GUARDED, [*cmd, *BASE.get(cmd, []), "--bogus"],
+    code, _, err = _run(capsys, monkeypatch, GUARDED, [*cmd, *_base(cmd, files), "--bogus"],
                         tmp_path)
     _check(code, err, cmd, "bogus", tmp_path, files.root)
     required = [a for a in _options(LEAVES[cmd]) if a.required and a.option_strings]
     for a in required:
-        base = BASE[cmd]
+        base = _base(cmd, files)
         k = base.index(a.option_strings[0])
         code, _, err = _run(capsys, monkeypatch, GUARDED, [*cmd, *base[:k], *base[k + 2:]],
                             tmp_path)

@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -274,6 +275,22 @@ class Named:
         if text not in self.names():
             raise argparse.ArgumentTypeError(f"{text!r} is not a {self.what}; allowed: "
                                              f"{self.allowed}")
+        return text
+
+
+class Text:
+    """argparse type of a text with a required form (a full-match regular expression); its
+    meaning is checked after parsing, before any work. ``bad``: examples it refuses (the
+    bad-input tests use them)."""
+
+    def __init__(self, pattern: str, allowed: str, bad: tuple[str, ...]):
+        self.regex = re.compile(pattern)
+        self.allowed, self.bad = allowed, bad
+        self.__name__ = "text"
+
+    def __call__(self, text: str) -> str:
+        if not self.regex.fullmatch(text):
+            raise argparse.ArgumentTypeError(f"{text!r} is not of the form {self.allowed}")
         return text
 
 

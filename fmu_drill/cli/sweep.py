@@ -6,7 +6,19 @@ scheduler) is made before the first point runs; bad input prints one line and ex
 
 from __future__ import annotations
 
-from .common import print_json, print_table
+from .common import PRESET, InFile, Number, OutFile, Text, print_json, print_table
+
+_NAME = r"[A-Za-z_][A-Za-z0-9_.]*"
+GRID = Text(rf"{_NAME}=[^=\s]+", "NAME=START:STOP:N[:log] or NAME=V1,V2,...",
+            ("", "tau", "=1:2:3", "tau=", "tau = 1"))
+SETTING = Text(rf"{_NAME}=[^=\s]+", "NAME=VALUE", ("", "h", "=0.1", "h="))
+ADDRESS = Text(r"(tcp|tls|inproc|ws|wss|ucx)://\S+|[^\s:/]+:\d+",
+               "a scheduler address tcp://HOST:PORT (or HOST:PORT)",
+               ("", "localhost", "tcp:/x", "not an address"))
+ANALYZER = Text(r"[a-z][a-z0-9-]*", "an analyzer name (see `fmu-drill plugins`)",
+                ("", "Bad Name", "shooting!"))
+AXIS = Text(_NAME, "a parameter name of the sweep", ("", "1x", "a b"))
+TITLE = Text(r"\S.*", "a non-empty title", ("", " "))
 
 GRID_HELP = ("NAME=START:STOP:N: N values from START to STOP (START < STOP, N >= 1; N = 1 "
              "needs START = STOP), append :log for geometric spacing; NAME=V1,V2,... gives "
@@ -32,37 +44,38 @@ def register(sub) -> None:
                    help="axial: equation (27)-(28) (dimensionless); coupled: model (8)-(11) "
                    "from a preset with metrics and regime label; cosim: the DrillBit + "
                    "TopDrive FMUs (SI)")
-    p.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:N",
+    p.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:N", type=GRID,
                    help=GRID_HELP)
     p.add_argument("--list", dest="list_file", metavar="FILE",
+                   type=InFile(".jsonl", ".json", ".csv"),
                    help="points from a file: JSON lines (one object of parameter values per "
                    "line) or CSV with a header row of names; combined with --grid as a "
                    "product")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", type=SETTING,
                    help="a setting shared by every point (e.g. --set h=0.004), part of the "
                    "sweep's identity")
-    p.add_argument("--preset", default=None,
+    p.add_argument("--preset", default=None, type=PRESET,
                    help="base parameters (coupled: default anti-resonance, dimensionless or "
                    "SI; cosim: an SI preset, default field); see `fmu-drill presets`")
-    p.add_argument("--analyzer", default=None,
+    p.add_argument("--analyzer", default=None, type=ANALYZER,
                    help="run an analyzer per point: axial: shooting, floquet, dfm, fdm; "
                    "coupled: coupled-floquet (on the simulated orbit)")
-    p.add_argument("--t-end", dest="t_end", type=float, default=None,
+    p.add_argument("--t-end", dest="t_end", type=Number(0.0, 1e7, lo_open=True), default=None,
                    help="end time of every point in (0, 1e7]: dimensionless for axial "
                    "(default 400) and coupled (default: the preset's, else 300), seconds for "
                    "cosim (default 20)")
-    p.add_argument("--out", default=None,
+    p.add_argument("--out", default=None, type=OutFile(".jsonl"),
                    help="JSON-lines result file (default sweep-MODEL.jsonl); must not exist "
                    "unless --resume")
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep in --out: finished points are kept, the others "
                    "run (a file of another sweep is refused)")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=Number(1, 1024, integer=True), default=None,
                    help="local worker processes, integer in [1, 1024] (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", type=ADDRESS,
                    help="run on a dask.distributed scheduler (tcp://HOST:PORT) instead of the "
                    "local pool (needs fmu-drill[dask]); checked with a 3 s connect timeout")
-    p.add_argument("--map", dest="map_png", default=None, metavar="F.png",
+    p.add_argument("--map", dest="map_png", default=None, metavar="F.png", type=OutFile(".png"),
                    help="after the sweep, draw the regime map of a two-parameter coupled "
                    "sweep to this PNG (as `fmu-drill regime-map`)")
     p.add_argument("--json", action="store_true", help="print one JSON object (summary)")
@@ -76,13 +89,15 @@ def register(sub) -> None:
         "failed points grey) with contours of the stick-slip severity SSI = (max - min)/(2 "
         "mean) of the bit speed. SI sweeps in rpm and wob are drawn as surface speed "
         "[rev/min] against weight on bit [kN].")
-    m.add_argument("file", help="sweep file written by `fmu-drill sweep coupled`")
-    m.add_argument("--out", default=None, help="PNG file (default: FILE with .png)")
-    m.add_argument("--x", default=None, help="parameter on the horizontal axis (default: "
-                   "the second grid parameter)")
-    m.add_argument("--y", default=None, help="parameter on the vertical axis (default: the "
-                   "first grid parameter)")
-    m.add_argument("--title", default=None, help="figure title")
+    m.add_argument("file", type=InFile(".jsonl"),
+                   help="sweep file written by `fmu-drill sweep coupled`")
+    m.add_argument("--out", default=None, type=OutFile(".png"),
+                   help="PNG file (default: FILE with .png)")
+    m.add_argument("--x", default=None, type=AXIS,
+                   help="parameter on the horizontal axis (default: the second grid parameter)")
+    m.add_argument("--y", default=None, type=AXIS,
+                   help="parameter on the vertical axis (default: the first grid parameter)")
+    m.add_argument("--title", default=None, type=TITLE, help="figure title")
     m.add_argument("--json", action="store_true", help="print one JSON object (counts)")
     m.set_defaults(func=run_regime_map)
 
