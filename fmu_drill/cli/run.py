@@ -135,8 +135,34 @@ def stage_fmu(out: Path) -> dict:
     return res
 
 
+def stage_regimes(out: Path) -> dict:
+    """A small regime map of the coupled model: omega0 x v0 (8 x 8; the anti-resonance
+    preset's other numbers; the grid passes through the anti-resonance and
+    torsional-oscillation presets), on the local pool, streamed to regime_map.jsonl."""
+    import numpy as np
+
+    from ..studies.regime_map import regime_map
+    from ..studies.sweep import SweepSpec, build_points, load_sweep, parse_grid, run_sweep
+
+    path = out / "regime_map.jsonl"
+    path.unlink(missing_ok=True)  # a fresh map each run (the file names its sweep)
+    spec = SweepSpec("coupled", preset="anti-resonance", t_end=200.0)
+    points = build_points([parse_grid("v0=0.25:2:8"), parse_grid("omega0=1:4.5:8")])
+    summary = run_sweep(spec, points, path, progress=False)
+    info = regime_map(path, out / "regime_map.png", x="omega0", y="v0")
+    _, recs = load_sweep(path)
+    by = {}
+    for r in recs:
+        if not r.get("error"):
+            by.setdefault(r.get("regime"), []).append(r["params"]["omega0"])
+    return {"points": summary.points, "failed": summary.failed,
+            "wall_time": summary.wall_time, "workers": summary.workers,
+            "counts": info["counts"],
+            "mean_omega0": {k: float(np.mean(v)) for k, v in by.items()}}
+
+
 STAGES = {"axial": stage_axial, "analyzers": stage_analyzers, "coupled": stage_coupled,
-          "fmu": stage_fmu}
+          "regimes": stage_regimes, "fmu": stage_fmu}
 STAGE_NAMES = tuple(STAGES)
 
 

@@ -161,6 +161,11 @@ CLAIMS: list[Claim] = [
           lambda v: abs(v[0] - 1) < 0.05 and v[1] > 5, "{:.3f}"),
     Claim("Bit bouncing preset leaves the bottom", "MODEL.md 2", "off-bottom fraction > 0",
           lambda s: get(s, f"{CO}.bit-bouncing.bounce_fraction"), lambda v: v > 0, "{:.1%}"),
+    Claim("Anti-resonance lies mainly at low omega0 (regime map omega0 x v0)", "MODEL.md 2",
+          "mean omega0 of anti-resonance points below that of stick-slip points",
+          lambda s: [get(s, "stages.regimes.result.mean_omega0.anti-resonance"),
+                     get(s, "stages.regimes.result.mean_omega0.stick-slip")],
+          lambda v: v[0] < v[1], "{:.2f}"),
     Claim("Both FMUs pass fmpy validate", "FMI 2.0", "No problems found",
           lambda s: [get(s, FM)[f"validate {n}.fmu"] for n in ("DrillBit", "TopDrive")],
           lambda v: all(x == "No problems found" for x in v)),
@@ -199,6 +204,7 @@ def _caption(name: str) -> tuple[str, str]:
         return CAPTIONS[name]
     for prefix, section in (("coupled_", "Coupled model"), ("cosim_", "Co-simulation (FMUs)"),
                             ("continuation", "Continuation"), ("regime", "Regime maps"),
+                            ("fig9_branch", "Continuation"),
                             ("string", "Drill string"), ("reflection", "Drill string")):
         if name.startswith(prefix):
             return section, name[:-4].replace("_", " ")
