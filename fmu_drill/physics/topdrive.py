@@ -14,6 +14,11 @@ Discretisation (one step of length h): implicit Euler in omega for the linear pa
 controller, so the stiff PI stays stable at any h; with the motor saturated the torque is the
 limit and the integrator is frozen (anti-windup). The ZTorque estimate uses the torque and
 acceleration of the previous step (one step lag). SI units throughout.
+
+The laws are njit functions of scalars (:func:`ztorque_setpoint`, :func:`pi_drive_step`, and
+:func:`topdrive_step` which combines them): the :class:`TopDrive` class (and so the TopDrive
+FMU, numba off) and the fused in-process loop of
+:mod:`fmu_drill.numerics.drilling_system` (numba on) call the same definitions.
 """
 
 from __future__ import annotations
@@ -22,8 +27,10 @@ import math
 from dataclasses import dataclass, replace
 
 from ..errors import ParameterError, check_positive, check_range
+from ..jit import njit
 
 CONTROLLERS = ("stiff", "softspeed", "ztorque")
+CTRL_STIFF, CTRL_SOFTSPEED, CTRL_ZTORQUE = range(3)  # codes: index in CONTROLLERS
 
 
 def pipe_impedance(outer_diameter: float = 0.127, inner_diameter: float = 0.1086,
@@ -77,6 +84,56 @@ class TopDriveParams:
         return replace(self, **kw)
 
 
+@njit
+def ztorque_setpoint(sp, tau_m, accel, hp, tau0_prev, J, Z, k_zt, f_hp, h):
+    """ZTorque: the string-torque estimate tau0 = tau_m - J omega' (of the previous step),
+    high-passed (implicit first order, corner f_hp [Hz]) and fed back into the set-point.
+
+    Returns (sp - k_zt HP(tau0)/Z, hp, tau0); a NaN ``tau0_prev`` (no previous estimate)
+    starts the filter at tau0.
+    """
+    tau0 = tau_m - J * accel  # string-torque estimate, one step lag
+    if math.isnan(tau0_prev):
+        tau0_prev = tau0
+    a = 1.0 / (1.0 + 2 * math.pi * f_hp * h)
+    hp = a * (hp + tau0 - tau0_prev)
+    return sp - k_zt * hp / Z, hp, tau0
+
+
+@njit
+def pi_drive_step(w, int_e, sp, tau_string, h, J, jc, kp, ki, tau_max):
+    """One step of the drive J omega' = tau_m - tau_string under the PI law
+    tau_m = Kp e + Ki int e + Jc omega' (e = sp - omega): implicit Euler in omega on the
+    apparent inertia J - Jc; a saturated motor gives |tau_m| = tau_max and freezes the
+    integrator (anti-windup). Returns (omega_new, int_e, tau_m)."""
+    j_eff = J - jc
+    w_new = (j_eff * w + h * (kp * sp + ki * int_e - tau_string)) / (j_eff + h * kp)
+    tau_m = kp * (sp - w_new) + ki * int_e + jc * (w_new - w) / h
+    if abs(tau_m) > tau_max:
+        tau_m = math.copysign(tau_max, tau_m)
+        w_new = w + h * (tau_m - tau_string) / J
+    else:
+        int_e += h * (sp - w_new)
+    return w_new, int_e, tau_m
+
+
+@njit
+def topdrive_step(ctrl, h, tau_string, omega, phi, int_e, hp, tau0_prev, tau_m, accel,
+                  omega_sp, J, jc, kp, ki, tau_max, Z, k_zt, f_hp):
+    """One step of length h [s] of the top drive (MODEL.md 6) with ``tau_string`` [N m] held:
+    controller ``ctrl`` (``CTRL_*``), gains kp, ki, jc of :meth:`TopDriveParams.gains`.
+    Returns the new (omega, phi, int_e, hp, tau0_prev, tau_m, accel)."""
+    sp = omega_sp
+    if ctrl == CTRL_ZTORQUE:
+        sp, hp, tau0_prev = ztorque_setpoint(sp, tau_m, accel, hp, tau0_prev, J, Z, k_zt,
+                                             f_hp, h)
+    w_new, int_e, tau_m = pi_drive_step(omega, int_e, sp, tau_string, h, J, jc, kp, ki,
+                                        tau_max)
+    accel = (w_new - omega) / h
+    phi += 0.5 * h * (omega + w_new)
+    return w_new, phi, int_e, hp, tau0_prev, tau_m, accel
+
+
 class TopDrive:
     """State (omega, phi_top, int e, ZTorque filter) and the step of MODEL.md section 6."""
 
@@ -85,6 +142,7 @@ class TopDrive:
     def __init__(self, params: TopDriveParams, omega0: float | None = None):
         self.p = params
         self.kp, self.ki, self.jc = params.gains()
+        self.ctrl = CONTROLLERS.index(params.controller)
         self.omega = params.omega_sp if omega0 is None else float(omega0)
         self.phi = 0.0
         self.int_e = 0.0
@@ -103,29 +161,11 @@ class TopDrive:
     def step(self, h: float, tau_string: float) -> None:
         """Advance by ``h`` [s] with the string torque ``tau_string`` [N m] held constant."""
         p = self.p
-        sp = p.omega_sp
-        if p.controller == "ztorque":
-            tau0 = self.tau_m - p.J * self.accel  # string-torque estimate, one step lag
-            if math.isnan(self.tau0_prev):
-                self.tau0_prev = tau0
-            a = 1.0 / (1.0 + 2 * math.pi * p.f_hp * h)
-            self.hp = a * (self.hp + tau0 - self.tau0_prev)
-            self.tau0_prev = tau0
-            sp = sp - p.k_zt * self.hp / p.Z
-        j_eff = p.J - self.jc
-        w = self.omega
-        w_new = (j_eff * w + h * (self.kp * sp + self.ki * self.int_e - tau_string)) / (
-            j_eff + h * self.kp)
-        tau_m = self.kp * (sp - w_new) + self.ki * self.int_e + self.jc * (w_new - w) / h
-        if abs(tau_m) > p.tau_max:
-            tau_m = math.copysign(p.tau_max, tau_m)
-            w_new = w + h * (tau_m - tau_string) / p.J
-        else:
-            self.int_e += h * (sp - w_new)
-        self.accel = (w_new - w) / h
-        self.phi += 0.5 * h * (w + w_new)
-        self.omega = w_new
-        self.tau_m = tau_m
+        (self.omega, self.phi, self.int_e, self.hp, self.tau0_prev, self.tau_m,
+         self.accel) = topdrive_step(self.ctrl, h, tau_string, self.omega, self.phi,
+                                     self.int_e, self.hp, self.tau0_prev, self.tau_m,
+                                     self.accel, p.omega_sp, p.J, self.jc, self.kp, self.ki,
+                                     p.tau_max, p.Z, p.k_zt, p.f_hp)
         self.t += h
 
     def get_state(self) -> tuple:
