@@ -1,66 +1,179 @@
 """Benchmark of the in-process drilling system with the distributed string (issue 9, item 10).
 
 100 s of drilling on ``well-3km`` (>= 100 cells: one CFL-1 cell per 1 ms of travel time,
-about 940 cells), 1 ms communication step, SoftSpeed: real-time factor, median of three.
-Baseline in the same run: today's two-body system (top drive + DrillBit model, the same bit
-and step, no string) and the string stepper alone, so that the ratios are meaningful on a
-loaded machine. Target: >= 500x (not reached: see docs/string.md).
+934 cells), 1 ms communication step, SoftSpeed: real-time factor (simulated time over elapsed
+time), median of three, for
 
-Run: python benchmarks/bench_string.py [--t-end 100]
+* the fused loop (``DrillingSystem.run``, numba: top drive, string and bit kernel in one
+  compiled loop), recording every step and every 10th step;
+* baselines in the same run: the step-by-step system (``run(fused=False)``: three Python
+  objects per step, the FMUs' structure) and today's two-body system (top drive + DrillBit
+  model, the same bit and step, no string, step by step);
+* the parts of the fused loop alone, each in a compiled loop over the same number of steps:
+  the bit kernel (``coupled_kernel.advance`` once per communication step, fed the string's
+  bottom speed of a fused run), the string's ring-buffer CFL-1 step, the top-drive law.
+
+Elapsed time is given two ways: wall clock (``perf_counter``), and the process's CPU time
+(``process_time``). On a shared machine the wall clock counts the time other processes hold
+the cores; the CPU-time factor is what the code achieves when it has a core to itself. The
+load average is printed with the results. Target: >= 500x real time.
+
+Run: python benchmarks/bench_string.py [--t-end 100] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
 import time
 
+import numpy as np
+
+from fmu_drill.jit import njit
+from fmu_drill.numerics import coupled_kernel as K
 from fmu_drill.numerics.drilling_system import DrillingSystem
+from fmu_drill.numerics.string_kernel import ring_steps
+from fmu_drill.physics.coupled import P_OMTOP
 from fmu_drill.physics.string import DrillString
+from fmu_drill.physics.topdrive import topdrive_step
+
+PRESET = "well-3km"
+CONTROLLER = "softspeed"
 
 
-def rtf_system(t_end: float, string: bool) -> tuple[float, int]:
-    s = DrillingSystem.from_preset("well-3km", controller="softspeed")
+def _timed(fn) -> tuple[float, float]:
+    """(wall, cpu) seconds of fn()."""
+    c0, w0 = time.process_time(), time.perf_counter()
+    fn()
+    return time.perf_counter() - w0, time.process_time() - c0
+
+
+def _system(string: bool = True) -> DrillingSystem:
+    s = DrillingSystem.from_preset(PRESET, controller=CONTROLLER)
     if not string:
         s = DrillingSystem(DrillString(()), s.bit_params, s.td_params, step=s.h,
                            h_bit=s.bit.h)
     s.run(0.1)  # compile / warm up
-    t0 = time.perf_counter()
-    s.run(s.t + t_end)
-    return t_end / (time.perf_counter() - t0), s.string.cells
+    return s
 
 
-def rtf_string_only(t_end: float) -> float:
-    s = DrillingSystem.from_preset("well-3km", controller="softspeed")
-    st = s.string
+def run_system(t_end: float, fused: bool, every: int = 1, string: bool = True):
+    s = _system(string)
+    return _timed(lambda: s.run(s.t + t_end, record_every=every, fused=fused))
+
+
+@njit
+def _bit_loop(k0, h, ts, w_in, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
+    for k in range(w_in.size):
+        P[P_OMTOP] = w_in[k] * ts
+        st = K.advance((k0 + k + 1) * h / ts, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
+        if st != K.ST_DONE:
+            return k
+    return w_in.size
+
+
+@njit
+def _td_loop(n, h, X, ctrl, sp, J, jc, kp, ki, tmax, Z, kzt, fhp, tau):
+    o, p, ie, hp, t0, tm, ac = X[0], X[1], X[2], X[3], X[4], X[5], X[6]
+    for k in range(n):
+        o, p, ie, hp, t0, tm, ac = topdrive_step(ctrl, h, tau + 0.1 * (k % 7), o, p, ie, hp,
+                                                 t0, tm, ac, sp, J, jc, kp, ki, tmax, Z,
+                                                 kzt, fhp)
+    X[0], X[1], X[2], X[3], X[4], X[5], X[6] = o, p, ie, hp, t0, tm, ac
+
+
+def run_parts(t_end: float, w_in: np.ndarray) -> dict[str, tuple[float, float]]:
+    """(wall, cpu) seconds of each part of the fused loop over t_end/h steps."""
+    s = _system()
     n = int(round(t_end / s.h))
-    st.advance(0.01)
-    t0 = time.perf_counter()
-    for k in range(1, n + 1):
-        st.omega_top = 6.3
-        st.advance(0.01 + k * s.h)
-        st.torque_top()
-        st.omega_bottom()
-    return t_end / (time.perf_counter() - t0)
+    it = s.bit.integrator
+    ts = s.bit_params.t_star
+    out = {}
+
+    def bit():
+        k = 0
+        while k < n:  # on a full event buffer let the driver flush, then go on
+            k += _bit_loop(s.k + k, s.h, ts, w_in[k:n], it.HT, it.HY, it.HFM, it.HFP, it.OUT,
+                           it.EV, it.S, it.FS, it.P)
+            if k < n:
+                s.bit.advance((s.k + k + 1) * s.h)
+                k += 1
+
+    out["bit kernel"] = _timed(bit)
+    st = s.string
+    nsec = st.section_offsets.size
+    ina, inb, ring = np.zeros(nsec), np.zeros(nsec), np.zeros(nsec, dtype=np.int64)
+    out["string (ring)"] = _timed(lambda: ring_steps(
+        n, ring, st.a, st.b, st.section_offsets, st.cells_per_section, st.section_hk, st.SJ,
+        ina, inb, st.omega_top, st.torque_bottom, st.jb, st.dt, st.damped, float(st.Z[0]),
+        float(st.Z[-1]), st.S))
+    td, p = s.td, s.td_params
+    x = np.array(td.get_state())
+    args = (td.ctrl, p.omega_sp, p.J, td.jc, td.kp, td.ki, p.tau_max, p.Z, p.k_zt, p.f_hp,
+            float(s.string.torque_top()))
+    _td_loop(10, s.h, x.copy(), *args)
+    out["top drive"] = _timed(lambda: _td_loop(n, s.h, x, *args))
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--t-end", type=float, default=100.0)
+    ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    runs = {"system (string)": [], "baseline (no string)": [], "string stepper alone": []}
-    cells = 0
+    T = args.t_end
+    ref = _system()
+    cells = ref.string.cells
+    w_in = ref.run(ref.t + T)["omega_string_bottom"][1:].copy()  # the bit's input sequence
+    cases = {
+        "fused, record every step": lambda: run_system(T, True, 1),
+        "fused, record every 10th": lambda: run_system(T, True, 10),
+        "step by step (baseline)": lambda: run_system(T, False, 1),
+        "two-body, no string": lambda: run_system(T, False, 1, string=False),
+    }
+    wall = {k: [] for k in cases}
+    cpu = {k: [] for k in cases}
+    parts_wall: dict[str, list] = {}
+    parts_cpu: dict[str, list] = {}
+    load = [os.getloadavg()[0]]
     for _ in range(3):
-        r, cells = rtf_system(args.t_end, True)
-        runs["system (string)"].append(r)
-        runs["baseline (no string)"].append(rtf_system(args.t_end, False)[0])
-        runs["string stepper alone"].append(rtf_string_only(args.t_end))
-    print(f"well-3km, {cells} cells, 1 ms step, {args.t_end:g} s simulated; real-time factor:")
-    med = {k: statistics.median(v) for k, v in runs.items()}
-    for k, v in runs.items():
-        print(f"  {k:<22} median {med[k]:8.1f}x   runs {', '.join(f'{x:.1f}' for x in v)}")
-    print(f"  string system / baseline: {med['system (string)'] / med['baseline (no string)']:.2f}"
-          f"   target >= 500x: {'met' if med['system (string)'] >= 500 else 'NOT met'}")
+        for k, f in cases.items():
+            w, c = f()
+            wall[k].append(T / w)
+            cpu[k].append(T / c)
+        for k, (w, c) in run_parts(T, w_in).items():
+            parts_wall.setdefault(k, []).append(w / T * 1e3)  # us per 1 ms step
+            parts_cpu.setdefault(k, []).append(c / T * 1e3)
+        load.append(os.getloadavg()[0])
+    med = {k: (statistics.median(wall[k]), statistics.median(cpu[k])) for k in cases}
+    pmed = {k: (statistics.median(parts_wall[k]), statistics.median(parts_cpu[k]))
+            for k in parts_wall}
+    fused = med["fused, record every step"]
+    base = med["step by step (baseline)"]
+    if args.json:
+        print(json.dumps({"preset": PRESET, "cells": cells, "t_end": T, "step": ref.h,
+                          "rtf_wall": {k: v[0] for k, v in med.items()},
+                          "rtf_cpu": {k: v[1] for k, v in med.items()},
+                          "runs_wall": wall, "runs_cpu": cpu,
+                          "parts_us_per_step_wall": {k: v[0] for k, v in pmed.items()},
+                          "parts_us_per_step_cpu": {k: v[1] for k, v in pmed.items()},
+                          "load": load}))
+        return
+    print(f"{PRESET}, {cells} cells, 1 ms step, {T:g} s simulated, {CONTROLLER}; load "
+          f"average {', '.join(f'{x:.1f}' for x in load)} on {os.cpu_count()} cores")
+    print("real-time factor, median of three (runs):     wall clock          CPU time")
+    for k in cases:
+        print(f"  {k:<27} {med[k][0]:8.1f}x ({', '.join(f'{x:.0f}' for x in wall[k])})"
+              f"  {med[k][1]:8.1f}x ({', '.join(f'{x:.0f}' for x in cpu[k])})")
+    print("parts of the fused loop alone, us per communication step (wall / CPU):")
+    for k, (w, c) in pmed.items():
+        print(f"  {k:<27} {w:7.3f} / {c:7.3f}")
+    print(f"  fused loop, all parts       {1e3 / fused[0]:7.3f} / {1e3 / fused[1]:7.3f}")
+    print(f"fused / step by step: {fused[0] / base[0]:.1f}x (wall), {fused[1] / base[1]:.1f}x "
+          f"(CPU); target >= 500x: wall {'met' if fused[0] >= 500 else 'NOT met'}, CPU "
+          f"{'met' if fused[1] >= 500 else 'NOT met'}")
 
 
 if __name__ == "__main__":

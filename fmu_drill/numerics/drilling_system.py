@@ -13,6 +13,21 @@ the loop has no algebraic loop; after the bit's step the string's top torque is 
 with the new bit torque (it changes it only for a string without cells). With a string of zero
 length this is exactly today's top drive + DrillBit system.
 
+Two paths give the same results bit for bit (tests/test_string_system.py):
+
+* step by step (:meth:`DrillingSystem.step_once`, ``run(..., fused=False)``): three Python
+  objects per communication step (TopDrive, StringModel, DrillBitModel), as the FMUs do;
+* fused (``run``'s default when numba is on): :func:`fused_steps`, one compiled loop over
+  many communication steps that calls the top-drive law
+  (:func:`fmu_drill.physics.topdrive.topdrive_step`), the string's CFL-1 step on ring buffers
+  (:func:`.string_kernel.ring_steps`: O(sections) per step plus the damping pass) and the bit
+  kernel's ``advance`` (:mod:`.coupled_kernel`) on the integrator's own buffers, and records
+  every ``record_every``-th step. When the bit kernel stops for its buffers (events full,
+  history full) or an error, the loop returns; :meth:`DrillBitModel.advance` finishes that
+  communication step's bit advance (flushing, growing, raising as in the step-by-step path)
+  and the loop resumes. Numba is never used inside an FMU: the FMUs run the step-by-step
+  objects with ``FMU_DRILL_NO_NUMBA=1``.
+
 Metrics (MODEL.md section 7) over the settled part: :func:`drilling_metrics`.
 """
 
@@ -25,12 +40,32 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError, check_positive
-from ..physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES, SIParams
+from ..jit import ENABLED as NUMBA
+from ..jit import njit
+from ..physics.coupled import (
+    OFF_BOTTOM_MODES,
+    P_OMTOP,
+    STICK,
+    STUCK_MODES,
+    SIParams,
+    bit_forces,
+)
 from ..physics.string import DrillString, StringPreset, load_string_preset
-from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams
+from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams, topdrive_step
+from . import coupled_kernel as K
 from .drillbit_model import DrillBitModel
 from .metrics import fundamental_period
-from .string_kernel import StringModel, modes
+from .string_kernel import (
+    S_OMB,
+    S_T,
+    TOP_VELOCITY,
+    StringModel,
+    modes,
+    ring_bottom_a,
+    ring_steps,
+    ring_to_logical,
+    ring_top_b,
+)
 
 RECORD = ("omega_top", "tau_motor", "torque_top", "omega_string_bottom", "omega_bit",
           "torque_string", "torque_bit", "wob", "rop", "depth", "mode")
@@ -61,6 +96,134 @@ def first_mode_hz(string: DrillString, end_inertia: float = 0.0, cells: int = 40
         s.__class__(s.length, s.od, s.id, s.material, 0.0, s.name) for s in string.sections)),
         cells=cells)
     return float(modes(m, 1)[0])
+
+
+# -- the fused loop ---------------------------------------------------------------------------
+# integer state IS of fused_steps: steps done in this run, phase of the current step (0: next
+# is the top drive; 1: the bit advance is pending; 2: the bit has advanced), rows recorded,
+# bit frozen (its integrator stopped unbounded: it no longer advances, as in the step path)
+I_K, I_PHASE, I_ROW, I_FROZEN = range(4)
+# float state FX: top torque of the string [N m], string inputs omega_top [rad/s] and
+# torque_bottom [N m], the bit's last top-speed input [rad/s]
+F_TAUTOP, F_OMTOP, F_TBOT, F_OMBIT = range(4)
+# top-drive parameters TQ (TopDrive.step's arguments after the state)
+(Q_SP, Q_J, Q_JC, Q_KP, Q_KI, Q_TMAX, Q_Z, Q_KZT, Q_FHP) = range(9)
+# bit scales BQ (DrillBitModel's SI conversion)
+(B_TS, B_T0, B_C, B_OM0, B_V0, B_L, B_WSC, B_WOB) = range(8)
+
+
+@njit
+def bit_record(HT, HY, FS, S, P, BQ):
+    """(omega_bit, torque_string, torque_bit, wob, rop, depth, mode) of the bit's current
+    node, SI: the same expressions as :meth:`DrillBitModel.output_values`."""
+    ts = BQ[B_TS]
+    C = BQ[B_C]
+    L = BQ[B_L]
+    V0 = BQ[B_V0]
+    n = S[K.S_N] - 1
+    u = HY[n, K.C_U]
+    up = HY[n, K.C_UP]
+    phi = HY[n, K.C_PHI]
+    phip = HY[n, K.C_PHIP]
+    phit = HY[n, K.C_PHIT]
+    t = HT[n] * ts
+    D = FS[K.FS_D]
+    mode = S[K.S_MODE]
+    torque_string = BQ[B_T0] + C * (phit - phi)
+    if mode == STICK:
+        wob = BQ[B_WOB]
+        torque_bit = torque_string
+    else:
+        wob, torque_bit = bit_forces(mode, up, D, phi, phit, P)
+        wob *= BQ[B_WSC]
+        torque_bit *= C
+    return ((BQ[B_OM0] + phip) / ts, torque_string, torque_bit, wob, V0 + L / ts * up,
+            V0 * t + L * u, float(mode))
+
+
+@njit
+def fused_steps(nsteps, k0, h, every, IS, FX, REC, TT, ctrl, TDX, TQ,
+                A, B, off, cnt, hks, SJ, INA, INB, R, TMP, SS, sub, jb, dt, damped, z0, zb,
+                HT, HY, HFM, HFP, OUT, EV, S, FS, P, BQ):
+    """Communication steps IS[I_K] + 1 .. ``nsteps`` of a run that started after step ``k0``
+    (time (k0 + k) h): top drive, string (``sub`` CFL-1 steps of ``dt`` per step), bit,
+    Gauss-Seidel as :meth:`DrillingSystem.step_once`; a row of REC (:data:`RECORD`) and TT
+    every ``every`` steps. Returns ``ST_DONE`` at the end, or the bit kernel's status when it
+    stops (phase 1 kept: the caller finishes that bit advance and sets phase 2).
+
+    TDX: the top-drive state (TopDrive.get_state order), TQ its parameters; A, B: the string's
+    invariants (logical layout on entry and on return), SS its scalar state; HT ... P: the bit
+    integrator's buffers; BQ: the bit's SI scales. Everything is updated in place.
+    """
+    (omega, phi, int_e, hp, tau0_prev, tau_m, accel, td_t) = (
+        TDX[0], TDX[1], TDX[2], TDX[3], TDX[4], TDX[5], TDX[6], TDX[7])
+    sp, J, jc, kp, ki = TQ[Q_SP], TQ[Q_J], TQ[Q_JC], TQ[Q_KP], TQ[Q_KI]
+    tmax, Z, kzt, fhp = TQ[Q_TMAX], TQ[Q_Z], TQ[Q_KZT], TQ[Q_FHP]
+    ts = BQ[B_TS]
+    tau_top = FX[F_TAUTOP]
+    om_top = FX[F_OMTOP]
+    t_bot = FX[F_TBOT]
+    om_bit = FX[F_OMBIT]
+    k = IS[I_K]
+    phase = IS[I_PHASE]
+    r = IS[I_ROW]
+    frozen = IS[I_FROZEN] != 0
+    R[:] = 0  # ring offsets per section (the rings start in the logical layout)
+    status = K.ST_DONE
+    while k < nsteps:
+        t1 = (k0 + k + 1) * h
+        if phase == 0:
+            omega, phi, int_e, hp, tau0_prev, tau_m, accel = topdrive_step(
+                ctrl, h, tau_top, omega, phi, int_e, hp, tau0_prev, tau_m, accel, sp, J, jc,
+                kp, ki, tmax, Z, kzt, fhp)
+            td_t += h
+            om_top = omega
+            ring_steps(sub, R, A, B, off, cnt, hks, SJ, INA, INB, om_top, t_bot, jb, dt,
+                           damped, z0, zb, SS)
+            SS[S_T] = t1
+            if jb > 0.0:
+                om_bit = SS[S_OMB]
+            else:
+                om_bit = ring_bottom_a(R, A, off, cnt) - t_bot / zb
+            P[P_OMTOP] = om_bit * ts
+            phase = 1
+        if phase == 1:
+            if not frozen:
+                status = K.advance(t1 / ts, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
+                if status != K.ST_DONE:
+                    break
+            phase = 2
+        # phase 2: the bit torque into the string, the string's new top torque
+        n = S[K.S_N] - 1
+        t_bot = BQ[B_T0] + BQ[B_C] * (HY[n, K.C_PHIT] - HY[n, K.C_PHI])
+        tau_top = z0 * (om_top - ring_top_b(R, B, off))
+        k += 1
+        phase = 0
+        if k % every == 0:
+            ob = bit_record(HT, HY, FS, S, P, BQ)
+            if jb > 0.0:
+                wsb = SS[S_OMB]
+            else:
+                wsb = ring_bottom_a(R, A, off, cnt) - t_bot / zb
+            REC[r, 0] = omega
+            REC[r, 1] = tau_m
+            REC[r, 2] = tau_top
+            REC[r, 3] = wsb
+            for c in range(7):
+                REC[r, 4 + c] = ob[c]
+            TT[r] = t1
+            r += 1
+    ring_to_logical(R, A, B, off, cnt, TMP)
+    TDX[0], TDX[1], TDX[2], TDX[3], TDX[4], TDX[5], TDX[6], TDX[7] = (
+        omega, phi, int_e, hp, tau0_prev, tau_m, accel, td_t)
+    FX[F_TAUTOP] = tau_top
+    FX[F_OMTOP] = om_top
+    FX[F_TBOT] = t_bot
+    FX[F_OMBIT] = om_bit
+    IS[I_K] = k
+    IS[I_PHASE] = phase
+    IS[I_ROW] = r
+    return status
 
 
 class DrillingSystem:
@@ -132,21 +295,44 @@ class DrillingSystem:
         self.t = t1
         self.k += 1
 
-    def run(self, t_end: float, record_every: int = 1) -> SystemResult:
+    @property
+    def fusable(self) -> bool:
+        """Whether :meth:`run` can take the fused compiled loop: numba on, a string with
+        cells, and a communication step that is a whole number of string steps."""
+        st = self.string
+        if not NUMBA or st.n == 0 or st.top_kind != TOP_VELOCITY:
+            return False
+        m = round(self.h / st.dt)
+        return m >= 1 and abs(m * st.dt - self.h) <= 1e-9 * self.h
+
+    def run(self, t_end: float, record_every: int = 1, fused: bool | None = None
+            ) -> SystemResult:
         """Advance to ``t_end`` [s] (a multiple of the step from now), recording every
-        ``record_every`` steps."""
+        ``record_every`` steps (row 0: the state now).
+
+        fused: None takes the fused compiled loop when :attr:`fusable`, else the step-by-step
+        one; True requires the fused loop; False the step-by-step one. Both give the same
+        results bit for bit.
+        """
         n = int(round((t_end - self.t) / self.h))
         if n < 1 or abs(self.t + n * self.h - t_end) > 1e-9 * max(1.0, abs(t_end)):
             raise ParameterError("t_end", t_end, f"the current time plus a positive multiple "
                                  f"of the step {self.h:g} s")
         every = max(1, int(record_every))
+        if fused is None:
+            fused = self.fusable
+        elif fused and not self.fusable:
+            raise ParameterError("fused", fused, "False here (the fused loop needs numba, a "
+                                 "string with cells and a step that is a multiple of its dt)")
         rows = n // every + 1
         rec = np.zeros((rows, len(RECORD)))
         tt = np.zeros(rows)
+        rec[0] = self._row()
+        tt[0] = self.t
+        if fused:
+            return self._run_fused(n, every, rec, tt)
         td, st, bit, h = self.td, self.string, self.bit, self.h
         t = self.t
-        rec[0] = self._row()
-        tt[0] = t
         tau_top = self._tau_top
         k0 = self.k
         w0 = time.perf_counter()
@@ -169,6 +355,52 @@ class DrillingSystem:
                 r += 1
         self._tau_top, self.t, self.k = tau_top, t, k0 + n
         wall = time.perf_counter() - w0
+        data = {c: rec[:r, i].copy() for i, c in enumerate(RECORD)}
+        return SystemResult(t=tt[:r], data=data, step=h * every, steps=n, wall_time=wall)
+
+    def _run_fused(self, n: int, every: int, rec: np.ndarray, tt: np.ndarray) -> SystemResult:
+        td, st, bit, h = self.td, self.string, self.bit, self.h
+        it = bit.integrator
+        p, bp = self.td_params, self.bit_params
+        sc = bit.dim
+        tdx = np.array(td.get_state(), dtype=float)
+        tq = np.array([p.omega_sp, p.J, td.jc, td.kp, td.ki, p.tau_max, p.Z, p.k_zt, p.f_hp])
+        bq = np.array([bp.t_star, bp.T0, bp.C, sc.omega0, bp.V0, bp.L_star, bp.W_scale,
+                       bp.W0])
+        IS = np.array([0, 0, 1, 1 if it.status == K.ST_UNBOUNDED else 0], dtype=np.int64)
+        # the bit's top-speed input is set by every step before it is used
+        FX = np.array([self._tau_top, st.omega_top, st.torque_bottom, 0.0])
+        nsec = st.section_offsets.size
+        work = np.zeros(2 * nsec)
+        ring = np.zeros(nsec, dtype=np.int64)
+        tmp = np.zeros(int(st.cells_per_section.max()))
+        sub = int(round(h / st.dt))
+        k0 = self.k
+        w0 = time.perf_counter()
+        while True:
+            status = fused_steps(
+                n, k0, h, every, IS, FX, rec, tt, td.ctrl, tdx, tq,
+                st.a, st.b, st.section_offsets, st.cells_per_section, st.section_hk, st.SJ,
+                work[:nsec], work[nsec:], ring, tmp, st.S, sub, st.jb, st.dt, st.damped,
+                float(st.Z[0]), float(st.Z[-1]),
+                it.HT, it.HY, it.HFM, it.HFP, it.OUT, it.EV, it.S, it.FS, it.P, bq)
+            if status == K.ST_DONE:
+                break
+            # the bit kernel stopped inside step IS[I_K] + 1: its driver flushes the events,
+            # grows the history or raises (as in the step path); then resume after the bit
+            bit.advance((k0 + IS[I_K] + 1) * h)
+            if it.status == K.ST_UNBOUNDED:
+                IS[I_FROZEN] = 1
+            IS[I_PHASE] = 2
+        wall = time.perf_counter() - w0
+        td.set_state(tdx)
+        st.omega_top = float(FX[F_OMTOP])
+        st.torque_bottom = float(FX[F_TBOT])
+        bit.set_inputs(float(FX[F_OMBIT]))
+        self._tau_top = float(FX[F_TAUTOP])
+        self.k = k0 + n
+        self.t = self.k * h
+        r = int(IS[I_ROW])
         data = {c: rec[:r, i].copy() for i, c in enumerate(RECORD)}
         return SystemResult(t=tt[:r], data=data, step=h * every, steps=n, wall_time=wall)
 

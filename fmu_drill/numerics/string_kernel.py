@@ -53,6 +53,44 @@ P_NSTEPS, P_NU, P_TOPKIND, P_TOPVAL, P_TBOT, P_JB, P_DT, P_DAMPED = range(8)
 
 
 @njit
+def top_face(top_kind, top_val, b0, z0):
+    """Top face: (a leaving the top into the first cell, the top speed) from the arriving b0;
+    imposed velocity (a = 2 omega_top - b) or imposed torque (a = b + 2 T/Z)."""
+    if top_kind == TOP_VELOCITY:
+        return 2.0 * top_val - b0, top_val
+    a_top = b0 + 2.0 * top_val / z0
+    return a_top, 0.5 * (a_top + b0)
+
+
+@njit
+def junction(s1, s2, a1, b2):
+    """Exact junction between sections (continuity of omega and T): from the arriving a1
+    (upper cell) and b2 (lower cell), s1 = Z1/(Z1+Z2), s2 = Z2/(Z1+Z2), the leaving
+    (a into the lower section, b into the upper one)."""
+    w = s1 * a1 + s2 * b2
+    return 2.0 * w - b2, 2.0 * w - a1
+
+
+@njit
+def bottom_speed(jb, omb, a_n, t_bot, zb):
+    """Bottom speed at the start of a step: the end inertia's (jb > 0) or, without one,
+    a - T_b/Z of the arriving a_n."""
+    if jb > 0.0:
+        return omb
+    return a_n - t_bot / zb
+
+
+@njit
+def bottom_speed_end(jb, h, w_b0, a_n, a_n1, t_bot, zb):
+    """Bottom speed at the end of a step of length h: the end inertia by the trapezoidal
+    rule (a_n, a_n1: arriving a at the start and end), or a_n1 - T_b/Z without one."""
+    if jb > 0.0:
+        c0 = jb / h
+        return ((c0 - 0.5 * zb) * w_b0 + 0.5 * zb * (a_n + a_n1) - t_bot) / (c0 + 0.5 * zb)
+    return a_n1 - t_bot / zb
+
+
+@njit
 def wave_steps(W, junc, SJ, P, S):
     """Advance P[P_NSTEPS] steps of CFL P[P_NU] (1: exact shift) with the inputs held.
 
@@ -81,27 +119,16 @@ def wave_steps(W, junc, SJ, P, S):
     zb = Z[n - 1]
     for _ in range(nsteps):
         # face values at the start of the step
-        b0 = b[0]
-        if top_kind == TOP_VELOCITY:
-            w_top0 = top_val
-            a_top = 2.0 * top_val - b0
-        else:
-            a_top = b0 + 2.0 * top_val / z0
-            w_top0 = 0.5 * (a_top + b0)
+        a_top, w_top0 = top_face(top_kind, top_val, b[0], z0)
         a_n = a[n - 1]
-        if jb > 0.0:
-            w_b0 = S[S_OMB]
-        else:
-            w_b0 = a_n - t_bot / zb
+        w_b0 = bottom_speed(jb, S[S_OMB], a_n, t_bot, zb)
         ain[0] = a_top
         ain[1:] = a[:-1]
         bin_[:-1] = b[1:]
         bin_[n - 1] = 2.0 * w_b0 - a_n
         for k in range(junc.shape[0]):
             j = junc[k]
-            w = SJ[0, k] * a[j - 1] + SJ[1, k] * b[j]
-            ain[j] = 2.0 * w - b[j]
-            bin_[j - 1] = 2.0 * w - a[j - 1]
+            ain[j], bin_[j - 1] = junction(SJ[0, k], SJ[1, k], a[j - 1], b[j])
         if nu == 1.0:
             a[:] = ain
             b[:] = bin_
@@ -115,13 +142,9 @@ def wave_steps(W, junc, SJ, P, S):
             a += ain
             b += ain
         # face values at the end of the step
-        a_n1 = a[n - 1]
+        w_b1 = bottom_speed_end(jb, h, w_b0, a_n, a[n - 1], t_bot, zb)
         if jb > 0.0:
-            c0 = jb / h
-            w_b1 = ((c0 - 0.5 * zb) * w_b0 + 0.5 * zb * (a_n + a_n1) - t_bot) / (c0 + 0.5 * zb)
             S[S_OMB] = w_b1
-        else:
-            w_b1 = a_n1 - t_bot / zb
         if top_kind == TOP_VELOCITY:
             w_top1 = top_val
         else:
@@ -129,6 +152,115 @@ def wave_steps(W, junc, SJ, P, S):
         S[S_PHIT] += 0.5 * h * (w_top0 + w_top1)
         S[S_PHIB] += 0.5 * h * (w_b0 + w_b1)
         S[S_T] += h
+
+
+# -- the same CFL-1 step on ring buffers (the fused in-process loop) ----------------------------
+# Section i holds its cells in A[o_i:o_i + N_i] and B[o_i:o_i + N_i] as rings: after s steps
+# (counted from a logical layout, s = 0) the invariant a of logical cell j sits in slot
+# (j - s) mod N_i and b in slot (j + s) mod N_i (R[i] = s mod N_i is kept per section). A
+# CFL-1 step then moves no cell: each section receives one new a at its top and one new b at
+# its bottom, written into the slots of the values that leave it. Damping still touches every
+# cell (it couples a and b of a cell): one pass over contiguous runs of slots.
+
+
+@njit
+def ring_steps(nsteps, R, A, B, off, cnt, hks, SJ, INA, INB, top_val, t_bot, jb, dt, damped,
+               z0, zb, S):
+    """``nsteps`` exact CFL-1 steps (imposed top velocity ``top_val`` [rad/s], bottom torque
+    ``t_bot`` [N m]) of the rings A, B; R[k] = (steps so far) mod cnt[k], in place.
+
+    off, cnt: first slot and cell count per section; hks: damping factor per section
+    (exp(-k dt) - 1)/2; SJ: junction weights; INA, INB: work arrays (one entry per section);
+    S: the scalar state (S_OMB, S_PHIT, S_PHIB, S_T), in place. The same arithmetic as
+    :func:`wave_steps` at nu = 1, top = velocity: equal results bit for bit.
+    """
+    nsec = off.shape[0]
+    last = nsec - 1
+    nl = cnt[last]
+    ol = off[last]
+    for _ in range(nsteps):
+        # arriving values at the faces (from the slots they leave), before the step
+        a_top, w_top0 = top_face(TOP_VELOCITY, top_val, B[off[0] + R[0]], z0)
+        INA[0] = a_top
+        for k in range(last):
+            INA[k + 1], INB[k] = junction(SJ[0, k], SJ[1, k], A[off[k] + cnt[k] - 1 - R[k]],
+                                          B[off[k + 1] + R[k + 1]])
+        a_n = A[ol + nl - 1 - R[last]]
+        w_b0 = bottom_speed(jb, S[S_OMB], a_n, t_bot, zb)
+        INB[last] = 2.0 * w_b0 - a_n
+        for k in range(nsec):
+            n1 = cnt[k]
+            r1 = R[k]
+            A[off[k] + n1 - 1 - r1] = INA[k]  # the slot of the new top cell after the step
+            B[off[k] + r1] = INB[k]  # the slot of the new bottom cell
+            r1 += 1
+            if r1 == n1:
+                r1 = 0
+            R[k] = r1
+        if damped:
+            for k in range(nsec):
+                n1 = cnt[k]
+                o = off[k]
+                hk = hks[k]
+                r1 = R[k]
+                ia = n1 - r1 if r1 > 0 else 0  # slot of a of logical cell 0
+                ib = r1  # slot of b of logical cell 0
+                j = 0
+                while j < n1:
+                    m = min(n1 - ia, n1 - ib, n1 - j)
+                    Av = A[o + ia:o + ia + m]  # contiguous views: the loop vectorises
+                    Bv = B[o + ib:o + ib + m]
+                    for q in range(m):
+                        x = Av[q]
+                        y = Bv[q]
+                        w = (x + y) * hk
+                        Av[q] = x + w
+                        Bv[q] = y + w
+                    j += m
+                    ia += m
+                    ib += m
+                    if ia == n1:
+                        ia = 0
+                    if ib == n1:
+                        ib = 0
+        a_n1 = A[ol + nl - 1 - R[last]]
+        w_b1 = bottom_speed_end(jb, dt, w_b0, a_n, a_n1, t_bot, zb)
+        if jb > 0.0:
+            S[S_OMB] = w_b1
+        S[S_PHIT] += 0.5 * dt * (w_top0 + top_val)
+        S[S_PHIB] += 0.5 * dt * (w_b0 + w_b1)
+        S[S_T] += dt
+
+
+@njit
+def ring_top_b(R, B, off):
+    """b of the top cell of the rings."""
+    return B[off[0] + R[0]]
+
+
+@njit
+def ring_bottom_a(R, A, off, cnt):
+    """a of the bottom cell of the rings."""
+    k = off.shape[0] - 1
+    return A[off[k] + cnt[k] - 1 - R[k]]
+
+
+@njit
+def ring_to_logical(R, A, B, off, cnt, TMP):
+    """Rotate the rings back to the logical layout (cell j in slot j); R becomes 0."""
+    for k in range(off.shape[0]):
+        n1 = cnt[k]
+        o = off[k]
+        r1 = R[k]
+        for j in range(n1):
+            TMP[j] = A[o + (j - r1 + n1) % n1]
+        for j in range(n1):
+            A[o + j] = TMP[j]
+        for j in range(n1):
+            TMP[j] = B[o + (j + r1) % n1]
+        for j in range(n1):
+            B[o + j] = TMP[j]
+        R[k] = 0
 
 
 def cells_for(lines: tuple[WaveLine, ...], dt: float) -> np.ndarray:
@@ -207,6 +339,11 @@ class StringModel:
         self.P[P_DT] = self.dt
         self.P[P_DAMPED] = 1.0 if self.damped else 0.0
         self.S = np.zeros(N_S)
+        # ring layout (:func:`ring_steps`): first cell and cell count per section, damping
+        self.section_offsets = np.concatenate([[0], edges]).astype(np.int64) if n else \
+            np.zeros(0, dtype=np.int64)
+        self.section_hk = np.ascontiguousarray(self._hk_full[self.section_offsets]) if n else \
+            np.zeros(0)
         self.omega_top = 0.0
         self.torque_top_in = 0.0
         self.torque_bottom = 0.0
@@ -434,7 +571,10 @@ def modes(model: StringModel, count: int = 5) -> np.ndarray:
         from scipy.sparse.linalg import eigs
 
         k = min(dim - 2, 2 * count + 8)
-        z = eigs(A.tocsc(), k=k, sigma=1.0 + 1e-9, which="LM", return_eigenvectors=False)
+        # a fixed start vector: ARPACK's default is random, which made the frequencies (and
+        # what is tuned to them, e.g. SoftSpeed's f_t) differ in the last digits run to run
+        z = eigs(A.tocsc(), k=k, sigma=1.0 + 1e-9, which="LM", return_eigenvectors=False,
+                 v0=np.full(dim, 1.0 / math.sqrt(dim)))
     s = np.log(z.astype(complex)) / model.dt
     f = s.imag / (2 * math.pi)
     nyq = 0.5 / model.dt
@@ -443,5 +583,6 @@ def modes(model: StringModel, count: int = 5) -> np.ndarray:
     return f[:count]
 
 
-__all__ = ["StringModel", "wave_steps", "modes", "cells_for", "OUTPUT_NAMES", "OUTPUT_UNITS",
-           "TOP_KINDS"]
+__all__ = ["StringModel", "wave_steps", "ring_steps", "ring_to_logical", "ring_top_b",
+           "ring_bottom_a", "top_face", "junction", "bottom_speed", "bottom_speed_end", "modes",
+           "cells_for", "OUTPUT_NAMES", "OUTPUT_UNITS", "TOP_KINDS"]
