@@ -1,5 +1,6 @@
 """The in-process drilling system: the lumped limit gives back today's top drive + DrillBit
-system; rollback; the CLI of ``fmu-drill string`` and the presets list."""
+system; rollback; the fused compiled loop equals the step-by-step system bit for bit; the CLI
+of ``fmu-drill string`` and the presets list."""
 
 from __future__ import annotations
 
@@ -9,8 +10,10 @@ import numpy as np
 import pytest
 
 from fmu_drill.cli import main
+from fmu_drill.errors import ParameterError
+from fmu_drill.jit import ENABLED as NUMBA
 from fmu_drill.numerics.drillbit_model import DrillBitModel, field_like_params
-from fmu_drill.numerics.drilling_system import DrillingSystem, drilling_metrics
+from fmu_drill.numerics.drilling_system import RECORD, DrillingSystem, drilling_metrics
 from fmu_drill.physics.string import DrillString, Section
 from fmu_drill.physics.topdrive import TopDrive, TopDriveParams
 
@@ -105,3 +108,116 @@ def test_presets_lists_the_strings_with_their_length(capsys):
     out = json.loads(capsys.readouterr().out)
     strings = {p["name"]: p["length"] for p in out["presets"] if p["kind"] == "string"}
     assert strings == {"well-2km": 2000.0, "well-3km": 3000.0, "well-5km": 5000.0}
+
+
+# -- the fused compiled loop against the step-by-step system ----------------------------------
+numba_only = pytest.mark.skipif(not NUMBA, reason="the fused loop needs numba")
+
+
+def _pair(string=None, controller="softspeed", **kw):
+    """Two identical systems (the same parameters: from_preset once, then copied)."""
+    a = DrillingSystem.from_preset("well-3km", controller=controller)
+    string = a.string.string if string is None else string
+    kw.setdefault("h_bit", a.bit.h)
+    mk = lambda: DrillingSystem(string, a.bit_params, a.td_params, step=a.h, **kw)  # noqa: E731
+    return mk(), mk()
+
+
+def _assert_same_state(a, b):
+    sa, sb = a.get_state(), b.get_state()
+    assert sa[0] == sb[0] or np.array_equal(sa[0], sb[0], equal_nan=True)  # top drive
+    np.testing.assert_array_equal(sa[1], sb[1])  # every cell, scalar state, inputs
+    assert sa[3:] == sb[3:]  # top torque, time, step count
+    ia, ib = sa[2][0].arrays, sb[2][0].arrays  # the bit: every buffer of its integrator
+    for k in ("HT", "HY", "HFM", "HFP", "EV", "S", "FS", "P"):
+        np.testing.assert_array_equal(ia[k], ib[k], err_msg=k)
+    assert len(ia["ev_chunks"]) == len(ib["ev_chunks"])
+    for x, y in zip(ia["ev_chunks"], ib["ev_chunks"], strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert sa[2][1:] == sb[2][1:]
+
+
+def _assert_same_record(ra, rb):
+    np.testing.assert_array_equal(ra.t, rb.t)
+    for c in RECORD:
+        np.testing.assert_array_equal(ra[c], rb[c], err_msg=c)
+
+
+@numba_only
+@pytest.mark.parametrize("controller", ["stiff", "softspeed", "ztorque"])
+def test_fused_loop_equals_the_step_path_bit_for_bit(controller):
+    """well-3km (934 cells, two sections, damped), 6 s: every recorded sample and the whole
+    final state (every cell, the top drive, every buffer of the bit) are equal."""
+    a, b = _pair(controller=controller)
+    assert a.fusable and a.string.cells >= 100
+    ra, rb = a.run(6.0, fused=True), b.run(6.0, fused=False)
+    _assert_same_record(ra, rb)
+    _assert_same_state(a, b)
+    assert np.ptp(ra["omega_bit"]) > 0.1  # the run does something
+
+
+@numba_only
+def test_fused_loop_resumes_bit_for_bit_when_the_bit_kernel_stops():
+    """An event buffer of 4 rows: the bit kernel stops for a flush on every second event (the
+    fused loop returns, the bit's driver flushes, the loop resumes mid-step); stick-slip
+    (stiff PI, 12 s) gives many events."""
+    a, b = _pair(controller="stiff")
+    for s in (a, b):
+        st = s.bit.get_state()
+        st[0].arrays["EV"] = np.zeros((4, st[0].arrays["EV"].shape[1]))
+        s.bit.set_state(st)
+    ra, rb = a.run(12.0, fused=True), b.run(12.0, fused=False)
+    _assert_same_record(ra, rb)
+    _assert_same_state(a, b)
+    assert len(a.bit.get_state()[0].arrays["ev_chunks"]) > 5
+
+
+@numba_only
+def test_fused_and_step_paths_mix_and_decimate():
+    """step_once, fused runs with record_every and rollback interleave: the same as the step
+    path throughout; a record every 7th step is every 7th sample of the full record."""
+    a, b = _pair(controller="ztorque")
+    for _ in range(3):
+        a.step_once()
+        b.step_once()
+    ra = a.run(a.t + 1.4, record_every=7, fused=True)
+    rb = b.run(b.t + 1.4, fused=False)
+    np.testing.assert_array_equal(ra.t, rb.t[::7])
+    for c in RECORD:
+        np.testing.assert_array_equal(ra[c], rb[c][::7], err_msg=c)
+    x = a.get_state()
+    r1 = a.run(a.t + 0.5)
+    a.set_state(x)
+    r2 = a.run(a.t + 0.5)
+    _assert_same_record(r1, r2)
+    b.run(b.t + 0.5, fused=False)
+    _assert_same_state(a, b)
+
+
+@numba_only
+@pytest.mark.parametrize("end_inertia,damping,sub", [(0.0, 0.05, 1), (40.0, 0.3, 4),
+                                                     (0.0, 0.0, 2)])
+def test_fused_ring_buffers_on_odd_strings(end_inertia, damping, sub):
+    """Four sections, two of them one cell long, end inertia or not, damped or not, and
+    several string steps per communication step (string_dt = h/sub)."""
+    dt = H / sub
+    c = 3178.35
+    secs = (Section(61 * c * dt, 0.127, 0.1086, damping=damping),
+            Section(1.0 * c * dt, 0.1397, 0.0826, damping=damping),
+            Section(17 * c * dt, 0.168, 0.0714, damping=damping),
+            Section(1.0 * c * dt, 0.2, 0.07, damping=damping))
+    string = DrillString(secs, end_inertia=end_inertia)
+    a, b = _pair(string, controller="softspeed", string_dt=dt)
+    assert list(a.string.cells_per_section) == [61, 1, 17, 1] and a.fusable
+    ra, rb = a.run(2.0, fused=True), b.run(2.0, fused=False)
+    _assert_same_record(ra, rb)
+    _assert_same_state(a, b)
+
+
+def test_fused_needs_a_string_and_numba():
+    s = DrillingSystem(DrillString(()), field_like_params(),
+                       TopDriveParams(controller="stiff", omega_sp=field_like_params().Omega0))
+    assert not s.fusable
+    with pytest.raises(ParameterError, match="fused"):
+        s.run(0.01, fused=True)
+    assert s.run(0.01).steps == 10  # the default falls back to the step path

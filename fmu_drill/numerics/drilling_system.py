@@ -17,7 +17,7 @@ Two paths give the same results bit for bit (tests/test_string_system.py):
 
 * step by step (:meth:`DrillingSystem.step_once`, ``run(..., fused=False)``): three Python
   objects per communication step (TopDrive, StringModel, DrillBitModel), as the FMUs do;
-* fused (``run``'s default when numba is on): :func:`fused_steps`, one compiled loop over
+* fused (``run``'s default when numba is on): :func:`fused_kernel`, one compiled loop over
   many communication steps that calls the top-drive law
   (:func:`fmu_drill.physics.topdrive.topdrive_step`), the string's CFL-1 step on ring buffers
   (:func:`.string_kernel.ring_steps`: O(sections) per step plus the damping pass) and the bit
@@ -99,7 +99,7 @@ def first_mode_hz(string: DrillString, end_inertia: float = 0.0, cells: int = 40
 
 
 # -- the fused loop ---------------------------------------------------------------------------
-# integer state IS of fused_steps: steps done in this run, phase of the current step (0: next
+# integer state IS of the fused loop: steps done in this run, phase of the current step (0: next
 # is the top drive; 1: the bit advance is pending; 2: the bit has advanced), rows recorded,
 # bit frozen (its integrator stopped unbounded: it no longer advances, as in the step path)
 I_K, I_PHASE, I_ROW, I_FROZEN = range(4)
@@ -141,89 +141,110 @@ def bit_record(HT, HY, FS, S, P, BQ):
             V0 * t + L * u, float(mode))
 
 
-@njit
-def fused_steps(nsteps, k0, h, every, IS, FX, REC, TT, ctrl, TDX, TQ,
-                A, B, off, cnt, hks, SJ, INA, INB, R, TMP, SS, sub, jb, dt, damped, z0, zb,
-                HT, HY, HFM, HFP, OUT, EV, S, FS, P, BQ):
-    """Communication steps IS[I_K] + 1 .. ``nsteps`` of a run that started after step ``k0``
-    (time (k0 + k) h): top drive, string (``sub`` CFL-1 steps of ``dt`` per step), bit,
-    Gauss-Seidel as :meth:`DrillingSystem.step_once`; a row of REC (:data:`RECORD`) and TT
-    every ``every`` steps. Returns ``ST_DONE`` at the end, or the bit kernel's status when it
-    stops (phase 1 kept: the caller finishes that bit advance and sets phase 2).
+def _make_fused(key: str):
+    """The compiled fused loop, its disk cache keyed by ``key`` (a closure variable: numba's
+    cache key hashes the closure's values, but not the sources of the functions it calls, so
+    without it an edit of the bit kernel or the physics would leave a stale loop cached)."""
 
-    TDX: the top-drive state (TopDrive.get_state order), TQ its parameters; A, B: the string's
-    invariants (logical layout on entry and on return), SS its scalar state; HT ... P: the bit
-    integrator's buffers; BQ: the bit's SI scales. Everything is updated in place.
-    """
-    (omega, phi, int_e, hp, tau0_prev, tau_m, accel, td_t) = (
-        TDX[0], TDX[1], TDX[2], TDX[3], TDX[4], TDX[5], TDX[6], TDX[7])
-    sp, J, jc, kp, ki = TQ[Q_SP], TQ[Q_J], TQ[Q_JC], TQ[Q_KP], TQ[Q_KI]
-    tmax, Z, kzt, fhp = TQ[Q_TMAX], TQ[Q_Z], TQ[Q_KZT], TQ[Q_FHP]
-    ts = BQ[B_TS]
-    tau_top = FX[F_TAUTOP]
-    om_top = FX[F_OMTOP]
-    t_bot = FX[F_TBOT]
-    om_bit = FX[F_OMBIT]
-    k = IS[I_K]
-    phase = IS[I_PHASE]
-    r = IS[I_ROW]
-    frozen = IS[I_FROZEN] != 0
-    R[:] = 0  # ring offsets per section (the rings start in the logical layout)
-    status = K.ST_DONE
-    while k < nsteps:
-        t1 = (k0 + k + 1) * h
-        if phase == 0:
-            omega, phi, int_e, hp, tau0_prev, tau_m, accel = topdrive_step(
-                ctrl, h, tau_top, omega, phi, int_e, hp, tau0_prev, tau_m, accel, sp, J, jc,
-                kp, ki, tmax, Z, kzt, fhp)
-            td_t += h
-            om_top = omega
-            ring_steps(sub, R, A, B, off, cnt, hks, SJ, INA, INB, om_top, t_bot, jb, dt,
-                           damped, z0, zb, SS)
-            SS[S_T] = t1
-            if jb > 0.0:
-                om_bit = SS[S_OMB]
-            else:
-                om_bit = ring_bottom_a(R, A, off, cnt) - t_bot / zb
-            P[P_OMTOP] = om_bit * ts
-            phase = 1
-        if phase == 1:
-            if not frozen:
-                status = K.advance(t1 / ts, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
-                if status != K.ST_DONE:
-                    break
-            phase = 2
-        # phase 2: the bit torque into the string, the string's new top torque
-        n = S[K.S_N] - 1
-        t_bot = BQ[B_T0] + BQ[B_C] * (HY[n, K.C_PHIT] - HY[n, K.C_PHI])
-        tau_top = z0 * (om_top - ring_top_b(R, B, off))
-        k += 1
-        phase = 0
-        if k % every == 0:
-            ob = bit_record(HT, HY, FS, S, P, BQ)
-            if jb > 0.0:
-                wsb = SS[S_OMB]
-            else:
-                wsb = ring_bottom_a(R, A, off, cnt) - t_bot / zb
-            REC[r, 0] = omega
-            REC[r, 1] = tau_m
-            REC[r, 2] = tau_top
-            REC[r, 3] = wsb
-            for c in range(7):
-                REC[r, 4 + c] = ob[c]
-            TT[r] = t1
-            r += 1
-    ring_to_logical(R, A, B, off, cnt, TMP)
-    TDX[0], TDX[1], TDX[2], TDX[3], TDX[4], TDX[5], TDX[6], TDX[7] = (
-        omega, phi, int_e, hp, tau0_prev, tau_m, accel, td_t)
-    FX[F_TAUTOP] = tau_top
-    FX[F_OMTOP] = om_top
-    FX[F_TBOT] = t_bot
-    FX[F_OMBIT] = om_bit
-    IS[I_K] = k
-    IS[I_PHASE] = phase
-    IS[I_ROW] = r
-    return status
+    def fused_steps(nsteps, k0, h, every, IS, FX, REC, TT, ctrl, TDX, TQ,
+                    A, B, off, cnt, hks, SJ, INA, INB, R, TMP, SS, sub, jb, dt, damped, z0, zb,
+                    HT, HY, HFM, HFP, OUT, EV, S, FS, P, BQ):
+        """Communication steps IS[I_K] + 1 .. ``nsteps`` of a run that started after step ``k0``
+        (time (k0 + k) h): top drive, string (``sub`` CFL-1 steps of ``dt`` per step), bit,
+        Gauss-Seidel as :meth:`DrillingSystem.step_once`; a row of REC (:data:`RECORD`) and TT
+        every ``every`` steps. Returns ``ST_DONE`` at the end, or the bit kernel's status when it
+        stops (phase 1 kept: the caller finishes that bit advance and sets phase 2).
+
+        TDX: the top-drive state (TopDrive.get_state order), TQ its parameters; A, B: the string's
+        invariants (logical layout on entry and on return), SS its scalar state; HT ... P: the bit
+        integrator's buffers; BQ: the bit's SI scales. Everything is updated in place.
+        """
+        if len(key) == 0:  # the cache key (see _make_fused); never true
+            return -1
+        (omega, phi, int_e, hp, tau0_prev, tau_m, accel, td_t) = (
+            TDX[0], TDX[1], TDX[2], TDX[3], TDX[4], TDX[5], TDX[6], TDX[7])
+        sp, J, jc, kp, ki = TQ[Q_SP], TQ[Q_J], TQ[Q_JC], TQ[Q_KP], TQ[Q_KI]
+        tmax, Z, kzt, fhp = TQ[Q_TMAX], TQ[Q_Z], TQ[Q_KZT], TQ[Q_FHP]
+        ts = BQ[B_TS]
+        tau_top = FX[F_TAUTOP]
+        om_top = FX[F_OMTOP]
+        t_bot = FX[F_TBOT]
+        om_bit = FX[F_OMBIT]
+        k = IS[I_K]
+        phase = IS[I_PHASE]
+        r = IS[I_ROW]
+        frozen = IS[I_FROZEN] != 0
+        R[:] = 0  # ring offsets per section (the rings start in the logical layout)
+        status = K.ST_DONE
+        while k < nsteps:
+            t1 = (k0 + k + 1) * h
+            if phase == 0:
+                omega, phi, int_e, hp, tau0_prev, tau_m, accel = topdrive_step(
+                    ctrl, h, tau_top, omega, phi, int_e, hp, tau0_prev, tau_m, accel, sp, J, jc,
+                    kp, ki, tmax, Z, kzt, fhp)
+                td_t += h
+                om_top = omega
+                ring_steps(sub, R, A, B, off, cnt, hks, SJ, INA, INB, om_top, t_bot, jb, dt,
+                               damped, z0, zb, SS)
+                SS[S_T] = t1
+                if jb > 0.0:
+                    om_bit = SS[S_OMB]
+                else:
+                    om_bit = ring_bottom_a(R, A, off, cnt) - t_bot / zb
+                P[P_OMTOP] = om_bit * ts
+                phase = 1
+            if phase == 1:
+                if not frozen:
+                    status = K.advance(t1 / ts, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
+                    if status != K.ST_DONE:
+                        break
+                phase = 2
+            # phase 2: the bit torque into the string, the string's new top torque
+            n = S[K.S_N] - 1
+            t_bot = BQ[B_T0] + BQ[B_C] * (HY[n, K.C_PHIT] - HY[n, K.C_PHI])
+            tau_top = z0 * (om_top - ring_top_b(R, B, off))
+            k += 1
+            phase = 0
+            if k % every == 0:
+                ob = bit_record(HT, HY, FS, S, P, BQ)
+                if jb > 0.0:
+                    wsb = SS[S_OMB]
+                else:
+                    wsb = ring_bottom_a(R, A, off, cnt) - t_bot / zb
+                REC[r, 0] = omega
+                REC[r, 1] = tau_m
+                REC[r, 2] = tau_top
+                REC[r, 3] = wsb
+                for c in range(7):
+                    REC[r, 4 + c] = ob[c]
+                TT[r] = t1
+                r += 1
+        ring_to_logical(R, A, B, off, cnt, TMP)
+        TDX[0], TDX[1], TDX[2], TDX[3], TDX[4], TDX[5], TDX[6], TDX[7] = (
+            omega, phi, int_e, hp, tau0_prev, tau_m, accel, td_t)
+        FX[F_TAUTOP] = tau_top
+        FX[F_OMTOP] = om_top
+        FX[F_TBOT] = t_bot
+        FX[F_OMBIT] = om_bit
+        IS[I_K] = k
+        IS[I_PHASE] = phase
+        IS[I_ROW] = r
+        return status
+
+    return njit(fused_steps)
+
+
+_FUSED: list = []
+
+
+def fused_kernel():
+    """The compiled fused loop (built on first use; its cache key hashes the kernel sources,
+    :func:`.coupled_aot.source_key`)."""
+    if not _FUSED:
+        from .coupled_aot import source_key
+
+        _FUSED.append(_make_fused(source_key()))
+    return _FUSED[0]
 
 
 class DrillingSystem:
@@ -376,9 +397,10 @@ class DrillingSystem:
         tmp = np.zeros(int(st.cells_per_section.max()))
         sub = int(round(h / st.dt))
         k0 = self.k
+        kernel = fused_kernel()
         w0 = time.perf_counter()
         while True:
-            status = fused_steps(
+            status = kernel(
                 n, k0, h, every, IS, FX, rec, tt, td.ctrl, tdx, tq,
                 st.a, st.b, st.section_offsets, st.cells_per_section, st.section_hk, st.SJ,
                 work[:nsec], work[nsec:], ring, tmp, st.S, sub, st.jb, st.dt, st.damped,
@@ -449,4 +471,5 @@ def drilling_metrics(res: SystemResult, a: float, settle: float = 0.5) -> dict:
             "torque_range": float(tq.max() - tq.min())}
 
 
-__all__ = ["DrillingSystem", "SystemResult", "drilling_metrics", "first_mode_hz", "RECORD"]
+__all__ = ["DrillingSystem", "SystemResult", "drilling_metrics", "first_mode_hz", "RECORD",
+           "fused_kernel", "bit_record"]

@@ -385,7 +385,8 @@ class StringModel:
 
     def advance(self, t_end: float) -> None:
         """Integrate to ``t_end`` [s] with the inputs held (steps of dt, then one of CFL < 1
-        for a remainder)."""
+        for a remainder; a span within 1e-6 dt of a whole number of steps is that number of
+        exact steps, so the round-off of long times never adds a spurious partial step)."""
         t = float(self.S[S_T])
         if not (math.isfinite(t_end) and t_end >= t - 1e-12 * (1.0 + abs(t))):
             raise ParameterError("t_end", t_end, f"finite and >= the current time {t:.12g} s")
@@ -399,8 +400,14 @@ class StringModel:
             self.S[S_T] = t_end
             return
         dt = self.dt
-        m = int(math.floor(span / dt * (1.0 + 1e-12) + 1e-9))
-        rem = span - m * dt
+        m = int(round(span / dt))
+        if abs(span - m * dt) <= 1e-6 * dt:
+            # a whole number of steps up to the round-off of t_end - t (which grows with t:
+            # at t = 1e4 s it is 2e-12 s, i.e. 2e-9 dt): exact CFL-1 shifts only
+            rem = 0.0
+        else:
+            m = int(math.floor(span / dt))
+            rem = span - m * dt
         top_val = self.omega_top if self.top_kind == TOP_VELOCITY else self.torque_top_in
         P = self.P
         P[P_TOPVAL] = top_val
