@@ -67,10 +67,11 @@ def test_rock_surface_after_a_bounce_is_the_deepest_cut_at_that_angle():
     p, _, tr = _kicked(0.001, 6.0)
     assert len(tr.events) > 50 and tr.mode_fraction([AIR, AIRSTICK]) > 0.1
     err = np.abs(tr.delta - deepest_cut_depth(tr, p))
-    # measured at h = 0.002, 0.001, 0.0005: 99.5 % of the nodes within 1.5e-4, 3.7e-5, 9.2e-6
-    # (second order: the linear interpolation of deepest_cut_depth); a few isolated nodes
-    # are off by up to 2.3e-2, 5.9e-3, 3.4e-3 (see the xfail test below)
-    assert np.quantile(err, 0.995) < 1e-4 and err.max() < 2e-2
+    # measured at h = 0.002, 0.001, 0.0005: every node within 1.5e-4, 3.7e-5, 9.4e-6 (second
+    # order: the linear interpolation of deepest_cut_depth). Before the kernel took the
+    # one-sided surface slopes at a kink carried over from an earlier blade, a few isolated
+    # nodes were off by up to 2.3e-2, 5.9e-3, 3.4e-3 (99.5 % within the figures above)
+    assert err.max() < 1e-4
     # the test can tell: measuring from the airborne path one blade earlier is off by 6.2
     sig = tr.t - tr.tau_n
     ok = sig > 0.0
@@ -78,14 +79,16 @@ def test_rock_surface_after_a_bounce_is_the_deepest_cut_at_that_angle():
     assert np.abs(airborne - tr.delta[ok]).max() > 1.0
 
 
-@pytest.mark.xfail(strict=True, reason="defect: at isolated nodes after a lift-off the depth of "
-                   "cut is off the deepest cut by 2.3e-2, 5.9e-3, 3.4e-3 at h = 0.002, 0.001, "
-                   "0.0005 (under first order), where the blade passes a carried-over "
-                   "surface; 99.5 % of the nodes converge")
 def test_rock_surface_after_a_bounce_converges_at_every_node():
+    """Where a blade passes a surface carried over from an earlier blade while the bit was off
+    bottom, the surface has a kink at the old lift-off or landing angle, which the copy does
+    not smooth. The kernel steps there (the breaking point is carried along while off bottom)
+    and takes each side's slope; before, the node got one slope and the next segment's
+    Hermite interpolant spanned the kink: errors 2.3e-2, 5.9e-3, 3.4e-3 at h = 0.002, 0.001,
+    0.0005 (under first order) at isolated nodes. Now 9.4e-6 at h = 0.0005 at every node."""
     p, _, tr = _kicked(0.0005, 6.0)
     err = np.abs(tr.delta - deepest_cut_depth(tr, p, 33))
-    assert err.max() < 1e-3  # 5.9e-3 at h = 0.001: order 2 would give 1.5e-3, order 4 3.7e-4
+    assert err.max() < 2e-5
 
 
 def _rop_and_state(h: float, t_end: float):
@@ -107,14 +110,17 @@ def test_rate_of_penetration_after_bounces_is_positive_and_independent_of_the_st
     assert d[1] < 5e-8 and np.log2(e[0] / e[1]) > 3.5, (d, e)
 
 
-@pytest.mark.xfail(strict=True, reason="defect: the same kicked run stops converging between t "
-                   "= 4 and 6 (no stick, no chaos at t < 4): state differences 1.7e-3, 7.4e-4, "
-                   "7.8e-4 at t = 6 under halving h = 0.002 .. 0.00025, where the isolated "
-                   "depth-of-cut errors of the previous test appear")
-def test_rate_of_penetration_after_bounces_converges_over_longer_runs():
-    runs = [_rop_and_state(h, 6.0) for h in (0.002, 0.001, 0.0005)]
+@pytest.mark.parametrize("t_end", [6.0, 20.0])
+def test_rate_of_penetration_after_bounces_converges_over_longer_runs(t_end):
+    """Before the fix of the carried-over surface the kicked run stopped converging between
+    t = 4 and 6: state differences 1.7e-3, 7.4e-4, 7.8e-4 at t = 6 under halving h = 0.002 ..
+    0.00025. Measured now: 8.7e-5, 5.6e-6, 4.0e-7 at t = 6 (orders 3.95, 3.80) and 3.1e-3,
+    2.0e-4, 1.3e-5 at t = 20 (orders 3.99, 3.95; 31 lift-offs by then); ROP differences at
+    t = 20 1.6e-4, 9.8e-6, 6.3e-7."""
+    runs = [_rop_and_state(h, t_end) for h in (0.002, 0.001, 0.0005)]
     e = np.abs(np.diff(np.array([r[1] for r in runs]), axis=0)).max(axis=1)
-    assert np.log2(e[0] / e[1]) > 3.0, e
+    d = np.abs(np.diff([r[0] for r in runs]))
+    assert np.log2(e[0] / e[1]) > 3.5 and np.log2(d[0] / d[1]) > 3.5, (e, d)
 
 
 @pytest.mark.xfail(strict=True, reason="defect: on the bit-bouncing preset the bounces grow "

@@ -87,7 +87,7 @@ C_U, C_UP, C_PHI, C_PHIP, C_RHO, C_PHIT = range(NC)
  S_NEVTOTAL, S_HALVINGS, S_NBP, S_BPHIT, S_BPDROP) = range(15)
 # breaking points: a queue of N_BP pending times (FS[FS_BP:], non-decreasing) and their levels
 # (S[S_BPL:]); N_BP_LEVELS levels are stepped on, as in the axial kernel
-N_BP = 48
+N_BP = 64
 N_BP_LEVELS = 3
 S_BPL = 15
 N_SINT = S_BPL + N_BP
@@ -210,28 +210,54 @@ def evaluate(mode, t, u, up, phi, phit, HT, HY, HFM, HFP, S, P):
 
 
 @njit
-def surface_node(on_bottom, t, u, up, phip, sig, HT, HY, HFM, HFP, S, P):
+def _bp_tol(xb):
+    """Location tolerance of a breaking point in the phase (a point within twice this counts
+    as reached). Misplacing the node by ~1e-10 (1 + |xi|)/(omega0 + phi') in time costs far
+    less than the RK4 error it removes (local error ~ jump x offset x h^2 at a stick entry)."""
+    return 1e-10 * (1.0 + abs(xb))
+
+
+@njit
+def surface_node(on_bottom, side, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S, P):
     """(rho, rho') at a new node: the bit path on bottom, else the carried-over surface.
 
-    The carried-over slope follows the chain rule d sigma/dt = om/om_d. Where the delayed bit
-    was about to stick or had just slipped (om_d < 1e-3 om: sigma at the edge of a stick in
-    the history, where the surface against the angle can have a square-root profile and the
-    chain rule divides by ~0) the slope is the secant from the previous node instead, which
-    keeps the Hermite interpolant of rho bounded.
+    ``side`` -1 gives the left slope, +1 the right one. The carried-over slope follows the
+    chain rule d sigma/dt = om/om_d. Where sigma sits on a node of the delayed pass (a
+    breaking point: the carried surface has a kink there, e.g. a lift-off or a landing one
+    or more blades earlier, which the copy does not smooth) the slope of that side of the
+    kink is taken, from the node's left (FM) or right (FP) derivative, so that each segment
+    of the new pass interpolates one smooth piece. Where the delayed bit was about to stick
+    or had just slipped (om_d < 1e-3 om: sigma at the edge of a stick in the history, where
+    the surface against the angle can have a square-root profile and the chain rule divides
+    by ~0) the slope is the secant from the previous node instead, which keeps the Hermite
+    interpolant of rho bounded.
     """
     if on_bottom:
         return u, up
     k = S[S_SHINT]
     v0 = P[P_V0]
+    om0 = P[P_OM0]
     rho_d = _hval(HT, HY, HFM, HFP, k, sig, C_RHO)
     rho = rho_d - v0 * (t - sig)
-    q_d = _hslope(HT, HY, HFM, HFP, k, sig, C_RHO) + v0  # d(absolute surface)/d sigma
-    om_d = P[P_OM0] + _hslope(HT, HY, HFM, HFP, k, sig, C_PHI)
-    om = P[P_OM0] + phip
+    om = om0 + phip
+    # a delayed node at the delayed angle (within the breaking-point tolerance): one-sided
+    xd = om0 * t + phi - TWO_PI / P[P_N]
+    tol = 2.0 * _bp_tol(xd)
+    if side > 0 and k + 1 < S[S_N] and abs(om0 * HT[k + 1] + HY[k + 1, C_PHI] - xd) <= tol:
+        q_d = HFP[k + 1, C_RHO] + v0
+        om_d = om0 + HFP[k + 1, C_PHI]
+    elif side < 0 and abs(om0 * HT[k] + HY[k, C_PHI] - xd) <= tol:
+        q_d = HFM[k, C_RHO] + v0
+        om_d = om0 + HFM[k, C_PHI]
+    else:
+        q_d = _hslope(HT, HY, HFM, HFP, k, sig, C_RHO) + v0  # d(absolute surface)/d sigma
+        om_d = om0 + _hslope(HT, HY, HFM, HFP, k, sig, C_PHI)
     if om > 0.0 and om_d <= 1e-3 * om:
         j = S[S_N] - 1
+        if HT[j] >= t:  # called at the last node itself (a mode switch in place)
+            j -= 1
         return rho, (rho - HY[j, C_RHO]) / (t - HT[j])
-    if om_d > 1e-12 * P[P_OM0]:
+    if om_d > 1e-12 * om0:
         dq = q_d * om / om_d
     else:
         dq = 0.0
@@ -530,12 +556,17 @@ def _locate(mode, method, et, sa, ea, sb, eb, HT, HY, HFM, HFP, S, P):
 
 
 @njit
-def _grazing(mode, method, et, s, e1, HT, HY, HFM, HFP, S, P):
+def _grazing(mode, method, et, s, e1, D0, HT, HY, HFM, HFP, S, P):
     """Event time when the event function starts at <= 0 (the node is on the surface).
 
     If the field leaves the surface into the admissible side and comes back within the step
     (a grazing return), the first return inside the step is located; if the function never
     becomes positive the event happens at the node itself (0).
+
+    When the switch at the node would keep the mode (e.g. V- decided at u' + v0 = 0 with F
+    just above lambda and falling fast: the bit moves up for a moment and comes back while F
+    crosses lambda), an excursion shorter than s/8 is looked for on s/8 2^-j, j = 1..40, so
+    that the return, not the node, is the event (else the switch repeats in place: Zeno).
     """
     sprev = 0.0
     for i in range(1, 9):
@@ -548,6 +579,20 @@ def _grazing(mode, method, et, s, e1, HT, HY, HFM, HFP, S, P):
         elif sprev > 0.0:
             return _locate(mode, method, et, sprev, epos, sc, ec, HT, HY, HFM, HFP, S, P)
         elif i == 1:
+            n = S[S_N]
+            new, snap = transition(et, mode, method, HY[n - 1, C_UP], D0, P)
+            if new != mode or not (math.isnan(snap) or snap == HY[n - 1, C_UP]):
+                return 0.0
+            sb = sc
+            eb = ec
+            for _ in range(40):
+                sc = 0.5 * sb
+                r = step(mode, sc, HT, HY, HFM, HFP, S, P)
+                ec = event_value(et, mode, method, r[1], r[3], r[2], r[4], r[7], P)
+                if ec > 0.0:
+                    return _locate(mode, method, et, sc, ec, sb, eb, HT, HY, HFM, HFP, S, P)
+                sb = sc
+                eb = ec
             return 0.0
     return 0.0
 
@@ -573,14 +618,6 @@ def delayed_phase(t, phi, P):
     if P[P_FROZEN] != 0.0:
         return t - P[P_TAUN0]
     return P[P_OM0] * t + phi - TWO_PI / P[P_N]
-
-
-@njit
-def _bp_tol(xb):
-    """Location tolerance of a breaking point in the phase (a point within twice this counts
-    as reached). Misplacing the node by ~1e-10 (1 + |xi|)/(omega0 + phi') in time costs far
-    less than the RK4 error it removes (local error ~ jump x offset x h^2 at a stick entry)."""
-    return 1e-10 * (1.0 + abs(xb))
 
 
 @njit
@@ -615,10 +652,15 @@ def push_breaking_point(FS, S, xb, level):
 
 
 @njit
-def _reach_breaking_points(FS, S, t, phi, P):
+def _reach_breaking_points(FS, S, t, phi, P, carry):
     """Pop the breaking points the delayed phase at the node (t, phi) has reached; each of
     level k < N_BP_LEVELS makes this node a breaking point of level k + 1 (the jump it
-    carries into the delayed terms here reappears when the delayed phase passes this one)."""
+    carries into the delayed terms here reappears when the delayed phase passes this one).
+
+    ``carry``: the node is off bottom, where the surface is copied from one blade earlier
+    unchanged (no integration smooths it): a kink of the surface at the reached point is a
+    kink of the same order here, so the node keeps the level (at every level), and a kink
+    carried over any number of airborne passes stays a node of every pass."""
     xd = delayed_phase(t, phi, P)
     while S[S_NBP] > 0 and FS[FS_BP] <= xd + 2.0 * _bp_tol(xd):
         nb = S[S_NBP]
@@ -628,7 +670,9 @@ def _reach_breaking_points(FS, S, t, phi, P):
             S[S_BPL + i] = S[S_BPL + i + 1]
         S[S_NBP] = nb - 1
         S[S_BPHIT] += 1
-        if lev < N_BP_LEVELS:
+        if carry and lev == 1:
+            push_breaking_point(FS, S, delay_phase(t, phi, P), 1)
+        elif lev < N_BP_LEVELS:
             push_breaking_point(FS, S, delay_phase(t, phi, P), lev + 1)
 
 
@@ -693,8 +737,10 @@ def _commit(HT, HY, HFM, HFP, FS, S, P, t, u, upl, up, phi, phip, phit, al, bl, 
     dphit = P[P_OMTOP] - P[P_OM0]
     on_left = mode_left != AIR and mode_left != AIRSTICK
     on_right = mode_right != AIR and mode_right != AIRSTICK
-    rho_l, drho_l = surface_node(on_left, t, u, upl, phip, sig, HT, HY, HFM, HFP, S, P)
-    rho_r, drho_r = surface_node(on_right, t, u, up, phip, sig, HT, HY, HFM, HFP, S, P)
+    rho_l, drho_l = surface_node(on_left, -1, t, u, upl, phi, phip, sig, HT, HY, HFM, HFP,
+                                 S, P)
+    rho_r, drho_r = surface_node(on_right, 1, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
+                                 P)
     HT[n] = t
     HY[n, C_U] = u
     HY[n, C_UP] = up
@@ -798,7 +844,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
             if e1 <= 0.0:
                 e0 = event_value(et, mode, method, up, phip, phi, phit, D0, P)
                 if e0 <= 0.0:
-                    sj = _grazing(mode, method, et, s, e1, HT, HY, HFM, HFP, S, P)
+                    sj = _grazing(mode, method, et, s, e1, D0, HT, HY, HFM, HFP, S, P)
                 else:
                     sj = _locate(mode, method, et, 0.0, e0, s, e1, HT, HY, HFM, HFP, S, P)
                 if jbest < 0 or sj < sbest:
@@ -812,7 +858,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
             xb = FS[FS_BP]
             e0 = xb - delayed_phase(t, phi, P)
             if e0 <= _bp_tol(xb):
-                _reach_breaking_points(FS, S, t, phi, P)
+                _reach_breaking_points(FS, S, t, phi, P, mode == AIR or mode == AIRSTICK)
                 continue
             sbp, fresh, rbp = _locate_bp(mode, xb, e0, s, xb - xe, phi, phip, phie, phipe,
                                          HT, HY, HFM, HFP, S, P)
@@ -848,6 +894,17 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
                 if on:
                     HY[n - 1, C_RHO] = u
                     HFP[n - 1, C_RHO] = up1
+                else:
+                    # off bottom from here: the right slope is the carried surface's (with
+                    # the new phi'), found on the delayed segment of this node's sigma
+                    k0 = S[S_SHINT]
+                    ks = hist_find(HT, 0, n, k0, FS[FS_SIG])
+                    if ks >= 0:
+                        S[S_SHINT] = ks
+                        HFP[n - 1, C_RHO] = surface_node(False, 1, t, u, up1, phi, phip1,
+                                                         FS[FS_SIG], HT, HY, HFM, HFP, S,
+                                                         P)[1]
+                    S[S_SHINT] = k0
                 _write_event(EV, S, t, mode, new, etbest, u, up, up1, phi, phip1, phit, D0,
                              FS[FS_TAUN])
                 push_breaking_point(FS, S, delay_phase(t, phi, P), 1)
@@ -878,7 +935,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
                     ae, be, ae, be, De, sige, mode, mode)
         xe = xa * tnew + xp * phie - lag
         if S[S_NBP] > 0 and FS[FS_BP] <= xe + 2.0 * _bp_tol(xe):
-            _reach_breaking_points(FS, S, tnew, phie, P)
+            _reach_breaking_points(FS, S, tnew, phie, P, new == AIR or new == AIRSTICK)
         if evented:
             push_breaking_point(FS, S, delay_phase(tnew, phie, P), 1)
         S[S_ZENO] = 0
