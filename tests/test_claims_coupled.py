@@ -123,11 +123,14 @@ def test_rate_of_penetration_after_bounces_converges_over_longer_runs(t_end):
     assert np.log2(e[0] / e[1]) > 3.5 and np.log2(d[0] / d[1]) > 3.5, (e, d)
 
 
-@pytest.mark.xfail(strict=True, reason="defect: on the bit-bouncing preset the bounces grow "
-                   "without bound (the bit reaches 8000 L* above the rock, |u'| > 2000 v0) "
-                   "and the ROP over the preset run depends on the step: +1.19, -24.1, +23.6 "
-                   "V0 at h = default, 0.001, 0.0005 (MODEL.md section 1: 'violent, "
-                   "step-size-dependent, even negative rates of penetration')")
+@pytest.mark.xfail(strict=True, reason="defect (reduced, not removed): on the bit-bouncing "
+                   "preset the carried-over surface is resampled at every airborne pass's "
+                   "nodes; after a long stick the bit turns up to ~5x faster than one blade "
+                   "earlier, narrow craters are under-sampled and the error grows pass by "
+                   "pass (0.9, -3.7, -24, 170, 385 L* over one flight at h = 0.0005) until "
+                   "the bit lands on a phantom surface (docs/coupled-model.md section 8). "
+                   "ROP +1.19, -24.1, +23.6 V0 at h = default, 0.001, 0.0005 before the kink "
+                   "fixes, +7.80, +2.70, +0.16 after (heights 1076, 1749, 1600 L*)")
 def test_bit_bouncing_preset_drills_at_a_step_independent_positive_rate():
     p = load_preset("bit-bouncing")
     rops = [coupled_metrics(simulate(p, CoupledOptions(h=h), t_end=150.0)).rop_ratio

@@ -141,7 +141,9 @@ def test_queue_is_bounded_and_keeps_the_lowest_levels():
 
 @pytest.mark.parametrize("name", ["anti-resonance", "stick-slip", "bit-bouncing"])
 def test_presets_never_fill_the_queue(name):
-    """Pending points stay inside the delay window: at most 18 of 48 on the presets."""
+    """Pending points stay inside the delay window: at most 27 of 72 on the presets (bit
+    bouncing: the level-1 points are carried along while off bottom, where the surface keeps
+    their kinks; 18 before that, of 48)."""
     it = CoupledIntegrator(load_preset(name), record_stride=0)
     most = 0
     for k in range(1, 301):
