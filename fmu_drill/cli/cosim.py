@@ -7,6 +7,7 @@ from .common import (
     NPZ_OUT,
     PLOT_OUT,
     PRESET,
+    STRING_PRESET,
     InDir,
     InFile,
     Number,
@@ -19,7 +20,8 @@ from .common import (
 
 
 def register(sub) -> None:
-    b = sub.add_parser("build", help="build DrillBit.fmu and TopDrive.fmu (FMI 2.0 CS)",
+    b = sub.add_parser("build", help="build DrillBit.fmu, TopDrive.fmu and DrillString.fmu "
+                       "(FMI 2.0 CS)",
                        description="Build the FMUs from models/ with pythonfmu; each carries "
                        "the parts of fmu_drill it needs and runs in any Python host with numpy "
                        "and scipy.")
@@ -47,6 +49,17 @@ def register(sub) -> None:
     c.add_argument("--fmus", type=InDir("DrillBit.fmu", "TopDrive.fmu"), default=None,
                    help="existing folder with DrillBit.fmu and TopDrive.fmu (`fmu-drill build "
                    "--out DIR`); default: a cache, built when missing")
+    c.add_argument("--string", type=STRING_PRESET, default=None, metavar="PRESET",
+                   help="run the three-FMU system TopDrive + DrillString + DrillBit of this "
+                   "string preset (models/presets/strings, e.g. well-3km; see `fmu-drill "
+                   "presets`) instead of the two-FMU system; --t-end defaults to 60 s; JSON "
+                   "adds first_mode_hz [Hz] and stick_slip_period [s] (null when the bit does "
+                   "not stick)")
+    c.add_argument("--rpm", type=Number(1.0, 400.0, unit="rpm"), default=None,
+                   help="with --string: surface speed set-point in [1, 400] rpm (default: "
+                   "the preset's)")
+    c.add_argument("--wob", type=Number(0.0, 1e7, lo_open=True, unit="N"), default=None,
+                   help="with --string: weight on bit in (0, 1e7] N (default: the preset's)")
     c.add_argument("--ssp", type=InFile(".ssp", ".ssd"), default=None, metavar="FILE",
                    help="run this SSP 1.0 system (.ssp archive or .ssd) of any FMI 2.0 "
                    "co-simulation FMUs instead of the built-in system; --t-end defaults to "
@@ -87,8 +100,15 @@ def run_cosim(args) -> int:
     from ..fmi.system import cosimulate
 
     if args.ssp:
+        if args.string:
+            raise ParameterError("string", args.string, "not given with --ssp")
         return run_ssp_file(args)
-    t_end = check_finite("t-end", 20.0 if args.t_end is None else args.t_end)
+    if args.string is None:
+        for name in ("rpm", "wob"):
+            if getattr(args, name) is not None:
+                raise ParameterError(name, getattr(args, name), "given only with --string")
+    default_t = 60.0 if args.string else 20.0
+    t_end = check_finite("t-end", default_t if args.t_end is None else args.t_end)
     if not 0 < t_end <= 1e5:
         raise ParameterError("t-end", t_end, "in (0, 1e5] s")
     step = check_finite("step", args.step)
@@ -97,6 +117,8 @@ def run_cosim(args) -> int:
     n = round(t_end / step)
     if n < 1 or abs(n * step - t_end) > 1e-9 * t_end:
         raise ParameterError("t-end", t_end, f"a positive multiple of the step {step:g} s")
+    if args.string:  # every input checked before any FMU is built or run
+        check_string_args(args)
     bar = None
 
     def progress(k, total):  # the bar starts with the first step (after the FMUs are open)
@@ -115,6 +137,8 @@ def run_cosim(args) -> int:
     from ..errors import NumericalError
     from ..fmi.master import CosimError
 
+    if args.string:
+        return run_string(args, t_end, step, lambda: bar, progress)
     try:
         res, summary = cosimulate(args.controller, args.preset, t_end, step, args.algorithm,
                                   fmus=args.fmus, progress=progress)
@@ -179,4 +203,54 @@ def run_ssp_file(args) -> int:
     else:
         print_table({k: v for k, v in summary.items() if k != "final"})
         print_table(summary["final"])
+    return 0
+
+
+def check_string_args(args) -> None:
+    """--string with --preset or with a --fmus folder lacking DrillString.fmu: refused; the
+    preset loads (values in range)."""
+    from pathlib import Path
+
+    from ..physics.string import load_string_preset
+
+    if args.preset is not None:
+        raise ParameterError("preset", args.preset, "not given with --string (the string "
+                             "preset carries the bit, rock and top-drive values)")
+    if args.fmus is not None and not (Path(args.fmus) / "DrillString.fmu").is_file():
+        raise ParameterError("fmus", args.fmus, "a folder with DrillString.fmu too for "
+                             "--string (`fmu-drill build --out DIR`)")
+    load_string_preset(args.string)
+
+
+def run_string(args, t_end: float, step: float, bar, progress) -> int:
+    """``cosim --string PRESET``: the three-FMU system (docs/fmi.md); ``bar()`` gives the
+    progress bar, if one was opened."""
+    from ..errors import NumericalError
+    from ..fmi.master import CosimError
+    from ..fmi.string_system import as_system_result, cosimulate_string
+
+    try:
+        res, summary = cosimulate_string(args.string, args.controller, args.rpm, args.wob,
+                                         t_end, step, fmus=args.fmus,
+                                         algorithm=args.algorithm, progress=progress)
+    except CosimError as exc:  # an FMU refused a step: reported naming --step (exit 2)
+        raise NumericalError(str(exc)) from None
+    finally:
+        if bar() is not None:
+            bar().close()
+    with Outputs() as out:
+        if args.out:
+            res.save(out.path(args.out))
+            summary["out"] = args.out
+        if args.plot:
+            from ..plotting.string import plot_string_system
+
+            plot_string_system(as_system_result(res), out.path(args.plot),
+                               title=f"{args.controller}, {args.string}, "
+                               f"{summary['rpm']:g} rpm (three FMUs)")
+            summary["plot"] = args.plot
+    if args.json:
+        print_json(summary)
+    else:
+        print_table({k: ("" if v is None else v) for k, v in summary.items()})
     return 0

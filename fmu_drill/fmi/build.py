@@ -1,4 +1,4 @@
-"""Build DrillBit.fmu and TopDrive.fmu from the definitions in ``models/`` (pythonfmu).
+"""Build DrillBit.fmu, TopDrive.fmu and DrillString.fmu from the definitions in ``models/``.
 
 Each FMU carries, as resources, pythonfmu's runtime and the parts of ``fmu_drill`` its slave
 needs (``BUNDLE``: no CLI, plotting or studies, hence no matplotlib), imported inside the FMU
@@ -8,10 +8,11 @@ and a host that has imported a module of that name would clash with the FMU (FMI
 
 DrillBit.fmu also carries the coupled kernel compiled ahead of time for this platform
 (:mod:`fmu_drill.numerics.coupled_aot`, numba.pycc; cached per kernel source in
-``~/.cache/fmu-drill/aot-<key>``). Without numba.pycc or a C compiler the FMU is built without
-it (a warning is logged) and runs the pure-Python kernel.
+``~/.cache/fmu-drill/aot-<key>``), and DrillString.fmu the string stepper
+(:mod:`fmu_drill.numerics.string_aot`, ``aot-string-<key>``). Without numba.pycc or a C
+compiler an FMU is built without it (a warning is logged) and runs the pure-Python/numpy code.
 
-Both FMUs' Linux binary is the status guard (``fmi2_guard.c``, compiled here with the C
+Each FMU's Linux binary is the status guard (``fmi2_guard.c``, compiled here with the C
 compiler, cached in ``~/.cache/fmu-drill/guard-<key>``) in front of pythonfmu's library, which
 moves to ``binaries/linux64/<model>_pythonfmu.so``: it gives the FMUs FMI 2.0 error statuses
 and keeps a host from crashing after a failure inside pythonfmu (docs/fmi.md, "Errors").
@@ -35,13 +36,15 @@ import fmu_drill
 
 PACKAGE = Path(fmu_drill.__file__).resolve().parent
 MODELS = PACKAGE.parent / "models"
-SCRIPTS = {"DrillBit": "fmu_drill_drillbit_slave.py", "TopDrive": "fmu_drill_topdrive_slave.py"}
+SCRIPTS = {"DrillBit": "fmu_drill_drillbit_slave.py", "TopDrive": "fmu_drill_topdrive_slave.py",
+           "DrillString": "fmu_drill_drillstring_slave.py"}
 BUNDLE = ("__init__.py", "errors.py", "jit.py", "ranges.py", "jsonutil.py", "numerics", "physics",
           "fmi")
 # fmi modules that run on the host only (they import fmu_drill, fmpy or matplotlib)
 HOST_ONLY = ("build.py", "master.py", "jacobian_check.py", "ssp.py", "importers.py")
 _ABSOLUTE = re.compile(r"^(from|import)\s+fmu_drill\b", re.M)  # module-level imports
-AOT_FMUS = ("DrillBit",)  # FMUs that carry the ahead-of-time compiled coupled kernel
+# FMUs that carry a kernel compiled ahead of time: FMU -> (module in numerics, cache prefix)
+AOT_FMUS = {"DrillBit": ("coupled_aot", "aot"), "DrillString": ("string_aot", "aot-string")}
 log = logging.getLogger(__name__)
 
 
@@ -83,36 +86,40 @@ FmuBuilder.build_FMU(script, dest=out, project_files=[bundle],
 """
 
 _AOT_CHILD = """
-import sys
-from fmu_drill.numerics.coupled_aot import compile_extension
-print(compile_extension(sys.argv[1]))
+import importlib, sys
+mod = importlib.import_module("fmu_drill.numerics." + sys.argv[2])
+print(mod.compile_extension(sys.argv[1]))
 """
 
 
-def aot_kernel(python: str | None = None) -> Path | None:
-    """The ahead-of-time compiled coupled kernel for this platform (built once per kernel
-    source, in a fresh interpreter with numba enabled), or None with a logged warning."""
-    from ..numerics.coupled_aot import EXT, source_key
+def aot_kernel(python: str | None = None, fmu: str = "DrillBit") -> Path | None:
+    """The ahead-of-time compiled kernel of ``fmu`` (:data:`AOT_FMUS`) for this platform
+    (built once per kernel source, in a fresh interpreter with numba enabled), or None with a
+    logged warning."""
+    import importlib
 
+    module, prefix = AOT_FMUS[fmu]
+    aot = importlib.import_module(f"{__package__.rsplit('.', 1)[0]}.numerics.{module}")
+    EXT = aot.EXT
     try:
-        key = source_key()
+        key = aot.source_key()
     except Exception as exc:  # noqa: BLE001 - numba not installed
-        log.warning("no compiled kernel in DrillBit.fmu (pure Python inside the FMU): %s", exc)
+        log.warning("no compiled kernel in %s.fmu (pure Python inside the FMU): %s", fmu, exc)
         return None
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    cache = base / "fmu-drill" / f"aot-{key}"
+    cache = base / "fmu-drill" / f"{prefix}-{key}"
     found = sorted(cache.glob(EXT + ".*"))
     if found:
         return found[0]
     env = {k: v for k, v in os.environ.items() if k != "FMU_DRILL_NO_NUMBA"}
     with tempfile.TemporaryDirectory(prefix="fmu_drill_aot_") as tmp:
-        proc = subprocess.run([python or sys.executable, "-c", _AOT_CHILD, tmp],
+        proc = subprocess.run([python or sys.executable, "-c", _AOT_CHILD, tmp, module],
                               capture_output=True, text=True, env=env, cwd=tmp)
         files = sorted(Path(tmp).glob(EXT + ".*"))
         if proc.returncode != 0 or not files:
             err = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-            log.warning("numba.pycc could not compile the coupled kernel (%s): DrillBit.fmu "
-                        "runs the pure-Python kernel", err)
+            log.warning("numba.pycc could not compile the %s kernel (%s): %s.fmu runs the "
+                        "pure-Python kernel", module, err, fmu)
             return None
         cache.mkdir(parents=True, exist_ok=True)
         dst = cache / files[0].name
@@ -172,26 +179,29 @@ def install_guard(fmu: Path, guard: Path) -> None:
     os.replace(tmp, fmu)
 
 
-def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = ("DrillBit", "TopDrive"),
+def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SCRIPTS),
                python: str | None = None, compiled_kernel: bool = True) -> dict[str, Path]:
     """Build the named FMUs into ``out_dir``; return {name: path of the .fmu}.
 
-    compiled_kernel: ship the ahead-of-time compiled coupled kernel in DrillBit.fmu (when it
-    can be built; see :func:`aot_kernel`).
+    compiled_kernel: ship the ahead-of-time compiled kernels in DrillBit.fmu and
+    DrillString.fmu (when they can be built; see :func:`aot_kernel`).
     """
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     result = {}
     with tempfile.TemporaryDirectory(prefix="fmu_drill_bundle_") as tmp:
         bundle = make_bundle(Path(tmp))
-        ext = aot_kernel(python) if compiled_kernel and set(names) & set(AOT_FMUS) else None
-        guard = guard_library()
         for name in names:
             if name not in SCRIPTS:
                 raise ValueError(f"unknown FMU {name!r}: one of {', '.join(SCRIPTS)}")
-            for old in (bundle / "numerics").glob("_coupled_aot_ext.*"):
+        exts = {name: aot_kernel(python, name) for name in names
+                if compiled_kernel and name in AOT_FMUS}
+        guard = guard_library()
+        for name in names:
+            for old in (bundle / "numerics").glob("_*_aot_ext.*"):
                 old.unlink()
-            if ext is not None and name in AOT_FMUS:
+            ext = exts.get(name)
+            if ext is not None:
                 shutil.copy2(ext, bundle / "numerics" / ext.name)
             proc = subprocess.run([python or sys.executable, "-c", _CHILD,
                                    str(MODELS / SCRIPTS[name]), str(out), str(bundle)],

@@ -1,0 +1,175 @@
+"""The drilling system of three FMUs: TopDrive + DrillString + DrillBit (docs/fmi.md).
+
+    TopDrive.omega_top        -> DrillString.omega_top      [rad/s]  (TopDrive state)
+    DrillString.torque_top    -> TopDrive.tau_string        [N m]
+    DrillString.omega_bottom  -> DrillBit.omega_top         [rad/s]
+    DrillBit.torque_string    -> DrillString.torque_bottom  [N m]    (DrillBit state)
+
+The top drive and the bit output states only (no direct feedthrough); the string has
+feedthrough (its top torque depends on the top speed, its bottom speed on the bottom torque
+when it has no end inertia), so the loop has no algebraic loop. Gauss-Seidel order: top drive,
+string, bit (as :class:`~fmu_drill.numerics.drilling_system.DrillingSystem`, which runs the
+same models in one process). The DrillBit keeps its own spring C and inertia I: the lowest,
+lumped part of the BHA.
+
+:func:`string_starts` gives the start values of the three FMUs for a string preset
+(models/presets/strings), with SoftSpeed tuned to the string's computed first mode and the
+controllers' Z = the top section's impedance; :func:`cosimulate_string` runs the master and
+returns the drilling metrics (MODEL.md section 7, the in-process system's
+:func:`~fmu_drill.numerics.drilling_system.drilling_metrics`); :func:`write_string_ssp` writes
+the SSP file of the system.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..errors import ParameterError
+from ..numerics.drilling_system import SystemResult, drilling_metrics, first_mode_hz
+from ..physics.string import DrillString, StringPreset, load_string_preset
+from ..physics.topdrive import CONTROLLERS, TopDriveParams
+from .drillstring_slave import N_SECTIONS
+from .master import CosimResult, FmuSpec, Master
+from .ssp import write_system
+from .system import SI_NAMES, fmu_dir
+
+CONNECTIONS = [("topdrive.omega_top", "drillstring.omega_top"),
+               ("drillstring.torque_top", "topdrive.tau_string"),
+               ("drillstring.omega_bottom", "drillbit.omega_top"),
+               ("drillbit.torque_string", "drillstring.torque_bottom")]
+# (variable, unit, direction) of each connection: the table in docs/fmi.md
+CONNECTION_TABLE = [("omega_top", "rad/s", "TopDrive -> DrillString"),
+                    ("torque_top -> tau_string", "N m", "DrillString -> TopDrive"),
+                    ("omega_bottom -> omega_top", "rad/s", "DrillString -> DrillBit"),
+                    ("torque_string -> torque_bottom", "N m", "DrillBit -> DrillString")]
+ORDER = ["topdrive", "drillstring", "drillbit"]
+RECORD = ["topdrive.omega_top", "topdrive.tau_motor", "drillstring.torque_top",
+          "drillstring.omega_bottom", "drillbit.omega_bit", "drillbit.torque_string",
+          "drillbit.torque_bit", "drillbit.wob", "drillbit.rop", "drillbit.depth",
+          "drillbit.mode"]
+# column of drilling_system.RECORD -> recorded FMU variable
+_AS_INPROCESS = {"omega_top": "topdrive.omega_top", "tau_motor": "topdrive.tau_motor",
+                 "torque_top": "drillstring.torque_top",
+                 "omega_string_bottom": "drillstring.omega_bottom",
+                 "omega_bit": "drillbit.omega_bit", "torque_string": "drillbit.torque_string",
+                 "torque_bit": "drillbit.torque_bit", "wob": "drillbit.wob",
+                 "rop": "drillbit.rop", "depth": "drillbit.depth", "mode": "drillbit.mode"}
+_TD_FIELDS = ("J", "tau_max", "Z", "kp_stiff", "ki_stiff", "k_soft", "f_t", "Jc", "k_zt",
+              "f_hp")
+
+
+def string_values(string: DrillString) -> dict:
+    """DrillString FMU parameters of a :class:`DrillString` (at most 4 sections)."""
+    secs = [s for s in string.sections if s.length > 0] or list(string.sections[:1])
+    if len(secs) > N_SECTIONS:
+        raise ParameterError("sections", len(secs), f"at most {N_SECTIONS} for the DrillString "
+                             "FMU")
+    out: dict = {"n_sections": len(secs), "end_inertia": string.end_inertia}
+    for i, s in enumerate(secs, 1):
+        out.update({f"length_{i}": s.length, f"od_{i}": s.od, f"id_{i}": s.id,
+                    f"shear_modulus_{i}": s.material.G, f"density_{i}": s.material.rho,
+                    f"damping_{i}": s.damping})
+    return out
+
+
+def string_starts(preset: str | StringPreset = "well-3km", controller: str = "softspeed",
+                  rpm: float | None = None, wob: float | None = None, step: float = 1e-3,
+                  string: DrillString | None = None, topdrive: dict | None = None) -> dict:
+    """Start values {"topdrive": ..., "drillstring": ..., "drillbit": ...} of a string preset.
+
+    rpm: surface speed set-point (default the preset's); wob [N] (default the preset's);
+    step [s]: the communication step, also the string's cell travel time (CFL 1 per step) and
+    the bit's internal step (at most t* = sqrt(I/C)); string: replaces the preset's string;
+    topdrive: overrides of the controller settings. SoftSpeed's f_t defaults to the string's
+    first mode (top clamped, the bit inertia I at the bottom), Z to the top section's
+    impedance, both as in :meth:`DrillingSystem.from_preset`.
+    """
+    from ..numerics.drillbit_model import DrillBitModel
+    from ..physics.coupled import SIParams
+
+    p = load_string_preset(preset) if isinstance(preset, str) else preset
+    if controller not in CONTROLLERS:
+        raise ParameterError("controller", controller, "one of " + ", ".join(CONTROLLERS))
+    string = p.string if string is None else string
+    rpm = p.rpm if rpm is None else rpm
+    omega = rpm * math.pi / 30.0
+    bit = dict(p.bit)
+    bit["Omega0"] = omega
+    if wob is not None:
+        bit["W0"] = wob
+    bitp = SIParams(**bit)
+    td = dict(p.topdrive)
+    td.setdefault("Z", string.sections[0].Z)
+    if "f_t" not in td and string.length > 0:
+        td["f_t"] = first_mode_hz(string, end_inertia=bitp.I)
+    td.update(topdrive or {})
+    tdp = TopDriveParams(controller=controller, omega_sp=omega, **td)  # validates
+    h_bit = min(step, bitp.t_star)
+    t0 = DrillBitModel(bitp, h=h_bit).output_values()[1]  # steady torque on the string
+    return {"topdrive": {"controller": CONTROLLERS.index(controller), "omega_sp": omega,
+                         **{k: getattr(tdp, k) for k in _TD_FIELDS},
+                         "hold_initial_torque": True},
+            "drillstring": {**string_values(string), "dt": step, "cells": 0,
+                            "omega_init": omega, "torque_init": t0},
+            "drillbit": {**{k: getattr(bitp, k) for k in SI_NAMES}, "friction": 0,
+                         "h_internal": h_bit}}
+
+
+def make_string_master(starts: dict, fmus: str | Path | None = None,
+                       algorithm: str = "gauss-seidel",
+                       record: list[str] | None = RECORD) -> Master:
+    """A :class:`Master` of the three FMUs (Gauss-Seidel order top drive, string, bit)."""
+    d = fmu_dir(fmus)
+    return Master([FmuSpec("topdrive", d / "TopDrive.fmu", starts["topdrive"]),
+                   FmuSpec("drillstring", d / "DrillString.fmu", starts["drillstring"]),
+                   FmuSpec("drillbit", d / "DrillBit.fmu", starts["drillbit"])], CONNECTIONS,
+                  algorithm=algorithm, order=ORDER, record=record)
+
+
+def as_system_result(res: CosimResult) -> SystemResult:
+    """The record in the columns of the in-process system (drilling_system.RECORD)."""
+    return SystemResult(t=res.t, data={k: res[v] for k, v in _AS_INPROCESS.items()
+                                       if v in res.data},
+                        step=res.step, steps=res.steps, wall_time=res.wall_time)
+
+
+def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str = "softspeed",
+                      rpm: float | None = None, wob: float | None = None,
+                      t_end: float = 60.0, step: float = 1e-3,
+                      fmus: str | Path | None = None, algorithm: str = "gauss-seidel",
+                      progress=None) -> tuple[CosimResult, dict]:
+    """Run the three-FMU system; return (record, summary: controller, ssi, stick_fraction,
+    rop [m/s], mse [Pa], steps, wall_time [s], first_mode_hz, stick_slip_period [s] or None,
+    ...). Metrics over the second half of the run."""
+    p = load_string_preset(preset) if isinstance(preset, str) else preset
+    starts = string_starts(p, controller, rpm, wob, step)
+    with make_string_master(starts, fmus, algorithm) as m:
+        res = m.run(t_end, step, progress=progress)
+    a = starts["drillbit"]["a"]
+    met = drilling_metrics(as_system_result(res), a)
+    f1 = first_mode_hz(p.string, end_inertia=starts["drillbit"]["I"])
+    summary = {"controller": controller, "preset": p.name,
+               "rpm": starts["topdrive"]["omega_sp"] * 30.0 / math.pi,
+               "wob": starts["drillbit"]["W0"], **met, "steps": res.steps,
+               "wall_time": res.wall_time, "first_mode_hz": f1,
+               "f_t": starts["topdrive"]["f_t"], "Z": starts["topdrive"]["Z"],
+               "cells": int(round(p.string.travel_time / step)), "t_end": t_end, "step": step,
+               "algorithm": algorithm,
+               "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf}
+    return res, summary
+
+
+def write_string_ssp(path: str | Path, starts: dict, fmus: str | Path | None = None,
+                     t_end: float = 60.0) -> Path:
+    """SSP 1.0 archive of the three-FMU system (the FMUs copied into it)."""
+    d = fmu_dir(fmus)
+    return write_system(path, {"topdrive": d / "TopDrive.fmu",
+                               "drillstring": d / "DrillString.fmu",
+                               "drillbit": d / "DrillBit.fmu"}, CONNECTIONS, starts, t_end,
+                        "StringDrillingSystem")
+
+
+__all__ = ["CONNECTIONS", "CONNECTION_TABLE", "ORDER", "RECORD", "string_values",
+           "string_starts", "make_string_master", "as_system_result", "cosimulate_string",
+           "write_string_ssp"]
