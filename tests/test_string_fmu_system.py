@@ -1,0 +1,226 @@
+"""The three-FMU drilling system TopDrive + DrillString + DrillBit: against the in-process run,
+libcosim from the SSP file, the lumped limit (today's two-FMU system), convergence in the
+communication step, the controllers' reflection at the top, the comparison's claim, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from test_fmu_build import built_fmus
+
+from fmu_drill.fmi.master import FmuSpec, Master
+from fmu_drill.fmi.string_system import (
+    CONNECTIONS,
+    ORDER,
+    make_string_master,
+    string_starts,
+    write_string_ssp,
+)
+from fmu_drill.fmi.system import CONNECTIONS as CONNECTIONS_2
+from fmu_drill.fmi.system import drillbit_start, topdrive_start
+from fmu_drill.numerics.drilling_system import DrillingSystem, drilling_metrics
+from fmu_drill.physics.string import load_string_preset
+from fmu_drill.studies.string_controllers import measure_reflection, tuned_topdrive
+
+H = 1e-3
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    return built_fmus(tmp_path_factory)
+
+
+def _dir(fmus):
+    return fmus["DrillString"].parent
+
+
+def test_fmu_system_equals_the_in_process_system(fmus):
+    """Same models, same Gauss-Seidel order: the three FMUs give the in-process run. (The
+    recorded string-bottom speed differs by design: the master reads it before the bit's step,
+    the in-process record after it, with the new bottom torque.)"""
+    t_end = 4.0
+    st = string_starts("well-3km", "ztorque", rpm=50.0)
+    with make_string_master(st, _dir(fmus)) as m:
+        r = m.run(t_end, H)
+    ref = DrillingSystem.from_preset("well-3km", controller="ztorque", rpm=50.0).run(t_end)
+    for col, var in [("omega_bit", "drillbit.omega_bit"), ("omega_top", "topdrive.omega_top"),
+                     ("torque_top", "drillstring.torque_top")]:
+        scale = np.max(np.abs(ref[col]))
+        np.testing.assert_allclose(r[var], ref[col], rtol=0, atol=1e-10 * scale, err_msg=col)
+    assert np.ptp(ref["omega_bit"]) > 0.1  # the waves move the bit
+
+
+def test_libcosim_runs_the_ssp_file_with_the_fmpy_masters_results(fmus, tmp_path):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+
+    n = 400
+    st = string_starts("well-2km", "softspeed")
+    st["drillbit"]["perturbation"] = 1.0
+    ssp = write_string_ssp(tmp_path / "string.ssp", st, _dir(fmus), t_end=n * H)
+    ex = CosimExecution.from_ssp_file(str(ssp), step_size=1_000_000)
+    slaves = {s.name.decode(): s.index for s in ex.slave_infos()}
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    names = [("drillbit", "omega_bit"), ("drillstring", "torque_top"),
+             ("drillstring", "omega_bottom"), ("topdrive", "omega_top")]
+    refs = {k: {v.name.decode(): v.reference for v in ex.slave_variables(i)}
+            for k, i in slaves.items()}
+    got = []
+    for _ in range(n):
+        ex.step()
+        got.append([obs.last_real_values(slaves[i], [refs[i][v]])[0] for i, v in names])
+    with make_string_master(st, _dir(fmus), algorithm="jacobi") as m:
+        r = m.run(n * H, H)
+    ref = np.column_stack([r[f"{i}.{v}"][1:] for i, v in names])
+    np.testing.assert_allclose(np.array(got), ref, rtol=1e-12, atol=1e-12)
+    assert np.ptp(ref[:, 0]) > 1e-2
+
+
+def _two_and_three(fmus, h, t_end=2.0):
+    d = _dir(fmus)
+    db = drillbit_start("field")
+    db["perturbation"] = 1.0
+    td = topdrive_start("softspeed", db["Omega0"])
+    rec = ["drillbit.omega_bit", "drillbit.torque_string", "topdrive.omega_top"]
+    with Master([FmuSpec("topdrive", d / "TopDrive.fmu", td),
+                 FmuSpec("drillbit", d / "DrillBit.fmu", db)], CONNECTIONS_2, record=rec) as m:
+        r2 = m.run(t_end, h)
+    ds = {"n_sections": 1, "length_1": 0.0, "omega_init": db["Omega0"],
+          "torque_init": float(r2["drillbit.torque_string"][0])}
+    with Master([FmuSpec("topdrive", d / "TopDrive.fmu", td),
+                 FmuSpec("drillstring", d / "DrillString.fmu", ds),
+                 FmuSpec("drillbit", d / "DrillBit.fmu", db)], CONNECTIONS, order=ORDER,
+                record=rec) as m:
+        r3 = m.run(t_end, h)
+    return r2, r3
+
+
+def test_lumped_limit_gives_the_two_fmu_system_to_the_coupling_error(fmus):
+    """A string of one section of zero length (no mass, rigid) between the top drive and the
+    bit (which keeps its spring C and inertia I): today's two-FMU system, up to the one step by
+    which the string's torque reaches the top drive later; first order in the step."""
+    r2a, r3a = _two_and_three(fmus, 1e-3)
+    r2b, r3b = _two_and_three(fmus, 5e-4)
+    e_a = np.max(np.abs(r3a["drillbit.omega_bit"] - r2a["drillbit.omega_bit"]))
+    e_b = np.max(np.abs(r3b["drillbit.omega_bit"] - r2b["drillbit.omega_bit"]))
+    coupling = np.max(np.abs(r2a["drillbit.omega_bit"] - r2b["drillbit.omega_bit"][::2]))
+    swing = np.ptp(r2a["drillbit.omega_bit"])
+    print(f"lumped limit: |dw_bit| {e_a:.3e} (h = 1 ms), {e_b:.3e} (0.5 ms), order "
+          f"{math.log2(e_a / e_b):.2f}; two-FMU coupling error h vs h/2 {coupling:.3e}; "
+          f"swing {swing:.3f} rad/s")
+    assert 0.9 < math.log2(e_a / e_b) < 1.1
+    assert e_a < 1e-3 * swing
+    # measured: 7.6e-5 against 9.9e-6 (the extra step of lag costs about 8x the two-FMU
+    # system's own h-vs-h/2 difference; both are first order)
+    assert e_a < 12 * coupling
+
+
+def test_convergence_in_the_communication_step_is_first_order(fmus):
+    """String cell step and bit step fixed (0.125 ms); communication steps 1, 0.5, 0.25,
+    0.125 ms; order from successive differences (zero-order hold of the coupled inputs: 1)."""
+    h0 = 1.25e-4
+    st = string_starts("well-3km", "softspeed", step=h0)
+    st["drillbit"]["perturbation"] = 0.1
+    hs = (1e-3, 5e-4, 2.5e-4, h0)
+    runs = []
+    for h in hs:
+        with make_string_master(st, _dir(fmus)) as m:
+            runs.append(m.run(1.5, h))
+    k = int(round(hs[0] / h0))
+    orders = {}
+    for var in ("drillbit.omega_bit", "drillstring.torque_top", "topdrive.omega_top"):
+        x = [r[var][::int(round(hs[0] / h))] for r, h in zip(runs, hs, strict=True)]
+        d = [np.max(np.abs(x[i] - x[i + 1])) for i in range(3)]
+        orders[var] = [math.log2(d[i] / d[i + 1]) for i in range(2)]
+    print("communication-step orders:", orders, "samples", len(runs[0].t), k)
+    # measured: finest pair 0.95 (bit speed), 0.99 (top torque), 0.99 (top speed); the
+    # coarser pair 0.95, 1.8 (the torque front from the bottom arrives at 0.93 s), 1.1
+    for var, o in orders.items():
+        assert 0.85 < o[-1] < 1.15 and min(o) > 0.85, (var, o)
+
+
+@pytest.mark.parametrize("controller", ["stiff", "softspeed", "ztorque"])
+def test_measured_reflection_at_the_top_matches_the_controller_impedance(controller):
+    p = tuned_topdrive("well-3km", controller)
+    pipe = load_string_preset("well-3km").string.sections[0]
+    f = (0.1, p.f_t, 0.5, 1.0)
+    r = measure_reflection(p, pipe, f, dt=2e-3, window=24.0, sigma=0.12)
+    np.testing.assert_allclose(np.abs(r["measured"]), np.abs(r["analytic"]), atol=0.01)
+    if controller == "softspeed":  # inertia cancelled at f_t: R = (k Z - Z)/(k Z + Z)
+        k = p.k_soft
+        assert abs(abs(r["measured"][1]) - (k - 1) / (k + 1)) < 0.01
+    if controller == "stiff":
+        assert np.all(np.abs(r["measured"]) > 0.95)
+
+
+def test_an_absorbing_controller_lowers_stick_slip_severity_on_well_3km():
+    """The comparison's claim at 60 rpm (in process, 30 s, metrics over the last 15 s)."""
+    ssi = {}
+    for c in ("stiff", "ztorque"):
+        s = DrillingSystem.from_preset("well-3km", controller=c, rpm=60.0)
+        ssi[c] = drilling_metrics(s.run(30.0), s.bit_params.a)["ssi"]
+    print("SSI at 60 rpm:", ssi)
+    assert ssi["ztorque"] < 0.8 * ssi["stiff"]
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "fmu_drill", *args], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+def test_cli_cosim_string_json_and_plot(fmus, tmp_path):
+    png = tmp_path / "s.png"
+    p = _cli("cosim", "--string", "well-2km", "--controller", "ztorque", "--rpm", "80",
+             "--t-end", "2", "--json", "--plot", str(png), "--fmus", str(_dir(fmus)))
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    for key in ("controller", "ssi", "stick_fraction", "rop", "mse", "steps", "wall_time",
+                "first_mode_hz", "stick_slip_period"):
+        assert key in out
+    assert out["controller"] == "ztorque" and out["steps"] == 2000
+    assert out["stick_slip_period"] is None and out["stick_fraction"] == 0.0
+    assert 0.1 < out["first_mode_hz"] < 0.5 and png.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("args, name", [
+    (["--string", "well-9km"], "preset"),
+    (["--string", "well-3km", "--rpm", "0"], "rpm"),
+    (["--string", "well-3km", "--wob", "-1"], "wob"),
+    (["--string", "well-3km", "--step", "0"], "step"),
+    (["--rpm", "60"], "rpm"),
+])
+def test_cli_cosim_string_bad_input_is_one_line_and_status_2(tmp_path, args, name):
+    png = tmp_path / "x.png"
+    p = _cli("cosim", *args, "--plot", str(png), cwd=tmp_path)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"fmu-drill: error: {name} ")
+    assert not png.exists()
+
+
+def test_cli_ssp_naming_a_missing_variable_or_fmu_is_refused(fmus, tmp_path):
+    from fmu_drill.fmi.ssp import write_system
+
+    d = _dir(fmus)
+    bad = [*CONNECTIONS[:3], ("drillbit.torque_string", "drillstring.torque_bot")]
+    f1 = write_system(tmp_path / "bad_var.ssp", {"topdrive": d / "TopDrive.fmu",
+                                                 "drillstring": d / "DrillString.fmu",
+                                                 "drillbit": d / "DrillBit.fmu"}, bad)
+    p = _cli("cosim", "--ssp", str(f1), "--t-end", "1", "--out", str(tmp_path / "o.npz"))
+    assert p.returncode == 2 and "torque_bot" in p.stderr and len(
+        p.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o.npz").exists()
+    ssd = tmp_path / "SystemStructure.ssd"
+    import zipfile
+
+    with zipfile.ZipFile(f1) as z:
+        text = z.read("SystemStructure.ssd").decode()
+    ssd.write_text(text)  # a bare .ssd: its resources/ folder (the FMUs) is missing
+    p = _cli("cosim", "--ssp", str(ssd), "--t-end", "1")
+    assert p.returncode == 2 and "DrillString.fmu" in p.stderr or "TopDrive.fmu" in p.stderr
