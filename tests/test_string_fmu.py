@@ -30,7 +30,7 @@ def fmus(tmp_path_factory):
     return built_fmus(tmp_path_factory)
 
 
-def _open(path, start=None, name="ds"):
+def _open(path, start=None, name="ds", init=True):
     md = read_model_description(str(path))
     f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
@@ -52,7 +52,8 @@ def _open(path, start=None, name="ds"):
             f.setInteger([vr[k]], [v])
         else:
             f.setReal([vr[k]], [v])
-    f.exitInitializationMode()
+    if init:
+        f.exitInitializationMode()
     return f, vr, md, log
 
 
@@ -148,12 +149,16 @@ def test_rollback_bit_for_bit_in_memory_and_serialized(fmus):
     ({"dt": 0.0}, "dt"),
 ])
 def test_bad_parameters_refused_with_their_name(fmus, start, name):
-    f, vr, md, log = _open(fmus["DrillString"], start)
+    """Refused at fmi2ExitInitializationMode (fmi2Error, the cause logged); a doStep after
+    it is refused too; the instance can still be terminated and freed."""
+    f, vr, md, log = _open(fmus["DrillString"], start, init=False)
     with pytest.raises(FMICallException) as e:
-        f.doStep(0.0, H)
-    assert e.value.status in (2, 3)  # discard (or error, with the FMI state machine)
+        f.exitInitializationMode()
+    assert e.value.status == 3
     msgs = [m for st, m in log if st >= 2]
     assert msgs and name in msgs[0], log
+    with pytest.raises(FMICallException):
+        f.doStep(0.0, H)
     _close(f)
 
 

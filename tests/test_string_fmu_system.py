@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -169,17 +167,23 @@ def test_an_absorbing_controller_lowers_stick_slip_severity_on_well_3km():
     assert ssi["ztorque"] < 0.8 * ssi["stiff"]
 
 
-def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "fmu_drill", *args], capture_output=True,
-                          text=True, cwd=cwd)
+def _cli(*args, capsys=None):
+    """Run the CLI in process; (status, stdout, stderr)."""
+    from fmu_drill.cli import main
+
+    capsys.readouterr()
+    rc = main(list(args))
+    out = capsys.readouterr()
+    return rc, out.out, out.err
 
 
-def test_cli_cosim_string_json_and_plot(fmus, tmp_path):
+def test_cli_cosim_string_json_and_plot(fmus, tmp_path, capsys):
     png = tmp_path / "s.png"
-    p = _cli("cosim", "--string", "well-2km", "--controller", "ztorque", "--rpm", "80",
-             "--t-end", "2", "--json", "--plot", str(png), "--fmus", str(_dir(fmus)))
-    assert p.returncode == 0, p.stderr
-    out = json.loads(p.stdout)
+    rc, stdout, err = _cli("cosim", "--string", "well-2km", "--controller", "ztorque", "--rpm",
+                           "80", "--t-end", "2", "--json", "--plot", str(png), "--fmus",
+                           str(_dir(fmus)), capsys=capsys)
+    assert rc == 0, err
+    out = json.loads(stdout)
     for key in ("controller", "ssi", "stick_fraction", "rop", "mse", "steps", "wall_time",
                 "first_mode_hz", "stick_slip_period"):
         assert key in out
@@ -195,16 +199,17 @@ def test_cli_cosim_string_json_and_plot(fmus, tmp_path):
     (["--string", "well-3km", "--step", "0"], "step"),
     (["--rpm", "60"], "rpm"),
 ])
-def test_cli_cosim_string_bad_input_is_one_line_and_status_2(tmp_path, args, name):
+def test_cli_cosim_string_bad_input_is_one_line_and_status_2(tmp_path, capsys, args, name):
     png = tmp_path / "x.png"
-    p = _cli("cosim", *args, "--plot", str(png), cwd=tmp_path)
-    assert p.returncode == 2, p.stderr
-    lines = p.stderr.strip().splitlines()
+    rc, _, err = _cli("cosim", *args, "--plot", str(png), "--fmus", str(tmp_path / "none"),
+                      capsys=capsys)
+    assert rc == 2, err
+    lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"fmu-drill: error: {name} ")
-    assert not png.exists()
+    assert not png.exists() and not (tmp_path / "none").exists()  # nothing built or written
 
 
-def test_cli_ssp_naming_a_missing_variable_or_fmu_is_refused(fmus, tmp_path):
+def test_cli_ssp_naming_a_missing_variable_or_fmu_is_refused(fmus, tmp_path, capsys):
     from fmu_drill.fmi.ssp import write_system
 
     d = _dir(fmus)
@@ -212,9 +217,9 @@ def test_cli_ssp_naming_a_missing_variable_or_fmu_is_refused(fmus, tmp_path):
     f1 = write_system(tmp_path / "bad_var.ssp", {"topdrive": d / "TopDrive.fmu",
                                                  "drillstring": d / "DrillString.fmu",
                                                  "drillbit": d / "DrillBit.fmu"}, bad)
-    p = _cli("cosim", "--ssp", str(f1), "--t-end", "1", "--out", str(tmp_path / "o.npz"))
-    assert p.returncode == 2 and "torque_bot" in p.stderr and len(
-        p.stderr.strip().splitlines()) == 1
+    rc, _, err = _cli("cosim", "--ssp", str(f1), "--t-end", "1", "--out",
+                      str(tmp_path / "o.npz"), capsys=capsys)
+    assert rc == 2 and "torque_bot" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o.npz").exists()
     ssd = tmp_path / "SystemStructure.ssd"
     import zipfile
@@ -222,5 +227,5 @@ def test_cli_ssp_naming_a_missing_variable_or_fmu_is_refused(fmus, tmp_path):
     with zipfile.ZipFile(f1) as z:
         text = z.read("SystemStructure.ssd").decode()
     ssd.write_text(text)  # a bare .ssd: its resources/ folder (the FMUs) is missing
-    p = _cli("cosim", "--ssp", str(ssd), "--t-end", "1")
-    assert p.returncode == 2 and "DrillString.fmu" in p.stderr or "TopDrive.fmu" in p.stderr
+    rc, _, err = _cli("cosim", "--ssp", str(ssd), "--t-end", "1", capsys=capsys)
+    assert rc == 2 and ".fmu" in err and len(err.strip().splitlines()) == 1, err
