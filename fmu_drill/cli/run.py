@@ -5,6 +5,9 @@ Stages (each writes its figures and returns a JSON-able summary):
   analyzers shooting, Floquet, DFM, FDM on the same cycle; the paper's Figs 7, 8, 9
   coupled   the full model: anti-resonance (Fig 2) and stick-slip presets, regimes
   fmu       build DrillBit.fmu and TopDrive.fmu, validate, co-simulate the three controllers
+  string    the drilling system with a distributed string: the three-FMU system (a stick-slip
+            cycle), each controller's reflection at the top against frequency (measured and
+            analytic), the controller comparison on well-3km against the set-point
 The summary goes to ``summary.json`` and ``summary.md``, and the report to ``index.html``
 (the paper's claims against this run, the speed figures, every figure). A stage that fails is
 reported in the summary with its error, the others still run, and the exit status is 1.
@@ -161,8 +164,67 @@ def stage_regimes(out: Path) -> dict:
             "mean_omega0": {k: float(np.mean(v)) for k, v in by.items()}}
 
 
+def stage_string(out: Path) -> dict:
+    """Three-FMU system, reflection at the top, controller comparison (docs/string.md)."""
+    import numpy as np
+
+    from ..fmi.string_system import (
+        as_system_result,
+        cosimulate_string,
+        string_starts,
+        write_string_ssp,
+    )
+    from ..fmi.system import fmu_dir
+    from ..plotting.string import plot_comparison, plot_reflection, plot_string_system
+    from ..studies.string_controllers import FREQS, compare_controllers, reflection_study
+
+    preset = "well-3km"
+    res: dict = {"preset": preset}
+    # reflection coefficient at the top, measured by a wave sent up a long pipe
+    freqs = np.unique(np.concatenate([np.geomspace(0.02, 3.0, 36), FREQS]))
+    refl = reflection_study(preset, freqs)
+    plot_reflection(refl, out / "string_reflection.png",
+                    title=f"torsional-wave reflection at the top drive ({preset} pipe, "
+                    f"Z = {next(iter(refl.values()))['Z']:.1f} N m s/rad)")
+    res["reflection"] = {c: {"f_hz": list(FREQS),
+                             "measured": [float(abs(d["measured"][list(freqs).index(f)]))
+                                          for f in FREQS],
+                             "analytic": [float(abs(d["analytic"][list(freqs).index(f)]))
+                                          for f in FREQS],
+                             "max_abs_difference": float(np.max(np.abs(
+                                 np.abs(d["measured"]) - np.abs(d["analytic"]))))}
+                         for c, d in refl.items()}
+    # controller comparison against the surface set-point (in process: the same models)
+    rpms = (40, 60, 80, 100, 120, 140, 160)
+    table = compare_controllers(preset, rpms, t_end=60.0)
+    plot_comparison(table, out / "string_controllers.png",
+                    title=f"{preset}: controllers against the surface set-point (60 s runs, "
+                    "metrics over the last 30 s)")
+    keys = ("rpm", "ssi", "stick_fraction", "rop", "mse", "stick_slip_period")
+    res["comparison"] = {c: [{k: r[k] for k in keys} for r in rows] for c, rows in
+                         table.items()}
+    # the three-FMU system on a torsional stick-slip case: the stiff PI at the set-point where
+    # the bit sticks most with a period of the string's first mode (not the bit's fast local
+    # mode, period ~0.13 s, which sticks it around 100 rpm under every controller)
+    stiff = [r for r in table["stiff"] if (r["stick_slip_period"] or 0.0) > 1.0]
+    worst = max(stiff, key=lambda r: (r["stick_fraction"], r["ssi"])) if stiff else {
+        "rpm": 60.0}
+    fmus = fmu_dir(out / "fmus")
+    r, summary = cosimulate_string(preset, "stiff", rpm=worst["rpm"], t_end=60.0, fmus=fmus)
+    period = summary["stick_slip_period"] or 5.0
+    plot_string_system(as_system_result(r), out / "string_stick_slip_cycle.png",
+                       title=f"stiff PI, {preset}, {worst['rpm']:g} rpm (three FMUs, last "
+                       "two cycles)", window=(60.0 - 2.2 * period, 60.0))
+    plot_string_system(as_system_result(r), out / "string_cosim_stiff.png",
+                       title=f"stiff PI, {preset}, {worst['rpm']:g} rpm (three FMUs)")
+    res["three_fmu_stiff"] = summary
+    write_string_ssp(out / "string_system.ssp", string_starts(preset, "softspeed"), fmus)
+    res["ssp"] = str(out / "string_system.ssp")
+    return res
+
+
 STAGES = {"axial": stage_axial, "analyzers": stage_analyzers, "coupled": stage_coupled,
-          "regimes": stage_regimes, "fmu": stage_fmu}
+          "regimes": stage_regimes, "fmu": stage_fmu, "string": stage_string}
 STAGE_NAMES = tuple(STAGES)
 
 

@@ -69,6 +69,10 @@ def plot_reflection(study: dict, path, title: str = "") -> None:
                     label=f"{c}: analytic |(Zc - Z)/(Zc + Z)|")
         ax.semilogx(f, np.abs(d["measured"]), "o", color=col, ms=4, mfc="none",
                     label=f"{c}: measured (wave sent up the string)")
+    ft = study.get("softspeed", {}).get("f_t")
+    if ft:
+        ax.axvline(ft, color="0.5", ls="--", lw=0.8)
+        ax.text(ft, 1.01, f" first mode {ft:.3f} Hz (SoftSpeed f_t)", fontsize=7, color="0.3")
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("|R| torque-wave reflection at the top")
     ax.set_ylim(0, 1.05)

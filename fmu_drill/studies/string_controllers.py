@@ -104,7 +104,9 @@ def reflection_study(preset: str = "well-3km", freqs=None, dt: float = 1e-3) -> 
     freqs = np.geomspace(0.02, 3.0, 40) if freqs is None else np.asarray(freqs, dtype=float)
     out = {}
     for c in CONTROLLERS:
-        out[c] = measure_reflection(tuned_topdrive(preset, c), pipe, freqs, dt=dt)
+        params = tuned_topdrive(preset, c)
+        out[c] = measure_reflection(params, pipe, freqs, dt=dt)
+        out[c]["f_t"] = params.f_t
     return out
 
 
