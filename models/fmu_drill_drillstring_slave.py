@@ -41,7 +41,7 @@ def _runtime():
         # every module that imports fmu_drill.jit must be imported here, while numba
         # is disabled: jit reads FMU_DRILL_NO_NUMBA once, at its import
         for sub in ("jit", "fmi.slave", "fmi.drillstring_slave", "physics.string",
-                    "numerics.string_kernel"):
+                    "numerics.string_kernel", "numerics.string_aot"):
             importlib.import_module(f"{_RUNTIME}.{sub}")
     finally:
         if old is None:

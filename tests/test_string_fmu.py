@@ -218,3 +218,36 @@ def test_libcosim_runs_the_drillstring_like_fmpy(fmus):
     np.testing.assert_allclose(np.array(got), ref, rtol=1e-12, atol=0)
     # the speed step at the top (7 against 6.283 rad/s) is a torque wave Z (7 - 6.283)
     assert np.all(ref[:, 0] > 200.0) and np.ptp(ref[:, 0]) > 0.5
+
+
+@pytest.mark.parametrize("top", ["velocity", "torque"])
+def test_compiled_loop_form_of_the_stepper_equals_wave_steps_bit_for_bit(top):
+    """string_aot.wave_steps_loops (what the FMU compiles) against string_kernel.wave_steps,
+    run uncompiled on a small string: damping, two section changes, an end inertia, steps at
+    CFL 1 and below."""
+    from fmu_drill.numerics import string_kernel as K
+    from fmu_drill.numerics.string_aot import wave_steps_loops
+    from fmu_drill.physics.string import DrillString, Section
+
+    s = DrillString((Section(300.0, 0.127, 0.1086, damping=0.3),
+                     Section(120.0, 0.168, 0.0714, damping=0.1),
+                     Section(50.0, 0.2, 0.07, damping=0.0)), end_inertia=25.0)
+    ms = [StringModel(s, cells=40, top=top) for _ in range(2)]
+    kick = 0.01 * np.random.default_rng(3).standard_normal(ms[0].n)
+    for m in ms:
+        m.set_steady(6.0, 3000.0)
+        m.a[:] += kick
+    rng = np.random.default_rng(4)
+    for _ in range(150):
+        nu = 1.0 if rng.random() < 0.7 else float(rng.uniform(0.2, 0.9))
+        vals = (int(rng.integers(1, 4)), nu, float(rng.normal(6.0, 0.3)),
+                float(rng.normal(3000, 200)))
+        for m, fn in zip(ms, (K.wave_steps, wave_steps_loops), strict=True):
+            P = m.P
+            P[K.P_NSTEPS], P[K.P_NU], P[K.P_TOPVAL], P[K.P_TBOT] = vals
+            m.W[K.W_HK] = 0.5 * (np.exp(-m.k * nu * m.dt) - 1.0)
+            fn(m.W, m.junc, m.SJ, P, m.S)
+    assert np.array_equal(ms[0].get_state(), ms[1].get_state())
+    # the rows a, b, Z, hk (W_AIN and W_BIN are scratch: numpy reuses one for the damping)
+    rows = [K.W_A, K.W_B, K.W_Z, K.W_HK]
+    assert np.array_equal(ms[0].W[rows], ms[1].W[rows])
