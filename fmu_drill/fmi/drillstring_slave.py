@@ -35,7 +35,17 @@ from __future__ import annotations
 import math
 
 from ..errors import ParameterError
-from ..numerics.string_kernel import P_NSTEPS, P_NU, P_TBOT, P_TOPVAL, S_T, StringModel
+from ..numerics.string_kernel import (
+    P_NSTEPS,
+    P_NU,
+    P_TBOT,
+    P_TOPVAL,
+    S_OMB,
+    S_PHIB,
+    S_PHIT,
+    S_T,
+    StringModel,
+)
 from ..physics.string import DrillString, Material, Section
 from .slave import FmuSlave, Var
 
@@ -144,6 +154,8 @@ class DrillStringSlave(FmuSlave):
         self.core = core
         self._vr_in = (self._vr["omega_top"], self._vr["torque_bottom"])
         self._vr_out = self._vr["torque_top"]
+        if core.n:
+            self._z0, self._zb = float(core.Z[0]), float(core.Z[-1])
         self._use_compiled_kernel()
 
     def _use_compiled_kernel(self) -> None:
@@ -158,34 +170,41 @@ class DrillStringSlave(FmuSlave):
     def _step(self, t_end: float) -> str | None:
         m, vals = self.core, self._vals
         a, b = self._vr_in
-        m.omega_top = float(vals[a])
-        m.torque_bottom = float(vals[b])
+        w = m.omega_top = float(vals[a])
+        tb = m.torque_bottom = float(vals[b])
         fn = self.kernel
         if fn is not None and m.n:
-            # the full CFL-1 steps in the compiled stepper, as StringModel.advance counts them
-            span = t_end - float(m.S[S_T])
+            # the full CFL-1 steps in the compiled stepper, counted as StringModel.advance does
+            S = m.S
+            span = t_end - float(S[S_T])
             k = int(math.floor(span / m.dt * (1.0 + 1e-12) + 1e-9))
             if k > 0:
                 P = m.P
                 P[P_NSTEPS] = k
                 P[P_NU] = 1.0
-                P[P_TOPVAL] = m.omega_top
-                P[P_TBOT] = m.torque_bottom
-                fn(m.W, m.junc, m.SJ, P, m.S)
+                P[P_TOPVAL] = w
+                P[P_TBOT] = tb
+                fn(m.W, m.junc, m.SJ, P, S)
                 if span - k * m.dt <= 1e-9 * m.dt:
-                    m.S[S_T] = t_end
+                    S[S_T] = t_end
                     return None
         m.advance(t_end)  # the remainder (CFL < 1) or the whole step (numpy / no cells)
         return None
 
     def _outputs(self) -> None:
-        out = self.core.output_values()  # (tt, wt, pt, wb, pb, tb, twist)
-        lo, vals = self._vr_out, self._vals
-        vals[lo] = out[0]
-        vals[lo + 1] = out[3]
-        vals[lo + 2] = out[2]
-        vals[lo + 3] = out[4]
-        vals[lo + 4] = out[6]
+        m, vals, lo = self.core, self._vals, self._vr_out
+        if m.n:  # StringModel.output_values without the tuple (top velocity imposed)
+            S = m.S
+            vals[lo] = self._z0 * (m.omega_top - float(m.b[0]))
+            vals[lo + 1] = float(S[S_OMB]) if m.jb > 0.0 else (
+                float(m.a[-1]) - m.torque_bottom / self._zb)
+            pt, pb = float(S[S_PHIT]), float(S[S_PHIB])
+        else:
+            out = m.output_values()  # (tt, wt, pt, wb, pb, tb, twist)
+            vals[lo], vals[lo + 1], pt, pb = out[0], out[3], out[2], out[4]
+        vals[lo + 2] = pt
+        vals[lo + 3] = pb
+        vals[lo + 4] = pt - pb
 
     def _refresh(self, vrs) -> None:
         """The stored energy (a sum over every cell) only when it is read."""

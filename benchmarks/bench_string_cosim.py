@@ -1,0 +1,134 @@
+"""Benchmark of the three-FMU drilling system (issue 9, item 10).
+
+1. 100 s of drilling on ``well-3km`` (934 cells at CFL 1, >= 100 required) at a 1 ms
+   communication step, SoftSpeed at the preset's 60 rpm, TopDrive + DrillString + DrillBit
+   through the fmpy master (Gauss-Seidel), every connected and drilling output recorded at
+   every step: wall time and real-time factor, median of three fresh runs (target >= 40x).
+2. Master overhead: a bare fmpy loop (``FMU2Slave.setReal/doStep/getReal``, the same three
+   FMUs, the same start values, connections and order, only the connected outputs read) over
+   the same simulated time, in the same run: master / bare.
+3. Where the time goes: each FMU alone through the master (inputs held), per step.
+
+Run: python benchmarks/bench_string_cosim.py [--t-end 100] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from fmu_drill.fmi.build import build_fmus
+from fmu_drill.fmi.master import FmuSpec, Master
+from fmu_drill.fmi.string_system import CONNECTIONS, ORDER, RECORD, string_starts
+
+PRESET = "well-3km"
+
+
+def _open(name, path, start):
+    md = read_model_description(str(path))
+    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    vars_ = {v.name: v for v in md.modelVariables}
+    f.instantiate()
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    for k, v in start.items():
+        var = vars_[k]
+        if var.type == "Real":
+            f.setReal([var.valueReference], [float(v)])
+        elif var.type == "Integer":
+            f.setInteger([var.valueReference], [int(v)])
+        else:
+            f.setBoolean([var.valueReference], [bool(v)])
+    f.exitInitializationMode()
+    return f, {k: v.valueReference for k, v in vars_.items()}
+
+
+def bare_loop(fmus: dict, starts: dict, n: int, h: float) -> float:
+    """The three FMUs stepped by hand with fmpy's FMU2Slave (Gauss-Seidel, as the master)."""
+    td, vt = _open("topdrive", fmus["TopDrive"], starts["topdrive"])
+    ds, vs = _open("drillstring", fmus["DrillString"], starts["drillstring"])
+    db, vb = _open("drillbit", fmus["DrillBit"], starts["drillbit"])
+    tau_top, w_bot = ds.getReal([vs["torque_top"], vs["omega_bottom"]])
+    w_top = td.getReal([vt["omega_top"]])[0]
+    t_bit = db.getReal([vb["torque_string"]])[0]
+    it, ow = [vt["tau_string"]], [vt["omega_top"]]
+    iw, ib = [vs["omega_top"], vs["torque_bottom"]], [vs["torque_top"], vs["omega_bottom"]]
+    iwb, ot = [vb["omega_top"]], [vb["torque_string"]]
+    t0 = time.perf_counter()
+    for k in range(n):
+        t = k * h
+        td.setReal(it, [tau_top])
+        td.doStep(t, h)
+        w_top = td.getReal(ow)[0]
+        ds.setReal(iw, [w_top, t_bit])
+        ds.doStep(t, h)
+        tau_top, w_bot = ds.getReal(ib)
+        db.setReal(iwb, [w_bot])
+        db.doStep(t, h)
+        t_bit = db.getReal(ot)[0]
+    wall = time.perf_counter() - t0
+    for f in (td, ds, db):
+        f.terminate()
+        f.freeInstance()
+    return wall
+
+
+def alone(fmus: dict, starts: dict, name: str, fmu: str, n: int, h: float) -> float:
+    with Master([FmuSpec(name, fmus[fmu], starts[name])], [], record=[]) as m:
+        return m.run(n * h, h).wall_time / n
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t-end", type=float, default=100.0, help="simulated seconds (100)")
+    ap.add_argument("--step", type=float, default=1e-3, help="communication step (1e-3 s)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of the system (3)")
+    ap.add_argument("--controller", default="softspeed", help="controller (softspeed)")
+    a = ap.parse_args(argv)
+    n = round(a.t_end / a.step)
+    starts = string_starts(PRESET, a.controller, step=a.step)
+    with tempfile.TemporaryDirectory() as tmp:
+        fmus = build_fmus(Path(tmp) / "fmus")
+        walls, cells = [], None
+        for _ in range(a.repeat):  # fresh instances each run
+            with Master([FmuSpec("topdrive", fmus["TopDrive"], starts["topdrive"]),
+                         FmuSpec("drillstring", fmus["DrillString"], starts["drillstring"]),
+                         FmuSpec("drillbit", fmus["DrillBit"], starts["drillbit"])],
+                        CONNECTIONS, order=ORDER, record=RECORD) as m:
+                if cells is None:
+                    cells = next((msg for name, _, msg in m.log if name == "drillstring"
+                                  and "cells" in msg), "")
+                r = m.run(n * a.step, a.step)
+            walls.append(r.wall_time)
+        master = sorted(walls)[len(walls) // 2]
+        bare = bare_loop(fmus, starts, n, a.step)
+        m_alone = min(n, 20000)
+        per = {name: alone(fmus, starts, name, fmu, m_alone, a.step)
+               for name, fmu in (("topdrive", "TopDrive"), ("drillstring", "DrillString"),
+                                 ("drillbit", "DrillBit"))}
+    rtf = a.t_end / master
+    print(f"{PRESET}, {a.controller}, {a.t_end:g} s at h = {a.step:g} s, {n} steps; "
+          f"DrillString: {cells.split('; ', 1)[-1] if cells else '?'}")
+    print(f"three-FMU system through the master: wall {', '.join(f'{w:.2f}' for w in walls)} s "
+          f"(real-time factor best {a.t_end / min(walls):.1f}x, median {rtf:.1f}x)")
+    print(f"bare fmpy loop over the same FMUs (connected outputs only): {bare:.2f} s "
+          f"({a.t_end / bare:.1f}x), same run")
+    print("per communication step, each FMU alone through the master: " + ", ".join(
+        f"{k} {v * 1e6:.1f} us" for k, v in per.items()) + f"; whole system "
+        f"{master / n * 1e6:.1f} us (40x needs <= {a.step / 40 * 1e6:.0f} us)")
+    print(f"REAL-TIME FACTOR      {rtf:7.1f}x   (median of {len(walls)}; target >= 40x: "
+          f"{'met' if rtf >= 40 else 'NOT met'})")
+    print(f"MASTER OVERHEAD RATIO {master / bare:7.2f}    (master / bare fmpy loop over the "
+          f"same three FMUs, same run; < 1: the master is faster than the bare loop)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
