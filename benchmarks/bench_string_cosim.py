@@ -8,6 +8,9 @@
    FMUs, the same start values, connections and order, only the connected outputs read) over
    the same simulated time, in the same run: master / bare.
 3. Where the time goes: each FMU alone through the master (inputs held), per step.
+4. Baseline in the same run: today's two-FMU system (TopDrive + DrillBit, the same bit and
+   controller, no string), interleaved with the three-FMU runs (A/B, so that the machine's
+   load drifts equally over both): the ratio of their real-time factors.
 
 Run: python benchmarks/bench_string_cosim.py [--t-end 100] [--repeat 3]
 """
@@ -26,6 +29,8 @@ from fmpy.fmi2 import FMU2Slave
 from fmu_drill.fmi.build import build_fmus
 from fmu_drill.fmi.master import FmuSpec, Master
 from fmu_drill.fmi.string_system import CONNECTIONS, ORDER, RECORD, string_starts
+from fmu_drill.fmi.system import CONNECTIONS as CONNECTIONS_2
+from fmu_drill.fmi.system import RECORD as RECORD_2
 
 PRESET = "well-3km"
 
@@ -96,8 +101,12 @@ def main(argv=None) -> int:
     starts = string_starts(PRESET, a.controller, step=a.step)
     with tempfile.TemporaryDirectory() as tmp:
         fmus = build_fmus(Path(tmp) / "fmus")
-        walls, cells = [], None
-        for _ in range(a.repeat):  # fresh instances each run
+        walls, walls2, cells = [], [], None
+        for _ in range(a.repeat):  # fresh instances each run, A/B with the two-FMU system
+            with Master([FmuSpec("topdrive", fmus["TopDrive"], starts["topdrive"]),
+                         FmuSpec("drillbit", fmus["DrillBit"], starts["drillbit"])],
+                        CONNECTIONS_2, record=RECORD_2) as m:
+                walls2.append(m.run(n * a.step, a.step).wall_time)
             with Master([FmuSpec("topdrive", fmus["TopDrive"], starts["topdrive"]),
                          FmuSpec("drillstring", fmus["DrillString"], starts["drillstring"]),
                          FmuSpec("drillbit", fmus["DrillBit"], starts["drillbit"])],
@@ -108,6 +117,7 @@ def main(argv=None) -> int:
                 r = m.run(n * a.step, a.step)
             walls.append(r.wall_time)
         master = sorted(walls)[len(walls) // 2]
+        two = sorted(walls2)[len(walls2) // 2]
         bare = bare_loop(fmus, starts, n, a.step)
         m_alone = min(n, 20000)
         per = {name: alone(fmus, starts, name, fmu, m_alone, a.step)
@@ -123,6 +133,9 @@ def main(argv=None) -> int:
     print("per communication step, each FMU alone through the master: " + ", ".join(
         f"{k} {v * 1e6:.1f} us" for k, v in per.items()) + f"; whole system "
         f"{master / n * 1e6:.1f} us (40x needs <= {a.step / 40 * 1e6:.0f} us)")
+    print(f"two-FMU system (TopDrive + DrillBit, same bit and controller, interleaved): wall "
+          f"{', '.join(f'{w:.2f}' for w in walls2)} s (median {a.t_end / two:.1f}x); "
+          f"three-FMU / two-FMU real-time factor {two / master:.2f}")
     print(f"REAL-TIME FACTOR      {rtf:7.1f}x   (median of {len(walls)}; target >= 40x: "
           f"{'met' if rtf >= 40 else 'NOT met'})")
     print(f"MASTER OVERHEAD RATIO {master / bare:7.2f}    (master / bare fmpy loop over the "
