@@ -11,11 +11,13 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
                        capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert set(summary["stages"]) == {"axial", "analyzers", "coupled", "regimes", "fmu"}
+    assert set(summary["stages"]) == {"axial", "analyzers", "coupled", "regimes", "fmu",
+                                      "string"}
     assert all(st["ok"] for st in summary["stages"].values())
     for fig in ("fig2_anti_resonance.png", "fig4_axial_cycle.png", "fig7_analyzer.png",
                 "fig8_analyzer.png", "fig9_analyzer.png", "harmonic_balance_error_vs_K.png",
-                "cosim_softspeed.png"):
+                "cosim_softspeed.png", "string_stick_slip_cycle.png", "string_reflection.png",
+                "string_controllers.png"):
         assert (out / fig).stat().st_size > 10_000, fig
     res = summary["stages"]
     assert abs(res["axial"]["result"]["filippov"]["period"] - 6.590452226) < 1e-8
