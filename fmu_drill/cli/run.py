@@ -169,6 +169,7 @@ def stage_string(out: Path) -> dict:
     import numpy as np
 
     from ..fmi.string_system import (
+        FMUS,
         as_system_result,
         cosimulate_string,
         string_starts,
@@ -209,7 +210,7 @@ def stage_string(out: Path) -> dict:
     stiff = [r for r in table["stiff"] if (r["stick_slip_period"] or 0.0) > 1.0]
     worst = max(stiff, key=lambda r: (r["stick_fraction"], r["ssi"])) if stiff else {
         "rpm": 60.0}
-    fmus = fmu_dir(out / "fmus")
+    fmus = fmu_dir(out / "fmus", FMUS)
     r, summary = cosimulate_string(preset, "stiff", rpm=worst["rpm"], t_end=60.0, fmus=fmus)
     period = summary["stick_slip_period"] or 5.0
     plot_string_system(as_system_result(r), out / "string_stick_slip_cycle.png",

@@ -44,6 +44,7 @@ CONNECTION_TABLE = [("omega_top", "rad/s", "TopDrive -> DrillString"),
                     ("omega_bottom -> omega_top", "rad/s", "DrillString -> DrillBit"),
                     ("torque_string -> torque_bottom", "N m", "DrillBit -> DrillString")]
 ORDER = ["topdrive", "drillstring", "drillbit"]
+FMUS = ("TopDrive", "DrillString", "DrillBit")
 RECORD = ["topdrive.omega_top", "topdrive.tau_motor", "drillstring.torque_top",
           "drillstring.omega_bottom", "drillbit.omega_bit", "drillbit.torque_string",
           "drillbit.torque_bit", "drillbit.wob", "drillbit.rop", "drillbit.depth",
@@ -120,7 +121,7 @@ def make_string_master(starts: dict, fmus: str | Path | None = None,
                        algorithm: str = "gauss-seidel",
                        record: list[str] | None = RECORD) -> Master:
     """A :class:`Master` of the three FMUs (Gauss-Seidel order top drive, string, bit)."""
-    d = fmu_dir(fmus)
+    d = fmu_dir(fmus, FMUS)
     return Master([FmuSpec("topdrive", d / "TopDrive.fmu", starts["topdrive"]),
                    FmuSpec("drillstring", d / "DrillString.fmu", starts["drillstring"]),
                    FmuSpec("drillbit", d / "DrillBit.fmu", starts["drillbit"])], CONNECTIONS,
@@ -163,13 +164,13 @@ def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str =
 def write_string_ssp(path: str | Path, starts: dict, fmus: str | Path | None = None,
                      t_end: float = 60.0) -> Path:
     """SSP 1.0 archive of the three-FMU system (the FMUs copied into it)."""
-    d = fmu_dir(fmus)
+    d = fmu_dir(fmus, FMUS)
     return write_system(path, {"topdrive": d / "TopDrive.fmu",
                                "drillstring": d / "DrillString.fmu",
                                "drillbit": d / "DrillBit.fmu"}, CONNECTIONS, starts, t_end,
                         "StringDrillingSystem")
 
 
-__all__ = ["CONNECTIONS", "CONNECTION_TABLE", "ORDER", "RECORD", "string_values",
+__all__ = ["CONNECTIONS", "CONNECTION_TABLE", "ORDER", "FMUS", "RECORD", "string_values",
            "string_starts", "make_string_master", "as_system_result", "cosimulate_string",
            "write_string_ssp"]

@@ -44,13 +44,16 @@ def source_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def fmu_dir(out: str | Path | None = None) -> Path:
-    """Folder holding DrillBit.fmu and TopDrive.fmu, built when missing or out of date."""
+def fmu_dir(out: str | Path | None = None,
+            names: tuple[str, ...] = ("DrillBit", "TopDrive")) -> Path:
+    """Folder holding the FMUs ``names`` (default the two-FMU system's), built when missing or
+    out of date (the cache folder gets every FMU of ``SCRIPTS``)."""
     if out is None:
         base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
         out = base / "fmu-drill" / f"fmus-{source_digest()}"
+        names = tuple(SCRIPTS)
     out = Path(out)
-    if not all((out / f"{n}.fmu").exists() for n in SCRIPTS):
+    if not all((out / f"{n}.fmu").exists() for n in names):
         build_fmus(out)
     return out
 
