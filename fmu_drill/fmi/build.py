@@ -119,7 +119,7 @@ def aot_kernel(python: str | None = None, fmu: str = "DrillBit") -> Path | None:
         if proc.returncode != 0 or not files:
             err = (proc.stderr.strip().splitlines() or ["no output"])[-1]
             log.warning("numba.pycc could not compile the %s kernel (%s): %s.fmu runs the "
-                        "pure-Python kernel", module, err, fmu)
+                        "pure-Python kernel", module.removesuffix("_aot"), err, fmu)
             return None
         cache.mkdir(parents=True, exist_ok=True)
         dst = cache / files[0].name
