@@ -218,50 +218,71 @@ def _bp_tol(xb):
 
 
 @njit
+def _node_angle(HT, HY, j, om0):
+    return om0 * HT[j] + HY[j, C_PHI]
+
+
+@njit
 def surface_node(on_bottom, side, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S, P):
     """(rho, rho') at a new node: the bit path on bottom, else the carried-over surface.
 
-    ``side`` -1 gives the left slope, +1 the right one. The carried-over slope follows the
-    chain rule d sigma/dt = om/om_d. Where sigma sits on a node of the delayed pass (a
-    breaking point: the carried surface has a kink there, e.g. a lift-off or a landing one
-    or more blades earlier, which the copy does not smooth) the slope of that side of the
-    kink is taken, from the node's left (FM) or right (FP) derivative, so that each segment
-    of the new pass interpolates one smooth piece. Where the delayed bit was about to stick
-    or had just slipped (om_d < 1e-3 om: sigma at the edge of a stick in the history, where
-    the surface against the angle can have a square-root profile and the chain rule divides
-    by ~0) the slope is the secant from the previous node instead, which keeps the Hermite
-    interpolant of rho bounded.
+    ``side`` -1 gives the left slope, +1 the right one. Off bottom the absolute surface at
+    the bit angle is the one left one blade earlier, R(theta(t)) = R(theta(sigma)), so its
+    slope is R_theta omega with the angular slope R_theta = (d R/d sigma)/(d theta/d sigma)
+    of the delayed pass (the chain rule d sigma/dt = om/om_d).
+
+    One-sided: where the delayed angle sits on delayed nodes (a breaking point: the surface
+    has a kink there, e.g. a lift-off or a landing one or more blades earlier, which the copy
+    does not smooth; or a stuck interval of the history, all at one angle, which sigma jumps
+    over) the slope of this side is taken: the left derivative of the first node at that
+    angle, or the right derivative of the last one, so that each segment of the new pass
+    interpolates one smooth piece.
+
+    At a stick edge of the delayed pass (om_d < 1e-3 om: the bit stopped or restarted there,
+    and d theta/d sigma -> 0) the ratio is 0/0 (a bit that stopped while moving axially even
+    leaves a square-root profile against the angle, R_theta -> infinity): R_theta is then
+    the angular secant over the delayed segment on this side, which is bounded and belongs
+    to the right piece (the surface after the slip on the right of a stuck interval, the
+    one before the stop on its left).
     """
     if on_bottom:
         return u, up
     k = S[S_SHINT]
+    n = S[S_N]
     v0 = P[P_V0]
     om0 = P[P_OM0]
     rho_d = _hval(HT, HY, HFM, HFP, k, sig, C_RHO)
     rho = rho_d - v0 * (t - sig)
     om = om0 + phip
-    # a delayed node at the delayed angle (within the breaking-point tolerance): one-sided
+    if om <= 0.0:
+        return rho, -v0  # the bit does not turn: the surface under it does not change
     xd = om0 * t + phi - TWO_PI / P[P_N]
     tol = 2.0 * _bp_tol(xd)
-    if side > 0 and k + 1 < S[S_N] and abs(om0 * HT[k + 1] + HY[k + 1, C_PHI] - xd) <= tol:
-        q_d = HFP[k + 1, C_RHO] + v0
-        om_d = om0 + HFP[k + 1, C_PHI]
-    elif side < 0 and abs(om0 * HT[k] + HY[k, C_PHI] - xd) <= tol:
-        q_d = HFM[k, C_RHO] + v0
-        om_d = om0 + HFM[k, C_PHI]
+    j = k
+    if side > 0:
+        while j + 2 < n and _node_angle(HT, HY, j + 1, om0) <= xd + tol:
+            j += 1
+        at_node = _node_angle(HT, HY, j, om0) >= xd - tol
+        if at_node:
+            q_d = HFP[j, C_RHO] + v0
+            om_d = om0 + HFP[j, C_PHI]
     else:
+        while j > 0 and _node_angle(HT, HY, j, om0) >= xd - tol:
+            j -= 1
+        at_node = _node_angle(HT, HY, j + 1, om0) <= xd + tol
+        if at_node:
+            q_d = HFM[j + 1, C_RHO] + v0
+            om_d = om0 + HFM[j + 1, C_PHI]
+    if not at_node:
         q_d = _hslope(HT, HY, HFM, HFP, k, sig, C_RHO) + v0  # d(absolute surface)/d sigma
         om_d = om0 + _hslope(HT, HY, HFM, HFP, k, sig, C_PHI)
-    if om > 0.0 and om_d <= 1e-3 * om:
-        j = S[S_N] - 1
-        if HT[j] >= t:  # called at the last node itself (a mode switch in place)
-            j -= 1
-        return rho, (rho - HY[j, C_RHO]) / (t - HT[j])
-    if om_d > 1e-12 * om0:
-        dq = q_d * om / om_d
-    else:
-        dq = 0.0
-    return rho, dq - v0
+    if om_d > 1e-3 * om:
+        return rho, q_d * om / om_d - v0
+    dth = _node_angle(HT, HY, j + 1, om0) - _node_angle(HT, HY, j, om0)
+    if dth <= 0.0:
+        return rho, -v0
+    r_th = (HY[j + 1, C_RHO] + v0 * HT[j + 1] - HY[j, C_RHO] - v0 * HT[j]) / dth
+    return rho, r_th * om - v0
 
 
 # -- one step ---------------------------------------------------------------------------------
