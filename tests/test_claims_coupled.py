@@ -124,13 +124,15 @@ def test_rate_of_penetration_after_bounces_converges_over_longer_runs(t_end):
 
 
 @pytest.mark.xfail(strict=True, reason="defect (reduced, not removed): on the bit-bouncing "
-                   "preset the carried-over surface is resampled at every airborne pass's "
-                   "nodes; after a long stick the bit turns up to ~5x faster than one blade "
-                   "earlier, narrow craters are under-sampled and the error grows pass by "
-                   "pass (0.9, -3.7, -24, 170, 385 L* over one flight at h = 0.0005) until "
-                   "the bit lands on a phantom surface (docs/coupled-model.md section 8). "
-                   "ROP +1.19, -24.1, +23.6 V0 at h = default, 0.001, 0.0005 before the kink "
-                   "fixes, +7.80, +2.70, +0.16 after (heights 1076, 1749, 1600 L*)")
+                   "preset the ROP over the run is not a statistic of an attractor. With the "
+                   "stuck-interval slope fix and the re-chosen preset (psi 300, lambda 0.2, "
+                   "beta 0.2, v0 1.5): ROP +2.82, +58.8, +1.59 V0 at h = default, 0.001, "
+                   "0.0005 (bounce heights 996, 11408, 1673 L*; the h = 0.001 run is labelled "
+                   "stick-slip), and +1.38, -0.02 V0 under +-1e-9 history perturbations at the "
+                   "default h (the +1e-9 run ends in a permanent stick). Before: carried "
+                   "surface under-sampled in fast airborne passes (docs/coupled-model.md "
+                   "section 8); old set ROP +7.80, +2.70, +0.16 V0, +259, +26.8, 0.0 with "
+                   "the stuck-interval fix")
 def test_bit_bouncing_preset_drills_at_a_step_independent_positive_rate():
     p = load_preset("bit-bouncing")
     rops = [coupled_metrics(simulate(p, CoupledOptions(h=h), t_end=150.0)).rop_ratio

@@ -7,7 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from fmu_drill.numerics.coupled_integrator import simulate
+from fmu_drill.numerics.coupled_integrator import (
+    CoupledOptions,
+    default_history,
+    default_step,
+    simulate,
+)
 from fmu_drill.numerics.metrics import classify, coupled_metrics, fundamental_period
 from fmu_drill.physics.coupled import (
     DimParams,
@@ -31,9 +36,29 @@ def runs():
     return out
 
 
-@pytest.mark.parametrize("name", REGIME_PRESETS)
+@pytest.mark.parametrize("name", [n for n in REGIME_PRESETS if n != "bit-bouncing"])
 def test_each_regime_preset_gives_its_regime(runs, name):
     assert runs[name][1].regime == name
+
+
+BOUNCE_MARGIN = 0.2  # off-bottom fraction of the settled window, well above BOUNCE_MIN
+
+
+@pytest.mark.xfail(strict=True, reason="no robust bit-bouncing set found with the corrected "
+                   "carried surface (docs/coupled-model.md section 5): on the preset, t = "
+                   "150, off bottom / stuck 71.5 / 16.2 % at the default h, 39.9 / 19.8 % at "
+                   "h/2, but 0.1 / 98.9 % with the initial history perturbed by +1e-9 (the "
+                   "run ends in a permanent stick)")
+def test_bit_bouncing_preset_bounces_at_both_steps_and_under_perturbation():
+    """A chaotic run's label is a property of the parameter set only if it survives step
+    halving and a 1e-9 perturbation of the initial history."""
+    p = load_preset("bit-bouncing")
+    t_end = preset_info("bit-bouncing")["run"]["t_end"]
+    h = default_step(p)
+    for hh, pert in ((h, 0.0), (h / 2, 0.0), (h, 1e-9)):
+        hist = default_history(p, 0.1 * (1.0 + pert), 0.05)
+        m = coupled_metrics(simulate(p, CoupledOptions(h=hh), t_end=t_end, history=hist))
+        assert m.regime == "bit-bouncing" and m.bounce_fraction > BOUNCE_MARGIN, (hh, pert, m)
 
 
 def test_anti_resonance_matches_fig2(runs):
