@@ -129,7 +129,7 @@ def test_rate_of_penetration_after_bounces_converges_over_longer_runs(t_end):
                    "beta 0.2, v0 1.5): ROP +2.82, +58.8, +1.59 V0 at h = default, 0.001, "
                    "0.0005 (bounce heights 996, 11408, 1673 L*; the h = 0.001 run is labelled "
                    "stick-slip), and +1.38, -0.02 V0 under +-1e-9 history perturbations at the "
-                   "default h (the +1e-9 run ends in a permanent stick). Before: carried "
+                   "default h (the +1e-9 run stays stuck from t = 83). Before: carried "
                    "surface under-sampled in fast airborne passes (docs/coupled-model.md "
                    "section 8); old set ROP +7.80, +2.70, +0.16 V0, +259, +26.8, 0.0 with "
                    "the stuck-interval fix")

@@ -48,7 +48,7 @@ BOUNCE_MARGIN = 0.2  # off-bottom fraction of the settled window, well above BOU
                    "carried surface (docs/coupled-model.md section 5): on the preset, t = "
                    "150, off bottom / stuck 71.5 / 16.2 % at the default h, 39.9 / 19.8 % at "
                    "h/2, but 0.1 / 98.9 % with the initial history perturbed by +1e-9 (the "
-                   "run ends in a permanent stick)")
+                   "bit sticks at t = 83 with a 382 L* depth of cut and stays stuck)")
 def test_bit_bouncing_preset_bounces_at_both_steps_and_under_perturbation():
     """A chaotic run's label is a property of the parameter set only if it survives step
     halving and a 1e-9 perturbation of the initial history."""
