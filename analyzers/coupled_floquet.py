@@ -553,6 +553,11 @@ def fmu_drill_analyze(name, problem, guess, settings):
         t_end = float(settings.get("t_end") or 600.0)
         if not 10.0 < t_end <= 1e5:
             raise ParameterError("t-end", t_end, "in (10, 1e5]")
+        from fmu_drill.numerics.budget import KEEP_TIME
+        from fmu_drill.numerics.coupled_integrator import default_keep_nodes
+
+        # memory bounded for any t_end: the trailing KEEP_TIME units (every node) are kept
         tr = simulate(as_dimensionless(load_preset(settings.get("preset") or
-                                                   "anti-resonance")), t_end=t_end)
+                                                   "anti-resonance")), t_end=t_end,
+                      keep=KEEP_TIME, keep_nodes=default_keep_nodes())
     return coupled_floquet(orbit_from_trajectory(tr), settings.get("m"))

@@ -20,6 +20,7 @@ import numpy as np
 
 from fmu_drill.errors import ParameterError, check_int
 from fmu_drill.numerics.measure import measure
+from fmu_drill.physics.axial import MethodOptions
 
 from . import variational as V
 from .hookspec import AnalyzerInfo, hookimpl
@@ -28,6 +29,22 @@ from .result import AnalysisResult, failure
 
 NAME = "floquet"
 TRIVIAL_TOL = 1e-6
+
+
+M_MAX = 20000  # history nodes of the monodromy (a dense (m + 1)^2 matrix)
+
+
+def check_history_size(p, options) -> None:
+    """Refuse, naming tau (or h), a default history map m = tau/h beyond :data:`M_MAX` nodes."""
+    h = min(options.h, 0.5 * p.tau)
+    if p.tau / h <= M_MAX + 0.5:
+        return
+    why = (f"the monodromy has one history node per step, tau/h = {p.tau / h:.3g}; at most "
+           f"{M_MAX}, or give --m")
+    if options.h < MethodOptions.h and p.tau / MethodOptions.h <= M_MAX:
+        raise ParameterError("h", options.h, f">= {p.tau / M_MAX:.3g} at tau = {p.tau:g} "
+                             f"({why})")
+    raise ParameterError("tau", p.tau, f"<= {M_MAX * h:.3g} at h = {h:g} ({why})")
 
 
 def floquet_from_trajectory(tr, constraint: bool = True, m: int | None = None,
@@ -39,7 +56,9 @@ def floquet_from_trajectory(tr, constraint: bool = True, m: int | None = None,
         raise ParameterError("trajectory", f"record_stride {tr.record_stride}",
                              "a trajectory with every node recorded (record_stride = 1)")
     h = min(tr.options.h, 0.5 * p.tau)
-    m = check_int("m", m if m is not None else max(8, int(round(p.tau / h))), 8, 20000)
+    if m is None:
+        check_history_size(p, tr.options)
+    m = check_int("m", m if m is not None else max(8, int(round(p.tau / h))), 8, M_MAX)
     params = p.to_dict()
     opts = dict(tr.options.__dict__, constraint=constraint)
     ms = measure(tr)
@@ -125,6 +144,8 @@ def fmu_drill_analyze(name, problem, guess, settings):
     if path:
         guess = Trajectory.load(path)
     if guess is None:
+        if settings.get("m") is None:
+            check_history_size(problem.params, problem.options)  # before simulating
         guess = simulate_guess(problem)
     if not isinstance(guess, Trajectory):
         return failure(NAME, "floquet needs a trajectory", problem)

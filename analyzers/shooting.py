@@ -26,7 +26,14 @@ import time
 import numpy as np
 
 from fmu_drill.errors import ParameterError, check_int, check_range
-from fmu_drill.numerics.integrators import AxialIntegrator, HistoryNodes, IntegrationError
+from fmu_drill.numerics.budget import KEEP_TIME
+from fmu_drill.numerics.integrators import (
+    AxialIntegrator,
+    HistoryNodes,
+    IntegrationError,
+    check_work,
+    default_keep_nodes,
+)
 from fmu_drill.numerics.measure import measure, section_crossings
 
 from . import variational as V
@@ -62,7 +69,12 @@ def simulate_guess(problem: AxialProblem, t_end: float | None = None, w1_0: floa
 
     if t_end is None:
         t_end = 30.0 * (p.tau + 2.1)
-    integ = AxialIntegrator(p, problem.options, hist, w1_0, record_stride=1)
+    # memory bounded for any delay: the last 10 periods (at least 1000 time units) are kept;
+    # the history is checked first (names tau or h), then the work (names eps or h)
+    integ = AxialIntegrator(p, problem.options, hist, w1_0, record_stride=1,
+                            keep=max(KEEP_TIME, 10.0 * (p.tau + 2.1)),
+                            keep_nodes=default_keep_nodes())
+    check_work(p, problem.options, t_end)
     integ.advance(t_end)
     return integ.trajectory()
 
@@ -222,6 +234,9 @@ def shoot(problem: AxialProblem, guess=None, m: int | None = None, tol: float = 
     p, o = problem.params, problem.options
     h = min(o.h, 0.5 * p.tau)
     if m is None:
+        from .floquet import check_history_size
+
+        check_history_size(p, o)  # names tau (or h), not the derived m
         m = max(8, int(round(p.tau / h)))
     m = check_int("m", m, 8, 20000)
     tol = check_range("tol", tol, 1e-14, 1e-2)

@@ -12,6 +12,7 @@ from .common import (
     print_json,
     print_table,
 )
+from .keep import add_keep_options
 
 
 def register(sub) -> None:
@@ -23,6 +24,7 @@ def register(sub) -> None:
         "history and report the settled cycle (last half of the run). All quantities are "
         "dimensionless (MODEL.md section 3).")
     add_axial_options(sim)
+    add_keep_options(sim, 1000.0, "time units (dimensionless)")
     sim.add_argument("--out", type=NPZ_OUT,
                      help="write the trajectory to this .npz file (in an existing folder)")
     sim.add_argument("--plot", type=PLOT_OUT,
@@ -32,12 +34,19 @@ def register(sub) -> None:
     p.set_defaults(func=lambda a: p.print_help())
 
 
-def simulate_summary(params, opts, t_end, w1_0=None):
-    from ..numerics.integrators import AxialIntegrator
+def simulate_summary(params, opts, t_end, w1_0=None, keep=None, record_every=1):
+    from ..numerics.integrators import (
+        AxialIntegrator,
+        advance_with_progress,
+        check_work,
+        default_keep_nodes,
+    )
     from ..numerics.measure import measure
 
-    integ = AxialIntegrator(params, opts, w1_0=w1_0)
-    integ.advance(t_end)
+    steps = check_work(params, opts, t_end, "t-end")
+    integ = AxialIntegrator(params, opts, w1_0=w1_0, record_stride=record_every, keep=keep,
+                            keep_nodes=None if keep is None else default_keep_nodes())
+    advance_with_progress(integ, t_end, steps)
     tr = integ.trajectory()
     m = measure(tr)
     summary = {"method": opts.method, "tau": params.tau, "lambda": params.lambda_,
@@ -45,8 +54,10 @@ def simulate_summary(params, opts, t_end, w1_0=None):
     summary.update(m.to_dict())
     summary.update({"invariant": integ.invariant(), "invariant0": integ.invariant0,
                     "invariant_drift": abs(integ.invariant() - integ.invariant0),
-                    "events": int(len(tr.events)), "steps": integ.steps,
-                    "wall_time": integ.wall_time, "units": "dimensionless"})
+                    "events": int(len(tr.events) + integ.dropped_events),
+                    "steps": integ.steps, "wall_time": integ.wall_time,
+                    "kept": dict(tr.window, events=int(len(tr.events))),
+                    "units": "dimensionless"})
     return tr, summary
 
 
@@ -59,7 +70,8 @@ def run_simulate(args) -> int:
         from ..errors import ParameterError
 
         raise ParameterError("t-end", t_end, "in (0, 1e7]")
-    tr, summary = simulate_summary(params, opts, t_end, args.w1_0)
+    tr, summary = simulate_summary(params, opts, t_end, args.w1_0, args.keep,
+                                   args.record_every)
     with Outputs() as out:
         if args.out:
             tr.save(out.path(args.out))

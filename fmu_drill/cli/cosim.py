@@ -17,6 +17,7 @@ from .common import (
     print_json,
     print_table,
 )
+from .keep import add_keep_options
 
 
 def register(sub) -> None:
@@ -72,6 +73,7 @@ def register(sub) -> None:
     c.add_argument("--plot", type=PLOT_OUT,
                    help="write the time series to this .png (.pdf, .svg) file")
     c.add_argument("--out", type=NPZ_OUT, help="write the recorded trajectory to this .npz file")
+    add_keep_options(c, 100.0, "s", "communication point")
     c.set_defaults(func=run_cosim, numerics=("step", "algorithm"))
 
 
@@ -141,7 +143,8 @@ def run_cosim(args) -> int:
         return run_string(args, t_end, step, lambda: bar, progress)
     try:
         res, summary = cosimulate(args.controller, args.preset, t_end, step, args.algorithm,
-                                  fmus=args.fmus, progress=progress)
+                                  fmus=args.fmus, progress=progress,
+                                  record_every=args.record_every, keep=args.keep)
     except CosimError as exc:  # an FMU refused a step: reported naming --step (exit 2)
         raise NumericalError(str(exc)) from None
     finally:

@@ -15,6 +15,7 @@ from .common import (
     print_json,
     print_table,
 )
+from .keep import add_keep_options
 
 
 def register(sub) -> None:
@@ -54,6 +55,7 @@ def register(sub) -> None:
                    help="write the time series to this .png (.pdf, .svg) file")
     o.add_argument("--out", type=NPZ_OUT, help="write the trajectory to this .npz file")
     o.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_keep_options(sim, 1000.0, "time units (dimensionless)")
     sim.set_defaults(func=run_simulate, numerics=method_numerics)
     p.set_defaults(func=lambda a: p.print_help())
     pr = sub.add_parser("presets", help="list the parameter presets (models/presets/*.toml)")
@@ -85,7 +87,7 @@ def _params(args):
 
 def run_simulate(args) -> int:
     from ..errors import check_range
-    from ..numerics.coupled_integrator import CoupledOptions, simulate
+    from ..numerics.coupled_integrator import CoupledOptions, default_keep_nodes, simulate
     from ..numerics.metrics import coupled_metrics
 
     p, si, run = _params(args)
@@ -94,14 +96,17 @@ def run_simulate(args) -> int:
     settle = check_range("settle", args.settle, 0.0, 0.95)
     opts = CoupledOptions(method=args.method, h=args.h, frozen=args.frozen)
     # a numerical failure (NumericalError) is reported by the CLI naming the options given
-    tr = simulate(p, opts, t_end, progress=not (args.no_progress or args.json))
+    tr = simulate(p, opts, t_end, progress=not (args.no_progress or args.json),
+                  record_stride=args.record_every, keep=args.keep,
+                  keep_nodes=None if args.keep is None else default_keep_nodes())
     m = coupled_metrics(tr, settle=settle, si=si)
     summary = {"preset": args.preset, "params": p.to_dict(), "tau_n0": p.tau_n0,
                "method": opts.method, "frozen": opts.frozen, "t_end": float(tr.t[-1]),
                "h": tr.options["h"]}
     summary.update(m.to_dict())
-    summary.update({"steps": tr.steps, "events": int(len(tr.events)),
-                    "wall_time": tr.wall_time})
+    summary.update({"steps": tr.steps,
+                    "events": int(len(tr.events) + tr.window.get("dropped_events", 0)),
+                    "wall_time": tr.wall_time, "kept": dict(tr.window, events=len(tr.events))})
     with Outputs() as out:
         if args.out:
             tr.save(out.path(args.out))

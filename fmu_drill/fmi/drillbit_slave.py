@@ -110,6 +110,14 @@ class DrillBitSlave(FmuSlave):
         names = tuple(SI)
         params = si_cls(**{k: (int(self[k]) if k == "n" else float(self[k])) for k in names})
         h = float(self["h_internal"])
+        if h > 0.0:  # refuse a delay history beyond the memory budget before allocating it
+            from ..errors import ParameterError
+            from ..numerics.coupled_integrator import min_step
+
+            h_min = min_step(params.to_dimensionless()) * params.t_star
+            if h < h_min:
+                raise ParameterError("h_internal", h, f">= {h_min:.3g} s for these parameters "
+                                     "(the delay history would exceed the memory budget)")
         extra = {"perturbation": float(self["perturbation"])} if self["perturbation"] else {}
         self.core = model_cls(params, friction=FRICTIONS[int(self["friction"])],
                               h=h if h > 0.0 else None, **extra)

@@ -63,7 +63,9 @@ class CosimResult:
 
     t [s]: (N,) times; data: {"instance.variable": (N,) values in the variable's unit};
     units: {"instance.variable": unit}; steps: communication steps; rejected: steps redone
-    after a rollback; wall_time [s]; algorithm; step [s]; meta (start values, FMU paths).
+    after a rollback; wall_time [s]; algorithm; step [s]; meta (start values, FMU paths);
+    kept: what the record keeps of the run (``t_start``, ``t_end``, ``run_start`` [s],
+    ``record_every`` (every K-th communication point), ``keep`` [s], ``rows``, ``complete``).
     """
 
     t: np.ndarray
@@ -75,6 +77,7 @@ class CosimResult:
     algorithm: str
     step: float
     meta: dict = field(default_factory=dict)
+    kept: dict = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.data[key]
@@ -88,7 +91,7 @@ class CosimResult:
                                 "units": self.units, "steps": self.steps,
                                 "rejected": self.rejected, "wall_time": self.wall_time,
                                 "algorithm": self.algorithm, "step": self.step,
-                                "meta": self.meta})))
+                                "meta": self.meta, "kept": self.kept})))
 
 
 class _Fmu:
@@ -167,6 +170,54 @@ class _Fmu:
                 self.call("setInteger", [v.valueReference], [int(value)])
             elif v.type == "Boolean":
                 self.call("setBoolean", [v.valueReference], [bool(value)])
+
+
+class Recorder:
+    """What a run keeps of its communication points: every ``record_every``-th one inside the
+    trailing window of ``keep`` seconds (None: the whole run), collected block by block, so
+    its memory is bounded by the window whatever the length of the run."""
+
+    BLOCK = 4096  # rows of the master's working buffer
+
+    def __init__(self, n: int, step: float, t0: float, record_every: int = 1,
+                 keep: float | None = None):
+        if int(record_every) != record_every or record_every < 1:
+            raise ParameterError("record_every", record_every, "an integer >= 1")
+        if keep is not None and not (keep > 0 and np.isfinite(keep)):
+            raise ParameterError("keep", keep, "a time > 0 s (or None: the whole run)")
+        self.n, self.step, self.t0 = n, step, t0
+        self.every = int(record_every)
+        self.keep = keep
+        first = 0 if keep is None else max(0, n - int(np.floor(keep / step + 1e-9)))
+        # first kept index: a multiple of record_every, at most the last one (never empty)
+        self.first = min(-(-first // self.every) * self.every, n - n % self.every)
+        self.rows: list[np.ndarray] = []
+        self.brows: list[np.ndarray] = []
+        self.index: list[np.ndarray] = []
+
+    def add(self, rec: np.ndarray, brec: np.ndarray, k0: int, count: int) -> None:
+        """Rows 0..count-1 of the working buffers are communication points k0..k0+count-1."""
+        lo = max(self.first, k0)
+        lo += (-lo) % self.every
+        if lo >= k0 + count:
+            return
+        sel = np.arange(lo - k0, count, self.every)
+        self.rows.append(rec[sel].copy())
+        self.brows.append(brec[sel].copy())
+        self.index.append(sel + k0)
+
+    def result(self, ncol: int, nbool: int):
+        """(times, real rows, boolean rows, kept) of everything added."""
+        idx = np.concatenate(self.index) if self.index else np.zeros(0, dtype=int)
+        rec = np.concatenate(self.rows) if self.rows else np.zeros((0, max(ncol, 1)))
+        brec = (np.concatenate(self.brows) if self.brows
+                else np.zeros((0, max(nbool, 1)), dtype=np.int32))
+        t = self.t0 + self.step * idx
+        kept = {"t_start": float(t[0]) if t.size else self.t0,
+                "t_end": float(t[-1]) if t.size else self.t0, "run_start": self.t0,
+                "record_every": self.every, "keep": self.keep, "rows": int(t.size),
+                "complete": self.first == 0 and self.every == 1}
+        return t, rec, brec, kept
 
 
 def _u32(vrs) -> np.ndarray:
@@ -261,12 +312,16 @@ class Master:
 
     # -- the loop ---------------------------------------------------------------------------
     def run(self, t_end: float, step: float, reject=None, max_halvings: int = 4,
-            progress=None) -> CosimResult:
+            progress=None, record_every: int = 1, keep: float | None = None) -> CosimResult:
         """Co-simulate from the current time to ``t_end`` with communication step ``step``.
 
         reject: None, or a function (previous row, new row, column names) -> bool; a rejected
         step (or one an FMU discards) is rolled back (fmi2SetFMUstate) and redone as two half
         steps, at most ``max_halvings`` deep. progress: an optional callable(k, n).
+        record_every, keep: the result keeps every ``record_every``-th communication point of
+        the trailing ``keep`` seconds (None: the whole run); the master works on a buffer of
+        :attr:`Recorder.BLOCK` rows, so memory does not grow with ``t_end`` (``kept`` says
+        what was kept).
         """
         step = check_positive("step", step, "s")
         n = int(round((t_end - self.t) / step))
@@ -274,8 +329,11 @@ class Master:
             raise ParameterError("t_end", t_end, f"the start time plus a positive multiple of "
                                  f"the step {step:g} s")
         ncol = len(self.cols)
-        rec = np.zeros((n + 1, max(ncol, 1)))
-        brec = np.zeros((n + 1, max(len(self.bools), 1)), dtype=np.int32)
+        keeper = Recorder(n, step, self.t, record_every, keep)
+        nb = min(n, Recorder.BLOCK)  # rows kb..kb+nb of the run live in the working buffer
+        rec = np.zeros((nb + 1, max(ncol, 1)))
+        brec = np.zeros((nb + 1, max(len(self.bools), 1)), dtype=np.int32)
+        kb = 0
         self._read_all(rec, brec, 0)
         rollback = reject is not None
         self.rejected = 0
@@ -296,12 +354,18 @@ class Master:
         try:
             for k in range(n):
                 t = t0 + k * step
+                j = k - kb
+                if j == nb:  # working buffer full: hand it to the recorder, start again
+                    keeper.add(rec, brec, kb, nb)
+                    rec[0] = rec[nb]
+                    brec[0] = brec[nb]
+                    kb, j = k, 0
                 if not rollback and k & 8191 == 8191:
                     gc.collect(1)
                 if rollback:
-                    self._step_checked(t, step, k, rec, brec, reject, max_halvings)
+                    self._step_checked(t, step, j, rec, brec, reject, max_halvings)
                 else:
-                    base = rec0 + k * rowb
+                    base = rec0 + j * rowb
                     for f, comp, feeds, start, nread, rvr in plan:
                         for offb, nv, vr in feeds:
                             st = f.set_real(comp, vr, nv, base + offb)
@@ -313,7 +377,7 @@ class Master:
                         st = f.get_real(comp, rvr, nread, base + rowb + 8 * start)
                         if st:
                             self._check(f, "fmi2GetReal", st, t + step)
-                    bbase = bplan[0] + (k + 1) * browb
+                    bbase = bplan[0] + (j + 1) * browb
                     for f, get_bool, comp, vr, nv, off in bplan[1]:
                         st = get_bool(comp, vr, nv, bbase + off)
                         if st:
@@ -325,12 +389,13 @@ class Master:
                 gc.enable()
         self.t = t0 + n * step
         wall = time.perf_counter() - t_start
-        tt = t0 + step * np.arange(n + 1)
+        keeper.add(rec, brec, kb, n - kb + 1)
+        tt, rec, brec, kept = keeper.result(ncol, len(self.bools))
         data = {c: rec[:, i].copy() for i, c in enumerate(self.cols)}
         data.update({c: brec[:, i].astype(float) for i, c in enumerate(self.bools)})
         return CosimResult(t=tt, data=data, units=dict(self.units), steps=n,
                            rejected=self.rejected, wall_time=wall, algorithm=self.algorithm,
-                           step=step)
+                           step=step, kept=kept)
 
     def _plan(self, fmus, rec):
         """Per FMU: (fmu, component, feeds, read start, n read, read vrs pointer).

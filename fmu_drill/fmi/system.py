@@ -109,30 +109,45 @@ def drillbit_flags(res: CosimResult) -> CosimResult:
 
 def metrics(res: CosimResult, a: float, settle: float = 0.5) -> dict:
     """MODEL.md section 7 over the last ``1 - settle`` of the run
-    (:func:`fmu_drill.numerics.metrics.sampled_metrics`)."""
+    (:func:`fmu_drill.numerics.metrics.sampled_metrics`), inside the kept window of a long run
+    (``res.kept``); ``t_settle`` [s] is where the settled part starts."""
     from ..numerics.metrics import sampled_metrics
 
     drillbit_flags(res)
-    k = int(settle * (res.t.size - 1))
-    return sampled_metrics(*(res[f"drillbit.{n}"][k:] for n in (
+    kept = res.kept or {}
+    if kept.get("t_start", res.t[0]) <= kept.get("run_start", res.t[0]):
+        k = int(settle * (res.t.size - 1))  # the whole run is kept: the last 1 - settle rows
+    else:
+        start = kept["run_start"]
+        k = int(res.t.searchsorted(start + settle * (res.t[-1] - start) - 1e-9 * res.step))
+    out = sampled_metrics(*(res[f"drillbit.{n}"][k:] for n in (
         "omega_bit", "rop", "torque_bit", "wob", "stuck", "off_bottom", "torque_string")),
         a=a)
+    out["t_settle"] = float(res.t[k])
+    return out
 
 
 def cosimulate(controller: str = "softspeed", preset: str | None = None, t_end: float = 20.0,
                step: float = 1e-3, algorithm: str = "gauss-seidel",
                fmus: str | Path | None = None, drillbit: dict | None = None,
-               topdrive: dict | None = None, progress=None) -> tuple[CosimResult, dict]:
-    """Run the system; return (result, summary with the metrics and run figures)."""
+               topdrive: dict | None = None, progress=None, record_every: int = 1,
+               keep: float | None = None) -> tuple[CosimResult, dict]:
+    """Run the system; return (result, summary with the metrics and run figures).
+
+    record_every, keep: what the record keeps (every K-th communication point of the trailing
+    ``keep`` seconds; None: the whole run), see :meth:`Master.run`; the summary's ``kept``
+    says what was kept and the metrics use the settled part inside it."""
     with make_master(controller, preset, algorithm, fmus, drillbit, topdrive) as m:
         a = m.fmus["drillbit"].vars["a"].start
         if drillbit and "a" in drillbit:
             a = drillbit["a"]
         elif preset:
             a = drillbit_start(preset)["a"]
-        res = drillbit_flags(m.run(t_end, step, progress=progress))
+        res = drillbit_flags(m.run(t_end, step, progress=progress,
+                                   record_every=record_every, keep=keep))
     summary = {"controller": controller, "preset": preset, "algorithm": algorithm,
                **metrics(res, float(a)), "steps": res.steps, "wall_time": res.wall_time,
                "t_end": t_end, "step": step,
-               "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf}
+               "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf,
+               "kept": dict(res.kept)}
     return res, summary

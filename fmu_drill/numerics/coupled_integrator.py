@@ -30,6 +30,7 @@ from ..physics.coupled import (
     param_vector,
 )
 from ..ranges import FRICTIONS
+from . import budget
 from . import coupled_kernel as K
 from .buffers import BufferedKernelDriver, IntegratorState
 
@@ -141,7 +142,10 @@ class CoupledIntegrator(BufferedKernelDriver):
     u', phi, phi') on [-span, 0] (None: :func:`default_history`; :func:`steady_history` for
     exact steady drilling); record_stride: record every k-th node (0: none, as in the FMU;
     events and mode changes are always recorded when recording); bound: |state| beyond which
-    the run is declared unbounded; span: length of the initial history (default 3 tau_n0).
+    the run is declared unbounded; span: length of the initial history (default 3 tau_n0);
+    keep, keep_nodes: trailing window (time units) and cap of the nodes kept of the record
+    (None: everything), see :meth:`~.buffers.BufferedKernelDriver.set_keep`. A delay history
+    beyond the memory budget (:mod:`.budget`) is refused before it is allocated.
     """
 
     _STATE = ("HT", "HY", "HFM", "HFP", "OUT", "EV", "S", "FS", "P")
@@ -149,7 +153,8 @@ class CoupledIntegrator(BufferedKernelDriver):
 
     def __init__(self, params: DimParams, options: CoupledOptions | None = None,
                  history: History = None, record_stride: int = 1, bound: float | None = None,
-                 span: float | None = None):
+                 span: float | None = None, keep: float | None = None,
+                 keep_nodes: int | None = None):
         if not isinstance(params, DimParams):
             raise ParameterError("params", type(params).__name__, "a DimParams")
         self.params = p = params
@@ -160,6 +165,8 @@ class CoupledIntegrator(BufferedKernelDriver):
         if bound is None:
             bound = 1e6 * max(1.0, p.v0, p.omega0, p.lambda_, p.delta0)
         span = 3.0 * p.tau_n0 if span is None else check_positive("span", span)
+        self.set_keep(keep, keep_nodes)
+        check_history(p, o, h, span)
         self.h = h
         self.P = param_vector(p, h, bound, o.eps, o.eta, o.tau_s, o.frozen)
         s, y, acc = tabulate(history if history is not None else default_history(p), p, h, span)
@@ -348,13 +355,63 @@ class CoupledIntegrator(BufferedKernelDriver):
         return d
 
 
+_HIST_BYTES = 8 * (1 + 3 * K.NC) * 8 + 80  # per node of span/h: 8x capacity, tabulation
+NODE_BYTES = 8 * K.OUT_COLS * 2  # per kept node: the record and the trajectory's copy
+
+
+def min_step(p: DimParams, span: float | None = None) -> float:
+    """Smallest step (dimensionless) whose delay history fits the memory budget."""
+    span = 3.0 * p.tau_n0 if span is None else span
+    return span / max(budget.memory_limit() / _HIST_BYTES - 64, 1.0)
+
+
+def check_history(p: DimParams, o: CoupledOptions, h: float, span: float) -> None:
+    """Refuse an initial delay history beyond the memory budget (span/h nodes of ~1.3 kB)."""
+    need = _HIST_BYTES * (span / h + 64)
+    limit = budget.memory_limit()
+    if need <= limit:
+        return
+    h_min = min_step(p, span)
+    why = (f"the delay history holds {span / h:.3g} steps, {budget.human_bytes(need)}; the "
+           f"limit is {budget.human_bytes(limit)}")
+    if o.h is not None:
+        raise budget.refuse("h", o.h, f">= {h_min:.3g} for these parameters", why)
+    raise budget.refuse("parameters", p.to_dict(), "a set whose delay tau_n0 = 2 pi/(n "
+                        f"omega0) is at most {limit / _HIST_BYTES * h / 3:.3g}", why)
+
+
+def check_work(h: float, t_end: float, options: CoupledOptions | None = None,
+               t_end_name: str = "t_end") -> float:
+    """Refuse a run estimated beyond the step budget (naming h or t_end); the estimate."""
+    steps = t_end / h
+    limit = budget.step_limit()
+    if steps <= limit:
+        return steps
+    why = f"about {steps:.3g} integration steps; the limit is {limit:.3g}"
+    if options is not None and options.h is not None:
+        raise budget.refuse("h", options.h, f">= {t_end / limit:.3g} for {t_end_name} = "
+                            f"{t_end:g}", why)
+    raise budget.refuse(t_end_name, t_end, f"<= {limit * h:.3g} at the step h = {h:.3g}", why)
+
+
+def default_keep_nodes() -> int:
+    """Default cap of the kept nodes of a coupled record (budget.KEEP_BYTES)."""
+    return budget.keep_nodes(NODE_BYTES)
+
+
 def simulate(params: DimParams, options: CoupledOptions | None = None, t_end: float = 100.0,
-             history: History = None, record_stride: int = 1, progress: bool = False):
-    """Integrate (8)-(11) on [0, t_end]; return the :class:`CoupledTrajectory`."""
+             history: History = None, record_stride: int = 1, progress: bool = False,
+             keep: float | None = None, keep_nodes: int | None = None):
+    """Integrate (8)-(11) on [0, t_end]; return the :class:`CoupledTrajectory`.
+
+    keep, keep_nodes: what is kept of the record (None: everything), see CoupledIntegrator.
+    """
     t_end = check_finite("t_end", t_end)
     if not 0.0 < t_end <= 1e7:
         raise ParameterError("t_end", t_end, "in (0, 1e7]")
-    integ = CoupledIntegrator(params, options, history, record_stride)
+    integ = CoupledIntegrator(params, options, history, record_stride, keep=keep,
+                              keep_nodes=keep_nodes)
+    check_work(integ.h, t_end, integ.options)
     if progress:
         from tqdm import tqdm
 

@@ -34,7 +34,9 @@ class CoupledTrajectory:
     right derivatives (fm[:, 0] is u' before a jump, fp[:, 0] after); mode: mode leaving each
     node; tau_n, sigma = t - tau_n, D, omega_top, w_in, omega_d (= omega0 + phi'(sigma)),
     vel_d (= v0 + rho'(sigma)) per node; events: ``EVENT_DTYPE``; history: initial (s, (u,
-    u', phi, phi'), (u'', phi'')).
+    u', phi, phi'), (u'', phi'')); window: what the record keeps of the run (``t_start``,
+    ``t_end``, ``run_start``, ``record_every``, ``keep``, ``keep_nodes``, ``nodes``,
+    ``dropped_nodes``, ``complete``; empty: the complete run).
     """
 
     params: DimParams
@@ -57,10 +59,12 @@ class CoupledTrajectory:
     status: int
     record_stride: int = 1
     meta: dict = field(default_factory=dict)
+    window: dict = field(default_factory=dict)
 
     @classmethod
     def from_integrator(cls, integ) -> CoupledTrajectory:
         nodes, ev = integ.recorded()
+        window = integ.kept(nodes, 0.0)
         events = np.zeros(len(ev), dtype=EVENT_DTYPE)
         for i, name in enumerate(EVENT_DTYPE.names):
             events[name] = ev[:, i]
@@ -73,7 +77,17 @@ class CoupledTrajectory:
                    w_in=c[K.O_WIN].copy(), omega_d=c[K.O_OMD].copy(),
                    vel_d=c[K.O_VELD].copy(), events=events, history=integ.initial_history,
                    steps=integ.steps, wall_time=integ.wall_time, status=int(integ.status),
-                   record_stride=int(integ.S[K.S_STRIDE]))
+                   record_stride=int(integ.S[K.S_STRIDE]), window=window)
+
+    @property
+    def complete(self) -> bool:
+        """The record holds the run from its start (nothing dropped by ``keep``)."""
+        return bool(self.window.get("complete", True))
+
+    @property
+    def run_start(self) -> float:
+        """Start time of the run (the first node of a complete record)."""
+        return float(self.t[0]) if self.complete else float(self.window.get("run_start", 0.0))
 
     # -- columns -------------------------------------------------------------------------
     @property
@@ -178,7 +192,7 @@ class CoupledTrajectory:
         meta = {"params": self.params.to_dict(), "options": self.options, "steps": self.steps,
                 "wall_time": self.wall_time, "status": self.status,
                 "record_stride": self.record_stride, "meta": self.meta,
-                "units": "dimensionless (MODEL.md section 2)"}
+                "window": self.window, "units": "dimensionless (MODEL.md section 2)"}
         np.savez_compressed(path, **{k: getattr(self, k) for k in self._ARRAYS},
                             hist_s=self.history[0], hist_y=self.history[1],
                             hist_acc=self.history[2], meta=np.array(json.dumps(meta)))
@@ -197,7 +211,7 @@ class CoupledTrajectory:
                          history=(z["hist_s"], z["hist_y"], z["hist_acc"]),
                          steps=meta["steps"], wall_time=meta["wall_time"],
                          status=meta["status"], record_stride=meta["record_stride"],
-                         meta=meta["meta"], **arrays)
+                         meta=meta["meta"], window=meta.get("window", {}), **arrays)
             n = tr.t.size
             if (tr.t.ndim != 1 or n < 2 or tr.y.ndim != 2 or tr.y.shape[0] != n
                     or tr.fm.shape != tr.y.shape or tr.fp.shape != tr.y.shape

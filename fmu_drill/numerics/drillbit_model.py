@@ -79,6 +79,7 @@ class DrillBitModel:
         if perturbation > 0.0:
             hist = default_history(self.dim, 0.1 * perturbation, 0.05 * perturbation)
         self._integ = CoupledIntegrator(self.dim, opts, history=hist, record_stride=0)
+        self._integ.set_keep(keep=1.0)  # events: only the recent ones (state size bounded)
         self._omega_top = params.Omega0
         self._wob = params.W0
         d = self.dim

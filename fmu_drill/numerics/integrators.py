@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import NumericalError, ParameterError, check_finite
 from ..physics.axial import METHODS, AxialParams, MethodOptions, param_vector
 from . import axial_kernel as K
+from . import budget
 from .buffers import BufferedKernelDriver, IntegratorState  # noqa: F401 (re-exported)
 from .hermite import hist_integral
 
@@ -140,7 +141,13 @@ class AxialIntegrator(BufferedKernelDriver):
     continuum of cycles),
     ``record_stride`` (record every k-th node into the trajectory, 0 = none; events and mode
     changes are always recorded when recording), ``bound`` (|w| beyond which the solution is
-    declared unbounded).
+    declared unbounded), ``keep`` (trailing window of the record kept, in time units; None:
+    everything) and ``keep_nodes`` (at most this many nodes kept; None: no cap), see
+    :meth:`~.buffers.BufferedKernelDriver.set_keep`.
+
+    The delay history is estimated before it is allocated: beyond the memory budget
+    (:mod:`.budget`) a ParameterError names tau (or h, when h is below its default) and the
+    limit.
     """
 
     _STATE = ("HT", "HY", "HFM", "HFP", "BPT", "BPL", "OUT", "EV", "S", "P")
@@ -148,16 +155,19 @@ class AxialIntegrator(BufferedKernelDriver):
 
     def __init__(self, params: AxialParams, options: MethodOptions | None = None,
                  history: History = None, w1_0: float | None = None, record_stride: int = 1,
-                 bound: float | None = None, invariant: float | None = None):
+                 bound: float | None = None, invariant: float | None = None,
+                 keep: float | None = None, keep_nodes: int | None = None):
         self.params = params
         self.options = options or MethodOptions()
         o = self.options
         if record_stride < 0:
             raise ParameterError("record_stride", record_stride, "an integer >= 0")
+        self.set_keep(keep, keep_nodes)
         if bound is None:
             bound = 1e4 * max(1.0, params.lambda_, params.v0)
         self.P = param_vector(params, o, bound)
         h = self.P[K.P_H]
+        check_history(params, o)
         nodes = tabulate_history(history, params, h)
         th, y = nodes.theta, nodes.w2
         m = th.size
@@ -274,13 +284,113 @@ class AxialIntegrator(BufferedKernelDriver):
         return Trajectory.from_integrator(self)
 
 
+_HIST_BYTES = 8 * (4 * 7 + 5) + 16  # per node of tau/h: 4x capacity of 7 columns, tabulation
+_NODE_BYTES = 8 * K.OUT_COLS * 2  # per kept node: the record and the trajectory's copy
+
+
+def check_history(params: AxialParams, options: MethodOptions) -> None:
+    """Refuse a delay history beyond the memory budget (about tau/h nodes of 0.5 kB)."""
+    h = min(options.h, 0.5 * params.tau)
+    need = _HIST_BYTES * (params.tau / h + 64)
+    limit = budget.memory_limit()
+    if need <= limit:
+        return
+    ratio = limit / _HIST_BYTES - 64  # largest tau/h
+    why = (f"the delay history holds tau/h = {params.tau / h:.3g} steps, "
+           f"{budget.human_bytes(need)}; the limit is {budget.human_bytes(limit)}")
+    if options.h < MethodOptions.h and params.tau / MethodOptions.h <= ratio:
+        raise budget.refuse("h", options.h, f">= {params.tau / ratio:.3g} at tau = "
+                            f"{params.tau:g}", why)
+    raise budget.refuse("tau", params.tau, f"<= {ratio * h:.3g} at h = {h:g}", why)
+
+
+_SMOOTH_COST = 6.0  # cost of a boundary-layer step of the smoothing against a plain step
+
+
+def _layer_steps(params: AxialParams, options: MethodOptions, t_end: float) -> float:
+    """Steps in the smoothing's boundary layer |w2 + v0| ~ 1/eps: there the step follows
+    1.5/stiffness, stiffness ~ lambda eps/pi, for up to about half of the time (an upper
+    estimate: measured 6.4e5 steps per sliding time unit at eps = 1e6, lambda = 10)."""
+    if options.method != "smooth":
+        return 0.0
+    return 0.5 * t_end * params.lambda_ * options.eps / (1.5 * math.pi)
+
+
+def estimate_steps(params: AxialParams, options: MethodOptions, t_end: float) -> float:
+    """Upper estimate of the RK4 steps to t_end (the smoothing's boundary layer included)."""
+    h = min(options.h, 0.5 * params.tau)
+    return t_end / h + _layer_steps(params, options, t_end)
+
+
+def check_work(params: AxialParams, options: MethodOptions, t_end: float,
+               t_end_name: str = "t_end") -> float:
+    """Refuse a run estimated beyond the step budget, naming h, eps or t_end; the estimate.
+
+    Boundary-layer steps of the smoothing cost about 6 plain ones (event location at every
+    step), so they count 6 times against the limit."""
+    steps = estimate_steps(params, options, t_end)
+    limit = budget.step_limit()
+    h = min(options.h, 0.5 * params.tau)
+    layer = _layer_steps(params, options, t_end)
+    if t_end / h + (_SMOOTH_COST - 1.0) * layer <= limit:
+        return steps
+    why = f"about {steps:.3g} integration steps; the limit is {limit:.3g}"
+    if layer > t_end / h:
+        eps_max = options.eps * (limit - t_end / h) / (_SMOOTH_COST * layer)
+        if eps_max > 0:
+            why = (f"the smoothing's boundary layer needs about {layer:.3g} small steps; the "
+                   f"limit is {limit / _SMOOTH_COST:.3g}")
+            raise budget.refuse("eps", options.eps, f"<= {eps_max:.3g} for {t_end_name} = "
+                                f"{t_end:g}", why)
+    if options.h < MethodOptions.h and t_end / MethodOptions.h <= limit:
+        raise budget.refuse("h", options.h, f">= {t_end / limit:.3g} for {t_end_name} = "
+                            f"{t_end:g}", why)
+    raise budget.refuse(t_end_name, t_end, f"<= {t_end * limit / steps:.3g} at h = {h:g}",
+                        why)
+
+
+def advance_with_progress(integ, t_end: float, steps: float, desc: str = "axial") -> int:
+    """``integ.advance(t_end)``, in pieces under a progress bar when the run is long."""
+    if steps < budget.PROGRESS_STEPS:
+        return integ.advance(t_end)
+    bar = budget.progress_bar(t_end - integ.t, desc)
+    pieces = 200
+    t0 = integ.t
+    st = K.ST_DONE
+    try:
+        for i in range(1, pieces + 1):
+            t = t0 + (t_end - t0) * i / pieces if i < pieces else t_end
+            before = integ.t
+            st = integ.advance(t)
+            if bar is not None:
+                bar.update(integ.t - before)
+            if st == K.ST_UNBOUNDED:
+                break
+    finally:
+        if bar is not None:
+            bar.close()
+    return st
+
+
+def default_keep_nodes() -> int:
+    """Default cap of the kept nodes of an axial record (budget.KEEP_BYTES)."""
+    return budget.keep_nodes(_NODE_BYTES)
+
+
 def simulate(params: AxialParams, options: MethodOptions | None = None, t_end: float = 200.0,
              history: History = None, w1_0: float | None = None, record_stride: int = 1,
-             invariant: float | None = None):
-    """Integrate (27)-(28) on [0, t_end]; return the :class:`~.trajectory.Trajectory`."""
+             invariant: float | None = None, keep: float | None = None,
+             keep_nodes: int | None = None):
+    """Integrate (27)-(28) on [0, t_end]; return the :class:`~.trajectory.Trajectory`.
+
+    keep, keep_nodes: what is kept of the record (None: everything), see AxialIntegrator.
+    """
     t_end = check_finite("t_end", t_end)
     if not 0.0 < t_end <= 1e7:
         raise ParameterError("t_end", t_end, "in (0, 1e7]")
-    integ = AxialIntegrator(params, options, history, w1_0, record_stride, invariant=invariant)
-    integ.advance(t_end)
+    options = options or MethodOptions()
+    steps = check_work(params, options, t_end)
+    integ = AxialIntegrator(params, options, history, w1_0, record_stride, invariant=invariant,
+                            keep=keep, keep_nodes=keep_nodes)
+    advance_with_progress(integ, t_end, steps)
     return integ.trajectory()

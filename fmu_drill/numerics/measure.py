@@ -3,6 +3,11 @@
 The period is measured on a Poincare section (upward crossings of w2 = c, located on the
 dense Hermite output by bisection), checked over several cycles: a signal's fundamental
 period, not an FFT peak (MODEL.md section 2).
+
+On a trajectory that keeps only a trailing window of a long run (``Trajectory.window``), the
+settled part is the part of [settle t_end, t_end] inside the window; on a complete one it is
+exactly [settle t_end, t_end]. Only the last few section crossings are located on the dense
+output, so the cost is linear in the number of kept nodes.
 """
 
 from __future__ import annotations
@@ -37,10 +42,15 @@ class AxialMeasures:
                 for k, v in asdict(self).items()}
 
 
-def section_crossings(tr: Trajectory, level: float, t_min: float = 0.0) -> np.ndarray:
-    """Times of the upward crossings of w2 = level after t_min (located on the dense output)."""
+def section_crossings(tr: Trajectory, level: float, t_min: float = 0.0,
+                      last: int | None = None) -> np.ndarray:
+    """Times of the upward crossings of w2 = level after t_min (located on the dense output);
+    ``last``: only the last ``last`` of them."""
     w2 = tr.w2
     idx = np.nonzero((w2[:-1] < level) & (w2[1:] >= level) & (tr.t[:-1] >= t_min))[0]
+    idx = idx[tr.t[idx + 1] > tr.t[idx]]
+    if last is not None:
+        idx = idx[-last:] if last > 0 else idx[:0]
     out = []
     for k in idx:
         a, b = tr.t[k], tr.t[k + 1]
@@ -73,14 +83,19 @@ def dense_extremum(tr: Trajectory, component: int, sel: np.ndarray, sign: float)
 
 
 def measure(tr: Trajectory, settle: float = 0.5, n_cycles: int = 6) -> AxialMeasures:
-    """Measures over the last ``1 - settle`` fraction of the run."""
+    """Measures over the last ``1 - settle`` fraction of the run (inside the kept window)."""
     t_end = tr.t[-1]
-    t_set = settle * t_end
+    t_w = 0.0 if tr.complete else tr.t_start
+    t_set = max(settle * t_end, t_w)
     sel = tr.t >= t_set
     w2 = tr.w2[sel]
     level = 0.5 * (w2.min() + w2.max())
-    crossings = section_crossings(tr, level, t_set)
+    w2_all = tr.w2
+    n_cross = int(np.count_nonzero((w2_all[:-1] < level) & (w2_all[1:] >= level)
+                                   & (tr.t[:-1] >= t_set) & (tr.t[1:] > tr.t[:-1])))
+    crossings = section_crossings(tr, level, t_set, last=n_cycles + 1)
     d = np.diff(crossings)
+    n_int = max(n_cross - 1, 0)
     if d.size >= 1:
         last = d[-n_cycles:]
         period = float(last.mean())
@@ -93,7 +108,7 @@ def measure(tr: Trajectory, settle: float = 0.5, n_cycles: int = 6) -> AxialMeas
     total = dur[mid].sum()
     frac = float(dur[mid & stuck].sum() / total) if total > 0 else 0.0
     # growth: amplitude of w2 over the last quarter against the quarter before
-    q = tr.t[-1] * 0.25
+    q = min(t_end * 0.25, (t_end - t_w) * 0.5)  # t_end/4 on a complete record
     late = tr.t >= t_end - q
     prev = (tr.t >= t_end - 2 * q) & ~late
     amp = np.ptp(tr.w2[late]) if late.sum() > 1 else 0.0
@@ -101,5 +116,5 @@ def measure(tr: Trajectory, settle: float = 0.5, n_cycles: int = 6) -> AxialMeas
     growth = float(amp / amp0) if amp0 > 0 else float("nan")
     bounded = bool(tr.bounded and not (np.isfinite(growth) and growth > 1.05 and amp > 1.0))
     ext = [dense_extremum(tr, c, sel, sg) for c in (0, 1) for sg in (-1.0, 1.0)]
-    return AxialMeasures(period, spread, int(min(d.size, n_cycles)), *ext, frac, bounded,
+    return AxialMeasures(period, spread, int(min(n_int, n_cycles)), *ext, frac, bounded,
                          growth, float(t_set))

@@ -194,7 +194,10 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
     """Metrics of a :class:`~fmu_drill.numerics.coupled_trajectory.CoupledTrajectory`."""
     p = tr.params
     t_end = float(tr.t[-1])
-    t0 = float(tr.t[0]) + settle * (t_end - float(tr.t[0]))
+    # the settled part of the run, inside the kept window of a long run (exactly [t0 + settle
+    # (t_end - t0), t_end] on a complete record)
+    start = getattr(tr, "run_start", float(tr.t[0]))
+    t0 = max(start + settle * (t_end - start), float(tr.t[0]))
     finite = bool(np.all(np.isfinite(tr.y)))
     bounded = tr.bounded and finite
     sel = tr.t >= t0

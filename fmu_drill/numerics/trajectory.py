@@ -41,7 +41,10 @@ class Trajectory:
     t: node times; y: (N, 2) states (w1, w2); fm, fp: left/right derivatives at the nodes;
     mode: mode of the segment that starts at each node; events: structured array
     (``EVENT_DTYPE``); history: initial (theta, w2, dw2 left, dw2 right) on [-tau, 0];
-    invariant0: I at t = 0.
+    invariant0: I at t = 0; window: what the record keeps of the run (``t_start``, ``t_end``,
+    ``record_every``, ``keep``, ``keep_nodes``, ``nodes``, ``dropped_nodes``, ``complete``);
+    a trajectory that is not complete starts at ``t_start`` > 0 and its dense output of w2
+    does not reach back before it (the initial history is used only by a complete one).
     """
 
     params: AxialParams
@@ -59,10 +62,13 @@ class Trajectory:
     bounded: bool
     record_stride: int = 1
     meta: dict = field(default_factory=dict)
+    window: dict = field(default_factory=dict)
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @classmethod
     def from_integrator(cls, integ) -> Trajectory:
         nodes, ev = integ.recorded()
+        window = integ.kept(nodes, 0.0)
         events = np.zeros(len(ev), dtype=EVENT_DTYPE)
         for i, name in enumerate(EVENT_DTYPE.names):
             events[name] = ev[:, i]
@@ -71,7 +77,17 @@ class Trajectory:
                    mode=nodes[:, 7].astype(int), events=events, history=integ.initial_history,
                    invariant0=float(integ.invariant0), steps=integ.steps,
                    wall_time=integ.wall_time, bounded=integ.bounded,
-                   record_stride=int(integ.S[K.S_STRIDE]))
+                   record_stride=int(integ.S[K.S_STRIDE]), window=window)
+
+    @property
+    def complete(self) -> bool:
+        """The record holds the run from t = 0 (nothing dropped by ``keep``)."""
+        return bool(self.window.get("complete", True))
+
+    @property
+    def t_start(self) -> float:
+        """Start of the kept window (0 for a complete record)."""
+        return float(self.t[0]) if self.t.size else 0.0
 
     # -- dense output ------------------------------------------------------------------
     @property
@@ -83,12 +99,23 @@ class Trajectory:
         return self.y[:, 1]
 
     def _all_nodes(self):
-        """Initial-history nodes followed by the solution nodes (w2 component)."""
-        th, y, dyl, dyr = self.history
-        t = np.concatenate([th[:-1], self.t])
-        v = np.concatenate([y[:-1], self.y[:, 1]])
-        fm = np.concatenate([dyl[:-1], self.fm[:, 1]])
-        fp = np.concatenate([dyr[:-1], self.fp[:, 1]])
+        """Initial-history nodes followed by the solution nodes (w2 component).
+
+        Built once and cached (keyed on the arrays), so dense evaluations cost O(log N)."""
+        key = (id(self.t), id(self.y), id(self.fm), id(self.fp), self.t.size, self.complete)
+        hit = self._cache.get("all")
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        if self.complete:
+            th, y, dyl, dyr = self.history
+            t = np.concatenate([th[:-1], self.t])
+            v = np.concatenate([y[:-1], self.y[:, 1]])
+            fm = np.concatenate([dyl[:-1], self.fm[:, 1]])
+            fp = np.concatenate([dyr[:-1], self.fp[:, 1]])
+        else:
+            t, v, fm, fp = self.t, self.y[:, 1], self.fm[:, 1], self.fp[:, 1]
+        self._cache["all"] = (key, (t, v, fm, fp))
+        self._cache.pop("cum", None)
         return t, v, fm, fp
 
     def _nodes(self, component: int):
@@ -125,8 +152,10 @@ class Trajectory:
         """Exact integral of the dense w2 over [a, b] (vectorized over a, b)."""
         t, v, fm, fp = self._all_nodes()
         h = np.diff(t)
-        seg = h * (v[:-1] + v[1:]) / 2 + h * h * (fp[:-1] - fm[1:]) / 12
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        cum = self._cache.get("cum")
+        if cum is None or cum.size != t.size:
+            seg = h * (v[:-1] + v[1:]) / 2 + h * h * (fp[:-1] - fm[1:]) / 12
+            cum = self._cache["cum"] = np.concatenate([[0.0], np.cumsum(seg)])
 
         def prim(s):
             s = np.asarray(s, dtype=float)
@@ -142,8 +171,12 @@ class Trajectory:
         return prim(b) - prim(a)
 
     def invariant(self) -> np.ndarray:
-        """I(t) = w1(t) + int_{t - tau}^{t} w2 at the nodes (needs record_stride = 1)."""
-        return self.y[:, 0] + self.integral_w2(self.t - self.params.tau, self.t)
+        """I(t) = w1(t) + int_{t - tau}^{t} w2 at the nodes (needs record_stride = 1); NaN
+        where t - tau lies before a kept window's start."""
+        out = self.y[:, 0] + self.integral_w2(self.t - self.params.tau, self.t)
+        if not self.complete:
+            out[self.t - self.params.tau < self.t_start] = np.nan
+        return out
 
     # -- modes and Jacobians -------------------------------------------------------------
     def segment_durations(self) -> np.ndarray:
@@ -168,7 +201,7 @@ class Trajectory:
                 "invariant0": self.invariant0, "steps": self.steps,
                 "wall_time": self.wall_time, "bounded": self.bounded,
                 "record_stride": self.record_stride, "meta": self.meta,
-                "units": "dimensionless (MODEL.md section 3)"}
+                "window": self.window, "units": "dimensionless (MODEL.md section 3)"}
         np.savez_compressed(path, t=self.t, y=self.y, fm=self.fm, fp=self.fp, mode=self.mode,
                             events=self.events, hist_theta=self.history[0],
                             hist_w2=self.history[1], hist_dw2=self.history[2],
@@ -191,7 +224,8 @@ class Trajectory:
                                   z["hist_dw2_right"]),
                          invariant0=meta["invariant0"], steps=meta["steps"],
                          wall_time=meta["wall_time"], bounded=meta["bounded"],
-                         record_stride=meta["record_stride"], meta=meta["meta"])
+                         record_stride=meta["record_stride"], meta=meta["meta"],
+                         window=meta.get("window", {}))
             n = tr.t.size
             if (tr.t.ndim != 1 or n < 2 or tr.y.shape != (n, 2) or tr.fm.shape != (n, 2)
                     or tr.fp.shape != (n, 2) or tr.mode.shape != (n,)
