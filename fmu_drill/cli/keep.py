@@ -4,43 +4,38 @@
 
 from __future__ import annotations
 
-import argparse
-import math
+from .common import Number
 
 
-def _keep_value(text: str):
-    if text.strip().lower() == "all":
-        return None
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: a time > 0 or 'all'") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: a time > 0 or 'all'")
-    return v
+class KeepWindow(Number):
+    """A window length > 0 (in ``unit``), or 'all' (None: the whole run)."""
 
+    def __init__(self, unit: str = ""):
+        super().__init__(0.0, None, lo_open=True, unit=unit)
 
-def _every_value(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: an integer >= 1") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: an integer >= 1")
-    return v
+    @property
+    def allowed(self) -> str:
+        return super().allowed + " or 'all'"
+
+    def __call__(self, text: str):
+        if isinstance(text, str) and text.strip().lower() == "all":
+            return None
+        return super().__call__(text)
 
 
 def add_keep_options(p, default: float, unit: str, what: str = "node") -> None:
     """``--keep`` (trailing window, in ``unit``; 'all' keeps the whole run) and
     ``--record-every`` (keep every K-th ``what``)."""
     g = p.add_argument_group("what is kept of the run (memory stays bounded for any --t-end)")
-    g.add_argument("--keep", type=_keep_value, default=default, metavar="WINDOW",
+    g.add_argument("--keep", type=KeepWindow("" if unit.startswith("time") else unit),
+                   default=default, metavar="WINDOW",
                    help=f"keep the trailing WINDOW {unit} of the record (> 0, default "
                    f"{default:g}; 'all': the whole run, memory then grows with --t-end); the "
                    "measures use the settled part of the run inside the window, and the JSON "
                    "field 'kept' says what was kept")
     note = ("events are always kept; coarser dense output and measures" if what == "node"
             else "coarser metrics")
-    g.add_argument("--record-every", dest="record_every", type=_every_value, default=1,
+    g.add_argument("--record-every", dest="record_every", type=Number(1, None, integer=True),
+                   default=1,
                    metavar="K", help=f"keep every K-th {what} (integer >= 1, default 1 = all; "
                    f"{note})")
