@@ -169,7 +169,8 @@ def test_fused_loop_resumes_bit_for_bit_when_the_bit_kernel_stops():
     ra, rb = a.run(12.0, fused=True), b.run(12.0, fused=False)
     _assert_same_record(ra, rb)
     _assert_same_state(a, b)
-    assert len(a.bit.get_state()[0].arrays["ev_chunks"]) > 5
+    arrays = a.bit.get_state()[0].arrays  # flushed events: kept chunks + dropped ones
+    assert sum(len(c) for c in arrays["ev_chunks"]) + arrays["scalars"][3] > 10
 
 
 @numba_only
