@@ -63,8 +63,8 @@ def test_discarded_step_is_rolled_back_and_halved(toy, tmp_path):
     path = write_system(tmp_path / "toy.ssp", {"src": toy["source"], "int": toy["discarder"]},
                         [("src.y", "int.u")], t_end=0.5)
     res, summary = run_ssp(path, step=1e-3, chunk=128)
-    # steps starting in [0.2, 0.3) s are discarded at h = 1e-3 and accepted at h/2 = 5e-4 <
-    # h_max = 6e-4: one rejection per step there (100 steps)
+    # steps starting in [0.2005, 0.3005) s (0.201 ... 0.300) are discarded at h = 1e-3 and
+    # accepted at h/2 = 5e-4 < h_max = 6e-4: one rejection per step there (100 steps)
     assert summary["rejected"] == 100
     t = res.t
     # Gauss-Seidel: the source steps first, so over each (sub)step [t, t + hs] the integrator
@@ -74,7 +74,7 @@ def test_discarded_step_is_rolled_back_and_halved(toy, tmp_path):
     ref = [0.0]
     for k in range(500):
         t0 = k * h
-        if 0.2 <= t0 < 0.3 - 1e-12:
+        if 0.2005 <= t0 < 0.3005:
             x = ref[-1] + (1.0 + t0 + h / 2) * h / 2 + (1.0 + t0 + h) * h / 2
         else:
             x = ref[-1] + (1.0 + t0 + h) * h
@@ -87,7 +87,7 @@ def test_discard_without_state_saving_names_fmu_call_and_time(toy, tmp_path):
     path = write_system(tmp_path / "toy.ssp",
                         {"src": toy["source"], "int": toy["discarder_nostate"]},
                         [("src.y", "int.u")], t_end=0.5)
-    with pytest.raises(CosimError, match=r"int: fmi2DoStep returned discard at t = 0\.2"):
+    with pytest.raises(CosimError, match=r"int: fmi2DoStep returned discard at t = 0\.201"):
         run_ssp(path, step=1e-3)
 
 
@@ -178,3 +178,17 @@ def test_cli_cosim_ssp_runs_a_file_and_refuses_a_bad_one(fmus, tmp_path):
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
         assert len(r.stderr.strip().splitlines()) == 1 and what in r.stderr
+
+
+def test_ssp_run_keeps_a_trailing_decimated_window(toy, tmp_path):
+    """Memory stays bounded: the result holds the last ``keep`` seconds, every K-th point,
+    with the same values as the full record at those points."""
+    path = write_system(tmp_path / "toy.ssp", {"src": toy["source"], "int": toy["discarder"]},
+                        [("src.y", "int.u")], t_end=0.5)
+    full, _ = run_ssp(path, step=1e-3, chunk=64, keep=None)
+    part, summary = run_ssp(path, step=1e-3, chunk=64, keep=0.2, record_every=5)
+    assert summary["kept"]["t_start"] == pytest.approx(0.3) and not summary["kept"]["complete"]
+    assert np.allclose(np.diff(part.t), 5e-3)
+    idx = np.searchsorted(full.t, part.t - 1e-12)
+    assert np.array_equal(full["int.x"][idx], part["int.x"])
+    assert full.t.size == 501 and part.t.size == 41

@@ -185,7 +185,8 @@ def run_ssp_file(args) -> int:
     from ..fmi.master import CosimError
 
     try:
-        res, summary = run_ssp(args.ssp, t_end, step, record=(
+        res, summary = run_ssp(args.ssp, t_end, step, record_every=args.record_every,
+                               keep=args.keep, record=(
             [p.strip() for p in args.record.split(",") if p.strip()] if args.record else None))
     except CosimError as exc:  # the system failed while running: one line, status 1
         import sys

@@ -286,10 +286,13 @@ def record_list(system: SspSystem, patterns: list[str] | None = None) -> list[st
 
 def run_ssp(path: str | Path, t_end: float | None = None, step: float = 1e-3,
             record: list[str] | None = None, progress=None, max_halvings: int = 4,
-            chunk: int = 1000):
+            chunk: int = 1000, record_every: int = 1, keep: float | None = 100.0):
     """Run an SSP system; return (CosimResult, summary).
 
     record: output name patterns to record ("instance.variable" globs, see ``record_list``).
+    record_every, keep: the result holds every ``record_every``-th communication point of the
+    trailing ``keep`` seconds (None: the whole run), so memory is bounded for any ``t_end``;
+    ``summary["kept"]`` says what was kept.
 
     t_end [s]: default the file's stopTime. The run goes in chunks of ``chunk`` steps with the
     FMU states saved before each (where every FMU can save its state): a step that an FMU
@@ -316,23 +319,29 @@ def run_ssp(path: str | Path, t_end: float | None = None, step: float = 1e-3,
         record = record_list(system, record)
         parts, rejected, wall = [], 0, 0.0
         with Master(specs, system.connections, record=record, t0=system.start_time) as m:
+            every = max(1, int(record_every))
+            chunk = max(every, chunk - chunk % every)  # decimation aligned across chunks
+            t_first = (system.start_time if keep is None
+                       else system.start_time + max(0.0, t_end - keep))
             k = 0
             while k < n:
                 kk = min(n, k + chunk)
                 t_to = system.start_time + kk * step
                 states = m.get_states() if roll else None
                 try:
-                    r = m.run(t_to, step)
+                    r = m.run(t_to, step, record_every=every)
                 except CosimError as exc:
                     if not (roll and "returned discard" in str(exc)):
                         raise
                     m.set_states(states)
                     r = m.run(t_to, step, reject=lambda prev, new, cols: False,
-                              max_halvings=max_halvings)
+                              max_halvings=max_halvings, record_every=every)
                 finally:
                     if states is not None:
                         m.free_states(states)
                 parts.append(r)
+                while len(parts) > 1 and parts[1].t[0] <= t_first:  # older than the window
+                    parts.pop(0)
                 rejected += r.rejected
                 wall += r.wall_time
                 k = kk
@@ -341,6 +350,9 @@ def run_ssp(path: str | Path, t_end: float | None = None, step: float = 1e-3,
         t = np.concatenate([parts[0].t] + [p.t[1:] for p in parts[1:]])
         data = {c: np.concatenate([parts[0].data[c]] + [p.data[c][1:] for p in parts[1:]])
                 for c in parts[0].data}
+        first = int(np.searchsorted(t, t_first - 1e-9 * step))
+        t = t[first:]
+        data = {c: v[first:] for c, v in data.items()}
         res = CosimResult(t=t, data=data, units=parts[0].units, steps=n, rejected=rejected,
                           wall_time=wall, algorithm=parts[0].algorithm, step=step,
                           meta={"ssp": str(path)})
@@ -348,5 +360,8 @@ def run_ssp(path: str | Path, t_end: float | None = None, step: float = 1e-3,
                    "connections": len(system.connections), "t_end": t_end, "step": step,
                    "steps": n, "rejected": rejected, "rollback": roll, "wall_time": wall,
                    "real_time_factor": t_end / wall if wall > 0 else None,
+                   "kept": {"t_start": float(t[0]), "t_end": float(t[-1]),
+                            "record_every": every, "keep": keep, "rows": int(t.size),
+                            "complete": bool(t[0] <= system.start_time)},
                    "final": {k: float(v[-1]) for k, v in res.data.items()}}
         return res, summary

@@ -13,8 +13,8 @@ class Discarder(Fmi2Slave):
         self.u = 0.0
         self.x = 0.0
         self.h_max = 6e-4
-        self.t_a = 0.2
-        self.t_b = 0.3
+        self.t_a = 0.2005  # mid-step: round-off in communication times cannot matter
+        self.t_b = 0.3005
         self.register_variable(Real("u", causality=Fmi2Causality.input))
         self.register_variable(Real("x", causality=Fmi2Causality.output))
         for name in ("h_max", "t_a", "t_b"):
