@@ -61,6 +61,9 @@ from .problem import AxialProblem
 
 PARAMETERS = ("tau", "lambda", "v0")
 FREEZE_BREAKS = S.FREEZE_BREAKS
+# corrector: the run's moved events are kept for the next iterate (no second run) while they
+# moved by less than LAG_SHIFT times the residual and the residual is above the tolerance
+LAG_SHIFT = 100.0
 
 
 def jsonable(o):
@@ -385,12 +388,16 @@ class _System:
     def split(self, X):
         return X[: self.m + 1], float(X[self.m + 1]), float(X[self.m + 2])
 
-    def evaluate(self, X, breaks=None, refresh=True):
+    def evaluate(self, X, breaks=None, refresh=True, exact_below: float = 0.0):
         """(residual, trajectory, breaks) at X; raises RuntimeError on an unbounded run.
 
         ``refresh``: the history is re-split at the run's own events when they moved (a
         second run); "lagged": the run's events are returned for the next call instead
-        (the corrector converges only once they stop moving)."""
+        (the corrector converges only once they stop moving). ``exact_below`` > 0 (the
+        corrector): while the residual is above it and the events moved by less than
+        LAG_SHIFT times the residual, the moved events are returned for the next iterate
+        instead of a second run (far from convergence the residual dominates the small
+        change of the split); below it the run is made consistent as with True."""
         y, T, p = self.split(X)
         if not (p > 0 and np.isfinite(p)):
             raise RuntimeError(f"parameter left (0, inf): {p:g}")
@@ -403,6 +410,11 @@ class _System:
         if refresh and breaks is not None:
             nb = S.orbit_breaks(tr, T, prob.params.tau)
             moved = nb.size != b.size or bool(np.any(np.abs(nb - b) > 1e-13))
+            if moved and exact_below > 0 and nb.size == b.size:
+                r = S.residual(prob, tr, y, T, self.c)
+                norm = float(np.abs(r).max())
+                if norm > exact_below and float(np.abs(nb - b).max()) < LAG_SHIFT * norm:
+                    return r, tr, nb
             if moved and refresh == "lagged":
                 r = S.residual(prob, tr, y, T, self.c)
                 r[-1] = max(abs(r[-1]), 10.0 * FREEZE_BREAKS)  # not converged yet
@@ -413,20 +425,24 @@ class _System:
         return S.residual(prob, tr, y, T, self.c), tr, b
 
     def jacobian(self, X, tr, breaks):
-        """[F_(y,T) F_p] ((m+2) x (m+3)) and the monodromy dict."""
+        """[F_(y,T) F_p] ((m+2) x (m+3)) and the monodromy dict.
+
+        F_p by a forward difference against the residual of the run ``tr`` (made with the
+        same ``breaks``, so the two residuals are of one smooth map): one run. Its O(d)
+        error does not move a fold (t_p = 0 exactly where F_(y,T) is singular, whatever
+        F_p) and only tilts the predictor tangent by ~1e-6."""
         y, T, p = self.split(X)
-        J, mono = S.newton_matrix(self.problem(p), tr, y, T, breaks)
+        prob = self.problem(p)
+        J, mono = S.newton_matrix(prob, tr, y, T, breaks)
+        r0 = S.residual(prob, tr, y, T, self.c)
         d = 1e-6 * max(1.0, abs(p))
-        cols = []
-        for q in (p + d, p - d):
-            bq = breaks * (q / p) if self.param == "tau" else breaks
-            Xq = X.copy()
-            Xq[-1] = q
-            r, _, _ = self.evaluate(Xq, bq, refresh=False)
-            cols.append(r)
+        q = p + d
+        bq = breaks * (q / p) if self.param == "tau" else breaks
+        Xq = X.copy()
+        Xq[-1] = q
+        r, _, _ = self.evaluate(Xq, bq, refresh=False)
         self.jacobians += 1
-        # central differences: the tangent's p component decides the folds
-        return np.hstack([J, ((cols[0] - cols[1]) / (2 * d))[:, None]]), mono
+        return np.hstack([J, ((r - r0) / d)[:, None]]), mono
 
     def tangent(self, A, t_prev):
         Z = np.vstack([A, (self.w * t_prev)[None, :]])
@@ -463,7 +479,11 @@ def _point(sysm: _System, X, tr, mono, t, ds, it, res) -> BranchPoint:
 
 
 def _correct(sysm: _System, X_pred, t, A, breaks, tol, max_iter):
-    """Chord Newton on [F; <W t, X - X_pred>] = 0; returns (X, r, tr, breaks, its) or None."""
+    """Chord Newton on [F; <W t, X - X_pred>] = 0; returns (X, r, tr, breaks, its) or None.
+
+    One run per iterate: the history split (event times) lags one iterate behind until the
+    residual is below tol, then the run is made consistent with its own events (a converged
+    point is always a consistent run)."""
     wt = sysm.w * t
     lu = sla.lu_factor(np.vstack([A, wt[None, :]]))
     X = X_pred.copy()
@@ -471,7 +491,7 @@ def _correct(sysm: _System, X_pred, t, A, breaks, tol, max_iter):
     prev = math.inf
     for it in range(1, max_iter + 1):
         try:
-            r, tr, breaks = sysm.evaluate(X, breaks, refresh=True)
+            r, tr, breaks = sysm.evaluate(X, breaks, refresh=True, exact_below=tol)
         except (RuntimeError, IntegrationError, ValueError):
             return None
         norm = float(np.abs(r).max())

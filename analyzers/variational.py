@@ -20,6 +20,7 @@ result on [t0 + T - tau, t0 + T]: the (m+2) x (m+2) monodromy matrix of the samp
 from __future__ import annotations
 
 import math
+from functools import cache
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -33,6 +34,40 @@ KIND_RK4 = 0  # dw2 coupled to dw1 (slipping modes): classical RK4
 KIND_EXP = 1  # dw2' = b dw2 alone (sliding b = 0, stick band b = -1/tau_s): exact exponential
 
 
+@cache
+def _cardinal_slopes(n: int) -> np.ndarray:
+    """Slopes at the knots 0..n-1 (unit spacing) of the n not-a-knot cubic cardinal splines:
+    row i, column j is the slope of cardinal function j at knot i (one factorization per n,
+    reused by every history basis; the spline with spacing hs has slopes D / hs)."""
+    x = np.arange(n, dtype=float)
+    D = CubicSpline(x, np.eye(n))(x, 1)
+    D.setflags(write=False)
+    return D
+
+
+def _hermite_rows(D: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Values and slopes (unit spacing) at z of the cardinal splines with knot slopes D: the
+    cubic of the interval containing z (the end interval for z outside [0, n-1], as the
+    spline extrapolates), in Hermite form."""
+    n = D.shape[0]
+    k = min(max(int(math.floor(z)), 0), n - 2)
+    t = z - k
+    t2, t3 = t * t, t * t * t
+    val = (2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + t, -2 * t3 + 3 * t2, t3 - t2)
+    der = (6 * t2 - 6 * t, 3 * t2 - 4 * t + 1, -6 * t2 + 6 * t, 3 * t2 - 2 * t)
+    rows = []
+    for h00, h10, h01, h11 in (val, der):
+        r = h10 * D[k] + h11 * D[k + 1]
+        r[k] += h00
+        r[k + 1] += h01
+        rows.append(r)
+    return rows[0], rows[1]
+
+
+_BASIS_CACHE: dict = {}
+_BASIS_CACHE_SIZE = 64
+
+
 def history_basis(m: int, hs: float, breaks=()) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                          np.ndarray]:
     """Cardinal interpolants of m+1 samples spaced hs on [0, m hs], split at ``breaks``.
@@ -44,9 +79,28 @@ def history_basis(m: int, hs: float, breaks=()) -> tuple[np.ndarray, np.ndarray,
     twice: end of one piece, start of the next), the values Y and slopes D (n_nodes, m+1) of
     the cardinal functions there, and the weights q (m+1) of the exact integral of the
     Hermite interpolant over [0, m hs] (so (34) reads w1(0) = -q @ y).
+
+    Cached: the knot slopes of the cardinal splines per number of samples (unit spacing,
+    scaled by 1/hs), and the last results per (m, hs, breaks) (read-only arrays; a
+    continuation calls this with the same mesh and breaks many times).
     """
+    br = np.asarray(sorted(float(b) for b in breaks), dtype=float)
+    key = (int(m), float(hs), br.tobytes())
+    hit = _BASIS_CACHE.get(key)
+    if hit is not None:
+        return hit
+    out = _history_basis(int(m), float(hs), br)
+    for a in out:
+        a.setflags(write=False)
+    if len(_BASIS_CACHE) >= _BASIS_CACHE_SIZE:
+        _BASIS_CACHE.pop(next(iter(_BASIS_CACHE)))
+    _BASIS_CACHE[key] = out
+    return out
+
+
+def _history_basis(m: int, hs: float, breaks: np.ndarray):
     grid = hs * np.arange(m + 1)
-    cuts = [0.0] + sorted(b for b in breaks if hs < b < m * hs - hs) + [m * hs]
+    cuts = [0.0] + [b for b in breaks if hs < b < m * hs - hs] + [m * hs]
     pieces = []
     for a, b in zip(cuts[:-1], cuts[1:], strict=True):
         idx = np.flatnonzero((grid >= a - 1e-12 * hs) & (grid <= b + 1e-12 * hs))
@@ -60,13 +114,27 @@ def history_basis(m: int, hs: float, breaks=()) -> tuple[np.ndarray, np.ndarray,
     th, Y, D = [], [], []
     for a, b, idx in pieces:
         x = grid[idx]
-        nodes = np.concatenate([[a] if x[0] > a + 1e-12 * hs else [], x,
-                                [b] if x[-1] < b - 1e-12 * hs else []])
-        sp = CubicSpline(x, np.eye(idx.size))
+        left = x[0] > a + 1e-12 * hs
+        right = x[-1] < b - 1e-12 * hs
+        nodes = np.concatenate([[a] if left else [], x, [b] if right else []])
+        n = idx.size
         vals = np.zeros((nodes.size, m + 1))
         slopes = np.zeros((nodes.size, m + 1))
-        vals[:, idx] = sp(nodes)
-        slopes[:, idx] = sp(nodes, 1)
+        i0 = int(idx[0])
+        if idx[-1] - i0 + 1 == n:  # contiguous samples: the cached cardinal slopes
+            Dn = _cardinal_slopes(n)
+            j = 1 if left else 0
+            vals[j: j + n, i0: i0 + n] = np.eye(n)
+            slopes[j: j + n, i0: i0 + n] = Dn / hs
+            for row, z, extra in ((0, a, left), (nodes.size - 1, b, right)):
+                if extra:  # a break between samples: the end cubic, extrapolated
+                    v, d = _hermite_rows(Dn, (z - x[0]) / hs)
+                    vals[row, i0: i0 + n] = v
+                    slopes[row, i0: i0 + n] = d / hs
+        else:  # pragma: no cover - the pieces are always contiguous
+            sp = CubicSpline(x, np.eye(n))
+            vals[:, idx] = sp(nodes)
+            slopes[:, idx] = sp(nodes, 1)
         th.append(nodes)
         Y.append(vals)
         D.append(slopes)

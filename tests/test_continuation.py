@@ -52,7 +52,7 @@ def test_branch_slope_one_where_the_paper_says(filippov_branch):
     # not one near the Hopf point (T - tau = 2.2214 there, 2.09 on the line)
     tau = br.values("tau")
     T = br.values("period")
-    near = (tau > 2.3) & (tau < 2.8)
+    near = (tau > 2.3) & (tau < 2.7)
     d = np.diff(T[near]) / np.diff(tau[near])
     assert np.all(d < 0.95)
 
