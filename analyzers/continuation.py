@@ -823,22 +823,50 @@ def locate_threshold(br: Branch, options: MethodOptions, cfg: Settings) -> Thres
     return Threshold(0.5 * (lo + hi), (lo, hi), cfg.threshold_tol, how, n, 0.5 * (lo + hi))
 
 
-def threshold_curve(lambdas, v0: float, method: str = "filippov", eps: float = 1e3,
-                    settings: Settings | None = None, progress: bool = False) -> dict:
-    """taubar*(lambda): the threshold of the tau branch for each lambda (two-parameter)."""
-    out = {"lambda": [], "threshold_tau": [], "hopf_tau": [], "folds": [], "v0": v0,
+COARSE = Settings(m=60, h=0.02, ds_max=0.3, tol=1e-8)  # threshold curve, tests: ~1 s a branch
+
+
+def threshold_curve(lambdas, v0=1.0, method: str = "filippov", eps: float = 1e3,
+                    settings: Settings | None = None, progress: bool = False,
+                    budget_s: float | None = None) -> dict:
+    """taubar*(lambda): the threshold of the tau branch for each lambda (two-parameter).
+
+    ``v0`` is one value or one per lambda. By the scaling symmetry of (27)-(28) (MODEL.md 3:
+    (w1, w2, vbar0, lambda) -> k (w1, w2, vbar0, lambda) maps solutions to solutions) the
+    threshold depends on lambda/vbar0 only; ``ratio`` holds it. ``budget_s``: stop starting
+    new branches once this wall time is spent (the lambdas not run are in ``skipped``).
+    """
+    lambdas = [float(x) for x in lambdas]
+    v0s = [float(x) for x in v0] if np.ndim(v0) else [float(v0)] * len(lambdas)
+    if len(v0s) != len(lambdas):
+        raise ParameterError("v0", v0s, f"one value or {len(lambdas)} values (one per lambda)")
+    out = {"lambda": [], "v0": [], "ratio": [], "threshold_tau": [], "bracket": [],
+           "hopf_tau": [], "folds": [], "n_points": [], "seconds": [], "skipped": [],
            "method": method, "eps": eps}
-    it = lambdas
+    t0 = time.perf_counter()
+    pairs = list(zip(lambdas, v0s, strict=True))
+    it = pairs
     if progress:
         from tqdm import tqdm
 
-        it = tqdm(lambdas, desc="threshold curve", leave=False)
-    for lam in it:
-        br = continue_branch(float(lam), v0, method=method, eps=eps, settings=settings)
-        out["lambda"].append(float(lam))
-        out["threshold_tau"].append(br.threshold.value if br.threshold else math.nan)
+        it = tqdm(pairs, desc="threshold curve", leave=False)
+    for lam, v in it:
+        if budget_s is not None and time.perf_counter() - t0 > budget_s:
+            out["skipped"].append([lam, v])
+            continue
+        t1 = time.perf_counter()
+        br = continue_branch(lam, v, method=method, eps=eps, settings=settings,
+                             p_max=max(30.0, 3.0 * lam / v))
+        thr = br.threshold
+        out["lambda"].append(lam)
+        out["v0"].append(v)
+        out["ratio"].append(lam / v)
+        out["threshold_tau"].append(thr.value if thr else math.nan)
+        out["bracket"].append(list(thr.bracket) if thr else [math.nan, math.nan])
         out["hopf_tau"].append(br.hopf.tau)
         out["folds"].append([f.value for f in br.folds])
+        out["n_points"].append(len(br.points))
+        out["seconds"].append(time.perf_counter() - t1)
     return out
 
 

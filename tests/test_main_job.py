@@ -12,7 +12,7 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["stages"]) == {"axial", "analyzers", "coupled", "regimes", "fmu",
-                                      "string"}
+                                      "string", "continuation"}
     assert all(st["ok"] for st in summary["stages"].values())
     for fig in ("fig2_anti_resonance.png", "fig4_axial_cycle.png", "fig7_analyzer.png",
                 "fig8_analyzer.png", "fig9_analyzer.png", "harmonic_balance_error_vs_K.png",

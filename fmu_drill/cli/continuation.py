@@ -206,3 +206,59 @@ def run(args: argparse.Namespace) -> int:
         out["branch time [s]"] = d["timings"].get("branch_s", math.nan)
         print_table(out)
     return 0
+
+
+def stage_main_job(out) -> dict:
+    """``fmu-drill run`` stage ``continuation``: the Filippov axial branch (lambda 10, vbar0
+    1) from the Hopf point to the threshold, its figure and Fig 9 from it, and (within a
+    time budget) the threshold curve taubar*(lambda) on a coarse mesh, with one point at
+    vbar0 = 0.5 checking the scaling symmetry (taubar* depends on lambda/vbar0 only)."""
+    import time
+    from pathlib import Path
+
+    from analyzers.continuation import (
+        COARSE,
+        Settings,
+        continue_branch,
+        fig9_from_branch,
+        threshold_curve,
+    )
+
+    from ..plotting.continuation import plot_threshold_curve
+
+    out = Path(out)
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    br = continue_branch(10.0, 1.0, method="filippov", settings=Settings(m=100))
+    t_branch, c_branch = time.perf_counter() - t0, time.process_time() - c0
+    br.plot(str(out / "continuation_branch.png"))
+    fig9_from_branch(br, str(out / "continuation_fig9.png"))
+    d = br.to_dict()
+    res = {"hopf_tau": br.hopf.tau, "hopf_omega": br.hopf.omega,
+           "hopf_period": br.hopf.period, "dre_dtau": br.hopf.dre_dtau,
+           "threshold_tau": br.threshold.value if br.threshold else None,
+           "threshold_bracket": list(br.threshold.bracket) if br.threshold else None,
+           "threshold_how": br.threshold.how if br.threshold else None,
+           "folds": d["folds"], "corners": br.corners, "n_points": len(br.points),
+           "stable_points": int(sum(p.stable for p in br.points)),
+           "max_multiplier_stable": max((p.max_multiplier for p in br.points
+                                         if p.stable and p.tau > 3.5), default=None),
+           "slope": d.get("slope_mean"), "slope_max_dev": d.get("slope_max_dev"),
+           "slope_points": d.get("slope_points"),
+           "period_minus_tau": d.get("period_minus_tau_mean"), "end_reason": br.end_reason,
+           "branch_wall_s": t_branch, "branch_cpu_s": c_branch,
+           "map_runs": br.timings["map_runs"]}
+    # the threshold curve, coarse (m = 60, h = 0.02), while the stage stays within ~30 s
+    budget = max(0.0, 22.0 - (time.perf_counter() - t0))
+    # (10, 1) and (5, 0.5) have one lambda/vbar0: the scaling symmetry says one threshold
+    curve = threshold_curve([10.0, 5.0, 5.0, 2.5, 20.0], [1, 0.5, 1, 1, 1], settings=COARSE,
+                            budget_s=budget)
+    curve["label"] = "filippov, m = 60"
+    if curve["lambda"]:
+        plot_threshold_curve([curve], str(out / "continuation_threshold_curve.png"))
+    res["threshold_curve"] = {k: curve[k] for k in ("lambda", "v0", "ratio", "threshold_tau",
+                                                     "folds", "skipped")}
+    if len(curve["lambda"]) >= 2:
+        res["threshold_curve"]["scaling_difference"] = abs(curve["threshold_tau"][0]
+                                                           - curve["threshold_tau"][1])
+    return res

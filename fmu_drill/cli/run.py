@@ -8,6 +8,7 @@ Stages (each writes its figures and returns a JSON-able summary):
   string    the drilling system with a distributed string: the three-FMU system (a stick-slip
             cycle), each controller's reflection at the top against frequency (measured and
             analytic), the controller comparison on well-3km against the set-point
+  continuation  the axial branch from Hopf to threshold, Fig 9 from it, taubar*(lambda)
 The summary goes to ``summary.json`` and ``summary.md``, and the report to ``index.html``
 (the paper's claims against this run, the speed figures, every figure). A stage that fails is
 reported in the summary with its error, the others still run, and the exit status is 1.
@@ -23,6 +24,7 @@ from pathlib import Path
 
 from ..ranges import FRICTIONS
 from .common import OutDir, Outputs, _clean
+from .continuation import stage_main_job as stage_continuation
 
 
 def register(sub) -> None:
@@ -225,7 +227,8 @@ def stage_string(out: Path) -> dict:
 
 
 STAGES = {"axial": stage_axial, "analyzers": stage_analyzers, "coupled": stage_coupled,
-          "regimes": stage_regimes, "fmu": stage_fmu, "string": stage_string}
+          "regimes": stage_regimes, "fmu": stage_fmu, "string": stage_string,
+          "continuation": stage_continuation}
 STAGE_NAMES = tuple(STAGES)
 
 

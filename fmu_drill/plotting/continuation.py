@@ -89,18 +89,43 @@ def plot_fig9_branch(tau, period, stable, slope: dict, path: str, title: str) ->
 
 
 def plot_threshold_curve(curves: list, path: str) -> None:
-    """taubar*(lambda) (and the Hopf delay) for each curve dict (lambda, threshold_tau,
-    hopf_tau, label)."""
-    fig, ax = plt.subplots(figsize=(7, 4.6))
+    """taubar* against lambda/vbar0 (and the Hopf delay) for each curve dict (lambda, v0,
+    threshold_tau, hopf_tau, folds, label): by the scaling symmetry the threshold depends on
+    lambda/vbar0 only, so points of different vbar0 at one ratio must coincide. Right: the
+    threshold over lambda/vbar0."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.6))
+    marks = "os^Dv"
     for k, c in enumerate(curves):
-        ax.plot(c["lambda"], c["threshold_tau"], "o-", color=f"C{k}",
-                label=f"threshold taubar* ({c['label']})")
-        ax.plot(c["lambda"], c["hopf_tau"], "x:", color=f"C{k}", label=f"Hopf ({c['label']})")
-    ax.set_xlabel("bluntness lambda")
-    ax.set_ylabel("delay taubar")
-    ax.set_title("Bounded cycles exist between the Hopf delay and taubar*(lambda)")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
+        lam = np.asarray(c["lambda"], dtype=float)
+        v0 = np.asarray(c.get("v0", np.ones_like(lam)), dtype=float) * np.ones_like(lam)
+        thr = np.asarray(c["threshold_tau"], dtype=float)
+        x = lam / v0
+        for j, v in enumerate(np.unique(v0)):
+            sel = v0 == v
+            o = np.argsort(x[sel])
+            lab = f"{c['label']}, vbar0 = {v:g}"
+            a1.plot(x[sel][o], thr[sel][o], marks[j % 5] + ("-" if j == 0 else ""),
+                    color=f"C{k}", mfc="none" if j else None, ms=7 if j else 5,
+                    label=f"threshold taubar* ({lab})")
+            a2.plot(x[sel][o], thr[sel][o] / x[sel][o], marks[j % 5] + ("-" if j == 0 else ""),
+                    color=f"C{k}", mfc="none" if j else None, ms=7 if j else 5, label=lab)
+        o = np.argsort(x)
+        a1.plot(x[o], np.asarray(c["hopf_tau"])[o], "x:", color=f"C{k}",
+                label=f"Hopf pi/sqrt(2) ({c['label']})")
+        for xi, folds in zip(x, c.get("folds", [[]] * x.size), strict=True):
+            for f in folds:
+                a1.plot(xi, f, "s", color="C3", mfc="none", ms=9)
+        if any(c.get("folds", [])):
+            a1.plot([], [], "s", color="C3", mfc="none", label="fold of the branch")
+    a1.set_xlabel("lambda / vbar0")
+    a1.set_ylabel("delay taubar")
+    a1.set_title("Bounded stable cycles between the Hopf delay and taubar*")
+    a2.set_xlabel("lambda / vbar0")
+    a2.set_ylabel("taubar* / (lambda / vbar0)")
+    a2.set_title("threshold over lambda/vbar0")
+    for ax in (a1, a2):
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
