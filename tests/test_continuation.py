@@ -16,6 +16,7 @@ from analyzers.continuation import (
     hopf_point,
     join_branches,
     rightmost_root,
+    threshold_curve,
 )
 from fmu_drill.physics.axial import MethodOptions
 
@@ -80,6 +81,37 @@ def test_threshold_stable_under_refinement_of_the_step(filippov_branch):
                         settings=Settings(m=60, h=0.02, ds_max=0.1, tol=1e-8))
     assert len(b.points) > len(a.points)
     assert abs(a.threshold.value - b.threshold.value) < 2e-3
+
+
+def test_scaling_symmetry_maps_the_branch_and_the_threshold(filippov_branch):
+    """MODEL.md 3: (w1, w2, vbar0, lambda) -> k (w1, w2, vbar0, lambda) maps solutions to
+    solutions, so at (5, 0.5) the branch is the one at (10, 1) with half the amplitude, the
+    same periods and multipliers, and the same threshold (taubar* depends on lambda/vbar0)."""
+    a = filippov_branch
+    b = continue_branch(5.0, 0.5, p_max=12.0, settings=COARSE)
+    ta, tb = a.values("tau"), b.values("tau")
+    sel = (ta > 4) & (ta < 10)
+    assert np.abs(np.interp(ta[sel], tb, b.values("period")) - a.values("period")[sel]).max() < 1e-4
+    assert np.abs(2 * np.interp(ta[sel], tb, b.values("w2_max"))
+                  - a.values("w2_max")[sel]).max() < 1e-3
+    assert np.abs(np.interp(ta[sel], tb, b.values("max_multiplier"))
+                  - a.values("max_multiplier")[sel]).max() < 1e-3
+    assert abs(a.threshold.value - b.threshold.value) < 1e-3  # measured 6e-5
+
+
+def test_threshold_curve_consistent_with_one_parameter_thresholds(filippov_branch):
+    """taubar*(lambda) at lambda 5 and 10, crossed at fixed taubar = 8 by a branch in lambda:
+    that branch ends (the cycle grazes T-, w1_min = -lambda) where the curve says."""
+    curve = threshold_curve([5.0], 1.0, settings=COARSE)
+    thr5, thr10 = curve["threshold_tau"][0], filippov_branch.threshold.value
+    assert curve["ratio"] == [5.0] and curve["folds"] == [[]]
+    assert 5.3 < thr5 < 5.5 and thr5 < thr10  # measured 5.41369; 10.82722
+    leg = continue_branch(10.0, 1.0, param="lambda", tau=8.0, p_min=2.0, p_max=10.5,
+                          settings=COARSE, direction=-1)
+    lam_end = leg.points[-1].lambda_
+    lam_curve = 5.0 + (8.0 - thr5) * (10.0 - 5.0) / (thr10 - thr5)  # the curve is ~linear
+    assert abs(lam_end - lam_curve) < 0.01  # measured 7.38913 against 7.38877
+    assert abs(leg.points[-1].w1_min + lam_end) < 1e-3
 
 
 def _smooth(m):
