@@ -404,6 +404,8 @@ class _System:
         prob = self.problem(p)
         if not T > prob.params.tau:
             raise RuntimeError(f"period {T:g} below the delay")
+        if not T < 5.0 * (prob.params.tau + 2.0 * math.pi):  # a diverged iterate: no long run
+            raise RuntimeError(f"period {T:g} far above the delay {prob.params.tau:g}")
         tr, b = S.period_map(prob, y, T, breaks=breaks)
         self.runs += 2 if breaks is None else 1
         moved = False
@@ -633,13 +635,15 @@ def continue_branch_unlimited(lambda_: float, v0: float, *, param: str = "tau",
                               p_max: float | None = None, method: str = "filippov",
                               eps: float = 1e3, settings: Settings | None = None,
                               threshold: bool = True, progress: bool = False,
-                              direction: int = 1) -> Branch:
+                              direction: int = 1, eta: float = 1e-4, tau_s: float = 1e-3
+                              ) -> Branch:
     """Continue the axial cycle in ``param``; see the module docstring.
 
     param tau: from the Hopf point (detected) until p leaves [p_min, p_max] (defaults
     [0, 30]) or the corrector fails at ds_min (branch end); then folds and the threshold.
     param lambda or v0: from the cycle at (tau, lambda, v0) found by shooting, in the
     direction of increasing (``direction`` 1) or decreasing (-1) parameter.
+    ``eta``, ``tau_s``: the switch model's band half-width and relaxation time.
     """
     t_start = time.perf_counter()
     check_param(param)
@@ -650,7 +654,7 @@ def continue_branch_unlimited(lambda_: float, v0: float, *, param: str = "tau",
     cfg = (settings or Settings()).check()
     lo, hi = check_interval(param, 1e-3 if p_min is None else p_min,
                             30.0 if p_max is None else p_max)
-    opts = MethodOptions(method=method, h=cfg.h, eps=eps)
+    opts = MethodOptions(method=method, h=cfg.h, eps=eps, eta=eta, tau_s=tau_s)
     hopf = None
     if param == "tau":
         hopf = hopf_point(lambda_, v0, opts)
@@ -736,7 +740,8 @@ def continue_branch_unlimited(lambda_: float, v0: float, *, param: str = "tau",
     t_folds = time.perf_counter() - t_start - t_hopf - t_branch
     br = Branch(param, method, eps, {"tau": base.tau, "lambda": lambda_, "v0": v0}
                 if param != "tau" else {"lambda": lambda_, "v0": v0}, points, hopf, folds,
-                None, end, asdict(cfg), {})
+                None, end, {**asdict(cfg), "eta": eta, "tau_s": tau_s} if method == "switch"
+                else asdict(cfg), {})
     br.orbits = orbits
     br.corners = corners
     if threshold and param == "tau":

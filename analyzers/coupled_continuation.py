@@ -57,6 +57,7 @@ class CoupledPoint:
     period_spread: float
     multipliers: list = field(default_factory=list)
     reason: str = ""
+    simulated: float = math.nan  # time units simulated until the period converged
 
 
 @dataclass
@@ -70,10 +71,13 @@ class CoupledBranch:
     method: str = ("natural-parameter continuation in omega0, secant predictor on the history,"
                    " settled-simulation corrector, coupled Floquet multipliers")
     timings: dict = field(default_factory=dict)
+    multiplier_crossing: list = field(default_factory=list)
+    settings: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"preset": self.preset, "params": self.params, "method": self.method,
                 "loses_stability": self.loses_stability, "starts_to_stick": self.starts_to_stick,
+                "multiplier_crossing": self.multiplier_crossing, "settings": self.settings,
                 "end_reason": self.end_reason, "timings": self.timings,
                 "n_points": len(self.points), "branch": [asdict(p) for p in self.points]}
 
@@ -111,49 +115,101 @@ def _window_history(tr, span: float, delta=None, scale: float = 0.0):
     return hist
 
 
-SPREAD_TOL = 2e-3  # a run is settled when its last periods agree to SPREAD_TOL * T
+SPREAD_TOL = 2e-4  # a run is settled when its last periods agree to SPREAD_TOL * T
+N_PERIODS = 8  # ... the last N_PERIODS Poincare periods (intervals between sliding entries)
+CHUNK = 20.0  # time units added per settling check
 
 
-def _point(p: DimParams, opts: CoupledOptions, hist, settle: float, m):
+DECAY_CHECKS = 6  # a run still converging at settle_max: spread falling over these checks
+DECAY_RATIO = 0.95  # ... by at most this factor per CHUNK on average
+
+
+def _settle(integ, settle: float, settle_max: float, tol: float):
+    """Advance until the Poincare period has converged: the last N_PERIODS intervals between
+    entries into sliding agree to ``tol`` T at two consecutive checks (``CHUNK`` apart), from
+    ``settle`` up to ``settle_max`` time units. Returns (trajectory, period, spread, settled,
+    simulated time, decay): ``decay`` is the mean factor per CHUNK by which the spread fell
+    over the last DECAY_CHECKS checks when the run is still converging at ``settle_max``
+    (near a loss of stability the slowest multiplier -> 1 and the time to settle diverges),
+    else nan; such a run counts as settled (a stable cycle) with its period known to about
+    spread * decay / (1 - decay)."""
+    t_end = settle
+    prev = False
+    spreads = []
+    while True:
+        integ.advance(t_end)
+        tr = integ.trajectory()
+        if not tr.bounded:
+            return tr, math.nan, math.nan, False, t_end
+        T, spread = math.nan, math.nan
+        try:
+            T, spread = measure_period(orbit_from_trajectory(tr), N_PERIODS)
+        except (ParameterError, ValueError):
+            pass
+        ok = bool(math.isfinite(T) and spread <= tol * T)
+        spreads.append(spread)
+        if ok and prev:
+            return tr, T, spread, True, t_end, math.nan
+        if t_end >= settle_max:
+            last = np.array(spreads[-DECAY_CHECKS:])
+            if last.size == DECAY_CHECKS and np.all(np.isfinite(last)) and last[0] > 0:
+                r = float((last[-1] / last[0]) ** (1.0 / (DECAY_CHECKS - 1)))
+                if r < DECAY_RATIO and np.all(np.diff(last) < 0):
+                    return tr, T, spread, True, t_end, r
+            return tr, T, spread, False, t_end, math.nan
+        prev = ok
+        t_end = min(t_end + CHUNK, settle_max)
+
+
+def _point(p: DimParams, opts: CoupledOptions, hist, settle: float, m,
+           settle_max: float | None = None, tol: float = SPREAD_TOL):
     integ = CoupledIntegrator(p, opts, hist, record_stride=1, span=3.0 * p.tau_n0 + 1.0)
-    integ.advance(settle)
-    tr = integ.trajectory()
+    tr, T_s, spread_s, settled_s, t_sim, decay = _settle(integ, settle,
+                                                          settle_max or 4.0 * settle, tol)
     if not tr.bounded:
         return tr, CoupledPoint(p.omega0, math.nan, False, False, math.nan, math.nan,
-                                math.nan, math.nan, reason="unbounded")
+                                math.nan, math.nan, reason="unbounded", simulated=t_sim)
     t = tr.t
-    last = t >= t[-1] - 0.25 * settle
+    last = t >= t[-1] - 0.25 * min(settle, t[-1])
     stuck = np.isin(tr.mode[:-1], STUCK_MODES) & last[:-1]
     dt = np.diff(t)
     frac = float(dt[stuck].sum() / dt[last[:-1]].sum())
     speed = float((p.omega0 + tr.y[last, 3]).min())
     if frac > 0:
         return tr, CoupledPoint(p.omega0, math.nan, False, False, math.nan, speed, frac,
-                                math.nan, reason="sticks (stick events: Floquet not written)")
+                                math.nan, reason="sticks (stick events: Floquet not written)",
+                                simulated=t_sim)
     try:
         orb = orbit_from_trajectory(tr)
-        T, spread = measure_period(orb)
         res = coupled_floquet(orb, m=m)
     except (ParameterError, ValueError, RuntimeError) as exc:
         return tr, CoupledPoint(p.omega0, math.nan, False, False, math.nan, speed, frac,
-                                math.nan, reason=f"{type(exc).__name__}: {exc}")
+                                math.nan, reason=f"{type(exc).__name__}: {exc}",
+                                simulated=t_sim)
     mu = res.multipliers
     d = res.diagnostics
     mx = float(d.get("max_nontrivial_modulus", math.nan))
-    settled = bool(math.isfinite(T) and spread <= SPREAD_TOL * T)
+    T, spread, settled = T_s, spread_s, settled_s
     return tr, CoupledPoint(p.omega0, float(T), settled, bool(settled and mx < 1.0), mx, speed,
                             frac, float(spread),
                             [[float(z.real), float(z.imag)] for z in mu[:5]],
-                            "" if settled else f"not settled (period spread {spread:.3g})")
+                            "" if settled and not math.isfinite(decay) else
+                            f"still converging at {t_sim:g} time units (spread {spread:.3g}, "
+                            f"falling by {decay:.3f} per {CHUNK:g})" if settled else
+                            f"not settled in {t_sim:g} time units (period "
+                            f"spread {spread:.3g} over the last {N_PERIODS} periods)",
+                            simulated=t_sim)
 
 
 def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
                      omega_max: float = 3.0, dw: float = 0.1, dw_min: float = 0.0125,
-                     settle: float = 150.0, first_settle: float = 300.0, h: float | None = None,
-                     m: int | None = None, direction: int = 0, progress: bool = False
-                     ) -> CoupledBranch:
+                     settle: float = 40.0, first_settle: float = 200.0, h: float | None = None,
+                     m: int | None = None, direction: int = 0, progress: bool = False,
+                     settle_max: float = 400.0, tol: float = SPREAD_TOL) -> CoupledBranch:
     """Follow the preset's cycle from its omega0 up to ``omega_max`` and down to
-    ``omega_min`` (``direction`` 0: both, +1: up, -1: down)."""
+    ``omega_min`` (``direction`` 0: both, +1: up, -1: down). Each point simulates at least
+    ``settle`` time units and then until its Poincare period has converged to ``tol`` T
+    (:func:`_settle`), at most ``settle_max``."""
     t0 = time.perf_counter()
     base = as_dimensionless(load_preset(preset))
     lo = check_positive("omega-min", omega_min)
@@ -164,8 +220,11 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
         raise ParameterError("omega range", f"[{lo:g}, {hi:g}]",
                              f"a range containing the preset's omega0 = {base.omega0:g}")
     dw = check_range("dw", dw, 1e-4, 1.0)
+    settle = check_positive("settle", settle)
+    settle_max = check_range("settle-max", settle_max, settle, 1e5)
+    tol = check_range("tol", tol, 1e-8, 0.1)
     opts = CoupledOptions(h=h)
-    tr0, p0 = _point(base, opts, None, first_settle, m)
+    tr0, p0 = _point(base, opts, None, first_settle, m, max(settle_max, first_settle), tol)
     dirs = (1, -1) if direction == 0 else (int(direction),)
     bar = None
     if progress:
@@ -192,7 +251,7 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
                 def delta(s, a=a, b=b):
                     return tuple(x - y for x, y in zip(a(s), b(s), strict=True))
             hist = _window_history(tr, span, delta, 1.0 if delta is not None else 0.0)
-            tr_n, pt = _point(p, opts, hist, settle, m)
+            tr_n, pt = _point(p, opts, hist, settle, m, settle_max, tol)
             if bar is not None:
                 bar.update(1)
             if not pt.settled and step / 2 >= dw_min:
@@ -211,8 +270,36 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
     br = CoupledBranch(preset, base.to_dict(), points, end_reason="; ".join(reasons))
     br.loses_stability = _first_change(points, base.omega0, lambda q: q.stable)
     br.starts_to_stick = _first_change(points, base.omega0, lambda q: q.stick_fraction == 0)
-    br.timings = {"total_s": time.perf_counter() - t0, "runs": len(points)}
+    br.multiplier_crossing = _extrapolated_crossings(points)
+    br.timings = {"total_s": time.perf_counter() - t0, "runs": len(points),
+                  "simulated": float(np.nansum([q.simulated for q in points]))}
+    br.settings = {"settle": settle, "settle_max": settle_max, "tol": tol, "dw": dw,
+                   "dw_min": dw_min, "first_settle": first_settle}
     return br
+
+
+def _extrapolated_crossings(points) -> list:
+    """Where the largest multiplier modulus of the stable points, extrapolated linearly
+    from the last three at each end of the followed branch, reaches 1 (within two
+    steps beyond the end point): an estimate of the real loss of stability (a multiplier
+    leaving the unit circle), which a settled simulation cannot follow past."""
+    good = [q for q in points if q.stable and math.isfinite(q.max_multiplier)]
+    out = []
+    for side, end in ((-1, good[:3]), (1, good[-3:])):
+        if len(end) < 3 or (side == 1 and len(good) < 4 and out):
+            continue
+        w = np.array([q.omega0 for q in end])
+        mu = np.array([q.max_multiplier for q in end])
+        a, b = np.polyfit(w, mu, 1)
+        if a == 0:
+            continue
+        wc = (1.0 - b) / a
+        edge = w[0] if side < 0 else w[-1]
+        span = 2.0 * np.abs(np.diff(w)).max()
+        if abs(wc - edge) <= span and (wc - edge) * (edge - w.mean()) >= 0:
+            out.append({"omega0": float(wc), "from": [float(x) for x in w],
+                        "max_multiplier": [float(x) for x in mu]})
+    return out
 
 
 def _first_change(points, w0: float, ok) -> float | None:

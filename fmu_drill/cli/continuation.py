@@ -58,6 +58,9 @@ def register(sub) -> None:
                    help="friction treatment: filippov (default), switch or smooth")
     g.add_argument("--eps", type=POSITIVE, default=100.0,
                    help="arctan smoothing slope eps > 0 of (30) for --method smooth (default 100)")
+    g.add_argument("--eta", type=POSITIVE, default=1e-4,
+                   help="stick-band half-width eta > 0 of the switch model (--method switch; "
+                   "default 1e-4)")
     g.add_argument("--m", type=Number(16, 5000, integer=True), default=100,
                    help="history samples m in [16, 5000], fixed along the branch (default 100)")
     g.add_argument("--h", type=Number(1e-4, 0.1), default=0.01,
@@ -84,8 +87,12 @@ def register(sub) -> None:
                    help="largest omega0 > omega-min (default 2.5)")
     c.add_argument("--dw", type=Number(1e-4, 1.0), default=0.1,
                    help="omega0 step in [1e-4, 1] (halved near changes; default 0.1)")
-    c.add_argument("--settle", type=POSITIVE, default=100.0,
-                   help="time units simulated per point > 0 (default 100)")
+    c.add_argument("--settle", type=POSITIVE, default=40.0,
+                   help="time units simulated at least per point > 0, then until the Poincare "
+                   "period has converged (default 40)")
+    c.add_argument("--settle-max", dest="settle_max", type=POSITIVE, default=400.0,
+                   help="time units simulated at most per point, in [settle, 1e5] "
+                   "(default 400)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", type=PLOT_OUT, default=None,
                    help="write the branch figure to this PNG file")
@@ -104,6 +111,9 @@ def _check(args) -> None:
         if not 1e-4 <= args.dw <= 1.0:
             raise ParameterError("dw", args.dw, "in [1e-4, 1]")
         check_positive("settle", args.settle)
+        if not args.settle <= args.settle_max <= 1e5:
+            raise ParameterError("settle-max", args.settle_max, f"in [settle, 1e5] = "
+                                 f"[{args.settle:g}, 1e5]")
         return
     from analyzers.continuation import Settings, check_interval, check_method, check_param
 
@@ -112,6 +122,7 @@ def _check(args) -> None:
     check_positive("lambda", args.lambda_)
     check_positive("v0", args.v0)
     check_positive("eps", args.eps)
+    check_positive("eta", args.eta)
     check_positive("tau", args.tau)
     if args.param == "tau":
         check_interval("tau", args.tau_min, args.tau_max)
@@ -148,7 +159,8 @@ def run(args: argparse.Namespace) -> int:
         from analyzers.coupled_continuation import continue_coupled
 
         br = continue_coupled(args.preset, args.omega_min, args.omega_max, args.dw,
-                              settle=args.settle, progress=progress)
+                              settle=args.settle, settle_max=args.settle_max,
+                              progress=progress)
         if args.plot:
             with Outputs() as out:
                 br.plot(out.path(args.plot))
@@ -166,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
     if args.param == "tau":
         br = continue_branch(args.lambda_, args.v0, param="tau", p_min=args.tau_min,
                              p_max=args.tau_max, method=args.method, eps=args.eps,
-                             settings=cfg, progress=progress)
+                             settings=cfg, progress=progress, eta=args.eta)
     else:
         from analyzers.continuation import join_branches
 
@@ -175,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
         hi = 4 * p0 if args.p_max is None else args.p_max
         legs = [continue_branch(args.lambda_, args.v0, param=args.param, tau=args.tau,
                                 p_min=lo, p_max=hi, method=args.method, eps=args.eps,
-                                settings=cfg, progress=progress, direction=d)
+                                settings=cfg, progress=progress, direction=d, eta=args.eta)
                 for d in (-1, 1)]
         br = join_branches(*legs)
     with Outputs() as files:  # the figures appear only when everything succeeded
