@@ -58,6 +58,7 @@ class CoupledPoint:
     multipliers: list = field(default_factory=list)
     reason: str = ""
     simulated: float = math.nan  # time units simulated until the period converged
+    decay: float = math.nan  # spread factor per CHUNK when still converging at settle_max
 
 
 @dataclass
@@ -122,6 +123,7 @@ CHUNK = 20.0  # time units added per settling check
 
 DECAY_CHECKS = 6  # a run still converging at settle_max: spread falling over these checks
 DECAY_RATIO = 0.95  # ... by at most this factor per CHUNK on average
+DECAY_SPREAD = 5e-3  # ... and already below this spread / T (near the cycle, not far off)
 
 
 def _settle(integ, settle: float, settle_max: float, tol: float):
@@ -154,7 +156,7 @@ def _settle(integ, settle: float, settle_max: float, tol: float):
             last = np.array(spreads[-DECAY_CHECKS:])
             if last.size == DECAY_CHECKS and np.all(np.isfinite(last)) and last[0] > 0:
                 r = float((last[-1] / last[0]) ** (1.0 / (DECAY_CHECKS - 1)))
-                if r < DECAY_RATIO and np.all(np.diff(last) < 0):
+                if r < DECAY_RATIO and np.all(np.diff(last) < 0) and spread < DECAY_SPREAD * T:
                     return tr, T, spread, True, t_end, r
             return tr, T, spread, False, t_end, math.nan
         prev = ok
@@ -198,7 +200,7 @@ def _point(p: DimParams, opts: CoupledOptions, hist, settle: float, m,
                             f"falling by {decay:.3f} per {CHUNK:g})" if settled else
                             f"not settled in {t_sim:g} time units (period "
                             f"spread {spread:.3g} over the last {N_PERIODS} periods)",
-                            simulated=t_sim)
+                            simulated=t_sim, decay=decay)
 
 
 def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
@@ -236,6 +238,7 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
     for sgn in dirs:
         pts, tr, w, step = [p0], tr0, base.omega0, dw
         prev_tr = None
+        last_step = step
         while True:
             w_new = w + sgn * step
             if not lo - 1e-12 <= w_new <= hi + 1e-12:
@@ -250,8 +253,17 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
 
                 def delta(s, a=a, b=b):
                     return tuple(x - y for x, y in zip(a(s), b(s), strict=True))
-            hist = _window_history(tr, span, delta, 1.0 if delta is not None else 0.0)
+            hist = _window_history(tr, span, delta,
+                                   step / last_step if delta is not None else 0.0)
             tr_n, pt = _point(p, opts, hist, settle, m, settle_max, tol)
+            if not pt.settled and delta is not None:
+                # the secant start may fall into another attractor's basin (a coexisting
+                # stick-slip regime): retry from the last cycle itself
+                tr_r, pt_r = _point(p, opts, _window_history(tr, span), settle, m, settle_max,
+                                    tol)
+                if pt_r.settled:
+                    tr_n, pt = tr_r, pt_r
+                    pt.reason = "secant start failed; settled from the last cycle"
             if bar is not None:
                 bar.update(1)
             if not pt.settled and step / 2 >= dw_min:
@@ -261,7 +273,7 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
             if not pt.settled:
                 reasons.append(f"stopped at omega0 = {w_new:.4g}: {pt.reason or 'no cycle'}")
                 break
-            prev_tr, tr, w = tr, tr_n, w_new
+            prev_tr, tr, w, last_step = tr, tr_n, w_new, step
         legs.append(pts)
     if bar is not None:
         bar.close()
@@ -283,7 +295,8 @@ def _extrapolated_crossings(points) -> list:
     from the last three at each end of the followed branch, reaches 1 (within two
     steps beyond the end point): an estimate of the real loss of stability (a multiplier
     leaving the unit circle), which a settled simulation cannot follow past."""
-    good = [q for q in points if q.stable and math.isfinite(q.max_multiplier)]
+    good = [q for q in points if q.stable and math.isfinite(q.max_multiplier)
+            and not math.isfinite(q.decay)]  # fully settled: accurate multipliers
     out = []
     for side, end in ((-1, good[:3]), (1, good[-3:])):
         if len(end) < 3 or (side == 1 and len(good) < 4 and out):
