@@ -1,31 +1,35 @@
 """Continuation in omega0 of a coupled-model cycle (the anti-resonance cycle of the preset).
 
-Method (honest name): natural-parameter continuation with a secant predictor, each point
-corrected by a *settled simulation* of the full coupled model (8)-(11) (state-dependent
-delay, stick, lift-off, events: :class:`~fmu_drill.numerics.coupled_integrator.
-CoupledIntegrator`), not by a Newton shooting: a point's run starts from the previous
-point's last delay window (its history, shifted in time), integrates ``settle`` time units
-and keeps the last period. Its Floquet multipliers come from the Jacobians along the
-recorded orbit (:func:`.coupled_floquet.coupled_floquet`, the variational DDE with
-saltation). The secant predictor is applied to the history: the difference of the last two
-settled windows, scaled to the next step, is added to the start history (a better start,
-fewer periods to settle). Step control: halve the step when a run does not settle (period
-spread > ``spread_tol`` T) or changes regime; stop at ``dw_min``.
+Method (honest name): natural-parameter continuation, each point corrected by a *settled
+simulation* of the full coupled model (8)-(11) (state-dependent delay, stick, lift-off,
+events: :class:`~fmu_drill.numerics.coupled_integrator.CoupledIntegrator`), not by Newton
+shooting: a point's run starts from the previous point's last delay window (its history,
+shifted in time) and goes on until its Poincare period (the intervals between entries into
+sliding) has converged: the last ``N_PERIODS`` agree to ``tol`` T at two checks ``CHUNK``
+apart, after at least ``settle`` and at most ``settle_max`` time units (:func:`_settle`).
+A run still converging at ``settle_max`` (the spread falling steadily, already below
+``DECAY_SPREAD`` T) counts as settled: near a loss of stability the slowest multiplier
+tends to 1 and the time to settle diverges. Its Floquet multipliers come from the
+Jacobians along the recorded orbit (:func:`.coupled_floquet.coupled_floquet`, the
+variational DDE with saltation); on a run that is still converging they are accurate to
+about 1e-2 only. Optional secant predictor on the history (``secant``; off by default, it
+threw runs into the coexisting stuck regime). Step control: halve the step when a run
+does not settle or changes regime; stop at ``dw_min``.
 
 Why not Newton shooting: the state of the coupled model is a history of (u, phi) over a
-state-dependent window plus the rock surface and the stick/lift-off bookkeeping; setting an
-integrator to an arbitrary unknown vector of that history (the shooting unknowns) and
-differentiating the period map through stick events needs jump maps that are not written
-(coupled_floquet refuses stick and lift-off events). A settled simulation follows only
-stable cycles: where the cycle loses stability the runs stop settling (or move to another
-regime), and that omega0 is reported as where it loses stability.
+state-dependent window plus the rock surface and the stick/lift-off bookkeeping; shooting
+needs the integrator started from an arbitrary unknown vector of that history and the
+period map differentiated through it (``coupled_floquet`` has the monodromy of sliding
+cycles, not of stick or lift-off). It was not attempted in the time available. A settled
+simulation follows only stable cycles.
 
 Reported along the branch: omega0, period, the largest non-trivial multiplier modulus,
-stability, the minimum bit speed omega0 + phi' over the cycle (the cycle starts to stick
-where it reaches 0), the stick fraction; ``loses_stability`` and ``starts_to_stick`` are
-the first omega0 (in the direction of the continuation) where the multiplier leaves the
-unit circle / the run stops settling, and where stick appears, each bracketed by two
-points.
+stability, the minimum bit speed omega0 + phi' over the cycle, the stick fraction;
+``loses_stability`` and ``starts_to_stick`` are the omega0 (midpoints of two points,
+nearest the preset's omega0) where stability changes (a multiplier modulus above 1 or a
+run that does not settle) and where stick appears; ``multiplier_crossing`` is where the
+largest modulus of the fully settled points, extrapolated linearly from the last three at
+an end, reaches 1 (if within two steps).
 """
 
 from __future__ import annotations
@@ -207,11 +211,14 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
                      omega_max: float = 3.0, dw: float = 0.1, dw_min: float = 0.0125,
                      settle: float = 40.0, first_settle: float = 200.0, h: float | None = None,
                      m: int | None = None, direction: int = 0, progress: bool = False,
-                     settle_max: float = 400.0, tol: float = SPREAD_TOL) -> CoupledBranch:
+                     settle_max: float = 400.0, tol: float = SPREAD_TOL,
+                     secant: bool = False) -> CoupledBranch:
     """Follow the preset's cycle from its omega0 up to ``omega_max`` and down to
     ``omega_min`` (``direction`` 0: both, +1: up, -1: down). Each point simulates at least
     ``settle`` time units and then until its Poincare period has converged to ``tol`` T
-    (:func:`_settle`), at most ``settle_max``."""
+    (:func:`_settle`), at most ``settle_max``. ``secant``: start each run from the last
+    cycle plus the secant of the last two (off by default: measured, it threw 6 of 12 runs
+    into the coexisting stuck regime, each then retried from the last cycle)."""
     t0 = time.perf_counter()
     base = as_dimensionless(load_preset(preset))
     lo = check_positive("omega-min", omega_min)
@@ -247,7 +254,7 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
             p = replace(base, omega0=float(w_new))
             span = 3.0 * p.tau_n0 + 1.0
             delta = None
-            if prev_tr is not None:  # secant on the history: last window minus the one before
+            if secant and prev_tr is not None:  # secant: last window minus the one before
                 a = _window_history(tr, span)
                 b = _window_history(prev_tr, span)
 

@@ -197,3 +197,22 @@ def test_cli_json(tmp_path):
     assert abs(d["hopf_tau"] - math.pi / math.sqrt(2)) < 1e-9
     assert d["folds"] == [] and len(d["branch"]) > 5
     assert (tmp_path / "c.png").exists()
+
+
+def test_coupled_continuation_settles_until_the_period_converges():
+    """Two points of the anti-resonance cycle in omega0: each run goes on until its Poincare
+    period has converged (not a fixed time), with the coupled multipliers inside the unit
+    circle and the bit never stopping."""
+    from analyzers.coupled_continuation import SPREAD_TOL, continue_coupled
+
+    br = continue_coupled("anti-resonance", 1.5, 1.525, dw=0.025, direction=1)
+    assert [round(p.omega0, 6) for p in br.points] == [1.5, 1.525]
+    for p in br.points:
+        assert p.settled and p.stable and p.max_multiplier < 1
+        assert p.period_spread <= SPREAD_TOL * p.period
+        assert p.min_bit_speed > 1.0 and p.stick_fraction == 0
+        assert 40 <= p.simulated <= 400
+    assert abs(br.points[0].period - 1.15974) < 1e-3  # measured 1.159744, 1.142294
+    assert br.points[1].period < br.points[0].period - 0.01
+    d = json.loads(br.to_json())
+    assert d["settings"]["tol"] == SPREAD_TOL and len(d["branch"]) == 2
