@@ -42,7 +42,11 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from fmu_drill.errors import ParameterError, check_positive, check_range
-from fmu_drill.numerics.coupled_integrator import CoupledIntegrator, CoupledOptions
+from fmu_drill.numerics.coupled_integrator import (
+    CoupledIntegrator,
+    CoupledOptions,
+    IntegrationError,
+)
 from fmu_drill.physics.coupled import STUCK_MODES, DimParams, as_dimensionless, load_preset
 
 from .continuation import jsonable
@@ -170,8 +174,13 @@ def _settle(integ, settle: float, settle_max: float, tol: float):
 def _point(p: DimParams, opts: CoupledOptions, hist, settle: float, m,
            settle_max: float | None = None, tol: float = SPREAD_TOL):
     integ = CoupledIntegrator(p, opts, hist, record_stride=1, span=3.0 * p.tau_n0 + 1.0)
-    tr, T_s, spread_s, settled_s, t_sim, decay = _settle(integ, settle,
-                                                          settle_max or 4.0 * settle, tol)
+    try:
+        tr, T_s, spread_s, settled_s, t_sim, decay = _settle(integ, settle,
+                                                              settle_max or 4.0 * settle, tol)
+    except IntegrationError as exc:  # Zeno or no root of (10): no cycle followed here
+        return None, CoupledPoint(p.omega0, math.nan, False, False, math.nan, math.nan,
+                                  math.nan, math.nan, reason=f"IntegrationError: {exc}",
+                                  simulated=integ.t)
     if not tr.bounded:
         return tr, CoupledPoint(p.omega0, math.nan, False, False, math.nan, math.nan,
                                 math.nan, math.nan, reason="unbounded", simulated=t_sim)
@@ -234,6 +243,8 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
     tol = check_range("tol", tol, 1e-8, 0.1)
     opts = CoupledOptions(h=h)
     tr0, p0 = _point(base, opts, None, first_settle, m, max(settle_max, first_settle), tol)
+    if tr0 is None:
+        raise RuntimeError(f"no start cycle at the preset's omega0: {p0.reason}")
     dirs = (1, -1) if direction == 0 else (int(direction),)
     bar = None
     if progress:
