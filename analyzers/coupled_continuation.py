@@ -29,7 +29,7 @@ stability, the minimum bit speed omega0 + phi' over the cycle, the stick fractio
 nearest the preset's omega0) where stability changes (a multiplier modulus above 1 or a
 run that does not settle) and where stick appears; ``multiplier_crossing`` is where the
 largest modulus of the fully settled points, extrapolated linearly from the last three at
-an end, reaches 1 (if within two steps).
+an end, reaches 1 (if within four steps).
 """
 
 from __future__ import annotations
@@ -310,7 +310,7 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
 
 def _extrapolated_crossings(points) -> list:
     """Where the largest multiplier modulus of the stable points, extrapolated linearly
-    from the last three at each end of the followed branch, reaches 1 (within two
+    from the last three at each end of the followed branch, reaches 1 (within four
     steps beyond the end point): an estimate of the real loss of stability (a multiplier
     leaving the unit circle), which a settled simulation cannot follow past."""
     good = [q for q in points if q.stable and math.isfinite(q.max_multiplier)
@@ -326,7 +326,7 @@ def _extrapolated_crossings(points) -> list:
             continue
         wc = (1.0 - b) / a
         edge = w[0] if side < 0 else w[-1]
-        span = 2.0 * np.abs(np.diff(w)).max()
+        span = 4.0 * np.abs(np.diff(w)).max()
         if abs(wc - edge) <= span and (wc - edge) * (edge - w.mean()) >= 0:
             out.append({"omega0": float(wc), "from": [float(x) for x in w],
                         "max_multiplier": [float(x) for x in mu]})
