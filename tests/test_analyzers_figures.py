@@ -23,4 +23,6 @@ def test_fig7_cycles_share_the_period(tmp_path):
 
 def test_fig9_slope_one(tmp_path):
     d = figures.fig9(str(tmp_path / "f9.png"), taus=[4.0, 6.0, 8.0])
-    assert d["max_abs_slope_minus_1_tau_4_to_8"] < 1e-3
+    # T = tau + 2.0904522262 on [4, 8]: the slope is 1 to the shooting tolerance (measured
+    # 4e-12 from periods converged to 1e-10 residual)
+    assert d["max_abs_slope_minus_1_tau_4_to_8"] < 1e-9

@@ -26,8 +26,9 @@ def test_shooting_period_equals_long_simulation(tau):
     res = shoot(AxialProblem(p), svd=False, floquet=False)
     ms = measure(simulate(p, MethodOptions(), t_end=40 * (tau + 2.1)))
     assert res.converged and res.diagnostics["residual_norm"] < 1e-10
-    # both are 4th order at h = 0.01 (period error ~1e-10); 1e-6 is the bound
-    assert abs(res.period - ms.period) < 1e-6 * ms.period
+    # both are 4th order at h = 0.01 on the same step grid: measured 1e-13 .. 1e-12 relative
+    # (tau 4.5, 7, 3); 1e-11 leaves a decade for the platform's round-off
+    assert abs(res.period - ms.period) < 1e-11 * ms.period
 
 
 def test_one_multiplier_at_one_with_constraint(paper):

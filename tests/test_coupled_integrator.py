@@ -53,27 +53,48 @@ def test_cutting_a_run_into_advances_does_not_change_it():
     b = CoupledIntegrator(AR, record_stride=0)
     for k in range(1, 101):
         b.advance(0.1 * k)
-    # the global step grid makes the nodes coincide except for the cuts; the state agrees to
-    # the method's error at this step (events are located exactly in both)
-    assert np.abs(a.state - b.state).max() < 1e-6
+    # the global step grid makes the nodes coincide: a cut neither adds a node nor moves one,
+    # so the state is the same to the last bit (measured: identical)
+    assert np.array_equal(a.state, b.state)
+
+
+def _scales_from_model_md(p):
+    """MODEL.md sections 1-2 from the raw SI fields (not the parameter class's own scaling):
+    t* = sqrt(I/C), L* = 2 C/(a^2 eps), V0 = d0 n Omega0/(2 pi), T0 = n a^2 eps d0/2 + mu gamma
+    a/2 n a l sigma, and the dimensionless numbers psi, lambda, beta, omega0, v0."""
+    t_star = math.sqrt(p.I / p.C)
+    L_star = 2 * p.C / (p.a**2 * p.eps)
+    d0 = (p.W0 - p.n * p.a * p.l * p.sigma) / (p.n * p.a * p.zeta * p.eps)
+    V0 = d0 * p.n * p.Omega0 / (2 * math.pi)
+    T0 = p.n * p.a**2 * p.eps * d0 / 2 + p.mu * p.gamma * p.a / 2 * p.n * p.a * p.l * p.sigma
+    dim = DimParams(n=p.n, psi=p.a * p.zeta * p.eps * p.I / (p.M * p.C),
+                    lambda_=p.a**2 * p.l * p.sigma / (2 * p.zeta * p.C),
+                    beta=p.mu * p.gamma * p.zeta, omega0=p.Omega0 * t_star,
+                    v0=V0 * t_star / L_star)
+    return t_star, L_star, V0, T0, dim
 
 
 def test_si_and_dimensionless_runs_agree_after_scaling():
     p = load_preset("field")
-    d = p.to_dimensionless()
+    t_star, L_star, V0, T0, d = _scales_from_model_md(p)
+    # the class's conversion agrees with the hand-derived one (the same numbers, round-off)
+    for name in ("psi", "lambda_", "beta", "omega0", "v0"):
+        assert getattr(p.to_dimensionless(), name) == pytest.approx(getattr(d, name), rel=1e-13)
     m = DrillBitModel(p, perturbation=1.0)
     m.advance(20.0)
     it = CoupledIntegrator(d, CoupledOptions(h=m.integrator.h), record_stride=0)
-    it.advance(20.0 / p.t_star)
+    it.advance(20.0 / t_star)
     u, up, phi, phip, phit = it.state
     o = m.outputs()
-    t = it.t * p.t_star
+    t = it.t * t_star
+    # the two runs take the same steps; 20 s of a perturbed run amplify the round-off of the
+    # parameters' last digits (1e-16 relative) by the growth of the unstable axial mode
     assert m.t == pytest.approx(t, rel=1e-14)
-    assert o["omega_bit"] == pytest.approx((d.omega0 + phip) / p.t_star, rel=1e-12)
-    assert o["depth"] == pytest.approx(p.V0 * t + p.L_star * u, rel=1e-12)
-    assert o["rop"] == pytest.approx(p.V0 + p.L_star / p.t_star * up, rel=1e-12, abs=1e-15)
-    assert o["torque_string"] == pytest.approx(p.T0 + p.C * (phit - phi), rel=1e-12)
-    assert o["t_n"] == pytest.approx(it.tau_n * p.t_star, rel=1e-12)
+    assert o["omega_bit"] == pytest.approx((d.omega0 + phip) / t_star, rel=1e-12)
+    assert o["depth"] == pytest.approx(V0 * t + L_star * u, rel=1e-12)
+    assert o["rop"] == pytest.approx(V0 + L_star / t_star * up, rel=1e-12, abs=1e-15)
+    assert o["torque_string"] == pytest.approx(T0 + p.C * (phit - phi), rel=1e-12)
+    assert o["t_n"] == pytest.approx(it.tau_n * t_star, rel=1e-12)
 
 
 def test_facade_steady_outputs_are_the_steady_drilling_values():

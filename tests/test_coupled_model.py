@@ -157,8 +157,9 @@ def test_frozen_delay_reduces_to_the_axial_equation():
         assert len(co.events) == len(ax.events) > 4  # same switching sequence
         np.testing.assert_array_equal(co.events["mode_to"], ax.events["mode_to"])
         errs.append(max(np.abs(w2 - ax(tb)).max(), np.abs(w1 - ax(tb[late], 0)).max()))
-    # both methods are fourth order: the difference shrinks ~16x per halving of h
-    assert errs[0] < 1e-7 and errs[1] < errs[0] / 8
+    # both methods are fourth order: the difference shrinks ~16x per halving of h (measured
+    # 1.06e-9 -> 6.9e-11, ratio 15.5, order 3.95); ratio > 12 asks for order > 3.58
+    assert errs[0] < 1e-8 and errs[1] < errs[0] / 12
 
 
 def test_no_root_of_the_delay_equation_is_a_clear_error():
