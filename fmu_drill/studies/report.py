@@ -196,6 +196,24 @@ CAPTIONS: dict[str, tuple[str, str]] = {
     "analysis_coupled_floquet.png": ("Coupled model", "Floquet multipliers of the "
                                      "anti-resonance cycle of the coupled model."),
     "fig2_anti_resonance.png": ("Coupled model", "Fig 2: anti-resonance time series."),
+    "continuation_branch.png": ("Continuation", "The axial limit cycle continued in taubar by "
+                                "pseudo-arclength from the Hopf point: period, max w2 and "
+                                "largest non-trivial multiplier; folds and threshold marked."),
+    "continuation_fig9.png": ("Continuation", "Fig 9 from the branch: period against delay "
+                              "with the fitted slope."),
+    "continuation_threshold_curve.png": ("Continuation", "Threshold taubar* where bounded "
+                                         "cycles end, against lambda/vbar0 (two-parameter)."),
+    "regime_map.png": ("Regime maps", "Regimes of the coupled model over omega0 x v0 (8 x 8 "
+                       "sweep), colour by regime, contours of the stick-slip severity SSI."),
+    "string_stick_slip_cycle.png": ("Drill string", "Three-FMU system (TopDrive, DrillString, "
+                                    "DrillBit), stiff PI on well-3km: top-drive, string-bottom "
+                                    "and bit speeds over two torsional stick-slip cycles."),
+    "string_cosim_stiff.png": ("Drill string", "The whole three-FMU run, stiff PI, well-3km."),
+    "string_reflection.png": ("Drill string", "Reflection coefficient of each controller at the "
+                              "top against frequency: measured with a wave sent up the string, "
+                              "beside the analytic |(Zc - Z)/(Zc + Z)|."),
+    "string_controllers.png": ("Drill string", "Controller comparison on well-3km: SSI, stick "
+                               "fraction, ROP and MSE against the surface speed set-point."),
 }
 
 
