@@ -222,3 +222,20 @@ def test_fused_needs_a_string_and_numba():
     with pytest.raises(ParameterError, match="fused"):
         s.run(0.01, fused=True)
     assert s.run(0.01).steps == 10  # the default falls back to the step path
+
+
+def test_run_window_keeps_the_trailing_samples_of_one_run_in_bounded_memory():
+    """string run / run_window: chunks on the decimation grid give the samples of one run bit
+    for bit, and only the trailing window is kept (rows independent of t_end)."""
+    from fmu_drill.numerics.drilling_system import DrillingSystem, run_window
+
+    full = DrillingSystem.from_preset("well-3km", "stiff").run(3.0, record_every=3)
+    part = run_window(DrillingSystem.from_preset("well-3km", "stiff"), 3.0, record_every=3,
+                      keep=1.0, chunk=0.25)
+    longer = run_window(DrillingSystem.from_preset("well-3km", "stiff"), 6.0, record_every=3,
+                        keep=1.0, chunk=0.25)
+    assert part.t[0] == pytest.approx(2.0, abs=3e-3) and part.t[-1] == pytest.approx(3.0)
+    idx = np.searchsorted(full.t, part.t - 1e-12)
+    for key in full.data:
+        assert np.array_equal(full[key][idx], part[key]), key
+    assert abs(longer.t.size - part.t.size) <= 1

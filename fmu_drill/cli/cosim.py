@@ -236,7 +236,8 @@ def run_string(args, t_end: float, step: float, bar, progress) -> int:
     try:
         res, summary = cosimulate_string(args.string, args.controller, args.rpm, args.wob,
                                          t_end, step, fmus=args.fmus,
-                                         algorithm=args.algorithm, progress=progress)
+                                         algorithm=args.algorithm, progress=progress,
+                                         record_every=args.record_every, keep=args.keep)
     except CosimError as exc:  # an FMU refused a step: reported naming --step (exit 2)
         raise NumericalError(str(exc)) from None
     finally:

@@ -6,6 +6,7 @@ import math
 
 from ..errors import ParameterError, check_finite, check_int
 from .common import STRING_PRESET, Number, print_json, print_table
+from .keep import add_keep_options
 
 
 def register(sub) -> None:
@@ -61,6 +62,7 @@ def register(sub) -> None:
                    help="simulated time in (0, 1e5] s (default 60)")
     r.add_argument("--step", type=Number(1e-5, 0.01, unit="s"), default=1e-3,
                    help="communication step in [1e-5, 0.01] s (default 1e-3)")
+    add_keep_options(r, 100.0, "s", "communication point")
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.set_defaults(func=run_run)
     s.set_defaults(func=lambda args: (s.print_help(), 0)[1])
@@ -125,7 +127,12 @@ def run_modes(args) -> int:
 
 
 def run_run(args) -> int:
-    from ..numerics.drilling_system import DrillingSystem, drilling_metrics, first_mode_hz
+    from ..numerics.drilling_system import (
+        DrillingSystem,
+        drilling_metrics,
+        first_mode_hz,
+        run_window,
+    )
 
     t_end = check_finite("t-end", args.t_end)
     if not 0 < t_end <= 1e5:
@@ -142,10 +149,13 @@ def run_run(args) -> int:
         raise ParameterError("wob", args.wob, "in (0, 1e7] N")
     sys_ = DrillingSystem.from_preset(args.preset, controller=args.controller, rpm=args.rpm,
                                       wob=args.wob, step=step, h_bit=min(step, 1e-3))
-    res = sys_.run(t_end)
+    res = run_window(sys_, t_end, args.record_every, args.keep)
     out = {"controller": args.controller, "preset": args.preset,
            **drilling_metrics(res, sys_.bit_params.a), "steps": res.steps,
            "wall_time": res.wall_time, "cells": sys_.string.cells,
+           "kept": {"t_start": float(res.t[0]), "t_end": float(res.t[-1]),
+                    "record_every": args.record_every, "keep": args.keep,
+                    "rows": int(res.t.size), "complete": bool(res.t[0] <= 0.0)},
            "first_mode_hz": first_mode_hz(sys_.string.string, sys_.bit_params.I),
            "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf}
     if args.json:

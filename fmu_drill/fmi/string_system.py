@@ -139,14 +139,16 @@ def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str =
                       rpm: float | None = None, wob: float | None = None,
                       t_end: float = 60.0, step: float = 1e-3,
                       fmus: str | Path | None = None, algorithm: str = "gauss-seidel",
-                      progress=None) -> tuple[CosimResult, dict]:
+                      progress=None, record_every: int = 1,
+                      keep: float | None = None) -> tuple[CosimResult, dict]:
     """Run the three-FMU system; return (record, summary: controller, ssi, stick_fraction,
     rop [m/s], mse [Pa], steps, wall_time [s], first_mode_hz, stick_slip_period [s] or None,
-    ...). Metrics over the second half of the run."""
+    ...). Metrics over the second half of the kept record; record_every, keep [s]: what the
+    record keeps (every K-th point of the trailing window; None: all), so memory is bounded."""
     p = load_string_preset(preset) if isinstance(preset, str) else preset
     starts = string_starts(p, controller, rpm, wob, step)
     with make_string_master(starts, fmus, algorithm) as m:
-        res = m.run(t_end, step, progress=progress)
+        res = m.run(t_end, step, progress=progress, record_every=record_every, keep=keep)
     a = starts["drillbit"]["a"]
     met = drilling_metrics(as_system_result(res), a)
     f1 = first_mode_hz(p.string, end_inertia=starts["drillbit"]["I"])
@@ -156,7 +158,7 @@ def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str =
                "wall_time": res.wall_time, "first_mode_hz": f1,
                "f_t": starts["topdrive"]["f_t"], "Z": starts["topdrive"]["Z"],
                "cells": int(round(p.string.travel_time / step)), "t_end": t_end, "step": step,
-               "algorithm": algorithm,
+               "algorithm": algorithm, "kept": getattr(res, "kept", None),
                "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf}
     return res, summary
 

@@ -89,6 +89,34 @@ class SystemResult:
         return self.data[key]
 
 
+def run_window(system, t_end: float, record_every: int = 1, keep: float | None = None,
+               chunk: float = 10.0) -> SystemResult:
+    """Advance ``system`` (a :class:`DrillingSystem`) to ``t_end`` [s] in chunks of about
+    ``chunk`` s, keeping every ``record_every``-th point of the trailing ``keep`` seconds
+    (None: the whole run): memory stays bounded for any ``t_end``; the states and samples are
+    those of one ``run`` (the same steps)."""
+    h = system.h
+    every = max(1, int(record_every))
+    n = int(round((t_end - system.t) / h))
+    per = max(every, int(round(chunk / h)) // every * every)  # chunks on the decimation grid
+    t_first = -math.inf if keep is None else t_end - keep
+    parts, wall, k = [], 0.0, 0
+    while k < n:
+        kk = min(n, k + per)
+        r = system.run(system.t + (kk - k) * h, record_every=every)
+        parts.append(r)
+        while len(parts) > 1 and parts[1].t[0] <= t_first:
+            parts.pop(0)
+        wall += r.wall_time
+        k = kk
+    t = np.concatenate([parts[0].t] + [p.t[1:] for p in parts[1:]])
+    data = {c: np.concatenate([parts[0].data[c]] + [p.data[c][1:] for p in parts[1:]])
+            for c in parts[0].data}
+    first = int(np.searchsorted(t, t_first - 1e-9 * h)) if keep is not None else 0
+    return SystemResult(t=t[first:], data={c: v[first:] for c, v in data.items()}, step=h,
+                        steps=n, wall_time=wall, units=parts[0].units)
+
+
 def first_mode_hz(string: DrillString, end_inertia: float = 0.0, cells: int = 400) -> float:
     """First natural frequency [Hz] of the discretised string, top clamped (the drive holds
     the speed), ``end_inertia`` [kg m^2] at the bottom."""
