@@ -86,6 +86,12 @@ AN = "stages.analyzers.result"
 CO = "stages.coupled.result"
 FM = "stages.fmu.result"
 CT = "stages.continuation.result"
+ST = "stages.string.result"
+
+
+def _at_rpm(s: dict, controller: str, rpm: float, key: str = "ssi"):
+    rows = get(s, f"{ST}.comparison.{controller}")
+    return next(r[key] for r in rows if abs(r["rpm"] - rpm) < 1e-9)
 
 CLAIMS: list[Claim] = [
     Claim("Hopf point of (27)-(28) at taubar = pi/sqrt(2)", "MODEL.md 3, 5; paper sec. 4",
@@ -166,8 +172,26 @@ CLAIMS: list[Claim] = [
           lambda s: [get(s, "stages.regimes.result.mean_omega0.anti-resonance"),
                      get(s, "stages.regimes.result.mean_omega0.stick-slip")],
           lambda v: v[0] < v[1], "{:.2f}"),
-    Claim("Both FMUs pass fmpy validate", "FMI 2.0", "No problems found",
-          lambda s: [get(s, FM)[f"validate {n}.fmu"] for n in ("DrillBit", "TopDrive")],
+    Claim("A torsional wave reflects at the top drive with R = (Zc - Z)/(Zc + Z)",
+          "MODEL.md 8", "measured |R| equals the analytic one to 5e-3 (0.02-2 Hz, 3 controllers)",
+          lambda s: max(get(s, f"{ST}.reflection.{c}.max_abs_difference")
+                        for c in ("stiff", "softspeed", "ztorque")),
+          lambda v: v < 5e-3, "{:.1e}"),
+    Claim("SoftSpeed tuned to the first mode absorbs there; a stiff PI reflects almost all",
+          "MODEL.md 6, 8", "|R| at the tuning frequency well below the stiff PI's (near 1)",
+          lambda s: [get(s, f"{ST}.reflection.softspeed.measured")[
+                         get(s, f"{ST}.reflection.softspeed.f_hz").index(0.2)],
+                     get(s, f"{ST}.reflection.stiff.measured")[
+                         get(s, f"{ST}.reflection.stiff.f_hz").index(0.2)]],
+          lambda v: v[0] < 0.5 < 0.9 < v[1], "{:.3f}"),
+    Claim("Absorbing controllers lower torsional stick-slip on a 3 km string (60 rpm)",
+          "issue 9; MODEL.md 6, 8", "SSI softspeed and ztorque < SSI stiff",
+          lambda s: [_at_rpm(s, c, 60.0) for c in ("stiff", "softspeed", "ztorque")],
+          lambda v: v[1] < v[0] and v[2] < v[0], "{:.3f}"),
+    Claim("Every FMU passes fmpy validate (DrillBit, TopDrive, DrillString)", "FMI 2.0",
+          "No problems found",
+          lambda s: [get(s, FM)[f"validate {n}.fmu"] for n in ("DrillBit", "TopDrive",
+                                                              "DrillString")],
           lambda v: all(x == "No problems found" for x in v)),
     Claim("A wave-absorbing controller lowers stick-slip severity (field preset)",
           "MODEL.md 6, 8", "SSI softspeed and ztorque < SSI stiff",
@@ -247,6 +271,10 @@ def speed_rows(summary: dict) -> list[tuple[str, str]]:
         steps, wall = get(summary, f"{AX}.{m}.steps"), get(summary, f"{AX}.{m}.wall_time")
         if steps and wall:
             rows.append((f"axial integration ({m})", f"{steps / wall:.3g} steps/s"))
+    v = get(summary, f"{ST}.three_fmu_stiff.real_time_factor")
+    if v is not None:
+        rows.append(("three-FMU system (TopDrive, DrillString, DrillBit), well-3km, 1 ms step",
+                     f"{v:.1f} x real time"))
     t = get(summary, f"{AN}.shooting.diagnostics.time_total_s")
     if t is not None:
         rows.append(("shooting + Floquet (incl. compilation)", f"{t:.2f} s"))
