@@ -26,9 +26,14 @@ import math
 from pathlib import Path
 
 from ..errors import ParameterError
-from ..numerics.drilling_system import SystemResult, drilling_metrics, first_mode_hz
+from ..numerics.drilling_system import (
+    SystemResult,
+    drilling_metrics,
+    first_mode_hz,
+    preset_system,
+)
 from ..physics.string import DrillString, StringPreset, load_string_preset
-from ..physics.topdrive import CONTROLLERS, TopDriveParams
+from ..physics.topdrive import CONTROLLERS
 from .drillstring_slave import N_SECTIONS
 from .master import CosimResult, FmuSpec, Master
 from .ssp import write_system
@@ -87,25 +92,8 @@ def string_starts(preset: str | StringPreset = "well-3km", controller: str = "so
     impedance, both as in :meth:`DrillingSystem.from_preset`.
     """
     from ..numerics.drillbit_model import DrillBitModel
-    from ..physics.coupled import SIParams
-
-    p = load_string_preset(preset) if isinstance(preset, str) else preset
-    if controller not in CONTROLLERS:
-        raise ParameterError("controller", controller, "one of " + ", ".join(CONTROLLERS))
-    string = p.string if string is None else string
-    rpm = p.rpm if rpm is None else rpm
-    omega = rpm * math.pi / 30.0
-    bit = dict(p.bit)
-    bit["Omega0"] = omega
-    if wob is not None:
-        bit["W0"] = wob
-    bitp = SIParams(**bit)
-    td = dict(p.topdrive)
-    td.setdefault("Z", string.sections[0].Z)
-    if "f_t" not in td and string.length > 0:
-        td["f_t"] = first_mode_hz(string, end_inertia=bitp.I)
-    td.update(topdrive or {})
-    tdp = TopDriveParams(controller=controller, omega_sp=omega, **td)  # validates
+    _, string, bitp, tdp = preset_system(preset, controller, rpm, wob, string, topdrive)
+    omega = tdp.omega_sp
     h_bit = min(step, bitp.t_star)
     t0 = DrillBitModel(bitp, h=h_bit).output_values()[1]  # steady torque on the string
     return {"topdrive": {"controller": CONTROLLERS.index(controller), "omega_sp": omega,

@@ -89,6 +89,34 @@ class SystemResult:
         return self.data[key]
 
 
+def preset_system(preset: str | StringPreset, controller: str = "softspeed",
+                  rpm: float | None = None, wob: float | None = None,
+                  string: DrillString | None = None, topdrive: dict | None = None):
+    """(preset, string, bit SIParams, TopDriveParams) of a string preset: the set-point from
+    ``rpm`` [rev/min] (default the preset's), the weight ``wob`` [N] (default the preset's),
+    SoftSpeed's f_t defaulting to the string's first mode (top clamped, the bit inertia I at
+    the bottom) and the controllers' Z to the top section's impedance; ``string`` replaces the
+    preset's string, ``topdrive`` overrides controller settings. The one definition used by
+    the in-process system and the three-FMU system."""
+    p = load_string_preset(preset) if isinstance(preset, str) else preset
+    if controller not in CONTROLLERS:
+        raise ParameterError("controller", controller, "one of " + ", ".join(CONTROLLERS))
+    string = p.string if string is None else string
+    rpm = p.rpm if rpm is None else rpm
+    omega = rpm * math.pi / 30.0
+    bit = dict(p.bit)
+    bit["Omega0"] = omega
+    if wob is not None:
+        bit["W0"] = wob
+    bitp = SIParams(**bit)
+    td = dict(p.topdrive)
+    td.setdefault("Z", string.sections[0].Z)
+    if "f_t" not in td and string.length > 0:
+        td["f_t"] = first_mode_hz(string, end_inertia=bitp.I)
+    td.update(topdrive or {})
+    return p, string, bitp, TopDriveParams(controller=controller, omega_sp=omega, **td)
+
+
 def run_window(system, t_end: float, record_every: int = 1, keep: float | None = None,
                chunk: float = 10.0) -> SystemResult:
     """Advance ``system`` (a :class:`DrillingSystem`) to ``t_end`` [s] in chunks of about
@@ -311,23 +339,9 @@ class DrillingSystem:
         """The system of a string preset (models/presets/strings); SoftSpeed's f_t defaults to
         the string's first mode (top clamped, the bit inertia I at the bottom) and Z of the
         controllers to the top section's impedance."""
-        p = load_string_preset(preset) if isinstance(preset, str) else preset
-        if controller not in CONTROLLERS:
-            raise ParameterError("controller", controller, "one of " + ", ".join(CONTROLLERS))
-        rpm = p.rpm if rpm is None else rpm
-        omega = rpm * math.pi / 30.0
-        bit = dict(p.bit)
-        bit["Omega0"] = omega
-        if wob is not None:
-            bit["W0"] = wob
-        bitp = SIParams(**bit)
-        td = dict(p.topdrive)
-        td.setdefault("Z", p.string.sections[0].Z)
-        if "f_t" not in td:
-            td["f_t"] = first_mode_hz(p.string, end_inertia=bitp.I)
-        tdp = TopDriveParams(controller=controller, omega_sp=omega, **td)
+        p, string, bitp, tdp = preset_system(preset, controller, rpm, wob)
         kw.setdefault("h_bit", min(step, bitp.t_star))  # one bit step per communication step
-        return cls(p.string, bitp, tdp, step=step, **kw)
+        return cls(string, bitp, tdp, step=step, **kw)
 
     # -- stepping ----------------------------------------------------------------------
     def step_once(self) -> None:
