@@ -51,7 +51,8 @@ class Claim:
     def evaluate(self, summary: dict) -> dict:
         try:
             value = self.measure(summary)
-        except (TypeError, KeyError, IndexError, ValueError, ZeroDivisionError):
+        except (TypeError, KeyError, IndexError, ValueError, ZeroDivisionError, AttributeError,
+                StopIteration):
             value = None
         if value is None:
             return {"claim": self.text, "source": self.source, "expected": self.expected,
