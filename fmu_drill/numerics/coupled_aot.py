@@ -57,23 +57,36 @@ def compile_extension(out_dir: str | Path) -> Path:
     if fn is None:
         raise RuntimeError("the coupled kernel is not numba-compiled in this process "
                            "(FMU_DRILL_NO_NUMBA set?): nothing to compile ahead of time")
+    return pycc_compile(CC, EXT, "advance", fn, SIGNATURE, out_dir)
+
+
+def pycc_compile(CC, ext: str, name: str, fn, signature: str, out_dir: str | Path) -> Path:
+    """Compile the njit source ``fn`` with numba.pycc's ``CC`` into the extension module
+    ``ext`` (exporting ``name`` with ``signature``) in ``out_dir``; return the file. Shared
+    by the coupled kernel and the string stepper."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    cc = CC(EXT)
+    cc = CC(ext)
     cc.output_dir = str(out)
     cc.verbose = False
-    cc.export("advance", SIGNATURE)(fn)
+    cc.export(name, signature)(fn)
     cc.compile()
-    files = sorted(out.glob(EXT + ".*"))
+    files = sorted(out.glob(ext + ".*"))
     if not files:
-        raise RuntimeError(f"numba.pycc produced no {EXT} module in {out}")
+        raise RuntimeError(f"numba.pycc produced no {ext} module in {out}")
     return files[0]
+
+
+def load_extension(ext: str, name: str) -> tuple[Callable | None, str]:
+    """(function ``name`` of the compiled module ``ext`` of this package, where it came
+    from), or (None, why it is not available): the caller falls back."""
+    try:
+        mod = importlib.import_module(f"{__package__}.{ext}")
+    except Exception as exc:  # noqa: BLE001 - missing or broken: the caller falls back
+        return None, f"{type(exc).__name__}: {exc}"
+    return getattr(mod, name), str(getattr(mod, "__file__", ext))
 
 
 def load() -> tuple[Callable | None, str]:
     """(the compiled ``advance``, where it came from), or (None, why it is not available)."""
-    try:
-        mod = importlib.import_module(f"{__package__}.{EXT}")
-    except Exception as exc:  # noqa: BLE001 - missing or broken: the caller falls back
-        return None, f"{type(exc).__name__}: {exc}"
-    return mod.advance, str(getattr(mod, "__file__", EXT))
+    return load_extension(EXT, "advance")

@@ -20,11 +20,11 @@ uncompiled (a Python loop over every cell).
 from __future__ import annotations
 
 import hashlib
-import importlib
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from .coupled_aot import load_extension, pycc_compile
 from .string_kernel import (
     P_DAMPED,
     P_DT,
@@ -144,27 +144,12 @@ def compile_extension(out_dir: str | Path) -> Path:
     """
     from numba.pycc import CC  # noqa: PLC0415 - build host only
 
-    fn = wave_steps_loops
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    cc = CC(EXT)
-    cc.output_dir = str(out)
-    cc.verbose = False
-    cc.export("wave_steps", SIGNATURE)(fn)
-    cc.compile()
-    files = sorted(out.glob(EXT + ".*"))
-    if not files:
-        raise RuntimeError(f"numba.pycc produced no {EXT} module in {out}")
-    return files[0]
+    return pycc_compile(CC, EXT, "wave_steps", wave_steps_loops, SIGNATURE, out_dir)
 
 
 def load() -> tuple[Callable | None, str]:
     """(the compiled ``wave_steps``, where it came from), or (None, why it is not there)."""
-    try:
-        mod = importlib.import_module(f"{__package__}.{EXT}")
-    except Exception as exc:  # noqa: BLE001 - missing or broken: the caller falls back
-        return None, f"{type(exc).__name__}: {exc}"
-    return mod.wave_steps, str(getattr(mod, "__file__", EXT))
+    return load_extension(EXT, "wave_steps")
 
 
 __all__ = ["EXT", "SIGNATURE", "wave_steps_loops", "source_key", "compile_extension", "load"]
