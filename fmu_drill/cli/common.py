@@ -308,6 +308,24 @@ PLOT_OUT = OutFile(".png", ".pdf", ".svg")
 JSON_OUT = OutFile(".json")
 
 
+def time_grid(t_end, step, step_lo: float, step_hi: float,
+              t_max: float = 1e5) -> tuple[float, float, int]:
+    """(t_end [s], step [s], number of steps) of a fixed-step run: t_end in (0, t_max], step
+    in [step_lo, step_hi], t_end a whole number of steps; else a ParameterError naming it."""
+    from ..errors import ParameterError, check_finite
+
+    t_end = check_finite("t-end", t_end)
+    if not 0 < t_end <= t_max:
+        raise ParameterError("t-end", t_end, f"in (0, {t_max:g}] s")
+    step = check_finite("step", step)
+    if not step_lo <= step <= step_hi:
+        raise ParameterError("step", step, f"in [{step_lo:g}, {step_hi:g}] s")
+    n = round(t_end / step)
+    if n < 1 or abs(n * step - t_end) > 1e-9 * t_end:
+        raise ParameterError("t-end", t_end, f"a positive multiple of the step {step:g} s")
+    return t_end, step, n
+
+
 def method_numerics(args) -> tuple[str, ...]:
     """The options that tune the friction treatment ``args.method`` (the suspects of a
     numerical failure such as Zeno behaviour)."""

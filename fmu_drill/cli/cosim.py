@@ -16,6 +16,7 @@ from .common import (
     Patterns,
     print_json,
     print_table,
+    time_grid,
 )
 from .keep import add_keep_options
 
@@ -110,15 +111,8 @@ def run_cosim(args) -> int:
             if getattr(args, name) is not None:
                 raise ParameterError(name, getattr(args, name), "given only with --string")
     default_t = 60.0 if args.string else 20.0
-    t_end = check_finite("t-end", default_t if args.t_end is None else args.t_end)
-    if not 0 < t_end <= 1e5:
-        raise ParameterError("t-end", t_end, "in (0, 1e5] s")
-    step = check_finite("step", args.step)
-    if not 1e-6 <= step <= 0.1:
-        raise ParameterError("step", step, "in [1e-6, 0.1] s")
-    n = round(t_end / step)
-    if n < 1 or abs(n * step - t_end) > 1e-9 * t_end:
-        raise ParameterError("t-end", t_end, f"a positive multiple of the step {step:g} s")
+    t_end, step, n = time_grid(default_t if args.t_end is None else args.t_end, args.step,
+                               1e-6, 0.1)
     if args.string:  # every input checked before any FMU is built or run
         check_string_args(args)
     bar = None

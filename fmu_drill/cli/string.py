@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..errors import ParameterError, check_finite, check_int
-from .common import STRING_PRESET, Number, print_json, print_table
+from .common import STRING_PRESET, Number, print_json, print_table, time_grid
 from .keep import add_keep_options
 
 
@@ -134,15 +134,7 @@ def run_run(args) -> int:
         run_window,
     )
 
-    t_end = check_finite("t-end", args.t_end)
-    if not 0 < t_end <= 1e5:
-        raise ParameterError("t-end", t_end, "in (0, 1e5] s")
-    step = check_finite("step", args.step)
-    if not 1e-5 <= step <= 0.01:
-        raise ParameterError("step", step, "in [1e-5, 0.01] s")
-    n = round(t_end / step)
-    if n < 1 or abs(n * step - t_end) > 1e-9 * t_end:
-        raise ParameterError("t-end", t_end, f"a positive multiple of the step {step:g} s")
+    t_end, step, _ = time_grid(args.t_end, args.step, 1e-5, 0.01)
     if args.rpm is not None and not 1.0 <= check_finite("rpm", args.rpm) <= 400.0:
         raise ParameterError("rpm", args.rpm, "in [1, 400] rpm")
     if args.wob is not None and not 0.0 < check_finite("wob", args.wob) <= 1e7:
