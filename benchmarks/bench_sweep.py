@@ -6,10 +6,13 @@ t_end = 300, the preset's run length), run in the same process:
 1. with 1 worker (in this process) and with a local pool of 2: speed-up T1/T2
    (target >= 1.8 on 2 cores);
 2. on a dask.distributed LocalCluster with 2 worker processes (1 thread each), started before
-   the timing (its start-up is printed apart): overhead T_dask/T_pool - 1 (target <= 15 %).
+   the timing (its start-up is printed apart): overhead T_dask/T_pool - 1 (target <= 15 %);
+   baseline in the same run: a second LocalCluster whose workers keep the allocator as dask's
+   nanny leaves it (``run_sweep(tune_workers=False)``: MALLOC_TRIM_THRESHOLD_ set, so glibc's
+   mmap threshold is frozen at 128 KiB and every numpy temporary above it is a fresh mmap).
 
 Each timed run is a whole ``run_sweep`` call: pool start (or client connect), loading the
-compiled kernels in the workers, every point, writing and fsyncing every line. The three
+compiled kernels in the workers, every point, writing and fsyncing every line. The four
 runs are repeated in rounds (order rotated each round) and the medians, the best times and
 the per-round ratios are printed; the results of all runs must be equal (checked).
 
@@ -60,58 +63,66 @@ def main() -> int:
     print(f"{len(points)}-point coupled sweep, t_end = {args.t_end:g}, cores: "
           f"{os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
     warm(spec)
-    t0 = time.perf_counter()
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
-    print(f"LocalCluster start-up (2 worker processes): {time.perf_counter() - t0:.2f} s "
-          "(not in the timings)")
     import psutil
     from distributed import Client
 
-    client = Client(cluster.scheduler_address)
-    dask_procs = [psutil.Process(pid) for pid in client.run(os.getpid).values()]
-    client.close()
+    clusters, procs = {}, {}
+    for key in ("tuned", "raw"):
+        t0 = time.perf_counter()
+        clusters[key] = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                     dashboard_address=":0", silence_logs=40)
+        print(f"LocalCluster start-up (2 worker processes): {time.perf_counter() - t0:.2f} s "
+              "(not in the timings)")
+        client = Client(clusters[key].scheduler_address)
+        procs[key] = [psutil.Process(pid) for pid in client.run(os.getpid).values()]
+        client.run(warm, spec)  # the cluster is long-lived: its workers load the compiled
+        client.close()  # kernels once, as the local pool's fork inherits them from here
 
-    def cpu_now():
+    def cpu_now(key=None):
         ch = resource.getrusage(resource.RUSAGE_CHILDREN)
-        dk = sum(sum(p.cpu_times()[:2]) for p in dask_procs)
+        dk = sum(sum(p.cpu_times()[:2]) for p in procs[key]) if key else 0.0
         return time.process_time(), ch.ru_utime + ch.ru_stime, dk
 
-    warm_client = Client(cluster.scheduler_address)  # the cluster is long-lived: its workers
-    warm_client.run(warm, spec)  # load the compiled kernels once, as the local pool's fork
-    warm_client.close()  # inherits them from this process
-    c0, t0 = cpu_now()[2], time.perf_counter()
+    c0, t0 = cpu_now("tuned")[2], time.perf_counter()
     time.sleep(5.0)
-    idle = (cpu_now()[2] - c0) / (time.perf_counter() - t0)
+    idle = (cpu_now("tuned")[2] - c0) / (time.perf_counter() - t0)
     print(f"idle dask workers use {idle:.3f} CPU s per s together (heartbeats, monitors)")
+    # "dask 2 workers" is run_sweep's dask path as users get it (each worker's allocator
+    # tuned, sweep.tune_allocator); "dask, raw allocator" leaves the workers as dask's nanny
+    # starts them (MALLOC_TRIM_THRESHOLD_ set, glibc's mmap threshold frozen at 128 KiB)
     runs = {"1 worker": {"workers": 1}, "pool of 2": {"workers": 2},
-            "dask 2 workers": {"scheduler": cluster.scheduler_address}}
+            "dask 2 workers": {"scheduler": clusters["tuned"].scheduler_address},
+            "dask, raw allocator": {"scheduler": clusters["raw"].scheduler_address,
+                                    "tune_workers": False}}
+    which = {"dask 2 workers": "tuned", "dask, raw allocator": "raw"}
     times: dict[str, list[float]] = {k: [] for k in runs}
     cpus: dict[str, list[tuple[float, float]]] = {k: [] for k in runs}  # (parent, workers)
     ref = None
     try:
         with tempfile.TemporaryDirectory() as d:
             for r in range(args.rounds):
-                order = list(runs)[r % 3:] + list(runs)[:r % 3]
+                order = list(runs)[r % 4:] + list(runs)[:r % 4]
                 for name in order:
-                    out = Path(d) / f"{r}-{name.replace(' ', '_')}.jsonl"
-                    c0 = cpu_now()
+                    out = Path(d) / f"{r}-{name.replace(' ', '_').replace(',', '')}.jsonl"
+                    c0 = cpu_now(which.get(name))
                     s = run_sweep(spec, points, out, progress=False, **runs[name])
-                    c1 = cpu_now()
+                    c1 = cpu_now(which.get(name))
                     times[name].append(s.wall_time)
-                    wk = c1[2] - c0[2] if "scheduler" in runs[name] else c1[1] - c0[1]
+                    wk = c1[2] - c0[2] if name in which else c1[1] - c0[1]
                     cpus[name].append((c1[0] - c0[0], wk))
                     recs = [comparable(x) for x in load_sweep(out)[1]]
                     if ref is None:
                         ref = recs
                     assert recs == ref, f"{name}: results differ from the first run"
                     assert s.failed == 0 and len(recs) == len(points)
-                t1, t2, td = (times[k][-1] for k in runs)
+                t1, t2, td, tr = (times[k][-1] for k in runs)
                 print(f"round {r + 1} ({' -> '.join(order)}): 1 worker {t1:.2f} s, pool of 2 "
-                      f"{t2:.2f} s, dask {td:.2f} s; speed-up {t1 / t2:.2f}, dask overhead "
-                      f"{100 * (td / t2 - 1):+.1f} %")
+                      f"{t2:.2f} s, dask {td:.2f} s, dask raw {tr:.2f} s; speed-up "
+                      f"{t1 / t2:.2f}, dask overhead {100 * (td / t2 - 1):+.1f} % (raw "
+                      f"{100 * (tr / t2 - 1):+.1f} %)", flush=True)
     finally:
-        cluster.close()
+        for c in clusters.values():
+            c.close()
     med = {k: statistics.median(v) for k, v in times.items()}
     sp = [a / b for a, b in zip(times["1 worker"], times["pool of 2"], strict=True)]
     ov = [a / b - 1 for a, b in zip(times["dask 2 workers"], times["pool of 2"], strict=True)]
@@ -121,6 +132,11 @@ def main() -> int:
           f"{min(sp):.2f}-{max(sp):.2f}; target >= 1.8)")
     print(f"dask overhead vs local pool: median {100 * statistics.median(ov):+.1f} % (rounds "
           f"{100 * min(ov):+.1f} .. {100 * max(ov):+.1f} %; target <= 15 %)")
+    ovr = [a / b - 1 for a, b in zip(times["dask, raw allocator"], times["pool of 2"],
+                                     strict=True)]
+    print(f"  baseline, workers as dask's nanny starts them (allocator not tuned): median "
+          f"{100 * statistics.median(ovr):+.1f} % (rounds {100 * min(ovr):+.1f} .. "
+          f"{100 * max(ovr):+.1f} %)")
     best = {k: min(v) for k, v in times.items()}
     print(f"best: 1 worker {best['1 worker']:.2f} s, pool of 2 {best['pool of 2']:.2f} s, "
           f"dask {best['dask 2 workers']:.2f} s: speed-up "
@@ -131,7 +147,7 @@ def main() -> int:
     c1 = sum(cm["1 worker"])
     print("CPU time (median; parent + workers): " + ", ".join(
         f"{k} {a:.2f} + {b:.2f} = {a + b:.2f} s" for k, (a, b) in cm.items()))
-    for k in ("pool of 2", "dask 2 workers"):
+    for k in ("pool of 2", "dask 2 workers", "dask, raw allocator"):
         a, b = cm[k]
         est = c1 / max((a + b) / 2, a)
         print(f"  {k}: CPU overhead {100 * ((a + b) / c1 - 1):+.1f} % of the serial run; "
@@ -142,10 +158,10 @@ def main() -> int:
     print(f"  dask against the pool, CPU: {100 * ((da + db) / (pa + pb) - 1):+.1f} %; without "
           f"the idle background over the (loaded) wall time ({bg:.2f} s): "
           f"{100 * ((da + db - bg) / (pa + pb) - 1):+.1f} %")
-    print(f"all {3 * args.rounds} runs gave equal results; load average now "
+    print(f"all {len(runs) * args.rounds} runs gave equal results; load average now "
           f"{os.getloadavg()[0]:.2f}")
     print(json.dumps({"points": len(points), "times": times, "cpu": cpus, "speedup": sp,
-                      "dask_overhead": ov}))
+                      "dask_overhead": ov, "dask_overhead_raw_allocator": ovr}))
     return 0
 
 

@@ -20,6 +20,7 @@ from fmu_drill.studies.sweep import (
     build_points,
     comparable,
     load_sweep,
+    mmap_served,
     parse_grid,
     read_list,
     run_sweep,
@@ -160,12 +161,30 @@ def test_dask_local_cluster_equals_local(tmp_path, monkeypatch):
                                   dashboard_address=None) as cluster:
         d = tmp_path / "dask.jsonl"
         s = run_sweep(spec, pts, d, scheduler=cluster.scheduler_address, progress=False)
+        # the nanny starts each worker with MALLOC_TRIM_THRESHOLD_ set (glibc's mmap
+        # threshold frozen at 128 KiB); the sweep tuned them: 1 MiB comes from the heap
+        with distributed.Client(cluster.scheduler_address) as client:
+            served = client.run(mmap_served)
+            env = client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_")
+    assert set(env.values()) == {"65536"}  # the condition the tuning is for is really there
+    assert list(served.values()) == [False, False]
     assert s.workers == 2 and s.computed == 6
     h1, r1 = load_sweep(local)
     h2, r2 = load_sweep(d)
     assert h1 == h2
     assert [comparable(a) for a in r1] == [comparable(b) for b in r2]
     assert all(r["error"] is None for r in r2)
+
+
+def test_allocator_tuning_under_dask_environment():
+    """In a process started as dask's nanny starts its workers (MALLOC_TRIM_THRESHOLD_ set),
+    a 1 MiB numpy array is a fresh mmap; after tune_allocator it comes from the heap."""
+    code = ("from fmu_drill.studies.sweep import mmap_served, tune_allocator; "
+            "a = mmap_served(); ok = tune_allocator(); print(a, ok, mmap_served())")
+    env = dict(os.environ, MALLOC_TRIM_THRESHOLD_="65536")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    assert out == ["True", "True", "False"]
 
 
 def test_dask_workers_with_other_code_are_refused(tmp_path, monkeypatch):

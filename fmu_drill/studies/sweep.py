@@ -502,6 +502,67 @@ def worker_code() -> tuple[str, str]:
     return code_digest(), str(Path(fmu_drill.__file__).resolve().parent)
 
 
+# glibc's mallopt parameter: allocations above this size are served by mmap (and unmapped on
+# free). glibc adapts it upwards (up to 32 MiB) as a program frees large blocks, but setting
+# MALLOC_TRIM_THRESHOLD_ in the environment, as dask's nanny does for every worker
+# (distributed.nanny.pre-spawn-environ), freezes it at 128 KiB: then every numpy temporary
+# above 128 KiB (a coupled point makes ~270 of 0.15-3.5 MB) is a fresh mmap whose pages are
+# faulted in and zeroed again, +25-45 % CPU per point (docs/studies.md, "Dask overhead").
+M_MMAP_THRESHOLD = -3
+MMAP_THRESHOLD = 4 << 20  # 4 MiB: above the largest temporary of a point, below glibc's cap
+
+
+def tune_allocator(threshold: int = MMAP_THRESHOLD) -> bool:
+    """Serve blocks below ``threshold`` bytes from the heap in this process (glibc only).
+
+    Run on every dask worker before a sweep (:func:`prepare_worker`). The trim threshold that
+    dask sets is kept, so freed memory is still given back to the system. Returns whether the
+    setting was applied (False on a C library without ``mallopt``)."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    if not name:
+        return False
+    try:
+        libc = ctypes.CDLL(name)
+        return bool(libc.mallopt(M_MMAP_THRESHOLD, int(threshold)))
+    except (OSError, AttributeError):
+        return False
+
+
+def mmap_served(nbytes: int = 1 << 20) -> bool | None:
+    """Whether a numpy array of ``nbytes`` is served by its own mmap in this process (glibc's
+    mallinfo2 count of mmapped blocks; None where that is not available). A diagnostic of
+    :func:`tune_allocator` (tests, benchmarks/bench_sweep.py)."""
+    import ctypes
+    import ctypes.util
+
+    class Info(ctypes.Structure):
+        _fields_ = [(k, ctypes.c_size_t) for k in (
+            "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks",
+            "uordblks", "fordblks", "keepcost")]
+
+    name = ctypes.util.find_library("c")
+    try:
+        info = ctypes.CDLL(name).mallinfo2
+    except (OSError, AttributeError, TypeError):
+        return None
+    info.restype = Info
+    before = info().hblks
+    a = np.ones(nbytes // 8)
+    grew = info().hblks > before
+    del a
+    return grew
+
+
+def prepare_worker(spec: SweepSpec) -> bool:
+    """On a dask worker: tune its allocator for numpy temporaries, load the kernels."""
+    tuned = tune_allocator()
+    warm(spec)
+    return tuned
+
+
 def warm(spec: SweepSpec) -> None:
     """Load the compiled kernels (numba cache) in this process: a tiny run of the model."""
     try:
@@ -653,12 +714,14 @@ def connect(address: str, timeout: float = 3.0):
 
 def run_sweep(spec: SweepSpec, points: Sequence[dict], out: str | Path, *,
               workers: int | None = None, scheduler: str | None = None, client=None,
-              resume: bool = False, progress: bool = True) -> SweepSummary:
+              resume: bool = False, progress: bool = True,
+              tune_workers: bool = True) -> SweepSummary:
     """Run every point not yet in ``out`` and append each result as it finishes.
 
     workers: local process pool size (default: all cores; 1 runs in this process);
-    scheduler: a dask.distributed address (or pass a ``client``). Every check is made
-    before the first point runs (names, output file, scheduler)."""
+    scheduler: a dask.distributed address (or pass a ``client``); tune_workers: set each dask
+    worker's allocator for numpy temporaries first (:func:`tune_allocator`). Every check is
+    made before the first point runs (names, output file, scheduler)."""
     t0 = time.perf_counter()
     points = [dict(p) for p in points]
     check_points(spec, points)
@@ -684,7 +747,7 @@ def run_sweep(spec: SweepSpec, points: Sequence[dict], out: str | Path, *,
         stack.callback(writer.close)
         if client is not None:
             nworkers = len(client.scheduler_info().get("workers", {})) or "dask"
-            results = _dask_results(client, spec, points, todo, stack)
+            results = _dask_results(client, spec, points, todo, stack, tune_workers)
         else:
             nworkers = workers or os.cpu_count() or 1
             results = _local_results(spec, points, todo, nworkers, stack)
@@ -748,12 +811,13 @@ def _local_results(spec, points, todo, nworkers, stack: ExitStack) -> Iterator[d
     return (f.result() for f in as_completed(futs))
 
 
-def _dask_results(client, spec, points, todo, stack: ExitStack) -> Iterator[dict]:
+def _dask_results(client, spec, points, todo, stack: ExitStack,
+                  tune: bool = True) -> Iterator[dict]:
     if not todo:
         return iter(())
     from distributed import as_completed
 
-    client.run(warm, spec)  # every worker loads the compiled kernels once
+    client.run(prepare_worker if tune else warm, spec)  # allocator, compiled kernels
     futs = client.map(run_point, [spec] * len(todo), todo, [points[i] for i in todo],
                       pure=False)
     stack.callback(client.cancel, futs)
