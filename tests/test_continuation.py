@@ -114,7 +114,7 @@ def test_threshold_curve_consistent_with_one_parameter_thresholds(filippov_branc
     assert abs(leg.points[-1].w1_min + lam_end) < 1e-3
 
 
-def test_switch_branch_converges_to_filippov(filippov_branch):
+def test_switch_branch_converges_to_filippov(filippov_branch, monkeypatch):
     """The switch model (stick band of half-width eta) follows the Filippov branch: same Hopf
     point, threshold within the bisection tolerance, and period and largest multiplier on the
     slope-one stretch converging as eta -> 0."""
@@ -123,16 +123,22 @@ def test_switch_branch_converges_to_filippov(filippov_branch):
     def at(br, key):
         return float(np.interp(4.5, br.values("tau"), br.values(key)))
 
+    # at eta = 1e-4 one corrector iterate chatters in the band and grew its record until the
+    # machine ran out of memory (23 GB); the drivers' memory guard now stops that run (an
+    # IntegrationError: the corrector halves its step). A legitimate orbit here holds < 10 MB.
+    monkeypatch.setenv("FMU_DRILL_MEMORY_LIMIT", str(256 << 20))
     errs = []
-    for eta in (1e-2, 1e-3):
+    for eta in (1e-2, 1e-3, 1e-4):  # 1e-4 once raised MemoryError (docs/continuation.md)
         br = continue_branch(10.0, 1.0, method="switch", eta=eta, p_max=12.0, settings=COARSE)
         assert abs(br.hopf.tau - ref.hopf.tau) < 1e-12
-        assert br.corners and abs(br.corners[0] - ref.hopf.tau) < 1e-6
-        assert abs(br.threshold.value - ref.threshold.value) < 1e-3  # measured 6e-5, 7e-5
-        assert abs(at(br, "period") - at(ref, "period")) < 1e-5  # 1.5e-6, 1.8e-6
+        if eta >= 1e-3:  # at 1e-4 the corner step is not taken (docs/continuation.md)
+            assert br.corners and abs(br.corners[0] - ref.hopf.tau) < 1e-6
+        assert abs(br.threshold.value - ref.threshold.value) < 1e-3  # measured 6e-5, 7e-5, 7e-5
+        assert abs(at(br, "period") - at(ref, "period")) < 1e-5  # 1.5e-6, 1.8e-6, 1.6e-7
         errs.append(abs(at(br, "max_multiplier") - at(ref, "max_multiplier")))
         assert br.settings["eta"] == eta
-    assert errs[1] < 0.5 * errs[0] and errs[1] < 5e-4  # measured 7.5e-4, 1.7e-4
+    # measured 7.5e-4, 1.7e-4, 1.8e-5: the multiplier converges to Filippov's as eta -> 0
+    assert errs[1] < 0.5 * errs[0] and errs[2] < 0.5 * errs[1] and errs[2] < 5e-5
 
 
 def _smooth(m):

@@ -210,3 +210,30 @@ def test_drillbit_fmu_refuses_a_tiny_internal_step(tmp_path_factory):
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0 < 200_000  # kB
     f.terminate()
     f.freeInstance()
+
+
+@pytest.mark.parametrize("driver", ["axial", "coupled"])
+def test_memory_guard_stops_a_run_whose_record_outgrows_the_limit(driver, monkeypatch):
+    """A run that keeps everything stops with the driver's IntegrationError, naming the limit,
+    once its buffers would pass FMU_DRILL_MEMORY_LIMIT (what a chattering run, with events far
+    denser than the step, did to the whole machine before); a trailing window stays below it.
+    """
+    from fmu_drill.numerics import coupled_integrator as ci
+    from fmu_drill.numerics import integrators as ai
+
+    limit = (8 if driver == "axial" else 48) << 20  # > a window plus the working buffers
+    monkeypatch.setenv("FMU_DRILL_MEMORY_LIMIT", str(limit))
+    if driver == "axial":
+        make, err, t_end = ((lambda keep: AxialIntegrator(AXIAL, keep=keep)),
+                            ai.IntegrationError, 1e5)
+    else:
+        p = load_preset("anti-resonance")
+        make, err, t_end = (lambda keep: CoupledIntegrator(p, keep=keep)), ci.IntegrationError, 3e3
+    full = make(None)
+    with pytest.raises(err, match="FMU_DRILL_MEMORY_LIMIT"):
+        full.advance(t_end)
+    assert full.held_bytes() <= limit  # stopped before passing it
+    assert 0 < full.t < t_end
+    windowed = make(20.0)
+    windowed.advance(t_end)  # the same length with a window: bounded, no error
+    assert windowed.held_bytes() <= limit

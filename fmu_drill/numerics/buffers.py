@@ -34,6 +34,7 @@ class BufferedKernelDriver:
     _STATE: tuple[str, ...] = ()
     _HISTORY: tuple[str, ...] = ("HT", "HY", "HFM", "HFP")
     _K = None  # the kernel module
+    _ERROR: type = RuntimeError  # the driver's IntegrationError
     keep: float | None = None  # trailing window kept (time units of the driver), None: all
     keep_nodes: int | None = None  # at most this many nodes kept, None: no cap
     dropped_nodes: int = 0
@@ -78,12 +79,39 @@ class BufferedKernelDriver:
             else:
                 self.dropped_events += first
 
+    def held_bytes(self) -> int:
+        """Bytes of record, events and history this driver holds now."""
+        return (sum(c.nbytes for c in self._chunks) + sum(c.nbytes for c in self._ev_chunks)
+                + sum(getattr(self, k).nbytes for k in self._STATE))
+
+    def _check_memory(self, extra: int = 0) -> None:
+        """Stop (the driver's IntegrationError) before the buffers pass the memory budget.
+
+        The budget checks before a run refuse parameters whose history or kept record is too
+        large; this catches what only the run shows: events or steps far denser than the
+        step suggests (chattering in a band narrower than the step, say), which would grow
+        the buffers until the machine runs out of memory."""
+        from . import budget
+
+        held, limit = self.held_bytes() + extra, budget.memory_limit()
+        if held <= limit:
+            return
+        nodes = sum(c.shape[0] for c in self._chunks)
+        events = sum(c.shape[0] for c in self._ev_chunks)
+        raise self._ERROR(
+            f"the run holds {budget.human_bytes(held)} of record and history at t = "
+            f"{self.t:.9g} ({nodes} nodes, {events} events kept), over the limit "
+            f"FMU_DRILL_MEMORY_LIMIT = {budget.human_bytes(limit)}: events or steps are far "
+            "denser than the step h (chattering, e.g. a switch band narrower than the step); "
+            "widen the band, lower h, keep a shorter window, or raise the limit")
+
     def _flush_out(self) -> None:
         r = self.S[self._K.S_NREC]
         if r:
             self._chunks.append(self.OUT[:r].copy())
         self.S[self._K.S_NREC] = 0
         self._drop_old(self._chunks, 0, True)
+        self._check_memory(self.OUT.nbytes)  # room for the next chunk
 
     def _flush_events(self) -> None:
         r = self.S[self._K.S_NEV]
@@ -93,9 +121,11 @@ class BufferedKernelDriver:
         # events are dropped with the nodes' window (their times), never by count
         if self.keep is not None:
             self._drop_old(self._ev_chunks, 0, False)
+        self._check_memory(self.EV.nbytes)
 
     def _grow_history(self) -> None:
         cap = self.HT.shape[0] * 2
+        self._check_memory(sum(getattr(self, k).nbytes for k in self._HISTORY))
         for name in self._HISTORY:
             old = getattr(self, name)
             new = np.zeros((cap,) + old.shape[1:])

@@ -150,6 +150,7 @@ class CoupledIntegrator(BufferedKernelDriver):
 
     _STATE = ("HT", "HY", "HFM", "HFP", "OUT", "EV", "S", "FS", "P")
     _K = K
+    _ERROR = IntegrationError
 
     def __init__(self, params: DimParams, options: CoupledOptions | None = None,
                  history: History = None, record_stride: int = 1, bound: float | None = None,

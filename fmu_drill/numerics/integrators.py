@@ -152,6 +152,7 @@ class AxialIntegrator(BufferedKernelDriver):
 
     _STATE = ("HT", "HY", "HFM", "HFP", "BPT", "BPL", "OUT", "EV", "S", "P")
     _K = K
+    _ERROR = IntegrationError
 
     def __init__(self, params: AxialParams, options: MethodOptions | None = None,
                  history: History = None, w1_0: float | None = None, record_stride: int = 1,
