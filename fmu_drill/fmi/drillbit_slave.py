@@ -75,15 +75,18 @@ _RATIO = {  # unit of d(num)/d(den) for the Jacobian entries
     ("m/s2", "rad"): "m/(rad.s2)", ("m/s2", "rad/s"): "m/(rad.s)", ("m/s2", "m"): "1/s2",
     ("m/s2", "m/s"): "1/s",
 }
+# computed when read (_refresh): lazy=True keeps the status guard's fast path off them
 _J = ([Var(f"J_A_{i}_{j}", "output", _RATIO[_DU[i], _XU[j]],
-           description=f"d der({STATE[i]})/d {STATE[j]}") for i in range(4) for j in range(4)]
+           description=f"d der({STATE[i]})/d {STATE[j]}", lazy=True)
+       for i in range(4) for j in range(4)]
       + [Var(f"J_B_{i}_{j}", "output", _RATIO[_DU[i], _XU[j]],
-             description=f"d der({STATE[i]})/d {STATE[j]}(t - t_n)")
+             description=f"d der({STATE[i]})/d {STATE[j]}(t - t_n)", lazy=True)
          for i in range(4) for j in range(4)]
       + [Var(f"J_Bu_{i}", "output", _RATIO[_DU[i], "rad/s"],
-             description=f"d der({STATE[i]})/d omega_top") for i in range(4)])
+             description=f"d der({STATE[i]})/d omega_top", lazy=True) for i in range(4)])
 _PROBE_OUT = [Var(f"xdot_{i}", "output", _DU[i], description=f"probe: der({STATE[i]}) at the "
-                  "probe point", depends=tuple(v.name for v in _PROBE_IN) + ("omega_top",))
+                  "probe point", depends=tuple(v.name for v in _PROBE_IN) + ("omega_top",),
+                  lazy=True)
               for i in range(4)]
 
 VARIABLES = tuple(_P + _I + _PROBE_IN + _O + _J + _PROBE_OUT)

@@ -100,7 +100,8 @@ _O = [Var("torque_top", "output", "N.m", description="string torque at the surfa
       Var("phi_top", "output", "rad", description="top angle"),
       Var("phi_bottom", "output", "rad", description="bottom angle"),
       Var("twist", "output", "rad", description="phi_top - phi_bottom"),
-      Var("energy", "output", "N.m", description="energy stored in the string [J]")]
+      Var("energy", "output", "N.m", description="energy stored in the string [J]",
+          lazy=True)]
 
 VARIABLES = tuple(_P + _I + _O)
 

@@ -17,7 +17,21 @@
  *    instance is marked broken: every later call returns fmi2Error without touching the core,
  *    and fmi2FreeInstance frees only this wrapper (the core's objects are already released;
  *    freeing them again is what crashed the host). The fatal call itself returns fmi2Error.
- * 3. Nothing else: values, states and step results are the core's.
+ * 3. Fast path for values (docs/fmi.md, "Where the time goes"): the project's Python slave
+ *    keeps every variable's value in one array of doubles and, while pythonfmu's
+ *    fmi2Instantiate (or fmi2Reset) creates it, registers that array with this library
+ *    (fmu_drill_guard_attach, called through ctypes on this already-loaded library, keyed to
+ *    the instance being created on this thread), together with each variable's type and
+ *    kind and each input's range, and the slave's FMI state and pending refused inputs,
+ *    which it keeps up to date. fmi2GetReal/GetInteger/GetBoolean of declared, not lazily
+ *    computed variables of that type, and fmi2SetReal of inputs in step mode with every
+ *    value in range while no refused input is pending, are then served here from the array,
+ *    without entering Python. Every other call (an unknown value reference, a wrong type, an
+ *    output or a fixed parameter set, a value out of range or NaN, another state, a lazily
+ *    computed output) goes to the slave exactly as before, which refuses it with its logged
+ *    message or records the refused input for the next doStep: the fast path only serves
+ *    calls the slave would accept without a message, with the same result.
+ * 4. Nothing else: values, states and step results are the core's.
  *
  * Plain C, no Python API, no dependency but libdl.
  */
@@ -60,6 +74,20 @@ typedef struct {
 #define EXPORT __attribute__((visibility("default")))
 #define MAX_CATEGORIES 16
 
+/* the slave's value array (fast path, see 3. above); layout shared with fmu_drill/fmi/slave.py */
+enum { K_REAL = 0, K_INTEGER = 1, K_BOOLEAN = 2, K_TYPE = 3, K_INPUT = 4, K_LAZY = 8 };
+enum { C_MODE, C_NBAD, C_FAST_GETS, C_FAST_SETS, C_SIZE = 8 };
+enum { MODE_STEP = 2 };
+#define FAST_VERSION 1
+typedef struct {
+    double* val;                 /* n values (Integer and Boolean as doubles) */
+    const int* kind;             /* n codes: K_REAL/K_INTEGER/K_BOOLEAN | K_INPUT | K_LAZY */
+    const double* lo;            /* n closed input ranges (finite bounds: NaN and inf fail) */
+    const double* hi;
+    long long* ctl;              /* C_SIZE words: mode, pending refused inputs, counters */
+    size_t n;
+} Fast;
+
 typedef struct {
     void* core;                  /* pythonfmu's component */
     fmi2CallbackFunctions host;  /* the host's callbacks */
@@ -70,7 +98,11 @@ typedef struct {
     char* cat[MAX_CATEGORIES];
     fmi2Status worst;            /* worst status logged during the current call */
     int broken;                  /* the core returned fmi2Fatal: never call it again */
+    Fast fast;                   /* the slave's values (fast.val NULL: every call to Python) */
 } Guard;
+
+/* the instance whose slave is being created on this thread (fmi2Instantiate, fmi2Reset) */
+static __thread Guard* attaching;
 
 /* ---- the core library ---------------------------------------------------------------- */
 #define CORE_FUNCTIONS(X) \
@@ -225,6 +257,47 @@ static fmi2Status finish(Guard* g, fmi2Status r)
     return r;
 }
 
+/* ---- fast path ----------------------------------------------------------------------- */
+/* Called by the slave (ctypes) while its instance is created; 1 if attached. The arrays belong
+ * to the slave object, which lives until pythonfmu frees it in fmi2FreeInstance or replaces it
+ * in fmi2Reset (detached before), so they outlive every use here. */
+EXPORT int fmu_drill_guard_attach(int version, double* val, const int* kind, const double* lo,
+                                  const double* hi, long long* ctl, size_t n)
+{
+    Guard* g = attaching;
+    if (!g || version != FAST_VERSION || !val || !kind || !lo || !hi || !ctl) return 0;
+    g->fast.val = val;
+    g->fast.kind = kind;
+    g->fast.lo = lo;
+    g->fast.hi = hi;
+    g->fast.ctl = ctl;
+    g->fast.n = n;
+    return 1;
+}
+
+/* Calls served by the fast path so far: out[0] gets, out[1] sets; returns 1 if attached. */
+EXPORT int fmu_drill_guard_fast_counts(fmi2Component c, long long out[2])
+{
+    Guard* g = (Guard*)c;
+    if (!g || !g->fast.val) {
+        out[0] = out[1] = 0;
+        return 0;
+    }
+    out[0] = g->fast.ctl[C_FAST_GETS];
+    out[1] = g->fast.ctl[C_FAST_SETS];
+    return 1;
+}
+
+/* every reference known, of type ``want`` and not computed lazily */
+static int fast_readable(const Fast* f, const fmi2ValueReference vr[], size_t n, int want)
+{
+    if (!f->val || (n && !vr)) return 0;
+    for (size_t i = 0; i < n; i++)
+        if (vr[i] >= f->n || (f->kind[vr[i]] & (K_TYPE | K_LAZY)) != want) return 0;
+    f->ctl[C_FAST_GETS]++;
+    return 1;
+}
+
 /* ---- FMI 2.0 functions --------------------------------------------------------------- */
 EXPORT const char* fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char* fmi2GetVersion(void) { return "2.0"; }
@@ -247,7 +320,9 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     g->mine.logger = guard_logger;
     g->mine.componentEnvironment = g;
     g->logging = loggingOn;
+    attaching = g;
     g->core = core_fmi2Instantiate(name, type, guid, resources, &g->mine, visible, 1);
+    attaching = NULL;
     if (!g->core) {
         free(g->name);
         free(g);
@@ -301,17 +376,75 @@ EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 { GUARDED0(fmi2ExitInitializationMode) }
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { GUARDED0(fmi2Terminate) }
-EXPORT fmi2Status fmi2Reset(fmi2Component c) { GUARDED0(fmi2Reset) }
+EXPORT fmi2Status fmi2Reset(fmi2Component c)
+{
+    Guard* g = (Guard*)c;
+    if (!g) return fmi2Error;
+    if (g->broken) return refuse(g, "fmi2Reset");
+    g->worst = fmi2OK;
+    g->fast.val = NULL; /* pythonfmu replaces the slave object: its values go with it */
+    attaching = g;
+    fmi2Status r = core_fmi2Reset(g->core);
+    attaching = NULL;
+    return finish(g, r);
+}
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                              fmi2Real v[]) { GUARDED(fmi2GetReal, vr, n, v) }
+                              fmi2Real v[])
+{
+    Guard* fg = (Guard*)c;
+    if (fg && !fg->broken && fast_readable(&fg->fast, vr, n, K_REAL)) {
+        for (size_t i = 0; i < n; i++) v[i] = fg->fast.val[vr[i]];
+        return fmi2OK;
+    }
+    GUARDED(fmi2GetReal, vr, n, v)
+}
 EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                 fmi2Integer v[]) { GUARDED(fmi2GetInteger, vr, n, v) }
+                                 fmi2Integer v[])
+{
+    Guard* fg = (Guard*)c;
+    if (fg && !fg->broken && fast_readable(&fg->fast, vr, n, K_INTEGER)) {
+        for (size_t i = 0; i < n; i++) v[i] = (fmi2Integer)fg->fast.val[vr[i]];
+        return fmi2OK;
+    }
+    GUARDED(fmi2GetInteger, vr, n, v)
+}
 EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                 fmi2Boolean v[]) { GUARDED(fmi2GetBoolean, vr, n, v) }
+                                 fmi2Boolean v[])
+{
+    Guard* fg = (Guard*)c;
+    if (fg && !fg->broken && fast_readable(&fg->fast, vr, n, K_BOOLEAN)) {
+        for (size_t i = 0; i < n; i++) v[i] = fg->fast.val[vr[i]] != 0.0;
+        return fmi2OK;
+    }
+    GUARDED(fmi2GetBoolean, vr, n, v)
+}
 EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                 fmi2String v[]) { GUARDED(fmi2GetString, vr, n, v) }
+/* inputs in step mode, every value in its range, no refused input pending (the slave then
+ * stores them and logs nothing); anything else goes to the slave */
+static int fast_settable(const Fast* f, const fmi2ValueReference vr[], size_t n,
+                         const fmi2Real v[])
+{
+    if (!f->val || (n && (!vr || !v)) || f->ctl[C_MODE] != MODE_STEP || f->ctl[C_NBAD] != 0)
+        return 0;
+    for (size_t i = 0; i < n; i++) {
+        fmi2ValueReference r = vr[i];
+        if (r >= f->n || f->kind[r] != (K_REAL | K_INPUT)) return 0;
+        if (!(f->lo[r] <= v[i] && v[i] <= f->hi[r])) return 0; /* NaN fails too */
+    }
+    f->ctl[C_FAST_SETS]++;
+    return 1;
+}
 EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                              const fmi2Real v[]) { GUARDED(fmi2SetReal, vr, n, v) }
+                              const fmi2Real v[])
+{
+    Guard* fg = (Guard*)c;
+    if (fg && !fg->broken && fast_settable(&fg->fast, vr, n, v)) {
+        for (size_t i = 0; i < n; i++) fg->fast.val[vr[i]] = v[i];
+        return fmi2OK;
+    }
+    GUARDED(fmi2SetReal, vr, n, v)
+}
 EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                  const fmi2Integer v[]) { GUARDED(fmi2SetInteger, vr, n, v) }
 EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,

@@ -26,11 +26,13 @@ from __future__ import annotations
 import ctypes
 import json
 import math
+import os
 import struct
 import sys
 from dataclasses import dataclass
 from xml.etree.ElementTree import Element, SubElement
 
+import numpy as np
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real
@@ -63,7 +65,8 @@ class Var:
     lo, hi: closed range of a parameter or input (checked, the cause is logged);
     depends: names of the inputs an output depends on directly (direct feedthrough);
     tunable: a parameter that may be set in step mode (default: fixed, refused after
-    initialization).
+    initialization); lazy: an output computed only when read (by the slave's ``_refresh``),
+    so that the status guard's fast path never serves it (its reads go to the slave).
     """
 
     name: str
@@ -76,7 +79,7 @@ class Var:
     hi: float = math.inf
     depends: tuple[str, ...] = ()
     tunable: bool = False
-
+    lazy: bool = False
 
 
 def ranged(r, causality: str, start=None, **kw) -> Var:
@@ -103,6 +106,44 @@ STEP = "step mode"
 TERMINATED = "terminated"
 ERROR = "error"
 STATE_MAGIC = b"fmu-drill-state\x02"  # first bytes of a serialised state (format 2)
+MODE_CODES = {INSTANTIATED: 0, INITIALIZATION: 1, STEP: 2, TERMINATED: 3, ERROR: 4}
+
+# The status guard's fast path (fmi2_guard.c, "3."): the values live in one array of doubles
+# that the guard reads and writes directly for the calls the slave would accept without a
+# message. Layout shared with fmi2_guard.c (FAST_VERSION, K_*, C_*).
+FAST_VERSION = 1
+K_REAL, K_INTEGER, K_BOOLEAN, K_INPUT, K_LAZY = 0, 1, 2, 4, 8
+_K_TYPE = {"Real": K_REAL, "Integer": K_INTEGER, "Boolean": K_BOOLEAN}
+C_MODE, C_NBAD, C_SIZE = 0, 1, 8
+FAST_ENV = "FMU_DRILL_FMI_FAST"  # "0": every call goes through Python (the reference path)
+
+
+def _attach_fast_path(slave, resources: str) -> bool:
+    """Register ``slave``'s value array with its status guard (the FMU's already-loaded
+    Linux binary beside ``resources``), for the instance pythonfmu is creating on this thread.
+    False (everything through Python, same results) without a guard, on another platform, or
+    with ``FMU_DRILL_FMI_FAST=0``."""
+    if os.environ.get(FAST_ENV, "1") == "0" or not sys.platform.startswith("linux"):
+        return False
+    path = os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries", "linux64",
+                        f"{slave.modelName}.so")
+    try:  # only if the host has loaded it (RTLD_NOLOAD): the same library, not a second copy
+        lib = ctypes.CDLL(path, mode=os.RTLD_NOW | os.RTLD_NOLOAD)
+    except OSError:
+        return False
+    try:
+        attach = getattr(lib, "fmu_drill_guard_attach", None)  # None: no guard (plain pythonfmu)
+        if attach is None:
+            return False
+        attach.restype = ctypes.c_int
+        attach.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_size_t]
+        return bool(attach(FAST_VERSION, slave._vals.ctypes.data, slave._kind.ctypes.data,
+                           slave._lo.ctypes.data, slave._hi.ctypes.data,
+                           slave._ctl.ctypes.data, len(slave._vals)))
+    finally:
+        import _ctypes
+
+        _ctypes.dlclose(lib._handle)  # give back the reference RTLD_NOLOAD took
 
 _CAUS = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
          "output": Fmi2Causality.output}
@@ -122,7 +163,18 @@ class FmuSlave(Fmi2Slave):
         if mod is not None and kwargs.get("resources") is not None and kwargs.get(
                 "logger") is not None:  # created by pythonfmu's C++ (not by the builder)
             _give_back_reference(vars(mod))
-        self._vals: list = []
+        n = len(self.VARIABLES)
+        # every value as a double (Integer and Boolean exactly), shared with the status guard
+        self._vals = np.zeros(n)
+        self._kind = np.array([_K_TYPE[v.type] | (K_INPUT if v.causality == "input" else 0)
+                               | (K_LAZY if v.lazy else 0) for v in self.VARIABLES],
+                              dtype=np.intc)
+        big = 1.7976931348623157e308  # the bounds are made finite so that +-inf fails them
+        self._lo = np.array([max(v.lo, -big) for v in self.VARIABLES], dtype=float)
+        self._hi = np.array([min(v.hi, big) for v in self.VARIABLES], dtype=float)
+        self._ctl = np.zeros(C_SIZE, dtype=np.int64)  # mode, pending refused inputs, counters
+        self._cast = tuple({"Real": float, "Integer": int, "Boolean": bool}[v.type]
+                           for v in self.VARIABLES)
         self._vr: dict[str, int] = {}
         self._inputs: list[int] = []
         self._bad_inputs: dict[int, str] = {}  # input vr -> why its current value is refused
@@ -130,10 +182,9 @@ class FmuSlave(Fmi2Slave):
         self._checked: set = set()  # (kind, vrs) known valid in the current mode
         self.core = None
         self.time = 0.0
-        for v in self.VARIABLES:
-            vr = len(self._vals)
+        for vr, v in enumerate(self.VARIABLES):
             self._vr[v.name] = vr
-            self._vals.append(self._default(v))
+            self._vals[vr] = self._default(v)
             kw = {"causality": _CAUS[v.causality], "description": v.description or None}
             if v.causality == "parameter":
                 kw["variability"] = Fmi2Variability.fixed
@@ -146,24 +197,31 @@ class FmuSlave(Fmi2Slave):
             else:
                 kw["start"] = v.start
             self.register_variable(_TYPES[v.type](
-                v.name, getter=(lambda vr=vr: self._vals[vr]),
+                v.name, getter=(lambda vr=vr: self._cast[vr](self._vals[vr])),
                 setter=(lambda x, vr=vr: self._store(vr, x)), **kw), nested=False)
             if v.causality == "input":
                 self._inputs.append(vr)
         self._input_set = frozenset(self._inputs)
-        big = 1.7976931348623157e308  # the bounds are made finite so that +-inf fails them
-        self._input_ranges = {vr: (max(self.VARIABLES[vr].lo, -big),
-                                   min(self.VARIABLES[vr].hi, big)) for vr in self._inputs}
+        self._input_ranges = {vr: (float(self._lo[vr]), float(self._hi[vr]))
+                              for vr in self._inputs}
+        resources = kwargs.get("resources")
+        self.fast_path = bool(resources is not None and kwargs.get("logger") is not None
+                              and _attach_fast_path(self, resources))
 
     @staticmethod
     def _default(v: Var):
-        if v.causality == "output":
-            return False if v.type == "Boolean" else (0 if v.type == "Integer" else 0.0)
+        if v.causality == "output" or v.start is None:
+            return 0.0
         return v.start
 
     # -- values ---------------------------------------------------------------------------
     def __getitem__(self, name: str):
-        return self._vals[self._vr[name]]
+        vr = self._vr[name]
+        return self._cast[vr](self._vals[vr])
+
+    def _values(self) -> list:
+        """Every value as a Python object of its type (float, int, bool)."""
+        return [c(x) for c, x in zip(self._cast, self._vals.tolist(), strict=True)]
 
     def _put(self, name: str, value) -> None:
         self._vals[self._vr[name]] = value
@@ -175,7 +233,12 @@ class FmuSlave(Fmi2Slave):
 
     def _set_mode(self, mode: str) -> None:
         self._mode = mode
+        self._ctl[C_MODE] = MODE_CODES[mode]
         self._checked.clear()
+
+    def _sync_bad(self) -> None:
+        """Tell the guard whether a refused input is pending (its fast path then stops)."""
+        self._ctl[C_NBAD] = len(self._bad_inputs)
 
     def _invalid(self, vrs, kind: str, setting: bool) -> str | None:
         """Why ``vrs`` cannot be read (or set) as ``kind`` now, or None (cached per mode)."""
@@ -216,6 +279,7 @@ class FmuSlave(Fmi2Slave):
                 if r[0] <= x <= r[1]:  # fast path; NaN and +-inf fail (finite bounds)
                     if self._bad_inputs:
                         self._bad_inputs.pop(vr, None)
+                        self._sync_bad()
                 else:
                     self._check_input(vr, x)
 
@@ -250,6 +314,7 @@ class FmuSlave(Fmi2Slave):
                                     f"{v.hi:g}] {v.unit}")
         else:
             self._bad_inputs.pop(vr, None)
+        self._sync_bad()
 
     def _get(self, vrs, kind: str, cast, bad):
         """Values of ``vrs``; a wrong request is logged (fmi2Error) and gives ``bad`` values.
@@ -265,7 +330,7 @@ class FmuSlave(Fmi2Slave):
             self._refresh(vrs)
             vals = self._vals
             if cast is None:
-                return [vals[vr] for vr in vrs]
+                return [float(vals[vr]) for vr in vrs]
             return [cast(vals[vr]) for vr in vrs]
         except Exception as exc:  # noqa: BLE001 - never raise into pythonfmu (fmi2Fatal)
             self._internal(f"fmi2Get{kind}", exc, keep_mode=True)
@@ -285,7 +350,9 @@ class FmuSlave(Fmi2Slave):
         return [""] * len(vrs)
 
     def _refresh(self, vrs) -> None:
-        """Hook: compute lazily evaluated outputs among ``vrs`` (default: nothing)."""
+        """Hook: compute lazily evaluated outputs among ``vrs`` (default: nothing). Every
+        output computed here must be declared ``Var(..., lazy=True)``: the status guard serves
+        the reads of the others from the value array without calling the slave."""
 
     # -- errors ---------------------------------------------------------------------------
     def _say(self, msg: str, status: Fmi2Status) -> None:
@@ -394,6 +461,7 @@ class FmuSlave(Fmi2Slave):
         # pythonfmu 0.7 implements fmi2Reset by creating a new slave object; kept for others
         self.core = None
         self._bad_inputs.clear()
+        self._sync_bad()
         self._set_mode(INSTANTIATED)
 
     # -- subclass hooks -------------------------------------------------------------------
@@ -428,7 +496,7 @@ class FmuSlave(Fmi2Slave):
         except Exception as exc:  # noqa: BLE001
             self._internal("fmi2GetFMUstate", exc, keep_mode=True)
             core = None
-        return {"owner": self, "model": self.modelName, "vals": list(self._vals),
+        return {"owner": self, "model": self.modelName, "vals": self._vals.copy(),
                 "time": self.time, "mode": self._mode, "bad": dict(self._bad_inputs),
                 "core": core}
 
@@ -463,9 +531,10 @@ class FmuSlave(Fmi2Slave):
         return None
 
     def _apply(self, st: dict) -> None:
-        self._vals = list(st["vals"])
+        self._vals[:] = st["vals"]  # in place: the status guard holds the array's address
         self.time = st["time"]
         self._bad_inputs = dict(st["bad"])
+        self._sync_bad()
         self._set_mode(st["mode"])
         if st.get("core_bytes") is not None:
             if self.core is None:
@@ -495,7 +564,7 @@ class FmuSlave(Fmi2Slave):
         self._apply(state)
         try:
             core = b"" if self.core is None else self._core_to_bytes()
-            head = {"model": self.modelName, "vals": [_pack(x) for x in self._vals],
+            head = {"model": self.modelName, "vals": [_pack(x) for x in self._values()],
                     "time": _pack(self.time), "mode": self._mode,
                     "bad": [[k, v] for k, v in self._bad_inputs.items()],
                     "core": self.core is not None}
