@@ -3,7 +3,10 @@
 1. 100 s of drilling on ``well-3km`` (934 cells at CFL 1, >= 100 required) at a 1 ms
    communication step, SoftSpeed at the preset's 60 rpm, TopDrive + DrillString + DrillBit
    through the fmpy master (Gauss-Seidel), every connected and drilling output recorded at
-   every step: wall time and real-time factor, median of three fresh runs (target >= 40x).
+   every step: wall and CPU time and real-time factor, median of three fresh runs (target
+   >= 40x); and the same with the connected outputs read every step but every 10th step
+   recorded (``record_every=10``: the master then reads the Boolean outputs on the recorded
+   steps only; the Real outputs of an FMU are one fmi2GetReal either way).
 2. Master overhead: a bare fmpy loop (``FMU2Slave.setReal/doStep/getReal``, the same three
    FMUs, the same start values, connections and order, only the connected outputs read) over
    the same simulated time, in the same run: master / bare.
@@ -18,6 +21,7 @@ Run: python benchmarks/bench_string_cosim.py [--t-end 100] [--repeat 3]
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 import tempfile
 import time
@@ -101,23 +105,28 @@ def main(argv=None) -> int:
     starts = string_starts(PRESET, a.controller, step=a.step)
     with tempfile.TemporaryDirectory() as tmp:
         fmus = build_fmus(Path(tmp) / "fmus")
-        walls, walls2, cells = [], [], None
+        walls, cpus, walls10, cpus10, walls2, cells = [], [], [], [], [], None
         for _ in range(a.repeat):  # fresh instances each run, A/B with the two-FMU system
             with Master([FmuSpec("topdrive", fmus["TopDrive"], starts["topdrive"]),
                          FmuSpec("drillbit", fmus["DrillBit"], starts["drillbit"])],
                         CONNECTIONS_2, record=RECORD_2) as m:
                 walls2.append(m.run(n * a.step, a.step).wall_time)
-            with Master([FmuSpec("topdrive", fmus["TopDrive"], starts["topdrive"]),
-                         FmuSpec("drillstring", fmus["DrillString"], starts["drillstring"]),
-                         FmuSpec("drillbit", fmus["DrillBit"], starts["drillbit"])],
-                        CONNECTIONS, order=ORDER, record=RECORD) as m:
-                if cells is None:
-                    cells = next((msg for name, _, msg in m.log if name == "drillstring"
-                                  and "cells" in msg), "")
-                r = m.run(n * a.step, a.step)
-            walls.append(r.wall_time)
-        master = sorted(walls)[len(walls) // 2]
-        two = sorted(walls2)[len(walls2) // 2]
+            for every, ws, cs in ((1, walls, cpus), (10, walls10, cpus10)):
+                with Master([FmuSpec("topdrive", fmus["TopDrive"], starts["topdrive"]),
+                             FmuSpec("drillstring", fmus["DrillString"],
+                                     starts["drillstring"]),
+                             FmuSpec("drillbit", fmus["DrillBit"], starts["drillbit"])],
+                            CONNECTIONS, order=ORDER, record=RECORD) as m:
+                    if cells is None:
+                        cells = next((msg for name, _, msg in m.log if name == "drillstring"
+                                      and "cells" in msg), "")
+                    c0 = time.process_time()
+                    r = m.run(n * a.step, a.step, record_every=every)
+                    cs.append(time.process_time() - c0)
+                ws.append(r.wall_time)
+        master = statistics.median(walls)
+        cpu = statistics.median(cpus)
+        two = statistics.median(walls2)
         bare = bare_loop(fmus, starts, n, a.step)
         m_alone = min(n, 20000)
         per = {name: alone(fmus, starts, name, fmu, m_alone, a.step)
@@ -126,8 +135,15 @@ def main(argv=None) -> int:
     rtf = a.t_end / master
     print(f"{PRESET}, {a.controller}, {a.t_end:g} s at h = {a.step:g} s, {n} steps; "
           f"DrillString: {cells.split('; ', 1)[-1] if cells else '?'}")
-    print(f"three-FMU system through the master: wall {', '.join(f'{w:.2f}' for w in walls)} s "
-          f"(real-time factor best {a.t_end / min(walls):.1f}x, median {rtf:.1f}x)")
+    print(f"three-FMU system through the master, every output recorded every step: wall "
+          f"{', '.join(f'{w:.2f}' for w in walls)} s (real-time factor best "
+          f"{a.t_end / min(walls):.1f}x, median {rtf:.1f}x); CPU "
+          f"{', '.join(f'{c:.2f}' for c in cpus)} s (median {a.t_end / cpu:.1f}x)")
+    print(f"  connected outputs every step, recorded every 10th: wall "
+          f"{', '.join(f'{w:.2f}' for w in walls10)} s (median "
+          f"{a.t_end / statistics.median(walls10):.1f}x); CPU "
+          f"{', '.join(f'{c:.2f}' for c in cpus10)} s (median "
+          f"{a.t_end / statistics.median(cpus10):.1f}x)")
     print(f"bare fmpy loop over the same FMUs (connected outputs only): {bare:.2f} s "
           f"({a.t_end / bare:.1f}x), same run")
     print("per communication step, each FMU alone through the master: " + ", ".join(
@@ -136,8 +152,8 @@ def main(argv=None) -> int:
     print(f"two-FMU system (TopDrive + DrillBit, same bit and controller, interleaved): wall "
           f"{', '.join(f'{w:.2f}' for w in walls2)} s (median {a.t_end / two:.1f}x); "
           f"three-FMU / two-FMU real-time factor {two / master:.2f}")
-    print(f"REAL-TIME FACTOR      {rtf:7.1f}x   (median of {len(walls)}; target >= 40x: "
-          f"{'met' if rtf >= 40 else 'NOT met'})")
+    print(f"REAL-TIME FACTOR      {rtf:7.1f}x   (wall, median of {len(walls)}; CPU "
+          f"{a.t_end / cpu:.1f}x; target >= 40x: {'met' if rtf >= 40 else 'NOT met'})")
     print(f"MASTER OVERHEAD RATIO {master / bare:7.2f}    (master / bare fmpy loop over the "
           f"same three FMUs, same run; < 1: the master is faster than the bare loop)")
     return 0

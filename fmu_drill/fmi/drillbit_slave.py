@@ -20,6 +20,7 @@ The Jacobian and the probe are computed when read (lazily); they have no direct 
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
@@ -75,18 +76,15 @@ _RATIO = {  # unit of d(num)/d(den) for the Jacobian entries
     ("m/s2", "rad"): "m/(rad.s2)", ("m/s2", "rad/s"): "m/(rad.s)", ("m/s2", "m"): "1/s2",
     ("m/s2", "m/s"): "1/s",
 }
-# computed when read (_refresh): lazy=True keeps the status guard's fast path off them
 _J = ([Var(f"J_A_{i}_{j}", "output", _RATIO[_DU[i], _XU[j]],
-           description=f"d der({STATE[i]})/d {STATE[j]}", lazy=True)
-       for i in range(4) for j in range(4)]
+           description=f"d der({STATE[i]})/d {STATE[j]}") for i in range(4) for j in range(4)]
       + [Var(f"J_B_{i}_{j}", "output", _RATIO[_DU[i], _XU[j]],
-             description=f"d der({STATE[i]})/d {STATE[j]}(t - t_n)", lazy=True)
+             description=f"d der({STATE[i]})/d {STATE[j]}(t - t_n)")
          for i in range(4) for j in range(4)]
       + [Var(f"J_Bu_{i}", "output", _RATIO[_DU[i], "rad/s"],
-             description=f"d der({STATE[i]})/d omega_top", lazy=True) for i in range(4)])
+             description=f"d der({STATE[i]})/d omega_top") for i in range(4)])
 _PROBE_OUT = [Var(f"xdot_{i}", "output", _DU[i], description=f"probe: der({STATE[i]}) at the "
-                  "probe point", depends=tuple(v.name for v in _PROBE_IN) + ("omega_top",),
-                  lazy=True)
+                  "probe point", depends=tuple(v.name for v in _PROBE_IN) + ("omega_top",))
               for i in range(4)]
 
 VARIABLES = tuple(_P + _I + _PROBE_IN + _O + _J + _PROBE_OUT)
@@ -96,6 +94,7 @@ class DrillBitSlave(FmuSlave):
     """pythonfmu slave of the DrillBit FMU (the class in models/ only names it)."""
 
     VARIABLES = VARIABLES
+    LAZY = tuple(v.name for v in _J + _PROBE_OUT)  # computed when read (_refresh)
     description = ("Bit-rock interaction with delayed depth of cut (Richard-Germay-Detournay), "
                    "fmu-drill; exports its Jacobian as outputs J_A_i_j, J_B_i_j, J_Bu_i")
 
@@ -125,6 +124,8 @@ class DrillBitSlave(FmuSlave):
         self.core = model_cls(params, friction=FRICTIONS[int(self["friction"])],
                               h=h if h > 0.0 else None, **extra)
         self._last_out = None
+        vr = self._vr
+        self._vr_in = (vr["omega_top"], vr["wob_in"], vr["wob_from_input"])
         self._use_compiled_kernel()
 
     def _use_compiled_kernel(self) -> None:
@@ -138,11 +139,11 @@ class DrillBitSlave(FmuSlave):
                  f"{where}{'' if adv else ')'}")
 
     def _step(self, t_end: float) -> str | None:
-        vals, vr = self._vals, self._vr
-        wob = float(vals[vr["wob_in"]]) if vals[vr["wob_from_input"]] else None
-        self.core.set_inputs(float(vals[vr["omega_top"]]), wob)
-        self.core.advance(t_end)
-        self._last_out = out = self.core.output_values()
+        vals, (a, b, c) = self._mv, self._vr_in
+        core = self.core
+        core.set_inputs(vals[a], vals[b] if vals[c] else None)
+        core.advance(t_end)
+        self._last_out = out = core.output_values()
         if not math.isfinite(sum(out)):
             names = self.core.OUTPUT_NAMES
             bad = next(k for k, x in zip(names, out, strict=True) if not math.isfinite(x))
@@ -157,19 +158,17 @@ class DrillBitSlave(FmuSlave):
             vrs = [self._vr[k] for k in self._out_names]
             idx = [names.index(k) for k in self._out_names]
             lo = vrs[0]
-            # outputs declared in the order of output_values: one slice copy per step
+            # outputs declared in the order of output_values: one packed copy per step (the
+            # Booleans stuck, off_bottom are 1.0/0.0 in output_values as in the value array)
             contiguous = vrs == list(range(lo, lo + len(vrs))) and idx == list(range(len(idx)))
-            self._out_map = (contiguous, lo, len(vrs), [self._vr[k] for k in ("stuck",
-                             "off_bottom")], [names.index(k) for k in ("stuck", "off_bottom")],
-                             list(zip(vrs, idx, strict=True)))
-        contiguous, lo, m, bvr, bidx, pairs = self._out_map
+            pack = struct.Struct(f"={len(vrs)}d").pack_into
+            self._out_map = (contiguous, lo, len(vrs), pack, list(zip(vrs, idx, strict=True)))
+        contiguous, lo, m, pack, pairs = self._out_map
         if contiguous:
-            vals[lo:lo + m] = out[:m]
+            pack(vals, 8 * lo, *out[:m])
         else:
             for vr, i in pairs:
-                vals[vr] = out[i]
-        for vr, i in zip(bvr, bidx, strict=True):
-            vals[vr] = bool(out[i])
+                vals[vr] = float(out[i])
         self._jac_stale = True
 
     def _refresh(self, vrs) -> None:

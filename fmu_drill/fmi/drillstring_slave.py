@@ -100,8 +100,7 @@ _O = [Var("torque_top", "output", "N.m", description="string torque at the surfa
       Var("phi_top", "output", "rad", description="top angle"),
       Var("phi_bottom", "output", "rad", description="bottom angle"),
       Var("twist", "output", "rad", description="phi_top - phi_bottom"),
-      Var("energy", "output", "N.m", description="energy stored in the string [J]",
-          lazy=True)]
+      Var("energy", "output", "N.m", description="energy stored in the string [J]")]
 
 VARIABLES = tuple(_P + _I + _O)
 
@@ -129,6 +128,7 @@ class DrillStringSlave(FmuSlave):
     """pythonfmu slave of the DrillString FMU (the class in models/ only names it)."""
 
     VARIABLES = VARIABLES
+    LAZY = ("energy",)  # computed when read (_refresh)
     description = ("Distributed torsional drill string of up to 4 sections (Riemann invariants "
                    "at CFL 1, exact wave travel and section reflections), fmu-drill")
 

@@ -65,8 +65,7 @@ class Var:
     lo, hi: closed range of a parameter or input (checked, the cause is logged);
     depends: names of the inputs an output depends on directly (direct feedthrough);
     tunable: a parameter that may be set in step mode (default: fixed, refused after
-    initialization); lazy: an output computed only when read (by the slave's ``_refresh``),
-    so that the status guard's fast path never serves it (its reads go to the slave).
+    initialization).
     """
 
     name: str
@@ -79,7 +78,7 @@ class Var:
     hi: float = math.inf
     depends: tuple[str, ...] = ()
     tunable: bool = False
-    lazy: bool = False
+
 
 
 def ranged(r, causality: str, start=None, **kw) -> Var:
@@ -154,6 +153,9 @@ class FmuSlave(Fmi2Slave):
     """Base of the DrillBit and TopDrive slaves (see the module docstring)."""
 
     VARIABLES: tuple[Var, ...] = ()
+    # outputs computed only when read (by _refresh): the status guard's fast path never serves
+    # them, their reads go to the slave
+    LAZY: tuple[str, ...] = ()
     author = "fmu-drill"
     license = "MIT"
 
@@ -166,8 +168,10 @@ class FmuSlave(Fmi2Slave):
         n = len(self.VARIABLES)
         # every value as a double (Integer and Boolean exactly), shared with the status guard
         self._vals = np.zeros(n)
+        self._mv = memoryview(self._vals)  # element access: Python floats, ~2x faster
+        lazy = frozenset(self.LAZY)
         self._kind = np.array([_K_TYPE[v.type] | (K_INPUT if v.causality == "input" else 0)
-                               | (K_LAZY if v.lazy else 0) for v in self.VARIABLES],
+                               | (K_LAZY if v.name in lazy else 0) for v in self.VARIABLES],
                               dtype=np.intc)
         big = 1.7976931348623157e308  # the bounds are made finite so that +-inf fails them
         self._lo = np.array([max(v.lo, -big) for v in self.VARIABLES], dtype=float)
@@ -351,8 +355,9 @@ class FmuSlave(Fmi2Slave):
 
     def _refresh(self, vrs) -> None:
         """Hook: compute lazily evaluated outputs among ``vrs`` (default: nothing). Every
-        output computed here must be declared ``Var(..., lazy=True)``: the status guard serves
-        the reads of the others from the value array without calling the slave."""
+        output computed here must be named in ``LAZY``: the status guard serves the reads of
+        the others from the value array without calling the slave (tests/test_fmu_fastpath.py
+        compares every output of both paths)."""
 
     # -- errors ---------------------------------------------------------------------------
     def _say(self, msg: str, status: Fmi2Status) -> None:

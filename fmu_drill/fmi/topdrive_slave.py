@@ -49,14 +49,14 @@ class TopDriveSlave(FmuSlave):
         self._vr_out = (self._vr["omega_top"], self._vr["tau_motor"], self._vr["phi_top"])
 
     def _step(self, t_end: float) -> str | None:
-        tau = float(self._vals[self._vr_tau])
+        tau = self._mv[self._vr_tau]
         if self._fresh and self.core.t == 0.0:
             self.core.preload(tau)
         self.core.step(t_end - self.time, tau)
         return None
 
     def _outputs(self) -> None:
-        c, vals = self.core, self._vals
+        c, vals = self.core, self._mv
         a, b, d = self._vr_out
         vals[a], vals[b], vals[d] = c.omega, c.tau_m, c.phi
 
