@@ -130,33 +130,42 @@ def aot_kernel(python: str | None = None, fmu: str = "DrillBit") -> Path | None:
 
 
 GUARD_SOURCE = Path(__file__).with_name("fmi2_guard.c")
+LOOP_SOURCE = Path(__file__).with_name("master_loop.c")
+
+
+def c_library(source: Path, prefix: str, libs: tuple[str, ...] = ()) -> tuple[Path | None, str]:
+    """``source`` compiled into a shared library with the C compiler (cached per source in
+    ``~/.cache/fmu-drill/<prefix>-<key>``): (its path, "") or (None, why not)."""
+    src = source.read_bytes()
+    key = hashlib.sha256(src).hexdigest()[:16]
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+    lib = base / "fmu-drill" / f"{prefix}-{key}" / f"{source.stem}.so"
+    if lib.exists():
+        return lib, ""
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        return None, "no C compiler"
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    part = lib.with_name(f".part-{os.getpid()}.so")
+    proc = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-o", str(part),
+                           str(source), *libs], capture_output=True, text=True)
+    if proc.returncode != 0:
+        part.unlink(missing_ok=True)
+        return None, (proc.stderr.strip().splitlines() or ["no output"])[-1]
+    os.replace(part, lib)
+    return lib, ""
 
 
 def guard_library() -> Path | None:
     """The FMI status guard compiled for this platform (cached per source), or None with a
     logged warning when no C compiler works."""
-    src = GUARD_SOURCE.read_bytes()
-    key = hashlib.sha256(src).hexdigest()[:16]
-    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    lib = base / "fmu-drill" / f"guard-{key}" / "fmi2_guard.so"
-    if lib.exists():
-        return lib
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
+    lib, why = c_library(GUARD_SOURCE, "guard", ("-ldl", "-lpthread"))
+    if lib is None and why == "no C compiler":
         log.warning("no C compiler: the FMUs are built without the FMI status guard (errors "
                     "are reported as fmi2OK or fmi2Discard, see docs/fmi.md)")
-        return None
-    lib.parent.mkdir(parents=True, exist_ok=True)
-    part = lib.with_name(f".part-{os.getpid()}.so")
-    proc = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-o", str(part),
-                           str(GUARD_SOURCE), "-ldl", "-lpthread"], capture_output=True, text=True)
-    if proc.returncode != 0:
-        err = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+    elif lib is None:
         log.warning("the FMI status guard does not compile (%s): the FMUs are built without it",
-                    err)
-        part.unlink(missing_ok=True)
-        return None
-    os.replace(part, lib)
+                    why)
     return lib
 
 

@@ -11,7 +11,10 @@ own log messages go to the same logger (debug for ok, info for discard, warning,
 The loop calls the FMI functions of the loaded libraries directly (fmpy's ``_functions``, with
 prototypes that take addresses), reads outputs straight into the rows of the record array and
 feeds inputs from them, so the master adds almost nothing to the cost of the FMUs
-(benchmarks/bench_cosim.py measures it against a bare fmpy loop).
+(benchmarks/bench_cosim.py measures it against a bare fmpy loop). Without rollback the steps
+run in C (``master_loop.c``, compiled with the C compiler on first use and cached; the same
+calls in the same order as the Python loop, which runs instead without a compiler or with
+``FMU_DRILL_MASTER_C=0``): any status but fmi2OK hands the step back to Python.
 
 Time of step k is ``t0 + k h`` (no accumulation), as in libcosim, so two masters hand the FMUs
 identical communication points.
@@ -22,6 +25,7 @@ from __future__ import annotations
 import ctypes
 import gc
 import logging
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,6 +46,33 @@ LEVELS = (logging.DEBUG, logging.WARNING, logging.INFO, logging.ERROR, logging.C
           logging.DEBUG)
 LOG_KEEP = 1000  # FMU messages kept in Master.log (the newest)
 LOG = logging.getLogger(__name__)
+LOOP_ENV = "FMU_DRILL_MASTER_C"  # "0": the Python loop
+_C_LOOP: list = []  # [the compiled fmu_drill_cosim_steps or None], once per process
+_CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetBoolean")
+
+
+def c_loop():
+    """The compiled step loop (master_loop.c), or None (no C compiler, or FMU_DRILL_MASTER_C=0)."""
+    if os.environ.get(LOOP_ENV, "1") == "0":
+        return None
+    if not _C_LOOP:
+        fn = None
+        try:
+            from .build import LOOP_SOURCE, c_library
+
+            lib, why = c_library(LOOP_SOURCE, "loop")
+            if lib is None:
+                LOG.info("master loop in Python: master_loop.c not compiled (%s)", why)
+            else:
+                fn = ctypes.CDLL(str(lib)).fmu_drill_cosim_steps
+                fn.restype = ctypes.c_int
+                P, LL = ctypes.c_void_p, ctypes.c_longlong
+                fn.argtypes = [P, ctypes.c_int, P, P, ctypes.c_int, ctypes.c_double,
+                               ctypes.c_double, LL, LL, LL, P, LL, P, LL, P]
+        except Exception as exc:  # noqa: BLE001 - the Python loop does the same
+            LOG.info("master loop in Python: %s: %s", type(exc).__name__, exc)
+        _C_LOOP.append(fn)
+    return _C_LOOP[0]
 
 
 class CosimError(RuntimeError):
@@ -220,6 +251,11 @@ class Recorder:
         return t, rec, brec, kept
 
 
+def _addr(fn) -> int:
+    """Address of a ctypes function pointer."""
+    return ctypes.cast(fn, ctypes.c_void_p).value
+
+
 def _u32(vrs) -> np.ndarray:
     return np.ascontiguousarray(vrs, dtype=np.uint32)
 
@@ -351,8 +387,12 @@ class Master:
         gc_was_on = gc.isenabled()
         if not rollback:
             gc.disable()
+        loop = None if rollback else c_loop()
         try:
-            for k in range(n):
+            if loop is not None:
+                kb = self._run_c(loop, plan, bplan, keeper, rec, brec, n, nb, t0, step,
+                                 progress, every)
+            for k in range(n if loop is None else 0):
                 t = t0 + k * step
                 j = k - kb
                 if j == nb:  # working buffer full: hand it to the recorder, start again
@@ -396,6 +436,82 @@ class Master:
         return CosimResult(t=tt, data=data, units=dict(self.units), steps=n,
                            rejected=self.rejected, wall_time=wall, algorithm=self.algorithm,
                            step=step, kept=kept)
+
+    def _run_c(self, loop, plan, bplan, keeper, rec, brec, n, nb, t0, step, progress,
+               every) -> int:
+        """The plain loop in C (master_loop.c), in chunks between the Python loop's events
+        (working buffer full, garbage collection, progress); a status other than fmi2OK ends
+        the chunk and the rest of that step runs here, as in the Python loop. Returns the
+        first communication point in the working buffer."""
+        units, feeds = [], []
+        for f, comp, fds, start, nread, rvr in plan:
+            units += [comp, _addr(f.set_real), _addr(f.do_step), _addr(f.get_real), len(feeds),
+                      len(fds), 8 * start, nread, rvr]
+            for offb, nv, vr in fds:
+                feeds.append((offb, nv, vr))
+        bools = [x for f, get_bool, comp, vr, nv, off in bplan[1]
+                 for x in (comp, _addr(get_bool), vr, nv, off)]
+        units_a = np.array(units, dtype=np.int64)
+        feeds_a = np.array([x for fd in feeds for x in fd] or [0], dtype=np.int64)
+        bools_a = np.array(bools or [0], dtype=np.int64)
+        where = np.zeros(5, dtype=np.int64)
+        args = (units_a.ctypes.data, len(plan), feeds_a.ctypes.data, bools_a.ctypes.data,
+                len(bplan[1]))
+        rowb, browb = rec.strides[0], brec.strides[0]
+        rec0, brec0, w = rec.ctypes.data, brec.ctypes.data, where.ctypes.data
+        k = kb = 0
+        while k < n:
+            if k - kb == nb:  # working buffer full: hand it to the recorder, start again
+                keeper.add(rec, brec, kb, nb)
+                rec[0] = rec[nb]
+                brec[0] = brec[nb]
+                kb = k
+            if k & 8191 == 8191:
+                gc.collect(1)
+            nxt_gc = k | 8191 if k & 8191 != 8191 else k + 8192
+            end = min(n, kb + nb, nxt_gc)
+            if progress is not None:
+                end = min(end, -(-k // every) * every + 1)
+            if loop(*args, t0, step, k, end, k - kb, rec0, rowb, brec0, browb, w):
+                kk, i, call, st, fi = (int(x) for x in where)
+                t = t0 + kk * step
+                f = plan[i][0] if call < 3 else bplan[1][i][0]
+                self._check(f, _CALLS[call], st, t + step if call >= 2 else t)
+                self._rest_of_step(plan, bplan, t, step, rec0 + (kk - kb) * rowb, rowb,
+                                   brec0 + (kk - kb + 1) * browb, i, call, fi)
+                end = kk + 1
+            if progress is not None and (end - 1) % every == 0:
+                progress(end - 1, n)
+            k = end
+        return kb
+
+    def _rest_of_step(self, plan, bplan, t, step, base, rowb, bbase, i, call, fi) -> None:
+        """The calls of a step after call ``call`` (0 setReal of feed ``fi``, 1 doStep,
+        2 getReal, 3 getBoolean) of FMU (or Boolean entry) ``i``, as in the Python loop (row j
+        at ``base``, ``rowb`` bytes a row; Boolean row j + 1 at ``bbase``)."""
+        for u, (f, comp, feeds, start, nread, rvr) in enumerate(plan):
+            if call == 3 or u < i:
+                continue
+            for g, (offb, nv, vr) in enumerate(feeds):
+                if u == i and (call > 0 or g <= fi):
+                    continue
+                st = f.set_real(comp, vr, nv, base + offb)
+                if st:
+                    self._check(f, "fmi2SetReal", st, t)
+            if not (u == i and call >= 1):
+                st = f.do_step(comp, t, step, 1)
+                if st:
+                    self._check(f, "fmi2DoStep", st, t)
+            if not (u == i and call >= 2):
+                st = f.get_real(comp, rvr, nread, base + rowb + 8 * start)
+                if st:
+                    self._check(f, "fmi2GetReal", st, t + step)
+        for b, (f, get_bool, comp, vr, nv, off) in enumerate(bplan[1]):
+            if call == 3 and b <= i:
+                continue
+            st = get_bool(comp, vr, nv, bbase + off)
+            if st:
+                self._check(f, "fmi2GetBoolean", st, t + step)
 
     def _plan(self, fmus, rec):
         """Per FMU: (fmu, component, feeds, read start, n read, read vrs pointer).
