@@ -126,6 +126,7 @@ class DrillBitSlave(FmuSlave):
         self._last_out = None
         vr = self._vr
         self._vr_in = (vr["omega_top"], vr["wob_in"], vr["wob_from_input"])
+        self._t_star = params.t_star
         self._use_compiled_kernel()
 
     def _use_compiled_kernel(self) -> None:
@@ -142,7 +143,8 @@ class DrillBitSlave(FmuSlave):
         vals, (a, b, c) = self._mv, self._vr_in
         core = self.core
         core.set_inputs(vals[a], vals[b] if vals[c] else None)
-        core.advance(t_end)
+        # DrillBitModel.advance without its time check (do_step has made it)
+        core.integrator.advance(t_end / self._t_star)
         self._last_out = out = core.output_values()
         if not math.isfinite(sum(out)):
             names = self.core.OUTPUT_NAMES

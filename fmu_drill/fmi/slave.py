@@ -436,23 +436,24 @@ class FmuSlave(Fmi2Slave):
         if self._mode != STEP:
             return self._wrong_state("fmi2DoStep", "in step mode (after "
                                      "fmi2ExitInitializationMode, before fmi2Terminate)")
-        if not (math.isfinite(step_size) and step_size > 0.0):
+        if not 0.0 < step_size < math.inf:  # NaN fails too
             return self._refuse(f"fmi2DoStep: communication step size {step_size!r} must be "
                                 "finite and > 0")
-        if not math.isfinite(current_time) or abs(current_time - self.time) > 1e-9 * (
-                1.0 + abs(self.time)):
-            kind = "backwards" if current_time < self.time else "with a gap"
+        t = self.time
+        if not abs(current_time - t) <= 1e-9 * (1.0 + abs(t)):  # NaN and +-inf fail too
+            kind = "backwards" if current_time < t else "with a gap"
             return self._refuse(f"fmi2DoStep at t = {current_time!r} steps {kind}: the instance "
-                                f"is at t = {self.time!r} (restore an FMU state to go back)")
+                                f"is at t = {t!r} (restore an FMU state to go back)")
         if self._bad_inputs:  # checked when set (set_real), reported here
             return self._fail(next(iter(self._bad_inputs.values())))
+        t_end = current_time + step_size
         try:
-            msg = self._step(current_time + step_size)
+            msg = self._step(t_end)
         except Exception as exc:  # noqa: BLE001 - report, never raise into the host
-            msg = f"step to t = {current_time + step_size!r} failed: {type(exc).__name__}: {exc}"
+            msg = f"step to t = {t_end!r} failed: {type(exc).__name__}: {exc}"
         if msg:
             return self._fail(msg)
-        self.time = current_time + step_size
+        self.time = t_end
         try:
             self._outputs()
         except Exception as exc:  # noqa: BLE001

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError, check_finite
+from ..jit import ENABLED as NUMBA
 from ..physics.coupled import (
     OFF_BOTTOM_MODES,
     P_OMTOP,
@@ -146,7 +147,10 @@ class DrillBitModel:
             wob = self._wob
             torque_bit = torque_string
         else:
-            wob, torque_bit = bit_forces(mode, up, D, phi, phit, it.P)
+            # without numba bit_forces is plain Python: Python floats read faster than numpy
+            # scalars, same IEEE operations (the same values)
+            wob, torque_bit = bit_forces(mode, up, D, phi, phit, it.P if NUMBA else
+                                         it.P.tolist())
             wob *= Wsc
             torque_bit *= C
         return ((om0 + phip) / ts, torque_string, torque_bit, wob, L * delta, V0 + L / ts * up,
