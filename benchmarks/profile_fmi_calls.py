@@ -6,15 +6,19 @@ goes").
    per communication step, through the same raw ctypes entry points (fmi2SetReal of the
    connected inputs, fmi2DoStep, fmi2GetReal of the connected outputs, fmi2GetReal of every
    recorded output, fmi2GetBoolean of the Boolean outputs), each measured as a loop of that
-   call alone (doStep: with the inputs held), wall and CPU time, best of ``--repeat``.
+   call alone (doStep: with the inputs held), wall and CPU time, best of ``--repeat``; with
+   the status guard's fast path (default) and through Python (``FMU_DRILL_FMI_FAST=0``).
 2. pythonfmu's own cost per Python entry: the same calls on a trivial pythonfmu FMU (one
    input, one output, ``do_step`` returns True), without the status guard, and a bare ctypes
    call into libc for the cost of the call itself.
-3. cProfile of the master loop over the three FMUs (``--profile-steps`` steps): the Python
+3. The whole system per step (100 s / 20 s of drilling at 1 ms): Python path and Python master
+   loop (the state before the fast path), fast path and Python loop (``FMU_DRILL_MASTER_C=0``),
+   fast path and the master's C loop (default).
+4. cProfile of the master loop over the three FMUs (``--profile-steps`` steps): the Python
    functions the loop spends its time in (pythonfmu runs the slaves on the host's thread, so
    their Python frames show up).
 
-Run: python benchmarks/profile_fmi_calls.py [--steps 20000] [--repeat 5] [--profile-steps 5000]
+Run: python benchmarks/profile_fmi_calls.py [--steps 20000] [--repeat 5] [--profile-steps 0]
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import argparse
 import cProfile
 import ctypes
 import io
+import os
 import pstats
 import subprocess
 import sys
@@ -142,11 +147,32 @@ def profile_master(fmus: dict, starts: dict, steps: int, h: float = 1e-3) -> str
     return s.getvalue()
 
 
+def system_step(fmus: dict, starts: dict, steps: int, repeat: int, fast: bool, c_loop: bool,
+                h: float = 1e-3) -> tuple[float, float]:
+    """(wall, cpu) seconds per communication step of the three-FMU system (best of repeat)."""
+    os.environ["FMU_DRILL_FMI_FAST"] = "1" if fast else "0"
+    os.environ["FMU_DRILL_MASTER_C"] = "1" if c_loop else "0"
+    walls, cpus = [], []
+    try:
+        for _ in range(repeat):
+            with Master([FmuSpec("topdrive", fmus["TopDrive"], starts["topdrive"]),
+                         FmuSpec("drillstring", fmus["DrillString"], starts["drillstring"]),
+                         FmuSpec("drillbit", fmus["DrillBit"], starts["drillbit"])],
+                        CONNECTIONS, order=ORDER, record=RECORD) as m:
+                c0 = time.process_time()
+                walls.append(m.run(steps * h, h).wall_time)
+                cpus.append(time.process_time() - c0)
+    finally:
+        os.environ.pop("FMU_DRILL_FMI_FAST")
+        os.environ.pop("FMU_DRILL_MASTER_C")
+    return min(walls) / steps, min(cpus) / steps
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20000, help="calls per timed loop (20000)")
     ap.add_argument("--repeat", type=int, default=5, help="loops per call, best kept (5)")
-    ap.add_argument("--profile-steps", type=int, default=5000, help="cProfile steps (5000)")
+    ap.add_argument("--profile-steps", type=int, default=0, help="cProfile steps (0: none)")
     a = ap.parse_args(argv)
     starts = string_starts("well-3km", "softspeed", step=1e-3)
     with tempfile.TemporaryDirectory() as tmp:
@@ -154,17 +180,33 @@ def main(argv=None) -> int:
         fmus["Trivial"] = trivial_fmu(Path(tmp))
         print(f"bare ctypes call into libc (labs): {bare_ctypes(a.steps, a.repeat)[0] * 1e6:.2f}"
               " us")
-        total = {}
-        for name, fmu in (("topdrive", "TopDrive"), ("drillstring", "DrillString"),
-                          ("drillbit", "DrillBit"), ("trivial", "Trivial")):
-            res = per_call(name, fmus[fmu], starts.get(name, {}), a.steps, a.repeat)
-            print(f"{name}:")
-            for call, (w, c) in res.items():
-                print(f"  {call:34s} wall {w * 1e6:6.2f} us   cpu {c * 1e6:6.2f} us")
-            total[name] = sum(w for k, (w, _) in res.items()
-                              if k.startswith(("doStep", "setReal", "getReal (rec")))
-        print("per step (setReal + doStep + getReal of the recorded outputs): " + ", ".join(
-            f"{k} {v * 1e6:.1f} us" for k, v in total.items() if k != "trivial"))
+        for fast in (False, True):
+            os.environ["FMU_DRILL_FMI_FAST"] = "1" if fast else "0"
+            print("status guard's fast path" if fast else "through Python "
+                  "(FMU_DRILL_FMI_FAST=0)")
+            total = {}
+            for name, fmu in (("topdrive", "TopDrive"), ("drillstring", "DrillString"),
+                              ("drillbit", "DrillBit"), ("trivial", "Trivial")):
+                if fast and name == "trivial":
+                    continue  # no guard, no fast path: the same as above
+                res = per_call(name, fmus[fmu], starts.get(name, {}), a.steps, a.repeat)
+                print(f"  {name}:")
+                for call, (w, c) in res.items():
+                    print(f"    {call:34s} wall {w * 1e6:6.2f} us   cpu {c * 1e6:6.2f} us")
+                total[name] = sum(c for k, (_, c) in res.items()
+                                  if k.startswith(("doStep", "setReal", "getReal (rec")))
+            os.environ.pop("FMU_DRILL_FMI_FAST")
+            print("  per step, CPU (setReal + doStep + getReal of the recorded outputs): "
+                  + ", ".join(f"{k} {v * 1e6:.1f} us" for k, v in total.items()
+                              if k != "trivial"))
+        print("whole system per communication step (best of 3 runs of "
+              f"{a.steps * 1e-3:g} s):")
+        for fast, cl, what in ((False, False, "Python path, Python master loop"),
+                               (True, False, "fast path, Python master loop"),
+                               (True, True, "fast path, C master loop (default)")):
+            w, c = system_step(fmus, starts, a.steps, 3, fast, cl)
+            print(f"  {what:36s} wall {w * 1e6:6.1f} us   cpu {c * 1e6:6.1f} us   "
+                  f"({1e-3 / c:.1f}x real time in CPU)")
         if a.profile_steps:
             print(f"\ncProfile of the master loop, three FMUs, {a.profile_steps} steps:")
             print(profile_master(fmus, starts, a.profile_steps))
