@@ -13,6 +13,7 @@ GetBoolean and fmi2SetReal of inputs served in C from the slave's value array.
 from __future__ import annotations
 
 import ctypes
+import sys
 
 import numpy as np
 import pytest
@@ -31,13 +32,13 @@ def fmus(tmp_path_factory):
     return built_fmus(tmp_path_factory)
 
 
-def _counts(slave) -> tuple[int, int, int]:
-    """(attached, fast gets, fast sets) of an fmpy FMU2Slave's instance."""
+def _counts(slave, steps: bool = False) -> tuple[int, ...]:
+    """(attached, fast gets, fast sets[, fast doSteps]) of an fmpy FMU2Slave's instance."""
     fn = slave.dll.fmu_drill_guard_fast_counts
     fn.restype, fn.argtypes = ctypes.c_int, [ctypes.c_void_p, ctypes.c_void_p]
-    out = (ctypes.c_longlong * 2)()
+    out = (ctypes.c_longlong * 3)()
     ok = fn(slave.component, out)
-    return ok, out[0], out[1]
+    return (ok, out[0], out[1], out[2]) if steps else (ok, out[0], out[1])
 
 
 def _system(fmus, fast: bool, monkeypatch, reject=None, record=None):
@@ -49,7 +50,7 @@ def _system(fmus, fast: bool, monkeypatch, reject=None, record=None):
              FmuSpec("drillbit", fmus["DrillBit"], starts["drillbit"])]
     with Master(specs, CONNECTIONS, order=ORDER, record=record) as m:
         res = m.run(0.6, H, reject=reject)
-        counts = {name: _counts(f.slave) for name, f in m.fmus.items()}
+        counts = {name: _counts(f.slave, True) for name, f in m.fmus.items()}
     return res, counts
 
 
@@ -79,9 +80,9 @@ def test_fast_path_equals_the_python_path_bit_for_bit(fmus, monkeypatch, record,
     assert fast.rejected == slow.rejected == (24 if rollback else 0)
     n = fast.steps
     for name in c_fast:
-        assert c_slow[name] == (0, 0, 0)  # FMU_DRILL_FMI_FAST=0: every call in Python
-        ok, gets, sets = c_fast[name]
-        assert ok == 1 and sets >= n, (name, c_fast[name])
+        assert c_slow[name] == (0, 0, 0, 0)  # FMU_DRILL_FMI_FAST=0: every call in Python
+        ok, gets, sets, steps = c_fast[name]
+        assert ok == 1 and sets >= n and steps >= n, (name, c_fast[name])
         # a read that includes a lazily computed output goes to the slave as a whole
         assert gets >= n or (record is None and name != "topdrive"), (name, c_fast[name])
 
@@ -115,6 +116,10 @@ def _raw(f):
         return put(f.component, v.ctypes.data, len(v), x.ctypes.data)
 
     return get_real, set_real, lambda t: step(f.component, t, H, 1)
+
+
+# the DrillString slave's module inside the FMU (its private bundle name, in this process)
+_DS_MODULE = "_fmu_drill_rt_drillstring.fmi.drillstring_slave"
 
 
 class _Texts(list):
@@ -159,6 +164,27 @@ def test_refused_calls_still_reach_the_slave_with_their_messages(fmus):
         assert _counts(f)[2] == s0
     assert step(H) == 0
     assert put(ins, [6.0, 1000.0]) == 0 and _counts(f)[2] == s0 + 1
+    # doStep: refused ones through the slave with its message, accepted ones in the fast path
+    n_steps = _counts(f, True)[3]
+    refused(step(0.5), "steps with a gap")
+    assert _counts(f, True)[3] == n_steps
+    assert step(2 * H) == 0 and _counts(f, True)[3] == n_steps + 1
+    last = ctypes.c_double()
+    status = f.dll.fmi2GetRealStatus
+    status.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p]
+    assert status(f.component, 2, ctypes.byref(last)) == 0  # fmi2LastSuccessfulTime
+    assert last.value == 2 * H + H
+    # a model failure and an internal error inside a fast doStep: logged during the call
+    mod = sys.modules[_DS_MODULE]
+    orig = mod.DrillStringSlave._step
+    try:
+        mod.DrillStringSlave._step = lambda self, t_end: "the model failed here"
+        log.clear()
+        assert step(3 * H) == 2 and any("the model failed here" in x for x in log), log
+        assert status(f.component, 2, ctypes.byref(last)) == 0 and last.value == 3 * H
+    finally:
+        mod.DrillStringSlave._step = orig
+    assert step(3 * H) == 0
     st, (energy,) = get([vr["energy"]])  # computed when read: through the slave
     assert st == 0 and energy > 0.0
     f.terminate()

@@ -23,7 +23,8 @@
  *    (fmu_drill_guard_attach, called through ctypes on this already-loaded library, keyed to
  *    the instance being created on this thread), together with each variable's type and
  *    kind and each input's range, and the slave's FMI state and pending refused inputs,
- *    which it keeps up to date. fmi2GetReal/GetInteger/GetBoolean of declared, not lazily
+ *    which it keeps up to date, and a Python function for the steps it accepts (see fmi2DoStep).
+ *    fmi2GetReal/GetInteger/GetBoolean of declared, not lazily
  *    computed variables of that type, and fmi2SetReal of inputs in step mode with every
  *    value in range while no refused input is pending, are then served here from the array,
  *    without entering Python. Every other call (an unknown value reference, a wrong type, an
@@ -76,9 +77,11 @@ typedef struct {
 
 /* the slave's value array (fast path, see 3. above); layout shared with fmu_drill/fmi/slave.py */
 enum { K_REAL = 0, K_INTEGER = 1, K_BOOLEAN = 2, K_TYPE = 3, K_INPUT = 4, K_LAZY = 8 };
-enum { C_MODE, C_NBAD, C_FAST_GETS, C_FAST_SETS, C_SIZE = 8 };
+enum { C_MODE, C_NBAD, C_FAST_GETS, C_FAST_SETS, C_FAST_STEPS, C_SIZE = 8 };
 enum { MODE_STEP = 2 };
-#define FAST_VERSION 1
+#define FAST_VERSION 2
+#define STEP_FLUSH 16            /* fast doStep: the slave logged messages during the step */
+typedef int (*fast_step_fn)(double, double);
 typedef struct {
     double* val;                 /* n values (Integer and Boolean as doubles) */
     const int* kind;             /* n codes: K_REAL/K_INTEGER/K_BOOLEAN | K_INPUT | K_LAZY */
@@ -86,6 +89,7 @@ typedef struct {
     const double* hi;
     long long* ctl;              /* C_SIZE words: mode, pending refused inputs, counters */
     size_t n;
+    fast_step_fn step;           /* the slave's doStep for the calls it accepts, or NULL */
 } Fast;
 
 typedef struct {
@@ -99,6 +103,7 @@ typedef struct {
     fmi2Status worst;            /* worst status logged during the current call */
     int broken;                  /* the core returned fmi2Fatal: never call it again */
     Fast fast;                   /* the slave's values (fast.val NULL: every call to Python) */
+    fmi2Real last_ok;            /* fmi2LastSuccessfulTime, as pythonfmu's cppfmu keeps it */
 } Guard;
 
 /* the instance whose slave is being created on this thread (fmi2Instantiate, fmi2Reset) */
@@ -262,10 +267,11 @@ static fmi2Status finish(Guard* g, fmi2Status r)
  * to the slave object, which lives until pythonfmu frees it in fmi2FreeInstance or replaces it
  * in fmi2Reset (detached before), so they outlive every use here. */
 EXPORT int fmu_drill_guard_attach(int version, double* val, const int* kind, const double* lo,
-                                  const double* hi, long long* ctl, size_t n)
+                                  const double* hi, long long* ctl, size_t n, void* step)
 {
     Guard* g = attaching;
     if (!g || version != FAST_VERSION || !val || !kind || !lo || !hi || !ctl) return 0;
+    g->fast.step = (fast_step_fn)step;
     g->fast.val = val;
     g->fast.kind = kind;
     g->fast.lo = lo;
@@ -275,16 +281,18 @@ EXPORT int fmu_drill_guard_attach(int version, double* val, const int* kind, con
     return 1;
 }
 
-/* Calls served by the fast path so far: out[0] gets, out[1] sets; returns 1 if attached. */
-EXPORT int fmu_drill_guard_fast_counts(fmi2Component c, long long out[2])
+/* Calls served by the fast path so far: out[0] gets, out[1] sets, out[2] doSteps; returns 1
+ * if attached. */
+EXPORT int fmu_drill_guard_fast_counts(fmi2Component c, long long out[3])
 {
     Guard* g = (Guard*)c;
     if (!g || !g->fast.val) {
-        out[0] = out[1] = 0;
+        out[0] = out[1] = out[2] = 0;
         return 0;
     }
     out[0] = g->fast.ctl[C_FAST_GETS];
     out[1] = g->fast.ctl[C_FAST_SETS];
+    out[2] = g->fast.ctl[C_FAST_STEPS];
     return 1;
 }
 
@@ -320,6 +328,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     g->mine.logger = guard_logger;
     g->mine.componentEnvironment = g;
     g->logging = loggingOn;
+    g->last_ok = 0.0 / 0.0; /* NaN until a step, as cppfmu */
     attaching = g;
     g->core = core_fmi2Instantiate(name, type, guid, resources, &g->mine, visible, 1);
     attaching = NULL;
@@ -383,6 +392,7 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c)
     if (g->broken) return refuse(g, "fmi2Reset");
     g->worst = fmi2OK;
     g->fast.val = NULL; /* pythonfmu replaces the slave object: its values go with it */
+    g->fast.step = NULL;
     attaching = g;
     fmi2Status r = core_fmi2Reset(g->core);
     attaching = NULL;
@@ -489,13 +499,47 @@ EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueRe
 EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
                                                size_t n, const fmi2Integer o[], fmi2Real v[])
 { GUARDED(fmi2GetRealOutputDerivatives, vr, n, o, v) }
+/* The slave's fast doStep (registered with its values) runs a step it accepts without
+ * pythonfmu's wrapper and returns its status (fmi2OK, or fmi2Discard when do_step returned
+ * false), with STEP_FLUSH when it logged messages; those are then delivered through the core
+ * (an fmi2GetReal of no variable: pythonfmu passes the slave's queued messages on after every
+ * call), so that they reach the host during this call and raise its status as in 1. A step the
+ * slave would refuse, or one with a refused input pending, returns -1 without any effect and
+ * goes through the core as before. */
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set)
-{ GUARDED(fmi2DoStep, t, h, no_set) }
+{
+    Guard* g = (Guard*)c;
+    if (!g) return fmi2Error;
+    if (g->broken) return refuse(g, "fmi2DoStep");
+    g->worst = fmi2OK;
+    fmi2Status r;
+    int fast = g->fast.step ? g->fast.step(t, h) : -1;
+    if (fast >= 0) {
+        g->fast.ctl[C_FAST_STEPS]++;
+        r = (fmi2Status)(fast & 7);
+        if (fast & STEP_FLUSH) {
+            fmi2Status f = core_fmi2GetReal(g->core, NULL, 0, NULL);
+            if (f == fmi2Fatal) return finish(g, f);
+        }
+    } else {
+        r = core_fmi2DoStep(g->core, t, h, no_set);
+    }
+    if (r == fmi2OK) g->last_ok = t + h;
+    else if (r == fmi2Discard) g->last_ok = t;
+    return finish(g, r);
+}
 EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { GUARDED0(fmi2CancelStep) }
 EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status* v)
 { GUARDED(fmi2GetStatus, k, v) }
 EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real* v)
-{ GUARDED(fmi2GetRealStatus, k, v) }
+{
+    Guard* fg = (Guard*)c;
+    if (fg && !fg->broken && k == fmi2LastSuccessfulTime && v) { /* steps may bypass the core */
+        *v = fg->last_ok;
+        return fmi2OK;
+    }
+    GUARDED(fmi2GetRealStatus, k, v)
+}
 EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer* v)
 { GUARDED(fmi2GetIntegerStatus, k, v) }
 EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean* v)

@@ -110,7 +110,9 @@ MODE_CODES = {INSTANTIATED: 0, INITIALIZATION: 1, STEP: 2, TERMINATED: 3, ERROR:
 # The status guard's fast path (fmi2_guard.c, "3."): the values live in one array of doubles
 # that the guard reads and writes directly for the calls the slave would accept without a
 # message. Layout shared with fmi2_guard.c (FAST_VERSION, K_*, C_*).
-FAST_VERSION = 1
+FAST_VERSION = 2
+STEP_FLUSH = 16  # fast doStep: messages were logged (the guard delivers them)
+_STEP_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.c_double)
 K_REAL, K_INTEGER, K_BOOLEAN, K_INPUT, K_LAZY = 0, 1, 2, 4, 8
 _K_TYPE = {"Real": K_REAL, "Integer": K_INTEGER, "Boolean": K_BOOLEAN}
 C_MODE, C_NBAD, C_SIZE = 0, 1, 8
@@ -135,10 +137,13 @@ def _attach_fast_path(slave, resources: str) -> bool:
         if attach is None:
             return False
         attach.restype = ctypes.c_int
-        attach.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_size_t]
+        attach.argtypes = ([ctypes.c_int] + [ctypes.c_void_p] * 5
+                           + [ctypes.c_size_t, ctypes.c_void_p])
+        slave._step_fn = _STEP_FN(slave._fast_do_step)  # kept alive by the slave
         return bool(attach(FAST_VERSION, slave._vals.ctypes.data, slave._kind.ctypes.data,
                            slave._lo.ctypes.data, slave._hi.ctypes.data,
-                           slave._ctl.ctypes.data, len(slave._vals)))
+                           slave._ctl.ctypes.data, len(slave._vals),
+                           ctypes.cast(slave._step_fn, ctypes.c_void_p)))
     finally:
         import _ctypes
 
@@ -459,6 +464,26 @@ class FmuSlave(Fmi2Slave):
         except Exception as exc:  # noqa: BLE001
             return self._internal("fmi2DoStep (outputs)", exc)
         return True
+
+    def _fast_do_step(self, current_time, step_size) -> int:
+        """fmi2DoStep called by the status guard directly (not through pythonfmu's wrapper):
+        -1 without any effect for a call :meth:`do_step` would refuse or report (the guard
+        then calls it through pythonfmu), else do_step's status (0 fmi2OK, 2 fmi2Discard),
+        plus STEP_FLUSH when messages were logged (the guard delivers them in this call)."""
+        try:
+            t = self.time
+            if (self._mode != STEP or not 0.0 < step_size < math.inf or self._bad_inputs
+                    or not abs(current_time - t) <= 1e-9 * (1.0 + abs(t))):
+                return -1
+            ok = self.do_step(current_time, step_size)
+        except BaseException as exc:  # noqa: BLE001 - a ctypes callback must not raise
+            try:
+                self._internal("fmi2DoStep", exc)
+            except BaseException:  # noqa: BLE001, S110
+                pass
+            ok = False
+        st = 0 if ok else 2
+        return st | STEP_FLUSH if self.log_queue else st
 
     def terminate(self):
         self._set_mode(TERMINATED)  # allowed in every state: it only ends the run
