@@ -113,6 +113,9 @@ MODE_CODES = {INSTANTIATED: 0, INITIALIZATION: 1, STEP: 2, TERMINATED: 3, ERROR:
 FAST_VERSION = 2
 STEP_FLUSH = 16  # fast doStep: messages were logged (the guard delivers them)
 _STEP_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.c_double)
+# methods the fast path stands in for: a subclass that overrides one of them gets no fast path
+_VALUE_METHODS = ("get_real", "get_integer", "get_boolean", "set_real", "_get", "_set",
+                  "_invalid", "_set_mode")
 K_REAL, K_INTEGER, K_BOOLEAN, K_INPUT, K_LAZY = 0, 1, 2, 4, 8
 _K_TYPE = {"Real": K_REAL, "Integer": K_INTEGER, "Boolean": K_BOOLEAN}
 C_MODE, C_NBAD, C_SIZE = 0, 1, 8
@@ -126,6 +129,9 @@ def _attach_fast_path(slave, resources: str) -> bool:
     with ``FMU_DRILL_FMI_FAST=0``."""
     if os.environ.get(FAST_ENV, "1") == "0" or not sys.platform.startswith("linux"):
         return False
+    cls = type(slave)
+    if any(getattr(cls, m) is not getattr(FmuSlave, m) for m in _VALUE_METHODS):
+        return False  # a subclass that reads or writes values its own way: all through Python
     path = os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries", "linux64",
                         f"{slave.modelName}.so")
     try:  # only if the host has loaded it (RTLD_NOLOAD): the same library, not a second copy
@@ -139,11 +145,14 @@ def _attach_fast_path(slave, resources: str) -> bool:
         attach.restype = ctypes.c_int
         attach.argtypes = ([ctypes.c_int] + [ctypes.c_void_p] * 5
                            + [ctypes.c_size_t, ctypes.c_void_p])
-        slave._step_fn = _STEP_FN(slave._fast_do_step)  # kept alive by the slave
+        # kept alive by the slave; a subclass with its own do_step: every step through Python
+        slave._step_fn = (_STEP_FN(slave._fast_do_step) if cls.do_step is FmuSlave.do_step
+                          else None)
         return bool(attach(FAST_VERSION, slave._vals.ctypes.data, slave._kind.ctypes.data,
                            slave._lo.ctypes.data, slave._hi.ctypes.data,
                            slave._ctl.ctypes.data, len(slave._vals),
-                           ctypes.cast(slave._step_fn, ctypes.c_void_p)))
+                           ctypes.cast(slave._step_fn, ctypes.c_void_p) if slave._step_fn
+                           else None))
     finally:
         import _ctypes
 
@@ -451,6 +460,10 @@ class FmuSlave(Fmi2Slave):
                                 f"is at t = {t!r} (restore an FMU state to go back)")
         if self._bad_inputs:  # checked when set (set_real), reported here
             return self._fail(next(iter(self._bad_inputs.values())))
+        return self._advance(current_time, step_size)
+
+    def _advance(self, current_time, step_size) -> bool:
+        """The step of an accepted fmi2DoStep (the checks of :meth:`do_step` passed)."""
         t_end = current_time + step_size
         try:
             msg = self._step(t_end)
@@ -474,8 +487,8 @@ class FmuSlave(Fmi2Slave):
             t = self.time
             if (self._mode != STEP or not 0.0 < step_size < math.inf or self._bad_inputs
                     or not abs(current_time - t) <= 1e-9 * (1.0 + abs(t))):
-                return -1
-            ok = self.do_step(current_time, step_size)
+                return -1  # the same checks as do_step's, which refuses it with its message
+            ok = self._advance(current_time, step_size)
         except BaseException as exc:  # noqa: BLE001 - a ctypes callback must not raise
             try:
                 self._internal("fmi2DoStep", exc)

@@ -134,12 +134,12 @@ class DrillBitModel:
         calls every communication step; :meth:`outputs` is the same as a dict)."""
         ts, L, V0, T0, C, Om0, Wsc, nb, beta, lam, om0, delta0, T0C = self._scales
         it = self._integ
-        S = it.S.tolist()  # one conversion, then plain Python ints
-        n = S[K.S_N] - 1
+        S = it.S.item  # Python ints and floats read one by one (no array of 87 converted)
+        n = S(K.S_N) - 1
         u, up, phi, phip, _, phit = it.HY[n].tolist()
-        t = float(it.HT[n]) * ts
-        taun, D = it.FS[K.FS_TAUN:K.FS_D + 1].tolist()
-        mode = S[K.S_MODE]
+        t = it.HT.item(n) * ts
+        taun, D = it.FS.item(K.FS_TAUN), it.FS.item(K.FS_D)
+        mode = S(K.S_MODE)
         delta = D + delta0
         off = mode in OFF_BOTTOM_MODES
         torque_string = T0 + C * (phit - phi)
@@ -157,7 +157,7 @@ class DrillBitModel:
                 V0 * t + L * u, taun * ts, 1.0 if mode in STUCK_MODES else 0.0,
                 1.0 if off else 0.0, Om0 * t - T0C + phi, Om0 * t + phit,
                 float(mode),  # index into physics.coupled.MODE_NAMES (mode leaving now)
-                self._last_event_time(S[K.S_NEV]), float(S[K.S_NEVTOTAL]))
+                self._last_event_time(S(K.S_NEV)), float(S(K.S_NEVTOTAL)))
 
     def _last_event_time(self, r: int | None = None) -> float:
         """Time [s] of the last event (mode change) so far; -1 before the first."""
