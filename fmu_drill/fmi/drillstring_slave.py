@@ -128,6 +128,7 @@ class DrillStringSlave(FmuSlave):
     """pythonfmu slave of the DrillString FMU (the class in models/ only names it)."""
 
     VARIABLES = VARIABLES
+    LAZY = ("energy",)  # computed when read (_refresh)
     description = ("Distributed torsional drill string of up to 4 sections (Riemann invariants "
                    "at CFL 1, exact wave travel and section reflections), fmu-drill")
 
