@@ -398,20 +398,10 @@ def monodromy_finite_difference(integ, period: float, m: int, r: float, breaks,
                 HFP[kk, c] += d * der[:, i]
             HY[kk, cs] += d * der[:, i]
             HY[n - 1, cs] -= d * der[-1, i]  # the current velocity is its own unknown
-            HFP[n - 1, cu[0]] = HY[n - 1, cs]
-            if j < nk:
-                HFP[n - 1, K.C_RHO] = HY[n - 1, cs]
         else:
-            cs, cp = (K.C_UP, K.C_U) if j == 2 * nk else (K.C_PHIP, K.C_PHI)
+            cs = K.C_UP if j == 2 * nk else K.C_PHIP
             HY[n - 1, cs] += d
-            HFP[n - 1, cp] += d
-            if cs == K.C_UP:
-                HFP[n - 1, K.C_RHO] += d
-        row = HY[n - 1]
-        a, b, D, sig = integ.evaluate(int(integ.S[K.S_MODE]), t0, row[K.C_U], row[K.C_UP],
-                                      row[K.C_PHI], row[K.C_PHIT])
-        HFP[n - 1, K.C_UP], HFP[n - 1, K.C_PHIP] = a, b
-        integ.FS[K.FS_D], integ.FS[K.FS_SIG], integ.FS[K.FS_TAUN] = D, sig, t0 - sig
+        integ.restart(int(integ.S[K.S_MODE]))  # right derivatives, delay and depth at t0
         integ.advance(t0 + period)
         z = integ.state
         return np.concatenate([_sample(integ, samples[:-1], K.C_U), [z[0]],

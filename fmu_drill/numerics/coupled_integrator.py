@@ -21,6 +21,8 @@ import numpy as np
 from ..errors import NumericalError, ParameterError, check_finite, check_positive
 from ..jit import ENABLED as NUMBA
 from ..physics.coupled import (
+    AIR,
+    AIRSTICK,
     P_HMAX,
     P_OMTOP,
     P_WIN,
@@ -39,7 +41,46 @@ METHODS = {name: code for code, name in enumerate(FRICTIONS)}  # the kernel code
 _OUT_CHUNK = 1 << 14
 _EV_CHUNK = 1 << 10
 
-History = Callable[[np.ndarray], tuple] | None
+
+
+@dataclass(frozen=True)
+class HistoryNodes:
+    """A delay history given on its nodes, loaded as it is (no tabulation).
+
+    s (k,): node times, increasing, s[-1] = 0 the start; y (k, 4): (u, u', phi, phi') at the
+    nodes; fm, fp (k, 4): their left and right derivatives (u', u'', phi', phi''), different
+    at a kink. The history is the cubic Hermite interpolant of these, exactly as the
+    integrator stores its own history, so a piecewise cubic (e.g. a spline) given on its
+    knots is reproduced exactly. The surface rho is the bit path u (on bottom throughout).
+    ``breaks``: times of derivative jumps inside the history (the events of the solution it
+    was sampled from), queued as breaking points of level 1 (so the integrator steps on the
+    delayed crossings of these kinks); t = 0 always is one. The last node's right
+    derivatives are replaced by the field at the start (:meth:`CoupledIntegrator.restart`).
+    """
+
+    s: np.ndarray
+    y: np.ndarray
+    fm: np.ndarray
+    fp: np.ndarray
+    breaks: tuple = ()
+
+    def check(self, p: DimParams) -> None:
+        s = np.asarray(self.s, dtype=float)
+        k = s.size
+        shapes = [np.shape(a) for a in (self.y, self.fm, self.fp)]
+        if k < 2 or s[-1] != 0.0 or np.any(np.diff(s) <= 0.0):
+            raise ParameterError("history nodes", f"{k} times ending at {s[-1] if k else None}",
+                                 "at least 2 increasing times ending at 0")
+        if any(sh != (k, 4) for sh in shapes):
+            raise ParameterError("history nodes", shapes, f"arrays of shape ({k}, 4)")
+        if not all(np.all(np.isfinite(a)) for a in (s, self.y, self.fm, self.fp)):
+            raise ParameterError("history nodes", "non-finite values", "finite values")
+        if np.any(p.omega0 + np.asarray(self.y)[:, 3] < 0.0):
+            raise ParameterError("history", "phi' < -omega0",
+                                 "a history in which the bit never turns backwards")
+
+
+History = Callable[[np.ndarray], tuple] | HistoryNodes | None
 
 
 class IntegrationError(NumericalError):
@@ -170,7 +211,18 @@ class CoupledIntegrator(BufferedKernelDriver):
         check_history(p, o, h, span)
         self.h = h
         self.P = param_vector(p, h, bound, o.eps, o.eta, o.tau_s, o.frozen)
-        s, y, acc = tabulate(history if history is not None else default_history(p), p, h, span)
+        if isinstance(history, HistoryNodes):
+            history.check(p)
+            s = np.asarray(history.s, dtype=float)
+            y = np.asarray(history.y, dtype=float).T
+            fm = np.asarray(history.fm, dtype=float).T
+            fp = np.asarray(history.fp, dtype=float).T
+            breaks = sorted(float(b) for b in history.breaks if s[0] < b < 0.0)
+        else:
+            s, y, acc = tabulate(history if history is not None else default_history(p), p, h,
+                                 span)
+            fm = fp = np.vstack([y[1], acc[0], y[3], acc[1]])
+            breaks = []
         m = s.size
         cap = max(1024, 8 * m + 64)  # room for ~7 delay spans between compactions
         self.HT = np.zeros(cap)
@@ -181,12 +233,12 @@ class CoupledIntegrator(BufferedKernelDriver):
         for c, v in ((K.C_U, y[0]), (K.C_UP, y[1]), (K.C_PHI, y[2]), (K.C_PHIP, y[3]),
                      (K.C_RHO, y[0])):
             self.HY[:m, c] = v
-        for F in (self.HFM, self.HFP):
-            F[:m, K.C_U] = y[1]
-            F[:m, K.C_UP] = acc[0]
-            F[:m, K.C_PHI] = y[3]
-            F[:m, K.C_PHIP] = acc[1]
-            F[:m, K.C_RHO] = y[1]
+        for F, d in ((self.HFM, fm), (self.HFP, fp)):
+            F[:m, K.C_U] = d[0]
+            F[:m, K.C_UP] = d[1]
+            F[:m, K.C_PHI] = d[2]
+            F[:m, K.C_PHIP] = d[3]
+            F[:m, K.C_RHO] = d[0]
         self.S = np.zeros(K.N_SINT, dtype=np.int64)
         self.S[K.S_N] = m
         self.S[K.S_METHOD] = METHODS[o.method]
@@ -196,37 +248,60 @@ class CoupledIntegrator(BufferedKernelDriver):
         self.EV = np.zeros((_EV_CHUNK, K.EV_COLS))
         self._chunks: list[np.ndarray] = []
         self._ev_chunks: list[np.ndarray] = []
-        self.initial_history = (s.copy(), y.copy(), acc.copy())
+        self.initial_history = (s.copy(), y.copy(), fp[[1, 3]].copy())
         self.status = K.ST_DONE
         self.wall_time = 0.0
         self._kernel: Callable | None = None
         self._bind()
-        # initial delay, depth, mode and right derivatives
-        u0, up0, phi0, phip0 = (float(v) for v in y[:, -1])
-        a, b, D, sig = K.evaluate(K.VPLUS, 0.0, u0, up0, phi0, 0.0, *self._args[:4],
-                                  self._args[6], self._args[8])
-        if not math.isfinite(sig):
-            raise ParameterError("span", span, "long enough that theta(0) - 2 pi/n lies in the "
-                                 "initial history (no root of (10))")
-        mode = K.initial_mode(self.S[K.S_METHOD], up0, phip0, D, self.P)
-        if mode == STICK:
-            up0 = -p.v0
-            self.HY[m - 1, K.C_UP] = up0
-        self.S[K.S_MODE] = mode
-        a, b = accelerations(mode, up0, phi0, 0.0, D, self.P)
-        self.HFP[m - 1, K.C_U] = up0
-        self.HFP[m - 1, K.C_UP] = a
-        self.HFP[m - 1, K.C_PHIP] = b
-        self.HFP[m - 1, K.C_PHIT] = 0.0
-        self.FS[K.FS_SIG] = sig
-        self.FS[K.FS_TAUN] = -sig
-        self.FS[K.FS_D] = D
-        # the history's last node carries the first derivative jump (its right derivatives
-        # come from the field): t = 0 is a breaking point, like every event
-        K.push_breaking_point(self.FS, self.S, K.delay_phase(0.0, phi0, self.P), 1)
+        if not math.isfinite(self.restart()):
+            raise ParameterError("span", float(-s[0]), "long enough that theta(0) - 2 pi/n "
+                                 "lies in the initial history (no root of (10))")
+        # the kinks inside a given history (its events) and its last node, which carries the
+        # first derivative jump (its right derivatives come from the field), are breaking
+        # points of the delay, like every event; they are queued in time (= angle) order
+        x_delayed = K.delayed_phase(0.0, float(self.HY[m - 1, K.C_PHI]), self.P)
+        for b in breaks:
+            xb = K.delay_phase(b, float(np.interp(b, s, y[2])), self.P)
+            if xb > x_delayed:  # kinks the delayed time has not passed yet
+                K.push_breaking_point(self.FS, self.S, xb, 1)
+        K.push_breaking_point(self.FS, self.S,
+                              K.delay_phase(0.0, float(self.HY[m - 1, K.C_PHI]), self.P), 1)
         if record_stride:
             K.record(self.OUT, self.S, self.HT, self.HY, self.HFM, self.HFP, self.FS, self.P,
-                     m - 1, mode)
+                     m - 1, self.mode)
+
+    def restart(self, mode: int | None = None) -> float:
+        """Re-derive the start of the integration from the stored history: the delay (10),
+        the depth D and the mode at the last node (``mode``, or the one the state implies:
+        stuck when the bit does not turn, sliding when u' + v0 = 0 and the depth admits it,
+        ...), and the node's right derivatives (u' and phi' of its state, the accelerations
+        of that mode). The one definition of "start from this history", used by the
+        constructor and by whoever edits the stored history in place (the finite-difference
+        monodromy, the shooting period map). Returns sigma (nan: no root of (10))."""
+        n = int(self.S[K.S_N]) - 1
+        row = self.HY[n]
+        u0, up0, phi0, phit0 = (float(row[c]) for c in (K.C_U, K.C_UP, K.C_PHI, K.C_PHIT))
+        phip0 = float(row[K.C_PHIP])
+        _, _, D, sig = self.evaluate(K.VPLUS, float(self.HT[n]), u0, up0, phi0, phit0)
+        if not math.isfinite(sig):
+            return sig
+        if mode is None:
+            mode = K.initial_mode(self.S[K.S_METHOD], up0, phip0, D, self.P)
+            if mode == STICK:
+                up0 = -self.params.v0
+                self.HY[n, K.C_UP] = up0
+        self.S[K.S_MODE] = mode
+        a, b = accelerations(mode, up0, phi0, phit0, D, self.P)
+        self.HFP[n, K.C_U] = up0
+        self.HFP[n, K.C_UP] = a
+        self.HFP[n, K.C_PHI] = phip0
+        self.HFP[n, K.C_PHIP] = b
+        if mode not in (AIR, AIRSTICK):
+            self.HFP[n, K.C_RHO] = up0
+        self.FS[K.FS_SIG] = sig
+        self.FS[K.FS_TAUN] = float(self.HT[n]) - sig
+        self.FS[K.FS_D] = D
+        return sig
 
     def _bind(self):
         arrs = tuple(getattr(self, k) for k in ("HT", "HY", "HFM", "HFP", "OUT", "EV", "S",
