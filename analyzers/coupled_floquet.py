@@ -223,8 +223,11 @@ def _field(A, B, z, zd):
 
 
 def monodromy(orb: CoupledOrbit, t0: float, period: float, m: int, r: float | None = None,
-              breaks=None) -> dict:
+              breaks=None, start_of_record: bool = False) -> dict:
     """Monodromy matrix of (V) over [t0, t0 + period] on the history mesh (module docstring).
+
+    ``start_of_record``: t0 may lie less than r after the orbit's first node (a run started
+    at t0 from a given history: (V) needs the orbit's Jacobians only on [t0, t0 + period]).
 
     t0 must be a node of ``orb`` outside sliding, not at an event. r: history length (default
     the largest t0 - (t - tau_n(t)) over the period, rounded up to 1e-3). Returns {"M", "r",
@@ -259,7 +262,7 @@ def monodromy(orb: CoupledOrbit, t0: float, period: float, m: int, r: float | No
     sigma = np.array([st[0][2] for st in stages] + [stages[-1][2][2]])
     if r is None:
         r = _history_length(orb, t0, float(np.max(t0 - sigma)))
-    if t0 - r < t[0] - 1e-12:
+    if t0 - r < t[0] - 1e-12 and not start_of_record:
         raise ParameterError("t0", t0, f"at least r = {r:.6g} after the start of the orbit")
     m = check_int("m", m, 8, 20000)
     hs = r / m
