@@ -62,7 +62,8 @@ def register(sub) -> None:
                    help="stick-band half-width eta > 0 of the switch model (--method switch; "
                    "default 1e-4)")
     g.add_argument("--m", type=Number(16, 5000, integer=True), default=100,
-                   help="history samples m in [16, 5000], fixed along the branch (default 100)")
+                   help="history samples m in [16, 5000], fixed along the branch (default "
+                   "100; also the uniform knots of the coupled shooting window)")
     g.add_argument("--h", type=Number(1e-4, 0.1), default=0.01,
                    help="integrator step in [1e-4, 0.1] (dimensionless time; default 0.01)")
     g.add_argument("--ds-max", dest="ds_max", type=POSITIVE, default=0.12,
@@ -85,8 +86,14 @@ def register(sub) -> None:
                    help="smallest omega0 > 0 (dimensionless top speed; default 1.0)")
     c.add_argument("--omega-max", dest="omega_max", type=POSITIVE, default=2.5,
                    help="largest omega0 > omega-min (default 2.5)")
-    c.add_argument("--dw", type=Number(1e-4, 1.0), default=0.1,
-                   help="omega0 step in [1e-4, 1] (halved near changes; default 0.1)")
+    c.add_argument("--corrector", choices=("shooting", "simulation"), default="shooting",
+                   help="shooting (default): Newton shooting on the period map with "
+                   "pseudo-arclength steps, follows unstable cycles; simulation: each point "
+                   "a settled simulation (stable cycles only, a check)")
+    c.add_argument("--dw", type=Number(1e-4, 1.0), default=None,
+                   help="omega0 step in [1e-4, 1]: the largest per point for shooting "
+                   "(default 0.025), the natural step for simulation (halved near changes; "
+                   "default 0.1)")
     c.add_argument("--settle", type=POSITIVE, default=40.0,
                    help="time units simulated at least per point > 0, then until the Poincare "
                    "period has converged (default 40)")
@@ -108,8 +115,12 @@ def _check(args) -> None:
         from analyzers.continuation import check_interval
 
         check_interval("omega", args.omega_min, args.omega_max)
-        if not 1e-4 <= args.dw <= 1.0:
+        if args.dw is not None and not 1e-4 <= args.dw <= 1.0:
             raise ParameterError("dw", args.dw, "in [1e-4, 1]")
+        if args.corrector not in ("shooting", "simulation"):
+            raise ParameterError("corrector", args.corrector, "shooting or simulation")
+        if not 16 <= args.m <= 5000:
+            raise ParameterError("m", args.m, "in [16, 5000]")
         check_positive("settle", args.settle)
         if not args.settle <= args.settle_max <= 1e5:
             raise ParameterError("settle-max", args.settle_max, f"in [settle, 1e5] = "
@@ -156,11 +167,17 @@ def run(args: argparse.Namespace) -> int:
     _check(args)  # all input errors before any work
     progress = not args.no_progress
     if args.model == "coupled":
-        from analyzers.coupled_continuation import continue_coupled
+        if args.corrector == "shooting":
+            from analyzers.coupled_shooting import continue_shooting
 
-        br = continue_coupled(args.preset, args.omega_min, args.omega_max, args.dw,
-                              settle=args.settle, settle_max=args.settle_max,
-                              progress=progress)
+            br = continue_shooting(args.preset, args.omega_min, args.omega_max, m=args.m,
+                                   dw_max=args.dw or 0.025, progress=progress)
+        else:
+            from analyzers.coupled_continuation import continue_coupled
+
+            br = continue_coupled(args.preset, args.omega_min, args.omega_max,
+                                  args.dw or 0.1, settle=args.settle,
+                                  settle_max=args.settle_max, progress=progress)
         if args.plot:
             with Outputs() as out:
                 br.plot(out.path(args.plot))
@@ -273,4 +290,32 @@ def stage_main_job(out) -> dict:
     if len(curve["lambda"]) >= 2:
         res["threshold_curve"]["scaling_difference"] = abs(curve["threshold_tau"][0]
                                                            - curve["threshold_tau"][1])
+    res["coupled"] = coupled_main_job(out)
     return res
+
+
+def coupled_main_job(out) -> dict:
+    """The anti-resonance cycle of the coupled model continued in omega0 by Newton shooting
+    (m = 60, omega0 steps <= 0.04) from the preset up through its loss of stability to 1.7
+    and down to the end of the branch; ``continuation_coupled_branch.png``."""
+    import time
+    from pathlib import Path
+
+    from analyzers.coupled_shooting import continue_shooting
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    br = continue_shooting("anti-resonance", 1.2, 1.7, m=60, dw_max=0.04, ds_max=0.12)
+    br.plot(str(Path(out) / "continuation_coupled_branch.png"))
+    pts = [p for p in br.points if p.kind == "branch"]
+    edge = br.sliding_boundary[0] if br.sliding_boundary else {}
+    return {"loses_stability": br.loses_stability,
+            "stability_loss_kind": br.stability_loss.get("kind"),
+            "stability_loss_multipliers": br.stability_loss.get("multipliers"),
+            "starts_to_stick": br.starts_to_stick, "lower_end": edge.get("omega0"),
+            "lower_end_entry_F": edge.get("entry_F"), "end_reason": br.end_reason,
+            "n_points": len(pts), "n_unstable": sum(not p.stable for p in pts),
+            "max_residual": max(p.residual for p in br.points),
+            "max_multiplier_range": [min(p.max_multiplier for p in pts),
+                                     max(p.max_multiplier for p in pts)],
+            "min_bit_speed_min": min(p.min_bit_speed for p in pts),
+            "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}

@@ -132,28 +132,37 @@ def plot_threshold_curve(curves: list, path: str) -> None:
 
 
 def plot_coupled_branch(d: dict, path: str) -> None:
-    """Coupled-model branch in omega0: period, multipliers, minimum bit speed."""
+    """Coupled-model branch in omega0: period, largest multiplier, minimum bit speed; stable
+    solid, unstable dashed; located points as vertical lines (``marks``: (omega0, label,
+    colour); or the keys ``loses_stability``, ``starts_to_stick``)."""
     w, stable = np.asarray(d["omega0"]), np.asarray(d["stable"], dtype=bool)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
+    order = np.argsort(w)
+    w, stable = w[order], stable[order]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
     for ax, key, yl in zip(axes, ("period", "max_multiplier", "min_bit_speed"),
                            ("period T (tau units)", "largest non-trivial |multiplier|",
                             "min of omega0 + phi' (bit speed)"), strict=True):
-        y = np.asarray(d[key], dtype=float)
+        y = np.asarray(d[key], dtype=float)[order]
         _stability_line(ax, w, y, stable, "C0", "branch")
-        ax.plot(w, y, ".", color="C0", ms=4)
+        ax.plot(w[stable], y[stable], ".", color="C0", ms=4)
+        ax.plot(w[~stable], y[~stable], "x", color="C3", ms=4)
         ax.set_xlabel(LABELS["omega0"])
         ax.set_ylabel(yl)
         ax.grid(alpha=0.3)
     axes[1].axhline(1.0, color="0.4", lw=0.8)
     axes[2].axhline(0.0, color="0.4", lw=0.8)
+    marks = list(d.get("marks") or [])
     for x, lab, col in ((d.get("loses_stability"), "loses stability", "C3"),
                         (d.get("starts_to_stick"), "starts to stick", "C1")):
+        if x is not None and not any(abs(x - m[0]) < 1e-12 for m in marks):
+            marks.append((x, lab, col))
+    for x, lab, col in marks:
         if x is not None and np.isfinite(x):
             for ax in axes:
-                ax.axvline(x, color=col, ls=":", lw=1)
-            axes[0].plot([], [], ":", color=col, label=f"{lab} {x:.4f}")
+                ax.axvline(x, color=col, ls=":", lw=1.2)
+            axes[0].plot([], [], ":", color=col, label=f"{lab} {x:.5f}")
     axes[0].legend(fontsize=8)
-    fig.suptitle(d.get("title", "coupled-model cycle continued in omega0"))
+    fig.suptitle(d.get("title", "coupled-model cycle continued in omega0"), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -189,6 +189,14 @@ CLAIMS: list[Claim] = [
           "issue 9; MODEL.md 6, 8", "SSI softspeed and ztorque < SSI stiff",
           lambda s: [_at_rpm(s, c, 60.0) for c in ("stiff", "softspeed", "ztorque")],
           lambda v: v[1] < v[0] and v[2] < v[0], "{:.3f}"),
+    Claim("The anti-resonance cycle of the coupled model loses stability through a complex "
+          "pair of Floquet multipliers (torus, Neimark-Sacker), followed past it by shooting",
+          "issue 10; docs/continuation.md", "|mu| = 1 located in [1.59, 1.63] (settled "
+          "simulations: ~1.60), a complex pair, unstable points converged",
+          lambda s: [get(s, f"{CT}.coupled.loses_stability"),
+                     get(s, f"{CT}.coupled.n_unstable"),
+                     get(s, f"{CT}.coupled.max_residual")],
+          lambda v: 1.59 <= v[0] <= 1.63 and v[1] >= 1 and v[2] < 1e-8, "{:.5g}"),
     Claim("Every FMU passes fmpy validate (DrillBit, TopDrive, DrillString)", "FMI 2.0",
           "No problems found",
           lambda s: [get(s, FM)[f"validate {n}.fmu"] for n in ("DrillBit", "TopDrive",
@@ -228,6 +236,12 @@ CAPTIONS: dict[str, tuple[str, str]] = {
                               "with the fitted slope."),
     "continuation_threshold_curve.png": ("Continuation", "Threshold taubar* where bounded "
                                          "cycles end, against lambda/vbar0 (two-parameter)."),
+    "continuation_coupled_branch.png": ("Continuation", "The anti-resonance cycle of the "
+                                        "coupled model continued in omega0 by Newton "
+                                        "shooting: period, largest non-trivial Floquet "
+                                        "multiplier and minimum bit speed (stable solid, "
+                                        "unstable dashed), the located loss of stability "
+                                        "and the lower end of the branch."),
     "regime_map.png": ("Regime maps", "Regimes of the coupled model over omega0 x v0 (8 x 8 "
                        "sweep), colour by regime, contours of the stick-slip severity SSI."),
     "string_stick_slip_cycle.png": ("Drill string", "Three-FMU system (TopDrive, DrillString, "
