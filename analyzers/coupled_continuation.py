@@ -16,12 +16,14 @@ about 1e-2 only. Optional secant predictor on the history (``secant``; off by de
 threw runs into the coexisting stuck regime). Step control: halve the step when a run
 does not settle or changes regime; stop at ``dw_min``.
 
-Why not Newton shooting: the state of the coupled model is a history of (u, phi) over a
-state-dependent window plus the rock surface and the stick/lift-off bookkeeping; shooting
-needs the integrator started from an arbitrary unknown vector of that history and the
-period map differentiated through it (``coupled_floquet`` has the monodromy of sliding
-cycles, not of stick or lift-off). It was not attempted in the time available. A settled
-simulation follows only stable cycles.
+This is the check of the shooting method (:mod:`.coupled_shooting`, the default of
+``fmu-drill continuation --model coupled``; this one is ``--corrector simulation``): Newton
+shooting on the period map follows the branch through its loss of stability and locates the
+points; a settled simulation follows only stable cycles, and near a loss of stability (the
+slowest multiplier -> 1) its time to settle diverges. It also cannot tell the end of a
+branch from a jump to a coexisting attractor: its lower end on the anti-resonance preset
+(~1.381, runs falling into stick-slip) lies above the true end of the cycle found by
+shooting (1.3719, where the entry into sliding reaches F = lambda).
 
 Reported along the branch: omega0, period, the largest non-trivial multiplier modulus,
 stability, the minimum bit speed omega0 + phi' over the cycle, the stick fraction;

@@ -181,8 +181,12 @@ class Run:
     mode0: int
     tau_n0_start: float
     events: np.ndarray
-    min_speed: float
     integ: CoupledIntegrator
+
+    @property
+    def min_speed(self) -> float:
+        """min of omega0 + phi' over [0, T]."""
+        return _min_speed(self.integ, self.omega0, 0.0, self.T)
 
 
 def _events(integ) -> np.ndarray:
@@ -226,9 +230,13 @@ class CoupledShooting:
         self.runs = 0
         self.run_time = 0.0
         self.jacobians = 0
+        self._params = (math.nan, base)
 
     def params(self, omega0: float) -> DimParams:
-        return replace(self.base, omega0=float(omega0))
+        w = float(omega0)
+        if self._params[0] != w:
+            self._params = (w, replace(self.base, omega0=w))
+        return self._params[1]
 
     def window(self, omega0: float) -> float:
         return self.rfac * 2.0 * math.pi / (self.base.n * omega0)
@@ -268,8 +276,7 @@ class CoupledShooting:
         ev = _events(integ)
         self.runs += 1
         self.run_time += time.perf_counter() - t_start
-        return Run(out, T, r, omega0, mode0, taun, ev, _min_speed(integ, omega0, 0.0, T),
-                   integ)
+        return Run(out, T, r, omega0, mode0, taun, ev, integ)
 
     @staticmethod
     def image(integ, T: float, r: float, mesh: Mesh) -> np.ndarray:
@@ -367,7 +374,8 @@ class CoupledShooting:
         """Newton on (X[, omega0]); ``ref`` = (phi_ref, c) of the phase condition;
         ``arclength`` = (Y_pred, t, W): adds omega0 as unknown and <t, Y - Y_pred>_W = 0.
         ``chord``: a Jacobian (dict of :meth:`jacobian`, same size) used as long as it
-        contracts the residual by 4 at least (one run per iteration), then a fresh one.
+        contracts the residual by 4 at least (one run per iteration), then a fresh one;
+        None: full Newton (a fresh Jacobian at every iteration).
         A step that raises the residual is halved (up to 4 times). Returns the converged
         state with the residual history; raises ShootingError."""
         nk = mesh.nk
@@ -396,8 +404,10 @@ class CoupledShooting:
                     and (len(hist) < 2 or hist[-1] < 0.25 * hist[-2]):
                 jac = chord
             else:
-                jac = chord = self.jacobian(z, T, float(Y[-1]), mesh, run, c)
+                jac = self.jacobian(z, T, float(Y[-1]), mesh, run, c)
                 self.jacobians += 1
+                if chord is not None:  # chord mode: keep the fresh one
+                    chord = jac
             if arclength is None:
                 dY = np.append(np.linalg.solve(jac["J"], -F), 0.0)
             else:
@@ -752,7 +762,7 @@ def _locate(sh, st: _State, ds_hi: float, f, f0: float, f1: float, tol_w: float,
 
 
 def _locate_edge(sh, st: _State, ds_fail: float, f, tol_f: float, tol: float,
-                 max_it: int = 14):
+                 max_it: int = 10):
     """Where f (> 0 on the branch) reaches 0 at the end of the branch, beyond which the
     corrector fails (a boundary of the smooth piece, e.g. F = lambda at the sliding entry):
     secant from the converged side on f(s) along the arclength, a failed or overshooting
@@ -801,7 +811,7 @@ def continue_shooting(preset: str = "anti-resonance", omega_min: float = 1.0,
 
     Each step: predictor along the tangent (W-norm step ds, at most ``dw_max`` in omega0),
     corrector (chord Newton with the last Jacobian, refreshed when it stalls), mesh made
-    consistent, fresh Jacobian: multipliers and the next tangent. Step: x1.4 after <= 3
+    consistent, fresh Jacobian: multipliers and the next tangent. Step: x1.4 after <= 5 (chord)
     corrector iterations, /2 on failure (ends below ``ds_min``). The loss of stability and
     the start of stick are located by the secant iteration when they are crossed."""
     t_wall, t_cpu = time.perf_counter(), time.process_time()
@@ -820,6 +830,7 @@ def continue_shooting(preset: str = "anti-resonance", omega_min: float = 1.0,
 
         bar = tqdm(desc="coupled shooting", unit="pt", leave=False)
     legs, ends, located, changes, edges = [], [], [], [], []
+    loss_info: dict = {}
     stick_info: dict = {}
     for sgn in dirs:
         st = _state(sh, sol0, None, sgn)
@@ -895,18 +906,19 @@ def continue_shooting(preset: str = "anti-resonance", omega_min: float = 1.0,
             mx0 = float(np.max(np.abs(prev["nontrivial"])))
             if locate and (mx0 - 1.0) * (pt.max_multiplier - 1.0) < 0:
                 try:
-                    s_l, br, it = _locate(
+                    s_l, br_l, it_l = _locate(
                         sh, st, s_use, lambda q: float(np.max(np.abs(q["nontrivial"]))) - 1.0,
-                        mx0 - 1.0, pt.max_multiplier - 1.0, 1e-7, 1e-8, tol)
+                        mx0 - 1.0, pt.max_multiplier - 1.0, 1e-6, 1e-6, tol)
                     q = point_of(s_l, kind="loses stability" if mx0 < 1 else
                                  "gains stability")
                     located.append(q)
+                    loss_info[id(q)] = {"bracket": list(br_l), "iterations": it_l}
                 except ShootingError:
                     pass
             pts.append(pt)
             st = _state(sh, sol, st, sgn)
             it = sol["iterations"]
-            step = min(step * 1.4, ds_max) if it <= 3 else (step * 0.7 if it >= 6 else step)
+            step = min(step * 1.4, ds_max) if it <= 5 else (step * 0.7 if it >= 8 else step)
         ends.append({"direction": sgn, "omega0": float(st.sol["omega0"]), "reason": reason,
                      "short": reason.split(":")[0][:40]})
         legs.append(pts)
@@ -924,7 +936,7 @@ def continue_shooting(preset: str = "anti-resonance", omega_min: float = 1.0,
         br.loses_stability = q.omega0
         br.stability_loss = {"omega0": q.omega0, "kind": _bifurcation(q), "period": q.period,
                              "max_multiplier": q.max_multiplier, "multipliers": q.multipliers[:2],
-                             "residual": q.residual}
+                             "residual": q.residual, **loss_info.get(id(q), {})}
     if stick_info.get("omega0") is not None:
         br.starts_to_stick = stick_info["omega0"]
     br.stick = stick_info

@@ -17,7 +17,7 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
     for fig in ("fig2_anti_resonance.png", "fig4_axial_cycle.png", "fig7_analyzer.png",
                 "fig8_analyzer.png", "fig9_analyzer.png", "harmonic_balance_error_vs_K.png",
                 "cosim_softspeed.png", "string_stick_slip_cycle.png", "string_reflection.png",
-                "string_controllers.png"):
+                "string_controllers.png", "continuation_coupled_branch.png"):
         assert (out / fig).stat().st_size > 10_000, fig
     res = summary["stages"]
     assert abs(res["axial"]["result"]["filippov"]["period"] - 6.590452226) < 1e-8
