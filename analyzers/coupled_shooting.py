@@ -20,26 +20,30 @@ history", also used by :func:`.coupled_floquet.monodromy_finite_difference`), th
 runs to t0 + T with every event (stick, lift-off included), and the image is sampled on the
 same knots of [t0 + T - r, t0 + T]: u, phi, u'(t0 + T), phi'(t0 + T).
 
-Symmetries and the phase: D depends on u - u~ only, so u -> u + c maps cycles to cycles and u
-is not periodic (the rate of penetration of the cycle differs from V0: u gains about 0.8 per
-period at the preset). The state is reduced by u(t0) = 0 and the image's u samples are taken
-relative to u(t0 + T). The time shift is fixed by an integral phase condition on phi relative
-to a reference cycle (the last converged point): sum_i w_i (phi_i - phi_ref,i) phi_ref,i' = 0
-(trapezoid weights). Unknowns X = (z without u(t0), T): 2 nk + 2 with nk knots; equations:
-the 2 nk + 1 components of P - z (u relative) and the phase. t0 sits at the peak of an axial
-lunge (a V+ stretch; the map needs a slipping start, the peak is furthest from its events).
+Anchor, symmetries and the phase: t0 is a node in the middle of a sliding stretch, where
+u'(t0) = -v0 exactly (not an unknown; the start mode is then sliding by the state itself).
+A start at the peak of an axial lunge (V+) was tried first: u'(t0 + T) there depends
+quadratically on the lunge's timing and Newton diverged from starts with residual 4e-2.
+D depends on u - u~ only, so u -> u + c maps cycles to cycles and u is not periodic (the
+rate of penetration of the cycle differs from V0: u gains about 0.8 per period at the
+preset): the state is reduced by u(t0) = 0 and the image's u samples are taken relative to
+u(t0 + T). The time shift is fixed by an integral phase condition on phi relative to a
+reference cycle (the last converged point): sum_i w_i (phi_i - phi_ref,i) phi_ref,i' = 0
+(trapezoid weights). Unknowns X = (u without u(t0), phi, phi'(t0), T): 2 nk + 1 with nk
+knots; equations: P - z for u (relative, without u(t0)), phi, phi', and the phase.
 
-Newton: the Jacobian [M - I, P_T; phase] from the monodromy M = dP/dz; M by forward
-differences of the period map (``jacobian='fd'``, the default: one map run per unknown,
-0.3-0.6 ms each) or from the variational DDE with saltation (``'variational'``: valid on
-sliding cycles, :func:`.coupled_floquet.monodromy` on a recorded run; pure Python, ~10x
-slower and a different discretization of the same derivative, so Newton then converges
-linearly, see docs/continuation.md). P_T and the omega0 column by differences. Breaks and
-anchor: after convergence on a mesh, the cycle is re-sampled from the run itself at the next
-lunge peak with the breaks at the run's events (:meth:`CoupledShooting.anchor`) and Newton is
-repeated until the mesh is consistent with its own events (the breaks move by < 1e-9 r).
+Newton: the Jacobian [M - I, P_T; phase] from the monodromy M = dP/dz on the sliding
+section (u, phi on the knots, phi'), by forward differences of the period map (one map run
+per unknown, ~1 ms each), P_T and the omega0 column likewise; a step that raises the
+residual is halved. Quadratic convergence to the map's reproducibility (~1e-12). The
+variational monodromy of :mod:`.coupled_floquet` is the check of the multipliers (on a
+settled orbit with a slipping start); started inside sliding it disagrees (measured,
+docs/continuation.md), so it is not used as the Newton matrix. Breaks: after convergence
+on a mesh, while the run's events in its image window differ from the breaks (by > 1e-9
+r), the state is re-sampled from the run's image with the breaks at those events and
+Newton repeated (:meth:`CoupledShooting.solve`).
 
-Floquet multipliers: the eigenvalues of M on the consistent mesh (2 nk + 2 of them; two are
+Floquet multipliers: the eigenvalues of M on the consistent mesh (2 nk + 1 of them; two are
 trivial: 1 from the depth translation, exactly, and 1 from the time shift, to the mesh
 accuracy); the largest of the others decides stability.
 
@@ -216,16 +220,13 @@ class CoupledShooting:
     """Period map, residual, Jacobian and Newton for one coupled parameter set (omega0 free).
 
     base: the parameters (their omega0 is the start); m: uniform knots of the window; options:
-    the integrator's (Filippov; h as the settled runs use); jacobian: 'fd' or 'variational'."""
+    the integrator's (Filippov; h as the settled runs use)."""
 
     def __init__(self, base: DimParams, m: int = 80, options: CoupledOptions | None = None,
-                 jacobian: str = "fd", rfac: float = RFAC):
+                 rfac: float = RFAC):
         self.base = base
         self.m = check_int("m", m, 16, 2000)
         self.options = options or CoupledOptions()
-        if jacobian not in ("fd", "variational"):
-            raise ParameterError("jacobian", jacobian, "fd or variational")
-        self.jacobian_method = jacobian
         self.rfac = check_range("rfac", rfac, 1.0, 3.0)
         self.runs = 0
         self.run_time = 0.0
