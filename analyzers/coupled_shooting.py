@@ -728,6 +728,25 @@ def _breaks_of(run: Run) -> np.ndarray:
     return (et - (T - r)) / r
 
 
+def _stick_f(sol: dict) -> float:
+    """Min bit speed of a cycle that does not stick; minus its stuck time over the period if
+    it does (so that the start of stick is a sign change). Not exercised on the
+    anti-resonance branch (it never sticks)."""
+    if not _sticks(sol):
+        return float(sol["run"].min_speed)
+    ev = sol["run"].events
+    stuck, t_in = 0.0, None
+    for e in ev[(ev[:, 0] > 0) & (ev[:, 0] <= sol["T"])]:
+        if int(e[2]) in STUCK_MODES and t_in is None:
+            t_in = e[0]
+        elif int(e[2]) not in STUCK_MODES and t_in is not None:
+            stuck += e[0] - t_in
+            t_in = None
+    if t_in is not None:
+        stuck += sol["T"] - t_in
+    return -max(stuck, 1e-12) / sol["T"]
+
+
 def _sticks(sol: dict) -> bool:
     return any(b in (MODE_NAMES[s] for s in STUCK_MODES + OFF_BOTTOM_MODES)
                for _, _, b in sol["events"])
@@ -887,8 +906,8 @@ def continue_shooting(preset: str = "anti-resonance", omega_min: float = 1.0,
                 if locate and not stick_info:
                     try:
                         s_st, br, it = _locate(
-                            sh, st, s_use, lambda q: q["run"].min_speed,
-                            st.sol["run"].min_speed, sol["run"].min_speed, 1e-6, 1e-6, tol)
+                            sh, st, s_use, _stick_f, _stick_f(st.sol), _stick_f(sol), 1e-6,
+                            1e-6, tol)
                         stick_info = {"omega0": s_st["omega0"], "bracket": br,
                                       "iterations": it,
                                       "min_bit_speed": s_st["run"].min_speed}
