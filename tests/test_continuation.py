@@ -182,6 +182,8 @@ def test_continuation_in_lambda_both_ways():
     ["--m", "3"],
     ["--model", "coupled", "--omega-min", "2", "--omega-max", "1"],
     ["--model", "coupled", "--preset", "nope"],
+    ["--model", "coupled", "--omega-min", "1.6", "--omega-max", "2"],  # without the preset's
+    ["--model", "coupled", "--corrector", "nope"],
 ])
 def test_cli_bad_input_one_line_exit_2(args):
     r = subprocess.run([sys.executable, "-m", "fmu_drill", "continuation", *args, "--json"],
