@@ -12,9 +12,11 @@ runs hide it is 0.85**16 = 7 %; at the measured 0.3, 0.3 %.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import textwrap
+import xml.etree.ElementTree as ET
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
@@ -83,3 +85,40 @@ def test_drillbit_fmu_runs_aot_kernel_without_numba_and_every_fresh_host_exits_w
                 in out), out
         w = float(out.split()[-1])
         assert 0.0 <= w < 20.0, w      # a running drill bit [rad/s], not a diverged state
+
+
+def test_host_exit_touches_no_freed_memory_under_valgrind(fmus, tmp_path):
+    """The exit of a host that still has the FMU's pythonfmu library loaded: pythonfmu 0.7
+    resets its Python state in a destructor function after exit() has run its C++ static
+    destructors, a write into a freed block that corrupted the heap in some fresh hosts
+    ("corrupted double-linked list", seen in a full suite run). The guard now resets that
+    state first (fmi2_guard.c, release_core_state). Valgrind's memcheck finds the freed read
+    in every run without the fix (1 error in finalizePythonInterpreter, DrillBit and
+    DrillString), none with it; ld.so's own reports (strncmp in dl-load) are not ours."""
+    import shutil
+
+    vg = shutil.which("valgrind")
+    if vg is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("valgrind is required under CI (.ci/run installs it)")
+        pytest.skip("valgrind not installed")
+    script = tmp_path / "child.py"
+    script.write_text(_CHILD)
+    env = dict(os.environ, PYTHONMALLOC="malloc")
+    xml = tmp_path / "vg.xml"
+    p = subprocess.run([vg, "--error-limit=no", "--num-callers=40", "--xml=yes",
+                        f"--xml-file={xml}", sys.executable, str(script),
+                        str(fmus["DrillBit"]), "2"], capture_output=True, text=True,
+                       timeout=600, cwd=tmp_path, env=env)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "aot True" in p.stdout  # the child ran the FMU to the end
+    errors = ET.parse(xml).getroot().findall("error")
+    bad = []
+    for e in errors:
+        if (e.findtext("kind") or "").startswith("Leak_"):
+            continue  # memory still held at exit (the host's Python), not a corruption
+        objs = " ".join((f.findtext("obj") or "") + ":" + (f.findtext("fn") or "")
+                        for f in e.iter("frame"))
+        if "pythonfmu" in objs or "/binaries/linux64/" in objs:
+            bad.append(f"{e.findtext('kind')}: {objs[:600]}")
+    assert not bad, bad[:2]

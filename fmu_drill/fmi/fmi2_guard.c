@@ -164,6 +164,25 @@ static pthread_once_t core_once = PTHREAD_ONCE_INIT;
 static void* core_handle;
 static char core_error[8192];
 
+/* pythonfmu 0.7's library keeps its Python state in a namespace-scope std::shared_ptr and resets
+ * it again in a destructor function (finalizePythonInterpreter, from onLibraryUnload). When the
+ * library is unloaded by dlclose the reset runs first and all is well; but when it is still
+ * loaded at exit, exit() runs its C++ static destructors first (they were registered when it was
+ * loaded) and _dl_fini's reset then decrements a reference count in the freed control block
+ * (valgrind: "invalid read ... 8 bytes inside a block of size 128 free'd", allocated in
+ * pythonfmu::createInstance): heap corruption, "corrupted double-linked list" at exit in some
+ * fresh hosts. So the guard resets that state itself, while everything is alive: in an exit
+ * handler registered after the library is loaded (it runs before the library's static
+ * destructors) and before it unloads the library. A second reset of an empty pointer is a no-op. */
+static void (*core_finalize)(void);
+
+static void release_core_state(void)
+{
+    void (*f)(void) = core_finalize;
+    core_finalize = NULL;
+    if (f) f();
+}
+
 static void load_core(void)
 {
     Dl_info info;
@@ -193,10 +212,13 @@ static void load_core(void)
         return; \
     }
     CORE_FUNCTIONS(LOAD)
+    core_finalize = (void (*)(void))dlsym(core_handle, "finalizePythonInterpreter");
+    if (core_finalize) atexit(release_core_state); /* this library's own: run at its dlclose too */
 }
 
 __attribute__((destructor)) static void unload_core(void)
 {
+    release_core_state();
     if (core_handle) dlclose(core_handle);
 }
 
