@@ -220,19 +220,22 @@ def test_libcosim_runs_the_drillstring_like_fmpy(fmus):
     assert np.all(ref[:, 0] > 200.0) and np.ptp(ref[:, 0]) > 0.5
 
 
-@pytest.mark.parametrize("top", ["velocity", "torque"])
-def test_compiled_loop_form_of_the_stepper_equals_wave_steps_bit_for_bit(top):
+@pytest.mark.parametrize("top,bottom,kind", [
+    ("velocity", "torque", "torsional"), ("torque", "torque", "torsional"),
+    ("torque", "velocity", "axial"), ("velocity", "velocity", "axial")])
+def test_compiled_loop_form_of_the_stepper_equals_wave_steps_bit_for_bit(top, bottom, kind):
     """string_aot.wave_steps_loops (what the FMU compiles) against string_kernel.wave_steps,
-    run uncompiled on a small string: damping, two section changes, an end inertia, steps at
-    CFL 1 and below."""
+    run uncompiled on a small string: damping, two section changes, an end inertia (or an
+    imposed bottom velocity), steps at CFL 1 and below, both wave families."""
     from fmu_drill.numerics import string_kernel as K
     from fmu_drill.numerics.string_aot import wave_steps_loops
     from fmu_drill.physics.string import DrillString, Section
 
-    s = DrillString((Section(300.0, 0.127, 0.1086, damping=0.3),
-                     Section(120.0, 0.168, 0.0714, damping=0.1),
+    s = DrillString((Section(300.0, 0.127, 0.1086, damping=0.3, axial_damping=0.2),
+                     Section(120.0, 0.168, 0.0714, damping=0.1, axial_damping=0.1),
                      Section(50.0, 0.2, 0.07, damping=0.0)), end_inertia=25.0)
-    ms = [StringModel(s, cells=40, top=top) for _ in range(2)]
+    ms = [StringModel(s, dt=s.travel_time_of(kind) / 40, top=top, bottom=bottom, kind=kind)
+          for _ in range(2)]
     kick = 0.01 * np.random.default_rng(3).standard_normal(ms[0].n)
     for m in ms:
         m.set_steady(6.0, 3000.0)

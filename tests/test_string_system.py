@@ -127,7 +127,11 @@ def _assert_same_state(a, b):
     sa, sb = a.get_state(), b.get_state()
     assert sa[0] == sb[0] or np.array_equal(sa[0], sb[0], equal_nan=True)  # top drive
     np.testing.assert_array_equal(sa[1], sb[1])  # every cell, scalar state, inputs
-    assert sa[3:] == sb[3:]  # top torque, time, step count
+    assert sa[3:6] == sb[3:6]  # top torque, time, step count
+    if sa[6] is None or sb[6] is None:  # the axial string: every cell, state, inputs
+        assert sa[6] is None and sb[6] is None
+    else:
+        np.testing.assert_array_equal(sa[6], sb[6])
     ia, ib = sa[2][0].arrays, sb[2][0].arrays  # the bit: every buffer of its integrator
     for k in ("HT", "HY", "HFM", "HFP", "EV", "S", "FS", "P"):
         np.testing.assert_array_equal(ia[k], ib[k], err_msg=k)
@@ -203,9 +207,9 @@ def test_fused_ring_buffers_on_odd_strings(end_inertia, damping, sub):
     several string steps per communication step (string_dt = h/sub)."""
     dt = H / sub
     c = 3178.35
-    secs = (Section(61 * c * dt, 0.127, 0.1086, damping=damping),
+    secs = (Section(61 * c * dt, 0.127, 0.1086, damping=damping, axial_damping=damping),
             Section(1.0 * c * dt, 0.1397, 0.0826, damping=damping),
-            Section(17 * c * dt, 0.168, 0.0714, damping=damping),
+            Section(17 * c * dt, 0.168, 0.0714, damping=damping, axial_damping=damping),
             Section(1.0 * c * dt, 0.2, 0.07, damping=damping))
     string = DrillString(secs, end_inertia=end_inertia)
     a, b = _pair(string, controller="softspeed", string_dt=dt)

@@ -334,21 +334,8 @@ class CoupledIntegrator(BufferedKernelDriver):
 
     def set_weight(self, w_in: float) -> None:
         """Extra weight on bit (W - W0)/(n a zeta eps L*), held like the top speed."""
-        w_in = check_finite("w_in", w_in)
-        if w_in == self.P[P_WIN]:
-            return
-        self.P[P_WIN] = w_in
-        # u'' depends on w_in directly: the right derivatives of the current node (the first
-        # RK4 stage of the next step) must see the new weight, and the jump they make in u''
-        # is a breaking point of the delay (as at t = 0)
-        n = int(self.S[K.S_N]) - 1
-        y = self.HY[n]
-        a, b = accelerations(int(self.S[K.S_MODE]), float(y[K.C_UP]), float(y[K.C_PHI]),
-                             float(y[K.C_PHIT]), float(self.FS[K.FS_D]), self.P)
-        self.HFP[n, K.C_UP] = a
-        self.HFP[n, K.C_PHIP] = b
-        K.push_breaking_point(self.FS, self.S, K.delay_phase(float(self.HT[n]),
-                                                             float(y[K.C_PHI]), self.P), 1)
+        K.set_weight(check_finite("w_in", w_in), self.HT, self.HY, self.HFP, self.S, self.FS,
+                     self.P)
 
     # -- integration ---------------------------------------------------------------------
     @property

@@ -642,6 +642,25 @@ def delayed_phase(t, phi, P):
 
 
 @njit
+def set_weight(w_in, HT, HY, HFP, S, FS, P):
+    """Hold the extra weight on bit w_in = (W - W0)/(n a zeta eps L*) from now on (in place).
+
+    u'' depends on w_in directly: the right derivatives of the current node (the first RK4
+    stage of the next step) must see the new weight, and the jump they make in u'' is a
+    breaking point of the delay (as at t = 0). No change, nothing done. The one definition
+    used by :meth:`CoupledIntegrator.set_weight` and the fused drilling-system loop.
+    """
+    if w_in == P[P_WIN]:
+        return
+    P[P_WIN] = w_in
+    n = S[S_N] - 1
+    a, b = accelerations(S[S_MODE], HY[n, C_UP], HY[n, C_PHI], HY[n, C_PHIT], FS[FS_D], P)
+    HFP[n, C_UP] = a
+    HFP[n, C_PHIP] = b
+    push_breaking_point(FS, S, delay_phase(HT[n], HY[n, C_PHI], P), 1)
+
+
+@njit
 def push_breaking_point(FS, S, xb, level):
     """Queue the derivative jump at phase ``xb`` (of the current node) of level ``level``.
 

@@ -56,9 +56,12 @@ from . import coupled_kernel as K
 from .drillbit_model import DrillBitModel
 from .metrics import fundamental_period
 from .string_kernel import (
+    BOT_TORQUE,
+    BOT_VELOCITY,
     S_OMB,
     S_T,
     TOP_VELOCITY,
+    DrillStringModel,
     StringModel,
     modes,
     ring_bottom_a,
@@ -68,10 +71,12 @@ from .string_kernel import (
 )
 
 RECORD = ("omega_top", "tau_motor", "torque_top", "omega_string_bottom", "omega_bit",
-          "torque_string", "torque_bit", "wob", "rop", "depth", "mode")
+          "torque_string", "torque_bit", "wob", "rop", "depth", "mode", "force_bottom",
+          "hook_load")
 RECORD_UNITS = {"omega_top": "rad/s", "tau_motor": "N m", "torque_top": "N m",
                 "omega_string_bottom": "rad/s", "omega_bit": "rad/s", "torque_string": "N m",
-                "torque_bit": "N m", "wob": "N", "rop": "m/s", "depth": "m", "mode": "1"}
+                "torque_bit": "N m", "wob": "N", "rop": "m/s", "depth": "m", "mode": "1",
+                "force_bottom": "N", "hook_load": "N"}
 
 
 @dataclass
@@ -160,12 +165,18 @@ def first_mode_hz(string: DrillString, end_inertia: float = 0.0, cells: int = 40
 # bit frozen (its integrator stopped unbounded: it no longer advances, as in the step path)
 I_K, I_PHASE, I_ROW, I_FROZEN = range(4)
 # float state FX: top torque of the string [N m], string inputs omega_top [rad/s] and
-# torque_bottom [N m], the bit's last top-speed input [rad/s]
-F_TAUTOP, F_OMTOP, F_TBOT, F_OMBIT = range(4)
+# torque_bottom [N m], the bit's last top-speed input [rad/s], the axial string's bottom
+# velocity input [m/s] (the bit's U'), the bit's weight input [N]
+F_TAUTOP, F_OMTOP, F_TBOT, F_OMBIT, F_VBOT, F_WOB = range(6)
+# the axial string AX (flag and boundary values) of the fused loop: on (1.0) or off, top kind
+# (TOP_TORQUE: hook load held, or TOP_VELOCITY), top value [N or m/s], end impedances
+# and the buoyed weight of the string [N] (the hook load is it minus the top force)
+X_ON, X_TOPKIND, X_TOPVAL, X_Z0, X_ZB, X_WB = range(6)
+ST_BAD_WOB = -100  # fused-loop status: the axial string pulls the bit (weight < 0), refused
 # top-drive parameters TQ (TopDrive.step's arguments after the state)
 (Q_SP, Q_J, Q_JC, Q_KP, Q_KI, Q_TMAX, Q_Z, Q_KZT, Q_FHP) = range(9)
 # bit scales BQ (DrillBitModel's SI conversion)
-(B_TS, B_T0, B_C, B_OM0, B_V0, B_L, B_WSC, B_WOB) = range(8)
+(B_TS, B_T0, B_C, B_OM0, B_V0, B_L, B_WSC, B_WOB, B_W0) = range(9)
 
 
 @njit
@@ -204,6 +215,7 @@ def _make_fused(key: str):
 
     def fused_steps(nsteps, k0, h, every, IS, FX, REC, TT, ctrl, TDX, TQ,
                     A, B, off, cnt, hks, SJ, INA, INB, R, TMP, SS, sub, jb, dt, damped, z0, zb,
+                    AX, A2, B2, off2, cnt2, hks2, SJ2, R2, TMP2, SS2, damped2,
                     HT, HY, HFM, HFP, OUT, EV, S, FS, P, BQ):
         """Communication steps IS[I_K] + 1 .. ``nsteps`` of a run that started after step ``k0``
         (time (k0 + k) h): top drive, string (``sub`` CFL-1 steps of ``dt`` per step), bit,
@@ -212,7 +224,8 @@ def _make_fused(key: str):
         stops (phase 1 kept: the caller finishes that bit advance and sets phase 2).
 
         TDX: the top-drive state (TopDrive.get_state order), TQ its parameters; A, B: the string's
-        invariants (logical layout on entry and on return), SS its scalar state; HT ... P: the bit
+        invariants (logical layout on entry and on return), SS its scalar state; AX, A2 ... SS2:
+        the axial string (AX[X_ON] = 0: off, the bit keeps its weight); HT ... P: the bit
         integrator's buffers; BQ: the bit's SI scales. Everything is updated in place.
         """
         if len(key) == 0:  # the cache key (see _make_fused); never true
@@ -226,11 +239,21 @@ def _make_fused(key: str):
         om_top = FX[F_OMTOP]
         t_bot = FX[F_TBOT]
         om_bit = FX[F_OMBIT]
+        v_bot = FX[F_VBOT]
+        wob = FX[F_WOB]
+        axial = AX[X_ON] != 0.0
+        ax_kind = int(AX[X_TOPKIND])
+        ax_val = AX[X_TOPVAL]
+        za0 = AX[X_Z0]
+        zab = AX[X_ZB]
+        wsc = BQ[B_WSC]
+        w0 = BQ[B_W0]
         k = IS[I_K]
         phase = IS[I_PHASE]
         r = IS[I_ROW]
         frozen = IS[I_FROZEN] != 0
         R[:] = 0  # ring offsets per section (the rings start in the logical layout)
+        R2[:] = 0
         status = K.ST_DONE
         while k < nsteps:
             t1 = (k0 + k + 1) * h
@@ -240,14 +263,25 @@ def _make_fused(key: str):
                     kp, ki, tmax, Z, kzt, fhp)
                 td_t += h
                 om_top = omega
-                ring_steps(sub, R, A, B, off, cnt, hks, SJ, INA, INB, om_top, t_bot, jb, dt,
-                               damped, z0, zb, SS)
+                ring_steps(sub, R, A, B, off, cnt, hks, SJ, INA, INB, TOP_VELOCITY, om_top,
+                           BOT_TORQUE, t_bot, jb, dt, damped, z0, zb, SS)
                 SS[S_T] = t1
                 if jb > 0.0:
                     om_bit = SS[S_OMB]
                 else:
                     om_bit = ring_bottom_a(R, A, off, cnt) - t_bot / zb
                 P[P_OMTOP] = om_bit * ts
+                if axial:
+                    ring_steps(sub, R2, A2, B2, off2, cnt2, hks2, SJ2, INA, INB, ax_kind,
+                               ax_val, BOT_VELOCITY, v_bot, 0.0, dt, damped2, za0, zab, SS2)
+                    SS2[S_T] = t1
+                    # the weight on bit: the force of the lowest axial cell on the bit
+                    wob = zab * (ring_bottom_a(R2, A2, off2, cnt2) - v_bot)
+                    if wob < 0.0:  # refused by the bit model (DrillBitModel.set_inputs)
+                        status = ST_BAD_WOB
+                        break
+                    K.set_weight((wob - w0) / wsc, HT, HY, HFP, S, FS, P)
+                    BQ[B_WOB] = wob
                 phase = 1
             if phase == 1:
                 if not frozen:
@@ -258,6 +292,7 @@ def _make_fused(key: str):
             # phase 2: the bit torque into the string, the string's new top torque
             n = S[K.S_N] - 1
             t_bot = BQ[B_T0] + BQ[B_C] * (HY[n, K.C_PHIT] - HY[n, K.C_PHI])
+            v_bot = BQ[B_V0] + BQ[B_L] / ts * HY[n, K.C_UP]
             tau_top = z0 * (om_top - ring_top_b(R, B, off))
             k += 1
             phase = 0
@@ -273,15 +308,28 @@ def _make_fused(key: str):
                 REC[r, 3] = wsb
                 for c in range(7):
                     REC[r, 4 + c] = ob[c]
+                if axial:
+                    REC[r, 11] = zab * (ring_bottom_a(R2, A2, off2, cnt2) - v_bot)
+                    if ax_kind == TOP_VELOCITY:
+                        REC[r, 12] = AX[X_WB] - za0 * (ax_val - ring_top_b(R2, B2, off2))
+                    else:
+                        REC[r, 12] = AX[X_WB] - ax_val
+                else:
+                    REC[r, 11] = w0
+                    REC[r, 12] = math.nan
                 TT[r] = t1
                 r += 1
         ring_to_logical(R, A, B, off, cnt, TMP)
+        if axial:
+            ring_to_logical(R2, A2, B2, off2, cnt2, TMP2)
         TDX[0], TDX[1], TDX[2], TDX[3], TDX[4], TDX[5], TDX[6], TDX[7] = (
             omega, phi, int_e, hp, tau0_prev, tau_m, accel, td_t)
         FX[F_TAUTOP] = tau_top
         FX[F_OMTOP] = om_top
         FX[F_TBOT] = t_bot
         FX[F_OMBIT] = om_bit
+        FX[F_VBOT] = v_bot
+        FX[F_WOB] = wob
         IS[I_K] = k
         IS[I_PHASE] = phase
         IS[I_ROW] = r
@@ -315,18 +363,22 @@ class DrillingSystem:
     def __init__(self, string: DrillString, bit: SIParams, topdrive: TopDriveParams,
                  step: float = 1e-3, string_dt: float | None = None,
                  friction: str = "filippov", h_bit: float | None = None,
-                 perturbation: float = 0.0):
+                 perturbation: float = 0.0, axial: bool = True, hook: str = "load"):
         self.h = check_positive("step", step, "s")
         if not isinstance(bit, SIParams):
             raise ParameterError("bit", type(bit).__name__, "an SIParams")
-        self.string = StringModel(string, dt=string_dt or self.h)
+        self.strings = DrillStringModel(string, dt=string_dt or self.h, hook=hook)
+        self.string = self.strings.torsion
+        # the axial string (None: the bit keeps the constant weight W0, as before issue 9)
+        self.axial = self.strings.axial if axial else None
         self.bit = DrillBitModel(bit, friction=friction, h=h_bit, perturbation=perturbation)
         self.td = TopDrive(topdrive, omega0=bit.Omega0)
         self.bit_params = bit
         self.td_params = topdrive
-        # steady drilling: bit torque T0, string twisted to carry it, drive preloaded
+        # steady drilling: bit torque T0, string twisted to carry it, drive preloaded; axially
+        # the string moves at the rate of penetration V0 and carries W0 to the bit
         t0 = self.bit.output_values()[1]
-        self.string.set_steady(bit.Omega0, t0)
+        self.strings.set_steady(bit.Omega0, t0, bit.V0, bit.W0)
         self._tau_top = self.string.output_values()[0]
         self.td.preload(self._tau_top)
         self.t = 0.0
@@ -347,13 +399,20 @@ class DrillingSystem:
     def step_once(self) -> None:
         """One communication step (Gauss-Seidel: top drive, string, bit)."""
         t1 = (self.k + 1) * self.h
-        td, st, bit = self.td, self.string, self.bit
+        td, st, ax, bit = self.td, self.string, self.axial, self.bit
         td.step(self.h, self._tau_top)
         st.set_inputs(omega_top=td.omega)
         st.advance(t1)
-        bit.set_inputs(st.omega_bottom())
+        if ax is not None:
+            ax.advance(t1)
+            bit.set_inputs(st.omega_bottom(), ax.torque_bottom_out())
+        else:
+            bit.set_inputs(st.omega_bottom())
         bit.advance(t1)
-        st.set_inputs(torque_bottom=bit.output_values()[1])
+        ob = bit.output_values()
+        st.set_inputs(torque_bottom=ob[1])
+        if ax is not None:
+            ax.set_inputs(omega_bottom=ob[5])
         self._tau_top = st.torque_top()
         self.t = t1
         self.k += 1
@@ -394,7 +453,7 @@ class DrillingSystem:
         tt[0] = self.t
         if fused:
             return self._run_fused(n, every, rec, tt)
-        td, st, bit, h = self.td, self.string, self.bit, self.h
+        td, st, ax, bit, h = self.td, self.string, self.axial, self.bit, self.h
         t = self.t
         tau_top = self._tau_top
         k0 = self.k
@@ -405,10 +464,16 @@ class DrillingSystem:
             td.step(h, tau_top)
             st.omega_top = td.omega
             st.advance(t1)
-            bit.set_inputs(st.omega_bottom())
+            if ax is not None:
+                ax.advance(t1)
+                bit.set_inputs(st.omega_bottom(), ax.torque_bottom_out())
+            else:
+                bit.set_inputs(st.omega_bottom())
             bit.advance(t1)
             ob = bit.output_values()
             st.torque_bottom = ob[1]
+            if ax is not None:
+                ax.omega_bottom_in = ob[5]
             tau_top = st.torque_top()
             t = t1
             if k % every == 0:
@@ -429,14 +494,22 @@ class DrillingSystem:
         tdx = np.array(td.get_state(), dtype=float)
         tq = np.array([p.omega_sp, p.J, td.jc, td.kp, td.ki, p.tau_max, p.Z, p.k_zt, p.f_hp])
         bq = np.array([bp.t_star, bp.T0, bp.C, sc.omega0, bp.V0, bp.L_star, bp.W_scale,
-                       bp.W0])
+                       bit._wob, bp.W0])
         IS = np.array([0, 0, 1, 1 if it.status == K.ST_UNBOUNDED else 0], dtype=np.int64)
         # the bit's top-speed input is set by every step before it is used
-        FX = np.array([self._tau_top, st.omega_top, st.torque_bottom, 0.0])
-        nsec = st.section_offsets.size
+        ax = self.axial if self.axial is not None else self.strings.axial
+        FX = np.array([self._tau_top, st.omega_top, st.torque_bottom, 0.0, ax.omega_bottom_in,
+                       bit._wob])
+        AX = np.zeros(6)
+        if self.axial is not None and ax.n:
+            AX[:] = (1.0, ax.top_kind, ax.omega_top if ax.top_kind == TOP_VELOCITY else
+                     ax.torque_top_in, ax.Z[0], ax.Z[-1], self.string.string.buoyed_weight())
+        nsec = max(st.section_offsets.size, ax.section_offsets.size)
         work = np.zeros(2 * nsec)
-        ring = np.zeros(nsec, dtype=np.int64)
+        ring = np.zeros(st.section_offsets.size, dtype=np.int64)
+        ring2 = np.zeros(ax.section_offsets.size, dtype=np.int64)
         tmp = np.zeros(int(st.cells_per_section.max()))
+        tmp2 = np.zeros(int(ax.cells_per_section.max()) if ax.n else 1)
         sub = int(round(h / st.dt))
         k0 = self.k
         kernel = fused_kernel()
@@ -447,9 +520,13 @@ class DrillingSystem:
                 st.a, st.b, st.section_offsets, st.cells_per_section, st.section_hk, st.SJ,
                 work[:nsec], work[nsec:], ring, tmp, st.S, sub, st.jb, st.dt, st.damped,
                 float(st.Z[0]), float(st.Z[-1]),
+                AX, ax.a, ax.b, ax.section_offsets, ax.cells_per_section, ax.section_hk, ax.SJ,
+                ring2, tmp2, ax.S, ax.damped,
                 it.HT, it.HY, it.HFM, it.HFP, it.OUT, it.EV, it.S, it.FS, it.P, bq)
             if status == K.ST_DONE:
                 break
+            if status == ST_BAD_WOB:  # as the step path: the bit model refuses it
+                bit.set_inputs(float(FX[F_OMBIT]), float(FX[F_WOB]))
             # the bit kernel stopped inside step IS[I_K] + 1: its driver flushes the events,
             # grows the history or raises (as in the step path); then resume after the bit
             bit.advance((k0 + IS[I_K] + 1) * h)
@@ -460,7 +537,11 @@ class DrillingSystem:
         td.set_state(tdx)
         st.omega_top = float(FX[F_OMTOP])
         st.torque_bottom = float(FX[F_TBOT])
-        bit.set_inputs(float(FX[F_OMBIT]))
+        if self.axial is not None:
+            ax.omega_bottom_in = float(FX[F_VBOT])
+            bit.set_inputs(float(FX[F_OMBIT]), float(FX[F_WOB]))
+        else:
+            bit.set_inputs(float(FX[F_OMBIT]))
         self._tau_top = float(FX[F_TAUTOP])
         self.k = k0 + n
         self.t = self.k * h
@@ -471,19 +552,26 @@ class DrillingSystem:
     def _row(self, ob=None) -> tuple:
         ob = self.bit.output_values() if ob is None else ob
         so = self.string.output_values()
+        if self.axial is not None:
+            fb, hl = self.axial.torque_bottom_out(), self.strings.axial_values()[1]
+        else:
+            fb, hl = self.bit_params.W0, math.nan
         return (self.td.omega, self.td.tau_m, so[0], so[3], ob[0], ob[1], ob[2], ob[3], ob[5],
-                ob[6], ob[12])
+                ob[6], ob[12], fb, hl)
 
     # -- state (rollback) --------------------------------------------------------------
     def get_state(self):
+        ax = self.axial.get_state() if self.axial is not None else None
         return (self.td.get_state(), self.string.get_state(), self.bit.get_state(),
-                self._tau_top, self.t, self.k)
+                self._tau_top, self.t, self.k, ax)
 
     def set_state(self, s) -> None:
-        td, st, bit, self._tau_top, self.t, self.k = s
+        td, st, bit, self._tau_top, self.t, self.k, ax = s
         self.td.set_state(td)
         self.string.set_state(st)
         self.bit.set_state(bit)
+        if ax is not None:
+            self.axial.set_state(ax)
 
 
 def drilling_metrics(res: SystemResult, a: float, settle: float = 0.5) -> dict:

@@ -26,6 +26,8 @@ from pathlib import Path
 
 from .coupled_aot import load_extension, pycc_compile
 from .string_kernel import (
+    BOT_VELOCITY,
+    P_BOTKIND,
     P_DAMPED,
     P_DT,
     P_JB,
@@ -68,6 +70,7 @@ def wave_steps_loops(W, junc, SJ, P, S):
     jb = P[P_JB]
     h = nu * P[P_DT]
     damped = P[P_DAMPED] != 0.0
+    bot_kind = int(P[P_BOTKIND])
     n = a.shape[0]
     z0 = Z[0]
     zb = Z[n - 1]
@@ -80,7 +83,9 @@ def wave_steps_loops(W, junc, SJ, P, S):
             a_top = b0 + 2.0 * top_val / z0
             w_top0 = 0.5 * (a_top + b0)
         a_n = a[n - 1]
-        if jb > 0.0:
+        if bot_kind == BOT_VELOCITY:
+            w_b0 = t_bot
+        elif jb > 0.0:
             w_b0 = S[S_OMB]
         else:
             w_b0 = a_n - t_bot / zb
@@ -109,12 +114,15 @@ def wave_steps_loops(W, junc, SJ, P, S):
                 a[i] += d
                 b[i] += d
         a_n1 = a[n - 1]
-        if jb > 0.0:
+        if bot_kind == BOT_VELOCITY:
+            w_b1 = t_bot
+        elif jb > 0.0:
             c0 = jb / h
             w_b1 = ((c0 - 0.5 * zb) * w_b0 + 0.5 * zb * (a_n + a_n1) - t_bot) / (c0 + 0.5 * zb)
-            S[S_OMB] = w_b1
         else:
             w_b1 = a_n1 - t_bot / zb
+        if jb > 0.0:
+            S[S_OMB] = w_b1
         if top_kind == TOP_VELOCITY:
             w_top1 = top_val
         else:

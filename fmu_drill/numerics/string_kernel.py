@@ -1,4 +1,9 @@
-"""Torsional (or axial) waves along a drill string of sections: the resumable stepper.
+"""Torsional and axial waves along a drill string of sections: the resumable stepper.
+
+One stepper for a *wave family* (``kind`` "torsional": angular velocity and torque; "axial":
+axial velocity and compressive force, the same equations with c_a, Z_a, k_a; physics/string.py):
+below, omega and T stand for the family's velocity and force. :class:`DrillStringModel` holds
+the two families of one string (the DrillString FMU's core and the in-process system's).
 
 Discretisation (docs/string.md): the Riemann invariants a = omega + T/Z (down, +c) and
 b = omega - T/Z (up, -c) on finite volumes aligned with the sections, upwind, at a CFL number
@@ -13,7 +18,8 @@ the two arriving waves scatter with the exact junction conditions (continuity of
 velocity (outgoing a = 2 omega_top - b; output the torque Z (omega_top - b)) or an imposed
 torque; bottom an imposed torque T_b on an end inertia J_B (trapezoidal rule, exact-energy for
 the linear lumped mass) or, J_B = 0, directly (outgoing b = a - 2 T_b/Z; output
-omega = a - T_b/Z). Distributed damping -k omega: operator splitting, omega multiplied by
+omega = a - T_b/Z), or an imposed velocity v_b (outgoing b = 2 v_b - a; output the force
+T = Z (a - v_b): the axial string's bottom, driven by the bit's axial velocity). Distributed damping -k omega: operator splitting, omega multiplied by
 exp(-k dt) in every cell after the shift (exact for the damping part; the torque is untouched).
 
 A communication step that is not a multiple of dt ends with one upwind step at CFL = h/dt < 1
@@ -33,10 +39,12 @@ import numpy as np
 
 from ..errors import ParameterError, check_finite, check_int, check_positive
 from ..jit import njit
-from ..physics.string import DrillString, WaveLine
+from ..physics.string import DrillString, WaveLine, hook_load
 
 TOP_VELOCITY, TOP_TORQUE = 0, 1
-TOP_KINDS = {"velocity": TOP_VELOCITY, "torque": TOP_TORQUE}
+TOP_KINDS = {"velocity": TOP_VELOCITY, "torque": TOP_TORQUE, "force": TOP_TORQUE}
+BOT_TORQUE, BOT_VELOCITY = 0, 1
+BOTTOM_KINDS = {"torque": BOT_TORQUE, "force": BOT_TORQUE, "velocity": BOT_VELOCITY}
 # scalar state S: bottom inertia speed, top angle, bottom angle, time
 S_OMB, S_PHIT, S_PHIB, S_T = range(4)
 N_S = 4
@@ -49,7 +57,9 @@ OUTPUT_NAMES = tuple(OUTPUT_UNITS)
 
 # rows of the work array W and entries of the parameter vector P of :func:`wave_steps`
 W_A, W_B, W_AIN, W_BIN, W_Z, W_HK = range(6)
-P_NSTEPS, P_NU, P_TOPKIND, P_TOPVAL, P_TBOT, P_JB, P_DT, P_DAMPED = range(8)
+# P_TBOT: the bottom value, a torque/force (BOT_TORQUE) or a velocity (BOT_VELOCITY)
+P_NSTEPS, P_NU, P_TOPKIND, P_TOPVAL, P_TBOT, P_JB, P_DT, P_DAMPED, P_BOTKIND = range(9)
+N_P = 9
 
 
 @njit
@@ -72,18 +82,22 @@ def junction(s1, s2, a1, b2):
 
 
 @njit
-def bottom_speed(jb, omb, a_n, t_bot, zb):
-    """Bottom speed at the start of a step: the end inertia's (jb > 0) or, without one,
-    a - T_b/Z of the arriving a_n."""
+def bottom_speed(bot_kind, jb, omb, a_n, t_bot, zb):
+    """Bottom speed at the start of a step: the imposed one (BOT_VELOCITY, t_bot is then the
+    velocity), the end inertia's (jb > 0) or, without one, a - T_b/Z of the arriving a_n."""
+    if bot_kind == BOT_VELOCITY:
+        return t_bot
     if jb > 0.0:
         return omb
     return a_n - t_bot / zb
 
 
 @njit
-def bottom_speed_end(jb, h, w_b0, a_n, a_n1, t_bot, zb):
-    """Bottom speed at the end of a step of length h: the end inertia by the trapezoidal
-    rule (a_n, a_n1: arriving a at the start and end), or a_n1 - T_b/Z without one."""
+def bottom_speed_end(bot_kind, jb, h, w_b0, a_n, a_n1, t_bot, zb):
+    """Bottom speed at the end of a step of length h: the imposed one, the end inertia by the
+    trapezoidal rule (a_n, a_n1: arriving a at the start and end), or a_n1 - T_b/Z."""
+    if bot_kind == BOT_VELOCITY:
+        return t_bot
     if jb > 0.0:
         c0 = jb / h
         return ((c0 - 0.5 * zb) * w_b0 + 0.5 * zb * (a_n + a_n1) - t_bot) / (c0 + 0.5 * zb)
@@ -97,8 +111,9 @@ def wave_steps(W, junc, SJ, P, S):
     W rows: a, b (invariants per cell, top to bottom), two work rows, Z (impedance per cell),
     hk = (exp(-k nu dt) - 1)/2 (damping per cell); junc: first cell of each section after the
     first, SJ[0]/SJ[1] = Z1/(Z1+Z2), Z2/(Z1+Z2) there; P: nsteps, nu, top kind (imposed
-    velocity or torque), its value [rad/s or N m], bottom torque [N m], end inertia J_B
-    [kg m^2], dt [s], damped flag; S: scalar state (S_OMB, S_PHIT, S_PHIB, S_T), in place.
+    velocity or torque), its value [rad/s or N m], bottom value (torque [N m] or velocity
+    [rad/s] by the bottom kind), end inertia J_B [kg m^2], dt [s], damped flag, bottom kind
+    (BOT_TORQUE or BOT_VELOCITY); S: scalar state (S_OMB, S_PHIT, S_PHIB, S_T), in place.
     """
     a = W[W_A]
     b = W[W_B]
@@ -114,6 +129,7 @@ def wave_steps(W, junc, SJ, P, S):
     jb = P[P_JB]
     h = nu * P[P_DT]
     damped = P[P_DAMPED] != 0.0
+    bot_kind = int(P[P_BOTKIND])
     n = a.shape[0]
     z0 = Z[0]
     zb = Z[n - 1]
@@ -121,7 +137,7 @@ def wave_steps(W, junc, SJ, P, S):
         # face values at the start of the step
         a_top, w_top0 = top_face(top_kind, top_val, b[0], z0)
         a_n = a[n - 1]
-        w_b0 = bottom_speed(jb, S[S_OMB], a_n, t_bot, zb)
+        w_b0 = bottom_speed(bot_kind, jb, S[S_OMB], a_n, t_bot, zb)
         ain[0] = a_top
         ain[1:] = a[:-1]
         bin_[:-1] = b[1:]
@@ -142,7 +158,7 @@ def wave_steps(W, junc, SJ, P, S):
             a += ain
             b += ain
         # face values at the end of the step
-        w_b1 = bottom_speed_end(jb, h, w_b0, a_n, a[n - 1], t_bot, zb)
+        w_b1 = bottom_speed_end(bot_kind, jb, h, w_b0, a_n, a[n - 1], t_bot, zb)
         if jb > 0.0:
             S[S_OMB] = w_b1
         if top_kind == TOP_VELOCITY:
@@ -164,15 +180,16 @@ def wave_steps(W, junc, SJ, P, S):
 
 
 @njit
-def ring_steps(nsteps, R, A, B, off, cnt, hks, SJ, INA, INB, top_val, t_bot, jb, dt, damped,
-               z0, zb, S):
-    """``nsteps`` exact CFL-1 steps (imposed top velocity ``top_val`` [rad/s], bottom torque
-    ``t_bot`` [N m]) of the rings A, B; R[k] = (steps so far) mod cnt[k], in place.
+def ring_steps(nsteps, R, A, B, off, cnt, hks, SJ, INA, INB, top_kind, top_val, bot_kind,
+               t_bot, jb, dt, damped, z0, zb, S):
+    """``nsteps`` exact CFL-1 steps of the rings A, B (top: ``top_kind`` TOP_VELOCITY or
+    TOP_TORQUE with the value ``top_val``; bottom: ``bot_kind`` BOT_TORQUE or BOT_VELOCITY
+    with the value ``t_bot``); R[k] = (steps so far) mod cnt[k], in place.
 
     off, cnt: first slot and cell count per section; hks: damping factor per section
     (exp(-k dt) - 1)/2; SJ: junction weights; INA, INB: work arrays (one entry per section);
     S: the scalar state (S_OMB, S_PHIT, S_PHIB, S_T), in place. The same arithmetic as
-    :func:`wave_steps` at nu = 1, top = velocity: equal results bit for bit.
+    :func:`wave_steps` at nu = 1: equal results bit for bit.
     """
     nsec = off.shape[0]
     last = nsec - 1
@@ -180,13 +197,13 @@ def ring_steps(nsteps, R, A, B, off, cnt, hks, SJ, INA, INB, top_val, t_bot, jb,
     ol = off[last]
     for _ in range(nsteps):
         # arriving values at the faces (from the slots they leave), before the step
-        a_top, w_top0 = top_face(TOP_VELOCITY, top_val, B[off[0] + R[0]], z0)
+        a_top, w_top0 = top_face(top_kind, top_val, B[off[0] + R[0]], z0)
         INA[0] = a_top
         for k in range(last):
             INA[k + 1], INB[k] = junction(SJ[0, k], SJ[1, k], A[off[k] + cnt[k] - 1 - R[k]],
                                           B[off[k + 1] + R[k + 1]])
         a_n = A[ol + nl - 1 - R[last]]
-        w_b0 = bottom_speed(jb, S[S_OMB], a_n, t_bot, zb)
+        w_b0 = bottom_speed(bot_kind, jb, S[S_OMB], a_n, t_bot, zb)
         INB[last] = 2.0 * w_b0 - a_n
         for k in range(nsec):
             n1 = cnt[k]
@@ -224,10 +241,14 @@ def ring_steps(nsteps, R, A, B, off, cnt, hks, SJ, INA, INB, top_val, t_bot, jb,
                     if ib == n1:
                         ib = 0
         a_n1 = A[ol + nl - 1 - R[last]]
-        w_b1 = bottom_speed_end(jb, dt, w_b0, a_n, a_n1, t_bot, zb)
+        w_b1 = bottom_speed_end(bot_kind, jb, dt, w_b0, a_n, a_n1, t_bot, zb)
         if jb > 0.0:
             S[S_OMB] = w_b1
-        S[S_PHIT] += 0.5 * dt * (w_top0 + top_val)
+        if top_kind == TOP_VELOCITY:
+            w_top1 = top_val
+        else:
+            w_top1 = B[off[0] + R[0]] + top_val / z0
+        S[S_PHIT] += 0.5 * dt * (w_top0 + w_top1)
         S[S_PHIB] += 0.5 * dt * (w_b0 + w_b1)
         S[S_T] += dt
 
@@ -283,23 +304,35 @@ class StringModel:
     torque_bottom [N m], twist = phi_top - phi_bottom [rad]. With J_B = 0 the bottom speed
     depends directly on torque_bottom, and the top torque on omega_top (feedthrough).
 
+    bottom: "torque" (imposed torque torque_bottom, output omega_bottom) or "velocity"
+    (imposed velocity omega_bottom_in, output the force torque_bottom Z (a - v_b): the axial
+    string on the bit). "force" is a synonym of "torque" for either end.
+
     A string of zero length (no cells) passes through: omega_bottom = omega_top,
-    torque_top = torque_bottom.
+    torque_top = torque_bottom (with an imposed bottom velocity: omega_top = that velocity and
+    torque_bottom = the imposed top torque; both ends imposed velocities is refused).
     """
 
     OUTPUT_NAMES = OUTPUT_NAMES
     OUTPUT_UNITS = OUTPUT_UNITS
 
     def __init__(self, string: DrillString, dt: float | None = None, cells: int | None = None,
-                 kind: str = "torsional", top: str = "velocity"):
+                 kind: str = "torsional", top: str = "velocity", bottom: str = "torque"):
         if not isinstance(string, DrillString):
             raise ParameterError("string", type(string).__name__, "a DrillString")
         if top not in TOP_KINDS:
-            raise ParameterError("top", top, "'velocity' or 'torque'")
+            raise ParameterError("top", top, "'velocity' or 'torque' ('force')")
+        if bottom not in BOTTOM_KINDS:
+            raise ParameterError("bottom", bottom, "'torque' ('force') or 'velocity'")
         self.string = string
         self.kind = kind
         self.top_kind = TOP_KINDS[top]
+        self.bottom_kind = BOTTOM_KINDS[bottom]
         self.lines = string.lines(kind)
+        if (not self.lines and self.top_kind == TOP_VELOCITY
+                and self.bottom_kind == BOT_VELOCITY):
+            raise ParameterError("bottom", bottom, "'torque' for a string of zero length with "
+                                 "an imposed top velocity (both ends cannot be imposed)")
         tt = sum(ln.travel_time for ln in self.lines)
         if cells is not None:
             cells = check_int("cells", cells, 1, 10**6)
@@ -309,7 +342,8 @@ class StringModel:
         if dt is None:
             raise ParameterError("dt", None, "a step > 0 s (or give cells)")
         self.dt = check_positive("dt", dt, "s")
-        self.jb = float(string.end_inertia)
+        # the end inertia (axial: an end mass [kg]) has no role under an imposed bottom velocity
+        self.jb = float(string.end_inertia) if self.bottom_kind == BOT_TORQUE else 0.0
         if self.lines:
             self.cells_per_section = cells_for(self.lines, self.dt)
         else:
@@ -333,8 +367,9 @@ class StringModel:
         self.Z[:] = Z
         self._hk_full = self._hk(1.0)
         self.W[W_HK] = self._hk_full
-        self.P = np.zeros(8)
+        self.P = np.zeros(N_P)
         self.P[P_TOPKIND] = self.top_kind
+        self.P[P_BOTKIND] = self.bottom_kind
         self.P[P_JB] = self.jb
         self.P[P_DT] = self.dt
         self.P[P_DAMPED] = 1.0 if self.damped else 0.0
@@ -347,6 +382,7 @@ class StringModel:
         self.omega_top = 0.0
         self.torque_top_in = 0.0
         self.torque_bottom = 0.0
+        self.omega_bottom_in = 0.0
 
     # -- geometry ----------------------------------------------------------------------
     def _hk(self, nu: float) -> np.ndarray:
@@ -373,15 +409,23 @@ class StringModel:
 
     # -- inputs, stepping --------------------------------------------------------------
     def set_inputs(self, omega_top: float | None = None, torque_bottom: float | None = None,
-                   torque_top: float | None = None) -> None:
+                   torque_top: float | None = None, omega_bottom: float | None = None) -> None:
         """Boundary inputs: omega_top [rad/s] (top = "velocity"), torque_top [N m]
-        (top = "torque"), torque_bottom [N m]; None keeps the current value."""
+        (top = "torque"), torque_bottom [N m] (bottom = "torque"), omega_bottom [rad/s]
+        (bottom = "velocity"); None keeps the current value."""
         if omega_top is not None:
             self.omega_top = check_finite("omega_top", omega_top)
         if torque_top is not None:
             self.torque_top_in = check_finite("torque_top", torque_top)
         if torque_bottom is not None:
             self.torque_bottom = check_finite("torque_bottom", torque_bottom)
+        if omega_bottom is not None:
+            self.omega_bottom_in = check_finite("omega_bottom", omega_bottom)
+
+    @property
+    def bottom_value(self) -> float:
+        """The imposed bottom value: torque_bottom or, bottom = "velocity", omega_bottom_in."""
+        return self.omega_bottom_in if self.bottom_kind == BOT_VELOCITY else self.torque_bottom
 
     def advance(self, t_end: float) -> None:
         """Integrate to ``t_end`` [s] with the inputs held (steps of dt, then one of CFL < 1
@@ -394,7 +438,7 @@ class StringModel:
         if span <= 0.0:
             return
         if self.n == 0:  # passthrough
-            w = self.omega_top
+            w = self.omega_bottom_in if self.bottom_kind == BOT_VELOCITY else self.omega_top
             self.S[S_PHIT] += span * w
             self.S[S_PHIB] += span * w
             self.S[S_T] = t_end
@@ -411,7 +455,7 @@ class StringModel:
         top_val = self.omega_top if self.top_kind == TOP_VELOCITY else self.torque_top_in
         P = self.P
         P[P_TOPVAL] = top_val
-        P[P_TBOT] = self.torque_bottom
+        P[P_TBOT] = self.bottom_value
         if m:
             P[P_NSTEPS] = m
             P[P_NU] = 1.0
@@ -435,16 +479,42 @@ class StringModel:
 
     def omega_bottom(self) -> float:
         """Bottom angular velocity [rad/s] now."""
+        if self.bottom_kind == BOT_VELOCITY:
+            return self.omega_bottom_in
         if self.n == 0:
             return self.omega_top
         if self.jb > 0.0:
             return float(self.S[S_OMB])
         return float(self.a[-1]) - self.torque_bottom / float(self.Z[-1])
 
+    def torque_bottom_out(self) -> float:
+        """Bottom torque [N m] (axial: the force on the bit [N]) now: the input, or with an
+        imposed bottom velocity Z (a - v_b) of the arriving a (the top torque for a string of
+        zero length)."""
+        if self.bottom_kind != BOT_VELOCITY:
+            return self.torque_bottom
+        if self.n == 0:
+            return self.torque_top_in
+        return float(self.Z[-1]) * (float(self.a[-1]) - self.omega_bottom_in)
+
     # -- outputs -----------------------------------------------------------------------
     def output_values(self) -> tuple[float, ...]:
         """Outputs in the order of :data:`OUTPUT_NAMES` (state and current inputs)."""
         S = self.S
+        if self.bottom_kind == BOT_VELOCITY:
+            pt, pb = float(S[S_PHIT]), float(S[S_PHIB])
+            tb = self.torque_bottom_out()
+            if self.n == 0:
+                return (tb, self.omega_bottom_in, pt, self.omega_bottom_in, pb, tb, pt - pb)
+            b0 = float(self.b[0])
+            z0 = float(self.Z[0])
+            if self.top_kind == TOP_VELOCITY:
+                wt = self.omega_top
+                tt = z0 * (wt - b0)
+            else:
+                tt = self.torque_top_in
+                wt = b0 + tt / z0
+            return (tt, wt, pt, self.omega_bottom_in, pb, tb, pt - pb)
         tb = self.torque_bottom
         if self.n == 0:
             wt = self.omega_top
@@ -488,7 +558,7 @@ class StringModel:
         inputs are set to match (omega_top, torque_bottom; torque_top for top = "torque")."""
         omega = check_finite("omega", omega)
         torque_bottom = check_finite("torque_bottom", torque_bottom)
-        self.set_inputs(omega_top=omega, torque_bottom=torque_bottom)
+        self.set_inputs(omega_top=omega, torque_bottom=torque_bottom, omega_bottom=omega)
         self.S[S_OMB] = omega
         if self.n == 0:
             self.torque_top_in = torque_bottom
@@ -504,12 +574,13 @@ class StringModel:
     # -- state (complete: every cell) ---------------------------------------------------
     @property
     def state_size(self) -> int:
-        return 2 * self.n + N_S + 3
+        return 2 * self.n + N_S + 4
 
     def get_state(self) -> np.ndarray:
         """A copy of the whole state: a, b, (omega_B, phi_top, phi_bottom, t), inputs."""
         return np.concatenate([self.a, self.b, self.S,
-                               [self.omega_top, self.torque_top_in, self.torque_bottom]])
+                               [self.omega_top, self.torque_top_in, self.torque_bottom,
+                                self.omega_bottom_in]])
 
     def set_state(self, x) -> None:
         x = np.asarray(x, dtype=float)
@@ -520,7 +591,8 @@ class StringModel:
         self.a[:] = x[:n]
         self.b[:] = x[n:2 * n]
         self.S[:] = x[2 * n:2 * n + N_S]
-        self.omega_top, self.torque_top_in, self.torque_bottom = (float(v) for v in x[-3:])
+        (self.omega_top, self.torque_top_in, self.torque_bottom,
+         self.omega_bottom_in) = (float(v) for v in x[-4:])
 
     def to_bytes(self) -> bytes:
         return self.get_state().tobytes()
@@ -538,7 +610,7 @@ class StringModel:
         n = self.n
         dim = 2 * n + (1 if self.jb > 0 else 0)
         rows, cols, vals = [], [], []
-        self.set_inputs(omega_top=0.0, torque_top=0.0, torque_bottom=0.0)
+        self.set_inputs(omega_top=0.0, torque_top=0.0, torque_bottom=0.0, omega_bottom=0.0)
         try:
             for j in range(dim):
                 self.a[:] = 0.0
@@ -561,6 +633,115 @@ class StringModel:
         finally:
             self.set_state(saved)
         return sparse.csr_matrix((vals, (rows, cols)), shape=(dim, dim))
+
+
+HOOKS = ("load", "velocity")
+AXIAL_OUTPUT_UNITS = {"force_bottom": "N", "hook_load": "N", "velocity_top": "m/s",
+                      "velocity_bottom": "m/s", "z_top": "m", "z_bottom": "m",
+                      "shortening": "m", "force_top": "N"}
+AXIAL_OUTPUT_NAMES = tuple(AXIAL_OUTPUT_UNITS)
+
+
+class DrillStringModel:
+    """The two wave families of one drill string: :attr:`torsion` and :attr:`axial`
+    (:class:`StringModel` each, the same stepper; the core of the DrillString FMU and of the
+    in-process drilling system).
+
+    Torsion: top imposed angular velocity (the top drive), bottom imposed torque (the bit
+    model's string torque). Axial (x down, v > 0 down, F compressive, gravity removed, see
+    physics/string.py): bottom imposed velocity (the bit's axial velocity, the bit model's
+    U'), output the force on the bit (the weight on bit transmitted through the lowest cell);
+    top ``hook``:
+
+    * "load" (default): hook load held, i.e. the dynamic force at the top is zero: the top
+      force stays at its initial steady value (:meth:`set_steady`); a string of zero length
+      then passes that force to the bit unchanged, which is today's constant-W0 bit model;
+    * "velocity": hook velocity held (input ``velocity_hook`` [m/s], the rate at which the
+      driller lowers the string); the mean weight on bit then follows the difference between
+      that rate and the bit's rate of penetration.
+
+    dt [s] (or cells: the torsional cell count) is the step of both families (CFL 1 each:
+    the axial family has its own cells, L/(c_a dt) per section).
+    """
+
+    AXIAL_OUTPUT_NAMES = AXIAL_OUTPUT_NAMES
+
+    def __init__(self, string: DrillString, dt: float | None = None, cells: int | None = None,
+                 hook: str = "load"):
+        if hook not in HOOKS:
+            raise ParameterError("hook", hook, "'load' (hook load held) or 'velocity'")
+        self.hook = hook
+        self.torsion = StringModel(string, dt=dt, cells=cells)
+        self.dt = self.torsion.dt
+        self.axial = StringModel(string, dt=self.dt, kind="axial",
+                                 top="force" if hook == "load" else "velocity",
+                                 bottom="velocity")
+        self.string = string
+
+    @property
+    def cells(self) -> tuple[int, int]:
+        """(torsional, axial) cell counts."""
+        return self.torsion.n, self.axial.n
+
+    def set_inputs(self, omega_top: float | None = None, torque_bottom: float | None = None,
+                   velocity_bottom: float | None = None,
+                   velocity_hook: float | None = None) -> None:
+        """omega_top [rad/s], torque_bottom [N m], velocity_bottom [m/s] (the bit's axial
+        velocity), velocity_hook [m/s] (hook = "velocity"); None keeps a value."""
+        self.torsion.set_inputs(omega_top=omega_top, torque_bottom=torque_bottom)
+        self.axial.set_inputs(omega_bottom=velocity_bottom, omega_top=velocity_hook)
+
+    def advance(self, t_end: float) -> None:
+        self.torsion.advance(t_end)
+        self.axial.advance(t_end)
+
+    def set_steady(self, omega: float, torque_bottom: float, velocity: float = 0.0,
+                   force_bottom: float = 0.0) -> None:
+        """Steady drilling: rotation at omega [rad/s] with the bottom torque [N m], axial
+        motion at ``velocity`` [m/s] (the rate of penetration) with ``force_bottom`` [N] on
+        the bit (the weight on bit); the held hook load (or velocity) is set to match."""
+        self.torsion.set_steady(omega, torque_bottom)
+        self.axial.set_steady(velocity, force_bottom)
+
+    def force_bottom(self) -> float:
+        """Force on the bit [N] now (from the state and the current bottom velocity)."""
+        return self.axial.torque_bottom_out()
+
+    def axial_values(self) -> tuple[float, ...]:
+        """The axial outputs in the order of :data:`AXIAL_OUTPUT_NAMES`."""
+        ft, vt, zt, vb, zb, fb, _ = self.axial.output_values()
+        return (fb, hook_load(self.string, ft), vt, vb, zt, zb, zt - zb, ft)
+
+    def outputs(self) -> dict[str, float]:
+        return {**self.torsion.outputs(),
+                **dict(zip(AXIAL_OUTPUT_NAMES, self.axial_values(), strict=True))}
+
+    def energy(self) -> float:
+        """Stored wave energy of both families [J]."""
+        return self.torsion.energy() + self.axial.energy()
+
+    @property
+    def state_size(self) -> int:
+        return self.torsion.state_size + self.axial.state_size
+
+    def get_state(self) -> np.ndarray:
+        """Every cell of both families, their scalar states and held inputs."""
+        return np.concatenate([self.torsion.get_state(), self.axial.get_state()])
+
+    def set_state(self, x) -> None:
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.state_size,):
+            raise ParameterError("state", x.shape, f"a vector of {self.state_size} values "
+                                 f"({self.torsion.n} torsional and {self.axial.n} axial cells)")
+        k = self.torsion.state_size
+        self.torsion.set_state(x[:k])
+        self.axial.set_state(x[k:])
+
+    def to_bytes(self) -> bytes:
+        return self.get_state().tobytes()
+
+    def from_bytes(self, data: bytes) -> None:
+        self.set_state(np.frombuffer(data, dtype=float))
 
 
 def modes(model: StringModel, count: int = 5) -> np.ndarray:
@@ -590,6 +771,7 @@ def modes(model: StringModel, count: int = 5) -> np.ndarray:
     return f[:count]
 
 
-__all__ = ["StringModel", "wave_steps", "ring_steps", "ring_to_logical", "ring_top_b",
+__all__ = ["StringModel", "DrillStringModel", "wave_steps", "ring_steps", "ring_to_logical", "ring_top_b",
            "ring_bottom_a", "top_face", "junction", "bottom_speed", "bottom_speed_end", "modes",
-           "cells_for", "OUTPUT_NAMES", "OUTPUT_UNITS", "TOP_KINDS"]
+           "cells_for", "OUTPUT_NAMES", "OUTPUT_UNITS", "TOP_KINDS", "BOTTOM_KINDS",
+           "AXIAL_OUTPUT_NAMES", "AXIAL_OUTPUT_UNITS"]

@@ -7,8 +7,21 @@ Torsion of a section of length L, outer/inner diameter D/d, shear modulus G, den
 with omega the angular velocity and T the transmitted torque (positive when the top leads the
 bottom, i.e. the drilling torque; T = -G J phi_x, x measured down from the surface). Wave speed
 c = sqrt(G/rho), impedance Z = J sqrt(G rho) [N m s/rad]; the Riemann invariants
-a = omega + T/Z (travels down at +c) and b = omega - T/Z (up at -c). Axial likewise with E, the
-area A, c_a = sqrt(E/rho) and Z_a = A sqrt(E rho) [N s/m].
+a = omega + T/Z (travels down at +c) and b = omega - T/Z (up at -c).
+
+Axial: the same equation with the axial velocity v [m/s] (positive down), the compressive
+force F [N] (F = -E A u_x: positive when it pushes on what is below, the weight on bit at the
+bottom), E, the area A = pi (D^2 - d^2)/4, c_a = sqrt(E/rho), Z_a = A sqrt(E rho) [N s/m] and
+the axial damping k_a [1/s] (:attr:`Section.axial_damping`):
+
+    rho A v_t = -F_x + w - k_a rho A v,     F_t = -E A v_x
+
+with w the buoyed weight per metre. Gravity is removed by working with F~ = F + W_below(x),
+W_below the buoyed weight of the string below x (its static tension): F~_x = F_x + w, so F~
+obeys the homogeneous wave equation; F~ = F at the bottom (the force on the bit), and at the
+top the hook load is the string's buoyed weight minus F~(0) (:func:`hook_load`). The wave
+family (``kind`` "torsional" or "axial", :data:`FAMILIES`) picks (c, Z, damping, inertia)
+of a section (:meth:`Section.wave`); every closed form below takes it.
 
 At a change of section a torque wave reflects with (Z2 - Z1)/(Z2 + Z1) (a velocity wave with the
 opposite sign) and transmits 2 Z2/(Z1 + Z2). A top drive with the boundary impedance Zc(s)
@@ -37,6 +50,8 @@ from ..errors import ParameterError, check_finite, check_range
 from .topdrive import TopDriveParams
 
 TOPS = ("clamped", "free")
+FAMILIES = ("torsional", "axial")
+GRAVITY = 9.80665  # m/s^2
 
 
 # -- section properties ---------------------------------------------------------------------
@@ -70,7 +85,8 @@ STEEL = Material()
 @dataclass(frozen=True)
 class Section:
     """A uniform piece of string: length [m], od/id outer/inner diameter [m], material,
-    damping k_t [1/s] (distributed viscous, acting on the angular velocity)."""
+    damping k_t [1/s] (distributed viscous, acting on the angular velocity), axial_damping
+    k_a [1/s] (acting on the axial velocity)."""
 
     length: float
     od: float
@@ -78,12 +94,14 @@ class Section:
     material: Material = STEEL
     damping: float = 0.0
     name: str = ""
+    axial_damping: float = 0.0
 
     def __post_init__(self):
         check_range("length", self.length, 0.0, 2e4, unit="m")
         check_range("od", self.od, 1e-3, 2.0, lo_open=True, unit="m")
         check_range("id", self.id, 0.0, self.od, hi_open=True, unit="m (< od)")
         check_range("damping", self.damping, 0.0, 1e3, unit="1/s")
+        check_range("axial_damping", self.axial_damping, 0.0, 1e3, unit="1/s")
 
     # torsion
     @property
@@ -131,7 +149,25 @@ class Section:
 
     @property
     def mass(self) -> float:
+        """rho A L [kg] (the axial counterpart of :attr:`inertia`)."""
         return self.material.rho * self.area * self.length
+
+    @property
+    def axial_stiffness(self) -> float:
+        """E A / L [N/m] (inf for a zero length)."""
+        return self.material.E * self.area / self.length if self.length > 0 else math.inf
+
+    def buoyed_weight(self, mud_density: float = 0.0) -> float:
+        """Weight in mud rho_mud [kg/m^3], (rho - rho_mud) A L g [N] (mud inside and out)."""
+        return (self.material.rho - mud_density) * self.area * self.length * GRAVITY
+
+    def wave(self, kind: str = "torsional") -> WaveLine:
+        """The section as a line of the wave family ``kind`` (:data:`FAMILIES`)."""
+        if kind == "torsional":
+            return WaveLine(self.length, self.c, self.Z, self.damping)
+        if kind == "axial":
+            return WaveLine(self.length, self.c_axial, self.Z_axial, self.axial_damping)
+        raise ParameterError("kind", kind, "'torsional' or 'axial'")
 
 
 @dataclass(frozen=True)
@@ -147,20 +183,28 @@ class WaveLine:
     def travel_time(self) -> float:
         return self.length / self.c
 
+    @property
+    def inertia(self) -> float:
+        """Inertia per line of the family: Z L / c = rho J L [kg m^2] or rho A L [kg]."""
+        return self.Z * self.length / self.c
+
 
 @dataclass(frozen=True)
 class DrillString:
-    """Sections listed from the surface down, and an end inertia J_B [kg m^2] at the bottom."""
+    """Sections listed from the surface down, and an end inertia J_B [kg m^2] at the bottom;
+    mud_density [kg/m^3] (buoyancy: only the mean hook load depends on it)."""
 
     sections: tuple[Section, ...]
     end_inertia: float = 0.0
     name: str = ""
+    mud_density: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "sections", tuple(self.sections))
         if not all(isinstance(s, Section) for s in self.sections):
             raise ParameterError("sections", self.sections, "a sequence of Section")
         check_range("end_inertia", self.end_inertia, 0.0, 1e7, unit="kg m^2")
+        check_range("mud_density", self.mud_density, 0.0, 5e3, unit="kg/m^3")
 
     @property
     def length(self) -> float:
@@ -179,15 +223,25 @@ class DrillString:
         """Series torsional compliance sum L/(G J) [rad/(N m)]."""
         return sum(s.length / (s.material.G * s.J) for s in self.sections)
 
+    @property
+    def mass(self) -> float:
+        return sum(s.mass for s in self.sections)
+
+    def travel_time_of(self, kind: str = "torsional") -> float:
+        """Top-to-bottom travel time of the family ``kind``, sum L/c [s]."""
+        return sum(ln.travel_time for ln in self.lines(kind))
+
+    def buoyed_weight(self, mud_density: float | None = None) -> float:
+        """Weight of the whole string in mud (default the string's mud_density) [N]."""
+        rho_m = self.mud_density if mud_density is None else mud_density
+        return sum(s.buoyed_weight(rho_m) for s in self.sections)
+
     def lines(self, kind: str = "torsional") -> tuple[WaveLine, ...]:
-        """The sections as wave lines (``kind`` "torsional" or "axial"); zero lengths dropped."""
-        if kind not in ("torsional", "axial"):
+        """The sections as wave lines of the family ``kind`` ("torsional": c, Z, damping;
+        "axial": c_axial, Z_axial, axial_damping); zero lengths dropped."""
+        if kind not in FAMILIES:
             raise ParameterError("kind", kind, "'torsional' or 'axial'")
-        if kind == "torsional":
-            return tuple(WaveLine(s.length, s.c, s.Z, s.damping)
-                         for s in self.sections if s.length > 0)
-        return tuple(WaveLine(s.length, s.c_axial, s.Z_axial, s.damping)
-                     for s in self.sections if s.length > 0)
+        return tuple(s.wave(kind) for s in self.sections if s.length > 0)
 
     def with_(self, **kw) -> DrillString:
         return replace(self, **kw)
@@ -195,8 +249,17 @@ class DrillString:
 
 def uniform_string(length: float, od: float = 0.127, id_: float = 0.1086,
                    material: Material = STEEL, damping: float = 0.0,
-                   end_inertia: float = 0.0) -> DrillString:
-    return DrillString((Section(length, od, id_, material, damping, "pipe"),), end_inertia)
+                   end_inertia: float = 0.0, axial_damping: float = 0.0) -> DrillString:
+    return DrillString((Section(length, od, id_, material, damping, "pipe", axial_damping),),
+                       end_inertia)
+
+
+def hook_load(string: DrillString, force_top: float) -> float:
+    """Hook load [N] (tension at the top) of a string whose gravity-free compressive force at
+    the top is ``force_top`` [N] (F~(0); = the weight on bit in static equilibrium): the
+    buoyed weight (in the string's mud) minus F~(0). The static profile only gives this mean
+    value; the waves are deviations from it."""
+    return string.buoyed_weight() - force_top
 
 
 # -- closed forms ---------------------------------------------------------------------------
@@ -265,9 +328,12 @@ def uniform_frequencies(c: float, length: float, inertia: float, end_inertia: fl
     return np.array(betas) * f0
 
 
-def two_section_frequencies(pipe: Section, collars: Section, count: int = 5) -> np.ndarray:
-    """Clamped top, free bit: roots of tan(w L_p/c_p) tan(w L_c/c_c) = Z_p/Z_c [Hz]."""
-    tp, tc, zp, zc = pipe.travel_time, collars.travel_time, pipe.Z, collars.Z
+def two_section_frequencies(pipe: Section, collars: Section, count: int = 5,
+                            kind: str = "torsional") -> np.ndarray:
+    """Clamped top, free bit: roots of tan(w L_p/c_p) tan(w L_c/c_c) = Z_p/Z_c [Hz]
+    (c, Z of the wave family ``kind``)."""
+    p, c = pipe.wave(kind), collars.wave(kind)
+    tp, tc, zp, zc = p.travel_time, c.travel_time, p.Z, c.Z
 
     def g(w):  # the equation times cos cos (no poles)
         return zc * math.sin(w * tp) * math.sin(w * tc) - zp * math.cos(w * tp) * math.cos(w * tc)
@@ -277,18 +343,20 @@ def two_section_frequencies(pipe: Section, collars: Section, count: int = 5) -> 
 
 
 def continuum_frequencies(string: DrillString, count: int = 5, top: str = "clamped",
-                          end_inertia: float | None = None) -> np.ndarray:
+                          end_inertia: float | None = None,
+                          kind: str = "torsional") -> np.ndarray:
     """Exact natural frequencies [Hz] of an undamped string of uniform sections.
 
     Transfer matrix of a section for (angle, torque) at frequency w:
     [[cos wt, -sin wt/(Z w)], [Z w sin wt, cos wt]] (t = L/c); top clamped (angle 0) or free
     (torque 0); bottom J_B: T(L) + J_B w^2 phi(L) = 0 (J_B = 0: free bit). Rigid-body mode of a
-    free string (0 Hz) left out.
+    free string (0 Hz) left out. Axial (``kind`` "axial"): displacement and force, c_a, Z_a,
+    and ``end_inertia`` a mass M_B [kg].
     """
     if top not in TOPS:
         raise ParameterError("top", top, "one of " + ", ".join(TOPS))
     jb = string.end_inertia if end_inertia is None else end_inertia
-    secs = [s for s in string.sections if s.length > 0]
+    secs = list(string.lines(kind))
     if not secs:
         raise ParameterError("sections", "none", "at least one section of positive length")
 
@@ -376,17 +444,19 @@ def list_string_presets() -> list[tuple[str, str, float]]:
 
 
 _SECTION_KEYS = {"name", "length", "od", "id", "shear_modulus", "youngs_modulus", "density",
-                 "damping"}
+                 "damping", "axial_damping"}
 
 
 def string_from_dict(data: dict, name: str = "") -> DrillString:
     """A DrillString from the ``[string]`` table and ``[[section]]`` array of a preset."""
     st = dict(data.get("string", {}))
-    unknown = set(st) - {"damping", "end_inertia", "lumped_length"}
+    keys = ("damping", "axial_damping", "end_inertia", "lumped_length", "mud_density")
+    unknown = set(st) - set(keys)
     if unknown:
         raise ParameterError(f"string preset {name} [string]", sorted(unknown),
-                             "keys among damping, end_inertia, lumped_length")
+                             "keys among " + ", ".join(keys))
     damping = check_finite("damping", st.get("damping", 0.0))
+    axial_damping = check_finite("axial_damping", st.get("axial_damping", damping))
     secs = []
     raw = data.get("section", [])
     if not raw:
@@ -402,9 +472,10 @@ def string_from_dict(data: dict, name: str = "") -> DrillString:
         mat = Material(s.get("shear_modulus", STEEL.G), s.get("youngs_modulus", STEEL.E),
                        s.get("density", STEEL.rho))
         secs.append(Section(s["length"], s["od"], s["id"], mat, s.get("damping", damping),
-                            str(s.get("name", f"section {i + 1}"))))
+                            str(s.get("name", f"section {i + 1}")),
+                            s.get("axial_damping", axial_damping)))
     return DrillString(tuple(secs), check_finite("end_inertia", st.get("end_inertia", 0.0)),
-                       name)
+                       name, check_finite("mud_density", st.get("mud_density", 0.0)))
 
 
 def load_string_preset(name: str) -> StringPreset:
@@ -446,5 +517,6 @@ def load_string_preset(name: str) -> StringPreset:
 __all__ = ["Material", "STEEL", "Section", "WaveLine", "DrillString", "uniform_string",
            "polar_moment", "cross_section", "uniform_frequencies", "two_section_frequencies",
            "continuum_frequencies", "reflection_coefficient", "controller_impedance",
+           "FAMILIES", "GRAVITY", "hook_load",
            "top_reflection", "StringPreset", "strings_dir", "list_string_presets",
            "load_string_preset", "string_from_dict", "TOPS"]
