@@ -25,7 +25,6 @@ from ..physics.coupled import (
     AIRSTICK,
     P_HMAX,
     P_OMTOP,
-    P_WIN,
     STICK,
     DimParams,
     accelerations,

@@ -19,7 +19,8 @@ velocity (outgoing a = 2 omega_top - b; output the torque Z (omega_top - b)) or 
 torque; bottom an imposed torque T_b on an end inertia J_B (trapezoidal rule, exact-energy for
 the linear lumped mass) or, J_B = 0, directly (outgoing b = a - 2 T_b/Z; output
 omega = a - T_b/Z), or an imposed velocity v_b (outgoing b = 2 v_b - a; output the force
-T = Z (a - v_b): the axial string's bottom, driven by the bit's axial velocity). Distributed damping -k omega: operator splitting, omega multiplied by
+T = Z (a - v_b): the axial string's bottom, driven by the bit's axial velocity).
+Distributed damping -k omega: operator splitting, omega multiplied by
 exp(-k dt) in every cell after the shift (exact for the damping part; the torque is untouched).
 
 A communication step that is not a multiple of dt ends with one upwind step at CFL = h/dt < 1
@@ -771,7 +772,8 @@ def modes(model: StringModel, count: int = 5) -> np.ndarray:
     return f[:count]
 
 
-__all__ = ["StringModel", "DrillStringModel", "wave_steps", "ring_steps", "ring_to_logical", "ring_top_b",
+__all__ = ["StringModel", "DrillStringModel", "wave_steps", "ring_steps", "ring_to_logical",
+           "ring_top_b",
            "ring_bottom_a", "top_face", "junction", "bottom_speed", "bottom_speed_end", "modes",
            "cells_for", "OUTPUT_NAMES", "OUTPUT_UNITS", "TOP_KINDS", "BOTTOM_KINDS",
            "AXIAL_OUTPUT_NAMES", "AXIAL_OUTPUT_UNITS"]
