@@ -19,7 +19,7 @@ from fmpy.validation import validate_fmu
 from test_fmu_build import built_fmus
 
 from fmu_drill.fmi.string_system import string_values
-from fmu_drill.numerics.string_kernel import StringModel
+from fmu_drill.numerics.string_kernel import DrillStringModel, StringModel
 from fmu_drill.physics.string import load_string_preset
 
 H = 1e-3
@@ -63,18 +63,22 @@ def _close(*fs):
         f.freeInstance()
 
 
-OUTS = ("torque_top", "omega_bottom", "phi_top", "phi_bottom", "twist", "energy")
+OUTS = ("torque_top", "omega_bottom", "phi_top", "phi_bottom", "twist", "energy",
+        "force_bottom", "hook_load", "velocity_top", "z_top", "z_bottom")
+INS = ("omega_top", "torque_bottom", "velocity_bottom", "velocity_hook")
 
 
 def _inputs(k):
-    return 6.283 + 0.4 * ((k // 53) % 2), 4000.0 + 1500.0 * ((k // 71) % 2)
+    """Square waves on every input (torsion: top speed, bit torque; axial: bit velocity,
+    hook velocity)."""
+    return (6.283 + 0.4 * ((k // 53) % 2), 4000.0 + 1500.0 * ((k // 71) % 2),
+            0.004 + 0.01 * ((k // 37) % 2), 0.004 + 0.002 * ((k // 89) % 2))
 
 
 def _run(f, vr, k0, n):
     rows = []
     for k in range(k0, k0 + n):
-        w, tb = _inputs(k)
-        f.setReal([vr["omega_top"], vr["torque_bottom"]], [w, tb])
+        f.setReal([vr[i] for i in INS], list(_inputs(k)))
         f.doStep(k * H, H)
         rows.append(f.getReal([vr[o] for o in OUTS]))
     return rows
@@ -100,26 +104,32 @@ def test_fmpy_validate_and_structure(fmus):
     assert not any("_coupled_aot_ext" in n for n in names)
 
 
-@pytest.mark.parametrize("compiled", [True, False])
-def test_fmu_equals_the_core_bit_for_bit(fmus, compiled):
+@pytest.mark.parametrize("compiled,hook", [(True, 0), (False, 0), (True, 1), (False, 1)])
+def test_fmu_equals_the_core_bit_for_bit(fmus, compiled, hook):
+    """Torsional and axial outputs against DrillStringModel, hook load or hook velocity held
+    (the waves started by the input steps cross the string and its section change)."""
     p = load_string_preset("well-3km")
     start = {**string_values(p.string), "omega_init": 6.283, "torque_init": 4000.0,
+             "velocity_init": 0.004, "force_init": 45e3, "hook": hook,
              "compiled_kernel": compiled}
     f, vr, md, log = _open(fmus["DrillString"], start)
     assert ("compiled ahead of time" in log[0][1]) == compiled
-    rows = _run(f, vr, 0, 400)
+    rows = _run(f, vr, 0, 1300)
     _close(f)
-    m = StringModel(p.string, dt=H)
-    m.set_steady(6.283, 4000.0)
+    m = DrillStringModel(p.string, dt=H, hook=("load", "velocity")[hook])
+    m.set_steady(6.283, 4000.0, 0.004, 45e3)
     ref = []
-    for k in range(400):
-        w, tb = _inputs(k)
-        m.set_inputs(omega_top=w, torque_bottom=tb)
+    for k in range(1300):
+        w, tb, vb, vh = _inputs(k)
+        m.set_inputs(omega_top=w, torque_bottom=tb, velocity_bottom=vb,
+                     velocity_hook=vh if hook else None)
         m.advance((k + 1) * H)
         o = m.outputs()
         ref.append([o["torque_top"], o["omega_bottom"], o["phi_top"], o["phi_bottom"],
-                    o["twist"], m.energy()])
+                    o["twist"], m.energy()] + [o[k] for k in OUTS[6:]])
     assert rows == ref
+    fb = np.array(ref)[:, 6]
+    assert np.ptp(fb) > 1e3  # the bit's velocity steps load the bit: Z_a dv
 
 
 def test_rollback_bit_for_bit_in_memory_and_serialized(fmus):
@@ -137,13 +147,17 @@ def test_rollback_bit_for_bit_in_memory_and_serialized(fmus):
     f.freeFMUstate(state)
     g.freeFMUstate(s2)
     _close(f, g)
-    assert len(blob) > 2 * 934 * 8  # every cell of both invariants is in the bytes
+    # every cell of both invariants of both families (934 torsional, 574 axial cells)
+    assert len(blob) > 2 * (934 + 574) * 8
 
 
 @pytest.mark.parametrize("start, name", [
     ({"length_1": -5.0}, "length_1"),
     ({"id_2": 0.2}, "id_2"),
-    ({"n_sections": 7}, "n_sections"),
+    ({"n_sections": 9}, "n_sections"),
+    ({"young_modulus_2": 0.0}, "young_modulus_2"),
+    ({"axial_damping_1": -1.0}, "axial_damping_1"),
+    ({"hook": 1, "n_sections": 1, "length_1": 0.0}, "hook"),
     ({"od_1": 0.0}, "od_1"),
     ({"density_2": -1.0}, "density_2"),
     ({"dt": 0.0}, "dt"),
@@ -163,12 +177,16 @@ def test_bad_parameters_refused_with_their_name(fmus, start, name):
 
 
 def test_zero_length_string_passes_through(fmus):
+    """Torsion: the bit torque to the top, the top speed to the bit; axial (hook load held):
+    the initial force (the weight on bit) to the bit whatever the bit's velocity."""
     f, vr, md, _ = _open(fmus["DrillString"], {"n_sections": 1, "length_1": 0.0,
-                                                "torque_init": 3000.0})
-    f.setReal([vr["omega_top"], vr["torque_bottom"]], [5.0, 2500.0])
+                                                "torque_init": 3000.0, "force_init": 45e3})
+    f.setReal([vr["omega_top"], vr["torque_bottom"], vr["velocity_bottom"]], [5.0, 2500.0,
+                                                                               0.02])
     f.doStep(0.0, H)
-    tt, wb = f.getReal([vr["torque_top"], vr["omega_bottom"]])
-    assert (tt, wb) == (2500.0, 5.0)
+    tt, wb, fb, vt = f.getReal([vr["torque_top"], vr["omega_bottom"], vr["force_bottom"],
+                                vr["velocity_top"]])
+    assert (tt, wb, fb, vt) == (2500.0, 5.0, 45e3, 0.02)
     _close(f)
 
 

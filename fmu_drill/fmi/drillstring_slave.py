@@ -1,33 +1,48 @@
-"""Behaviour of the DrillString FMU: the distributed torsional string behind FMI 2.0.
+"""Behaviour of the DrillString FMU: the distributed string (torsional and axial waves) behind
+FMI 2.0.
 
-The core is :class:`fmu_drill.numerics.string_kernel.StringModel` (Riemann invariants, CFL 1
-upwind, exact travel time, exact scattering at section changes; docs/string.md), the same
-stepper the in-process system (:mod:`fmu_drill.numerics.drilling_system`) runs.
+The core is :class:`fmu_drill.numerics.string_kernel.DrillStringModel` (both wave families,
+Riemann invariants at CFL 1 upwind, exact wave travel and scattering at section changes;
+docs/string.md), the same model the in-process system
+(:mod:`fmu_drill.numerics.drilling_system`) runs.
 
 Variables (SI; value references follow this order):
 
-* parameters: ``n_sections`` (1..4) and, per section i = 1..4 from the surface down,
+* parameters: ``n_sections`` (1..8) and, per section i = 1..8 from the surface down,
   ``length_i`` [m], ``od_i`` [m], ``id_i`` [m] (< od_i), ``shear_modulus_i`` [Pa],
-  ``density_i`` [kg/m3], ``damping_i`` [1/s] (distributed viscous damping on the angular
-  velocity); ``end_inertia`` [kg m2] lumped at the bottom; ``dt`` [s] internal step = the
-  travel time of one cell (a communication step that is a multiple of it is exact, CFL 1);
-  ``cells`` (0: from dt, else the total number of cells, dt = travel time / cells);
-  ``omega_init`` [rad/s], ``torque_init`` [N m]: the string starts in steady rotation at
-  omega_init carrying torque_init at the bottom (the bit's steady torque);
-  ``compiled_kernel`` (Boolean): run the stepper compiled ahead of time (numba.pycc, shipped
-  for the build platform), else vectorised numpy; numba's JIT never runs inside the FMU.
+  ``young_modulus_i`` [Pa], ``density_i`` [kg/m3], ``damping_i`` [1/s] (distributed viscous
+  damping on the angular velocity), ``axial_damping_i`` [1/s] (on the axial velocity);
+  ``end_inertia`` [kg m2] lumped at the bottom (torsion); ``dt`` [s] internal step = the
+  travel time of one cell (a communication step that is a multiple of it is exact, CFL 1;
+  the axial family has its own cells at the same dt); ``cells`` (0: from dt, else the total
+  number of torsional cells, dt = travel time / cells); ``omega_init`` [rad/s],
+  ``torque_init`` [N m]: the string starts in steady rotation at omega_init carrying
+  torque_init at the bottom (the bit's steady torque); ``velocity_init`` [m/s],
+  ``force_init`` [N]: and moving down at velocity_init (the rate of penetration) carrying
+  force_init to the bit (the weight on bit); ``hook`` (0: hook load held, the dynamic force at
+  the top zero, the default; 1: hook velocity held, input ``velocity_hook``);
+  ``mud_density`` [kg/m3] (buoyancy: the mean hook load only); ``compiled_kernel``
+  (Boolean): run the stepper compiled ahead of time (numba.pycc, shipped for the build
+  platform), else vectorised numpy; numba's JIT never runs inside the FMU.
 * inputs: ``omega_top`` [rad/s] (the top drive's speed), ``torque_bottom`` [N m] (the bit
-  model's string torque).
+  model's string torque), ``velocity_bottom`` [m/s] (the bit's axial velocity, DrillBit.rop),
+  ``velocity_hook`` [m/s] (hook = 1).
 * outputs: ``torque_top`` [N m] (to the top drive), ``omega_bottom`` [rad/s] (to the bit),
-  ``phi_top``, ``phi_bottom``, ``twist`` [rad], ``energy`` [N m = J] stored in the string.
-  ``torque_top`` depends directly on ``omega_top`` (and on ``torque_bottom`` for a string of
-  zero length), ``omega_bottom`` on ``torque_bottom`` (no end inertia) and on ``omega_top``
-  (zero length): both are declared in ModelStructure. The top drive and the bit have no direct
-  feedthrough, so the three-FMU loop has no algebraic loop.
+  ``phi_top``, ``phi_bottom``, ``twist`` [rad], ``energy`` [N m = J] stored in the string
+  (both families), ``force_bottom`` [N] (the force on the bit: to DrillBit.wob_in),
+  ``hook_load`` [N], ``velocity_top`` [m/s], ``z_top``, ``z_bottom`` [m] (axial
+  displacements since the start, down). Direct feedthrough (declared in ModelStructure):
+  ``torque_top`` on ``omega_top`` (and on ``torque_bottom`` for a string of zero length),
+  ``omega_bottom`` on ``torque_bottom`` (no end inertia) and on ``omega_top`` (zero length),
+  ``force_bottom`` on ``velocity_bottom`` (and ``velocity_hook``), ``hook_load`` and
+  ``velocity_top`` on ``velocity_hook`` (and ``velocity_bottom``). The top drive and the bit
+  have no direct feedthrough (the bit's rop is a state), so the three-FMU loop has no
+  algebraic loop.
 
 Bad parameters (negative length, id >= od, zero length in total with several sections, a
 string whose sections round to no cell, ...) are logged with their name and range at
-``exitInitializationMode`` and every ``doStep`` returns fmi2Discard.
+``exitInitializationMode`` and every ``doStep`` returns fmi2Discard; an input out of its
+range is refused with its name logged.
 """
 
 from __future__ import annotations
@@ -36,6 +51,7 @@ import math
 
 from ..errors import ParameterError
 from ..numerics.string_kernel import (
+    HOOKS,
     P_NSTEPS,
     P_NU,
     P_TBOT,
@@ -44,16 +60,18 @@ from ..numerics.string_kernel import (
     S_PHIB,
     S_PHIT,
     S_T,
-    StringModel,
+    TOP_VELOCITY,
+    DrillStringModel,
 )
 from ..physics.string import DrillString, Material, Section
 from .slave import FmuSlave, Var
 
-N_SECTIONS = 4
+N_SECTIONS = 8
 # defaults: the distributed part of models/presets/strings/well-3km.toml
-_DEFAULT = [(2800.0, 0.127, 0.1086), (170.0, 0.17145, 0.07144), (0.0, 0.127, 0.1086),
-            (0.0, 0.127, 0.1086)]
-SECTION_FIELDS = ("length", "od", "id", "shear_modulus", "density", "damping")
+_DEFAULT = [(2800.0, 0.127, 0.1086), (170.0, 0.17145, 0.07144)] + [(0.0, 0.127, 0.1086)] * (
+    N_SECTIONS - 2)
+SECTION_FIELDS = ("length", "od", "id", "shear_modulus", "young_modulus", "density", "damping",
+                  "axial_damping")
 
 
 def _section_vars(i: int) -> list[Var]:
@@ -65,15 +83,19 @@ def _section_vars(i: int) -> list[Var]:
             lo=0.0, hi=2.0),
         Var(f"shear_modulus_{i}", "parameter", "Pa", 79.3e9, f"shear modulus of section {i}",
             lo=1e6, hi=1e13),
+        Var(f"young_modulus_{i}", "parameter", "Pa", 210e9, f"Young's modulus of section {i}",
+            lo=1e6, hi=1e13),
         Var(f"density_{i}", "parameter", "kg/m3", 7850.0, f"density of section {i}",
             lo=1.0, hi=1e5),
         Var(f"damping_{i}", "parameter", "1/s", 0.05,
             f"distributed viscous damping k_t of section {i}", lo=0.0, hi=1e3),
+        Var(f"axial_damping_{i}", "parameter", "1/s", 0.05,
+            f"distributed viscous axial damping k_a of section {i}", lo=0.0, hi=1e3),
     ]
 
 
-_P = [Var("n_sections", "parameter", "", 2, "number of sections used (1..4, from the top)",
-          type="Integer", lo=1, hi=N_SECTIONS)]
+_P = [Var("n_sections", "parameter", "", 2, f"number of sections used (1..{N_SECTIONS}, from "
+          "the top)", type="Integer", lo=1, hi=N_SECTIONS)]
 for _i in range(1, N_SECTIONS + 1):
     _P += _section_vars(_i)
 _P += [
@@ -81,18 +103,31 @@ _P += [
         lo=0.0, hi=1e7),
     Var("dt", "parameter", "s", 1e-3, "internal step = travel time of one cell (used when "
         "cells = 0)", lo=1e-6, hi=1.0),
-    Var("cells", "parameter", "", 0, "total number of cells (0: from dt)", type="Integer",
-        lo=0, hi=10**6),
+    Var("cells", "parameter", "", 0, "total number of torsional cells (0: from dt)",
+        type="Integer", lo=0, hi=10**6),
     Var("omega_init", "parameter", "rad/s", 6.283, "initial steady angular velocity",
         lo=-1e3, hi=1e3),
     Var("torque_init", "parameter", "N.m", 0.0, "initial steady torque at the bottom",
         lo=-1e9, hi=1e9),
+    Var("velocity_init", "parameter", "m/s", 0.0, "initial steady axial velocity (down; the "
+        "rate of penetration)", lo=-100.0, hi=100.0),
+    Var("force_init", "parameter", "N", 0.0, "initial steady force on the bit (the weight on "
+        "bit)", lo=-1e9, hi=1e9),
+    Var("hook", "parameter", "", 0, "top axial boundary: 0 hook load held (dynamic force zero "
+        "at the top), 1 hook velocity held (input velocity_hook)", type="Integer", lo=0, hi=1),
+    Var("mud_density", "parameter", "kg/m3", 0.0, "mud density (buoyancy: the mean hook load)",
+        lo=0.0, hi=5e3),
     Var("compiled_kernel", "parameter", "", True, "run the stepper compiled ahead of time "
         "(shipped for the build platform; false or missing: numpy)", type="Boolean"),
 ]
 _I = [Var("omega_top", "input", "rad/s", 6.283, "top-drive angular velocity", lo=-1e3, hi=1e3),
       Var("torque_bottom", "input", "N.m", 0.0, "torque the bit model takes from the string "
-          "bottom", lo=-1e9, hi=1e9)]
+          "bottom", lo=-1e9, hi=1e9),
+      Var("velocity_bottom", "input", "m/s", 0.0, "axial velocity of the bit (down; the bit "
+          "model's rop)", lo=-100.0, hi=100.0),
+      Var("velocity_hook", "input", "m/s", 0.0, "hook velocity (down; used when hook = 1)",
+          lo=-100.0, hi=100.0)]
+_AX = ("velocity_bottom", "velocity_hook")
 _O = [Var("torque_top", "output", "N.m", description="string torque at the surface (on the "
           "top drive)", depends=("omega_top", "torque_bottom")),
       Var("omega_bottom", "output", "rad/s", description="angular velocity of the string "
@@ -100,7 +135,18 @@ _O = [Var("torque_top", "output", "N.m", description="string torque at the surfa
       Var("phi_top", "output", "rad", description="top angle"),
       Var("phi_bottom", "output", "rad", description="bottom angle"),
       Var("twist", "output", "rad", description="phi_top - phi_bottom"),
-      Var("energy", "output", "N.m", description="energy stored in the string [J]")]
+      Var("energy", "output", "N.m", description="wave energy stored in the string, torsional "
+          "and axial [J]"),
+      Var("force_bottom", "output", "N", description="compressive force of the string on the "
+          "bit (the weight on bit, to the bit model's wob_in)", depends=_AX),
+      Var("hook_load", "output", "N", description="hook load (buoyed weight minus the top "
+          "force)", depends=_AX),
+      Var("velocity_top", "output", "m/s", description="axial velocity of the string top "
+          "(down)", depends=_AX),
+      Var("z_top", "output", "m", description="axial displacement of the top since the start "
+          "(down)"),
+      Var("z_bottom", "output", "m", description="axial displacement of the bottom since the "
+          "start (down)")]
 
 VARIABLES = tuple(_P + _I + _O)
 
@@ -117,11 +163,14 @@ def string_from_values(get) -> DrillString:
         if not 0.0 <= v["id"] < v["od"]:
             raise ParameterError(f"id_{i}", v["id"], f"in [0, od_{i} = {v['od']:g}) m")
         try:
-            mat = Material(v["shear_modulus"], 210e9, v["density"])
-            secs.append(Section(v["length"], v["od"], v["id"], mat, v["damping"], f"{i}"))
+            mat = Material(v["shear_modulus"], v["young_modulus"], v["density"])
+            secs.append(Section(v["length"], v["od"], v["id"], mat, v["damping"], f"{i}",
+                                v["axial_damping"]))
         except ParameterError as exc:
-            raise ParameterError(f"{exc.name}_{i}", exc.value, exc.allowed) from None
-    return DrillString(tuple(secs), float(get("end_inertia")))
+            name = {"youngs_modulus": "young_modulus"}.get(exc.name, exc.name)
+            raise ParameterError(f"{name}_{i}", exc.value, exc.allowed) from None
+    return DrillString(tuple(secs), float(get("end_inertia")),
+                       mud_density=float(get("mud_density")))
 
 
 class DrillStringSlave(FmuSlave):
@@ -129,34 +178,43 @@ class DrillStringSlave(FmuSlave):
 
     VARIABLES = VARIABLES
     LAZY = ("energy",)  # computed when read (_refresh)
-    description = ("Distributed torsional drill string of up to 4 sections (Riemann invariants "
-                   "at CFL 1, exact wave travel and section reflections), fmu-drill")
+    description = (f"Distributed drill string of up to {N_SECTIONS} sections, torsional and "
+                   "axial waves (Riemann invariants at CFL 1, exact wave travel and section "
+                   "reflections), fmu-drill")
 
     def check_parameters(self) -> str | None:
         msg = super().check_parameters()
         if msg is not None:
             return msg
         try:
-            string_from_values(self.__getitem__)
+            string = string_from_values(self.__getitem__)
         except ParameterError as exc:
             return f"parameter {exc}"
+        if int(self["hook"]) == 1 and not string.lines("axial"):
+            return ("parameter hook = 1 (hook velocity held) needs a string of positive "
+                    "length (hook = 0 for a string of zero length)")
         return None
 
     # -- hooks ----------------------------------------------------------------------------
     def _create(self) -> None:
         string = string_from_values(self.__getitem__)
         cells = int(self["cells"])
-        if string.length > 0.0:
-            core = StringModel(string, cells=cells) if cells > 0 else StringModel(
-                string, dt=float(self["dt"]))
+        hook = HOOKS[int(self["hook"])]
+        if string.length > 0.0 and cells > 0:
+            core = DrillStringModel(string, cells=cells, hook=hook)
         else:
-            core = StringModel(string, dt=float(self["dt"]))
-        core.set_steady(float(self["omega_init"]), float(self["torque_init"]))
+            core = DrillStringModel(string, dt=float(self["dt"]), hook=hook)
+        core.set_steady(float(self["omega_init"]), float(self["torque_init"]),
+                        float(self["velocity_init"]), float(self["force_init"]))
         self.core = core
-        self._vr_in = (self._vr["omega_top"], self._vr["torque_bottom"])
-        self._vr_out = self._vr["torque_top"]
-        if core.n:
-            self._z0, self._zb = float(core.Z[0]), float(core.Z[-1])
+        vr = self._vr
+        self._vr_in = (vr["omega_top"], vr["torque_bottom"], vr["velocity_bottom"],
+                       vr["velocity_hook"])
+        self._vr_out = vr["torque_top"]
+        self._vr_energy = vr["energy"]
+        self._vr_ax = vr["force_bottom"]  # force_bottom, hook_load, velocity_top, z_top, z_bottom
+        self._hook_velocity = core.axial.top_kind == TOP_VELOCITY
+        self._weight = string.buoyed_weight()
         self._use_compiled_kernel()
 
     def _use_compiled_kernel(self) -> None:
@@ -165,17 +223,14 @@ class DrillStringSlave(FmuSlave):
         fn, where = load() if self["compiled_kernel"] else (None, "compiled_kernel = false")
         self.kernel = fn
         self.log(f"string stepper: {'compiled ahead of time, ' if fn else 'numpy ('}"
-                 f"{where}{'' if fn else ')'}; {self.core.cells} cells, dt = "
-                 f"{self.core.dt:.6g} s")
+                 f"{where}{'' if fn else ')'}; {self.core.torsion.cells} torsional and "
+                 f"{self.core.axial.cells} axial cells, dt = {self.core.dt:.6g} s")
 
-    def _step(self, t_end: float) -> str | None:
-        m, vals = self.core, self._vals
-        a, b = self._vr_in
-        w = m.omega_top = float(vals[a])
-        tb = m.torque_bottom = float(vals[b])
+    def _advance(self, m, t_end: float, top_val: float, bot_val: float) -> None:
+        """One family to t_end: the full CFL-1 steps in the compiled stepper (counted as
+        StringModel.advance does), the remainder (CFL < 1) or everything in StringModel."""
         fn = self.kernel
         if fn is not None and m.n:
-            # the full CFL-1 steps in the compiled stepper, counted as StringModel.advance does
             S = m.S
             span = t_end - float(S[S_T])
             k = int(math.floor(span / m.dt * (1.0 + 1e-12) + 1e-9))
@@ -183,22 +238,36 @@ class DrillStringSlave(FmuSlave):
                 P = m.P
                 P[P_NSTEPS] = k
                 P[P_NU] = 1.0
-                P[P_TOPVAL] = w
-                P[P_TBOT] = tb
+                P[P_TOPVAL] = top_val
+                P[P_TBOT] = bot_val
                 fn(m.W, m.junc, m.SJ, P, S)
                 if span - k * m.dt <= 1e-9 * m.dt:
                     S[S_T] = t_end
-                    return None
-        m.advance(t_end)  # the remainder (CFL < 1) or the whole step (numpy / no cells)
+                    return
+        m.advance(t_end)
+
+    def _step(self, t_end: float) -> str | None:
+        vals = self._vals
+        i0, i1, i2, i3 = self._vr_in
+        tor, ax = self.core.torsion, self.core.axial
+        w = tor.omega_top = float(vals[i0])
+        tb = tor.torque_bottom = float(vals[i1])
+        vb = ax.omega_bottom_in = float(vals[i2])
+        if self._hook_velocity:
+            top = ax.omega_top = float(vals[i3])
+        else:
+            top = ax.torque_top_in
+        self._advance(tor, t_end, w, tb)
+        self._advance(ax, t_end, top, vb)
         return None
 
     def _outputs(self) -> None:
-        m, vals, lo = self.core, self._vals, self._vr_out
+        m, vals, lo = self.core.torsion, self._vals, self._vr_out
         if m.n:  # StringModel.output_values without the tuple (top velocity imposed)
             S = m.S
-            vals[lo] = self._z0 * (m.omega_top - float(m.b[0]))
+            vals[lo] = float(m.Z[0]) * (m.omega_top - float(m.b[0]))
             vals[lo + 1] = float(S[S_OMB]) if m.jb > 0.0 else (
-                float(m.a[-1]) - m.torque_bottom / self._zb)
+                float(m.a[-1]) - m.torque_bottom / float(m.Z[-1]))
             pt, pb = float(S[S_PHIT]), float(S[S_PHIB])
         else:
             out = m.output_values()  # (tt, wt, pt, wb, pb, tb, twist)
@@ -206,11 +275,18 @@ class DrillStringSlave(FmuSlave):
         vals[lo + 2] = pt
         vals[lo + 3] = pb
         vals[lo + 4] = pt - pb
+        ft, vt, zt, _, zb, fb, _ = self.core.axial.output_values()
+        k = self._vr_ax
+        vals[k] = fb
+        vals[k + 1] = self._weight - ft  # physics.string.hook_load
+        vals[k + 2] = vt
+        vals[k + 3] = zt
+        vals[k + 4] = zb
 
     def _refresh(self, vrs) -> None:
         """The stored energy (a sum over every cell) only when it is read."""
-        if self.core is not None and max(vrs, default=-1) >= self._vr_out + 5:
-            self._vals[self._vr_out + 5] = self.core.energy()
+        if self.core is not None and self._vr_energy in vrs:
+            self._vals[self._vr_energy] = self.core.energy()
 
     def _core_to_bytes(self) -> bytes:
         return self.core.to_bytes()

@@ -1,13 +1,18 @@
 """The drilling system of three FMUs: TopDrive + DrillString + DrillBit (docs/fmi.md).
 
-    TopDrive.omega_top        -> DrillString.omega_top      [rad/s]  (TopDrive state)
-    DrillString.torque_top    -> TopDrive.tau_string        [N m]
-    DrillString.omega_bottom  -> DrillBit.omega_top         [rad/s]
-    DrillBit.torque_string    -> DrillString.torque_bottom  [N m]    (DrillBit state)
+    TopDrive.omega_top         -> DrillString.omega_top        [rad/s]  (TopDrive state)
+    DrillString.torque_top     -> TopDrive.tau_string          [N m]
+    DrillString.omega_bottom   -> DrillBit.omega_top           [rad/s]
+    DrillBit.torque_string     -> DrillString.torque_bottom    [N m]    (DrillBit state)
+    DrillString.force_bottom   -> DrillBit.wob_in              [N]
+    DrillBit.rop               -> DrillString.velocity_bottom  [m/s]    (DrillBit state, U')
 
 The top drive and the bit output states only (no direct feedthrough); the string has
 feedthrough (its top torque depends on the top speed, its bottom speed on the bottom torque
-when it has no end inertia), so the loop has no algebraic loop. Gauss-Seidel order: top drive,
+when it has no end inertia, its force on the bit on the bit's axial velocity), so neither loop
+is algebraic. The DrillBit takes its weight from the string (``wob_from_input``); the hook
+load is held (the DrillString's ``hook`` = 0), so a string of zero length passes the weight
+W0 unchanged: today's two-FMU system. Gauss-Seidel order: top drive,
 string, bit (as :class:`~fmu_drill.numerics.drilling_system.DrillingSystem`, which runs the
 same models in one process). The DrillBit keeps its own spring C and inertia I: the lowest,
 lumped part of the BHA.
@@ -42,40 +47,48 @@ from .system import SI_NAMES, fmu_dir
 CONNECTIONS = [("topdrive.omega_top", "drillstring.omega_top"),
                ("drillstring.torque_top", "topdrive.tau_string"),
                ("drillstring.omega_bottom", "drillbit.omega_top"),
-               ("drillbit.torque_string", "drillstring.torque_bottom")]
+               ("drillbit.torque_string", "drillstring.torque_bottom"),
+               ("drillstring.force_bottom", "drillbit.wob_in"),
+               ("drillbit.rop", "drillstring.velocity_bottom")]
 # (variable, unit, direction) of each connection: the table in docs/fmi.md
 CONNECTION_TABLE = [("omega_top", "rad/s", "TopDrive -> DrillString"),
                     ("torque_top -> tau_string", "N m", "DrillString -> TopDrive"),
                     ("omega_bottom -> omega_top", "rad/s", "DrillString -> DrillBit"),
-                    ("torque_string -> torque_bottom", "N m", "DrillBit -> DrillString")]
+                    ("torque_string -> torque_bottom", "N m", "DrillBit -> DrillString"),
+                    ("force_bottom -> wob_in", "N", "DrillString -> DrillBit"),
+                    ("rop -> velocity_bottom", "m/s", "DrillBit -> DrillString")]
 ORDER = ["topdrive", "drillstring", "drillbit"]
 FMUS = ("TopDrive", "DrillString", "DrillBit")
 RECORD = ["topdrive.omega_top", "topdrive.tau_motor", "drillstring.torque_top",
           "drillstring.omega_bottom", "drillbit.omega_bit", "drillbit.torque_string",
           "drillbit.torque_bit", "drillbit.wob", "drillbit.rop", "drillbit.depth",
-          "drillbit.mode"]
+          "drillbit.mode", "drillstring.force_bottom", "drillstring.hook_load"]
 # column of drilling_system.RECORD -> recorded FMU variable
 _AS_INPROCESS = {"omega_top": "topdrive.omega_top", "tau_motor": "topdrive.tau_motor",
                  "torque_top": "drillstring.torque_top",
                  "omega_string_bottom": "drillstring.omega_bottom",
                  "omega_bit": "drillbit.omega_bit", "torque_string": "drillbit.torque_string",
                  "torque_bit": "drillbit.torque_bit", "wob": "drillbit.wob",
-                 "rop": "drillbit.rop", "depth": "drillbit.depth", "mode": "drillbit.mode"}
+                 "rop": "drillbit.rop", "depth": "drillbit.depth", "mode": "drillbit.mode",
+                 "force_bottom": "drillstring.force_bottom",
+                 "hook_load": "drillstring.hook_load"}
 _TD_FIELDS = ("J", "tau_max", "Z", "kp_stiff", "ki_stiff", "k_soft", "f_t", "Jc", "k_zt",
               "f_hp")
 
 
 def string_values(string: DrillString) -> dict:
-    """DrillString FMU parameters of a :class:`DrillString` (at most 4 sections)."""
+    """DrillString FMU parameters of a :class:`DrillString` (at most N_SECTIONS sections)."""
     secs = [s for s in string.sections if s.length > 0] or list(string.sections[:1])
     if len(secs) > N_SECTIONS:
         raise ParameterError("sections", len(secs), f"at most {N_SECTIONS} for the DrillString "
                              "FMU")
-    out: dict = {"n_sections": len(secs), "end_inertia": string.end_inertia}
+    out: dict = {"n_sections": len(secs), "end_inertia": string.end_inertia,
+                 "mud_density": string.mud_density}
     for i, s in enumerate(secs, 1):
         out.update({f"length_{i}": s.length, f"od_{i}": s.od, f"id_{i}": s.id,
-                    f"shear_modulus_{i}": s.material.G, f"density_{i}": s.material.rho,
-                    f"damping_{i}": s.damping})
+                    f"shear_modulus_{i}": s.material.G, f"young_modulus_{i}": s.material.E,
+                    f"density_{i}": s.material.rho, f"damping_{i}": s.damping,
+                    f"axial_damping_{i}": s.axial_damping})
     return out
 
 
@@ -100,9 +113,10 @@ def string_starts(preset: str | StringPreset = "well-3km", controller: str = "so
                          **{k: getattr(tdp, k) for k in _TD_FIELDS},
                          "hold_initial_torque": True},
             "drillstring": {**string_values(string), "dt": step, "cells": 0,
-                            "omega_init": omega, "torque_init": t0},
+                            "omega_init": omega, "torque_init": t0,
+                            "velocity_init": bitp.V0, "force_init": bitp.W0, "hook": 0},
             "drillbit": {**{k: getattr(bitp, k) for k in SI_NAMES}, "friction": 0,
-                         "h_internal": h_bit}}
+                         "h_internal": h_bit, "wob_from_input": True}}
 
 
 def make_string_master(starts: dict, fmus: str | Path | None = None,
