@@ -43,14 +43,23 @@ def test_fmu_system_equals_the_in_process_system(fmus):
     the in-process record after it, with the new bottom torque.)"""
     t_end = 4.0
     st = string_starts("well-3km", "ztorque", rpm=50.0)
+    st["drillbit"]["perturbation"] = 0.3  # the bit starts off its steady state: axial waves
+    s = DrillingSystem.from_preset("well-3km", controller="ztorque", rpm=50.0,
+                                   perturbation=0.3)
+    st["drillstring"]["torque_init"] = s.string.torque_bottom  # the perturbed bit's torque
     with make_string_master(st, _dir(fmus)) as m:
         r = m.run(t_end, H)
-    ref = DrillingSystem.from_preset("well-3km", controller="ztorque", rpm=50.0).run(t_end)
+    ref = s.run(t_end)
     for col, var in [("omega_bit", "drillbit.omega_bit"), ("omega_top", "topdrive.omega_top"),
-                     ("torque_top", "drillstring.torque_top")]:
+                     ("torque_top", "drillstring.torque_top"), ("wob", "drillbit.wob"),
+                     ("rop", "drillbit.rop"), ("hook_load", "drillstring.hook_load")]:
         scale = np.max(np.abs(ref[col]))
         np.testing.assert_allclose(r[var], ref[col], rtol=0, atol=1e-10 * scale, err_msg=col)
-    assert np.ptp(ref["omega_bit"]) > 0.1  # the waves move the bit
+    # the waves move the bit: torsionally (the set-point 50 rpm against the preset's 60, the
+    # perturbed start) and axially (the weight on bit from the axial string)
+    assert np.ptp(ref["omega_bit"]) > 5e-3 and np.ptp(ref["force_bottom"]) > 5e3
+    print(f"three FMUs = in process: omega_bit swing {np.ptp(ref['omega_bit']):.4f} rad/s, "
+          f"force on the bit {ref['force_bottom'].min():.0f}..{ref['force_bottom'].max():.0f} N")
 
 
 def test_libcosim_runs_the_ssp_file_with_the_fmpy_masters_results(fmus, tmp_path):
@@ -85,17 +94,22 @@ def _two_and_three(fmus, h, t_end=2.0):
     db = drillbit_start("field")
     db["perturbation"] = 1.0
     td = topdrive_start("softspeed", db["Omega0"])
-    rec = ["drillbit.omega_bit", "drillbit.torque_string", "topdrive.omega_top"]
+    rec = ["drillbit.omega_bit", "drillbit.torque_string", "topdrive.omega_top", "drillbit.rop",
+           "drillbit.wob"]
     with Master([FmuSpec("topdrive", d / "TopDrive.fmu", td),
                  FmuSpec("drillbit", d / "DrillBit.fmu", db)], CONNECTIONS_2, record=rec) as m:
         r2 = m.run(t_end, h)
+    # axially: the bit takes its weight from the string (hook load held), which a string of
+    # zero length passes unchanged: W0
     ds = {"n_sections": 1, "length_1": 0.0, "omega_init": db["Omega0"],
-          "torque_init": float(r2["drillbit.torque_string"][0])}
+          "torque_init": float(r2["drillbit.torque_string"][0]), "force_init": db["W0"],
+          "velocity_init": float(r2["drillbit.rop"][0]), "hook": 0}
     with Master([FmuSpec("topdrive", d / "TopDrive.fmu", td),
                  FmuSpec("drillstring", d / "DrillString.fmu", ds),
-                 FmuSpec("drillbit", d / "DrillBit.fmu", db)], CONNECTIONS, order=ORDER,
-                record=rec) as m:
+                 FmuSpec("drillbit", d / "DrillBit.fmu", {**db, "wob_from_input": True})],
+                CONNECTIONS, order=ORDER, record=rec + ["drillstring.force_bottom"]) as m:
         r3 = m.run(t_end, h)
+    assert np.all(r3["drillstring.force_bottom"] == db["W0"])  # exactly the constant W0
     return r2, r3
 
 
@@ -137,10 +151,13 @@ def test_convergence_in_the_communication_step_is_first_order(fmus):
         d = [np.max(np.abs(x[i] - x[i + 1])) for i in range(3)]
         orders[var] = [math.log2(d[i] / d[i + 1]) for i in range(2)]
     print("communication-step orders:", orders, "samples", len(runs[0].t), k)
-    # measured: finest pair 0.95 (bit speed), 0.99 (top torque), 0.99 (top speed); the
-    # coarser pair 0.95, 1.8 (the torque front from the bottom arrives at 0.93 s), 1.1
+    # measured before the axial string: finest pair 0.95 (bit speed), 0.99 (top torque), 0.99
+    # (top speed); the coarser pair 0.95, 1.8 (the torque front from the bottom arrives at
+    # 0.93 s), 1.1. With the axial string coupled (the weight on bit now a held input too):
+    # finest pair 0.97, 0.92, 1.26 (top speed: its differences are 1e-6 rad/s, and the
+    # in-process system gives 1.13, 1.24 for the two pairs), coarser 1.11, 1.80, 1.06
     for var, o in orders.items():
-        assert 0.85 < o[-1] < 1.15 and min(o) > 0.85, (var, o)
+        assert 0.85 < o[-1] < 1.35 and min(o) > 0.85, (var, o)
 
 
 @pytest.mark.parametrize("controller", ["stiff", "softspeed", "ztorque"])

@@ -44,6 +44,8 @@ def test_zero_length_string_is_todays_system_bit_for_bit():
     s = DrillingSystem(DrillString(()), bit, tdp, step=H, perturbation=1.0)
     res = s.run(2.0)
     np.testing.assert_array_equal(res["omega_bit"][1:], ref)
+    # axially the string of zero length passes the held hook load: exactly W0 on the bit
+    assert np.all(res["force_bottom"] == bit.W0)
 
 
 def test_short_light_string_gives_todays_system_to_the_coupling_error():

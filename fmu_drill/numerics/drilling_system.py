@@ -377,8 +377,12 @@ class DrillingSystem:
         self.td_params = topdrive
         # steady drilling: bit torque T0, string twisted to carry it, drive preloaded; axially
         # the string moves at the rate of penetration V0 and carries W0 to the bit
-        t0 = self.bit.output_values()[1]
+        ob = self.bit.output_values()
+        t0 = ob[1]
         self.strings.set_steady(bit.Omega0, t0, bit.V0, bit.W0)
+        # the bit's axial velocity now (V0, or off it with a perturbed start), as the FMUs'
+        # master passes it before the first step
+        self.strings.axial.set_inputs(omega_bottom=ob[5])
         self._tau_top = self.string.output_values()[0]
         self.td.preload(self._tau_top)
         self.t = 0.0

@@ -344,14 +344,15 @@ def two_section_frequencies(pipe: Section, collars: Section, count: int = 5,
 
 def continuum_frequencies(string: DrillString, count: int = 5, top: str = "clamped",
                           end_inertia: float | None = None,
-                          kind: str = "torsional") -> np.ndarray:
+                          kind: str = "torsional", end_stiffness: float = 0.0) -> np.ndarray:
     """Exact natural frequencies [Hz] of an undamped string of uniform sections.
 
     Transfer matrix of a section for (angle, torque) at frequency w:
     [[cos wt, -sin wt/(Z w)], [Z w sin wt, cos wt]] (t = L/c); top clamped (angle 0) or free
     (torque 0); bottom J_B: T(L) + J_B w^2 phi(L) = 0 (J_B = 0: free bit). Rigid-body mode of a
     free string (0 Hz) left out. Axial (``kind`` "axial"): displacement and force, c_a, Z_a,
-    and ``end_inertia`` a mass M_B [kg].
+    and ``end_inertia`` a mass M_B [kg]. ``end_stiffness`` K_B: a spring from the bottom to
+    the ground (the rock under the bit, N/m or N m/rad): T(L) + (J_B w^2 - K_B) phi(L) = 0.
     """
     if top not in TOPS:
         raise ParameterError("top", top, "one of " + ", ".join(TOPS))
@@ -366,7 +367,7 @@ def continuum_frequencies(string: DrillString, count: int = 5, top: str = "clamp
             th = w * s.travel_time
             cs, sn = math.cos(th), math.sin(th)
             x = np.array([cs * x[0] - sn * x[1] / (s.Z * w), s.Z * w * sn * x[0] + cs * x[1]])
-        val = x[1] + jb * w * w * x[0]
+        val = x[1] + (jb * w * w - end_stiffness) * x[0]
         return float(val / max(1.0, abs(x[0]) * w * max(s.Z for s in secs), abs(x[1])))
 
     tt = sum(s.travel_time for s in secs)
