@@ -15,9 +15,12 @@ def register(sub) -> None:
     ss = s.add_subparsers(dest="string_command", metavar="SUBCOMMAND")
 
     m = ss.add_parser("modes", help="natural frequencies of the discretised string",
-                      description="Natural frequencies of the discretised torsional string "
-                      "(eigenvalues of its one-step map at CFL 1) beside the continuum's exact "
-                      "ones (uniform sections: closed forms / transfer matrix). SI units.")
+                      description="Natural frequencies of the discretised string, torsional "
+                      "or axial (eigenvalues of its one-step map at CFL 1) beside the "
+                      "continuum's exact ones (uniform sections: closed forms / transfer "
+                      "matrix). SI units.")
+    m.add_argument("--family", choices=("torsional", "axial"), default="torsional",
+                   help="wave family: torsional (G, J; default) or axial (E, A)")
     m.add_argument("--preset", type=STRING_PRESET,
                    help="string preset (models/presets/strings; see "
                    "`fmu-drill presets`)")
@@ -29,12 +32,12 @@ def register(sub) -> None:
                    default=0.1086,
                    help="inner diameter in [0, od) m (default 0.1086)")
     m.add_argument("--damping", type=Number(0.0, 1e3, unit="1/s"), default=0.0,
-                   help="distributed damping k_t in [0, 1000] 1/s (default 0: natural "
-                   "frequencies; > 0 gives damped frequencies)")
+                   help="distributed damping k_t (axial: k_a) in [0, 1000] 1/s (default 0: "
+                   "natural frequencies; > 0 gives damped frequencies)")
     m.add_argument("--end-inertia", dest="end_inertia", type=Number(0.0, 1e7, unit="kg m^2"),
                    default=None,
-                   help="inertia J_B in [0, 1e7] kg m^2 lumped at the bottom (default 0, or "
-                   "the preset's)")
+                   help="inertia J_B in [0, 1e7] kg m^2 lumped at the bottom (axial: a mass "
+                   "M_B in kg; default 0, or for torsion the preset's)")
     m.add_argument("--top", choices=("clamped", "free"), default="clamped",
                    help="top boundary: clamped (the top drive holds the speed) or free")
     m.add_argument("--cells", type=Number(1, 20000, integer=True), default=200,
@@ -84,8 +87,10 @@ def _string_from_args(args):
 
 
 def run_modes(args) -> int:
+    from dataclasses import replace
+
     from ..numerics.string_kernel import StringModel, modes
-    from ..physics.string import continuum_frequencies, uniform_frequencies
+    from ..physics.string import FAMILIES, continuum_frequencies, uniform_frequencies
 
     cells = check_int("cells", args.cells, 1, 20000)
     count = check_int("count", args.count, 1, 100)
@@ -93,32 +98,40 @@ def run_modes(args) -> int:
     damping = check_finite("damping", args.damping)
     if not 0.0 <= damping <= 1e3:
         raise ParameterError("damping", damping, "in [0, 1000] 1/s")
-    secs = tuple(s.__class__(s.length, s.od, s.id, s.material, damping, s.name)
-                 for s in string.sections)
-    jb = string.end_inertia if args.end_inertia is None else args.end_inertia
+    family = args.family
+    if family not in FAMILIES:
+        raise ParameterError("family", family, "torsional or axial")
+    key = "damping" if family == "torsional" else "axial_damping"
+    secs = tuple(replace(s, **{key: damping}) for s in string.sections)
+    # the preset's end inertia is torsional (kg m^2); axially the end mass is given or 0
+    jb = (string.end_inertia if family == "torsional" else 0.0) if args.end_inertia is None \
+        else args.end_inertia
     string = string.with_(sections=secs, end_inertia=check_finite("end-inertia", jb))
-    model = StringModel(string, cells=cells, top="velocity" if args.top == "clamped"
-                        else "torque")
+    lines = string.lines(family)
+    travel = sum(ln.travel_time for ln in lines)
+    model = StringModel(string, dt=travel / cells, kind=family,
+                        top="velocity" if args.top == "clamped" else "torque")
     f = modes(model, count)
-    uniform = len([s for s in string.sections if s.length > 0]) == 1
-    top = string.sections[0]
-    if uniform:
+    top = lines[0]
+    if len(lines) == 1:
         cont = uniform_frequencies(top.c, top.length, top.inertia, string.end_inertia,
                                    count, args.top)
         method = "uniform closed form"
     else:
-        cont = continuum_frequencies(string, count, args.top)
+        cont = continuum_frequencies(string, count, args.top, kind=family)
         method = "transfer matrix of the uniform sections"
-    out = {"frequencies_hz": [float(x) for x in f],
+    units = {"torsional": ("N m s/rad", "kg m^2"), "axial": ("N s/m", "kg")}[family]
+    out = {"family": family, "frequencies_hz": [float(x) for x in f],
            "continuum_hz": [float(x) for x in cont] if damping == 0.0 else None,
            "continuum_method": method if damping == 0.0 else "none with damping",
            "cells": model.cells, "dt": model.dt, "wave_speed": top.c, "impedance": top.Z,
+           "impedance_unit": units[0], "end_inertia_unit": units[1],
            "top": args.top, "end_inertia": string.end_inertia, "damping": damping,
-           "length": string.length, "travel_time": string.travel_time,
+           "length": string.length, "travel_time": travel,
            "sections": [{"name": s.name, "length": s.length, "od": s.od, "id": s.id,
-                         "cells": int(n), "wave_speed": s.c, "impedance": s.Z}
-                        for s, n in zip([s for s in string.sections if s.length > 0],
-                                        model.cells_per_section, strict=True)]}
+                         "cells": int(n), "wave_speed": ln.c, "impedance": ln.Z}
+                        for s, ln, n in zip([s for s in string.sections if s.length > 0],
+                                            lines, model.cells_per_section, strict=True)]}
     if args.json:
         print_json(out)
     else:
