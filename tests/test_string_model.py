@@ -233,3 +233,159 @@ def test_presets_load_and_bad_values_name_the_parameter(tmp_path, monkeypatch):
         load_string_preset("bad")
     with pytest.raises(ParameterError, match="preset"):
         load_string_preset("nope")
+
+
+# -- the axial wave family (the same stepper with E, A, c_a, Z_a, k_a) -------------------------
+def test_5in_pipe_axial_wave_speed_and_impedance():
+    # c_a = sqrt(210e9/7850) = 5172.19 m/s (MODEL.md: "about 5050"); A = 3.405e-3 m^2,
+    # Z_a = A sqrt(E rho) = 1.3824e5 N s/m; collars 6.75 in: 7.746e5 N s/m
+    assert PIPE.c_axial == pytest.approx(5172.19, abs=0.01)
+    assert PIPE.area == pytest.approx(3.4046e-3, rel=1e-4)
+    assert PIPE.Z_axial == pytest.approx(1.3824e5, rel=1e-4)
+    assert PIPE.wave("axial").inertia == pytest.approx(PIPE.mass, rel=1e-12)
+    assert COLLARS.Z_axial == pytest.approx(7.746e5, rel=1e-3)
+
+
+AX_M = 5000.0  # kg at the bottom of 1000 m of 5 in pipe (rho A L = 26 726 kg)
+
+
+def test_axial_closed_forms_agree_with_the_transfer_matrix():
+    s = uniform_string(1000.0, end_inertia=AX_M)
+    ln = s.lines("axial")[0]
+    for top in ("clamped", "free"):  # beta tan beta = rho A L/M_B (clamped top)
+        np.testing.assert_allclose(
+            uniform_frequencies(ln.c, 1000.0, ln.inertia, AX_M, 4, top),
+            continuum_frequencies(s, 4, top, kind="axial"), rtol=1e-10)
+    np.testing.assert_allclose(two_section_frequencies(PIPE, COLLARS, 4, kind="axial"),
+                               continuum_frequencies(DrillString((PIPE, COLLARS)), 4,
+                                                     kind="axial"), rtol=1e-10)
+
+
+def test_axial_modes_exact_without_end_mass():
+    """f_k = (2k - 1) c_a/(4 L) for any cell count (CFL 1): clamped top and free bottom, and
+    the hook-load-held top (free) over a bottom held by an imposed velocity (clamped)."""
+    s = uniform_string(1000.0)
+    ref = [(2 * k - 1) * PIPE.c_axial / 4000.0 for k in range(1, 6)]
+    for cells in (10, 40, 100):
+        dt = 1000.0 / PIPE.c_axial / cells
+        np.testing.assert_allclose(modes(StringModel(s, dt=dt, kind="axial"), 5), ref,
+                                   rtol=1e-11)
+        m = StringModel(s, dt=dt, kind="axial", top="force", bottom="velocity")
+        np.testing.assert_allclose(modes(m, 5), ref, rtol=1e-11)
+
+
+@pytest.mark.parametrize("top", ["clamped", "free"])
+def test_axial_modes_with_end_mass_converge_at_second_order(top):
+    s = uniform_string(1000.0, end_inertia=AX_M)
+    ln = s.lines("axial")[0]
+    ref = uniform_frequencies(ln.c, 1000.0, ln.inertia, AX_M, 3, top)
+    kind = "velocity" if top == "clamped" else "force"
+    ns = (16, 32, 64, 128)
+    err = [np.abs(modes(StringModel(s, dt=ln.travel_time / n, kind="axial", top=kind), 3)
+                  / ref - 1).max() for n in ns]
+    order = np.log2(np.array(err[:-1]) / np.array(err[1:]))
+    print(f"axial, end mass, top {top}: errors {err}, orders {order}")
+    assert np.all((order > 1.9) & (order < 2.1)), order  # measured 2.00 (as torsion)
+    assert err[-1] < 3e-5
+
+
+def test_axial_two_sections_exact_when_the_cells_fit():
+    """Pipe + collars (lengths 4:1, the same c_a: 500 cells fit): clamped top, free bottom
+    against the transfer matrix; hook load held over an imposed bottom velocity against the
+    same string upside down (free top over a clamped bottom is the mirrored problem)."""
+    s = DrillString((PIPE, COLLARS))
+    dt = s.travel_time_of("axial") / 500
+    m = StringModel(s, dt=dt, kind="axial")
+    assert list(m.cells_per_section) == [400, 100]
+    np.testing.assert_allclose(modes(m, 4), continuum_frequencies(s, 4, kind="axial"),
+                               rtol=1e-10)
+    hook = StringModel(s, dt=dt, kind="axial", top="force", bottom="velocity")
+    mirrored = DrillString((COLLARS, PIPE))
+    np.testing.assert_allclose(modes(hook, 4), continuum_frequencies(mirrored, 4, kind="axial"),
+                               rtol=1e-10)
+
+
+def test_axial_travel_time_is_L_over_c_axial():
+    s = uniform_string(3000.0)
+    m = StringModel(s, dt=3000.0 / PIPE.c_axial / 300, kind="axial")
+    m.set_inputs(omega_top=1.0, torque_bottom=0.0)  # a velocity step at the hook
+    t, vb = [], []
+    for k in range(1, 400):
+        m.advance(k * m.dt)
+        t.append(m.t)
+        vb.append(m.omega_bottom())
+    first = int(np.argmax(np.abs(np.array(vb)) > 1e-12))
+    assert t[first] == pytest.approx(3000.0 / PIPE.c_axial, rel=1e-12)  # 0.580 s
+    assert s.travel_time_of("axial") == pytest.approx(3000.0 / 5172.19, rel=1e-6)
+    assert vb[first] == pytest.approx(2.0)  # a free end doubles the velocity
+
+
+def test_axial_reflection_at_a_section_change():
+    """A force pulse down the pipe meets the collars: reflected (Z2 - Z1)/(Z2 + Z1) = 0.697
+    and transmitted 2 Z2/(Z1 + Z2) = 1.697 of the axial impedances (1.38e5 -> 7.75e5 N s/m)."""
+    s = DrillString((PIPE, COLLARS))
+    m = StringModel(s, dt=s.travel_time_of("axial") / 500, kind="axial", bottom="velocity")
+    m.set_inputs(omega_top=0.01, omega_bottom=0.0)  # the hook lowered at 1 cm/s
+    m.advance(20 * m.dt)  # a 20-cell pulse
+    m.set_inputs(omega_top=0.0)
+    m.advance(450 * m.dt)
+    f = m.profile()["torque"]  # the family's force [N]
+    up = f[:400][np.abs(f[:400]) > 1e-9]
+    down = f[400:][np.abs(f[400:]) > 1e-9]
+    assert up.size == 20 and down.size == 20
+    z1, z2 = PIPE.Z_axial, COLLARS.Z_axial
+    incident = z1 * 0.01
+    np.testing.assert_allclose(up, incident * reflection_coefficient(z1, z2), rtol=1e-12)
+    np.testing.assert_allclose(down, incident * 2 * z2 / (z1 + z2), rtol=1e-12)
+    assert reflection_coefficient(z1, z2) == pytest.approx(0.697, abs=1e-3)
+
+
+def test_axial_energy_is_kept_without_damping():
+    """Hook load held (free top) over the bit held still (imposed bottom velocity 0): a pulse
+    bounces for 20 s; the wave energy sum Z dt (a^2 + b^2)/4 is kept to round-off."""
+    s = DrillString((PIPE, COLLARS))
+    m = StringModel(s, dt=5e-3, kind="axial", top="force", bottom="velocity")
+    m.set_inputs(torque_top=0.0, omega_bottom=0.0)
+    m.a[:30] = 0.01
+    e0 = m.energy()
+    rel = []
+    for k in range(4000):
+        m.advance((k + 1) * m.dt)
+        rel.append(m.energy() / e0 - 1)
+    assert np.abs(rel).max() < 1e-12  # measured 4e-15
+    z = np.abs(np.linalg.eigvals(m.linear_map().toarray()))
+    assert z.max() < 1 + 1e-12
+
+
+def test_axial_damping_decays_a_rigid_motion_exactly():
+    s = DrillString((Section(2000.0, 0.127, 0.1086, axial_damping=0.5),))
+    m = StringModel(s, dt=1e-3, kind="axial", top="force")  # both ends free
+    m.a[:] = m.b[:] = 1.0
+    m.set_inputs(torque_top=0.0, torque_bottom=0.0)
+    m.advance(2.0)
+    np.testing.assert_allclose(m.profile()["omega"], math.exp(-1.0), rtol=1e-12)
+
+
+def test_drill_string_model_state_and_hook_load():
+    """Both families in one state (bit for bit through bytes); the hook load is the buoyed
+    weight minus the held top force (the weight on bit in steady drilling, plus the drag)."""
+    from fmu_drill.numerics.string_kernel import DrillStringModel
+    from fmu_drill.physics.string import GRAVITY
+
+    s = DrillString((PIPE, COLLARS), mud_density=1200.0)
+    m = DrillStringModel(s, dt=1e-3)
+    m.set_steady(6.0, 3000.0, 0.005, 45e3)
+    out = m.outputs()
+    w = (7850.0 - 1200.0) * GRAVITY * (PIPE.area * 2000.0 + COLLARS.area * 500.0)
+    assert out["force_bottom"] == pytest.approx(45e3, rel=1e-14)  # Z (a - v): round-off
+    assert out["hook_load"] == pytest.approx(w - 45e3, rel=1e-12)
+    m.set_inputs(omega_top=6.5, torque_bottom=2500.0, velocity_bottom=0.01)
+    m.advance(0.3)
+    x = m.to_bytes()
+    m.advance(0.8)
+    a = m.get_state()
+    m.from_bytes(x)
+    m.advance(0.8)
+    assert np.array_equal(a, m.get_state())
+    assert m.state_size == 2 * sum(m.cells) + 16
+    assert out["velocity_top"] == pytest.approx(0.005, rel=1e-12)
