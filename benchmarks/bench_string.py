@@ -1,17 +1,20 @@
 """Benchmark of the in-process drilling system with the distributed string (issue 9, item 10).
 
 100 s of drilling on ``well-3km`` (>= 100 cells: one CFL-1 cell per 1 ms of travel time,
-934 cells), 1 ms communication step, SoftSpeed: real-time factor (simulated time over elapsed
-time), median of three, for
+934 torsional and 574 axial cells), 1 ms communication step, SoftSpeed: real-time factor
+(simulated time over elapsed time), median of three, for
 
-* the fused loop (``DrillingSystem.run``, numba: top drive, string and bit kernel in one
-  compiled loop), recording every step and every 10th step;
+* the fused loop (``DrillingSystem.run``, numba: top drive, string (torsional and axial waves)
+  and bit kernel in one compiled loop), recording every step and every 10th step, and with
+  the axial string off (``axial=False``: the bit's weight held at W0, the loop before the
+  axial waves);
 * baselines in the same run: the step-by-step system (``run(fused=False)``: three Python
   objects per step, the FMUs' structure) and today's two-body system (top drive + DrillBit
   model, the same bit and step, no string, step by step);
 * the parts of the fused loop alone, each in a compiled loop over the same number of steps:
   the bit kernel (``coupled_kernel.advance`` once per communication step, fed the string's
-  bottom speed of a fused run), the string's ring-buffer CFL-1 step, the top-drive law.
+  bottom speed and weight on bit of a fused run, ``coupled_kernel.set_weight``), the
+  string's ring-buffer CFL-1 steps (torsional, axial), the top-drive law.
 
 Elapsed time is given two ways: wall clock (``perf_counter``), and the process's CPU time
 (``process_time``). On a shared machine the wall clock counts the time other processes hold
@@ -34,7 +37,13 @@ import numpy as np
 from fmu_drill.jit import njit
 from fmu_drill.numerics import coupled_kernel as K
 from fmu_drill.numerics.drilling_system import DrillingSystem
-from fmu_drill.numerics.string_kernel import ring_steps
+from fmu_drill.numerics.string_kernel import (
+    BOT_TORQUE,
+    BOT_VELOCITY,
+    TOP_TORQUE,
+    TOP_VELOCITY,
+    ring_steps,
+)
 from fmu_drill.physics.coupled import P_OMTOP
 from fmu_drill.physics.string import DrillString
 from fmu_drill.physics.topdrive import topdrive_step
@@ -50,8 +59,8 @@ def _timed(fn) -> tuple[float, float]:
     return time.perf_counter() - w0, time.process_time() - c0
 
 
-def _system(string: bool = True) -> DrillingSystem:
-    s = DrillingSystem.from_preset(PRESET, controller=CONTROLLER)
+def _system(string: bool = True, axial: bool = True) -> DrillingSystem:
+    s = DrillingSystem.from_preset(PRESET, controller=CONTROLLER, axial=axial)
     if not string:
         s = DrillingSystem(DrillString(()), s.bit_params, s.td_params, step=s.h,
                            h_bit=s.bit.h)
@@ -59,15 +68,17 @@ def _system(string: bool = True) -> DrillingSystem:
     return s
 
 
-def run_system(t_end: float, fused: bool, every: int = 1, string: bool = True):
-    s = _system(string)
+def run_system(t_end: float, fused: bool, every: int = 1, string: bool = True,
+               axial: bool = True):
+    s = _system(string, axial)
     return _timed(lambda: s.run(s.t + t_end, record_every=every, fused=fused))
 
 
 @njit
-def _bit_loop(k0, h, ts, w_in, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
+def _bit_loop(k0, h, ts, w_in, wob, w0, wsc, HT, HY, HFM, HFP, OUT, EV, S, FS, P):
     for k in range(w_in.size):
         P[P_OMTOP] = w_in[k] * ts
+        K.set_weight((wob[k] - w0) / wsc, HT, HY, HFP, S, FS, P)
         st = K.advance((k0 + k + 1) * h / ts, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
         if st != K.ST_DONE:
             return k
@@ -84,19 +95,21 @@ def _td_loop(n, h, X, ctrl, sp, J, jc, kp, ki, tmax, Z, kzt, fhp, tau):
     X[0], X[1], X[2], X[3], X[4], X[5], X[6] = o, p, ie, hp, t0, tm, ac
 
 
-def run_parts(t_end: float, w_in: np.ndarray) -> dict[str, tuple[float, float]]:
+def run_parts(t_end: float, w_in: np.ndarray, wob: np.ndarray
+              ) -> dict[str, tuple[float, float]]:
     """(wall, cpu) seconds of each part of the fused loop over t_end/h steps."""
     s = _system()
     n = int(round(t_end / s.h))
     it = s.bit.integrator
-    ts = s.bit_params.t_star
+    bp = s.bit_params
+    ts = bp.t_star
     out = {}
 
     def bit():
         k = 0
         while k < n:  # on a full event buffer let the driver flush, then go on
-            k += _bit_loop(s.k + k, s.h, ts, w_in[k:n], it.HT, it.HY, it.HFM, it.HFP, it.OUT,
-                           it.EV, it.S, it.FS, it.P)
+            k += _bit_loop(s.k + k, s.h, ts, w_in[k:n], wob[k:n], bp.W0, bp.W_scale, it.HT,
+                           it.HY, it.HFM, it.HFP, it.OUT, it.EV, it.S, it.FS, it.P)
             if k < n:
                 s.bit.advance((s.k + k + 1) * s.h)
                 k += 1
@@ -107,8 +120,14 @@ def run_parts(t_end: float, w_in: np.ndarray) -> dict[str, tuple[float, float]]:
     ina, inb, ring = np.zeros(nsec), np.zeros(nsec), np.zeros(nsec, dtype=np.int64)
     out["string (ring)"] = _timed(lambda: ring_steps(
         n, ring, st.a, st.b, st.section_offsets, st.cells_per_section, st.section_hk, st.SJ,
-        ina, inb, st.omega_top, st.torque_bottom, st.jb, st.dt, st.damped, float(st.Z[0]),
-        float(st.Z[-1]), st.S))
+        ina, inb, TOP_VELOCITY, st.omega_top, BOT_TORQUE, st.torque_bottom, st.jb, st.dt,
+        st.damped, float(st.Z[0]), float(st.Z[-1]), st.S))
+    ax = s.axial
+    ring2 = np.zeros(ax.section_offsets.size, dtype=np.int64)
+    out["axial string (ring)"] = _timed(lambda: ring_steps(
+        n, ring2, ax.a, ax.b, ax.section_offsets, ax.cells_per_section, ax.section_hk, ax.SJ,
+        ina, inb, TOP_TORQUE, ax.torque_top_in, BOT_VELOCITY, ax.omega_bottom_in, 0.0, ax.dt,
+        ax.damped, float(ax.Z[0]), float(ax.Z[-1]), ax.S))
     td, p = s.td, s.td_params
     x = np.array(td.get_state())
     args = (td.ctrl, p.omega_sp, p.J, td.jc, td.kp, td.ki, p.tau_max, p.Z, p.k_zt, p.f_hp,
@@ -125,11 +144,14 @@ def main() -> None:
     args = ap.parse_args()
     T = args.t_end
     ref = _system()
-    cells = ref.string.cells
-    w_in = ref.run(ref.t + T)["omega_string_bottom"][1:].copy()  # the bit's input sequence
+    cells = ref.strings.cells
+    r = ref.run(ref.t + T)
+    w_in = r["omega_string_bottom"][1:].copy()  # the bit's input sequence
+    wob = r["force_bottom"][1:].copy()
     cases = {
         "fused, record every step": lambda: run_system(T, True, 1),
         "fused, record every 10th": lambda: run_system(T, True, 10),
+        "fused, axial string off": lambda: run_system(T, True, 1, axial=False),
         "step by step (baseline)": lambda: run_system(T, False, 1),
         "two-body, no string": lambda: run_system(T, False, 1, string=False),
     }
@@ -143,7 +165,7 @@ def main() -> None:
             w, c = f()
             wall[k].append(T / w)
             cpu[k].append(T / c)
-        for k, (w, c) in run_parts(T, w_in).items():
+        for k, (w, c) in run_parts(T, w_in, wob).items():
             parts_wall.setdefault(k, []).append(w / T * 1e3)  # us per 1 ms step
             parts_cpu.setdefault(k, []).append(c / T * 1e3)
         load.append(os.getloadavg()[0])
@@ -161,8 +183,9 @@ def main() -> None:
                           "parts_us_per_step_cpu": {k: v[1] for k, v in pmed.items()},
                           "load": load}))
         return
-    print(f"{PRESET}, {cells} cells, 1 ms step, {T:g} s simulated, {CONTROLLER}; load "
-          f"average {', '.join(f'{x:.1f}' for x in load)} on {os.cpu_count()} cores")
+    print(f"{PRESET}, {cells[0]} torsional + {cells[1]} axial cells, 1 ms step, {T:g} s "
+          f"simulated, {CONTROLLER}; load average {', '.join(f'{x:.1f}' for x in load)} on "
+          f"{os.cpu_count()} cores")
     print("real-time factor, median of three (runs):     wall clock          CPU time")
     for k in cases:
         print(f"  {k:<27} {med[k][0]:8.1f}x ({', '.join(f'{x:.0f}' for x in wall[k])})"
