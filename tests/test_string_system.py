@@ -245,3 +245,42 @@ def test_run_window_keeps_the_trailing_samples_of_one_run_in_bounded_memory():
     for key in full.data:
         assert np.array_equal(full[key][idx], part[key]), key
     assert abs(longer.t.size - part.t.size) <= 1
+
+
+def _dominant_hz(x, h, lo=0.2, hi=30.0):
+    x = x - x.mean()
+    spec = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+    f = np.fft.rfftfreq(x.size, h)
+    sel = (f > lo) & (f < hi)
+    return float(f[sel][np.argmax(spec[sel])])
+
+
+def test_weight_on_bit_oscillates_with_the_axial_string():
+    """well-3km, stiff PI, 40 rpm, 60 s: with the axial string the force on the bit is no
+    longer W0 but swings by tens of kN, at a frequency of the string + BHA on the rock: the
+    closed-form modes of the axial string (hook load held: free top) with the BHA mass M and
+    the cutting stiffness n a zeta eps (1.56e7 N/m) at the bottom are 0.45, 1.34, 2.16, 2.68,
+    3.32, 4.18 Hz; the dominant frequency of the force measured 2.275 Hz over the last 40 s of
+    this run (2.22 over the last 50 s of an 80 s run; resolution 0.025 Hz): 2.7-5.2 % above
+    the third mode (a limit cycle, not the linear mode; the neighbours are 24 % away), hence
+    6 %. Without the axial string the bit keeps W0 and its force oscillates at the bit's own
+    5.3 Hz."""
+    from fmu_drill.physics.string import continuum_frequencies
+
+    s = DrillingSystem.from_preset("well-3km", controller="stiff", rpm=40.0)
+    r = s.run(60.0)
+    k = r.t.size // 3
+    fb = r["force_bottom"][k:]
+    b = s.bit_params
+    kc = b.n * b.a * b.zeta * b.eps
+    modes_hz = continuum_frequencies(s.string.string, 6, "free", b.M, "axial", kc)
+    f = _dominant_hz(fb, H)
+    near = modes_hz[np.argmin(np.abs(modes_hz - f))]
+    print(f"force on the bit {fb.min():.0f}..{fb.max():.0f} N, dominant {f:.3f} Hz, "
+          f"closed-form modes {np.round(modes_hz, 3)}")
+    assert np.ptp(fb) > 1e4
+    assert abs(f / near - 1) < 0.06 and near == pytest.approx(2.162, abs=1e-3)
+    off = DrillingSystem.from_preset("well-3km", controller="stiff", rpm=40.0, axial=False)
+    ro = off.run(20.0)
+    assert np.all(ro["force_bottom"] == b.W0) and np.all(np.isnan(ro["hook_load"]))
+    assert abs(_dominant_hz(ro["wob"][ro.t.size // 2:], H) - f) > 2.0
