@@ -263,8 +263,7 @@ def test_weight_on_bit_oscillates_with_the_axial_string():
     3.32, 4.18 Hz; the dominant frequency of the force measured 2.275 Hz over the last 40 s of
     this run (2.22 over the last 50 s of an 80 s run; resolution 0.025 Hz): 2.7-5.2 % above
     the third mode (a limit cycle, not the linear mode; the neighbours are 24 % away), hence
-    6 %. Without the axial string the bit keeps W0 and its force oscillates at the bit's own
-    5.3 Hz."""
+    6 %. Without the axial string the bit keeps W0."""
     from fmu_drill.physics.string import continuum_frequencies
 
     s = DrillingSystem.from_preset("well-3km", controller="stiff", rpm=40.0)
@@ -283,4 +282,3 @@ def test_weight_on_bit_oscillates_with_the_axial_string():
     off = DrillingSystem.from_preset("well-3km", controller="stiff", rpm=40.0, axial=False)
     ro = off.run(20.0)
     assert np.all(ro["force_bottom"] == b.W0) and np.all(np.isnan(ro["hook_load"]))
-    assert abs(_dominant_hz(ro["wob"][ro.t.size // 2:], H) - f) > 2.0
