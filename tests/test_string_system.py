@@ -152,14 +152,15 @@ def _assert_same_record(ra, rb):
 @numba_only
 @pytest.mark.parametrize("controller", ["stiff", "softspeed", "ztorque"])
 def test_fused_loop_equals_the_step_path_bit_for_bit(controller):
-    """well-3km (934 cells, two sections, damped), 6 s: every recorded sample and the whole
-    final state (every cell, the top drive, every buffer of the bit) are equal."""
-    a, b = _pair(controller=controller)
+    """well-3km (934 torsional and 574 axial cells, two sections, damped), 6 s from a perturbed
+    bit: every recorded sample and the whole final state (every cell of both families, the top
+    drive, every buffer of the bit) are equal."""
+    a, b = _pair(controller=controller, perturbation=0.3)
     assert a.fusable and a.string.cells >= 100
     ra, rb = a.run(6.0, fused=True), b.run(6.0, fused=False)
     _assert_same_record(ra, rb)
     _assert_same_state(a, b)
-    assert np.ptp(ra["omega_bit"]) > 0.1  # the run does something
+    assert np.ptp(ra["omega_bit"]) > 0.1 and np.ptp(ra["force_bottom"]) > 1e3  # it moves
 
 
 @numba_only
@@ -247,38 +248,46 @@ def test_run_window_keeps_the_trailing_samples_of_one_run_in_bounded_memory():
     assert abs(longer.t.size - part.t.size) <= 1
 
 
-def _dominant_hz(x, h, lo=0.2, hi=30.0):
+def _spectral_peaks(x, h, count=3, lo=0.2, hi=12.0):
+    """Frequencies [Hz] of the ``count`` highest peaks of the spectrum of x (Hann window,
+    prominence at least 10 % of the highest), highest first."""
+    from scipy.signal import find_peaks
+
     x = x - x.mean()
     spec = np.abs(np.fft.rfft(x * np.hanning(x.size)))
     f = np.fft.rfftfreq(x.size, h)
     sel = (f > lo) & (f < hi)
-    return float(f[sel][np.argmax(spec[sel])])
+    pk, _ = find_peaks(spec[sel], prominence=0.1 * spec[sel].max())
+    top = pk[np.argsort(spec[sel][pk])[::-1][:count]]
+    return f[sel][top]
 
 
 def test_weight_on_bit_oscillates_with_the_axial_string():
-    """well-3km, stiff PI, 40 rpm, 60 s: with the axial string the force on the bit is no
-    longer W0 but swings by tens of kN, at a frequency of the string + BHA on the rock: the
-    closed-form modes of the axial string (hook load held: free top) with the BHA mass M and
-    the cutting stiffness n a zeta eps (1.56e7 N/m) at the bottom are 0.45, 1.34, 2.16, 2.68,
-    3.32, 4.18 Hz; the dominant frequency of the force measured 2.275 Hz over the last 40 s of
-    this run (2.22 over the last 50 s of an 80 s run; resolution 0.025 Hz): 2.7-5.2 % above
-    the third mode (a limit cycle, not the linear mode; the neighbours are 24 % away), hence
-    6 %. Without the axial string the bit keeps W0."""
+    """well-3km, stiff PI, 60 rpm (no sticking), 60 s: with the axial string the force on the
+    bit is no longer W0 but swings by tens of kN at the frequencies of the string + BHA on the
+    rock: the closed-form modes of the axial string (hook load held: free top) with the lumped
+    BHA mass M (4.6 t) and the cutting stiffness n a zeta eps (1.56e7 N/m) at the bottom are
+    0.45, 1.34, 2.21, 2.98, 3.57, 4.29 Hz. The three highest spectral peaks of the force over
+    the last 40 s measured 2.25, 2.95, 3.10 Hz (next 3.57): 1.7 %, 1.0 % and 4.1 % from the
+    modes 2.21, 2.98 and 2.98 (at 100 rpm the dominant peak is 4.37 Hz, 1.9 % above 4.29),
+    hence 5 %; the frequency resolution is 0.025 Hz. Without the axial string the bit keeps
+    W0."""
     from fmu_drill.physics.string import continuum_frequencies
 
-    s = DrillingSystem.from_preset("well-3km", controller="stiff", rpm=40.0)
+    s = DrillingSystem.from_preset("well-3km", controller="stiff", rpm=60.0)
     r = s.run(60.0)
     k = r.t.size // 3
     fb = r["force_bottom"][k:]
     b = s.bit_params
     kc = b.n * b.a * b.zeta * b.eps
-    modes_hz = continuum_frequencies(s.string.string, 6, "free", b.M, "axial", kc)
-    f = _dominant_hz(fb, H)
-    near = modes_hz[np.argmin(np.abs(modes_hz - f))]
-    print(f"force on the bit {fb.min():.0f}..{fb.max():.0f} N, dominant {f:.3f} Hz, "
+    modes_hz = continuum_frequencies(s.string.string, 8, "free", b.M, "axial", kc)
+    peaks = _spectral_peaks(fb, H)
+    near = np.array([modes_hz[np.argmin(np.abs(modes_hz - f))] for f in peaks])
+    print(f"force on the bit {fb.min():.0f}..{fb.max():.0f} N, peaks {np.round(peaks, 3)} Hz, "
           f"closed-form modes {np.round(modes_hz, 3)}")
     assert np.ptp(fb) > 1e4
-    assert abs(f / near - 1) < 0.06 and near == pytest.approx(2.162, abs=1e-3)
-    off = DrillingSystem.from_preset("well-3km", controller="stiff", rpm=40.0, axial=False)
+    assert np.all(np.abs(peaks / near - 1) < 0.05), (peaks, near)
+    assert near[0] == pytest.approx(2.212, abs=1e-3)  # the dominant one: the third mode
+    off = DrillingSystem.from_preset("well-3km", controller="stiff", rpm=60.0, axial=False)
     ro = off.run(20.0)
     assert np.all(ro["force_bottom"] == b.W0) and np.all(np.isnan(ro["hook_load"]))
