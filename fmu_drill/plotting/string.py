@@ -1,7 +1,7 @@
 """Figures of the drilling system with a distributed string (docs/string.md, docs/fmi.md).
 
-* :func:`plot_string_system`: bit, string-bottom and top-drive speeds, torques, ROP against
-  time (a record with the columns of ``numerics.drilling_system.RECORD``);
+* :func:`plot_string_system`: bit, string-bottom and top-drive speeds, torques, weight on
+  bit, ROP against time (a record with the columns of ``numerics.drilling_system.RECORD``);
 * :func:`plot_reflection`: measured |R| at the top against frequency beside the analytic
   |(Zc - Z)/(Zc + Z)| of each controller;
 * :func:`plot_comparison`: SSI, stick fraction, ROP and MSE against the surface set-point.
@@ -22,15 +22,16 @@ COLORS = {"stiff": "C3", "softspeed": "C0", "ztorque": "C2"}
 
 def plot_string_system(res, path, title: str = "", window: tuple[float, float] | None = None
                        ) -> None:
-    """Speeds, torques and ROP of a drilling-system record against time [s].
+    """Speeds, torques, weight on bit and ROP of a drilling-system record against time [s].
 
     res: has ``t`` and ``res[column]`` for omega_top, omega_string_bottom, omega_bit,
-    torque_top, torque_bit, tau_motor, rop, mode; window: (t0, t1) to draw (default all).
+    torque_top, torque_bit, tau_motor, wob, rop, mode, and optionally force_bottom (the axial
+    string's force on the bit); window: (t0, t1) to draw (default all).
     """
     t = np.asarray(res.t)
     sel = np.ones(t.size, bool) if window is None else (t >= window[0]) & (t <= window[1])
     t = t[sel]
-    fig, ax = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
+    fig, ax = plt.subplots(4, 1, figsize=(9, 9.5), sharex=True)
     rpm = 30.0 / np.pi
     ax[0].plot(t, res["omega_top"][sel] * rpm, lw=1.0, color="k", label="top drive")
     ax[0].plot(t, res["omega_string_bottom"][sel] * rpm, lw=0.8, color="C1",
@@ -43,15 +44,21 @@ def plot_string_system(res, path, title: str = "", window: tuple[float, float] |
     ax[1].plot(t, res["torque_bit"][sel] / 1e3, lw=0.8, label="on bit")
     ax[1].set_ylabel("torque [kN m]")
     ax[1].legend(loc="upper right", fontsize=8)
-    ax[2].plot(t, res["rop"][sel] * 3600.0, lw=0.8)
+    ax[2].plot(t, res["wob"][sel] / 1e3, lw=0.8, label="bit-rock force")
+    data = getattr(res, "data", {})
+    if "force_bottom" in data:
+        ax[2].plot(t, res["force_bottom"][sel] / 1e3, lw=0.8, label="string on bit")
+    ax[2].set_ylabel("weight on bit [kN]")
+    ax[2].legend(loc="upper right", fontsize=8)
+    ax[3].plot(t, res["rop"][sel] * 3600.0, lw=0.8)
     stuck = stuck_flags(res["mode"][sel])[0] > 0.5
     if stuck.any():
         for a in ax:
             a.fill_between(t, 0, 1, where=stuck, transform=a.get_xaxis_transform(),
-                           color="r", alpha=0.12, lw=0, label="bit stuck" if a is ax[2] else None)
-        ax[2].legend(loc="upper right", fontsize=8)
-    ax[2].set_ylabel("ROP [m/h]")
-    ax[2].set_xlabel("time [s]")
+                           color="r", alpha=0.12, lw=0, label="bit stuck" if a is ax[3] else None)
+        ax[3].legend(loc="upper right", fontsize=8)
+    ax[3].set_ylabel("ROP [m/h]")
+    ax[3].set_xlabel("time [s]")
     fig.suptitle("top drive + distributed string + bit" + (f": {title}" if title else ""))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
