@@ -187,3 +187,39 @@ TOPDRIVE = _table(  # TopDrive FMU (physics.topdrive.TopDriveParams); defaults t
     Range("f_hp", "Hz", 1e-6, 1e3, None, "ZTorque high-pass corner"),
     Range("tau_string", "N.m", -1e9, 1e9, 0.0, "string torque at the surface"),
 )
+STRING = _table(  # the distributed string (physics.string, the DrillString FMU, string modes)
+    # per section
+    Range("length", "m", 0.0, 2e4, 0.0, "length"),
+    Range("od", "m", 1e-3, 2.0, 0.127, "outer diameter", lo_open=True),
+    Range("id", "m", 0.0, 2.0, 0.1086, "inner diameter (< od)", hi_open=True),
+    Range("shear_modulus", "Pa", 1e6, 1e13, 79.3e9, "shear modulus G"),
+    Range("young_modulus", "Pa", 1e6, 1e13, 210e9, "Young's modulus E"),
+    Range("density", "kg/m3", 1.0, 1e5, 7850.0, "density"),
+    Range("damping", "1/s", 0.0, 1e3, 0.05, "distributed viscous damping k_t (on the angular "
+          "velocity)"),
+    Range("axial_damping", "1/s", 0.0, 1e3, 0.05, "distributed viscous axial damping k_a (on "
+          "the axial velocity)"),
+    # the whole string
+    Range("end_inertia", "kg.m2", 0.0, 1e7, 0.0, "inertia lumped at the string bottom"),
+    Range("mud_density", "kg/m3", 0.0, 5e3, 0.0, "mud density (buoyancy: the mean hook load)"),
+    # the DrillString FMU
+    Range("dt", "s", 1e-6, 1.0, 1e-3, "internal step = travel time of one cell (used when "
+          "cells = 0)"),
+    Range("cells", "1", 0, 10**6, 0, "total number of torsional cells (0: from dt)",
+          integer=True),
+    Range("omega_init", "rad/s", -1e3, 1e3, 6.283, "initial steady angular velocity"),
+    Range("torque_init", "N.m", -1e9, 1e9, 0.0, "initial steady torque at the bottom"),
+    Range("velocity_init", "m/s", -100.0, 100.0, 0.0, "initial steady axial velocity (down; "
+          "the rate of penetration)"),
+    Range("force_init", "N", -1e9, 1e9, 0.0, "initial steady force on the bit (the weight on "
+          "bit)"),
+    Range("hook", "1", 0, 1, 0, "top axial boundary: 0 hook load held (dynamic force zero at "
+          "the top), 1 hook velocity held (input velocity_hook)", integer=True),
+    Range("omega_top", "rad/s", -1e3, 1e3, 6.283, "top-drive angular velocity"),
+    Range("torque_bottom", "N.m", -1e9, 1e9, 0.0, "torque the bit model takes from the string "
+          "bottom"),
+    Range("velocity_bottom", "m/s", -100.0, 100.0, 0.0, "axial velocity of the bit (down; the "
+          "bit model's rop)"),
+    Range("velocity_hook", "m/s", -100.0, 100.0, 0.0, "hook velocity (down; used when "
+          "hook = 1)"),
+)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from ..errors import ParameterError, check_finite, check_int
+from ..ranges import STRING
 from .common import STRING_PRESET, Number, print_json, print_table, time_grid
 from .keep import add_keep_options
 
@@ -26,15 +27,15 @@ def register(sub) -> None:
                    "`fmu-drill presets`)")
     m.add_argument("--length", type=Number(0.0, 2e4, lo_open=True, unit="m"),
                    help="uniform string length in (0, 20000] m")
-    m.add_argument("--od", type=Number(0.001, 2.0, lo_open=True, unit="m"), default=0.127,
+    m.add_argument("--od", type=Number.of(STRING["od"]), default=0.127,
                    help="outer diameter in (0.001, 2] m (default 0.127, 5 in pipe)")
-    m.add_argument("--id", dest="id_", type=Number(0.0, 2.0, hi_open=True, unit="m"),
+    m.add_argument("--id", dest="id_", type=Number.of(STRING["id"]),
                    default=0.1086,
                    help="inner diameter in [0, od) m (default 0.1086)")
-    m.add_argument("--damping", type=Number(0.0, 1e3, unit="1/s"), default=0.0,
+    m.add_argument("--damping", type=Number.of(STRING["damping"]), default=0.0,
                    help="distributed damping k_t (axial: k_a) in [0, 1000] 1/s (default 0: "
                    "natural frequencies; > 0 gives damped frequencies)")
-    m.add_argument("--end-inertia", dest="end_inertia", type=Number(0.0, 1e7, unit="kg m^2"),
+    m.add_argument("--end-inertia", dest="end_inertia", type=Number.of(STRING["end_inertia"]),
                    default=None,
                    help="inertia J_B in [0, 1e7] kg m^2 lumped at the bottom (axial: a mass "
                    "M_B in kg; default 0, or for torsion the preset's)")

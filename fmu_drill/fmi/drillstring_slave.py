@@ -48,6 +48,7 @@ range is refused with its name logged.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from ..errors import ParameterError
 from ..numerics.string_kernel import (
@@ -64,7 +65,8 @@ from ..numerics.string_kernel import (
     DrillStringModel,
 )
 from ..physics.string import DrillString, Material, Section
-from .slave import FmuSlave, Var
+from ..ranges import STRING
+from .slave import FmuSlave, Var, ranged
 
 N_SECTIONS = 8
 # defaults: the distributed part of models/presets/strings/well-3km.toml
@@ -74,24 +76,20 @@ SECTION_FIELDS = ("length", "od", "id", "shear_modulus", "young_modulus", "densi
                   "axial_damping")
 
 
+def _row(name: str, causality: str = "parameter", start=None, var: str | None = None,
+         description: str | None = None, **kw) -> Var:
+    """The Var of row ``name`` of :data:`fmu_drill.ranges.STRING` (unit, start, min/max)."""
+    v = ranged(STRING[name], causality, start, **kw)
+    return replace(v, name=var or name, description=description or v.description)
+
+
 def _section_vars(i: int) -> list[Var]:
     length, od, id_ = _DEFAULT[i - 1]
-    return [
-        Var(f"length_{i}", "parameter", "m", length, f"length of section {i}", lo=0.0, hi=2e4),
-        Var(f"od_{i}", "parameter", "m", od, f"outer diameter of section {i}", lo=1e-3, hi=2.0),
-        Var(f"id_{i}", "parameter", "m", id_, f"inner diameter of section {i} (< od_{i})",
-            lo=0.0, hi=2.0),
-        Var(f"shear_modulus_{i}", "parameter", "Pa", 79.3e9, f"shear modulus of section {i}",
-            lo=1e6, hi=1e13),
-        Var(f"young_modulus_{i}", "parameter", "Pa", 210e9, f"Young's modulus of section {i}",
-            lo=1e6, hi=1e13),
-        Var(f"density_{i}", "parameter", "kg/m3", 7850.0, f"density of section {i}",
-            lo=1.0, hi=1e5),
-        Var(f"damping_{i}", "parameter", "1/s", 0.05,
-            f"distributed viscous damping k_t of section {i}", lo=0.0, hi=1e3),
-        Var(f"axial_damping_{i}", "parameter", "1/s", 0.05,
-            f"distributed viscous axial damping k_a of section {i}", lo=0.0, hi=1e3),
-    ]
+    starts = {"length": length, "od": od, "id": id_}
+    return [_row(f, start=starts.get(f), var=f"{f}_{i}",
+                 description=f"{STRING[f].description} of section {i}"
+                 + (f" (< od_{i})" if f == "id" else ""))
+            for f in SECTION_FIELDS]
 
 
 _P = [Var("n_sections", "parameter", "", 2, f"number of sections used (1..{N_SECTIONS}, from "
@@ -99,34 +97,13 @@ _P = [Var("n_sections", "parameter", "", 2, f"number of sections used (1..{N_SEC
 for _i in range(1, N_SECTIONS + 1):
     _P += _section_vars(_i)
 _P += [
-    Var("end_inertia", "parameter", "kg.m2", 0.0, "inertia lumped at the string bottom",
-        lo=0.0, hi=1e7),
-    Var("dt", "parameter", "s", 1e-3, "internal step = travel time of one cell (used when "
-        "cells = 0)", lo=1e-6, hi=1.0),
-    Var("cells", "parameter", "", 0, "total number of torsional cells (0: from dt)",
-        type="Integer", lo=0, hi=10**6),
-    Var("omega_init", "parameter", "rad/s", 6.283, "initial steady angular velocity",
-        lo=-1e3, hi=1e3),
-    Var("torque_init", "parameter", "N.m", 0.0, "initial steady torque at the bottom",
-        lo=-1e9, hi=1e9),
-    Var("velocity_init", "parameter", "m/s", 0.0, "initial steady axial velocity (down; the "
-        "rate of penetration)", lo=-100.0, hi=100.0),
-    Var("force_init", "parameter", "N", 0.0, "initial steady force on the bit (the weight on "
-        "bit)", lo=-1e9, hi=1e9),
-    Var("hook", "parameter", "", 0, "top axial boundary: 0 hook load held (dynamic force zero "
-        "at the top), 1 hook velocity held (input velocity_hook)", type="Integer", lo=0, hi=1),
-    Var("mud_density", "parameter", "kg/m3", 0.0, "mud density (buoyancy: the mean hook load)",
-        lo=0.0, hi=5e3),
+    *(_row(k) for k in ("end_inertia", "dt", "cells", "omega_init", "torque_init",
+                        "velocity_init", "force_init", "hook", "mud_density")),
     Var("compiled_kernel", "parameter", "", True, "run the stepper compiled ahead of time "
         "(shipped for the build platform; false or missing: numpy)", type="Boolean"),
 ]
-_I = [Var("omega_top", "input", "rad/s", 6.283, "top-drive angular velocity", lo=-1e3, hi=1e3),
-      Var("torque_bottom", "input", "N.m", 0.0, "torque the bit model takes from the string "
-          "bottom", lo=-1e9, hi=1e9),
-      Var("velocity_bottom", "input", "m/s", 0.0, "axial velocity of the bit (down; the bit "
-          "model's rop)", lo=-100.0, hi=100.0),
-      Var("velocity_hook", "input", "m/s", 0.0, "hook velocity (down; used when hook = 1)",
-          lo=-100.0, hi=100.0)]
+_I = [_row(k, "input") for k in ("omega_top", "torque_bottom", "velocity_bottom",
+                                  "velocity_hook")]
 _AX = ("velocity_bottom", "velocity_hook")
 _O = [Var("torque_top", "output", "N.m", description="string torque at the surface (on the "
           "top drive)", depends=("omega_top", "torque_bottom")),

@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError, check_finite, check_range
+from ..ranges import STRING
 from .topdrive import TopDriveParams
 
 TOPS = ("clamped", "free")
@@ -74,9 +75,9 @@ class Material:
     rho: float = 7850.0
 
     def __post_init__(self):
-        check_range("shear_modulus", self.G, 1e6, 1e13, unit="Pa")
-        check_range("youngs_modulus", self.E, 1e6, 1e13, unit="Pa")
-        check_range("density", self.rho, 1.0, 1e5, unit="kg/m^3")
+        STRING["shear_modulus"].check(self.G, "shear_modulus")
+        STRING["young_modulus"].check(self.E, "youngs_modulus")
+        STRING["density"].check(self.rho, "density")
 
 
 STEEL = Material()
@@ -97,11 +98,9 @@ class Section:
     axial_damping: float = 0.0
 
     def __post_init__(self):
-        check_range("length", self.length, 0.0, 2e4, unit="m")
-        check_range("od", self.od, 1e-3, 2.0, lo_open=True, unit="m")
+        for f in ("length", "od", "damping", "axial_damping"):
+            STRING[f].check(getattr(self, f), f)
         check_range("id", self.id, 0.0, self.od, hi_open=True, unit="m (< od)")
-        check_range("damping", self.damping, 0.0, 1e3, unit="1/s")
-        check_range("axial_damping", self.axial_damping, 0.0, 1e3, unit="1/s")
 
     # torsion
     @property
@@ -203,8 +202,8 @@ class DrillString:
         object.__setattr__(self, "sections", tuple(self.sections))
         if not all(isinstance(s, Section) for s in self.sections):
             raise ParameterError("sections", self.sections, "a sequence of Section")
-        check_range("end_inertia", self.end_inertia, 0.0, 1e7, unit="kg m^2")
-        check_range("mud_density", self.mud_density, 0.0, 5e3, unit="kg/m^3")
+        STRING["end_inertia"].check(self.end_inertia, "end_inertia")
+        STRING["mud_density"].check(self.mud_density, "mud_density")
 
     @property
     def length(self) -> float:
