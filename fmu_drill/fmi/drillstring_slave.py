@@ -203,7 +203,7 @@ class DrillStringSlave(FmuSlave):
                  f"{where}{'' if fn else ')'}; {self.core.torsion.cells} torsional and "
                  f"{self.core.axial.cells} axial cells, dt = {self.core.dt:.6g} s")
 
-    def _advance(self, m, t_end: float, top_val: float, bot_val: float) -> None:
+    def _advance_family(self, m, t_end: float, top_val: float, bot_val: float) -> None:
         """One family to t_end: the full CFL-1 steps in the compiled stepper (counted as
         StringModel.advance does), the remainder (CFL < 1) or everything in StringModel."""
         fn = self.kernel
@@ -234,8 +234,8 @@ class DrillStringSlave(FmuSlave):
             top = ax.omega_top = float(vals[i3])
         else:
             top = ax.torque_top_in
-        self._advance(tor, t_end, w, tb)
-        self._advance(ax, t_end, top, vb)
+        self._advance_family(tor, t_end, w, tb)
+        self._advance_family(ax, t_end, top, vb)
         return None
 
     def _outputs(self) -> None:
