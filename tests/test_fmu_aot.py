@@ -35,8 +35,9 @@ def fmus(tmp_path_factory):
     return built_fmus(tmp_path_factory)
 
 
-def _run(path, compiled: bool, friction: int, capsys) -> tuple[list, str]:
-    """Outputs at every communication step and the FMU's log."""
+def _run(path, compiled: bool, friction: int, capsys, wob: bool = False) -> tuple[list, str]:
+    """Outputs at every communication step and the FMU's log; ``wob``: the weight on bit from
+    the input wob_in, changed at every step (as the axial string feeds it)."""
     md = read_model_description(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), instanceName="db",
@@ -48,11 +49,15 @@ def _run(path, compiled: bool, friction: int, capsys) -> tuple[list, str]:
     f.setReal([vr["perturbation"]], [1.0])
     f.setInteger([vr["friction"]], [friction])
     f.setBoolean([vr["compiled_kernel"]], [compiled])
+    if wob:
+        f.setBoolean([vr["wob_from_input"]], [True])
     f.exitInitializationMode()
     refs = [vr[k] for k in OUTS]
     rows = []
     for k in range(STEPS):
         f.setReal([vr["omega_top"]], [6.283 if k < 1000 else 1.0])
+        if wob:
+            f.setReal([vr["wob_in"]], [45e3 + 5e3 * ((k * 37) % 101) / 101.0])
         f.doStep(k * H, H)
         rows.append(f.getReal(refs) + f.getBoolean([vr["stuck"]]))
     f.terminate()
@@ -86,6 +91,18 @@ def test_compiled_kernel_reproduces_the_pure_python_kernel_bit_for_bit(fmus, cap
     assert sum(r[-1] for r in py) > 500  # the run does stick (the event machinery is used)
     bad = [(k, a, b) for k, (a, b) in enumerate(zip(aot, py, strict=True)) if a != b]
     assert not bad, bad[:2]
+
+
+def test_compiled_weight_input_reproduces_the_pure_python_kernel_bit_for_bit(fmus, capsys):
+    """A weight on bit that changes at every step (coupled_kernel.set_weight, compiled with
+    the kernel): every output at every step identical to the pure-Python FMU."""
+    aot, log_aot = _run(fmus["DrillBit"], True, 0, capsys, wob=True)
+    py, _ = _run(fmus["DrillBit"], False, 0, capsys, wob=True)
+    assert "coupled kernel: compiled ahead of time" in log_aot, log_aot
+    bad = [(k, a, b) for k, (a, b) in enumerate(zip(aot, py, strict=True)) if a != b]
+    assert not bad, bad[:2]
+    ref, _ = _run(fmus["DrillBit"], True, 0, capsys)
+    assert aot != ref  # the weight input did act
 
 
 def test_without_numba_pycc_the_build_warns_and_the_fmu_runs_pure_python(tmp_path, monkeypatch,

@@ -131,10 +131,11 @@ class DrillBitSlave(FmuSlave):
 
     def _use_compiled_kernel(self) -> None:
         """The AOT-compiled coupled kernel if wanted and importable, else pure Python (logged)."""
-        from ..numerics.coupled_aot import load
+        from ..numerics.coupled_aot import load, load_set_weight
 
         adv, where = load() if self["compiled_kernel"] else (None, "compiled_kernel = false")
-        self.core.integrator.use_kernel(adv)
+        # the weight input's set_weight from the same extension (None with no extension)
+        self.core.integrator.use_kernel(adv, load_set_weight() if adv is not None else None)
         self.kernel = "compiled" if adv is not None else "python"
         self.log(f"coupled kernel: {'compiled ahead of time, ' if adv else 'pure Python ('}"
                  f"{where}{'' if adv else ')'}")

@@ -25,6 +25,9 @@ from pathlib import Path
 EXT = "_coupled_aot_ext"
 SIGNATURE = ("i8(f8, f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], "
              "i8[::1], f8[::1], f8[::1])")  # (t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
+# coupled_kernel.set_weight, exported beside advance: the DrillBit FMU's weight input from a
+# string changes every step, and in Python its breaking-point queue cost ~30 us per step
+SET_WEIGHT_SIGNATURE = "void(f8, f8[::1], f8[:, ::1], f8[:, ::1], i8[::1], f8[::1], f8[::1])"
 _SOURCES = ("numerics", "physics", "jit.py", "ranges.py")  # kernel sources: any change
 # invalidates a compiled module
 
@@ -34,7 +37,8 @@ def source_key() -> str:
     from importlib.metadata import version
 
     root = Path(__file__).resolve().parent.parent
-    h = hashlib.sha256(f"{sys.version}|{sys.platform}|{version('numba')}|{SIGNATURE}".encode())
+    h = hashlib.sha256(f"{sys.version}|{sys.platform}|{version('numba')}|{SIGNATURE}|"
+                       f"{SET_WEIGHT_SIGNATURE}".encode())
     for sub in _SOURCES:
         files = [root / sub] if sub.endswith(".py") else sorted((root / sub).rglob("*.py"))
         for f in files:
@@ -57,19 +61,24 @@ def compile_extension(out_dir: str | Path) -> Path:
     if fn is None:
         raise RuntimeError("the coupled kernel is not numba-compiled in this process "
                            "(FMU_DRILL_NO_NUMBA set?): nothing to compile ahead of time")
-    return pycc_compile(CC, EXT, "advance", fn, SIGNATURE, out_dir)
+    return pycc_compile(CC, EXT, "advance", fn, SIGNATURE, out_dir,
+                        extra=(("set_weight", K.set_weight.py_func, SET_WEIGHT_SIGNATURE),))
 
 
-def pycc_compile(CC, ext: str, name: str, fn, signature: str, out_dir: str | Path) -> Path:
+def pycc_compile(CC, ext: str, name: str, fn, signature: str, out_dir: str | Path,
+                 extra: tuple = ()) -> Path:
     """Compile the njit source ``fn`` with numba.pycc's ``CC`` into the extension module
-    ``ext`` (exporting ``name`` with ``signature``) in ``out_dir``; return the file. Shared
-    by the coupled kernel and the string stepper."""
+    ``ext`` (exporting ``name`` with ``signature``, and each (name, fn, signature) of
+    ``extra``) in ``out_dir``; return the file. Shared by the coupled kernel and the string
+    stepper."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cc = CC(ext)
     cc.output_dir = str(out)
     cc.verbose = False
     cc.export(name, signature)(fn)
+    for n2, f2, sig2 in extra:
+        cc.export(n2, sig2)(f2)
     cc.compile()
     files = sorted(out.glob(ext + ".*"))
     if not files:
@@ -90,3 +99,9 @@ def load_extension(ext: str, name: str) -> tuple[Callable | None, str]:
 def load() -> tuple[Callable | None, str]:
     """(the compiled ``advance``, where it came from), or (None, why it is not available)."""
     return load_extension(EXT, "advance")
+
+
+def load_set_weight() -> Callable | None:
+    """The compiled ``coupled_kernel.set_weight`` of the same extension, or None."""
+    fn, _ = load_extension(EXT, "set_weight")
+    return fn

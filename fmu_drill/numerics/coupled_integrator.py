@@ -25,6 +25,7 @@ from ..physics.coupled import (
     AIRSTICK,
     P_HMAX,
     P_OMTOP,
+    P_WIN,
     STICK,
     DimParams,
     accelerations,
@@ -251,6 +252,7 @@ class CoupledIntegrator(BufferedKernelDriver):
         self.status = K.ST_DONE
         self.wall_time = 0.0
         self._kernel: Callable | None = None
+        self._set_weight: Callable = K.set_weight
         self._bind()
         if not math.isfinite(self.restart()):
             raise ParameterError("span", float(-s[0]), "long enough that theta(0) - 2 pi/n "
@@ -308,8 +310,10 @@ class CoupledIntegrator(BufferedKernelDriver):
         compiled = NUMBA or self._kernel is not None
         self._args = arrs if compiled else tuple(memoryview(a) for a in arrs)
 
-    def use_kernel(self, advance: Callable | None = None) -> None:
-        """Run ``advance`` instead of ``coupled_kernel.advance`` (None: back to it).
+    def use_kernel(self, advance: Callable | None = None,
+                   set_weight: Callable | None = None) -> None:
+        """Run ``advance`` instead of ``coupled_kernel.advance`` (None: back to it), and
+        ``set_weight`` instead of ``coupled_kernel.set_weight`` (None: that one).
 
         ``advance`` must have the kernel's signature and in-place semantics on C-contiguous
         arrays, e.g. :func:`.coupled_aot.load`'s ahead-of-time compiled one; it is compiled
@@ -317,6 +321,7 @@ class CoupledIntegrator(BufferedKernelDriver):
         belongs to this instance and is not part of its state.
         """
         self._kernel = advance
+        self._set_weight = K.set_weight if set_weight is None else set_weight
         self._bind()
 
     # -- inputs --------------------------------------------------------------------------
@@ -333,8 +338,9 @@ class CoupledIntegrator(BufferedKernelDriver):
 
     def set_weight(self, w_in: float) -> None:
         """Extra weight on bit (W - W0)/(n a zeta eps L*), held like the top speed."""
-        K.set_weight(check_finite("w_in", w_in), self.HT, self.HY, self.HFP, self.S, self.FS,
-                     self.P)
+        w_in = check_finite("w_in", w_in)
+        if w_in != self.P[P_WIN]:  # (the kernel's own test, without the call)
+            self._set_weight(w_in, self.HT, self.HY, self.HFP, self.S, self.FS, self.P)
 
     # -- integration ---------------------------------------------------------------------
     @property
