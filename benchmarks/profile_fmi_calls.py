@@ -32,7 +32,6 @@ import pstats
 import subprocess
 import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
@@ -42,22 +41,7 @@ from fmu_drill.fmi.build import build_fmus
 from fmu_drill.fmi.master import FmuSpec, Master
 from fmu_drill.fmi.string_system import CONNECTIONS, ORDER, RECORD, string_starts
 
-TRIVIAL = textwrap.dedent('''
-    from pythonfmu import Fmi2Causality, Fmi2Slave, Real
-
-
-    class Trivial(Fmi2Slave):
-        def __init__(self, **kwargs):
-            super().__init__(**kwargs)
-            self.u = 0.0
-            self.y = 0.0
-            self.register_variable(Real("u", causality=Fmi2Causality.input, start=0.0))
-            self.register_variable(Real("y", causality=Fmi2Causality.output))
-
-        def do_step(self, current_time, step_size):
-            self.y = self.u
-            return True
-    ''')
+TRIVIAL = (Path(__file__).parents[1] / "tests" / "fmus" / "fmu_drill_test_trivial.py").read_text()
 
 # per FMU: (connected inputs, connected outputs) of the three-FMU system
 PORTS = {"topdrive": (["tau_string"], ["omega_top"]),

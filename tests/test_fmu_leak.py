@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -25,22 +24,7 @@ from test_fmu_build import built_fmus
 CYCLES, WARMUP = 500, 60
 _HOST = Path(__file__).with_name("hosts") / "fmu_leak_cycles.py"
 
-TRIVIAL = textwrap.dedent('''
-    from pythonfmu import Fmi2Causality, Fmi2Slave, Real
-
-
-    class Trivial(Fmi2Slave):
-        def __init__(self, **kwargs):
-            super().__init__(**kwargs)
-            self.u = 0.0
-            self.y = 0.0
-            self.register_variable(Real("u", causality=Fmi2Causality.input, start=0.0))
-            self.register_variable(Real("y", causality=Fmi2Causality.output))
-
-        def do_step(self, current_time, step_size):
-            self.y = self.u
-            return True
-    ''')
+TRIVIAL = (Path(__file__).with_name("fmus") / "fmu_drill_test_trivial.py").read_text()
 
 
 @pytest.fixture(scope="module")

@@ -499,6 +499,17 @@ class StringModel:
         return float(self.Z[-1]) * (float(self.a[-1]) - self.omega_bottom_in)
 
     # -- outputs -----------------------------------------------------------------------
+    def _top_values(self) -> tuple[float, float]:
+        """(torque, speed) at the top of a string with cells: the top's boundary condition
+        (speed held or torque held) closes the incoming invariant b[0]."""
+        b0 = float(self.b[0])
+        z0 = float(self.Z[0])
+        if self.top_kind == TOP_VELOCITY:
+            wt = self.omega_top
+            return z0 * (wt - b0), wt
+        tt = self.torque_top_in
+        return tt, b0 + tt / z0
+
     def output_values(self) -> tuple[float, ...]:
         """Outputs in the order of :data:`OUTPUT_NAMES` (state and current inputs)."""
         S = self.S
@@ -507,14 +518,7 @@ class StringModel:
             tb = self.torque_bottom_out()
             if self.n == 0:
                 return (tb, self.omega_bottom_in, pt, self.omega_bottom_in, pb, tb, pt - pb)
-            b0 = float(self.b[0])
-            z0 = float(self.Z[0])
-            if self.top_kind == TOP_VELOCITY:
-                wt = self.omega_top
-                tt = z0 * (wt - b0)
-            else:
-                tt = self.torque_top_in
-                wt = b0 + tt / z0
+            tt, wt = self._top_values()
             return (tt, wt, pt, self.omega_bottom_in, pb, tb, pt - pb)
         tb = self.torque_bottom
         if self.n == 0:
@@ -522,14 +526,7 @@ class StringModel:
             tt = tb if self.top_kind == TOP_VELOCITY else self.torque_top_in
             wb = wt
         else:
-            b0 = float(self.b[0])
-            z0 = float(self.Z[0])
-            if self.top_kind == TOP_VELOCITY:
-                wt = self.omega_top
-                tt = z0 * (wt - b0)
-            else:
-                tt = self.torque_top_in
-                wt = b0 + tt / z0
+            tt, wt = self._top_values()
             wb = float(S[S_OMB]) if self.jb > 0.0 else float(self.a[-1]) - tb / float(
                 self.Z[-1])
         pt, pb = float(S[S_PHIT]), float(S[S_PHIB])
