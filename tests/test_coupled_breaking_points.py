@@ -150,3 +150,45 @@ def test_presets_never_fill_the_queue(name):
         it.advance(0.5 * k)
         most = max(most, int(it.S[K.S_NBP]))
     assert it.S[K.S_BPDROP] == 0 and 0 < most <= K.N_BP // 2
+
+
+def test_a_sampled_weight_input_queues_nothing_and_keeps_order_four():
+    """The string's weight on bit, held over each 1 ms communication step (well-3km, 10 s, into
+    stick-slip: the weight swings by 24 kN): per-step jumps of 5e-6 (median) to 4.5e-4
+    (largest) in w_in, below ``W_JUMP_TRACK``, leave their delayed images untracked. Before,
+    each queued a breaking point: the queue filled and dropped 9944 points in these 10 s
+    (100785 in 100 s) at 1.28x the RK4 steps; tracking them all (a queue of 4096) took 3.9x the
+    steps and changed the bit speed by 1.5e-12 of its scale over 2 s, against 5.2e-11 for the
+    integrator's own error at the same h (docs/coupled-model.md section 7). The bit step's
+    error (the string and the communication step held) against h/16 keeps order 4: measured
+    3.52e-5, 1.69e-6 at h, h/2 (order 4.38; 4.37 before, with the drops); a bound of 3.7 fails
+    an order-3 error from the untracked images."""
+    from fmu_drill.numerics.drilling_system import DrillingSystem
+
+    runs = {}
+    for div in (1, 2, 16):
+        s = DrillingSystem.from_preset("well-3km", h_bit=1e-3 / div)
+        r = s.run(10.0)
+        S = s.bit.integrator.S
+        assert S[K.S_BPDROP] == 0 and S[K.S_BPHIT] < 100  # the events' points only (43)
+        assert np.ptp(r["wob"]) > 0.4 * s.bit_params.W0  # the weight does move
+        runs[div] = np.column_stack([r["omega_bit"], r["rop"], r["wob"]])
+    scale = np.abs(runs[16]).max(axis=0)
+    e1, e2 = (np.max(np.abs(runs[d] - runs[16]) / scale) for d in (1, 2))
+    assert math.log2(e1 / e2) > 3.7, (e1, e2)
+
+
+@pytest.mark.parametrize("jump, tracked", [(0.5 * K.W_JUMP_TRACK, False),
+                                           (2.0 * K.W_JUMP_TRACK, True)])
+def test_a_weight_step_above_the_threshold_is_a_breaking_point(jump, tracked):
+    """A step input (w_in jumping by more than W_JUMP_TRACK at once) queues its breaking point
+    at the current bit angle, as an event does; a smaller jump does not."""
+    it = CoupledIntegrator(load_preset("anti-resonance"), record_stride=0)
+    it.advance(2.0)
+    nb = int(it.S[K.S_NBP])
+    it.set_weight(float(it.P[K.P_WIN]) + jump)
+    assert int(it.S[K.S_NBP]) == nb + (1 if tracked else 0)
+    if tracked:
+        n = int(it.S[K.S_N]) - 1
+        xb = K.delay_phase(float(it.HT[n]), float(it.HY[n, K.C_PHI]), it.P)
+        assert it.FS[K.FS_BP + nb] == pytest.approx(xb, abs=1e-12)

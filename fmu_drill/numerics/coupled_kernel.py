@@ -89,6 +89,13 @@ C_U, C_UP, C_PHI, C_PHIP, C_RHO, C_PHIT = range(NC)
 # (S[S_BPL:]); N_BP_LEVELS levels are stepped on, as in the axial kernel
 N_BP = 72
 N_BP_LEVELS = 3
+# a weight jump |w_in - w_in,old| above this is a step input whose delayed images are tracked
+# (breaking points); below it the input is a sampled signal (the string's weight on bit held
+# over a communication step: 5e-6 median, 4.5e-4 largest per 1 ms step on well-3km) and its
+# images are stepped over. w_in = 1e-2 changes the steady depth of cut by 1 % of L*.
+# docs/coupled-model.md section 7 measures why: tracking them costs 3.9x the RK4 steps and
+# changes the results by 3 % of the integrator's own error (section 7, "sampled inputs").
+W_JUMP_TRACK = 1e-2
 S_BPL = 15
 N_SINT = S_BPL + N_BP
 FS_SIG, FS_TAUN, FS_D = range(3)
@@ -646,18 +653,23 @@ def set_weight(w_in, HT, HY, HFP, S, FS, P):
     """Hold the extra weight on bit w_in = (W - W0)/(n a zeta eps L*) from now on (in place).
 
     u'' depends on w_in directly: the right derivatives of the current node (the first RK4
-    stage of the next step) must see the new weight, and the jump they make in u'' is a
-    breaking point of the delay (as at t = 0). No change, nothing done. The one definition
-    used by :meth:`CoupledIntegrator.set_weight` and the fused drilling-system loop.
+    stage of the next step) must see the new weight. The jump they make in u'' is a breaking
+    point of the delay (as at t = 0) when it is a step input, larger than
+    :data:`W_JUMP_TRACK`; a smaller one (a sampled signal held over a communication step)
+    leaves its delayed images untracked: the error there is O(|jump| h^3), far below the
+    coupling error of the hold itself. No change, nothing done. The one definition used by
+    :meth:`CoupledIntegrator.set_weight` and the fused drilling-system loop.
     """
     if w_in == P[P_WIN]:
         return
+    step_input = abs(w_in - P[P_WIN]) > W_JUMP_TRACK
     P[P_WIN] = w_in
     n = S[S_N] - 1
     a, b = accelerations(S[S_MODE], HY[n, C_UP], HY[n, C_PHI], HY[n, C_PHIT], FS[FS_D], P)
     HFP[n, C_UP] = a
     HFP[n, C_PHIP] = b
-    push_breaking_point(FS, S, delay_phase(HT[n], HY[n, C_PHI], P), 1)
+    if step_input:
+        push_breaking_point(FS, S, delay_phase(HT[n], HY[n, C_PHI], P), 1)
 
 
 @njit
