@@ -83,10 +83,13 @@ def _run_fresh(path) -> tuple[list, str]:
 @pytest.mark.parametrize("friction", [0, 1, 2])
 def test_compiled_kernel_reproduces_the_pure_python_kernel_bit_for_bit(fmus, capsys, friction):
     """3 s of drilling with a stick-slip phase, each friction treatment: every output at every
-    communication step is identical, and each run logs the kernel it used."""
+    communication step is identical, and each run logs the kernel it used. The compiled run
+    takes each step in one call (drillbit_model.step_row: inputs, kernel and outputs); the
+    pure-Python one evaluates the same output expressions (output_row) in Python."""
     aot, log_aot = _run(fmus["DrillBit"], True, friction, capsys)
     py, log_py = _run(fmus["DrillBit"], False, friction, capsys)
     assert "coupled kernel: compiled ahead of time" in log_aot, log_aot
+    assert "each step (inputs, kernel, outputs) in one call" in log_aot, log_aot
     assert "coupled kernel: pure Python (compiled_kernel = false)" in log_py, log_py
     assert sum(r[-1] for r in py) > 500  # the run does stick (the event machinery is used)
     bad = [(k, a, b) for k, (a, b) in enumerate(zip(aot, py, strict=True)) if a != b]

@@ -29,6 +29,7 @@ from . import drillbit_classes
 from .slave import FmuSlave, Var, ranged
 
 STATE = ("phi_bit", "omega_bit", "depth", "rop")
+_WRITTEN = ("written",)  # _last_out: the compiled step wrote the outputs into the value array
 
 _P = [
     *(ranged(SI[name], "parameter") for name in SI),
@@ -137,16 +138,52 @@ class DrillBitSlave(FmuSlave):
         # the weight input's set_weight from the same extension (None with no extension)
         self.core.integrator.use_kernel(adv, load_set_weight() if adv is not None else None)
         self.kernel = "compiled" if adv is not None else "python"
+        self._fast = None  # the whole step in one compiled call (outputs declared in order)
+        if adv is not None:
+            from ..numerics.coupled_aot import load_step_row
+            from ..numerics.coupled_kernel import S_NEV
+            from ..numerics.drillbit_model import O_TEVENT
+
+            fn = load_step_row()
+            lo = self._vr[self._out_names[0]]
+            order = [self._vr[k] for k in self._out_names] == list(
+                range(lo, lo + len(self._out_names)))
+            if fn is not None and order and self._out_names == list(self.core.OUTPUT_NAMES):
+                # the integrator's arrays are taken at each call (its _args): a history that
+                # grows or a restored state replaces them
+                self._fast = (fn, self.core.integrator, self.core.sc, self._vals, lo, S_NEV,
+                              lo + O_TEVENT)
         self.log(f"coupled kernel: {'compiled ahead of time, ' if adv else 'pure Python ('}"
-                 f"{where}{'' if adv else ')'}")
+                 f"{where}{'' if adv else ')'}"
+                 f"{'; each step (inputs, kernel, outputs) in one call' if self._fast else ''}")
 
     def _step(self, t_end: float) -> str | None:
         vals, (a, b, c) = self._mv, self._vr_in
         core = self.core
+        fast = self._fast
+        if fast is not None and fast[1].status == 0:  # not stopped (ST_UNBOUNDED)
+            w, wob, use = vals[a], vals[b], bool(vals[c])
+            if math.isfinite(w) and (not use or (math.isfinite(wob) and wob >= 0.0)):
+                # the step, the inputs (DrillBitModel.set_inputs' checks made here) and the
+                # outputs into the value array in one compiled call (drillbit_model.step_row)
+                fn, it, sc, v, lo, nev, tev = fast
+                st = fn(t_end, w, wob, use, *it._args, sc, v, lo)
+                core.set_held_inputs(w, wob if use else None)
+                if st == 0:
+                    if it.S[nev] == 0:  # no event in the kernel's buffer: the flushed ones
+                        vals[tev] = core.last_event_time()
+                    self._last_out = _WRITTEN
+                    return None
+                # a buffer to flush or an error: the Python driver goes on from here
+                core.integrator.advance(t_end / self._t_star)
+                return self._check_out(t_end, core.output_values())
         core.set_inputs(vals[a], vals[b] if vals[c] else None)
         # DrillBitModel.advance without its time check (do_step has made it)
         core.integrator.advance(t_end / self._t_star)
-        self._last_out = out = core.output_values()
+        return self._check_out(t_end, core.output_values())
+
+    def _check_out(self, t_end: float, out: tuple) -> str | None:
+        self._last_out = out
         if not math.isfinite(sum(out)):
             names = self.core.OUTPUT_NAMES
             bad = next(k for k, x in zip(names, out, strict=True) if not math.isfinite(x))
@@ -155,6 +192,9 @@ class DrillBitSlave(FmuSlave):
 
     def _outputs(self) -> None:
         out, self._last_out = self._last_out or self.core.output_values(), None
+        if out is _WRITTEN:  # the compiled step has written them
+            self._jac_stale = True
+            return
         vals = self._vals
         if self._out_map is None:
             names = self.core.OUTPUT_NAMES

@@ -28,6 +28,9 @@ SIGNATURE = ("i8(f8, f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8
 # coupled_kernel.set_weight, exported beside advance: the DrillBit FMU's weight input from a
 # string changes every step, and in Python its breaking-point queue cost ~30 us per step
 SET_WEIGHT_SIGNATURE = "void(f8, f8[::1], f8[:, ::1], f8[:, ::1], i8[::1], f8[::1], f8[::1])"
+# drillbit_model.step_row: the DrillBit FMU's whole step (inputs, kernel, outputs) in one call
+STEP_ROW_SIGNATURE = ("i8(f8, f8, f8, b1, f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], "
+                      "f8[:, ::1], f8[:, ::1], i8[::1], f8[::1], f8[::1], f8[::1], f8[::1], i8)")
 _SOURCES = ("numerics", "physics", "jit.py", "ranges.py")  # kernel sources: any change
 # invalidates a compiled module
 
@@ -38,7 +41,7 @@ def source_key() -> str:
 
     root = Path(__file__).resolve().parent.parent
     h = hashlib.sha256(f"{sys.version}|{sys.platform}|{version('numba')}|{SIGNATURE}|"
-                       f"{SET_WEIGHT_SIGNATURE}".encode())
+                       f"{SET_WEIGHT_SIGNATURE}|{STEP_ROW_SIGNATURE}".encode())
     for sub in _SOURCES:
         files = [root / sub] if sub.endswith(".py") else sorted((root / sub).rglob("*.py"))
         for f in files:
@@ -56,13 +59,15 @@ def compile_extension(out_dir: str | Path) -> Path:
     from numba.pycc import CC  # noqa: PLC0415 - build host only
 
     from . import coupled_kernel as K
+    from . import drillbit_model as B
 
     fn = getattr(K.advance, "py_func", None)
     if fn is None:
         raise RuntimeError("the coupled kernel is not numba-compiled in this process "
                            "(FMU_DRILL_NO_NUMBA set?): nothing to compile ahead of time")
     return pycc_compile(CC, EXT, "advance", fn, SIGNATURE, out_dir,
-                        extra=(("set_weight", K.set_weight.py_func, SET_WEIGHT_SIGNATURE),))
+                        extra=(("set_weight", K.set_weight.py_func, SET_WEIGHT_SIGNATURE),
+                               ("step_row", B.step_row.py_func, STEP_ROW_SIGNATURE)))
 
 
 def pycc_compile(CC, ext: str, name: str, fn, signature: str, out_dir: str | Path,
@@ -104,4 +109,10 @@ def load() -> tuple[Callable | None, str]:
 def load_set_weight() -> Callable | None:
     """The compiled ``coupled_kernel.set_weight`` of the same extension, or None."""
     fn, _ = load_extension(EXT, "set_weight")
+    return fn
+
+
+def load_step_row() -> Callable | None:
+    """The compiled ``drillbit_model.step_row`` of the same extension, or None."""
+    fn, _ = load_extension(EXT, "step_row")
     return fn

@@ -19,12 +19,12 @@ import math
 import numpy as np
 
 from ..errors import ParameterError, check_finite
-from ..jit import ENABLED as NUMBA
+from ..jit import njit
 from ..physics.coupled import (
-    OFF_BOTTOM_MODES,
+    AIR,
+    AIRSTICK,
     P_OMTOP,
     STICK,
-    STUCK_MODES,
     SIParams,
     bit_forces,
     jacobians,
@@ -44,6 +44,91 @@ OUTPUT_UNITS = {
     "off_bottom": "1", "phi_bit": "rad", "phi_top": "rad", "mode": "1", "t_event": "s",
     "n_events": "1",
 }
+
+N_OUT = len(OUTPUT_UNITS)
+O_TEVENT = tuple(OUTPUT_UNITS).index("t_event")
+# SI scales of output_row and step_row (one array per model; SC_WOB is the held weight [N])
+(SC_TS, SC_L, SC_V0, SC_T0, SC_C, SC_OM0SI, SC_WSC, SC_W0, SC_WOB, SC_OM0, SC_DELTA0,
+ SC_T0C) = range(12)
+N_SC = 12
+ST_BAD_OUTPUT = -1  # step_row: the step is done but an output is not finite
+
+
+@njit
+def output_row(HT, HY, FS, S, EV, P, SC, V, lo):
+    """The outputs of :data:`OUTPUT_UNITS` at the integrator's current node, SI, into
+    ``V[lo:lo + N_OUT]``; returns how many are not finite. The one definition of the output
+    expressions (module docstring): :meth:`DrillBitModel.output_values`, the DrillBit FMU's
+    compiled step (:func:`step_row`) and the fused drilling-system loop call it.
+
+    ``t_event`` comes from the events still in EV (-1 when it holds none: the caller then looks
+    in the flushed ones, :meth:`DrillBitModel._last_event_time`).
+    """
+    ts = SC[SC_TS]
+    L = SC[SC_L]
+    V0 = SC[SC_V0]
+    C = SC[SC_C]
+    Om0 = SC[SC_OM0SI]
+    n = S[K.S_N] - 1
+    u = HY[n, K.C_U]
+    up = HY[n, K.C_UP]
+    phi = HY[n, K.C_PHI]
+    phip = HY[n, K.C_PHIP]
+    phit = HY[n, K.C_PHIT]
+    t = HT[n] * ts
+    D = FS[K.FS_D]
+    mode = S[K.S_MODE]
+    torque_string = SC[SC_T0] + C * (phit - phi)
+    if mode == STICK:  # held bit: exactly the applied weight and the string torque
+        wob = SC[SC_WOB]
+        torque_bit = torque_string
+    else:
+        wob, torque_bit = bit_forces(mode, up, D, phi, phit, P)
+        wob *= SC[SC_WSC]
+        torque_bit *= C
+    off = mode == AIR or mode == AIRSTICK
+    V[lo] = (SC[SC_OM0] + phip) / ts
+    V[lo + 1] = torque_string
+    V[lo + 2] = torque_bit
+    V[lo + 3] = wob
+    V[lo + 4] = L * (D + SC[SC_DELTA0])
+    V[lo + 5] = V0 + L / ts * up
+    V[lo + 6] = V0 * t + L * u
+    V[lo + 7] = FS[K.FS_TAUN] * ts
+    V[lo + 8] = 1.0 if (mode == STICK or mode == AIRSTICK) else 0.0
+    V[lo + 9] = 1.0 if off else 0.0
+    V[lo + 10] = Om0 * t - SC[SC_T0C] + phi
+    V[lo + 11] = Om0 * t + phit
+    V[lo + 12] = float(mode)  # index into physics.coupled.MODE_NAMES (mode leaving now)
+    r = S[K.S_NEV]
+    V[lo + 13] = EV[r - 1, 0] * ts if r > 0 else -1.0
+    V[lo + 14] = float(S[K.S_NEVTOTAL])
+    bad = 0
+    for i in range(N_OUT):
+        if not math.isfinite(V[lo + i]):
+            bad += 1
+    return bad
+
+
+@njit
+def step_row(t_end, omega_top, wob, set_wob, HT, HY, HFM, HFP, OUT, EV, S, FS, P, SC, V, lo):
+    """One communication step of the DrillBit FMU in one compiled call: the inputs (top speed
+    [rad/s]; the weight [N] when ``set_wob``, :meth:`DrillBitModel.set_inputs` without its
+    checks, which the caller has made), the kernel to ``t_end`` [s], the outputs into V
+    (:func:`output_row`). Returns the kernel status; a status other than ``ST_DONE`` (a buffer
+    to flush, an error) leaves the rest to the Python driver, ``ST_BAD_OUTPUT`` reports a
+    non-finite output."""
+    ts = SC[SC_TS]
+    P[P_OMTOP] = omega_top * ts
+    if set_wob:
+        SC[SC_WOB] = wob
+        K.set_weight((wob - SC[SC_W0]) / SC[SC_WSC], HT, HY, HFP, S, FS, P)
+    st = K.advance(t_end / ts, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
+    if st != K.ST_DONE:
+        return st
+    if output_row(HT, HY, FS, S, EV, P, SC, V, lo) > 0:
+        return ST_BAD_OUTPUT
+    return st
 
 
 class DrillBitModel:
@@ -87,6 +172,9 @@ class DrillBitModel:
         p = params
         self._scales = (p.t_star, p.L_star, p.V0, p.T0, p.C, p.Omega0, p.W_scale, d.n, d.beta,
                         d.lambda_, d.omega0, d.delta0, p.T0 / p.C)
+        self.sc = np.array([p.t_star, p.L_star, p.V0, p.T0, p.C, p.Omega0, p.W_scale, p.W0,
+                            p.W0, d.omega0, d.delta0, p.T0 / p.C])  # output_row's SC
+        self._row = np.zeros(N_OUT)
 
     # -- inputs and time -----------------------------------------------------------------
     @property
@@ -115,7 +203,18 @@ class DrillBitModel:
             if wob < 0.0:
                 raise ParameterError("wob", wob, ">= 0 N")
             self._integ.set_weight((wob - p.W0) / p.W_scale)
+            self._wob = self.sc[SC_WOB] = wob
+
+    def set_held_inputs(self, omega_top: float, wob: float | None = None) -> None:
+        """Record inputs that :func:`step_row` has already applied to the kernel (checked by
+        its caller as :meth:`set_inputs` checks them)."""
+        self._omega_top = omega_top
+        if wob is not None:
             self._wob = wob
+
+    def last_event_time(self) -> float:
+        """Time [s] of the last event (mode change) so far; -1 before the first."""
+        return self._last_event_time()
 
     def advance(self, t_end: float) -> None:
         """Integrate to ``t_end`` [s] (>= t)."""
@@ -130,34 +229,14 @@ class DrillBitModel:
     OUTPUT_NAMES = tuple(OUTPUT_UNITS)
 
     def output_values(self) -> tuple[float, ...]:
-        """The outputs in the order of ``OUTPUT_NAMES`` (the allocation-light path the FMU
-        calls every communication step; :meth:`outputs` is the same as a dict)."""
-        ts, L, V0, T0, C, Om0, Wsc, nb, beta, lam, om0, delta0, T0C = self._scales
+        """The outputs in the order of ``OUTPUT_NAMES`` (:func:`output_row`; :meth:`outputs`
+        is the same as a dict)."""
         it = self._integ
-        S = it.S.item  # Python ints and floats read one by one (no array of 87 converted)
-        n = S(K.S_N) - 1
-        u, up, phi, phip, _, phit = it.HY[n].tolist()
-        t = it.HT.item(n) * ts
-        taun, D = it.FS.item(K.FS_TAUN), it.FS.item(K.FS_D)
-        mode = S(K.S_MODE)
-        delta = D + delta0
-        off = mode in OFF_BOTTOM_MODES
-        torque_string = T0 + C * (phit - phi)
-        if mode == STICK:  # held bit: exactly the applied weight and the string torque
-            wob = self._wob
-            torque_bit = torque_string
-        else:
-            # without numba bit_forces is plain Python: Python floats read faster than numpy
-            # scalars, same IEEE operations (the same values)
-            wob, torque_bit = bit_forces(mode, up, D, phi, phit, it.P if NUMBA else
-                                         it.P.tolist())
-            wob *= Wsc
-            torque_bit *= C
-        return ((om0 + phip) / ts, torque_string, torque_bit, wob, L * delta, V0 + L / ts * up,
-                V0 * t + L * u, taun * ts, 1.0 if mode in STUCK_MODES else 0.0,
-                1.0 if off else 0.0, Om0 * t - T0C + phi, Om0 * t + phit,
-                float(mode),  # index into physics.coupled.MODE_NAMES (mode leaving now)
-                self._last_event_time(S(K.S_NEV)), float(S(K.S_NEVTOTAL)))
+        row = self._row
+        output_row(it.HT, it.HY, it.FS, it.S, it.EV, it.P, self.sc, row, 0)
+        if it.S[K.S_NEV] == 0:
+            row[O_TEVENT] = self._last_event_time(0)
+        return tuple(row.tolist())
 
     def _last_event_time(self, r: int | None = None) -> float:
         """Time [s] of the last event (mode change) so far; -1 before the first."""
@@ -274,6 +353,7 @@ class DrillBitModel:
 
     def set_state(self, s) -> None:
         st, self._omega_top, self._wob = s
+        self.sc[SC_WOB] = self._wob
         self._integ.set_state(st)
 
     def to_bytes(self) -> bytes:
@@ -282,6 +362,7 @@ class DrillBitModel:
 
     def from_bytes(self, b: bytes) -> None:
         self._omega_top, self._wob = (float(v) for v in np.frombuffer(b[:16], dtype=float))
+        self.sc[SC_WOB] = self._wob
         self._integ.from_bytes(b[16:])
 
 
@@ -295,4 +376,4 @@ def field_like_params() -> SIParams:
     return p
 
 
-__all__ = ["DrillBitModel", "OUTPUT_UNITS", "field_like_params"]
+__all__ = ["DrillBitModel", "OUTPUT_UNITS", "field_like_params", "output_row", "step_row"]

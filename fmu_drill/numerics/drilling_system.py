@@ -45,15 +45,25 @@ from ..jit import njit
 from ..physics.coupled import (
     OFF_BOTTOM_MODES,
     P_OMTOP,
-    STICK,
     STUCK_MODES,
     SIParams,
-    bit_forces,
 )
 from ..physics.string import DrillString, StringPreset, load_string_preset
 from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams, topdrive_step
 from . import coupled_kernel as K
-from .drillbit_model import DrillBitModel
+from .drillbit_model import (
+    N_OUT,
+    SC_C,
+    SC_L,
+    SC_T0,
+    SC_TS,
+    SC_V0,
+    SC_W0,
+    SC_WOB,
+    SC_WSC,
+    DrillBitModel,
+    output_row,
+)
 from .metrics import fundamental_period
 from .string_kernel import (
     BOT_TORQUE,
@@ -175,39 +185,6 @@ X_ON, X_TOPKIND, X_TOPVAL, X_Z0, X_ZB, X_WB = range(6)
 ST_BAD_WOB = -100  # fused-loop status: the axial string pulls the bit (weight < 0), refused
 # top-drive parameters TQ (TopDrive.step's arguments after the state)
 (Q_SP, Q_J, Q_JC, Q_KP, Q_KI, Q_TMAX, Q_Z, Q_KZT, Q_FHP) = range(9)
-# bit scales BQ (DrillBitModel's SI conversion)
-(B_TS, B_T0, B_C, B_OM0, B_V0, B_L, B_WSC, B_WOB, B_W0) = range(9)
-
-
-@njit
-def bit_record(HT, HY, FS, S, P, BQ):
-    """(omega_bit, torque_string, torque_bit, wob, rop, depth, mode) of the bit's current
-    node, SI: the same expressions as :meth:`DrillBitModel.output_values`."""
-    ts = BQ[B_TS]
-    C = BQ[B_C]
-    L = BQ[B_L]
-    V0 = BQ[B_V0]
-    n = S[K.S_N] - 1
-    u = HY[n, K.C_U]
-    up = HY[n, K.C_UP]
-    phi = HY[n, K.C_PHI]
-    phip = HY[n, K.C_PHIP]
-    phit = HY[n, K.C_PHIT]
-    t = HT[n] * ts
-    D = FS[K.FS_D]
-    mode = S[K.S_MODE]
-    torque_string = BQ[B_T0] + C * (phit - phi)
-    if mode == STICK:
-        wob = BQ[B_WOB]
-        torque_bit = torque_string
-    else:
-        wob, torque_bit = bit_forces(mode, up, D, phi, phit, P)
-        wob *= BQ[B_WSC]
-        torque_bit *= C
-    return ((BQ[B_OM0] + phip) / ts, torque_string, torque_bit, wob, V0 + L / ts * up,
-            V0 * t + L * u, float(mode))
-
-
 def _make_fused(key: str):
     """The compiled fused loop, its disk cache keyed by ``key`` (a closure variable: numba's
     cache key hashes the closure's values, but not the sources of the functions it calls, so
@@ -216,7 +193,7 @@ def _make_fused(key: str):
     def fused_steps(nsteps, k0, h, every, IS, FX, REC, TT, ctrl, TDX, TQ,
                     A, B, off, cnt, hks, SJ, INA, INB, R, TMP, SS, sub, jb, dt, damped, z0, zb,
                     AX, A2, B2, off2, cnt2, hks2, SJ2, R2, TMP2, SS2, damped2,
-                    HT, HY, HFM, HFP, OUT, EV, S, FS, P, BQ):
+                    HT, HY, HFM, HFP, OUT, EV, S, FS, P, BQ, ROW):
         """Communication steps IS[I_K] + 1 .. ``nsteps`` of a run that started after step ``k0``
         (time (k0 + k) h): top drive, string (``sub`` CFL-1 steps of ``dt`` per step), bit,
         Gauss-Seidel as :meth:`DrillingSystem.step_once`; a row of REC (:data:`RECORD`) and TT
@@ -226,7 +203,9 @@ def _make_fused(key: str):
         TDX: the top-drive state (TopDrive.get_state order), TQ its parameters; A, B: the string's
         invariants (logical layout on entry and on return), SS its scalar state; AX, A2 ... SS2:
         the axial string (AX[X_ON] = 0: off, the bit keeps its weight); HT ... P: the bit
-        integrator's buffers; BQ: the bit's SI scales. Everything is updated in place.
+        integrator's buffers; BQ: the bit's SI scales (the SC of
+        :func:`.drillbit_model.output_row`), ROW a work row for its outputs. Everything is
+        updated in place.
         """
         if len(key) == 0:  # the cache key (see _make_fused); never true
             return -1
@@ -234,7 +213,7 @@ def _make_fused(key: str):
             TDX[0], TDX[1], TDX[2], TDX[3], TDX[4], TDX[5], TDX[6], TDX[7])
         sp, J, jc, kp, ki = TQ[Q_SP], TQ[Q_J], TQ[Q_JC], TQ[Q_KP], TQ[Q_KI]
         tmax, Z, kzt, fhp = TQ[Q_TMAX], TQ[Q_Z], TQ[Q_KZT], TQ[Q_FHP]
-        ts = BQ[B_TS]
+        ts = BQ[SC_TS]
         tau_top = FX[F_TAUTOP]
         om_top = FX[F_OMTOP]
         t_bot = FX[F_TBOT]
@@ -246,8 +225,8 @@ def _make_fused(key: str):
         ax_val = AX[X_TOPVAL]
         za0 = AX[X_Z0]
         zab = AX[X_ZB]
-        wsc = BQ[B_WSC]
-        w0 = BQ[B_W0]
+        wsc = BQ[SC_WSC]
+        w0 = BQ[SC_W0]
         k = IS[I_K]
         phase = IS[I_PHASE]
         r = IS[I_ROW]
@@ -281,7 +260,7 @@ def _make_fused(key: str):
                         status = ST_BAD_WOB
                         break
                     K.set_weight((wob - w0) / wsc, HT, HY, HFP, S, FS, P)
-                    BQ[B_WOB] = wob
+                    BQ[SC_WOB] = wob
                 phase = 1
             if phase == 1:
                 if not frozen:
@@ -291,13 +270,13 @@ def _make_fused(key: str):
                 phase = 2
             # phase 2: the bit torque into the string, the string's new top torque
             n = S[K.S_N] - 1
-            t_bot = BQ[B_T0] + BQ[B_C] * (HY[n, K.C_PHIT] - HY[n, K.C_PHI])
-            v_bot = BQ[B_V0] + BQ[B_L] / ts * HY[n, K.C_UP]
+            t_bot = BQ[SC_T0] + BQ[SC_C] * (HY[n, K.C_PHIT] - HY[n, K.C_PHI])
+            v_bot = BQ[SC_V0] + BQ[SC_L] / ts * HY[n, K.C_UP]
             tau_top = z0 * (om_top - ring_top_b(R, B, off))
             k += 1
             phase = 0
             if k % every == 0:
-                ob = bit_record(HT, HY, FS, S, P, BQ)
+                output_row(HT, HY, FS, S, EV, P, BQ, ROW, 0)
                 if jb > 0.0:
                     wsb = SS[S_OMB]
                 else:
@@ -306,8 +285,14 @@ def _make_fused(key: str):
                 REC[r, 1] = tau_m
                 REC[r, 2] = tau_top
                 REC[r, 3] = wsb
-                for c in range(7):
-                    REC[r, 4 + c] = ob[c]
+                # omega_bit, torque_string, torque_bit, wob, rop, depth, mode
+                REC[r, 4] = ROW[0]
+                REC[r, 5] = ROW[1]
+                REC[r, 6] = ROW[2]
+                REC[r, 7] = ROW[3]
+                REC[r, 8] = ROW[5]
+                REC[r, 9] = ROW[6]
+                REC[r, 10] = ROW[12]
                 if axial:
                     REC[r, 11] = zab * (ring_bottom_a(R2, A2, off2, cnt2) - v_bot)
                     if ax_kind == TOP_VELOCITY:
@@ -493,12 +478,10 @@ class DrillingSystem:
     def _run_fused(self, n: int, every: int, rec: np.ndarray, tt: np.ndarray) -> SystemResult:
         td, st, bit, h = self.td, self.string, self.bit, self.h
         it = bit.integrator
-        p, bp = self.td_params, self.bit_params
-        sc = bit.dim
+        p = self.td_params
         tdx = np.array(td.get_state(), dtype=float)
         tq = np.array([p.omega_sp, p.J, td.jc, td.kp, td.ki, p.tau_max, p.Z, p.k_zt, p.f_hp])
-        bq = np.array([bp.t_star, bp.T0, bp.C, sc.omega0, bp.V0, bp.L_star, bp.W_scale,
-                       bit._wob, bp.W0])
+        bq = bit.sc
         IS = np.array([0, 0, 1, 1 if it.status == K.ST_UNBOUNDED else 0], dtype=np.int64)
         # the bit's top-speed input is set by every step before it is used
         ax = self.axial if self.axial is not None else self.strings.axial
@@ -526,7 +509,8 @@ class DrillingSystem:
                 float(st.Z[0]), float(st.Z[-1]),
                 AX, ax.a, ax.b, ax.section_offsets, ax.cells_per_section, ax.section_hk, ax.SJ,
                 ring2, tmp2, ax.S, ax.damped,
-                it.HT, it.HY, it.HFM, it.HFP, it.OUT, it.EV, it.S, it.FS, it.P, bq)
+                it.HT, it.HY, it.HFM, it.HFP, it.OUT, it.EV, it.S, it.FS, it.P, bq,
+                np.zeros(N_OUT))
             if status == K.ST_DONE:
                 break
             if status == ST_BAD_WOB:  # as the step path: the bit model refuses it
@@ -606,4 +590,4 @@ def drilling_metrics(res: SystemResult, a: float, settle: float = 0.5) -> dict:
 
 
 __all__ = ["DrillingSystem", "SystemResult", "drilling_metrics", "first_mode_hz", "RECORD",
-           "fused_kernel", "bit_record"]
+           "fused_kernel"]
