@@ -12,9 +12,18 @@ t_end = 300, the preset's run length), run in the same process:
    mmap threshold is frozen at 128 KiB and every numpy temporary above it is a fresh mmap).
 
 Each timed run is a whole ``run_sweep`` call: pool start (or client connect), loading the
-compiled kernels in the workers, every point, writing and fsyncing every line. The four
-runs are repeated in rounds (order rotated each round) and the medians, the best times and
-the per-round ratios are printed; the results of all runs must be equal (checked).
+compiled kernels in the workers, every point, writing and fsyncing every line. A round runs
+the four configurations forwards and then backwards (A B C D D C B A), so that a drift of the
+machine's speed that is linear over a round cancels in every ratio; a round's ratio is the ratio
+of the two runs' sums, the headline the ratio of the sums over all rounds (the estimate with
+the least variance), with the rounds' range beside it. The results of all runs must be equal
+(checked).
+
+The speed of this VM's vCPUs drifts by itself (another tenant's load on the host): a fixed
+compiled loop timed before every run gives the spread of the machine's speed during the
+benchmark, printed with the results (on 2026-12-20 it moved between 1.0 and 1.6x its best
+within 30 s on an idle guest). Ratios within a round are trustworthy to about the spread
+between neighbouring runs, not better.
 
 On a shared machine wall-clock ratios move with the other load (the load average is
 printed). So the CPU time of every run is accounted as well, which the other load does not
@@ -49,14 +58,33 @@ from fmu_drill.studies.sweep import (
 )
 
 
+def _calibration_loop(n):
+    x = 0.0
+    for i in range(n):
+        x = x * 0.999999 + (i % 7) * 1e-3
+    return x
+
+
+def machine_speed(fn, n: int = 5_000_000) -> float:
+    """Seconds of CPU time of a fixed compiled loop (the machine's speed now, one core)."""
+    c0 = time.process_time()
+    fn(n)
+    return time.process_time() - c0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=2, help="rounds of A B C D D C B A (2)")
     ap.add_argument("--t-end", type=float, default=300.0)
     ap.add_argument("--side", type=int, default=8, help="grid side (side^2 points)")
     args = ap.parse_args()
     from distributed import LocalCluster
 
+    from fmu_drill.jit import njit
+
+    calib = njit(_calibration_loop)
+    calib(10)
+    speeds = []
     spec = SweepSpec("coupled", t_end=args.t_end)
     n = args.side
     points = build_points([parse_grid(f"omega0=1:4:{n}"), parse_grid(f"v0=0.5:1.5:{n}")])
@@ -101,9 +129,10 @@ def main() -> int:
     try:
         with tempfile.TemporaryDirectory() as d:
             for r in range(args.rounds):
-                order = list(runs)[r % 4:] + list(runs)[:r % 4]
-                for name in order:
-                    out = Path(d) / f"{r}-{name.replace(' ', '_').replace(',', '')}.jsonl"
+                order = list(runs) + list(runs)[::-1]
+                for j, name in enumerate(order):
+                    speeds.append(machine_speed(calib))
+                    out = Path(d) / f"{r}-{j}-{name.replace(' ', '_').replace(',', '')}.jsonl"
                     c0 = cpu_now(which.get(name))
                     s = run_sweep(spec, points, out, progress=False, **runs[name])
                     c1 = cpu_now(which.get(name))
@@ -115,28 +144,40 @@ def main() -> int:
                         ref = recs
                     assert recs == ref, f"{name}: results differ from the first run"
                     assert s.failed == 0 and len(recs) == len(points)
-                t1, t2, td, tr = (times[k][-1] for k in runs)
-                print(f"round {r + 1} ({' -> '.join(order)}): 1 worker {t1:.2f} s, pool of 2 "
-                      f"{t2:.2f} s, dask {td:.2f} s, dask raw {tr:.2f} s; speed-up "
-                      f"{t1 / t2:.2f}, dask overhead {100 * (td / t2 - 1):+.1f} % (raw "
-                      f"{100 * (tr / t2 - 1):+.1f} %)", flush=True)
+                rt = {k: sum(times[k][-2:]) for k in runs}  # this round's two runs each
+                t1, t2, td, tr = (rt[k] / 2 for k in runs)
+                print(f"round {r + 1} ({' -> '.join(order)}), mean of two runs: 1 worker "
+                      f"{t1:.2f} s, pool of 2 {t2:.2f} s, dask {td:.2f} s, dask raw {tr:.2f} s; "
+                      f"speed-up {t1 / t2:.2f}, dask overhead {100 * (td / t2 - 1):+.1f} % "
+                      f"(raw {100 * (tr / t2 - 1):+.1f} %)", flush=True)
     finally:
         for c in clusters.values():
             c.close()
     med = {k: statistics.median(v) for k, v in times.items()}
-    sp = [a / b for a, b in zip(times["1 worker"], times["pool of 2"], strict=True)]
-    ov = [a / b - 1 for a, b in zip(times["dask 2 workers"], times["pool of 2"], strict=True)]
+    tot = {k: sum(v) for k, v in times.items()}
+
+    def per_round(a, b):
+        return [sum(times[a][2 * r:2 * r + 2]) / sum(times[b][2 * r:2 * r + 2])
+                for r in range(args.rounds)]
+
+    sp = per_round("1 worker", "pool of 2")
+    ov = [x - 1 for x in per_round("dask 2 workers", "pool of 2")]
+    ovr = [x - 1 for x in per_round("dask, raw allocator", "pool of 2")]
+    sp_all = tot["1 worker"] / tot["pool of 2"]
+    ov_all = tot["dask 2 workers"] / tot["pool of 2"] - 1
+    ovr_all = tot["dask, raw allocator"] / tot["pool of 2"] - 1
+    best_speed = min(speeds)
+    sq = sorted(x / best_speed for x in speeds)
+    print(f"machine speed before each run (a fixed compiled loop, CPU time over its best): "
+          f"median {statistics.median(sq):.2f}, max {sq[-1]:.2f} ({len(sq)} samples)")
     print(f"median: 1 worker {med['1 worker']:.2f} s, pool of 2 {med['pool of 2']:.2f} s, "
           f"dask {med['dask 2 workers']:.2f} s")
-    print(f"speed-up 2 workers vs 1: median {statistics.median(sp):.2f} (rounds "
+    print(f"SPEED-UP 2 workers vs 1: {sp_all:.2f} over all runs (rounds "
           f"{min(sp):.2f}-{max(sp):.2f}; target >= 1.8)")
-    print(f"dask overhead vs local pool: median {100 * statistics.median(ov):+.1f} % (rounds "
+    print(f"DASK OVERHEAD vs local pool: {100 * ov_all:+.1f} % over all runs (rounds "
           f"{100 * min(ov):+.1f} .. {100 * max(ov):+.1f} %; target <= 15 %)")
-    ovr = [a / b - 1 for a, b in zip(times["dask, raw allocator"], times["pool of 2"],
-                                     strict=True)]
-    print(f"  baseline, workers as dask's nanny starts them (allocator not tuned): median "
-          f"{100 * statistics.median(ovr):+.1f} % (rounds {100 * min(ovr):+.1f} .. "
-          f"{100 * max(ovr):+.1f} %)")
+    print(f"  baseline, workers as dask's nanny starts them (allocator not tuned): "
+          f"{100 * ovr_all:+.1f} % (rounds {100 * min(ovr):+.1f} .. {100 * max(ovr):+.1f} %)")
     best = {k: min(v) for k, v in times.items()}
     print(f"best: 1 worker {best['1 worker']:.2f} s, pool of 2 {best['pool of 2']:.2f} s, "
           f"dask {best['dask 2 workers']:.2f} s: speed-up "
@@ -158,10 +199,11 @@ def main() -> int:
     print(f"  dask against the pool, CPU: {100 * ((da + db) / (pa + pb) - 1):+.1f} %; without "
           f"the idle background over the (loaded) wall time ({bg:.2f} s): "
           f"{100 * ((da + db - bg) / (pa + pb) - 1):+.1f} %")
-    print(f"all {len(runs) * args.rounds} runs gave equal results; load average now "
+    print(f"all {2 * len(runs) * args.rounds} runs gave equal results; load average now "
           f"{os.getloadavg()[0]:.2f}")
-    print(json.dumps({"points": len(points), "times": times, "cpu": cpus, "speedup": sp,
-                      "dask_overhead": ov, "dask_overhead_raw_allocator": ovr}))
+    print(json.dumps({"points": len(points), "times": times, "cpu": cpus, "speedup": sp_all,
+                      "speedup_rounds": sp, "dask_overhead": ov_all, "dask_overhead_rounds": ov,
+                      "dask_overhead_raw_allocator": ovr_all, "machine_speed": speeds}))
     return 0
 
 
