@@ -78,7 +78,11 @@ def main() -> int:
     ap.add_argument("--t-end", type=float, default=300.0)
     ap.add_argument("--side", type=int, default=8, help="grid side (side^2 points)")
     args = ap.parse_args()
+    import logging
+
     from distributed import LocalCluster
+
+    logging.getLogger("distributed").setLevel(logging.WARNING)  # no INFO lines at close
 
     from fmu_drill.jit import njit
 
