@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError, check_finite
+from ..jit import ENABLED as NUMBA
 from ..jit import njit
 from ..physics.coupled import (
     AIR,
@@ -175,6 +176,8 @@ class DrillBitModel:
         self.sc = np.array([p.t_star, p.L_star, p.V0, p.T0, p.C, p.Omega0, p.W_scale, p.W0,
                             p.W0, d.omega0, d.delta0, p.T0 / p.C])  # output_row's SC
         self._row = np.zeros(N_OUT)
+        self._row_args = ((self.sc, self._row) if NUMBA else
+                          (memoryview(self.sc), memoryview(self._row)))
 
     # -- inputs and time -----------------------------------------------------------------
     @property
@@ -233,7 +236,10 @@ class DrillBitModel:
         is the same as a dict)."""
         it = self._integ
         row = self._row
-        output_row(it.HT, it.HY, it.FS, it.S, it.EV, it.P, self.sc, row, 0)
+        # the integrator's buffers as its kernel takes them (memoryviews in plain Python: they
+        # give Python floats, output_row then runs 2x faster than on numpy scalars)
+        a = it._args
+        output_row(a[0], a[1], a[7], a[6], a[5], a[8], *self._row_args, 0)
         if it.S[K.S_NEV] == 0:
             row[O_TEVENT] = self._last_event_time(0)
         return tuple(row.tolist())
