@@ -789,10 +789,19 @@ def _commit(HT, HY, HFM, HFP, FS, S, P, t, u, upl, up, phi, phip, phit, al, bl, 
     dphit = P[P_OMTOP] - P[P_OM0]
     on_left = mode_left != AIR and mode_left != AIRSTICK
     on_right = mode_right != AIR and mode_right != AIRSTICK
-    rho_l, drho_l = surface_node(on_left, -1, t, u, upl, phi, phip, sig, HT, HY, HFM, HFP,
-                                 S, P)
-    rho_r, drho_r = surface_node(on_right, 1, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
-                                 P)
+    # on bottom the surface is the bit path: surface_node's first line, without the call (a
+    # call of a non-inlined kernel function with its six arrays: the bit kernel alone went
+    # from 1.17 to 1.04 us a step on well-3km, benchmarks/bench_string.py parts)
+    if on_left:
+        rho_l, drho_l = u, upl
+    else:
+        rho_l, drho_l = surface_node(False, -1, t, u, upl, phi, phip, sig, HT, HY, HFM, HFP,
+                                     S, P)
+    if on_right:
+        rho_r, drho_r = u, up
+    else:
+        rho_r, drho_r = surface_node(False, 1, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
+                                     P)
     HT[n] = t
     HY[n, C_U] = u
     HY[n, C_UP] = up
