@@ -11,10 +11,12 @@ every run checked equal:
    two of them alive during the local runs, as this benchmark did until 2026-12-20, took that
    CPU from the pool and lowered the measured speed-up from 2.04 to 1.70-1.78.
 2. **dask overhead**: the pool of 2 against a dask.distributed LocalCluster with 2 worker
-   processes (1 thread each), T_dask/T_pool - 1 (target <= 15 %), and as its baseline a
-   cluster whose workers keep the allocator that dask's nanny gives them
-   (``run_sweep(tune_workers=False)``: MALLOC_TRIM_THRESHOLD_ set, glibc's mmap threshold
-   frozen at 128 KiB, every numpy temporary above it a fresh mmap). Each dask run starts its
+   processes (1 thread each), T_dask/T_pool - 1 (target <= 15 %): the workers as
+   ``fmu-drill sweep --scheduler`` prepares them (allocator tuned, statistical profiler
+   paused for the sweep), and as its baseline a cluster whose workers stay as dask's nanny
+   starts them (``run_sweep(tune_workers=False)``: MALLOC_TRIM_THRESHOLD_ set, glibc's mmap
+   threshold frozen at 128 KiB, every numpy temporary above it a fresh mmap; the profiler
+   sampling every 10 ms). Each dask run starts its
    own cluster and warms its workers before the timing (start-up printed apart: a cluster is
    long-lived) and closes it after, so no cluster is alive during a pool run and only the
    timed one during a dask run (its idle background is part of its cost).
@@ -193,7 +195,7 @@ def main() -> int:
           f"{min(sp_r):.2f}-{max(sp_r):.2f}; target >= 1.8)")
     print(f"DASK OVERHEAD vs local pool: {100 * ov_all:+.1f} % over all runs (rounds "
           f"{100 * min(ov_r):+.1f} .. {100 * max(ov_r):+.1f} %; target <= 15 %)")
-    print(f"  baseline, workers as dask's nanny starts them (allocator not tuned): "
+    print(f"  baseline, workers as dask's nanny starts them (allocator, profiler): "
           f"{100 * ovr_all:+.1f} % (rounds {100 * min(ovr_r):+.1f} .. "
           f"{100 * max(ovr_r):+.1f} %)")
     cm = {k: (statistics.median(a for a, _ in v), statistics.median(b for _, b in v))

@@ -22,7 +22,9 @@ from fmu_drill.studies.sweep import (
     load_sweep,
     mmap_served,
     parse_grid,
+    prepare_worker,
     read_list,
+    resume_worker,
     run_sweep,
 )
 
@@ -150,6 +152,10 @@ def _without_fmu_bundles(monkeypatch):
     monkeypatch.setattr(sys, "path", keep)
 
 
+def _profiler_running(dask_worker=None) -> bool:
+    return dask_worker.periodic_callbacks["profile"].is_running()
+
+
 def test_dask_local_cluster_equals_local(tmp_path, monkeypatch):
     distributed = pytest.importorskip("distributed")
     _without_fmu_bundles(monkeypatch)
@@ -166,8 +172,18 @@ def test_dask_local_cluster_equals_local(tmp_path, monkeypatch):
         with distributed.Client(cluster.scheduler_address) as client:
             served = client.run(mmap_served)
             env = client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_")
+            # the workers' statistical profiler was paused for the sweep and runs again
+            prof = client.run(_profiler_running)
+            paused = client.run(prepare_worker, spec)  # as the sweep prepares a worker
+            prof_paused = client.run(_profiler_running)
+            resumed = client.run(resume_worker)
+            prof_after = client.run(_profiler_running)
     assert set(env.values()) == {"65536"}  # the condition the tuning is for is really there
     assert list(served.values()) == [False, False]
+    assert list(paused.values()) == [True, True]  # the allocator tuned
+    assert list(prof.values()) == [True, True] == list(prof_after.values())
+    assert list(prof_paused.values()) == [False, False]
+    assert list(resumed.values()) == [["profile", "profile-cycle"]] * 2
     assert s.workers == 2 and s.computed == 6
     h1, r1 = load_sweep(local)
     h2, r2 = load_sweep(d)

@@ -556,11 +556,38 @@ def mmap_served(nbytes: int = 1 << 20) -> bool | None:
     return grew
 
 
-def prepare_worker(spec: SweepSpec) -> bool:
-    """On a dask worker: tune its allocator for numpy temporaries, load the kernels."""
+# dask's statistical profiler: a worker samples its task threads' Python stacks every 10 ms
+# (distributed.worker.profile); on compute-bound points it cost ~5 % (docs/studies.md)
+_PROFILER = ("profile", "profile-cycle")
+
+
+def prepare_worker(spec: SweepSpec, dask_worker=None) -> bool:
+    """On a dask worker: tune its allocator for numpy temporaries, pause its statistical
+    profiler for the sweep (:func:`resume_worker` restarts what this stopped), load the
+    kernels."""
     tuned = tune_allocator()
+    if dask_worker is not None:
+        pc = getattr(dask_worker, "periodic_callbacks", {})
+        stopped = [k for k in _PROFILER if k in pc and pc[k].is_running()]
+        for k in stopped:
+            pc[k].stop()
+        paused = getattr(dask_worker, "_fmu_drill_paused", [])
+        dask_worker._fmu_drill_paused = paused + stopped
     warm(spec)
     return tuned
+
+
+def resume_worker(dask_worker=None) -> list[str]:
+    """On a dask worker after a sweep: restart the periodic callbacks that
+    :func:`prepare_worker` stopped; returns their names."""
+    names = list(getattr(dask_worker, "_fmu_drill_paused", []))
+    pc = getattr(dask_worker, "periodic_callbacks", {})
+    for k in names:
+        if k in pc:
+            pc[k].start()
+    if dask_worker is not None:
+        dask_worker._fmu_drill_paused = []
+    return names
 
 
 def warm(spec: SweepSpec) -> None:
@@ -720,8 +747,9 @@ def run_sweep(spec: SweepSpec, points: Sequence[dict], out: str | Path, *,
 
     workers: local process pool size (default: all cores; 1 runs in this process);
     scheduler: a dask.distributed address (or pass a ``client``); tune_workers: set each dask
-    worker's allocator for numpy temporaries first (:func:`tune_allocator`). Every check is
-    made before the first point runs (names, output file, scheduler)."""
+    worker's allocator for numpy temporaries first (:func:`tune_allocator`) and pause its
+    statistical profiler until the sweep ends (:func:`prepare_worker`, :func:`resume_worker`).
+    Every check is made before the first point runs (names, output file, scheduler)."""
     t0 = time.perf_counter()
     points = [dict(p) for p in points]
     check_points(spec, points)
@@ -817,7 +845,9 @@ def _dask_results(client, spec, points, todo, stack: ExitStack,
         return iter(())
     from distributed import as_completed
 
-    client.run(prepare_worker if tune else warm, spec)  # allocator, compiled kernels
+    client.run(prepare_worker if tune else warm, spec)  # allocator, profiler, kernels
+    if tune:  # the workers' profiler runs again after the sweep, however it ends
+        stack.callback(client.run, resume_worker)
     futs = client.map(run_point, [spec] * len(todo), todo, [points[i] for i in todo],
                       pure=False)
     stack.callback(client.cancel, futs)
