@@ -34,7 +34,14 @@ import time
 
 import numpy as np
 
-from fmu_drill.jit import njit
+from fmu_drill.jit import ENABLED
+
+if ENABLED:  # the loops below are compiled afresh each run: numba's disk cache of a function
+    # is not invalidated when a kernel it calls (in another file) changes, so a cached loop
+    # would time the kernel of an earlier build
+    from numba import njit
+else:  # pragma: no cover
+    from fmu_drill.jit import njit
 from fmu_drill.numerics import coupled_kernel as K
 from fmu_drill.numerics.drilling_system import DrillingSystem
 from fmu_drill.numerics.string_kernel import (

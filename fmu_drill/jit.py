@@ -21,8 +21,18 @@ except ImportError:  # pragma: no cover
 ENABLED = _numba is not None
 
 
-def njit(fn):
-    """Compile ``fn`` with numba (cached on disk) when available, else return it unchanged."""
+def njit(fn=None, *, inline: bool = False):
+    """Compile ``fn`` with numba (cached on disk) when available, else return it unchanged.
+
+    ``@njit(inline=True)``: numba inlines the function into every compiled caller (in its
+    IR: the same operations, no call). For a small function that a hot loop calls several
+    times a step with arrays: each call of a compiled function that is not inlined passes its
+    arrays with reference-count calls (the delay solve of the coupled kernel: 1.0 -> 0.8 us a
+    step, docs/coupled-model.md section 7)."""
+    if fn is None:
+        return lambda f: njit(f, inline=inline)
     if _numba is None:
         return fn
+    if inline:
+        return _numba.njit(cache=True, nogil=True, inline="always")(fn)
     return _numba.njit(cache=True, nogil=True)(fn)

@@ -129,7 +129,7 @@ def _theta(HT, HY, k, om0):
     return om0 * HT[k] + HY[k, C_PHI]
 
 
-@njit
+@njit(inline=True)  # four times a step (RK4), with six arrays: see jit.njit
 def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P):
     """sigma with theta(sigma) = theta(t) - 2 pi/n on the history, (10).
 
@@ -204,7 +204,7 @@ def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P):
     return s
 
 
-@njit
+@njit(inline=True)  # four times a step (RK4), with six arrays: see jit.njit
 def evaluate(mode, t, u, up, phi, phit, HT, HY, HFM, HFP, S, P):
     """(u'', phi'', D, sigma) at (t, state) in ``mode``: delay, surface, depth, field."""
     sig = solve_sigma(HT, HY, HFM, HFP, S, t, phi, P)
