@@ -353,7 +353,7 @@ def step(mode, s, HT, HY, HFM, HFP, S, P):
 
 
 # -- events -----------------------------------------------------------------------------------
-@njit
+@njit(inline=True)  # every step: see jit.njit
 def mode_event(mode, method, frozen, j):
     """Event type j of ``mode`` (-1 past the last). Frozen delay: no lift-off, no stick."""
     if mode == VPLUS:
@@ -389,7 +389,7 @@ def band_eta(method, P):
     return P[P_ETA] * math.sqrt(P[P_N] * P[P_PSI])
 
 
-@njit
+@njit(inline=True)  # every step: see jit.njit
 def event_value(et, mode, method, up, phip, phi, phit, D, P):
     """Event function of type ``et``; the event happens where it falls from > 0 to <= 0."""
     r = up + P[P_V0]
@@ -781,7 +781,7 @@ def _locate_bp(mode, xb, ea, sb, eb, phi0, dphi0, phi1, dphi1, HT, HY, HFM, HFP,
     return sb, False, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@njit
+@njit(inline=True)  # every step: see jit.njit
 def _commit(HT, HY, HFM, HFP, FS, S, P, t, u, upl, up, phi, phip, phit, al, bl, ar, br,
             D, sig, mode_left, mode_right):
     """Append a node (left derivatives al, bl of mode_left; right ar, br of mode_right)."""
