@@ -851,4 +851,6 @@ def _dask_results(client, spec, points, todo, stack: ExitStack,
     futs = client.map(run_point, [spec] * len(todo), todo, [points[i] for i in todo],
                       pure=False)
     stack.callback(client.cancel, futs)
-    return (f.result() for f in as_completed(futs, loop=client.loop))
+    # with_results: the client fetches the results of the tasks that finish together in one
+    # gather, not one round trip each (each result is still yielded as soon as it is here)
+    return (r for _, r in as_completed(futs, loop=client.loop, with_results=True))
