@@ -153,9 +153,9 @@ def main() -> int:
         assert recs == ref, f"{name}: results differ from the first run"
         assert s.failed == 0 and len(recs) == len(points)
 
-    def per_round(a, b, k):
-        return [sum(times[a][k * r:k * r + k]) / sum(times[b][k * r:k * r + k])
-                for r in range(args.rounds)]
+    def per_round(a: list[float], b: list[float]) -> list[float]:
+        """Ratio of each round's sums (two runs of each configuration a round)."""
+        return [sum(a[2 * r:2 * r + 2]) / sum(b[2 * r:2 * r + 2]) for r in range(args.rounds)]
 
     with tempfile.TemporaryDirectory() as d:
         j = 0
@@ -174,13 +174,11 @@ def main() -> int:
             if phase == "speed-up":
                 pool_phase1 = times["pool of 2"][base:]
                 times["pool of 2"] = []  # phase 2 has its own pool runs (its rounds' ratios)
-    times_pool_all = pool_phase1 + times["pool of 2"]
     tot = {k: sum(v) for k, v in times.items()}
-    sp_r = [sum(times["1 worker"][2 * r:2 * r + 2]) / sum(pool_phase1[2 * r:2 * r + 2])
-            for r in range(args.rounds)]
+    sp_r = per_round(times["1 worker"], pool_phase1)
     sp_all = tot["1 worker"] / sum(pool_phase1)
-    ov_r = [x - 1 for x in per_round("dask 2 workers", "pool of 2", 2)]
-    ovr_r = [x - 1 for x in per_round("dask, raw allocator", "pool of 2", 2)]
+    ov_r = [x - 1 for x in per_round(times["dask 2 workers"], times["pool of 2"])]
+    ovr_r = [x - 1 for x in per_round(times["dask, raw allocator"], times["pool of 2"])]
     ov_all = tot["dask 2 workers"] / tot["pool of 2"] - 1
     ovr_all = tot["dask, raw allocator"] / tot["pool of 2"] - 1
     sq = sorted(x / min(speeds) for x in speeds)
@@ -209,7 +207,7 @@ def main() -> int:
     print(f"all {sum(len(v) for v in times.values()) + len(pool_phase1)} runs gave equal "
           f"results; load average now {os.getloadavg()[0]:.2f}")
     print(json.dumps({"points": len(points), "times": times, "pool_phase1": pool_phase1,
-                      "pool_all": times_pool_all, "cpu": cpus, "speedup": sp_all,
+                      "cpu": cpus, "speedup": sp_all,
                       "speedup_rounds": sp_r, "dask_overhead": ov_all,
                       "dask_overhead_rounds": ov_r, "dask_overhead_raw_allocator": ovr_all,
                       "machine_speed": speeds, "cluster_startup": startups}))

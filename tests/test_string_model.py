@@ -87,18 +87,23 @@ def test_two_sections_rounded_to_cells_are_exact_for_the_represented_lengths():
     np.testing.assert_allclose(modes(m, 3), continuum_frequencies(rounded, 3), rtol=1e-9)
 
 
-def test_travel_time_is_L_over_c():
-    s = uniform_string(3000.0)
-    m = StringModel(s, cells=300)
-    m.set_inputs(omega_top=1.0, torque_bottom=0.0)  # a velocity step at the top
+def _first_arrival(m: StringModel, steps: int = 400) -> tuple[float, float]:
+    """(time, bottom velocity) when a unit velocity step at the top first moves the bottom."""
+    m.set_inputs(omega_top=1.0, torque_bottom=0.0)
     t, wb = [], []
-    for k in range(1, 400):
+    for k in range(1, steps):
         m.advance(k * m.dt)
         t.append(m.t)
         wb.append(m.omega_bottom())
-    first = t[int(np.argmax(np.abs(np.array(wb)) > 1e-12))]
+    i = int(np.argmax(np.abs(np.array(wb)) > 1e-12))
+    return t[i], wb[i]
+
+
+def test_travel_time_is_L_over_c():
+    s = uniform_string(3000.0)
+    first, wb = _first_arrival(StringModel(s, cells=300))  # a velocity step at the top
     assert first == pytest.approx(s.travel_time, rel=1e-12)
-    assert wb[int(np.argmax(np.abs(np.array(wb)) > 1e-12))] == pytest.approx(2.0)  # free end
+    assert wb == pytest.approx(2.0)  # free end
 
 
 def test_reflection_at_a_section_change():
@@ -308,16 +313,10 @@ def test_axial_two_sections_exact_when_the_cells_fit():
 def test_axial_travel_time_is_L_over_c_axial():
     s = uniform_string(3000.0)
     m = StringModel(s, dt=3000.0 / PIPE.c_axial / 300, kind="axial")
-    m.set_inputs(omega_top=1.0, torque_bottom=0.0)  # a velocity step at the hook
-    t, vb = [], []
-    for k in range(1, 400):
-        m.advance(k * m.dt)
-        t.append(m.t)
-        vb.append(m.omega_bottom())
-    first = int(np.argmax(np.abs(np.array(vb)) > 1e-12))
-    assert t[first] == pytest.approx(3000.0 / PIPE.c_axial, rel=1e-12)  # 0.580 s
+    first, vb = _first_arrival(m)  # a velocity step at the hook
+    assert first == pytest.approx(3000.0 / PIPE.c_axial, rel=1e-12)  # 0.580 s
     assert s.travel_time_of("axial") == pytest.approx(3000.0 / 5172.19, rel=1e-6)
-    assert vb[first] == pytest.approx(2.0)  # a free end doubles the velocity
+    assert vb == pytest.approx(2.0)  # a free end doubles the velocity
 
 
 def test_axial_reflection_at_a_section_change():

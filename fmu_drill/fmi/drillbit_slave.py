@@ -149,7 +149,7 @@ class DrillBitSlave(FmuSlave):
             order = [self._vr[k] for k in self._out_names] == list(
                 range(lo, lo + len(self._out_names)))
             if fn is not None and order and self._out_names == list(self.core.OUTPUT_NAMES):
-                # the integrator's arrays are taken at each call (its _args): a history that
+                # the integrator's arrays are taken at each call (its buffers): a history that
                 # grows or a restored state replaces them
                 self._fast = (fn, self.core.integrator, self.core.sc, self._vals, lo, S_NEV,
                               lo + O_TEVENT)
@@ -167,7 +167,7 @@ class DrillBitSlave(FmuSlave):
                 # the step, the inputs (DrillBitModel.set_inputs' checks made here) and the
                 # outputs into the value array in one compiled call (drillbit_model.step_row)
                 fn, it, sc, v, lo, nev, tev = fast
-                st = fn(t_end, w, wob, use, *it._args, sc, v, lo)
+                st = fn(t_end, w, wob, use, *it.buffers, sc, v, lo)
                 core.set_held_inputs(w, wob if use else None)
                 if st == 0:
                     if it.S[nev] == 0:  # no event in the kernel's buffer: the flushed ones

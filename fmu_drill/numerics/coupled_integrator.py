@@ -310,6 +310,13 @@ class CoupledIntegrator(BufferedKernelDriver):
         compiled = NUMBA or self._kernel is not None
         self._args = arrs if compiled else tuple(memoryview(a) for a in arrs)
 
+    @property
+    def buffers(self) -> tuple:
+        """The kernel's buffers (HT, HY, HFM, HFP, OUT, EV, S, FS, P) as its ``advance`` takes
+        them now (memoryviews for the pure-Python kernel); a grown history or a restored state
+        replaces them, so take them at each call."""
+        return self._args
+
     def use_kernel(self, advance: Callable | None = None,
                    set_weight: Callable | None = None) -> None:
         """Run ``advance`` instead of ``coupled_kernel.advance`` (None: back to it), and

@@ -171,8 +171,7 @@ class DrillBitModel:
         self._wob = params.W0
         d = self.dim
         p = params
-        self._scales = (p.t_star, p.L_star, p.V0, p.T0, p.C, p.Omega0, p.W_scale, d.n, d.beta,
-                        d.lambda_, d.omega0, d.delta0, p.T0 / p.C)
+        self._ts = p.t_star  # [s], the time scale (a Python float for the per-step calls)
         self.sc = np.array([p.t_star, p.L_star, p.V0, p.T0, p.C, p.Omega0, p.W_scale, p.W0,
                             p.W0, d.omega0, d.delta0, p.T0 / p.C])  # output_row's SC
         self._row = np.zeros(N_OUT)
@@ -199,7 +198,7 @@ class DrillBitModel:
         p = self.params
         if not math.isfinite(omega_top):
             raise ParameterError("omega_top", omega_top, "a finite angular velocity [rad/s]")
-        self._integ.P[P_OMTOP] = omega_top * self._scales[0]
+        self._integ.P[P_OMTOP] = omega_top * self._ts
         self._omega_top = omega_top
         if wob is not None:
             wob = check_finite("wob", wob)
@@ -221,7 +220,7 @@ class DrillBitModel:
 
     def advance(self, t_end: float) -> None:
         """Integrate to ``t_end`` [s] (>= t)."""
-        ts = self._scales[0]
+        ts = self._ts
         it = self._integ
         t = float(it.HT[it.S[K.S_N] - 1]) * ts
         if not (t_end >= t - 1e-12 * (1.0 + abs(t)) and math.isfinite(t_end)):
@@ -238,7 +237,7 @@ class DrillBitModel:
         row = self._row
         # the integrator's buffers as its kernel takes them (memoryviews in plain Python: they
         # give Python floats, output_row then runs 2x faster than on numpy scalars)
-        a = it._args
+        a = it.buffers
         output_row(a[0], a[1], a[7], a[6], a[5], a[8], *self._row_args, 0)
         if it.S[K.S_NEV] == 0:
             row[O_TEVENT] = self._last_event_time(0)
@@ -249,9 +248,9 @@ class DrillBitModel:
         it = self._integ
         r = int(it.S[K.S_NEV]) if r is None else r
         if r:
-            return float(it.EV[r - 1, 0]) * self._scales[0]
+            return float(it.EV[r - 1, 0]) * self._ts
         if it._ev_chunks:
-            return float(it._ev_chunks[-1][-1, 0]) * self._scales[0]
+            return float(it._ev_chunks[-1][-1, 0]) * self._ts
         return -1.0
 
     def outputs(self) -> dict[str, float]:
