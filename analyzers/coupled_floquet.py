@@ -36,7 +36,7 @@ depth translation u -> u + c of the whole history: D depends only on u - u~).
 
 The input is a :class:`CoupledOrbit`; :func:`orbit_from_trajectory` makes one from a core
 :class:`~fmu_drill.numerics.coupled_trajectory.CoupledTrajectory`, and
-:func:`fmu_drill.fmi.trajectory.orbit_from_cosim` from a co-simulation record of the DrillBit
+:func:`fmu_drill.cosim.trajectory.orbit_from_cosim` from a co-simulation record of the DrillBit
 FMU (its exported J_A, J_B, t_n, mode and event times).
 """
 

@@ -15,11 +15,11 @@ import argparse
 import time
 
 import numpy as np
+from fmu_drill_analyzers.continuation import Settings, continue_branch
+from fmu_drill_analyzers.problem import AxialProblem
+from fmu_drill_analyzers.shooting import continuation as natural
 from threadpoolctl import threadpool_limits
 
-from analyzers.continuation import Settings, continue_branch
-from analyzers.problem import AxialProblem
-from analyzers.shooting import continuation as natural
 from fmu_drill.physics.axial import AxialParams
 
 

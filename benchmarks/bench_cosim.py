@@ -26,9 +26,9 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from fmu_drill.fmi.build import aot_kernel, build_fmus
-from fmu_drill.fmi.master import FmuSpec, Master
-from fmu_drill.fmi.system import CONNECTIONS, RECORD
+from fmu_drill.cosim.build import aot_kernel, build_fmus
+from fmu_drill.cosim.master import FmuSpec, Master
+from fmu_drill.cosim.system import CONNECTIONS, RECORD
 
 TRIVIAL = '''
 from pythonfmu import Fmi2Slave, Real, Fmi2Causality

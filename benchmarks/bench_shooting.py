@@ -14,10 +14,10 @@ import statistics
 import time
 
 import numpy as np
+from fmu_drill_analyzers import AxialProblem
+from fmu_drill_analyzers.floquet import monodromy_finite_difference
+from fmu_drill_analyzers.shooting import shoot, simulate_guess
 
-from analyzers import AxialProblem
-from analyzers.floquet import monodromy_finite_difference
-from analyzers.shooting import shoot, simulate_guess
 from fmu_drill.numerics.integrators import simulate
 from fmu_drill.numerics.measure import measure
 from fmu_drill.physics.axial import AxialParams, MethodOptions

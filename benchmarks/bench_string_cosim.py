@@ -30,11 +30,11 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from fmu_drill.fmi.build import build_fmus
-from fmu_drill.fmi.master import FmuSpec, Master
-from fmu_drill.fmi.string_system import CONNECTIONS, ORDER, RECORD, string_starts
-from fmu_drill.fmi.system import CONNECTIONS as CONNECTIONS_2
-from fmu_drill.fmi.system import RECORD as RECORD_2
+from fmu_drill.cosim.build import build_fmus
+from fmu_drill.cosim.master import FmuSpec, Master
+from fmu_drill.cosim.string_system import CONNECTIONS, ORDER, RECORD, string_starts
+from fmu_drill.cosim.system import CONNECTIONS as CONNECTIONS_2
+from fmu_drill.cosim.system import RECORD as RECORD_2
 
 PRESET = "well-3km"
 

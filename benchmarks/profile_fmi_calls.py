@@ -37,9 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fmu_drill.fmi.build import build_fmus
-from fmu_drill.fmi.master import FmuSpec, Master
-from fmu_drill.fmi.string_system import CONNECTIONS, ORDER, RECORD, string_starts
+from fmu_drill.cosim.build import build_fmus
+from fmu_drill.cosim.master import FmuSpec, Master
+from fmu_drill.cosim.string_system import CONNECTIONS, ORDER, RECORD, string_starts
 
 TRIVIAL = (Path(__file__).parents[1] / "tests" / "fmus" / "fmu_drill_test_trivial.py").read_text()
 

@@ -43,7 +43,7 @@ def _runtime():
         spec.loader.exec_module(mod)
         # every module that imports fmu_drill.jit must be imported here, while numba
         # is disabled: jit reads FMU_DRILL_NO_NUMBA once, at its import
-        for sub in ("jit", "fmi.slave", "fmi.drillbit_slave", "physics.coupled",
+        for sub in ("jit", "fmu.slave", "fmu.drillbit_slave", "physics.coupled",
                     "numerics.drillbit_model"):
             importlib.import_module(f"{_RUNTIME}.{sub}")
     finally:
@@ -55,7 +55,7 @@ def _runtime():
 
 
 def _slave_base():
-    return importlib.import_module(_runtime().__name__ + ".fmi.drillbit_slave").DrillBitSlave
+    return importlib.import_module(_runtime().__name__ + ".fmu.drillbit_slave").DrillBitSlave
 
 
 # pythonfmu 0.7 executes this script again at every instantiation (in this module's globals,
@@ -66,4 +66,4 @@ if "DrillBit" in globals():
     DrillBit = globals()["DrillBit"]
 else:
     class DrillBit(_slave_base()):
-        """The DrillBit FMU (all behaviour in fmu_drill.fmi.drillbit_slave)."""
+        """The DrillBit FMU (all behaviour in fmu_drill.fmu.drillbit_slave)."""

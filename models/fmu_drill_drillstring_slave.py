@@ -40,7 +40,7 @@ def _runtime():
         spec.loader.exec_module(mod)
         # every module that imports fmu_drill.jit must be imported here, while numba
         # is disabled: jit reads FMU_DRILL_NO_NUMBA once, at its import
-        for sub in ("jit", "fmi.slave", "fmi.drillstring_slave", "physics.string",
+        for sub in ("jit", "fmu.slave", "fmu.drillstring_slave", "physics.string",
                     "numerics.string_kernel", "numerics.string_aot"):
             importlib.import_module(f"{_RUNTIME}.{sub}")
     finally:
@@ -51,8 +51,8 @@ def _runtime():
     return mod
 
 
-_base = importlib.import_module(_runtime().__name__ + ".fmi.drillstring_slave").DrillStringSlave
+_base = importlib.import_module(_runtime().__name__ + ".fmu.drillstring_slave").DrillStringSlave
 
 
 class DrillString(_base):
-    """The DrillString FMU (all behaviour in fmu_drill.fmi.drillstring_slave)."""
+    """The DrillString FMU (all behaviour in fmu_drill.fmu.drillstring_slave)."""

@@ -39,7 +39,7 @@ def _runtime():
         spec.loader.exec_module(mod)
         # every module that imports fmu_drill.jit must be imported here, while numba
         # is disabled: jit reads FMU_DRILL_NO_NUMBA once, at its import
-        for sub in ("jit", "fmi.slave", "fmi.topdrive_slave", "physics.topdrive"):
+        for sub in ("jit", "fmu.slave", "fmu.topdrive_slave", "physics.topdrive"):
             importlib.import_module(f"{_RUNTIME}.{sub}")
     finally:
         if old is None:
@@ -50,7 +50,7 @@ def _runtime():
 
 
 def _slave_base():
-    return importlib.import_module(_runtime().__name__ + ".fmi.topdrive_slave").TopDriveSlave
+    return importlib.import_module(_runtime().__name__ + ".fmu.topdrive_slave").TopDriveSlave
 
 
 # pythonfmu 0.7 executes this script again at every instantiation (in this module's globals,
@@ -61,4 +61,4 @@ if "TopDrive" in globals():
     TopDrive = globals()["TopDrive"]
 else:
     class TopDrive(_slave_base()):
-        """The TopDrive FMU (all behaviour in fmu_drill.fmi.topdrive_slave)."""
+        """The TopDrive FMU (all behaviour in fmu_drill.fmu.topdrive_slave)."""

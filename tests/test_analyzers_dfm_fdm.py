@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from fmu_drill_analyzers import AxialProblem, analyze
+from fmu_drill_analyzers.dfm import cycle_measures, run_dfm
+from fmu_drill_analyzers.fdm import fdm
+from fmu_drill_analyzers.shooting import shoot
 
-from analyzers import AxialProblem, analyze
-from analyzers.dfm import cycle_measures, run_dfm
-from analyzers.fdm import fdm
-from analyzers.shooting import shoot
 from fmu_drill.physics.axial import AxialParams, MethodOptions
 
 

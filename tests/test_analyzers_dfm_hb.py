@@ -9,11 +9,11 @@ import math
 
 import numpy as np
 import pytest
+from fmu_drill_analyzers import AxialProblem
+from fmu_drill_analyzers import harmonic_balance as hb
+from fmu_drill_analyzers.dfm import describing_function, run_dfm
+from fmu_drill_analyzers.shooting import shoot
 
-from analyzers import AxialProblem
-from analyzers import harmonic_balance as hb
-from analyzers.dfm import describing_function, run_dfm
-from analyzers.shooting import shoot
 from fmu_drill.cli import main
 from fmu_drill.numerics.integrators import simulate
 from fmu_drill.numerics.measure import measure

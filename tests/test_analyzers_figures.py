@@ -1,8 +1,7 @@
 """The figure commands write their PNG and return the numbers drawn."""
 
 import numpy as np
-
-from analyzers import figures
+from fmu_drill_analyzers import figures
 
 
 def test_fig4_and_fig8_write_png(tmp_path):

@@ -4,8 +4,8 @@ import json
 import pathlib
 
 import pytest
+from fmu_drill_analyzers import AxialProblem, analyze, analyzers, make_manager
 
-from analyzers import AxialProblem, analyze, analyzers, make_manager
 from fmu_drill.cli import main
 from fmu_drill.errors import ParameterError
 from fmu_drill.physics.axial import AxialParams
@@ -49,12 +49,12 @@ def test_registered_plugin_and_duplicate_names(monkeypatch):
     assert "simulation-period" in analyzers(pm)
 
     class Clash:
-        from analyzers import AnalyzerInfo, hookimpl
+        from fmu_drill_analyzers import AnalyzerInfo, hookimpl
 
         @staticmethod
         @hookimpl
         def fmu_drill_analyzers():
-            from analyzers import AnalyzerInfo
+            from fmu_drill_analyzers import AnalyzerInfo
 
             return [AnalyzerInfo("shooting", "a second shooting")]
 

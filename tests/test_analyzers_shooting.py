@@ -4,11 +4,11 @@ import math
 
 import numpy as np
 import pytest
+from fmu_drill_analyzers import AxialProblem
+from fmu_drill_analyzers.floquet import floquet_from_trajectory, monodromy_finite_difference
+from fmu_drill_analyzers.shooting import shoot, simulate_guess
+from fmu_drill_analyzers.variational import constrained
 
-from analyzers import AxialProblem
-from analyzers.floquet import floquet_from_trajectory, monodromy_finite_difference
-from analyzers.shooting import shoot, simulate_guess
-from analyzers.variational import constrained
 from fmu_drill.numerics.integrators import simulate
 from fmu_drill.numerics.measure import measure
 from fmu_drill.physics.axial import TAU_HOPF, AxialParams, MethodOptions
@@ -67,8 +67,8 @@ def test_variational_monodromy_agrees_with_finite_differences_of_the_history_map
     prob = AxialProblem(p, MethodOptions(h=0.02), constraint=False)
     res = shoot(AxialProblem(p, MethodOptions(h=0.02)), m=m, svd=False)
     assert res.converged
-    from analyzers.shooting import run_orbit as _run
-    from analyzers.variational import monodromy
+    from fmu_drill_analyzers.shooting import run_orbit as _run
+    from fmu_drill_analyzers.variational import monodromy
 
     th = -p.tau + p.tau / m * np.arange(m + 1)
     y = np.interp(np.mod(th, res.period), res.orbit_t, res.orbit_w2)
@@ -133,7 +133,7 @@ def test_hopf_point_is_recovered():
 
 def test_constrained_monodromy_keeps_the_invariant_subspace(paper):
     tr = simulate(AxialParams(4.5, 10.0, 1.0), MethodOptions(), t_end=100)
-    from analyzers.variational import monodromy
+    from fmu_drill_analyzers.variational import monodromy
 
     k = np.searchsorted(tr.t, 80.0)
     mono = monodromy(tr, tr.t[k], measure(tr).period, 450)

@@ -189,8 +189,8 @@ def test_section_7_metrics_at_steady_drilling_are_their_closed_forms():
 
 
 def test_cosim_metrics_at_steady_drilling_are_their_closed_forms():
-    from fmu_drill.fmi.master import CosimResult
-    from fmu_drill.fmi.system import metrics
+    from fmu_drill.cosim.master import CosimResult
+    from fmu_drill.cosim.system import metrics
     from fmu_drill.numerics.drillbit_model import DrillBitModel
 
     s, _, V0, _, mse = _steady_si()

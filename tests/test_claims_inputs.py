@@ -91,8 +91,8 @@ def fmus(tmp_path_factory):
 
 
 def test_fmu_weight_on_bit_input_changes_rop_as_steady_drilling_predicts(fmus):
-    from fmu_drill.fmi.master import FmuSpec, Master
-    from fmu_drill.fmi.system import SI_NAMES
+    from fmu_drill.cosim.master import FmuSpec, Master
+    from fmu_drill.cosim.system import SI_NAMES
 
     s = _stable_si()
     ts = math.sqrt(s.I / s.C)

@@ -9,8 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-
-from analyzers.continuation import (
+from fmu_drill_analyzers.continuation import (
     Settings,
     continue_branch,
     hopf_point,
@@ -18,6 +17,7 @@ from analyzers.continuation import (
     rightmost_root,
     threshold_curve,
 )
+
 from fmu_drill.physics.axial import MethodOptions
 
 COARSE = Settings(m=60, h=0.02, ds_max=0.3, tol=1e-8)
@@ -211,7 +211,7 @@ def test_coupled_continuation_settles_until_the_period_converges():
     """Two points of the anti-resonance cycle in omega0: each run goes on until its Poincare
     period has converged (not a fixed time), with the coupled multipliers inside the unit
     circle and the bit never stopping."""
-    from analyzers.coupled_continuation import SPREAD_TOL, continue_coupled
+    from fmu_drill_analyzers.coupled_continuation import SPREAD_TOL, continue_coupled
 
     br = continue_coupled("anti-resonance", 1.5, 1.525, dw=0.025, direction=1)
     assert [round(p.omega0, 6) for p in br.points] == [1.5, 1.525]

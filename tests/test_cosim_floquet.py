@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from analyzers.coupled_floquet import (
+from fmu_drill_analyzers.coupled_floquet import (
     coupled_floquet,
     monodromy,
     monodromy_finite_difference,
     orbit_from_trajectory,
     saltation,
 )
+
 from fmu_drill.errors import ParameterError
 from fmu_drill.numerics.coupled_integrator import CoupledIntegrator, CoupledOptions
 from fmu_drill.numerics.drillbit_model import field_like_params
@@ -82,9 +82,9 @@ def test_core_multipliers_agree_with_finite_differences_of_the_period_map():
 
 
 def test_cosim_record_gives_the_core_multipliers(core):
-    from fmu_drill.fmi.master import FmuSpec, Master
-    from fmu_drill.fmi.system import SI_NAMES, fmu_dir
-    from fmu_drill.fmi.trajectory import orbit_from_cosim, record_names
+    from fmu_drill.cosim.master import FmuSpec, Master
+    from fmu_drill.cosim.system import SI_NAMES, fmu_dir
+    from fmu_drill.cosim.trajectory import orbit_from_cosim, record_names
 
     p, _, _, orb_c, res_c = core
     si = p.to_si(field_like_params())
@@ -116,6 +116,6 @@ def test_saltation_of_sliding_entry_and_refusal_of_other_events():
 
 
 def test_plugin_is_registered():
-    from analyzers.manager import analyzers, default_manager
+    from fmu_drill_analyzers.manager import analyzers, default_manager
 
     assert "coupled-floquet" in analyzers(default_manager())

@@ -11,15 +11,19 @@ import math
 
 import numpy as np
 import pytest
-
-from analyzers.coupled_floquet import coupled_floquet, measure_period, orbit_from_trajectory
-from analyzers.coupled_shooting import (
+from fmu_drill_analyzers.coupled_floquet import (
+    coupled_floquet,
+    measure_period,
+    orbit_from_trajectory,
+)
+from fmu_drill_analyzers.coupled_shooting import (
     TOL,
     CoupledShooting,
     Mesh,
     continue_shooting,
     start_from_simulation,
 )
+
 from fmu_drill.numerics.coupled_integrator import CoupledIntegrator, HistoryNodes
 from fmu_drill.physics.coupled import SLIDE, VPLUS, as_dimensionless, load_preset
 

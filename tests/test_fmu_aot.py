@@ -22,7 +22,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from test_fmu_build import built_fmus
 
-from fmu_drill.fmi import build
+from fmu_drill.cosim import build
 
 H = 1e-3
 STEPS = 3000  # 3 s: 1 s at 6.283 rad/s, then 1 rad/s (stick-slip: 12-17 events, 600 stuck)

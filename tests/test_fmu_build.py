@@ -11,7 +11,7 @@ import zipfile
 import pytest
 from fmpy.validation import validate_fmu
 
-from fmu_drill.fmi.build import build_fmus
+from fmu_drill.cosim.build import build_fmus
 
 _CACHE: dict = {}
 

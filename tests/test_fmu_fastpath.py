@@ -21,8 +21,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from test_fmu_build import built_fmus
 
-from fmu_drill.fmi.master import FmuSpec, Master
-from fmu_drill.fmi.string_system import CONNECTIONS, ORDER, RECORD, string_starts
+from fmu_drill.cosim.master import FmuSpec, Master
+from fmu_drill.cosim.string_system import CONNECTIONS, ORDER, RECORD, string_starts
 
 H = 1e-3
 
@@ -119,7 +119,7 @@ def _raw(f):
 
 
 # the DrillString slave's module inside the FMU (its private bundle name, in this process)
-_DS_MODULE = "_fmu_drill_rt_drillstring.fmi.drillstring_slave"
+_DS_MODULE = "_fmu_drill_rt_drillstring.fmu.drillstring_slave"
 
 
 class _Texts(list):

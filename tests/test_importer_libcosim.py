@@ -11,9 +11,9 @@ from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
 from test_fmu_build import built_fmus
 
-from fmu_drill.fmi.master import FmuSpec, Master
-from fmu_drill.fmi.ssp import write_ssp
-from fmu_drill.fmi.system import CONNECTIONS
+from fmu_drill.cosim.master import FmuSpec, Master
+from fmu_drill.cosim.ssp import write_ssp
+from fmu_drill.cosim.system import CONNECTIONS
 
 H = 1e-3
 NS = 1_000_000  # libcosim counts time in nanoseconds

@@ -11,8 +11,8 @@ import sys
 import numpy as np
 import pytest
 
+from fmu_drill.cosim.master import Recorder
 from fmu_drill.errors import ParameterError
-from fmu_drill.fmi.master import Recorder
 from fmu_drill.numerics.coupled_integrator import CoupledIntegrator
 from fmu_drill.numerics.integrators import AxialIntegrator
 from fmu_drill.numerics.measure import measure

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from test_fmu_build import built_fmus
 
-from fmu_drill.fmi.jacobian_check import check_jacobian
-from fmu_drill.fmi.master import FmuSpec, Master
-from fmu_drill.fmi.system import CONNECTIONS, RECORD, metrics
+from fmu_drill.cosim.jacobian_check import check_jacobian
+from fmu_drill.cosim.master import FmuSpec, Master
+from fmu_drill.cosim.system import CONNECTIONS, RECORD, metrics
 
 H = 1e-3
 
@@ -113,8 +113,8 @@ def test_metrics_of_a_short_run(fmus):
 def test_flags_derived_from_the_recorded_mode_equal_the_boolean_outputs(fmus):
     """The system records drillbit.mode (one Real read) instead of the two Boolean outputs;
     the flags derived from it must equal the Booleans the FMU exports."""
-    from fmu_drill.fmi.master import CosimResult
-    from fmu_drill.fmi.system import drillbit_flags
+    from fmu_drill.cosim.master import CosimResult
+    from fmu_drill.cosim.system import drillbit_flags
 
     rec = RECORD + ["drillbit.stuck", "drillbit.off_bottom"]
     # a top drive slowed to 1 rad/s makes the field-preset bit stick
@@ -175,7 +175,7 @@ def noisy(tmp_path_factory):
     import subprocess
     import sys
 
-    from fmu_drill.fmi.build import guard_library, install_guard
+    from fmu_drill.cosim.build import guard_library, install_guard
 
     guard = guard_library()
     if guard is None:
@@ -197,7 +197,7 @@ def _pair(path, mode_a, mode_b=0):
 def test_a_warning_is_logged_not_fatal(noisy, caplog):
     import logging
 
-    with caplog.at_level(logging.WARNING, logger="fmu_drill.fmi.master"), \
+    with caplog.at_level(logging.WARNING, logger="fmu_drill.cosim.master"), \
             _pair(noisy, 0) as m:
         res = m.run(6 * H, H)
     assert res.steps == 6
@@ -209,7 +209,7 @@ def test_a_warning_is_logged_not_fatal(noisy, caplog):
 @pytest.mark.parametrize("mode,call", [(1, "fmi2DoStep"), (2, "fmi2GetReal"),
                                        (3, "fmi2SetReal")])
 def test_an_error_status_of_any_call_stops_the_run(noisy, mode, call):
-    from fmu_drill.fmi.master import CosimError
+    from fmu_drill.cosim.master import CosimError
 
     with _pair(noisy, mode) as m, pytest.raises(CosimError) as e:
         m.run(6 * H, H)
@@ -217,7 +217,7 @@ def test_an_error_status_of_any_call_stops_the_run(noisy, mode, call):
 
 
 def test_a_refused_parameter_stops_at_initialization_naming_it(fmus):
-    from fmu_drill.fmi.master import CosimError
+    from fmu_drill.cosim.master import CosimError
 
     with pytest.raises(CosimError) as e:
         Master([FmuSpec("drillbit", fmus / "DrillBit.fmu", {"a": -0.1})], [])

@@ -12,9 +12,9 @@ import pytest
 from test_fmu_build import built_fmus
 from test_master_coupling import noisy  # noqa: F401 - the fixture
 
-from fmu_drill.fmi import master as master_mod
-from fmu_drill.fmi.master import FmuSpec, Master, Recorder, c_loop
-from fmu_drill.fmi.string_system import CONNECTIONS, ORDER, string_starts
+from fmu_drill.cosim import master as master_mod
+from fmu_drill.cosim.master import FmuSpec, Master, Recorder, c_loop
+from fmu_drill.cosim.string_system import CONNECTIONS, ORDER, string_starts
 
 H = 1e-3
 
@@ -66,7 +66,7 @@ def test_a_warning_inside_the_c_loop_is_logged_and_the_run_goes_on(noisy, monkey
                     [("a.y", "b.u"), ("b.y", "a.u")], order=["a", "b"]) as m:
             return m.run(80 * H, H, progress=progress)
 
-    with caplog.at_level(logging.WARNING, logger="fmu_drill.fmi.master"):
+    with caplog.at_level(logging.WARNING, logger="fmu_drill.cosim.master"):
         (py, _), (cc, _) = (_record_of(run, monkeypatch, c) for c in (False, True))
     warned = [r.getMessage() for r in caplog.records if "fmi2DoStep returned warning" in
               r.getMessage()]

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from test_fmu_build import built_fmus
 
+from fmu_drill.cosim.master import CosimError
+from fmu_drill.cosim.ssp import system_description, write_ssp, write_system
+from fmu_drill.cosim.ssp_reader import read_ssp, run_ssp
+from fmu_drill.cosim.system import cosimulate, drillbit_start, topdrive_start
 from fmu_drill.errors import ParameterError
-from fmu_drill.fmi.master import CosimError
-from fmu_drill.fmi.ssp import system_description, write_ssp, write_system
-from fmu_drill.fmi.ssp_reader import read_ssp, run_ssp
-from fmu_drill.fmi.system import cosimulate, drillbit_start, topdrive_start
 
 HERE = Path(__file__).parent
 

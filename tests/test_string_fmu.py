@@ -18,7 +18,7 @@ from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2Ca
 from fmpy.validation import validate_fmu
 from test_fmu_build import built_fmus
 
-from fmu_drill.fmi.string_system import string_values
+from fmu_drill.cosim.string_system import string_values
 from fmu_drill.numerics.string_kernel import DrillStringModel, StringModel
 from fmu_drill.physics.string import load_string_preset
 
@@ -213,7 +213,7 @@ def test_libcosim_runs_the_drillstring_like_fmpy(fmus):
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    from fmu_drill.fmi.master import FmuSpec, Master
+    from fmu_drill.cosim.master import FmuSpec, Master
 
     ex = CosimExecution.from_step_size(step_size=1_000_000)
     idx = ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["DrillString"]),

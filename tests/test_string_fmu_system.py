@@ -11,16 +11,16 @@ import numpy as np
 import pytest
 from test_fmu_build import built_fmus
 
-from fmu_drill.fmi.master import FmuSpec, Master
-from fmu_drill.fmi.string_system import (
+from fmu_drill.cosim.master import FmuSpec, Master
+from fmu_drill.cosim.string_system import (
     CONNECTIONS,
     ORDER,
     make_string_master,
     string_starts,
     write_string_ssp,
 )
-from fmu_drill.fmi.system import CONNECTIONS as CONNECTIONS_2
-from fmu_drill.fmi.system import drillbit_start, topdrive_start
+from fmu_drill.cosim.system import CONNECTIONS as CONNECTIONS_2
+from fmu_drill.cosim.system import drillbit_start, topdrive_start
 from fmu_drill.numerics.drilling_system import DrillingSystem, drilling_metrics
 from fmu_drill.physics.string import load_string_preset
 from fmu_drill.studies.string_controllers import measure_reflection, tuned_topdrive
@@ -227,7 +227,7 @@ def test_cli_cosim_string_bad_input_is_one_line_and_status_2(tmp_path, capsys, a
 
 
 def test_cli_ssp_naming_a_missing_variable_or_fmu_is_refused(fmus, tmp_path, capsys):
-    from fmu_drill.fmi.ssp import write_system
+    from fmu_drill.cosim.ssp import write_system
 
     d = _dir(fmus)
     bad = [*CONNECTIONS[:3], ("drillbit.torque_string", "drillstring.torque_bot")]

@@ -97,7 +97,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def register(sub) -> None:
-    from analyzers.manager import analyzers, default_manager
+    from fmu_drill_analyzers.manager import analyzers, default_manager
 
     p = sub.add_parser("analyze", help="limit-cycle analyzers (plugins) and the paper's figures",
                        description="Run an analyzer plugin on the axial equation, or draw a "
@@ -123,7 +123,8 @@ def register(sub) -> None:
 
 
 def _problem(args):
-    from analyzers.problem import AxialProblem
+    from fmu_drill_analyzers.problem import AxialProblem
+
     from fmu_drill.physics.axial import AxialParams, MethodOptions
 
     method = args.method or ("smooth" if args.analyzer == "fdm" else "filippov")
@@ -134,7 +135,7 @@ def _problem(args):
 
 
 def run_analyzer(args) -> int:
-    from analyzers.manager import analyze
+    from fmu_drill_analyzers.manager import analyze
 
     problem = _problem(args)
     settings = {k: v for k, v in vars(args).items() if k not in COMMON and k != "analyzer"}
@@ -164,7 +165,7 @@ def run_analyzer(args) -> int:
 
 
 def run_figure(args) -> int:
-    from analyzers import figures
+    from fmu_drill_analyzers import figures
 
     final = args.out or f"{args.figure}.png"
     with Outputs() as out:

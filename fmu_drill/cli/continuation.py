@@ -112,7 +112,7 @@ def _check(args) -> None:
     if args.model not in ("axial", "coupled"):
         raise ParameterError("model", args.model, "axial or coupled")
     if args.model == "coupled":  # --preset: a listed name or a .toml path (its type)
-        from analyzers.continuation import check_interval
+        from fmu_drill_analyzers.continuation import check_interval
 
         check_interval("omega", args.omega_min, args.omega_max)
         if args.dw is not None and not 1e-4 <= args.dw <= 1.0:
@@ -126,7 +126,7 @@ def _check(args) -> None:
             raise ParameterError("settle-max", args.settle_max, f"in [settle, 1e5] = "
                                  f"[{args.settle:g}, 1e5]")
         return
-    from analyzers.continuation import Settings, check_interval, check_method, check_param
+    from fmu_drill_analyzers.continuation import Settings, check_interval, check_method, check_param
 
     check_method(args.method)
     check_param(args.param)
@@ -168,12 +168,12 @@ def run(args: argparse.Namespace) -> int:
     progress = not args.no_progress
     if args.model == "coupled":
         if args.corrector == "shooting":
-            from analyzers.coupled_shooting import continue_shooting
+            from fmu_drill_analyzers.coupled_shooting import continue_shooting
 
             br = continue_shooting(args.preset, args.omega_min, args.omega_max, m=args.m,
                                    dw_max=args.dw or 0.025, progress=progress)
         else:
-            from analyzers.coupled_continuation import continue_coupled
+            from fmu_drill_analyzers.coupled_continuation import continue_coupled
 
             br = continue_coupled(args.preset, args.omega_min, args.omega_max,
                                   args.dw or 0.1, settle=args.settle,
@@ -188,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
             print_table({k: d[k] for k in ("preset", "loses_stability", "starts_to_stick",
                                             "n_points", "end_reason")})
         return 0
-    from analyzers.continuation import Settings, continue_branch, threshold_curve
+    from fmu_drill_analyzers.continuation import Settings, continue_branch, threshold_curve
 
     cfg = Settings(m=args.m, h=args.h, ds_max=args.ds_max, ds=min(0.05, args.ds_max),
                    threshold_tol=args.threshold_tol)
@@ -197,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
                              p_max=args.tau_max, method=args.method, eps=args.eps,
                              settings=cfg, progress=progress, eta=args.eta)
     else:
-        from analyzers.continuation import join_branches
+        from fmu_drill_analyzers.continuation import join_branches
 
         p0 = args.lambda_ if args.param == "lambda" else args.v0
         lo = p0 / 4 if args.p_min is None else args.p_min
@@ -211,7 +211,7 @@ def run(args: argparse.Namespace) -> int:
         if args.plot:
             br.plot(files.path(args.plot))
         if args.fig9 and args.param == "tau":
-            from analyzers.continuation import fig9_from_branch
+            from fmu_drill_analyzers.continuation import fig9_from_branch
 
             fig9_from_branch(br, files.path(args.fig9))
         d = br.to_dict()
@@ -245,7 +245,7 @@ def stage_main_job(out) -> dict:
     import time
     from pathlib import Path
 
-    from analyzers.continuation import (
+    from fmu_drill_analyzers.continuation import (
         COARSE,
         Settings,
         continue_branch,
@@ -301,7 +301,7 @@ def coupled_main_job(out) -> dict:
     import time
     from pathlib import Path
 
-    from analyzers.coupled_shooting import continue_shooting
+    from fmu_drill_analyzers.coupled_shooting import continue_shooting
 
     t0, c0 = time.perf_counter(), time.process_time()
     br = continue_shooting("anti-resonance", 1.2, 1.7, m=60, dw_max=0.04, ds_max=0.12)

@@ -83,7 +83,7 @@ def run_build(args) -> int:
     import tempfile
     from pathlib import Path
 
-    from ..fmi.build import build_fmus
+    from ..cosim.build import build_fmus
 
     out = Path(args.out)
     out.mkdir(exist_ok=True)
@@ -100,7 +100,7 @@ def run_build(args) -> int:
 
 
 def run_cosim(args) -> int:
-    from ..fmi.system import cosimulate
+    from ..cosim.system import cosimulate
 
     if args.ssp:
         if args.string:
@@ -130,8 +130,8 @@ def run_cosim(args) -> int:
         bar.n = k
         bar.refresh()
 
+    from ..cosim.master import CosimError
     from ..errors import NumericalError
-    from ..fmi.master import CosimError
 
     if args.string:
         return run_string(args, t_end, step, lambda: bar, progress)
@@ -163,7 +163,7 @@ def run_cosim(args) -> int:
 
 def run_ssp_file(args) -> int:
     """``cosim --ssp FILE``: any SSP system; summary with the final value of every output."""
-    from ..fmi.ssp_reader import read_ssp, run_ssp
+    from ..cosim.ssp_reader import read_ssp, run_ssp
 
     step = check_finite("step", args.step)
     if not 1e-6 <= step <= 0.1:
@@ -176,7 +176,7 @@ def run_ssp_file(args) -> int:
     t_end = check_finite("t-end", t_end)
     if not 0 < t_end <= 1e5:
         raise ParameterError("t-end", t_end, "in (0, 1e5] s")
-    from ..fmi.master import CosimError
+    from ..cosim.master import CosimError
 
     try:
         res, summary = run_ssp(args.ssp, t_end, step, record_every=args.record_every,
@@ -223,9 +223,9 @@ def check_string_args(args) -> None:
 def run_string(args, t_end: float, step: float, bar, progress) -> int:
     """``cosim --string PRESET``: the three-FMU system (docs/fmi.md); ``bar()`` gives the
     progress bar, if one was opened."""
+    from ..cosim.master import CosimError
+    from ..cosim.string_system import as_system_result, cosimulate_string
     from ..errors import NumericalError
-    from ..fmi.master import CosimError
-    from ..fmi.string_system import as_system_result, cosimulate_string
 
     try:
         res, summary = cosimulate_string(args.string, args.controller, args.rpm, args.wob,

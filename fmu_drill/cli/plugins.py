@@ -14,7 +14,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from analyzers.manager import analyzers, default_manager
+    from fmu_drill_analyzers.manager import analyzers, default_manager
 
     found = analyzers()
     broken = getattr(default_manager(), "broken", {})

@@ -62,9 +62,9 @@ def stage_axial(out: Path) -> dict:
 
 
 def stage_analyzers(out: Path) -> dict:
-    from analyzers import figures
-    from analyzers.manager import analyze
-    from analyzers.problem import AxialProblem
+    from fmu_drill_analyzers import figures
+    from fmu_drill_analyzers.manager import analyze
+    from fmu_drill_analyzers.problem import AxialProblem
 
     from ..physics.axial import AxialParams, MethodOptions
 
@@ -119,8 +119,8 @@ def stage_coupled(out: Path) -> dict:
 def stage_fmu(out: Path) -> dict:
     from fmpy.validation import validate_fmu
 
-    from ..fmi.build import build_fmus
-    from ..fmi.system import cosimulate
+    from ..cosim.build import build_fmus
+    from ..cosim.system import cosimulate
     from ..plotting import plot_cosim
 
     fmus = out / "fmus"
@@ -170,14 +170,14 @@ def stage_string(out: Path) -> dict:
     """Three-FMU system, reflection at the top, controller comparison (docs/string.md)."""
     import numpy as np
 
-    from ..fmi.string_system import (
+    from ..cosim.string_system import (
         FMUS,
         as_system_result,
         cosimulate_string,
         string_starts,
         write_string_ssp,
     )
-    from ..fmi.system import fmu_dir
+    from ..cosim.system import fmu_dir
     from ..plotting.string import plot_comparison, plot_reflection, plot_string_system
     from ..studies.string_controllers import FREQS, compare_controllers, reflection_study
 

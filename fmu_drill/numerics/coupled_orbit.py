@@ -2,7 +2,7 @@
 coupled Floquet analyzer (:mod:`analyzers.coupled_floquet`).
 
 It sits in numerics so that the producers of orbits (core trajectories, co-simulation records:
-:func:`fmu_drill.fmi.trajectory.orbit_from_cosim`) and the analyzer that consumes them do not
+:func:`fmu_drill.cosim.trajectory.orbit_from_cosim`) and the analyzer that consumes them do not
 import each other (docs/architecture.md: analyzers and fmi are independent).
 """
 

@@ -425,14 +425,21 @@ def steady_state_stable(p: DimParams) -> bool:
 
 
 # -- presets ---------------------------------------------------------------------------------
-def presets_dir() -> Path:
-    """``$FMU_DRILL_MODELS/presets`` if set, else ``<repository>/models/presets``."""
+def models_dir() -> Path:
+    """``$FMU_DRILL_MODELS`` if set, else the installed package data ``fmu_drill_models``
+    (the repository's ``models/`` folder: presets and FMU definitions), found through
+    importlib.resources, so that a wheel installed anywhere has it."""
     env = os.environ.get("FMU_DRILL_MODELS", "").strip()
     if env:
-        return Path(env) / "presets"
-    import fmu_drill
+        return Path(env)
+    from importlib.resources import files
 
-    return Path(fmu_drill.__file__).resolve().parents[1] / "models" / "presets"
+    return Path(str(files("fmu_drill_models")))
+
+
+def presets_dir() -> Path:
+    """``models_dir()/presets``: the preset files."""
+    return models_dir() / "presets"
 
 
 def _read(path: Path) -> dict:

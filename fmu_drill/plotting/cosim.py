@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 
 def plot_cosim(res, path, title: str = "") -> None:
-    """Four stacked panels against time [s] of a :class:`~fmu_drill.fmi.master.CosimResult`."""
+    """Four stacked panels against time [s] of a :class:`~fmu_drill.cosim.master.CosimResult`."""
     t = res.t
     fig, ax = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
     ax[0].plot(t, res["drillbit.omega_bit"], lw=0.8, label="bit")

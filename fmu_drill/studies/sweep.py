@@ -293,7 +293,7 @@ def _valid_names(model: str, preset: str | None) -> tuple[str, ...]:
 
 
 def _check_analyzer(model: str, name: str) -> None:
-    from analyzers.manager import analyzers
+    from fmu_drill_analyzers.manager import analyzers
 
     known = [n for n in analyzers() if (n == "coupled-floquet") == (model == "coupled")]
     if model == "cosim" or name not in known:
@@ -362,8 +362,8 @@ def _axial(spec: SweepSpec, q: dict) -> dict:
     params = AxialParams(b["tau"], b["lambda"], b["v0"])
     kw = {k: b[k] for k in ("method", "h", "eps", "eta", "tau_s") if k in b}
     if spec.analyzer:
-        from analyzers.manager import analyze
-        from analyzers.problem import AxialProblem
+        from fmu_drill_analyzers.manager import analyze
+        from fmu_drill_analyzers.problem import AxialProblem
 
         if kw.get("method") is None and spec.analyzer == "fdm":
             kw.setdefault("method", "smooth")
@@ -448,7 +448,7 @@ def _coupled(spec: SweepSpec, q: dict) -> dict:
     if si is not None:
         out.update({"rpm": si.Omega0 / RPM, "wob": si.W0, "V0": si.V0, "T0": si.T0})
     if spec.analyzer:
-        from analyzers.manager import analyze
+        from fmu_drill_analyzers.manager import analyze
 
         res = analyze(spec.analyzer, None, guess=tr)
         a = {k: v for k, v in res.to_dict().items() if k not in ("params", "options")}
@@ -464,7 +464,7 @@ def _coupled(spec: SweepSpec, q: dict) -> dict:
 
 
 def _cosim(spec: SweepSpec, q: dict) -> dict:
-    from ..fmi.system import cosimulate
+    from ..cosim.system import cosimulate
 
     base, _ = _preset(spec.preset)
     si = si_params(base, q)
@@ -483,11 +483,12 @@ def _cosim(spec: SweepSpec, q: dict) -> dict:
 @functools.lru_cache(maxsize=1)
 def code_digest() -> str:
     """Hash of the fmu_drill and analyzers sources this process runs (workers must match)."""
-    import analyzers
+    import fmu_drill_analyzers
+
     import fmu_drill
 
     h = hashlib.sha256()
-    for pkg in (fmu_drill, analyzers):
+    for pkg in (fmu_drill, fmu_drill_analyzers):
         root = Path(pkg.__file__).resolve().parent
         for f in sorted(root.rglob("*.py")):
             h.update(str(f.relative_to(root.parent)).encode())
@@ -767,7 +768,7 @@ def run_sweep(spec: SweepSpec, points: Sequence[dict], out: str | Path, *,
         if client is not None:
             check_workers(client, scheduler)
         if spec.model == "cosim" and todo:
-            from ..fmi.system import fmu_dir
+            from ..cosim.system import fmu_dir
 
             spec = _with_fmus(spec, str(fmu_dir(spec.fmus)))  # build once, before the points
         fresh = not (out.exists() and out.stat().st_size)

@@ -4,7 +4,7 @@ Install it (``pip install tests/plugins``) or register it under the entry-point 
 ``fmu_drill.analyzers``; it then shows up in ``fmu-drill plugins`` and ``fmu-drill analyze``.
 """
 
-from analyzers import AnalysisResult, AnalyzerInfo, hookimpl
+from fmu_drill_analyzers import AnalysisResult, AnalyzerInfo, hookimpl
 
 NAME = "simulation-period"
 

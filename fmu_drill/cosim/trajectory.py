@@ -38,7 +38,7 @@ def jacobian_to_dimensionless(J: np.ndarray, p: SIParams) -> np.ndarray:
 
 def orbit_from_cosim(res, params: SIParams, instance: str = "drillbit"):
     """:class:`~fmu_drill.numerics.coupled_orbit.CoupledOrbit` of the DrillBit outputs in ``res`` (a
-    :class:`~fmu_drill.fmi.master.CosimResult`) at the SI parameters ``params``.
+    :class:`~fmu_drill.cosim.master.CosimResult`) at the SI parameters ``params``.
 
     The top speed must have been constant (= Omega0): the orbit is then one of the autonomous
     coupled model with phi_top = 0. At most one event per communication step (else the step

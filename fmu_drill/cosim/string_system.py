@@ -31,6 +31,7 @@ import math
 from pathlib import Path
 
 from ..errors import ParameterError
+from ..fmu.drillstring_slave import N_SECTIONS
 from ..numerics.drilling_system import (
     SystemResult,
     drilling_metrics,
@@ -39,7 +40,6 @@ from ..numerics.drilling_system import (
 )
 from ..physics.string import DrillString, StringPreset, load_string_preset
 from ..physics.topdrive import CONTROLLERS
-from .drillstring_slave import N_SECTIONS
 from .master import CosimResult, FmuSpec, Master
 from .ssp import write_system
 from .system import SI_NAMES, fmu_dir

@@ -3,7 +3,7 @@
 Any system of FMI 2.0 co-simulation FMUs can be described this way, so a user can swap in an
 own drill-string or controller FMU: ``read_ssp`` returns the components (instance name, FMU
 path, parameter values), the connections and the default experiment; ``run_ssp`` runs them
-with the fmpy :class:`~fmu_drill.fmi.master.Master` (Gauss-Seidel in the order of the file).
+with the fmpy :class:`~fmu_drill.cosim.master.Master` (Gauss-Seidel in the order of the file).
 
 What is read: ``ssd:Component`` (``name``, ``source``), inline ``ssd:ParameterBinding`` values
 and external ``.ssv`` parameter files (``source=``), ``ssd:Connection`` (Real connectors),

@@ -1,9 +1,9 @@
 """Fixed-step co-simulation master over fmpy's ``FMU2Slave``: Gauss-Seidel or Jacobi coupling,
 optional step rejection by rollback and a recorded trajectory, for any FMI 2.0 co-simulation
-FMUs (the DrillBit Jacobian check is in :mod:`fmu_drill.fmi.jacobian_check`).
+FMUs (the DrillBit Jacobian check is in :mod:`fmu_drill.cosim.jacobian_check`).
 
 Statuses: every FMI call's status is checked. fmi2OK goes on; fmi2Warning is logged (python
-``logging``, logger ``fmu_drill.fmi.master``) and the run goes on; fmi2Discard of a doStep
+``logging``, logger ``fmu_drill.cosim.master``) and the run goes on; fmi2Discard of a doStep
 is a rejected step when rollback is on, else an error; fmi2Error and fmi2Fatal raise
 :class:`CosimError` naming the FMU, the call, the time and the FMU's last messages. The FMUs'
 own log messages go to the same logger (debug for ok, info for discard, warning, error).

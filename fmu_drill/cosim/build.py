@@ -34,14 +34,15 @@ from pathlib import Path
 
 import fmu_drill
 
+from ..physics.coupled import models_dir
+
 PACKAGE = Path(fmu_drill.__file__).resolve().parent
-MODELS = PACKAGE.parent / "models"
+MODELS = models_dir()  # the FMU definitions (package data fmu_drill_models)
 SCRIPTS = {"DrillBit": "fmu_drill_drillbit_slave.py", "TopDrive": "fmu_drill_topdrive_slave.py",
            "DrillString": "fmu_drill_drillstring_slave.py"}
 BUNDLE = ("__init__.py", "errors.py", "jit.py", "ranges.py", "jsonutil.py", "numerics", "physics",
-          "fmi")
-# fmi modules that run on the host only (they import fmu_drill, fmpy or matplotlib)
-HOST_ONLY = ("build.py", "master.py", "jacobian_check.py", "ssp.py", "importers.py")
+          "fmu")
+HOST_ONLY = ()  # (the host's modules live in fmu_drill.cosim, which is not bundled)
 _ABSOLUTE = re.compile(r"^(from|import)\s+fmu_drill\b", re.M)  # module-level imports
 # FMUs that carry a kernel compiled ahead of time: FMU -> (module in numerics, cache prefix)
 AOT_FMUS = {"DrillBit": ("coupled_aot", "aot"), "DrillString": ("string_aot", "aot-string")}

@@ -1,5 +1,6 @@
-"""FMI 2.0 co-simulation: pythonfmu slaves (``slave``), FMU build (``build``), the fmpy master
-(``master``) and the SSP system file (``ssp``). See docs/fmi.md.
+"""What runs inside the FMUs: the pythonfmu slaves (``slave``: the FMI state machine and value
+array; ``drillbit_slave``, ``topdrive_slave``, ``drillstring_slave``). The host side (build,
+master, SSP) is :mod:`fmu_drill.cosim`. See docs/fmi.md.
 
 This package is bundled into the FMUs: keep its ``__init__`` free of heavy imports.
 """
