@@ -43,7 +43,7 @@ import scipy.linalg as sla
 from scipy.optimize import brentq
 
 from fmu_drill.errors import ParameterError, check_int, check_positive, check_range
-from fmu_drill.numerics import axial_kernel as K
+from fmu_drill.numerics import axial_model as K
 from fmu_drill.numerics.integrators import AxialIntegrator, IntegrationError
 from fmu_drill.numerics.measure import measure
 from fmu_drill.physics.axial import (

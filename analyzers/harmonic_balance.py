@@ -35,7 +35,7 @@ from scipy.optimize import root
 
 from fmu_drill.errors import ParameterError, check_int, check_positive
 from fmu_drill.jit import njit
-from fmu_drill.numerics import axial_kernel as AK
+from fmu_drill.numerics import axial_model as AK
 from fmu_drill.physics.axial import AxialParams, MethodOptions, friction_slope, param_vector
 
 LAWS = ("smooth", "projected")

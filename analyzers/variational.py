@@ -26,7 +26,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from fmu_drill.jit import njit
-from fmu_drill.numerics import axial_kernel as K
+from fmu_drill.numerics import axial_model as K
 from fmu_drill.numerics.hermite import hermite_integral, hermite_value
 from fmu_drill.physics.axial import jacobians
 

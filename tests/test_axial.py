@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.signal import argrelmax
 
-from fmu_drill.numerics import axial_kernel as K
+from fmu_drill.numerics import axial_model as K
 from fmu_drill.numerics.integrators import AxialIntegrator, simulate
 from fmu_drill.numerics.measure import measure
 from fmu_drill.physics.axial import (

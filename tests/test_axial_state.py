@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fmu_drill.errors import ParameterError
-from fmu_drill.numerics import axial_kernel as K
+from fmu_drill.numerics import axial_model as K
 from fmu_drill.numerics.integrators import AxialIntegrator, simulate
 from fmu_drill.numerics.trajectory import Trajectory
 from fmu_drill.physics.axial import AxialParams, MethodOptions

@@ -1,4 +1,4 @@
-"""Resumable integrator of the axial equation: the Python side of :mod:`.axial_kernel`.
+"""Resumable integrator of the axial equation: the Python side of :mod:`.axial_model`.
 
 ``AxialIntegrator`` owns every buffer the kernel works on (history, breaking points, output,
 events) and nothing else, so its whole state can be copied, restored and serialized exactly:
@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import NumericalError, ParameterError, check_finite
 from ..physics.axial import METHODS, AxialParams, MethodOptions, param_vector
-from . import axial_kernel as K
+from . import axial_model as K
 from . import budget
 from .buffers import BufferedKernelDriver, IntegratorState  # noqa: F401 (re-exported)
 from .hermite import hist_integral
@@ -150,7 +150,7 @@ class AxialIntegrator(BufferedKernelDriver):
     limit.
     """
 
-    _STATE = ("HT", "HY", "HFM", "HFP", "BPT", "BPL", "OUT", "EV", "S", "P")
+    _STATE = ("HT", "HY", "HFM", "HFP", "OUT", "EV", "S", "FS", "P")
     _K = K
     _ERROR = IntegrationError
 
@@ -201,11 +201,10 @@ class AxialIntegrator(BufferedKernelDriver):
         f1, f2 = K.field(mode, w1, w2, w2d, self.P)
         self.HFP[m - 1] = (f1, f2)
         self.HFM[m - 1, 0] = f1
-        self.BPT = np.zeros(256)
-        self.BPL = np.zeros(256, dtype=np.int64)
+        self.FS = np.zeros(K.N_FS)
         S[K.S_NBP] = 0
         for tb in np.concatenate([nodes.breaks() + params.tau, [params.tau]]):
-            K._push_bp(self.BPT, self.BPL, S, float(tb), 1)
+            K.push_breaking_point(self.FS, S, float(tb), 1)
         self.OUT = np.zeros((_OUT_CHUNK if record_stride else 4, K.OUT_COLS))
         self.EV = np.zeros((_EV_CHUNK, K.EV_COLS))
         self._chunks: list[np.ndarray] = []
@@ -216,7 +215,8 @@ class AxialIntegrator(BufferedKernelDriver):
         self.status = K.ST_DONE
         self.wall_time = 0.0
         if record_stride:
-            K._record(self.OUT, self.S, self.HT, self.HY, self.HFM, self.HFP, m - 1, mode)
+            K.record(self.OUT, self.S, self.HT, self.HY, self.HFM, self.HFP, self.FS, self.P,
+                     m - 1, mode)
 
     # -- integration -------------------------------------------------------------------
     @property
@@ -252,8 +252,8 @@ class AxialIntegrator(BufferedKernelDriver):
             return self.status
         t0 = time.perf_counter()
         while True:
-            st = K.advance(t_end, self.HT, self.HY, self.HFM, self.HFP, self.BPT, self.BPL,
-                           self.OUT, self.EV, self.S, self.P)
+            st = K.advance(t_end, self.HT, self.HY, self.HFM, self.HFP, self.OUT, self.EV,
+                           self.S, self.FS, self.P)
             if st == K.ST_OUT_FULL:
                 self._flush_out()
             elif st == K.ST_EV_FULL:

@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from . import axial_kernel as K
+from . import axial_model as K
 from .trajectory import Trajectory
 
 

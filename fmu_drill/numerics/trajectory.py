@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import npz_kind, reading
 from ..physics.axial import AxialParams, MethodOptions, jacobians, saltation
-from . import axial_kernel as K
+from . import axial_model as K
 
 EVENT_DTYPE = np.dtype([("t", float), ("mode_from", int), ("mode_to", int), ("w1", float),
                         ("w2", float), ("w2_delayed", float), ("surface", int)])

@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..numerics import axial_kernel as K  # noqa: E402
+from ..numerics import axial_model as K  # noqa: E402
 
 ZONE_COLORS = {"T-": "#d62728", "U": "#2ca02c", "T+": "#1f77b4"}
 
