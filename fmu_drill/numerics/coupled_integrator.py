@@ -20,20 +20,12 @@ import numpy as np
 
 from ..errors import NumericalError, ParameterError, check_finite, check_positive
 from ..jit import ENABLED as NUMBA
-from ..physics.coupled import (
-    AIR,
-    AIRSTICK,
-    P_HMAX,
-    P_OMTOP,
-    P_WIN,
-    STICK,
-    DimParams,
-    accelerations,
-    param_vector,
-)
+from ..physics.coupled import DimParams
+from ..physics.laws import law_of
+from ..physics.laws.base import P_HMAX, P_OMTOP, P_WIN
 from ..ranges import FRICTIONS
 from . import budget
-from . import coupled_kernel as K
+from . import coupled_model as K
 from .buffers import BufferedKernelDriver, IntegratorState
 
 METHODS = {name: code for code, name in enumerate(FRICTIONS)}  # the kernel codes
@@ -117,23 +109,17 @@ class CoupledOptions:
         check_positive("tau_s", self.tau_s)
 
 
-def default_step(p: DimParams) -> float:
-    """About 60 steps per axial period 2 pi/sqrt(n psi), and at most tau_n0/8 and 0.02."""
-    return min(0.1 / math.sqrt(p.n * p.psi), p.tau_n0 / 8.0, 0.02)
+def default_step(p) -> float:
+    """The law's default step (RGD: about 60 steps per axial period 2 pi/sqrt(n psi), and at
+    most tau_n0/8 and 0.02)."""
+    return law_of(p).default_step(p)
 
 
-def default_history(p: DimParams, axial: float = 0.1, torsional: float = 0.05) -> Callable:
-    """Steady drilling perturbed by sines: u' = axial v0 cos(w_a s), phi' = torsional omega0
-    cos(s), w_a = sqrt(n psi) (both time scales), on s <= 0. Returns s -> (u, u', phi, phi')."""
-    wa = math.sqrt(p.n * p.psi)
-    au = axial * p.v0 / wa
-    af = torsional * p.omega0
-
-    def hist(s):
-        s = np.asarray(s, dtype=float)
-        return au * np.sin(wa * s), au * wa * np.cos(wa * s), af * np.sin(s), af * np.cos(s)
-
-    return hist
+def default_history(p, axial: float = 0.1, torsional: float = 0.05) -> Callable:
+    """The law's default history s -> (u, u', phi, phi') on s <= 0 (RGD: steady drilling
+    perturbed by sines: u' = axial v0 cos(w_a s), phi' = torsional omega0 cos(s), w_a =
+    sqrt(n psi))."""
+    return law_of(p).default_history(p, axial, torsional)
 
 
 def steady_history(s):
@@ -193,24 +179,31 @@ class CoupledIntegrator(BufferedKernelDriver):
     _K = K
     _ERROR = IntegrationError
 
-    def __init__(self, params: DimParams, options: CoupledOptions | None = None,
+    def __init__(self, params, options: CoupledOptions | None = None,
                  history: History = None, record_stride: int = 1, bound: float | None = None,
                  span: float | None = None, keep: float | None = None,
                  keep_nodes: int | None = None):
-        if not isinstance(params, DimParams):
-            raise ParameterError("params", type(params).__name__, "a DimParams")
+        self.law = law = law_of(params)
+        if not isinstance(params, law.dim_class):
+            raise ParameterError("params", type(params).__name__,
+                                 f"the dimensionless parameters of the {law.name} law "
+                                 f"({law.dim_class.__name__})")
         self.params = p = params
         self.options = o = options or CoupledOptions()
+        if o.method not in law.methods:
+            raise ParameterError("method", o.method, f"one of {', '.join(law.methods)} (the "
+                                 f"treatments the {law.name} law supports)")
+        self.K = G = K.instance(law)
         if record_stride < 0 or int(record_stride) != record_stride:
             raise ParameterError("record_stride", record_stride, "an integer >= 0")
         h = o.h if o.h is not None else default_step(p)
         if bound is None:
-            bound = 1e6 * max(1.0, p.v0, p.omega0, p.lambda_, p.delta0)
+            bound = law.default_bound(p)
         span = 3.0 * p.tau_n0 if span is None else check_positive("span", span)
         self.set_keep(keep, keep_nodes)
         check_history(p, o, h, span)
         self.h = h
-        self.P = param_vector(p, h, bound, o.eps, o.eta, o.tau_s, o.frozen)
+        self.P = law.param_vector(p, h, bound, o.eps, o.eta, o.tau_s, o.frozen)
         if isinstance(history, HistoryNodes):
             history.check(p)
             s = np.asarray(history.s, dtype=float)
@@ -252,7 +245,7 @@ class CoupledIntegrator(BufferedKernelDriver):
         self.status = K.ST_DONE
         self.wall_time = 0.0
         self._kernel: Callable | None = None
-        self._set_weight: Callable = K.set_weight
+        self._set_weight: Callable = G.set_weight
         self._bind()
         if not math.isfinite(self.restart()):
             raise ParameterError("span", float(-s[0]), "long enough that theta(0) - 2 pi/n "
@@ -260,13 +253,13 @@ class CoupledIntegrator(BufferedKernelDriver):
         # the kinks inside a given history (its events) and its last node, which carries the
         # first derivative jump (its right derivatives come from the field), are breaking
         # points of the delay, like every event; they are queued in time (= angle) order
-        x_delayed = K.delayed_phase(0.0, float(self.HY[m - 1, K.C_PHI]), self.P)
+        x_delayed = K.delayed_phase_of(0.0, float(self.HY[m - 1, K.C_PHI]), self.P)
         for b in breaks:
-            xb = K.delay_phase(b, float(np.interp(b, s, y[2])), self.P)
+            xb = K.phase_of(b, float(np.interp(b, s, y[2])), self.P)
             if xb > x_delayed:  # kinks the delayed time has not passed yet
-                K.push_breaking_point(self.FS, self.S, xb, 1)
-        K.push_breaking_point(self.FS, self.S,
-                              K.delay_phase(0.0, float(self.HY[m - 1, K.C_PHI]), self.P), 1)
+                G.push_breaking_point(self.FS, self.S, xb, 1)
+        G.push_breaking_point(self.FS, self.S,
+                              K.phase_of(0.0, float(self.HY[m - 1, K.C_PHI]), self.P), 1)
         if record_stride:
             K.record(self.OUT, self.S, self.HT, self.HY, self.HFM, self.HFP, self.FS, self.P,
                      m - 1, self.mode)
@@ -283,21 +276,21 @@ class CoupledIntegrator(BufferedKernelDriver):
         row = self.HY[n]
         u0, up0, phi0, phit0 = (float(row[c]) for c in (K.C_U, K.C_UP, K.C_PHI, K.C_PHIT))
         phip0 = float(row[K.C_PHIP])
-        _, _, D, sig = self.evaluate(K.VPLUS, float(self.HT[n]), u0, up0, phi0, phit0)
+        _, _, D, sig = self.evaluate(0, float(self.HT[n]), u0, up0, phip0, phi0, phit0)
         if not math.isfinite(sig):
             return sig
         if mode is None:
-            mode = K.initial_mode(self.S[K.S_METHOD], up0, phip0, D, self.P)
-            if mode == STICK:
+            mode = self.K.initial_mode(self.S[K.S_METHOD], up0, phip0, D, self.P)
+            if self.K.L.held(mode) == 1:  # held on bottom: the bit does not move axially
                 up0 = -self.params.v0
                 self.HY[n, K.C_UP] = up0
         self.S[K.S_MODE] = mode
-        a, b = accelerations(mode, up0, phi0, phit0, D, self.P)
+        a, b = self.K.L.accelerations(mode, up0, phip0, phi0, phit0, D, self.P)
         self.HFP[n, K.C_U] = up0
         self.HFP[n, K.C_UP] = a
         self.HFP[n, K.C_PHI] = phip0
         self.HFP[n, K.C_PHIP] = b
-        if mode not in (AIR, AIRSTICK):
+        if not self.K.L.off_bottom(mode):
             self.HFP[n, K.C_RHO] = up0
         self.FS[K.FS_SIG] = sig
         self.FS[K.FS_TAUN] = float(self.HT[n]) - sig
@@ -323,20 +316,22 @@ class CoupledIntegrator(BufferedKernelDriver):
         ``set_weight`` instead of ``coupled_kernel.set_weight`` (None: that one).
 
         ``advance`` must have the kernel's signature and in-place semantics on C-contiguous
-        arrays, e.g. :func:`.coupled_aot.load`'s ahead-of-time compiled one; it is compiled
-        from the same source, so results agree bit for bit (tests/test_fmu_aot.py). The choice
-        belongs to this instance and is not part of its state.
+        arrays, e.g. :func:`.coupled_aot.load`'s ahead-of-time compiled one (of the same law);
+        it is compiled from the same source, so results agree bit for bit
+        (tests/test_fmu_aot.py). The choice belongs to this instance and is not part of its
+        state.
         """
         self._kernel = advance
-        self._set_weight = K.set_weight if set_weight is None else set_weight
+        self._set_weight = self.K.set_weight if set_weight is None else set_weight
         self._bind()
 
     # -- inputs --------------------------------------------------------------------------
-    def evaluate(self, mode: int, t: float, u: float, up: float, phi: float, phit: float):
+    def evaluate(self, mode: int, t: float, u: float, up: float, phip: float, phi: float,
+                 phit: float):
         """(u'', phi'', D, sigma) of the kernel's ``evaluate`` at a state, with this
         integrator's history and parameters."""
         a = self._args
-        return K.evaluate(mode, t, u, up, phi, phit, *a[:4], a[6], a[8])
+        return self.K.evaluate(mode, t, u, up, phip, phi, phit, *a[:4], a[6], a[8])
 
     def set_top_speed(self, omega_top: float) -> None:
         """Dimensionless top angular velocity Omega_top t* (zero-order hold over the next
@@ -395,7 +390,7 @@ class CoupledIntegrator(BufferedKernelDriver):
         if self.status == K.ST_UNBOUNDED:
             return self.status
         t0 = time.perf_counter()
-        adv = self._kernel or K.advance
+        adv = self._kernel or self.K.advance
         st = adv(t_end, *self._args)
         while st in (K.ST_OUT_FULL, K.ST_EV_FULL, K.ST_HIST_FULL):
             if st == K.ST_OUT_FULL:

@@ -15,29 +15,29 @@ is held: W = the applied weight, T = the string torque).
 from __future__ import annotations
 
 import math
+import sys
+import types
 
 import numpy as np
 
 from ..errors import ParameterError, check_finite
 from ..jit import ENABLED as NUMBA
-from ..jit import njit
-from ..physics.coupled import (
-    AIR,
-    AIRSTICK,
-    P_OMTOP,
-    STICK,
-    SIParams,
-    bit_forces,
-    jacobians,
-)
-from . import coupled_kernel as K
+from ..jit import instantiate
+from ..physics.coupled import SIParams
+from ..physics.laws import law_of
+from ..physics.laws.base import P_OMTOP
+from . import coupled_model as CM
 from .coupled_integrator import (
     CoupledIntegrator,
     CoupledOptions,
     default_history,
     steady_history,
 )
-from .hermite import hist_slope, hist_value
+from .hermite import hist_find, hist_slope, hist_value
+from .sources import source_key
+
+K = None  # the coupled model instance of the law (templates below; see rows)
+L = None  # the law's kernel module
 
 OUTPUT_UNITS = {
     "omega_bit": "rad/s", "torque_string": "N m", "torque_bit": "N m", "wob": "N",
@@ -55,8 +55,7 @@ N_SC = 12
 ST_BAD_OUTPUT = -1  # step_row: the step is done but an output is not finite
 
 
-@njit
-def output_row(HT, HY, FS, S, EV, P, SC, V, lo):
+def output_row_t(HT, HY, FS, S, EV, P, SC, V, lo):
     """The outputs of :data:`OUTPUT_UNITS` at the integrator's current node, SI, into
     ``V[lo:lo + N_OUT]``; returns how many are not finite. The one definition of the output
     expressions (module docstring): :meth:`DrillBitModel.output_values`, the DrillBit FMU's
@@ -66,7 +65,7 @@ def output_row(HT, HY, FS, S, EV, P, SC, V, lo):
     in the flushed ones, :meth:`DrillBitModel._last_event_time`).
     """
     ts = SC[SC_TS]
-    L = SC[SC_L]
+    Ls = SC[SC_L]  # (L is the law)
     V0 = SC[SC_V0]
     C = SC[SC_C]
     Om0 = SC[SC_OM0SI]
@@ -80,27 +79,27 @@ def output_row(HT, HY, FS, S, EV, P, SC, V, lo):
     D = FS[K.FS_D]
     mode = S[K.S_MODE]
     torque_string = SC[SC_T0] + C * (phit - phi)
-    if mode == STICK:  # held bit: exactly the applied weight and the string torque
+    if L.held(mode) == 1:  # held bit: exactly the applied weight and the string torque
         wob = SC[SC_WOB]
         torque_bit = torque_string
     else:
-        wob, torque_bit = bit_forces(mode, up, D, phi, phit, P)
+        wob, torque_bit = L.bit_forces(mode, up, phip, D, phi, phit, P)
         wob *= SC[SC_WSC]
         torque_bit *= C
-    off = mode == AIR or mode == AIRSTICK
+    off = L.off_bottom(mode)
     V[lo] = (SC[SC_OM0] + phip) / ts
     V[lo + 1] = torque_string
     V[lo + 2] = torque_bit
     V[lo + 3] = wob
-    V[lo + 4] = L * (D + SC[SC_DELTA0])
-    V[lo + 5] = V0 + L / ts * up
-    V[lo + 6] = V0 * t + L * u
+    V[lo + 4] = Ls * (D + SC[SC_DELTA0])
+    V[lo + 5] = V0 + Ls / ts * up
+    V[lo + 6] = V0 * t + Ls * u
     V[lo + 7] = FS[K.FS_TAUN] * ts
-    V[lo + 8] = 1.0 if (mode == STICK or mode == AIRSTICK) else 0.0
+    V[lo + 8] = 1.0 if L.held(mode) != 0 else 0.0
     V[lo + 9] = 1.0 if off else 0.0
     V[lo + 10] = Om0 * t - SC[SC_T0C] + phi
     V[lo + 11] = Om0 * t + phit
-    V[lo + 12] = float(mode)  # index into physics.coupled.MODE_NAMES (mode leaving now)
+    V[lo + 12] = float(mode)  # index into the law's mode_names (mode leaving now)
     r = S[K.S_NEV]
     V[lo + 13] = EV[r - 1, 0] * ts if r > 0 else -1.0
     V[lo + 14] = float(S[K.S_NEVTOTAL])
@@ -111,8 +110,8 @@ def output_row(HT, HY, FS, S, EV, P, SC, V, lo):
     return bad
 
 
-@njit
-def step_row(t_end, omega_top, wob, set_wob, HT, HY, HFM, HFP, OUT, EV, S, FS, P, SC, V, lo):
+def step_row_t(t_end, omega_top, wob, set_wob, HT, HY, HFM, HFP, OUT, EV, S, FS, P, SC, V,
+               lo):
     """One communication step of the DrillBit FMU in one compiled call: the inputs (top speed
     [rad/s]; the weight [N] when ``set_wob``, :meth:`DrillBitModel.set_inputs` without its
     checks, which the caller has made), the kernel to ``t_end`` [s], the outputs into V
@@ -127,9 +126,45 @@ def step_row(t_end, omega_top, wob, set_wob, HT, HY, HFM, HFP, OUT, EV, S, FS, P
     st = K.advance(t_end / ts, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
     if st != K.ST_DONE:
         return st
-    if output_row(HT, HY, FS, S, EV, P, SC, V, lo) > 0:
+    if output_row(HT, HY, FS, S, EV, P, SC, V, lo) > 0:  # noqa: F821 (the instance's)
         return ST_BAD_OUTPUT
     return st
+
+
+_ROWS: dict = {}
+
+
+def rows(law) -> dict:
+    """{"output_row", "step_row"} compiled for ``law`` (templates: ``K`` the coupled model of
+    the law, ``L`` its kernel; built once per process)."""
+    ns = _ROWS.get(law.name)
+    if ns is not None and ns["L"] is law.kernel:
+        return ns
+    G = CM.instance(law)
+    mod = types.ModuleType(f"{__name__}__{G.__name__.rsplit('__', 1)[-1]}")
+    sys.modules[mod.__name__] = mod  # (numba's disk cache imports a function's module)
+    ns = mod.__dict__
+    ns.update({k: v for k, v in globals().items() if not k.startswith("__")})
+    ns["__name__"] = mod.__name__
+    ns["K"] = G
+    ns["L"] = law.kernel
+    tag = f"{G.__name__.rsplit('__', 1)[-1]}_" + source_key(
+        "numerics/drillbit_model.py", *CM._SOURCES, *CM.law_sources(law))
+    for name in ("output_row", "step_row"):
+        ns[name] = instantiate(globals()[name + "_t"], ns, tag)
+    _ROWS[law.name] = ns
+    return ns
+
+
+def _default_rows():
+    from ..physics.laws import get
+
+    return rows(get())
+
+
+# the default law's (RGD) rows, for the callers that know only it (the fused system loop)
+output_row = _default_rows()["output_row"]
+step_row = _default_rows()["step_row"]
 
 
 class DrillBitModel:
@@ -145,10 +180,12 @@ class DrillBitModel:
 
     state_names: tuple[str, ...] = ("phi_bit", "omega_bit", "depth", "rop")
 
-    def __init__(self, params: SIParams, friction: str = "filippov", h: float | None = None,
+    def __init__(self, params, friction: str = "filippov", h: float | None = None,
                  perturbation: float = 0.0):
-        if not isinstance(params, SIParams):
-            raise ParameterError("params", type(params).__name__, "an SIParams")
+        self.law = law = law_of(params)
+        if not isinstance(params, law.si_class):
+            raise ParameterError("params", type(params).__name__, f"the SI parameters of the "
+                                 f"{law.name} law ({law.si_class.__name__})")
         self.params = params
         self.dim = params.to_dimensionless()
         ts = params.t_star
@@ -177,6 +214,7 @@ class DrillBitModel:
         self._row = np.zeros(N_OUT)
         self._row_args = ((self.sc, self._row) if NUMBA else
                           (memoryview(self.sc), memoryview(self._row)))
+        self.rows = rows(law)
 
     # -- inputs and time -----------------------------------------------------------------
     @property
@@ -222,7 +260,7 @@ class DrillBitModel:
         """Integrate to ``t_end`` [s] (>= t)."""
         ts = self._ts
         it = self._integ
-        t = float(it.HT[it.S[K.S_N] - 1]) * ts
+        t = float(it.HT[it.S[CM.S_N] - 1]) * ts
         if not (t_end >= t - 1e-12 * (1.0 + abs(t)) and math.isfinite(t_end)):
             raise ParameterError("t_end", t_end, f"finite and >= the current time {t:.12g} s")
         it.advance(t_end / ts)
@@ -238,15 +276,15 @@ class DrillBitModel:
         # the integrator's buffers as its kernel takes them (memoryviews in plain Python: they
         # give Python floats, output_row then runs 2x faster than on numpy scalars)
         a = it.buffers
-        output_row(a[0], a[1], a[7], a[6], a[5], a[8], *self._row_args, 0)
-        if it.S[K.S_NEV] == 0:
+        self.rows["output_row"](a[0], a[1], a[7], a[6], a[5], a[8], *self._row_args, 0)
+        if it.S[CM.S_NEV] == 0:
             row[O_TEVENT] = self._last_event_time(0)
         return tuple(row.tolist())
 
     def _last_event_time(self, r: int | None = None) -> float:
         """Time [s] of the last event (mode change) so far; -1 before the first."""
         it = self._integ
-        r = int(it.S[K.S_NEV]) if r is None else r
+        r = int(it.S[CM.S_NEV]) if r is None else r
         if r:
             return float(it.EV[r - 1, 0]) * self._ts
         if it._ev_chunks:
@@ -274,18 +312,19 @@ class DrillBitModel:
         """
         p = self.params
         it = self._integ
-        n = it.S[K.S_N] - 1
-        mode = int(it.S[K.S_MODE])
-        up = float(it.HY[n, K.C_UP])
-        D = float(it.FS[K.FS_D])
-        sig = float(it.FS[K.FS_SIG])
-        nh = int(it.S[K.S_N])
-        k = K.hist_find(it.HT, 0, nh, 0, sig)
+        n = it.S[CM.S_N] - 1
+        mode = int(it.S[CM.S_MODE])
+        up = float(it.HY[n, CM.C_UP])
+        D = float(it.FS[CM.FS_D])
+        sig = float(it.FS[CM.FS_SIG])
+        nh = int(it.S[CM.S_N])
+        k = hist_find(it.HT, 0, nh, 0, sig)
         if k < 0:
             k = max(0, min(nh - 2, 0))
-        omega_d = self.dim.omega0 + hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
-        vel_d = self.dim.v0 + hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
-        A, B, Bu = jacobians(mode, up, D, omega_d, vel_d, it.P)
+        omega_d = self.dim.omega0 + hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, CM.C_PHI)
+        vel_d = self.dim.v0 + hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, CM.C_RHO)
+        phip = float(it.HY[n, CM.C_PHIP])
+        A, B, Bu = self.law.jacobians(mode, up, phip, D, omega_d, vel_d, it.P)
         ts, L = p.t_star, p.L_star
         # z = (u, u', phi, phi', phi_top) -> x_ext = (Phi, Phi', U, U', Phi_top)
         order = [2, 3, 0, 1, 4]
@@ -305,15 +344,15 @@ class DrillBitModel:
         earlier at the current angle (it equals the delayed bit depth while on bottom)."""
         p, d, it = self.params, self.dim, self._integ
         ts, L = p.t_star, p.L_star
-        n = int(it.S[K.S_N])
-        sig = float(it.FS[K.FS_SIG])
-        k = K.hist_find(it.HT, 0, n, 0, sig)
+        n = int(it.S[CM.S_N])
+        sig = float(it.FS[CM.FS_SIG])
+        k = hist_find(it.HT, 0, n, 0, sig)
         if k < 0:
             return np.full(4, np.nan)
-        phi = hist_value(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
-        phip = hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_PHI)
-        rho = hist_value(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
-        rhop = hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, K.C_RHO)
+        phi = hist_value(it.HT, it.HY, it.HFM, it.HFP, k, sig, CM.C_PHI)
+        phip = hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, CM.C_PHI)
+        rho = hist_value(it.HT, it.HY, it.HFM, it.HFP, k, sig, CM.C_RHO)
+        rhop = hist_slope(it.HT, it.HY, it.HFM, it.HFP, k, sig, CM.C_RHO)
         return np.array([p.Omega0 * sig * ts - p.T0 / p.C + phi, (d.omega0 + phip) / ts,
                          p.V0 * sig * ts + L * rho, p.V0 + L / ts * rhop])
 
@@ -330,24 +369,24 @@ class DrillBitModel:
         ts, L = p.t_star, p.L_star
         x = np.asarray(x, dtype=float)
         dxd = np.asarray(xd, dtype=float) - self.delayed_state()
-        n = int(it.S[K.S_N]) - 1
+        n = int(it.S[CM.S_N]) - 1
         tau = float(it.HT[n])
         t = tau * ts
         u = (x[2] - p.V0 * t) / L
         up = (x[3] - p.V0) * ts / L
         phi = x[0] - (p.Omega0 * t - p.T0 / p.C)
         phip = x[1] * ts - d.omega0
-        phit = float(it.HY[n, K.C_PHIT])
+        phit = float(it.HY[n, CM.C_PHIT])
         HY = it.HY.copy()
-        HY[:, K.C_PHI] += dxd[0]
-        HY[:, K.C_RHO] += dxd[2] / L
+        HY[:, CM.C_PHI] += dxd[0]
+        HY[:, CM.C_RHO] += dxd[2] / L
         S = it.S.copy()
         P = it.P.copy()
-        mode = int(it.S[K.S_MODE])
-        upp, phipp, _, _ = K.evaluate(mode, tau, u, up, phi, phit, it.HT, HY, it.HFM, it.HFP,
-                                      S, P)
+        mode = int(it.S[CM.S_MODE])
+        upp, phipp, _, _ = it.K.evaluate(mode, tau, u, up, phip, phi, phit, it.HT, HY, it.HFM,
+                                         it.HFP, S, P)
         del omega_top  # acts only through the top angle: d xdot/d Omega_top = 0 (see "Bu")
-        if mode == STICK:
+        if it.K.L.held(mode) == 1:
             return np.zeros(4)
         return np.array([(d.omega0 + phip) / ts, phipp / ts**2, p.V0 + L / ts * up,
                          L / ts**2 * upp])

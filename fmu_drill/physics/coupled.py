@@ -33,182 +33,62 @@ import math
 import os
 import tomllib
 from dataclasses import asdict, dataclass, fields
-from enum import IntEnum
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import FileFormatError, ParameterError, reading
-from ..jit import njit
 from ..ranges import DIM, SI
-from .friction import arctan_g, arctan_slope
 
-
-# -- modes of the coupled kernel (shared by the field, the kernel and the Jacobians) --------
-class CoupledMode(IntEnum):
-    """Modes of the coupled model (8)-(11) (the coupled kernel's ``mode`` codes).
-
-    Distinct from :class:`fmu_drill.physics.axial.AxialMode`: coupled STICK (4) is the stuck
-    bit, axial STICK_BAND (3) the switch model's band (BSTICK here).
-    """
-
-    VPLUS = 0  # on bottom, slipping, u' + v0 > 0 (bit moving down: frictional contact, g = 0)
-    VMINUS = 1  # on bottom, slipping, u' + v0 < 0 (moving up: no contact, g = lambda)
-    SLIDE = 2  # on bottom, Filippov sliding on u' + v0 = 0 (g = g_eq in [0, lambda])
-    AIR = 3  # off bottom (d <= 0): no cutting, no contact (bit bouncing)
-    STICK = 4  # bit stuck: Phi' = 0 and U' = 0 (RGD assumption)
-    SMOOTH = 5  # on bottom, arctan-smoothed friction (30)
-    BSTICK = 6  # switch model: stick band, u' + v0 relaxes to 0 with time constant tau_s
-    BUP = 7  # switch model: in the band, slipping with g = 0
-    BDOWN = 8  # switch model: in the band, slipping with g = lambda
-    AIRSTICK = 9  # off bottom with the rotation stopped (Phi' = 0): the bit falls freely
-
-
-MODE_NAMES = ("V+", "V-", "sliding", "off-bottom", "stick", "smooth", "stick-band",
-              "band-slip+", "band-slip-", "stuck off bottom")
-# plain-int copies of CoupledMode for the numba kernels (numba folds int globals to constants)
-VPLUS = int(CoupledMode.VPLUS)
-VMINUS = int(CoupledMode.VMINUS)
-SLIDE = int(CoupledMode.SLIDE)
-AIR = int(CoupledMode.AIR)
-STICK = int(CoupledMode.STICK)
-SMOOTH = int(CoupledMode.SMOOTH)
-BSTICK = int(CoupledMode.BSTICK)
-BUP = int(CoupledMode.BUP)
-BDOWN = int(CoupledMode.BDOWN)
-AIRSTICK = int(CoupledMode.AIRSTICK)
-STUCK_MODES = (STICK, AIRSTICK)
-OFF_BOTTOM_MODES = (AIR, AIRSTICK)
-ON_BOTTOM_SLIP = (VPLUS, VMINUS, SLIDE, SMOOTH, BSTICK, BUP, BDOWN)
-
-# -- parameter vector of the kernel --------------------------------------------------------
-(P_PSI, P_LAM, P_BETA, P_OM0, P_V0, P_N, P_TAUN0, P_DELTA0, P_H, P_BOUND, P_EPS, P_ETA,
- P_TAUS, P_FROZEN, P_OMTOP, P_WIN, P_HMAX) = range(17)
-N_P = 17
-
-
-@njit
-def friction_g(mode, up, D, P):
-    """Friction deficit g of (11) in mode ``mode`` (0 = full contact, lambda = none).
-
-    On the sliding mode g is the Filippov value that keeps u'' = 0; off bottom it is lambda.
-    """
-    lam = P[P_LAM]
-    if mode == VPLUS or mode == BUP:
-        return 0.0
-    if mode == VMINUS or mode == BDOWN or mode == AIR or mode == AIRSTICK:
-        return lam
-    if mode == SMOOTH:
-        w = (up + P[P_V0]) / math.sqrt(P[P_N] * P[P_PSI])  # eps acts on w2 = u'/sqrt(n psi)
-        return arctan_g(lam, P[P_EPS], w)
-    # SLIDE, BSTICK, STICK: equivalent (Filippov) value, clipped to the admissible set
-    geq = D - P[P_WIN]
-    if geq < 0.0:
-        return 0.0
-    if geq > lam:
-        return lam
-    return geq
-
-
-@njit
-def accelerations(mode, up, phi, phit, D, P):
-    """(u'', phi'') of (8)-(9) in mode ``mode``; D is the perturbed depth of cut.
-
-    Off bottom (AIR) the depth of cut is clamped at zero, D = -delta0, and g = lambda: no
-    cutting and no contact force. STICK holds both velocities (returns zeros).
-    """
-    if mode == STICK:
-        return 0.0, 0.0
-    n = P[P_N]
-    if mode == AIR or mode == AIRSTICK:
-        D = -P[P_DELTA0]
-    g = friction_g(mode, up, D, P)
-    if mode == SLIDE:
-        upp = 0.0
-    elif mode == BSTICK:
-        upp = -(up + P[P_V0]) / P[P_TAUS]
-    else:
-        upp = P[P_PSI] * n * (-D + g + P[P_WIN])
-    if mode == AIRSTICK:
-        return upp, 0.0
-    phipp = -n * D + n * P[P_BETA] * g - (phi - phit)
-    return upp, phipp
-
-
-@njit
-def bit_forces(mode, up, D, phi, phit, P):
-    """(W, T) on the bit over the scales (n a zeta eps L*, C): MODEL.md section 1 scaled.
-
-    On bottom W = delta + lambda - g and T = n (delta + beta (lambda - g)), delta = D + delta0
-    the depth of cut over L* and g of (11) (:func:`friction_g`, the Filippov value on the
-    sliding and stuck modes); off bottom (AIR, AIRSTICK) both are zero; while stuck (STICK)
-    the bit is held: W is the applied weight delta0 + lambda + w_in and T the string torque
-    n (delta0 + beta lambda) + phi_top - phi.
-    """
-    if mode == STICK:
-        return (P[P_DELTA0] + P[P_LAM] + P[P_WIN],
-                P[P_N] * (P[P_DELTA0] + P[P_BETA] * P[P_LAM]) + phit - phi)
-    if mode == AIR or mode == AIRSTICK:
-        return 0.0, 0.0
-    g = friction_g(mode, up, D, P)
-    delta = D + P[P_DELTA0]
-    return delta + P[P_LAM] - g, P[P_N] * (delta + P[P_BETA] * (P[P_LAM] - g))
-
-
-@njit
-def bit_forces_array(mode, up, D, phi, phit, w_in, P):
-    """:func:`bit_forces` at every sample (w_in per sample; P is not modified)."""
-    Q = P.copy()
-    W = np.empty(mode.size)
-    T = np.empty(mode.size)
-    for i in range(mode.size):
-        Q[P_WIN] = w_in[i]
-        W[i], T[i] = bit_forces(mode[i], up[i], D[i], phi[i], phit[i], Q)
-    return W, T
-
-
-def stuck_flags(mode) -> tuple[np.ndarray, np.ndarray]:
-    """(stuck, off_bottom) as 0/1 floats from an array of :class:`CoupledMode` codes."""
-    mode = np.asarray(mode)
-    return (np.isin(mode, STUCK_MODES).astype(float),
-            np.isin(mode, OFF_BOTTOM_MODES).astype(float))
-
-
-@njit
-def net_torque(mode, D, phi, phit, P):
-    """Net torque on the resting bit, over C: string torque minus bit torque (stick rule).
-
-    The bit at rest (Phi' = U' = 0) carries the cutting torque of its current depth of cut and
-    the frictional torque of the contact force that holds it axially (the Filippov value of
-    g); stuck off bottom (AIRSTICK) it carries none. This equals phi'' of (9) at Phi' = U' = 0,
-    so the bit slips exactly when its slip dynamics would accelerate it forward.
-    """
-    if mode == AIRSTICK:
-        return accelerations(AIR, -P[P_V0], phi, phit, D, P)[1]
-    return accelerations(SLIDE, -P[P_V0], phi, phit, D, P)[1]
-
-
-@njit
-def depth_offset(u, tau_n, rho_d, P):
-    """D = delta - delta0 = v0 (tau_n - tau_n0) + u - rho~, rho~ the delayed surface."""
-    return P[P_V0] * (tau_n - P[P_TAUN0]) + u - rho_d
-
-
-@njit
-def sigma_decision(D, P):
-    """Axial mode on u' + v0 = 0 (on bottom, Filippov): VPLUS, VMINUS or SLIDE.
-
-    With F = D - w_in: VPLUS pushes u'' = psi n (-F), VMINUS u'' = psi n (lambda - F). F < 0:
-    both fields leave upward (continue in V+); F > lambda: downward (V-); else sliding.
-    (Frozen delay: F = -w1, the zones T+, T-, U of MODEL.md section 3.)
-    """
-    F = D - P[P_WIN]
-    if F < 0.0:
-        return VPLUS
-    if F > P[P_LAM]:
-        return VMINUS
-    return SLIDE
-
+# -- the RGD law's modes, kernel functions and parameter layout (defined once, in
+# physics.laws.rgd; re-exported here for the modules that know the coupled model by its
+# parameters: DimParams and SIParams below are the RGD law's)
+from .laws.base import (  # noqa: E402, F401
+    P_BOUND,
+    P_DELTA0,
+    P_EPS,
+    P_ETA,
+    P_FROZEN,
+    P_H,
+    P_HMAX,
+    P_N,
+    P_OM0,
+    P_OMTOP,
+    P_TAUN0,
+    P_TAUS,
+    P_V0,
+    P_WIN,
+)
+from .laws.rgd import (  # noqa: E402, F401
+    AIR,
+    AIRSTICK,
+    BDOWN,
+    BSTICK,
+    BUP,
+    MODE_NAMES,
+    N_P,
+    OFF_BOTTOM_MODES,
+    ON_BOTTOM_SLIP,
+    P_BETA,
+    P_LAM,
+    P_PSI,
+    SLIDE,
+    SMOOTH,
+    STICK,
+    STUCK_MODES,
+    VMINUS,
+    VPLUS,
+    accelerations,
+    bit_forces,
+    bit_forces_array,
+    friction_g,
+    jacobians,
+    net_torque,
+    param_vector,
+    sigma_decision,
+    stuck_flags,
+)
+from .laws.rgd import Mode as CoupledMode  # noqa: E402, F401
 
 # -- parameters -----------------------------------------------------------------------------
 # ranges: the one table, fmu_drill.ranges (DIM, SI)
@@ -346,18 +226,6 @@ class SIParams:
 
     def to_dict(self) -> dict:
         return asdict(self)
-
-
-def param_vector(p: DimParams, h: float, bound: float, eps: float = 1e3, eta: float = 1e-4,
-                 tau_s: float = 1e-3, frozen: bool = False) -> np.ndarray:
-    """The kernel's parameter vector (inputs set to the steady values)."""
-    P = np.zeros(N_P)
-    P[P_PSI], P[P_LAM], P[P_BETA], P[P_OM0], P[P_V0] = p.psi, p.lambda_, p.beta, p.omega0, p.v0
-    P[P_N], P[P_TAUN0], P[P_DELTA0] = p.n, p.tau_n0, p.delta0
-    P[P_H], P[P_BOUND], P[P_EPS], P[P_ETA], P[P_TAUS] = h, bound, eps, eta, tau_s
-    P[P_FROZEN] = 1.0 if frozen else 0.0
-    P[P_OMTOP], P[P_WIN], P[P_HMAX] = p.omega0, 0.0, h
-    return P
 
 
 # -- linearization about steady drilling -----------------------------------------------------
@@ -506,59 +374,3 @@ def load_preset(name: str) -> SIParams | DimParams:
 
 def as_dimensionless(p: SIParams | DimParams) -> DimParams:
     return p.to_dimensionless() if isinstance(p, SIParams) else p
-
-
-# -- Jacobians along the path ---------------------------------------------------------------
-def jacobians(mode: int, up: float, D: float, omega_d: float, vel_d: float, P: np.ndarray):
-    """(A, B, Bu) of the field at one point, state z = (u, u', phi, phi', phi_top).
-
-    A = d f/d z(t), B = d f/d z(t - tau_n), Bu = d f/d (omega_top, w_in). The delay is
-    eliminated through (10): d tau_n/d phi = -1/omega~, d tau_n/d phi~ = 1/omega~, with
-    omega~ = omega0 + phi'(t - tau_n) the bit speed one blade earlier, and D depends on tau_n
-    through d D/d tau_n = v0 + rho'(t - tau_n) = ``vel_d`` (the surface slope; the delayed
-    u slot of B is the surface rho~, which equals u~ unless the previous pass was off bottom).
-    Frozen delay: tau_n is fixed and these terms vanish. Off bottom D is clamped (no D terms).
-    """
-    A = np.zeros((5, 5))
-    B = np.zeros((5, 5))
-    Bu = np.zeros((5, 2))
-    A[0, 1] = 1.0
-    A[2, 3] = 1.0
-    Bu[4, 0] = 1.0
-    n, psi, beta = P[P_N], P[P_PSI], P[P_BETA]
-    dD = np.zeros(5)
-    dDd = np.zeros(5)
-    if mode != AIR and mode != AIRSTICK:
-        dD[0] = 1.0
-        dDd[0] = -1.0
-        if P[P_FROZEN] == 0.0 and omega_d > 1e-12 * P[P_OM0]:
-            dD[2] = -vel_d / omega_d
-            dDd[2] = vel_d / omega_d
-    dg = np.zeros(5)
-    dgd = np.zeros(5)
-    dg_w = 0.0
-    if mode == SMOOTH:
-        s = math.sqrt(n * psi)
-        dg[1] = arctan_slope(P[P_LAM], P[P_EPS], (up + P[P_V0]) / s) / s
-    elif mode in (SLIDE, BSTICK, STICK) and 0.0 < D - P[P_WIN] < P[P_LAM]:
-        dg, dgd, dg_w = dD.copy(), dDd.copy(), -1.0
-    if mode == STICK:
-        return A * 0.0, B, Bu * 0.0
-    if mode == AIRSTICK:
-        A[2, 3] = 0.0
-        Bu[1, 1] = psi * n
-        return A, B, Bu
-    if mode == SLIDE:
-        pass  # u'' = 0
-    elif mode == BSTICK:
-        A[1, 1] = -1.0 / P[P_TAUS]
-    else:
-        A[1] = psi * n * (-dD + dg)
-        B[1] = psi * n * (-dDd + dgd)
-        Bu[1, 1] = psi * n
-    A[3] = -n * dD + n * beta * dg
-    A[3, 2] -= 1.0
-    A[3, 4] += 1.0
-    B[3] = -n * dDd + n * beta * dgd
-    Bu[3, 1] = n * beta * dg_w
-    return A, B, Bu

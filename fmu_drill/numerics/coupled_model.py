@@ -1,0 +1,729 @@
+"""The coupled axial-torsional model (8)-(11) as a model of the engine, for any bit-rock law.
+
+The BHA on its torsional spring, the state-dependent delay of the depth of cut and the rock
+surface are here; the forces on the bit, its modes, events and transitions are the law's
+(:mod:`fmu_drill.physics.laws`; the kernel functions of ``law.kernel``, called ``L.*`` below);
+the stepping is the engine's (:mod:`.stepper`). :func:`instance` compiles the model for one law.
+All quantities are dimensionless (MODEL.md section 2).
+
+History (cubic Hermite on the integrator's nodes, :mod:`.hermite`), columns::
+
+    0 u, 1 u', 2 phi, 3 phi', 4 rho (rock surface, perturbed like u), 5 phi_top
+
+with left/right derivatives FM/FP (u' jumps at the stick entry: FM holds the value before).
+
+Per evaluation of the field at (t, state):
+
+* the delay: sigma = t - tau_n solves theta(sigma) = theta(t) - 2 pi/n with the bit angle
+  theta = omega0 t + phi, equation (10), by a safeguarded Newton iteration on the dense
+  history (theta is non-decreasing: the bit never turns backwards). No root (the target lies
+  before the stored history) is an error; a root beyond the last node means the step is too
+  long for the delay and the step is halved;
+* the surface: rho~ = rho(sigma). On bottom the surface is the bit path (rho = u); off bottom
+  it is carried over, rho(t) = rho(sigma) - v0 tau_n (the same absolute depth at the same
+  angle), so rho is the deepest cut ever made at that angle;
+* D = v0 (tau_n - tau_n0) + u - rho~ and the law's accelerations of the mode.
+
+Modes the law holds (``L.held``) are integrated in closed form. Breaking points are *located*
+(the engine's second strategy): every event (and t = 0) leaves a derivative jump at its node,
+which the delayed terms carry again when sigma(t) passes that node, i.e. when the delayed bit
+angle theta(t) - 2 pi/n reaches the node's angle; the queue holds those angles (with a frozen
+delay, times). Off bottom the surface is copied, not integrated: a kink reached there stays a
+level-1 point (``bp_carry``). With these nodes the order stays 4 across events
+(docs/coupled-model.md section 7).
+
+State y = (u, u', phi, phi', phi_top), derivatives f = (u', u'', phi', phi'', phi_top'),
+aux = (D, sigma) at the point evaluated.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import types
+
+from ..jit import instantiate, njit
+from ..physics.laws.base import (
+    P_BOUND,
+    P_FROZEN,
+    P_H,  # noqa: F401 (the engine reads the grid step as M.P_H)
+    P_HMAX,
+    P_N,
+    P_OM0,
+    P_OMTOP,
+    P_TAUN0,
+    P_V0,
+    P_WIN,
+)
+from . import stepper
+from .hermite import hermite_slope, hermite_value, hist_find
+from .hermite import hist_slope as _hslope
+from .hermite import hist_value as _hval
+from .sources import source_key
+from .stepper import (  # noqa: F401 (re-exported: the engine's header and statuses)
+    S_BPDROP,
+    S_BPHIT,
+    S_BPL,
+    S_HALVINGS,
+    S_HINT,
+    S_METHOD,
+    S_MODE,
+    S_N,
+    S_NBP,
+    S_NEV,
+    S_NEVTOTAL,
+    S_NREC,
+    S_SINCE,
+    S_STEPS,
+    S_STRIDE,
+    S_ZENO,
+    ST_DONE,
+    ST_EV_FULL,
+    ST_HIST_FULL,
+    ST_NO_ROOT,
+    ST_OUT_FULL,
+    ST_UNBOUNDED,
+    ST_ZENO,
+)
+
+S_SHINT = S_HINT  # the delay's segment hint
+
+NC = 6
+C_U, C_UP, C_PHI, C_PHIP, C_RHO, C_PHIT = range(NC)
+
+FS_SIG, FS_TAUN, FS_D = range(3)
+FS_BP = 4
+N_BP = 72
+N_BP_LEVELS = 3
+MAX_EVENTS = 6
+KNOWN_BP = False  # state-dependent delay: breaking points located in the delayed phase
+GRAZING = True
+EVENT_ALWAYS = True  # an event is recorded (and queued) even when the mode stays
+PUSH_BP_AT_NODE_SWITCH = True
+RECORD_BP_NODES = False  # recorded nodes: the grid points and the events
+N_SINT = S_BPL + N_BP
+N_FS = FS_BP + N_BP
+# a weight jump |w_in - w_in,old| above this is a step input whose delayed images are tracked
+# (breaking points); below it the input is a sampled signal (the string's weight on bit held
+# over a communication step: 5e-6 median, 4.5e-4 largest per 1 ms step on well-3km) and its
+# images are stepped over. w_in = 1e-2 changes the steady depth of cut by 1 % of L*.
+# docs/coupled-model.md section 7 measures why: tracking them costs 3.9x the RK4 steps and
+# changes the results by 3 % of the integrator's own error (section 7, "sampled inputs").
+W_JUMP_TRACK = 1e-2
+
+OUT_COLS = 1 + 3 * NC + 8  # t, Y, FM, FP, mode, tau_n, sigma, D, omega_top, w_in, om~, v~
+O_T = 0
+O_Y = 1
+O_FM = 1 + NC
+O_FP = 1 + 2 * NC
+O_MODE, O_TAUN, O_SIG, O_D, O_OMTOP, O_WIN, O_OMD, O_VELD = range(1 + 3 * NC, OUT_COLS)
+EV_COLS = 12  # t, from, to, type, u, u'(before), u'(after), phi, phi', phi_top, D, tau_n
+
+TWO_PI = 2.0 * math.pi
+L = None  # the law's kernel module of an instance (see instance); the templates use it
+
+
+# -- the delay, the surface (law-independent) ----------------------------------------------
+@njit(inline=True)  # four times a step (RK4), with six arrays: see jit.njit
+def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P):
+    """sigma with theta(sigma) = theta(t) - 2 pi/n on the history, (10).
+
+    Returns sigma; nan when the target angle lies before the stored history (no root);
+    +inf when it lies after the last node (the step is too long for the delay). Leaves the
+    segment index in S[S_SHINT].
+    """
+    n = S[S_N]
+    if P[P_FROZEN] != 0.0:
+        s = t - P[P_TAUN0]
+        if s > HT[n - 1] + 1e-12 * (1.0 + abs(s)):
+            return math.inf
+        k = hist_find(HT, 0, n, S[S_SHINT], s)
+        if k < 0:
+            return math.nan
+        S[S_SHINT] = k
+        return s
+    om0 = P[P_OM0]
+    target = om0 * t + phi - TWO_PI / P[P_N]
+    tol = 1e-13 * (1.0 + abs(target))
+    k = S[S_SHINT]
+    if k < 0 or k > n - 2:
+        k = 0
+    # walk from the hint to the segment with theta_k <= target <= theta_k+1 (theta is
+    # non-decreasing); targets beyond either end have no root in the stored history
+    tk = om0 * HT[k] + HY[k, C_PHI]
+    while tk > target:
+        if k == 0:
+            if tk > target + tol:
+                return math.nan
+            break
+        k -= 1
+        tk = om0 * HT[k] + HY[k, C_PHI]
+    tk1 = om0 * HT[k + 1] + HY[k + 1, C_PHI]
+    while tk1 < target:
+        if k == n - 2:
+            if tk1 < target - tol:
+                return math.inf
+            break
+        k += 1
+        tk = tk1
+        tk1 = om0 * HT[k + 1] + HY[k + 1, C_PHI]
+    S[S_SHINT] = k
+    a = HT[k]
+    b = HT[k + 1]
+    fa = tk - target
+    fb = tk1 - target
+    if fa >= 0.0:
+        return a
+    if fb <= 0.0:
+        return b
+    y0 = HY[k, C_PHI]
+    f0 = HFP[k, C_PHI]
+    y1 = HY[k + 1, C_PHI]
+    f1 = HFM[k + 1, C_PHI]
+    s = a - fa * (b - a) / (fb - fa)
+    for _ in range(50):
+        f = om0 * s + hermite_value(HT[k], HT[k + 1], y0, f0, y1, f1, s) - target
+        if abs(f) <= tol:
+            break
+        if f > 0.0:
+            b = s
+        else:
+            a = s
+        d = om0 + hermite_slope(HT[k], HT[k + 1], y0, f0, y1, f1, s)
+        sn = s - f / d if d > 0.0 else 0.5 * (a + b)
+        if not (a < sn < b):
+            sn = 0.5 * (a + b)
+        if b - a < 1e-15 * (1.0 + abs(s)):
+            break
+        s = sn
+    return s
+
+
+@njit
+def depth_offset(u, tau_n, rho_d, P):
+    """D = delta - delta0 = v0 (tau_n - tau_n0) + u - rho~, rho~ the delayed surface."""
+    return P[P_V0] * (tau_n - P[P_TAUN0]) + u - rho_d
+
+
+@njit
+def _bp_tol(xb):
+    """Location tolerance of a breaking point in the phase (a point within twice this counts
+    as reached). Misplacing the node by ~1e-10 (1 + |xi|)/(omega0 + phi') in time costs far
+    less than the RK4 error it removes (local error ~ jump x offset x h^2 at a stick entry)."""
+    return 1e-10 * (1.0 + abs(xb))
+
+
+@njit
+def _node_angle(HT, HY, j, om0):
+    return om0 * HT[j] + HY[j, C_PHI]
+
+
+@njit
+def surface_node(on_bottom, side, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S, P):
+    """(rho, rho') at a new node: the bit path on bottom, else the carried-over surface.
+
+    ``side`` -1 gives the left slope, +1 the right one. Off bottom the absolute surface at
+    the bit angle is the one left one blade earlier, R(theta(t)) = R(theta(sigma)), so its
+    slope is R_theta omega with the angular slope R_theta = (d R/d sigma)/(d theta/d sigma)
+    of the delayed pass (the chain rule d sigma/dt = om/om_d).
+
+    One-sided: where the delayed angle sits on delayed nodes (a breaking point: the surface
+    has a kink there, e.g. a lift-off or a landing one or more blades earlier, which the copy
+    does not smooth; or a stuck interval of the history, all at one angle, which sigma jumps
+    over) the slope of this side is taken: the left derivative of the first node at that
+    angle, or the right derivative of the last one, so that each segment of the new pass
+    interpolates one smooth piece.
+
+    At a stick edge of the delayed pass (om_d < 1e-3 om: the bit stopped or restarted there,
+    and d theta/d sigma -> 0) the ratio is 0/0 (a bit that stopped while moving axially even
+    leaves a square-root profile against the angle, R_theta -> infinity): R_theta is then
+    the angular secant over the delayed segment on this side, which is bounded and belongs
+    to the right piece (the surface after the slip on the right of a stuck interval, the
+    one before the stop on its left).
+    """
+    if on_bottom:
+        return u, up
+    k = S[S_SHINT]
+    n = S[S_N]
+    v0 = P[P_V0]
+    om0 = P[P_OM0]
+    rho_d = _hval(HT, HY, HFM, HFP, k, sig, C_RHO)
+    rho = rho_d - v0 * (t - sig)
+    om = om0 + phip
+    if om <= 0.0:
+        return rho, -v0  # the bit does not turn: the surface under it does not change
+    xd = om0 * t + phi - TWO_PI / P[P_N]
+    tol = 2.0 * _bp_tol(xd)
+    j = k
+    if side > 0:
+        while j + 2 < n and _node_angle(HT, HY, j + 1, om0) <= xd + tol:
+            j += 1
+        at_node = _node_angle(HT, HY, j, om0) >= xd - tol
+        if at_node:
+            q_d = HFP[j, C_RHO] + v0
+            om_d = om0 + HFP[j, C_PHI]
+    else:
+        while j > 0 and _node_angle(HT, HY, j, om0) >= xd - tol:
+            j -= 1
+        at_node = _node_angle(HT, HY, j + 1, om0) <= xd + tol
+        if at_node:
+            q_d = HFM[j + 1, C_RHO] + v0
+            om_d = om0 + HFM[j + 1, C_PHI]
+    if not at_node:
+        q_d = _hslope(HT, HY, HFM, HFP, k, sig, C_RHO) + v0  # d(absolute surface)/d sigma
+        om_d = om0 + _hslope(HT, HY, HFM, HFP, k, sig, C_PHI)
+    if om_d > 1e-3 * om:
+        return rho, q_d * om / om_d - v0
+    dth = _node_angle(HT, HY, j + 1, om0) - _node_angle(HT, HY, j, om0)
+    if dth <= 0.0:
+        return rho, -v0
+    r_th = (HY[j + 1, C_RHO] + v0 * HT[j + 1] - HY[j, C_RHO] - v0 * HT[j]) / dth
+    return rho, r_th * om - v0
+
+
+@njit
+def phase_of(t, phi, P):
+    """Phase xi in which the delay is a constant lag: theta = omega0 t + phi, or t (frozen)."""
+    if P[P_FROZEN] != 0.0:
+        return t
+    return P[P_OM0] * t + phi
+
+
+@njit
+def delayed_phase_of(t, phi, P):
+    """xi(sigma(t)): theta(t) - 2 pi/n by (10), or t - tau_n0 (frozen)."""
+    if P[P_FROZEN] != 0.0:
+        return t - P[P_TAUN0]
+    return P[P_OM0] * t + phi - TWO_PI / P[P_N]
+
+
+@njit
+def record(OUT, S, HT, HY, HFM, HFP, FS, P, k, mode):
+    r = S[S_NREC]
+    OUT[r, O_T] = HT[k]
+    for c in range(NC):
+        OUT[r, O_Y + c] = HY[k, c]
+        OUT[r, O_FM + c] = HFM[k, c]
+        OUT[r, O_FP + c] = HFP[k, c]
+    OUT[r, O_MODE] = mode
+    OUT[r, O_TAUN] = FS[FS_TAUN]
+    OUT[r, O_SIG] = FS[FS_SIG]
+    OUT[r, O_D] = FS[FS_D]
+    OUT[r, O_OMTOP] = P[P_OMTOP]
+    OUT[r, O_WIN] = P[P_WIN]
+    # delayed bit speed omega0 + phi'(sigma) and surface speed v0 + rho'(sigma) (Jacobians)
+    sig = FS[FS_SIG]
+    j = hist_find(HT, 0, S[S_N], S[S_SHINT], sig)
+    if j >= 0:
+        OUT[r, O_OMD] = P[P_OM0] + _hslope(HT, HY, HFM, HFP, j, sig, C_PHI)
+        OUT[r, O_VELD] = P[P_V0] + _hslope(HT, HY, HFM, HFP, j, sig, C_RHO)
+    else:
+        OUT[r, O_OMD] = math.nan
+        OUT[r, O_VELD] = math.nan
+    S[S_NREC] = r + 1
+
+
+@njit
+def write_event_row(EV, S, t, old, new, et, u, up0, up1, phi, phip, phit, D, taun):
+    r = S[S_NEV]
+    EV[r, 0] = t
+    EV[r, 1] = old
+    EV[r, 2] = new
+    EV[r, 3] = et
+    EV[r, 4] = u
+    EV[r, 5] = up0
+    EV[r, 6] = up1
+    EV[r, 7] = phi
+    EV[r, 8] = phip
+    EV[r, 9] = phit
+    EV[r, 10] = D
+    EV[r, 11] = taun
+    S[S_NEV] = r + 1
+    S[S_NEVTOTAL] += 1
+
+
+@njit
+def compact(HT, HY, HFM, HFP, S, FS, P):
+    """Drop history nodes older than the delayed point (keeping two before it)."""
+    n = S[S_N]
+    k = S[S_SHINT] - 2
+    if k <= 0:
+        return False
+    S[S_N] = stepper.compact_rows(HT, HY, HFM, HFP, k, n)
+    S[S_SHINT] -= k
+    return True
+
+
+# -- the engine's interface: state algebra and breaking points ------------------------------
+@njit(inline=True)
+def axpy(y, a, k):
+    return (y[0] + a * k[0], y[1] + a * k[1], y[2] + a * k[2], y[3] + a * k[3],
+            y[4] + a * k[4])
+
+
+@njit(inline=True)
+def combine(y, s, k1, k2, k3, k4):
+    """RK4's combination; phi_top (driven by the held top speed) moves linearly."""
+    s6 = s / 6.0
+    return (y[0] + s6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+            y[1] + s6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+            y[2] + s6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+            y[3] + s6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+            y[4] + s * k1[4])
+
+
+@njit(inline=True)
+def zero_f(f):
+    return 0.0, 0.0, 0.0, 0.0, 0.0
+
+
+@njit(inline=True)
+def valid(aux):
+    return math.isfinite(aux[1])
+
+
+@njit(inline=True)
+def too_long(aux):
+    return aux[1] == math.inf
+
+
+@njit(inline=True)
+def check(r, P):
+    y = r[0]
+    bound = P[P_BOUND]
+    if not math.isfinite(r[2][1]):
+        return ST_NO_ROOT
+    if not (abs(y[0]) < bound and abs(y[1]) < bound and abs(y[2]) < bound
+            and abs(y[3]) < bound and abs(r[2][0]) < bound):
+        return ST_UNBOUNDED
+    return ST_DONE
+
+
+@njit(inline=True)
+def delayed_phase(t, y, P):
+    return delayed_phase_of(t, y[2], P)
+
+
+@njit(inline=True)
+def phase_event(t, y, P):
+    return phase_of(t, y[2], P)
+
+
+@njit(inline=True)
+def bp_next(v, t, y, P):
+    return phase_of(t, y[2], P)
+
+
+@njit(inline=True)
+def bp_arrived(v, t, y, P):
+    xd = delayed_phase_of(t, y[2], P)
+    return v <= xd + 2.0 * _bp_tol(xd)
+
+
+@njit(inline=True)
+def bp_tol(x):
+    return _bp_tol(x)
+
+
+@njit(inline=True)
+def bp_dedupe(x):
+    return _bp_tol(x)
+
+
+@njit
+def bp_guess(xb, t, s, y0, f0, y1, f1, P):
+    """First trial of the breaking point's location: the root in (0, s) of xb - xi(sigma) on
+    the cubic Hermite interpolant of phi over the step (error O(s^4), so the full RK4 step at
+    this trial usually meets the tolerance at once); -1 if Newton leaves the bracket (and with
+    a frozen delay, where the engine's secant is exact)."""
+    if P[P_FROZEN] != 0.0:
+        return -1.0
+    phi0 = y0[2]
+    dphi0 = y0[3]
+    phi1 = y1[2]
+    dphi1 = y1[3]
+    om0 = P[P_OM0]
+    target = xb + TWO_PI / P[P_N] - om0 * t  # om0 x + phi(x) = target, x in (0, s)
+    x = s * (target - phi0) / (om0 * s + phi1 - phi0)
+    for _ in range(4):
+        if not (0.0 < x < s):
+            return -1.0
+        f = om0 * x + hermite_value(0.0, s, phi0, dphi0, phi1, dphi1, x) - target
+        d = om0 + hermite_slope(0.0, s, phi0, dphi0, phi1, dphi1, x)
+        if d <= 0.0:
+            return -1.0
+        x -= f / d
+    return x if 0.0 < x < s else -1.0
+
+
+# -- templates: the law's part (instantiated per law, ``L`` the law's kernel) ----------------
+TEMPLATES: dict = {}
+
+
+def template(fn=None, *, inline: bool = False):
+    """Mark ``fn`` as a template of this model (compiled per law by :func:`instance`)."""
+    if fn is None:
+        return lambda f: template(f, inline=inline)
+    TEMPLATES[fn.__name__] = (fn, inline)
+    return fn
+
+
+@template(inline=True)  # four times a step (RK4), with six arrays: see jit.njit
+def evaluate(mode, t, u, up, phip, phi, phit, HT, HY, HFM, HFP, S, P):
+    """(u'', phi'', D, sigma) at (t, state) in ``mode``: delay, surface, depth, field."""
+    sig = solve_sigma(HT, HY, HFM, HFP, S, t, phi, P)
+    if not math.isfinite(sig):
+        return math.nan, math.nan, math.nan, sig
+    rho_d = _hval(HT, HY, HFM, HFP, S[S_SHINT], sig, C_RHO)
+    D = depth_offset(u, t - sig, rho_d, P)
+    upp, phipp = L.accelerations(mode, up, phip, phi, phit, D, P)
+    return upp, phipp, D, sig
+
+
+@template(inline=True)
+def node(HT, HY, HFM, HFP, S, FS, P):
+    n = S[S_N] - 1
+    up = HY[n, C_UP]
+    phip = HY[n, C_PHIP]
+    dphit = P[P_OMTOP] - P[P_OM0]
+    return (HT[n], (HY[n, C_U], up, HY[n, C_PHI], phip, HY[n, C_PHIT]),
+            (up, HFP[n, C_UP], phip, HFP[n, C_PHIP], dphit), (FS[FS_D], FS[FS_SIG]))
+
+
+@template(inline=True)
+def rhs(mode, t, y, a_prev, same_time, HT, HY, HFM, HFP, S, FS, P):
+    a, b, D, sig = evaluate(mode, t, y[0], y[1], y[3], y[2], y[4], HT, HY, HFM, HFP, S, P)
+    return (y[1], a, y[3], b, P[P_OMTOP] - P[P_OM0]), (D, sig)
+
+
+@template(inline=True)
+def finish(mode, s, et, t, y0, f0, ye, a4, HT, HY, HFM, HFP, S, FS, P):
+    a, b, D, sig = evaluate(mode, t + s, ye[0], ye[1], ye[3], ye[2], ye[4], HT, HY, HFM, HFP,
+                            S, P)
+    return ye, (ye[1], a, ye[3], b, P[P_OMTOP] - P[P_OM0]), (D, sig)
+
+
+@template(inline=True)
+def closed(mode):
+    return L.held(mode) != 0
+
+
+@template(inline=True)
+def closed_step(mode, s, et, t, y0, f0, a0, HT, HY, HFM, HFP, S, FS, P):
+    """The rotation held (the law's ``held`` modes): on bottom the bit is held axially
+    (u'' from the node, zero), off bottom it falls freely."""
+    u, up, phi, phip, phit = y0
+    dphit = P[P_OMTOP] - P[P_OM0]
+    acc = f0[1]
+    ue = u + s * up + 0.5 * s * s * acc
+    upe = up + s * acc
+    phie = phi - P[P_OM0] * s
+    phite = phit + dphit * s
+    a, b, D, sig = evaluate(mode, t + s, ue, upe, phip, phie, phite, HT, HY, HFM, HFP, S, P)
+    return (ue, upe, phie, phip, phite), (upe, a, phip, b, dphit), (D, sig)
+
+
+@template(inline=True)
+def max_step(mode, method, t, y, f, aux, HT, HY, HFM, HFP, S, FS, P):
+    """At most h_max; at most half the delay while the bit turns; the law's limit."""
+    hmax = P[P_HMAX]
+    if L.held(mode) == 0:
+        hmax = min(hmax, 0.5 * FS[FS_TAUN])
+    return min(hmax, L.max_step(mode, y[1], P))
+
+
+@template(inline=True)  # every step: see jit.njit
+def event_value(et, mode, method, y, f, aux, P):
+    return L.event_value(et, mode, method, y[1], y[3], y[2], y[4], aux[0], P)
+
+
+@template(inline=True)
+def switch_changes(et, mode, method, y, f, aux, P):
+    """Whether the switch at the node for event et changes the mode or the state."""
+    new, snap = L.transition(et, mode, method, y[1], aux[0], P)
+    return new != mode or not (math.isnan(snap) or snap == y[1])
+
+
+@template(inline=True)
+def bp_carry(mode):
+    return L.off_bottom(mode)
+
+
+@template
+def transition(et, mode, method, t, y, f, aux, HT, HY, HFM, HFP, S, FS, P):
+    """(new mode, state and right derivatives) after event et at (t, y): the law's new
+    mode and snapped u'; a held rotation starts at phi' = -omega0."""
+    new, snap = L.transition(et, mode, method, y[1], aux[0], P)
+    up1 = y[1] if math.isnan(snap) else snap
+    phip1 = -P[P_OM0] if L.held(new) != 0 else y[3]
+    ar, br = L.accelerations(new, up1, phip1, y[2], y[4], aux[0], P)
+    return (new, (y[0], up1, y[2], phip1, y[4]),
+            (up1, ar, phip1, br, P[P_OMTOP] - P[P_OM0]))
+
+
+@template(inline=True)  # every step: see jit.njit
+def commit(HT, HY, HFM, HFP, S, FS, P, t, yl, fl, yr, fr, aux, mode_left, mode_right):
+    """Append a node (left derivatives fl of mode_left; right fr of mode_right)."""
+    n = S[S_N]
+    u = yl[0]
+    upl = yl[1]
+    up = yr[1]
+    phi = yl[2]
+    phip = yr[3]
+    phit = yl[4]
+    D, sig = aux
+    dphit = P[P_OMTOP] - P[P_OM0]
+    on_left = not L.off_bottom(mode_left)
+    on_right = not L.off_bottom(mode_right)
+    # on bottom the surface is the bit path: surface_node's first line, without the call (a
+    # call of a non-inlined kernel function with its six arrays: the bit kernel alone went
+    # from 1.17 to 1.04 us a step on well-3km, benchmarks/bench_string.py parts)
+    if on_left:
+        rho_l, drho_l = u, upl
+    else:
+        rho_l, drho_l = surface_node(False, -1, t, u, upl, phi, phip, sig, HT, HY, HFM, HFP,
+                                     S, P)
+    if on_right:
+        rho_r, drho_r = u, up
+    else:
+        rho_r, drho_r = surface_node(False, 1, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
+                                     P)
+    HT[n] = t
+    HY[n, C_U] = u
+    HY[n, C_UP] = up
+    HY[n, C_PHI] = phi
+    HY[n, C_PHIP] = phip
+    HY[n, C_RHO] = rho_r if on_right else rho_l
+    HY[n, C_PHIT] = phit
+    HFM[n, C_U] = upl
+    HFM[n, C_UP] = fl[1]
+    HFM[n, C_PHI] = phip
+    HFM[n, C_PHIP] = fl[3]
+    HFM[n, C_RHO] = drho_l
+    HFM[n, C_PHIT] = dphit
+    HFP[n, C_U] = up
+    HFP[n, C_UP] = fr[1]
+    HFP[n, C_PHI] = phip
+    HFP[n, C_PHIP] = fr[3]
+    HFP[n, C_RHO] = drho_r
+    HFP[n, C_PHIT] = dphit
+    FS[FS_SIG] = sig
+    FS[FS_TAUN] = t - sig
+    FS[FS_D] = D
+    S[S_N] = n + 1
+
+
+@template
+def write_event(EV, S, t, old, new, et, yl, yr, aux, P):
+    write_event_row(EV, S, t, old, new, et, yl[0], yl[1], yr[1], yl[2], yr[3], yl[4], aux[0],
+                    t - aux[1])
+
+
+@template
+def switch_at_node(et, mode, method, t, sbest, y, f, aux, HT, HY, HFM, HFP, EV, S, FS, P):
+    """Event at the current node: the law's new mode, the node's right values, the event."""
+    n = S[S_N]
+    u, up, phi, phip, phit = y
+    D0 = aux[0]
+    new, snap = L.transition(et, mode, method, up, D0, P)
+    up1 = up if math.isnan(snap) else snap
+    phip1 = -P[P_OM0] if L.held(new) != 0 else phip
+    HY[n - 1, C_UP] = up1
+    HY[n - 1, C_PHIP] = phip1
+    a, b = L.accelerations(new, up1, phip1, phi, phit, D0, P)
+    HFP[n - 1, C_U] = up1
+    HFP[n - 1, C_UP] = a
+    HFP[n - 1, C_PHI] = phip1
+    HFP[n - 1, C_PHIP] = b
+    if not L.off_bottom(new):
+        HY[n - 1, C_RHO] = u
+        HFP[n - 1, C_RHO] = up1
+    else:
+        # off bottom from here: the right slope is the carried surface's (with the new phi'),
+        # found on the delayed segment of this node's sigma
+        k0 = S[S_SHINT]
+        ks = hist_find(HT, 0, n, k0, FS[FS_SIG])
+        if ks >= 0:
+            S[S_SHINT] = ks
+            HFP[n - 1, C_RHO] = surface_node(False, 1, t, u, up1, phi, phip1, FS[FS_SIG], HT,
+                                             HY, HFM, HFP, S, P)[1]
+        S[S_SHINT] = k0
+    write_event_row(EV, S, t, mode, new, et, u, up, up1, phi, phip1, phit, D0, FS[FS_TAUN])
+    return new
+
+
+@template
+def set_weight(w_in, HT, HY, HFP, S, FS, P):
+    """Hold the extra weight on bit w_in = (W - W0)/W_scale from now on (in place).
+
+    u'' depends on w_in directly: the right derivatives of the current node (the first RK4
+    stage of the next step) must see the new weight. The jump they make in u'' is a breaking
+    point of the delay (as at t = 0) when it is a step input, larger than
+    :data:`W_JUMP_TRACK`; a smaller one (a sampled signal held over a communication step)
+    leaves its delayed images untracked: the error there is O(|jump| h^3), far below the
+    coupling error of the hold itself. No change, nothing done. The one definition used by
+    :meth:`CoupledIntegrator.set_weight` and the fused drilling-system loop.
+    """
+    if w_in == P[P_WIN]:
+        return
+    step_input = abs(w_in - P[P_WIN]) > W_JUMP_TRACK
+    P[P_WIN] = w_in
+    n = S[S_N] - 1
+    a, b = L.accelerations(S[S_MODE], HY[n, C_UP], HY[n, C_PHIP], HY[n, C_PHI], HY[n, C_PHIT],
+                           FS[FS_D], P)
+    HFP[n, C_UP] = a
+    HFP[n, C_PHIP] = b
+    if step_input:
+        push_breaking_point(FS, S, phase_of(HT[n], HY[n, C_PHI], P), 1)  # noqa: F821
+
+
+# -- instances ------------------------------------------------------------------------------
+_INSTANCES: dict = {}
+_SOURCES = ("numerics/coupled_model.py", "numerics/stepper.py", "numerics/hermite.py",
+            "numerics/rootfind.py", "physics/laws/base.py", "jit.py")
+
+
+def law_sources(law) -> tuple:
+    """Files of the law's kernel (relative to fmu_drill, or absolute for a third-party one)."""
+    if law.sources:
+        return tuple(law.sources)
+    f = getattr(law.kernel, "__file__", None)
+    return (f,) if f else ()
+
+
+def instance(law) -> types.ModuleType:
+    """The coupled model compiled for ``law`` (a :class:`~fmu_drill.physics.laws.BitLaw`;
+    built once per process): a module with every function above, the law's kernel as ``L``,
+    the engine's ``advance`` and ``push_breaking_point``, and the law's ``mode_event``,
+    ``event_tol`` and ``initial_mode``."""
+    G = _INSTANCES.get(law.name)
+    if G is not None and G.L is law.kernel:
+        return G
+    safe = "".join(c if c.isalnum() else "_" for c in law.name)
+    G = types.ModuleType(f"{__name__}__{safe}")
+    G.__dict__.update({k: v for k, v in globals().items() if not k.startswith("__")})
+    G.__dict__["__name__"] = G.__name__
+    sys.modules[G.__name__] = G  # (numba's disk cache imports a function's module by name)
+    G.L = law.kernel
+    G.law = law
+    tag = f"{safe}_{source_key(*_SOURCES, *law_sources(law))}"
+    for name, (fn, inline) in TEMPLATES.items():
+        setattr(G, name, instantiate(fn, G.__dict__, tag, inline))
+    G.mode_event = law.kernel.mode_event
+    G.event_tol = law.kernel.event_tol
+    G.initial_mode = law.kernel.initial_mode
+    stepper.build(G, tag)
+    _INSTANCES[law.name] = G
+    return G
+
+
+def rgd():
+    """The instance of the default law (RGD)."""
+    from ..physics.laws import get
+
+    return instance(get("rgd"))
+
+
+__all__ = ["instance", "rgd", "NC", "C_U", "C_UP", "C_PHI", "C_PHIP", "C_RHO", "C_PHIT",
+           "FS_SIG", "FS_TAUN", "FS_D", "FS_BP", "N_BP", "N_BP_LEVELS", "N_SINT", "N_FS",
+           "OUT_COLS", "EV_COLS", "W_JUMP_TRACK", "phase_of", "delayed_phase_of"]
