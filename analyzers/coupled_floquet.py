@@ -49,9 +49,12 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from fmu_drill.errors import ParameterError, check_int
-from fmu_drill.numerics.coupled_orbit import SLIP_MODES, CoupledOrbit
-from fmu_drill.physics.coupled import MODE_NAMES, SLIDE, DimParams
+from fmu_drill.numerics.coupled_orbit import CoupledOrbit
+from fmu_drill.numerics.hermite import HermiteHistory
+from fmu_drill.physics.laws import law_of
+from fmu_drill.physics.laws.rgd import SLIDE  # (the sliding of the RGD contact: its entries
 
+# start the analysed stretch)
 from .hookspec import AnalyzerInfo, hookimpl
 from .result import AnalysisResult
 
@@ -76,20 +79,11 @@ def orbit_from_trajectory(tr) -> CoupledOrbit:
                         source="core")
 
 
-# -- saltation ---------------------------------------------------------------------------------
-def saltation(mode_from: int, mode_to: int, p: DimParams) -> np.ndarray:
+# -- saltation: the law's (physics.laws: rgd.saltation for the RGD law) ----------------------
+def saltation(mode_from: int, mode_to: int, p) -> np.ndarray:
     """Jump dz+ = S dz- of (V) at an event from ``mode_from`` to ``mode_to`` (z = (u, u',
-    phi, phi')); see the module docstring for the derivation."""
-    S = np.eye(4)
-    if mode_from in SLIP_MODES and mode_to == SLIDE:
-        S[1, 1] = 0.0
-        S[3, 1] = -p.beta / p.psi
-        return S
-    if mode_from == SLIDE and mode_to in SLIP_MODES:
-        return S
-    raise ParameterError("event", f"{MODE_NAMES[mode_from]} -> {MODE_NAMES[mode_to]}",
-                         "an entry into or exit from sliding (the saltation of other events "
-                         "is not implemented)")
+    phi, phi')): the bit-rock law's saltation matrix."""
+    return law_of(p).saltation(mode_from, mode_to, p)
 
 
 # -- coefficients of (V) on the steps ------------------------------------------------------------
@@ -143,7 +137,8 @@ class _Coefficients:
         if j.size == 0:
             same = np.flatnonzero(self.ok & (o.mode == o.mode[k]))
             if same.size == 0:
-                raise ParameterError("orbit", f"mode {MODE_NAMES[o.mode[k]]} at t = "
+                names = law_of(o.params).mode_names
+                raise ParameterError("orbit", f"mode {names[o.mode[k]]} at t = "
                                      f"{o.t[k]:.9g}", "a mode with a node carrying a Jacobian")
             j = same[np.argsort(np.abs(o.t[same] - s))[:1]]
         j = j[np.argsort(np.abs(o.t[j] - s))[:4]]
@@ -187,36 +182,6 @@ def history_knots(r: float, m: int, breaks) -> tuple[np.ndarray, np.ndarray, np.
     return knots, np.concatenate(th), np.vstack(Y), np.vstack(D)
 
 
-class _History:
-    """Growing cubic Hermite history of (du, dphi) for nc columns, with left/right slopes."""
-
-    def __init__(self, cap: int, nc: int):
-        self.T = np.zeros(cap)
-        self.Y = np.zeros((cap, 2, nc))  # values of du, dphi
-        self.FM = np.zeros((cap, 2, nc))  # left slopes du', dphi'
-        self.FP = np.zeros((cap, 2, nc))  # right slopes
-        self.n = 0
-
-    def append(self, t, y, fm, fp):
-        i = self.n
-        self.T[i] = t
-        self.Y[i] = y
-        self.FM[i] = fm
-        self.FP[i] = fp
-        self.n = i + 1
-
-    def value(self, s: float) -> np.ndarray:
-        n = self.n
-        k = int(np.searchsorted(self.T[:n], s, side="right")) - 1
-        k = min(max(k, 0), n - 2)
-        t0, t1 = self.T[k], self.T[k + 1]
-        h = t1 - t0
-        th = (s - t0) / h
-        th2, th3 = th * th, th * th * th
-        return ((2 * th3 - 3 * th2 + 1) * self.Y[k] + (th3 - 2 * th2 + th) * h * self.FP[k]
-                + (-2 * th3 + 3 * th2) * self.Y[k + 1] + (th3 - th2) * h * self.FM[k + 1])
-
-
 def _field(A, B, z, zd):
     """(V) for all columns: A (4,4) @ z (4, nc) + B[:, (0, 2)] @ (du~, dphi~) (2, nc)."""
     return A @ z + B[:, (0, 2)] @ zd
@@ -240,7 +205,7 @@ def monodromy(orb: CoupledOrbit, t0: float, period: float, m: int, r: float | No
     if abs(t[k0] - t0) > 1e-9 * (1 + abs(t0)):
         raise ParameterError("t0", t0, "a node time of the orbit")
     t0 = float(t[k0])
-    if orb.event_node[k0] or orb.mode[k0] not in SLIP_MODES:
+    if orb.event_node[k0] or orb.mode[k0] not in law_of(p).slip_modes:
         raise ParameterError("t0", t0, "a node inside a slipping stretch (V+ or V-), not at "
                              "an event")
     t_end = t0 + period
@@ -273,7 +238,7 @@ def monodromy(orb: CoupledOrbit, t0: float, period: float, m: int, r: float | No
     knots, th, Yb, Db = history_knots(r, m, breaks)
     nk = knots.size
     nc = 2 * nk + 2
-    hist = _History(th.size + 2 * nsteps + 4, nc)
+    hist = HermiteHistory(th.size + 2 * nsteps + 4, (2, nc))
     for i in range(th.size):
         y = np.zeros((2, nc))
         d = np.zeros((2, nc))
@@ -458,7 +423,8 @@ def choose_t0(orb: CoupledOrbit, period: float) -> float:
     ex = orb.events_t[(orb.events_t < te) & (orb.events_to != SLIDE)]
     ts = ex[-1] if ex.size else te - 0.1 * period
     mid = 0.5 * (ts + te)
-    ok = np.flatnonzero(~orb.event_node & np.isin(orb.mode, SLIP_MODES) & (t > ts) & (t < te))
+    slip = law_of(orb.params).slip_modes
+    ok = np.flatnonzero(~orb.event_node & np.isin(orb.mode, slip) & (t > ts) & (t < te))
     if ok.size == 0:
         raise ParameterError("orbit", "no node in a slipping stretch", "record every node")
     return float(t[ok[np.argmin(np.abs(t[ok] - mid))]])

@@ -27,7 +27,7 @@ from scipy.interpolate import CubicSpline
 
 from fmu_drill.jit import njit
 from fmu_drill.numerics import axial_model as K
-from fmu_drill.numerics.hermite import hermite_integral, hermite_value
+from fmu_drill.numerics.hermite import hist_integrals, hist_values
 from fmu_drill.physics.axial import jacobians
 
 KIND_RK4 = 0  # dw2 coupled to dw1 (slipping modes): classical RK4
@@ -161,61 +161,6 @@ def _apply_saltation(S, w1, w2, nc):
 
 
 @njit
-def _find(T, n, s, left):
-    """Segment k of nodes T[:n] containing s; ``left`` picks T[k] < s <= T[k+1] (left limit).
-
-    Times within round-off of a node count as the node: a breaking point t_e + tau minus tau
-    must find the side of the jump at t_e that the caller asks for.
-    """
-    a = 0
-    b = n - 1
-    tol = 1e-11 * (1.0 + abs(s))
-    if left:
-        while b - a > 1:
-            c = (a + b) // 2
-            if T[c] < s - tol:
-                a = c
-            else:
-                b = c
-    else:
-        while b - a > 1:
-            c = (a + b) // 2
-            if T[c] <= s + tol:
-                a = c
-            else:
-                b = c
-    return a
-
-
-@njit
-def _value(VT, VY, VFM, VFP, n, s, left, out):
-    k = _find(VT, n, s, left)
-    t0 = VT[k]
-    t1 = VT[k + 1]
-    for c in range(VY.shape[1]):
-        out[c] = hermite_value(t0, t1, VY[k, c], VFP[k, c], VY[k + 1, c], VFM[k + 1, c], s)
-
-
-@njit
-def _integral(VT, VY, VFM, VFP, n, a, b, out):
-    for c in range(VY.shape[1]):
-        out[c] = 0.0
-    k = _find(VT, n, a, False)
-    while k < n - 1:
-        t0 = VT[k]
-        t1 = VT[k + 1]
-        lo = a if a > t0 else t0
-        hi = b if b < t1 else t1
-        if hi > lo:
-            for c in range(VY.shape[1]):
-                out[c] += hermite_integral(t0, t1, VY[k, c], VFP[k, c], VY[k + 1, c],
-                                           VFM[k + 1, c], lo, hi)
-        if t1 >= b:
-            break
-        k += 1
-
-
-@njit
 def propagate(tau, TH, Y0, D0, W10, TF, KIND, AC, SAL, TS):
     """Integrate the basis perturbations along the nodes TF; sample dw2 at TS (left limits).
 
@@ -260,10 +205,10 @@ def propagate(tau, TH, Y0, D0, W10, TF, KIND, AC, SAL, TS):
         bm = AC[k, 1, 1]
         a1 = AC[k, 2, 0]
         b1 = AC[k, 2, 1]
-        _value(VT, VY, VFM, VFP, n, t - tau, False, wd0)
-        _value(VT, VY, VFM, VFP, n, t + 0.5 * s - tau, False, wdh)
-        _value(VT, VY, VFM, VFP, n, t + s - tau, True, wde)
-        _integral(VT, VY, VFM, VFP, n, t - tau, t + s - tau, dd)
+        hist_values(VT, VY, VFM, VFP, n, t - tau, False, wd0)
+        hist_values(VT, VY, VFM, VFP, n, t + 0.5 * s - tau, False, wdh)
+        hist_values(VT, VY, VFM, VFP, n, t + s - tau, True, wde)
+        hist_integrals(VT, VY, VFM, VFP, n, t - tau, t + s - tau, dd)
         kind = KIND[k]
         ex = math.exp(b0 * s) if kind == KIND_EXP else 1.0
         for c in range(nc):
@@ -305,7 +250,7 @@ def propagate(tau, TH, Y0, D0, W10, TF, KIND, AC, SAL, TS):
     out = np.zeros((TS.shape[0], nc))
     tmp = np.zeros(nc)
     for i in range(TS.shape[0]):
-        _value(VT, VY, VFM, VFP, n, TS[i], True, tmp)
+        hist_values(VT, VY, VFM, VFP, n, TS[i], True, tmp)
         for c in range(nc):
             out[i, c] = tmp[c]
     return out, w1, w2

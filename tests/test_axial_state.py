@@ -50,7 +50,7 @@ def test_snapshot_restore_and_serialization_reproduce_a_step_bit_for_bit(method)
 
 def test_ten_million_steps_do_not_grow_memory():
     integ = AxialIntegrator(PAPER, MethodOptions(h=0.01), record_stride=0)
-    shapes = {k: getattr(integ, k).shape for k in ("HT", "HY", "BPT", "OUT", "EV")}
+    shapes = {k: getattr(integ, k).shape for k in ("HT", "HY", "FS", "OUT", "EV")}
     integ.advance(1.0e5)  # 1e7 steps (plus event steps)
     assert integ.steps >= 10_000_000
     assert {k: getattr(integ, k).shape for k in shapes} == shapes
@@ -160,7 +160,7 @@ def test_history_nodes_with_a_kink_schedule_its_breaking_point():
     nodes = HistoryNodes(th, w2, left, right)
     assert np.allclose(nodes.breaks(), [kink])
     integ = AxialIntegrator(PAPER, history=nodes)
-    pending = integ.BPT[: integ.S[K.S_NBP]]
+    pending = integ.FS[K.FS_BP:K.FS_BP + integ.S[K.S_NBP]]
     assert np.any(np.isclose(pending, kink + tau, atol=1e-12))
     integ.advance(2 * tau)
     tr = integ.trajectory()

@@ -16,6 +16,7 @@ from fmu_drill.numerics.coupled_integrator import (
 from fmu_drill.numerics.metrics import classify, coupled_metrics, fundamental_period
 from fmu_drill.physics.coupled import (
     DimParams,
+    as_dimensionless,
     characteristic_roots,
     list_presets,
     load_preset,
@@ -126,4 +127,7 @@ def test_presets_are_listed_and_valid():
     assert set(REGIME_PRESETS) | {"field"} <= set(names)
     for n in names:
         p = load_preset(n)
-        assert isinstance(p, DimParams) or math.isfinite(p.to_dimensionless().psi)
+        d = as_dimensionless(p)
+        assert math.isfinite(d.tau_n0) and d.omega0 > 0
+        if isinstance(d, DimParams):
+            assert math.isfinite(d.psi)

@@ -22,8 +22,8 @@ import sys
 
 from ..errors import FileFormatError, NumericalError, ParameterError
 
-COMMAND_MODULES = ("axial", "analyze", "coupled", "cosim", "plugins", "run", "continuation",
-                   "string", "sweep")
+COMMAND_MODULES = ("axial", "analyze", "coupled", "cosim", "plugins", "laws", "run",
+                   "continuation", "string", "sweep")
 PROG = "fmu-drill"
 
 

@@ -301,8 +301,15 @@ def _string_presets() -> list[str]:
     return sorted(f.stem for f in d.glob("*.toml")) if d.is_dir() else []
 
 
+def _laws() -> list[str]:
+    from ..physics.laws import laws
+
+    return list(laws())
+
+
 PRESET = Preset()
 STRING_PRESET = Named("string preset", _string_presets)
+LAW = Named("bit-rock law", _laws)
 NPZ_OUT = OutFile(".npz")
 PLOT_OUT = OutFile(".png", ".pdf", ".svg")
 JSON_OUT = OutFile(".json")
@@ -397,8 +404,8 @@ def axial_from_args(args):
     return params, opts
 
 
-def print_json(obj: dict) -> None:
-    """One JSON object on stdout (non-finite numbers become null)."""
+def print_json(obj: dict | list) -> None:
+    """One JSON object (or list) on stdout (non-finite numbers become null)."""
     json.dump(_clean(obj), sys.stdout, allow_nan=False)
     sys.stdout.write("\n")
 

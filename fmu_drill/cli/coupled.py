@@ -6,6 +6,7 @@ import argparse
 
 from ..ranges import DIM, FRICTIONS, METHOD
 from .common import (
+    LAW,
     NPZ_OUT,
     PLOT_OUT,
     PRESET,
@@ -30,7 +31,14 @@ def register(sub) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     sim.add_argument("--preset", type=PRESET,
                      help="preset name (see `fmu-drill presets`), or a path to a .toml file")
-    g = sim.add_argument_group("dimensionless parameters (all six, instead of --preset)")
+    sim.add_argument("--law", type=LAW, default=None,
+                     help="bit-rock law (see `fmu-drill laws`; default: the preset's, else "
+                     "rgd); without --preset and the six rgd numbers, the law's default SI "
+                     "parameters with --set NAME=VALUE")
+    sim.add_argument("--set", dest="set_params", action="append", default=[], metavar="N=V",
+                     help="an SI parameter of the law or the BHA (`fmu-drill laws` lists them "
+                     "with units and ranges), with --law and no --preset; repeatable")
+    g = sim.add_argument_group("dimensionless parameters of rgd (all six, instead of --preset)")
     g.add_argument("--n", type=Number.of(DIM["n"]), help=DIM["n"].help())
     g.add_argument("--psi", type=Number.of(DIM["psi"]), help=DIM["psi"].help())
     g.add_argument("--lambda", dest="lambda_", type=Number.of(DIM["lambda_"]),
@@ -64,25 +72,68 @@ def register(sub) -> None:
 
 
 def _params(args):
+    """(dimensionless parameters, SI parameters or None, the preset's [run] table)."""
     from ..errors import ParameterError
-    from ..physics.coupled import DimParams, SIParams, load_preset, preset_info
+    from ..physics.coupled import DimParams, load_preset, preset_info
+    from ..physics.laws import get, law_of
 
     dims = ("n", "psi", "lambda_", "beta", "omega0", "v0")
     given = [d for d in dims if getattr(args, d) is not None]
-    if args.preset and given:
-        raise ParameterError("--preset", args.preset, "given alone (not with --" +
-                             ", --".join(d.rstrip("_") for d in given) + ")")
+    if args.preset and (given or args.set_params):
+        extra = ["--" + d.rstrip("_") for d in given] + (["--set"] if args.set_params else [])
+        raise ParameterError("--preset", args.preset, "given alone (not with " +
+                             ", ".join(extra) + ")")
     if args.preset:
         p = load_preset(args.preset)
+        law = law_of(p)
+        if args.law is not None and args.law != law.name:
+            raise ParameterError("--law", args.law, f"the preset's law {law.name!r} (or "
+                                 "omitted)")
         run = preset_info(args.preset).get("run", {})
-        si = p if isinstance(p, SIParams) else None
+        si = p if isinstance(p, law.si_class) else None
         return (p.to_dimensionless() if si else p), si, run
+    if args.law is not None and not given:
+        si = law_si_params(get(args.law), args.set_params)
+        return si.to_dimensionless(), si, {}
+    if args.set_params:
+        raise ParameterError("--set", args.set_params[0], "used with --law (the law's SI "
+                             "parameters; not with the dimensionless numbers)")
+    if args.law not in (None, "rgd"):
+        raise ParameterError("--law", args.law, "rgd with --n --psi --lambda --beta --omega0 "
+                             "--v0 (other laws: --preset or --set)")
     missing = [d for d in dims if getattr(args, d) is None]
     if missing:
         raise ParameterError("--" + missing[0].rstrip("_"), None,
-                             "given (either --preset NAME or all of --n --psi --lambda --beta "
-                             "--omega0 --v0)")
+                             "given (either --preset NAME, --law NAME [--set N=V], or all of "
+                             "--n --psi --lambda --beta --omega0 --v0)")
     return DimParams(*(getattr(args, d) for d in dims)), None, {}
+
+
+def law_si_params(law, settings: list[str]):
+    """The SI parameters of ``law``: the defaults of its parameter table and of the BHA's
+    (the field preset's), with ``NAME=VALUE`` settings (checked against the table)."""
+    from dataclasses import fields
+
+    from ..errors import ParameterError
+    from ..physics.laws import BHA
+
+    table = {**law.parameters, **BHA}
+    values = {name: r.default for name, r in table.items()}
+    for item in settings:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or name not in table:
+            raise ParameterError("--set", item, f"NAME=VALUE with NAME one of "
+                                 f"{', '.join(table)} (law {law.name})")
+        r = table[name]
+        try:
+            value = float(text)
+        except ValueError:
+            raise ParameterError(f"--set {name}", text, r.interval()) from None
+        values[name] = r.check(int(value) if r.integer and value == int(value) else value,
+                               f"--set {name}")
+    names = [f.name for f in fields(law.si_class)]
+    return law.si_class(**{k: values[k] for k in names})
 
 
 def run_simulate(args) -> int:
@@ -100,7 +151,8 @@ def run_simulate(args) -> int:
                   record_stride=args.record_every, keep=args.keep,
                   keep_nodes=None if args.keep is None else default_keep_nodes())
     m = coupled_metrics(tr, settle=settle, si=si)
-    summary = {"preset": args.preset, "params": p.to_dict(), "tau_n0": p.tau_n0,
+    summary = {"preset": args.preset, "law": tr.law.name, "params": p.to_dict(),
+               "tau_n0": p.tau_n0,
                "method": opts.method, "frozen": opts.frozen, "t_end": float(tr.t[-1]),
                "h": tr.options["h"]}
     summary.update(m.to_dict())
@@ -134,7 +186,8 @@ def run_presets(args) -> int:
     if args.json:
         print_json({"folder": str(presets_dir()),
                     "presets": [{"name": n, "description": d,
-                                 "kind": preset_info(n).get("preset", {}).get("kind", "")}
+                                 "kind": preset_info(n).get("preset", {}).get("kind", ""),
+                                 "law": preset_info(n).get("preset", {}).get("law", "rgd")}
                                 for n, d in items]
                     + [{"name": n, "description": d, "kind": "string", "length": L}
                        for n, d, L in strings]})

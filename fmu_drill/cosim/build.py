@@ -101,7 +101,7 @@ def aot_kernel(python: str | None = None, fmu: str = "DrillBit") -> Path | None:
 
     module, prefix = AOT_FMUS[fmu]
     aot = importlib.import_module(f"{__package__.rsplit('.', 1)[0]}.numerics.{module}")
-    EXT = aot.EXT
+    EXT = aot.ext_name() if hasattr(aot, "ext_name") else aot.EXT
     try:
         key = aot.source_key()
     except Exception as exc:  # noqa: BLE001 - numba not installed
@@ -208,7 +208,7 @@ def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SCRIPTS
                 if compiled_kernel and name in AOT_FMUS}
         guard = guard_library()
         for name in names:
-            for old in (bundle / "numerics").glob("_*_aot_ext.*"):
+            for old in (bundle / "numerics").glob("_*_aot_ext*"):
                 old.unlink()
             ext = exts.get(name)
             if ext is not None:

@@ -6,11 +6,3 @@ This package is bundled into the FMUs: keep its ``__init__`` free of heavy impor
 """
 
 from __future__ import annotations
-
-
-def drillbit_classes():
-    """(SIParams, DrillBitModel): the coupled model the DrillBit FMU wraps (issue 4)."""
-    from ..numerics.drillbit_model import DrillBitModel
-    from ..physics.coupled import SIParams
-
-    return SIParams, DrillBitModel

@@ -1,12 +1,13 @@
-"""Behaviour of the DrillBit FMU: the coupled bit-rock model (issue 4) behind FMI 2.0.
+"""Behaviour of the DrillBit FMU: the coupled bit-rock model (issue 4) behind FMI 2.0, for any
+bit-rock law (:func:`slave_class`; the default ``DrillBitSlave`` is the RGD law's).
 
 Variables (SI; value references follow this order):
 
-* parameters (defaults: the field preset ``models/presets/field.toml``): the ``SIParams``
-  of the coupled model (a, n, eps, zeta, sigma, l, mu, gamma, I, M,
-  C, W0, Omega0), ``friction`` (0 filippov, 1 switch, 2 smooth), ``h_internal`` [s] (internal
-  step, smaller than the communication step), ``wob_from_input`` (use the ``wob_in`` input
-  instead of W0);
+* parameters (defaults: the range table's, the field preset ``models/presets/field.toml``):
+  the law's SI parameters (RGD: a, n, eps, zeta, sigma, l, mu, gamma) and the BHA's (I, M, C,
+  W0, Omega0), ``friction`` (the law's treatments: 0 filippov, 1 switch, 2 smooth for RGD),
+  ``h_internal`` [s] (internal step, smaller than the communication step), ``wob_from_input``
+  (use the ``wob_in`` input instead of W0);
 * inputs: ``omega_top`` [rad/s], ``wob_in`` [N]; probe inputs ``probe_dx_j``, ``probe_dxd_j``,
   ``probe_du`` (perturbations of x, x(t - t_n), omega_top at which ``xdot_i`` is evaluated);
 * outputs: the contract's outputs, ``stuck``/``off_bottom`` as Booleans, the exported Jacobian
@@ -21,25 +22,34 @@ from __future__ import annotations
 
 import math
 import struct
+from dataclasses import fields, replace
 
 import numpy as np
 
-from ..ranges import DRILLBIT, FRICTIONS, SI
-from . import drillbit_classes
+from ..physics.laws import BHA
+from ..physics.laws import get as get_law
+from ..ranges import DRILLBIT, FRICTIONS
 from .slave import FmuSlave, Var, ranged
 
 STATE = ("phi_bit", "omega_bit", "depth", "rop")
 _WRITTEN = ("written",)  # _last_out: the compiled step wrote the outputs into the value array
 
-_P = [
-    *(ranged(SI[name], "parameter") for name in SI),
-    *(ranged(DRILLBIT[name], "parameter") for name in ("friction", "h_internal",
-                                                       "perturbation")),
-    Var("wob_from_input", "parameter", "", False, "take the weight on bit from input wob_in",
-        type="Boolean"),
-    Var("compiled_kernel", "parameter", "", True, "run the kernel compiled ahead of time "
-        "(shipped for the build platform; false or missing: pure Python)", type="Boolean"),
-]
+
+def _parameters(law) -> list[Var]:
+    """The parameters of the DrillBit FMU for ``law``: its SI parameters and the BHA's, the
+    friction treatment among the law's, the numerical settings."""
+    codes = [FRICTIONS.index(m) for m in law.methods]
+    friction = replace(DRILLBIT["friction"], lo=min(codes), hi=max(codes), description=(
+        "friction treatment: " + ", ".join(f"{FRICTIONS.index(m)} {m}" for m in law.methods)))
+    return [
+        *(ranged(r, "parameter") for r in {**law.parameters, **BHA}.values()),
+        ranged(friction, "parameter"),
+        *(ranged(DRILLBIT[name], "parameter") for name in ("h_internal", "perturbation")),
+        Var("wob_from_input", "parameter", "", False, "take the weight on bit from input "
+            "wob_in", type="Boolean"),
+        Var("compiled_kernel", "parameter", "", True, "run the kernel compiled ahead of time "
+            "(shipped for the build platform; false or missing: pure Python)", type="Boolean"),
+    ]
 _I = [ranged(DRILLBIT["omega_top"], "input"), ranged(DRILLBIT["wob_in"], "input")]
 _PROBE_IN = ([Var(f"probe_dx_{j}", "input", "1", 0.0, f"probe: perturbation of {STATE[j]}")
               for j in range(4)]
@@ -88,13 +98,17 @@ _PROBE_OUT = [Var(f"xdot_{i}", "output", _DU[i], description=f"probe: der({STATE
                   "probe point", depends=tuple(v.name for v in _PROBE_IN) + ("omega_top",))
               for i in range(4)]
 
-VARIABLES = tuple(_P + _I + _PROBE_IN + _O + _J + _PROBE_OUT)
+def variables(law) -> tuple[Var, ...]:
+    """Every variable of the DrillBit FMU for ``law`` (value references in this order)."""
+    return tuple(_parameters(law) + _I + _PROBE_IN + _O + _J + _PROBE_OUT)
 
 
 class DrillBitSlave(FmuSlave):
-    """pythonfmu slave of the DrillBit FMU (the class in models/ only names it)."""
+    """pythonfmu slave of the DrillBit FMU with the RGD law (the class in models/ only names it;
+    :func:`slave_class` gives the slave of another law)."""
 
-    VARIABLES = VARIABLES
+    LAW = "rgd"
+    VARIABLES = variables(get_law("rgd"))
     LAZY = tuple(v.name for v in _J + _PROBE_OUT)  # computed when read (_refresh)
     description = ("Bit-rock interaction with delayed depth of cut (Richard-Germay-Detournay), "
                    "fmu-drill; exports its Jacobian as outputs J_A_i_j, J_B_i_j, J_Bu_i")
@@ -109,9 +123,13 @@ class DrillBitSlave(FmuSlave):
 
     # -- hooks ----------------------------------------------------------------------------
     def _create(self) -> None:
-        si_cls, model_cls = drillbit_classes()
-        names = tuple(SI)
-        params = si_cls(**{k: (int(self[k]) if k == "n" else float(self[k])) for k in names})
+        from ..numerics.drillbit_model import DrillBitModel
+
+        law = get_law(self.LAW)
+        table = {**law.parameters, **BHA}
+        params = law.si_class(**{f.name: (int(self[f.name]) if table[f.name].integer
+                                          else float(self[f.name]))
+                                 for f in fields(law.si_class)})
         h = float(self["h_internal"])
         if h > 0.0:  # refuse a delay history beyond the memory budget before allocating it
             from ..errors import ParameterError
@@ -122,8 +140,8 @@ class DrillBitSlave(FmuSlave):
                 raise ParameterError("h_internal", h, f">= {h_min:.3g} s for these parameters "
                                      "(the delay history would exceed the memory budget)")
         extra = {"perturbation": float(self["perturbation"])} if self["perturbation"] else {}
-        self.core = model_cls(params, friction=FRICTIONS[int(self["friction"])],
-                              h=h if h > 0.0 else None, **extra)
+        self.core = DrillBitModel(params, friction=FRICTIONS[int(self["friction"])],
+                                  h=h if h > 0.0 else None, **extra)
         self._last_out = None
         vr = self._vr
         self._vr_in = (vr["omega_top"], vr["wob_in"], vr["wob_from_input"])
@@ -134,17 +152,18 @@ class DrillBitSlave(FmuSlave):
         """The AOT-compiled coupled kernel if wanted and importable, else pure Python (logged)."""
         from ..numerics.coupled_aot import load, load_set_weight
 
-        adv, where = load() if self["compiled_kernel"] else (None, "compiled_kernel = false")
+        law = self.core.law.name
+        adv, where = load(law) if self["compiled_kernel"] else (None, "compiled_kernel = false")
         # the weight input's set_weight from the same extension (None with no extension)
-        self.core.integrator.use_kernel(adv, load_set_weight() if adv is not None else None)
+        self.core.integrator.use_kernel(adv, load_set_weight(law) if adv is not None else None)
         self.kernel = "compiled" if adv is not None else "python"
         self._fast = None  # the whole step in one compiled call (outputs declared in order)
         if adv is not None:
             from ..numerics.coupled_aot import load_step_row
-            from ..numerics.coupled_kernel import S_NEV
+            from ..numerics.coupled_model import S_NEV
             from ..numerics.drillbit_model import O_TEVENT
 
-            fn = load_step_row()
+            fn = load_step_row(law)
             lo = self._vr[self._out_names[0]]
             order = [self._vr[k] for k in self._out_names] == list(
                 range(lo, lo + len(self._out_names)))
@@ -247,3 +266,21 @@ class DrillBitSlave(FmuSlave):
         dx = np.array([self[f"probe_dx_{j}"] for j in range(4)], dtype=float)
         dxd = np.array([self[f"probe_dxd_{j}"] for j in range(4)], dtype=float)
         return np.asarray(f(x + dx, xd + dxd, float(self["omega_top"]) + self["probe_du"]))
+
+
+_CLASSES: dict = {"rgd": DrillBitSlave}
+
+
+def slave_class(law: str = "rgd") -> type:
+    """The DrillBit slave class of the bit-rock law ``law`` (its variables from the law's
+    parameter table); built once per law."""
+    cls = _CLASSES.get(law)
+    if cls is None:
+        found = get_law(law)
+        cls = type(f"DrillBitSlave_{law.replace('-', '_')}", (DrillBitSlave,), {
+            "LAW": law, "VARIABLES": variables(found),
+            "description": f"Drill bit with the {law} bit-rock law ({found.summary}), "
+                           "fmu-drill; exports its Jacobian as outputs J_A_i_j, J_B_i_j, "
+                           "J_Bu_i"})
+        _CLASSES[law] = cls
+    return cls

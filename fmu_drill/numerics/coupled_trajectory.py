@@ -13,8 +13,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import npz_kind, reading
-from ..physics.coupled import MODE_NAMES, P_WIN, DimParams, jacobians, param_vector
-from . import coupled_kernel as K
+from ..physics.laws import get as get_law
+from ..physics.laws import law_of
+from ..physics.laws.base import P_WIN
+from . import coupled_model as K
 
 EVENT_DTYPE = np.dtype([("t", float), ("mode_from", int), ("mode_to", int), ("kind", int),
                         ("u", float), ("up_before", float), ("up_after", float),
@@ -22,8 +24,9 @@ EVENT_DTYPE = np.dtype([("t", float), ("mode_from", int), ("mode_to", int), ("ki
                         ("tau_n", float)])
 
 
-def event_name(kind: int) -> str:
-    return K.EVENT_NAMES[int(kind)]
+def event_name(kind: int, law=None) -> str:
+    """Name of event type ``kind`` of ``law`` (None: the default law)."""
+    return (law or get_law()).event_names[int(kind)]
 
 
 @dataclass
@@ -39,7 +42,7 @@ class CoupledTrajectory:
     ``dropped_nodes``, ``complete``; empty: the complete run).
     """
 
-    params: DimParams
+    params: object  # the law's dimensionless parameters (e.g. DimParams)
     options: dict
     t: np.ndarray
     y: np.ndarray
@@ -158,8 +161,14 @@ class CoupledTrajectory:
             return 0.0
         return float(dt[sel & np.isin(self.mode[:-1], modes)].sum() / tot)
 
+    @property
+    def law(self):
+        """The bit-rock law of the run (from its parameters)."""
+        return law_of(self.params)
+
     def mode_names(self) -> list[str]:
-        return [MODE_NAMES[m] for m in self.mode]
+        names = self.law.mode_names
+        return [names[m] for m in self.mode]
 
     # -- Jacobians -----------------------------------------------------------------------
     def jacobians(self):
@@ -174,13 +183,14 @@ class CoupledTrajectory:
         A = np.zeros((n, 5, 5))
         B = np.zeros((n, 5, 5))
         Bu = np.zeros((n, 5, 2))
-        P = param_vector(self.params, o["h"], 1e300, o["eps"], o["eta"], o["tau_s"],
-                         o["frozen"])
+        law = self.law
+        P = law.param_vector(self.params, o["h"], 1e300, o["eps"], o["eta"], o["tau_s"],
+                             o["frozen"])
         for i in range(n):
             P[P_WIN] = self.w_in[i]
-            A[i], B[i], Bu[i] = jacobians(int(self.mode[i]), float(self.up[i]),
-                                          float(self.D[i]), float(self.omega_d[i]),
-                                          float(self.vel_d[i]), P)
+            A[i], B[i], Bu[i] = law.jacobians(int(self.mode[i]), float(self.up[i]),
+                                              float(self.phip[i]), float(self.D[i]),
+                                              float(self.omega_d[i]), float(self.vel_d[i]), P)
         return A, B, Bu
 
     # -- persistence ---------------------------------------------------------------------
@@ -189,7 +199,8 @@ class CoupledTrajectory:
 
     def save(self, path) -> None:
         """Write an .npz file (arrays, plus parameters and options as JSON)."""
-        meta = {"params": self.params.to_dict(), "options": self.options, "steps": self.steps,
+        meta = {"law": self.law.name, "params": self.params.to_dict(),
+                "options": self.options, "steps": self.steps,
                 "wall_time": self.wall_time, "status": self.status,
                 "record_stride": self.record_stride, "meta": self.meta,
                 "window": self.window, "units": "dimensionless (MODEL.md section 2)"}
@@ -207,7 +218,11 @@ class CoupledTrajectory:
                     raise r.fail(npz_kind(z.files))
                 meta = json.loads(str(z["meta"]))
                 arrays = {k: z[k] for k in cls._ARRAYS}
-                tr = cls(params=DimParams(**meta["params"]), options=meta["options"],
+                try:
+                    params = get_law(meta.get("law")).dim_class(**meta["params"])
+                except (TypeError, ValueError) as exc:
+                    raise r.fail(f"parameters of another kind ({exc})") from None
+                tr = cls(params=params, options=meta["options"],
                          history=(z["hist_s"], z["hist_y"], z["hist_acc"]),
                          steps=meta["steps"], wall_time=meta["wall_time"],
                          status=meta["status"], record_stride=meta["record_stride"],

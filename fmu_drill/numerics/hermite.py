@@ -12,6 +12,8 @@ part ``[lo, n)`` of the buffers.
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..jit import njit
 
 
@@ -113,3 +115,94 @@ def hist_integral(T, Y, FM, FP, lo, n, a, b, c):
             break
         k += 1
     return total
+
+
+# -- one-sided lookups and all columns at once (the variational equations) -----------------
+@njit
+def hist_find_side(T, n, s, left):
+    """Segment k of nodes T[:n] containing s; ``left`` picks T[k] < s <= T[k+1] (the left
+    limit at a node written twice, i.e. a jump), else T[k] <= s < T[k+1].
+
+    Times within round-off of a node count as the node: a breaking point t_e + tau minus tau
+    must find the side of the jump at t_e that the caller asks for.
+    """
+    a = 0
+    b = n - 1
+    tol = 1e-11 * (1.0 + abs(s))
+    if left:
+        while b - a > 1:
+            c = (a + b) // 2
+            if T[c] < s - tol:
+                a = c
+            else:
+                b = c
+    else:
+        while b - a > 1:
+            c = (a + b) // 2
+            if T[c] <= s + tol:
+                a = c
+            else:
+                b = c
+    return a
+
+
+@njit
+def hist_values(T, Y, FM, FP, n, s, left, out):
+    """Every column of the interpolant at s (one-sided, :func:`hist_find_side`) into out."""
+    k = hist_find_side(T, n, s, left)
+    t0 = T[k]
+    t1 = T[k + 1]
+    for c in range(Y.shape[1]):
+        out[c] = hermite_value(t0, t1, Y[k, c], FP[k, c], Y[k + 1, c], FM[k + 1, c], s)
+
+
+@njit
+def hist_integrals(T, Y, FM, FP, n, a, b, out):
+    """Every column's exact integral over [a, b] of the interpolant into out."""
+    for c in range(Y.shape[1]):
+        out[c] = 0.0
+    k = hist_find_side(T, n, a, False)
+    while k < n - 1:
+        t0 = T[k]
+        t1 = T[k + 1]
+        lo = a if a > t0 else t0
+        hi = b if b < t1 else t1
+        if hi > lo:
+            for c in range(Y.shape[1]):
+                out[c] += hermite_integral(t0, t1, Y[k, c], FP[k, c], Y[k + 1, c],
+                                           FM[k + 1, c], lo, hi)
+        if t1 >= b:
+            break
+        k += 1
+
+
+class HermiteHistory:
+    """A growing history of array-valued nodes (values, left and right slopes of any shape),
+    evaluated with the same cubic Hermite interpolant (:func:`hermite_value`, run on the arrays
+    themselves): the perturbation histories of the coupled Floquet analysis."""
+
+    def __init__(self, cap: int, shape: tuple[int, ...]):
+        self.T = np.zeros(cap)
+        self.Y = np.zeros((cap, *shape))
+        self.FM = np.zeros((cap, *shape))
+        self.FP = np.zeros((cap, *shape))
+        self.n = 0
+
+    def append(self, t, y, fm, fp) -> None:
+        i = self.n
+        self.T[i] = t
+        self.Y[i] = y
+        self.FM[i] = fm
+        self.FP[i] = fp
+        self.n = i + 1
+
+    def value(self, s: float) -> np.ndarray:
+        """The interpolant at s (segments k with T[k] <= s < T[k+1], the end ones outside)."""
+        n = self.n
+        k = int(np.searchsorted(self.T[:n], s, side="right")) - 1
+        k = min(max(k, 0), n - 2)
+        return _HERMITE_ARRAYS(self.T[k], self.T[k + 1], self.Y[k], self.FP[k], self.Y[k + 1],
+                               self.FM[k + 1], s)
+
+
+_HERMITE_ARRAYS = getattr(hermite_value, "py_func", hermite_value)  # the same source on arrays

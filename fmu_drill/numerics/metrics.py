@@ -32,13 +32,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..physics.coupled import (
-    OFF_BOTTOM_MODES,
-    STUCK_MODES,
-    SIParams,
-    bit_forces_array,
-    param_vector,
-)
+from ..physics.coupled import SIParams
+from ..physics.laws import law_of
 
 STICK_MIN = 1e-3
 BOUNCE_MIN = 1e-3
@@ -150,16 +145,33 @@ def _parabolic(a, k):
 
 
 def _forces(tr, sel):
-    """Torque/T0 and weight/W0 on the nodes ``sel`` (physics.coupled.bit_forces)."""
+    """(Torque/T0, weight/W0, T0/C) on the nodes ``sel`` (the law's ``bit_forces``)."""
     p = tr.params
-    P = param_vector(p, 0.1, 1e8, eps=tr.options.get("eps", 1e3))
-    W, T = bit_forces_array(np.ascontiguousarray(tr.mode[sel], dtype=np.int64),
-                            np.ascontiguousarray(tr.up[sel], dtype=float),
-                            np.ascontiguousarray(tr.D[sel], dtype=float),
-                            np.ascontiguousarray(tr.phi[sel], dtype=float),
-                            np.ascontiguousarray(tr.phi_top[sel], dtype=float),
-                            np.ascontiguousarray(tr.w_in[sel], dtype=float), P)
-    return T / (p.n * (p.delta0 + p.beta * p.lambda_)), W / (p.delta0 + p.lambda_)
+    law = law_of(p)
+    P = law.param_vector(p, 0.1, 1e8, eps=tr.options.get("eps", 1e3))
+    W0, T0 = law.kernel.bit_forces(0, 0.0, 0.0, 0.0, 0.0, 0.0, P)  # steady (mode 0: slip)
+    args = [np.ascontiguousarray(a, dtype=float) for a in (
+        tr.up[sel], tr.phip[sel], tr.D[sel], tr.phi[sel], tr.phi_top[sel], tr.w_in[sel])]
+    mode = np.ascontiguousarray(tr.mode[sel], dtype=np.int64)
+    W, T = forces_array(law, mode, *args, P)
+    return T / T0, W / W0, T0
+
+
+def forces_array(law, mode, up, phip, D, phi, phit, w_in, P):
+    """The law's ``bit_forces`` at every sample (w_in per sample; P is not modified)."""
+    fast = getattr(law.kernel, "bit_forces_array", None)
+    if fast is not None:
+        return fast(mode, up, phip, D, phi, phit, w_in, P)
+    from ..physics.laws.base import P_WIN
+
+    Q = P.copy()
+    W = np.empty(mode.size)
+    T = np.empty(mode.size)
+    f = law.kernel.bit_forces
+    for i in range(mode.size):
+        Q[P_WIN] = w_in[i]
+        W[i], T[i] = f(int(mode[i]), up[i], phip[i], D[i], phi[i], phit[i], Q)
+    return W, T
 
 
 def ssi(omega: np.ndarray) -> float:
@@ -193,6 +205,7 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
                     samples_per_unit: float | None = None) -> CoupledMetrics:
     """Metrics of a :class:`~fmu_drill.numerics.coupled_trajectory.CoupledTrajectory`."""
     p = tr.params
+    law = law_of(p)
     t_end = float(tr.t[-1])
     # the settled part of the run, inside the kept window of a long run (exactly [t0 + settle
     # (t_end - t0), t_end] on a complete record)
@@ -201,11 +214,11 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
     finite = bool(np.all(np.isfinite(tr.y)))
     bounded = tr.bounded and finite
     sel = tr.t >= t0
-    stick = tr.mode_fraction(list(STUCK_MODES), t0)
-    bounce = tr.mode_fraction(list(OFF_BOTTOM_MODES), t0)
+    stick = tr.mode_fraction(list(law.stuck_modes), t0)
+    bounce = tr.mode_fraction(list(law.off_bottom_modes), t0)
     # uniform resampling of the velocities (dense output) for the frequencies and ranges
     if samples_per_unit is None:
-        samples_per_unit = max(20.0, 20.0 * math.sqrt(p.n * p.psi) / (2 * math.pi))
+        samples_per_unit = max(20.0, 20.0 * law.fast_rate(p) / (2 * math.pi))
     m = int(min(4e6, max(64, (t_end - t0) * samples_per_unit)))
     s = np.linspace(t0, t_end, m)
     ds = s[1] - s[0]
@@ -217,17 +230,16 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
     # rate of penetration: exact mean of v0 + u' from the node values of u
     T = t_end - t0
     u0 = float(tr(np.array([t0]), "u")[0])
-    rop = p.v0 + (float(tr.u[-1]) - u0) / T if T > 0 else math.nan
+    rop = p.v0 + (float(tr.u[-1]) - u0) / T if T > 0 and p.v0 > 0 else math.nan
     Pa = fundamental_period(up, ds, 1e-9 * max(p.v0, 1.0))
     Pt = fundamental_period(phip, ds, 1e-9 * max(p.omega0, 1.0))
     # forces on the nodes, time-weighted means for the MSE
-    Tq, W = _forces(tr, sel)
+    Tq, W, T0c = _forces(tr, sel)
     w = np.zeros(sel.sum())
     tn = tr.t[sel]
     w[:-1] += 0.5 * np.diff(tn)
     w[1:] += 0.5 * np.diff(tn)
     om_nodes = p.omega0 + tr.phip[sel]
-    T0c = p.n * (p.delta0 + p.beta * p.lambda_)  # T0 / C
     # torque part of the MSE over eps: n <T/C/n (omega)> ... see docs/coupled-model.md
     work_t = float(np.sum(w * Tq * T0c * om_nodes) / max(w.sum(), 1e-300))
     mse_t = mse(work_t, 0.0, 2 * math.pi, rop)
@@ -238,7 +250,7 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
     rop_out = rop
     if si is not None:
         units = "SI"
-        A = math.pi * si.a ** 2
+        A = math.pi * si.a ** 2  # (the bit radius)
         rop_si = rop * si.L_star / si.t_star
         mean_tw = work_t * si.C / si.t_star  # <T Phi'> [W]
         mean_wv = float(np.sum(w * W * si.W0 * (p.v0 + tr.up[sel])) / max(w.sum(), 1e-300)
@@ -252,11 +264,12 @@ def coupled_metrics(tr, settle: float = 0.5, si: SIParams | None = None,
     lunge_rate = 2 * math.pi * lunges / T if T > 0 else math.nan
     freq_a = 2 * math.pi / Pa if Pa == Pa else math.nan
     freq_t = 2 * math.pi / Pt if Pt == Pt else math.nan
-    regime, detail = classify(bounded, stick, bounce, ssi_, float(np.ptp(up)) / p.v0, freq_a,
-                              freq_t)
+    axial_rel = float(np.ptp(up)) / p.v0 if p.v0 > 0 else 0.0
+    regime, detail = classify(bounded, stick, bounce, ssi_, axial_rel, freq_a, freq_t)
     return CoupledMetrics(
         regime=regime, regime_detail=detail, ssi=ssi_, stick_fraction=stick,
-        bounce_fraction=bounce, rop=rop_out, rop_ratio=rop / p.v0, mse=mse_,
+        bounce_fraction=bounce, rop=rop_out, rop_ratio=rop / p.v0 if p.v0 > 0 else math.nan,
+        mse=mse_,
         mse_ratio=mse_ / mse0, torque_min=float(Tq.min()) * tq_scale,
         torque_max=float(Tq.max()) * tq_scale, wob_min=float(W.min()) * w_scale,
         wob_max=float(W.max()) * w_scale, freq_axial=freq_a, freq_torsional=freq_t,

@@ -353,14 +353,20 @@ def preset_info(name: str) -> dict:
         return _read(path)
 
 
-def load_preset(name: str) -> SIParams | DimParams:
-    """Parameters of preset ``name`` (``kind = "si"`` or ``"dimensionless"``)."""
+def load_preset(name: str):
+    """Parameters of preset ``name``: ``[preset] law`` (a bit-rock law, default ``rgd``) and
+    ``kind`` (``"si"`` or ``"dimensionless"``) choose the class (for rgd :class:`SIParams` or
+    :class:`DimParams`), ``[params]`` gives exactly its fields."""
+    from .laws import get
+
     data = preset_info(name)
-    kind = data.get("preset", {}).get("kind", "dimensionless")
-    params = dict(data.get("params", {}))
-    cls = SIParams if kind == "si" else DimParams
+    meta = data.get("preset", {})
+    kind = meta.get("kind", "dimensionless")
     if kind not in ("si", "dimensionless"):
         raise ParameterError("kind", kind, "'si' or 'dimensionless' (preset " + name + ")")
+    law = get(meta.get("law"))
+    params = dict(data.get("params", {}))
+    cls = law.si_class if kind == "si" else law.dim_class
     if "lambda" in params:
         params["lambda_"] = params.pop("lambda")
     names = {f.name for f in fields(cls)}
@@ -368,9 +374,12 @@ def load_preset(name: str) -> SIParams | DimParams:
     missing = names - set(params)
     if unknown or missing:
         raise ParameterError(f"preset {name}", sorted(unknown) or sorted(missing),
-                             f"exactly the fields {sorted(names)}")
+                             f"exactly the fields {sorted(names)} (law {law.name}, {kind})")
     return cls(**params)
 
 
-def as_dimensionless(p: SIParams | DimParams) -> DimParams:
-    return p.to_dimensionless() if isinstance(p, SIParams) else p
+def as_dimensionless(p):
+    """The dimensionless parameters of an SI or dimensionless set (of any law)."""
+    from .laws import law_of
+
+    return p.to_dimensionless() if isinstance(p, law_of(p).si_class) else p

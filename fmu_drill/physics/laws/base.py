@@ -62,9 +62,11 @@ class BitLaw:
     friction treatments it supports; si_class, dim_class: its parameter classes (SI and
     dimensionless; ``si.to_dimensionless()``, with the scales t_star, L_star, V0, T0,
     W_scale); param_vector(dim, h, bound, eps, eta, tau_s, frozen) -> P; default_step(dim),
-    default_history(dim) (a callable s -> (u, u', phi, phi') on s <= 0), default_bound(dim);
+    default_history(dim) (a callable s -> (u, u', phi, phi') on s <= 0), default_bound(dim),
+    fast_rate(dim) (the fastest angular frequency of its dynamics: the sampling of metrics);
     jacobians(mode, up, phip, D, omega_d, vel_d, P) -> (A, B, Bu); saltation(mode_from, mode_to,
-    dim) -> S (4x4); mode_names, event_names (by event type), stuck_modes, off_bottom_modes, slip_modes (on bottom,
+    dim) -> S (4x4); mode_names, event_names (by event type), stuck_modes,
+    off_bottom_modes, slip_modes (on bottom,
     turning); origin: where it came from (the registry sets it).
     """
 
@@ -79,6 +81,7 @@ class BitLaw:
     default_step: Callable
     default_history: Callable
     default_bound: Callable
+    fast_rate: Callable
     jacobians: Callable
     saltation: Callable
     mode_names: tuple[str, ...]

@@ -439,6 +439,12 @@ def default_history(p, axial: float = 0.1, torsional: float = 0.05):
     return hist
 
 
+def fast_rate(p) -> float:
+    """The axial frequency sqrt(n psi) (MODEL.md section 2: the axial dynamics is about
+    sqrt(psi) faster than the torsional)."""
+    return math.sqrt(p.n * p.psi)
+
+
 def default_bound(p) -> float:
     return 1e6 * max(1.0, p.v0, p.omega0, p.lambda_, p.delta0)
 
@@ -538,9 +544,10 @@ def _law():
         parameters={k: SI[k] for k in ("a", "n", "eps", "zeta", "sigma", "l", "mu", "gamma")},
         methods=FRICTIONS, si_class=SIParams, dim_class=DimParams, param_vector=param_vector,
         default_step=default_step, default_history=default_history,
-        default_bound=default_bound, jacobians=jacobians, saltation=saltation,
-        mode_names=MODE_NAMES, event_names=EVENT_NAMES, stuck_modes=STUCK_MODES, off_bottom_modes=OFF_BOTTOM_MODES,
-        slip_modes=SLIP_MODES, sources=("physics/laws/rgd.py", "physics/laws/base.py",
+        default_bound=default_bound, fast_rate=fast_rate, jacobians=jacobians,
+        saltation=saltation, mode_names=MODE_NAMES, event_names=EVENT_NAMES,
+        stuck_modes=STUCK_MODES, off_bottom_modes=OFF_BOTTOM_MODES, slip_modes=SLIP_MODES,
+        sources=("physics/laws/rgd.py", "physics/laws/base.py",
                                         "physics/friction.py"))
 
 

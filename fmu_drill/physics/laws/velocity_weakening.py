@@ -224,6 +224,11 @@ class VWSIParams:
         return math.sqrt(self.I / self.C)
 
     L_star = 1.0  # [m] (no cutting: the length scale of the axial outputs)
+
+    @property
+    def a(self) -> float:
+        """Bit radius [m] (the area of the specific energy)."""
+        return self.R
     V0 = 0.0  # [m/s] (no penetration)
 
     @property
@@ -274,6 +279,10 @@ def default_history(p: VWDimParams, axial: float = 0.1, torsional: float = 0.05)
     return hist
 
 
+def fast_rate(p: VWDimParams) -> float:
+    return 1.0  # the torsional frequency (the time scale t*)
+
+
 def default_bound(p: VWDimParams) -> float:
     return 1e6 * max(1.0, p.omega0, p.tq)
 
@@ -318,7 +327,7 @@ def _law():
         kernel=sys.modules[__name__], parameters=PARAMETERS, methods=("filippov",),
         si_class=VWSIParams, dim_class=VWDimParams, param_vector=param_vector,
         default_step=default_step, default_history=default_history,
-        default_bound=default_bound, jacobians=jacobians, saltation=saltation,
+        default_bound=default_bound, fast_rate=fast_rate, jacobians=jacobians, saltation=saltation,
         mode_names=MODE_NAMES, event_names=EVENT_NAMES, stuck_modes=(STICK,),
         off_bottom_modes=(), slip_modes=(SLIP,),
         sources=("physics/laws/velocity_weakening.py", "physics/laws/base.py"))
