@@ -1,10 +1,14 @@
-"""Build DrillBit.fmu, TopDrive.fmu and DrillString.fmu from the definitions in ``models/``.
+"""Build DrillBit.fmu, TopDrive.fmu and DrillString.fmu.
 
-Each FMU carries, as resources, pythonfmu's runtime and the parts of ``fmu_drill`` its slave
-needs (``BUNDLE``: no CLI, plotting or studies, hence no matplotlib), imported inside the FMU
-under a private package name with numba disabled, so it runs in any Python host that has numpy
-and scipy. The build runs in a fresh interpreter: pythonfmu's builder imports the slave script,
-and a host that has imported a module of that name would clash with the FMU (FMI-NOTES.md).
+Each FMU carries, as resources, pythonfmu's runtime, its script and exactly the modules of
+``fmu_drill`` its slave can import (:mod:`.bundle`: the import closure of
+``fmu_drill.fmu.<x>_slave``, computed from the source at build time; no CLI, plotting,
+studies or host code, hence no matplotlib). The script is rendered from the one template
+``models/fmu_slave_template.py`` (:func:`render_script`) with the FMU's unique module name and
+slave class; it imports the bundle inside the FMU under a private package name with numba
+disabled, so the FMU runs in any Python host that has numpy and scipy. The build runs in a
+fresh interpreter: pythonfmu's builder imports the slave script, and a host that has imported a
+module of that name would clash with the FMU (FMI-NOTES.md).
 
 DrillBit.fmu also carries the coupled kernel compiled ahead of time for this platform
 (:mod:`fmu_drill.numerics.coupled_aot`, numba.pycc; cached per kernel source in
@@ -24,58 +28,101 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
-import re
 import shutil
 import subprocess
 import sys
 import tempfile
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
-import fmu_drill
-
 from ..physics.coupled import models_dir
+from .bundle import ROOT, BuildError, Closure, closure
 
-PACKAGE = Path(fmu_drill.__file__).resolve().parent
-MODELS = models_dir()  # the FMU definitions (package data fmu_drill_models)
-SCRIPTS = {"DrillBit": "fmu_drill_drillbit_slave.py", "TopDrive": "fmu_drill_topdrive_slave.py",
-           "DrillString": "fmu_drill_drillstring_slave.py"}
-BUNDLE = ("__init__.py", "errors.py", "jit.py", "ranges.py", "jsonutil.py", "numerics", "physics",
-          "fmu")
-HOST_ONLY = ()  # (the host's modules live in fmu_drill.cosim, which is not bundled)
-_ABSOLUTE = re.compile(r"^(from|import)\s+fmu_drill\b", re.M)  # module-level imports
+__all__ = ["BuildError", "SLAVES", "TEMPLATE", "bundle_closures", "render_script",
+           "make_bundle", "build_fmus", "aot_kernel", "guard_library", "c_library"]
+
+
+@dataclass(frozen=True)
+class SlaveDef:
+    """One FMU: its slave module in ``fmu_drill.fmu``, the slave class there, a one-line
+    description (the script's docstring)."""
+
+    module: str
+    base: str
+    doc: str
+
+    def script(self, name: str) -> str:
+        """The FMU script's file name (its module name is unique per FMU)."""
+        return f"fmu_drill_{name.lower()}_slave.py"
+
+    def runtime(self, name: str) -> str:
+        """The private package name of the FMU's bundle in a host."""
+        return f"_fmu_drill_rt_{name.lower()}"
+
+
+SLAVES = {
+    "DrillBit": SlaveDef("drillbit_slave", "DrillBitSlave",
+                         "the coupled bit-rock model of fmu_drill in SI "
+                         "(numerics.drillbit_model.DrillBitModel), with its Jacobian exported"),
+    "TopDrive": SlaveDef("topdrive_slave", "TopDriveSlave",
+                         "top-drive inertia with a torque limit and three controllers "
+                         "(physics.topdrive, MODEL.md section 6)"),
+    "DrillString": SlaveDef("drillstring_slave", "DrillStringSlave",
+                            "the distributed drill string, torsional and axial waves "
+                            "(numerics.string_kernel.DrillStringModel)"),
+}
+TEMPLATE = "fmu_slave_template.py"  # in models/ (package data fmu_drill_models)
 # FMUs that carry a kernel compiled ahead of time: FMU -> (module in numerics, cache prefix)
 AOT_FMUS = {"DrillBit": ("coupled_aot", "aot"), "DrillString": ("string_aot", "aot-string")}
 log = logging.getLogger(__name__)
 
 
-class BuildError(RuntimeError):
-    """The FMU build failed (the message carries the builder's output)."""
+def bundle_closures(names: tuple[str, ...] = tuple(SLAVES)) -> dict[str, Closure]:
+    """{FMU name: the import closure of its slave module} (:func:`.bundle.closure`)."""
+    for name in names:
+        if name not in SLAVES:
+            raise ValueError(f"unknown FMU {name!r}: one of {', '.join(SLAVES)}")
+    return {name: closure(f"{ROOT}.fmu.{SLAVES[name].module}") for name in names}
 
 
-def make_bundle(dest: Path) -> Path:
-    """Copy the bundled part of fmu_drill into ``dest/fmu_drill``; refuse absolute imports.
+def render_script(name: str, modules: list[str] | None = None) -> str:
+    """The FMU script of ``name``: the template with its placeholders filled in.
 
-    Inside the FMU the package has a private name, so every module-level import within it must
-    be relative (a function-level absolute import is allowed only where the FMU never calls it).
-    """
-    root = dest / "fmu_drill"
-    root.mkdir(parents=True)
-    for name in BUNDLE:
-        src = PACKAGE / name
-        if not src.exists():
-            continue
-        if src.is_dir():
-            shutil.copytree(src, root / name,
-                            ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nb[ic]",
-                                                          "*.c", *HOST_ONLY))
-        else:
-            shutil.copy2(src, root / name)
-    for f in root.rglob("*.py"):
-        if _ABSOLUTE.search(f.read_text()):
-            raise BuildError(f"{f.relative_to(dest)} imports fmu_drill absolutely; the FMU "
-                             "bundle needs relative imports")
-    return root
+    modules: the bundle's modules (names inside fmu_drill, imported in this order while numba
+    is disabled; default: the closure of the slave, ``jit`` first)."""
+    spec = SLAVES[name]
+    if modules is None:
+        modules = bundle_modules(bundle_closures((name,))[name])
+    text = (models_dir() / TEMPLATE).read_text(encoding="utf-8")
+    values = {"__fmu_class__": name, "__fmu_lower__": name.lower(), "__fmu_doc__": spec.doc,
+              "__fmu_slave__": spec.module, "__fmu_base__": spec.base,
+              "__fmu_runtime__": spec.runtime(name), "__fmu_modules__": " ".join(modules)}
+    for key, value in values.items():
+        if key not in text:
+            raise BuildError(f"{TEMPLATE}: placeholder {key} missing")
+        text = text.replace(key, value)
+    if "__fmu_" in text:
+        raise BuildError(f"{TEMPLATE}: unknown placeholder near "
+                         f"{text[text.index('__fmu_'):][:40]!r}")
+    compile(text, spec.script(name), "exec")  # a SyntaxError here is a broken template
+    return text
+
+
+def bundle_modules(c: Closure) -> list[str]:
+    """The modules of closure ``c`` relative to fmu_drill, ``jit`` first (it reads
+    FMU_DRILL_NO_NUMBA once, at its import), then sorted; the root package itself omitted."""
+    rel = sorted(m.removeprefix(ROOT + ".") for m in c.modules if m != ROOT)
+    return sorted(rel, key=lambda m: m != "jit")
+
+
+def make_bundle(dest: Path, c: Closure) -> Path:
+    """Copy the files of closure ``c`` into ``dest/fmu_drill`` (and nothing else)."""
+    for f, rel in zip(c.files(), c.relative(), strict=True):
+        target = dest / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(f, target)
+    return dest / ROOT
 
 
 _CHILD = """
@@ -189,33 +236,36 @@ def install_guard(fmu: Path, guard: Path) -> None:
     os.replace(tmp, fmu)
 
 
-def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SCRIPTS),
+def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SLAVES),
                python: str | None = None, compiled_kernel: bool = True) -> dict[str, Path]:
     """Build the named FMUs into ``out_dir``; return {name: path of the .fmu}.
 
-    compiled_kernel: ship the ahead-of-time compiled kernels in DrillBit.fmu and
-    DrillString.fmu (when they can be built; see :func:`aot_kernel`).
+    Each FMU gets its own bundle (the closure of its slave, :func:`bundle_closures`) and its
+    script rendered from the template (:func:`render_script`). compiled_kernel: ship the
+    ahead-of-time compiled kernels in DrillBit.fmu and DrillString.fmu (when they can be
+    built; see :func:`aot_kernel`).
     """
+    closures = bundle_closures(tuple(names))  # refuses an unknown FMU or a bad closure first
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
+    exts = {name: aot_kernel(python, name) for name in names
+            if compiled_kernel and name in AOT_FMUS}
+    guard = guard_library()
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     result = {}
     with tempfile.TemporaryDirectory(prefix="fmu_drill_bundle_") as tmp:
-        bundle = make_bundle(Path(tmp))
         for name in names:
-            if name not in SCRIPTS:
-                raise ValueError(f"unknown FMU {name!r}: one of {', '.join(SCRIPTS)}")
-        exts = {name: aot_kernel(python, name) for name in names
-                if compiled_kernel and name in AOT_FMUS}
-        guard = guard_library()
-        for name in names:
-            for old in (bundle / "numerics").glob("_*_aot_ext.*"):
-                old.unlink()
+            work = Path(tmp) / name
+            bundle = make_bundle(work, closures[name])
             ext = exts.get(name)
             if ext is not None:
                 shutil.copy2(ext, bundle / "numerics" / ext.name)
-            proc = subprocess.run([python or sys.executable, "-c", _CHILD,
-                                   str(MODELS / SCRIPTS[name]), str(out), str(bundle)],
-                                  capture_output=True, text=True, cwd=tmp)
+            script = work / SLAVES[name].script(name)
+            script.write_text(render_script(name, bundle_modules(closures[name])),
+                              encoding="utf-8")
+            proc = subprocess.run([python or sys.executable, "-c", _CHILD, str(script),
+                                   str(out), str(bundle)],
+                                  capture_output=True, text=True, cwd=tmp, env=env)
             path = out / f"{name}.fmu"
             if proc.returncode != 0 or not path.exists():
                 raise BuildError(f"building {name}.fmu failed:\n{proc.stdout}\n{proc.stderr}")

@@ -16,7 +16,14 @@ from pathlib import Path
 
 from ..errors import ParameterError
 from ..physics.topdrive import CONTROLLERS
-from .build import BUNDLE, HOST_ONLY, MODELS, PACKAGE, SCRIPTS, build_fmus
+from .build import (
+    GUARD_SOURCE,
+    SLAVES,
+    build_fmus,
+    bundle_closures,
+    bundle_modules,
+    render_script,
+)
 from .master import CosimResult, FmuSpec, Master
 
 CONNECTIONS = [("topdrive.omega_top", "drillbit.omega_top"),
@@ -31,27 +38,28 @@ SI_NAMES = ("a", "n", "eps", "zeta", "sigma", "l", "mu", "gamma", "I", "M", "C",
 
 
 def source_digest() -> str:
-    """Hash of every file that goes into the FMUs (the cache key)."""
+    """Hash of everything that goes into the FMUs (the cache key): the files of each FMU's
+    bundle (the import closure of its slave, the same file set the build copies), its rendered
+    script and the status guard's C source."""
     h = hashlib.sha256()
-    files = [MODELS / s for s in SCRIPTS.values()]
-    for name in BUNDLE:
-        p = PACKAGE / name
-        files += sorted(p.rglob("*.py")) if p.is_dir() else [p]
-    for f in files:
-        if f.exists() and f.name not in HOST_ONLY:
-            h.update(str(f.relative_to(PACKAGE.parent)).encode())
+    for name, c in bundle_closures().items():
+        h.update(f"{name}\0".encode())
+        h.update(render_script(name, bundle_modules(c)).encode())
+        for f, rel in zip(c.files(), c.relative(), strict=True):
+            h.update(f"\0{rel}\0".encode())
             h.update(f.read_bytes())
+    h.update(GUARD_SOURCE.read_bytes())
     return h.hexdigest()[:16]
 
 
 def fmu_dir(out: str | Path | None = None,
             names: tuple[str, ...] = ("DrillBit", "TopDrive")) -> Path:
     """Folder holding the FMUs ``names`` (default the two-FMU system's), built when missing or
-    out of date (the cache folder gets every FMU of ``SCRIPTS``)."""
+    out of date (the cache folder gets every FMU of ``SLAVES``)."""
     if out is None:
         base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
         out = base / "fmu-drill" / f"fmus-{source_digest()}"
-        names = tuple(SCRIPTS)
+        names = tuple(SLAVES)
     out = Path(out)
     if not all((out / f"{n}.fmu").exists() for n in names):
         build_fmus(out)

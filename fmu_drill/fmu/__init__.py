@@ -2,15 +2,7 @@
 array; ``drillbit_slave``, ``topdrive_slave``, ``drillstring_slave``). The host side (build,
 master, SSP) is :mod:`fmu_drill.cosim`. See docs/fmi.md.
 
-This package is bundled into the FMUs: keep its ``__init__`` free of heavy imports.
+Every FMU carries this package's ``__init__`` and exactly the modules its slave imports (the
+import closure, :mod:`fmu_drill.cosim.bundle`): keep imports out of this file, or every FMU
+carries what they reach.
 """
-
-from __future__ import annotations
-
-
-def drillbit_classes():
-    """(SIParams, DrillBitModel): the coupled model the DrillBit FMU wraps (issue 4)."""
-    from ..numerics.drillbit_model import DrillBitModel
-    from ..physics.coupled import SIParams
-
-    return SIParams, DrillBitModel

@@ -25,7 +25,6 @@ import struct
 import numpy as np
 
 from ..ranges import DRILLBIT, FRICTIONS, SI
-from . import drillbit_classes
 from .slave import FmuSlave, Var, ranged
 
 STATE = ("phi_bit", "omega_bit", "depth", "rop")
@@ -109,7 +108,9 @@ class DrillBitSlave(FmuSlave):
 
     # -- hooks ----------------------------------------------------------------------------
     def _create(self) -> None:
-        si_cls, model_cls = drillbit_classes()
+        from ..numerics.drillbit_model import DrillBitModel as model_cls
+        from ..physics.coupled import SIParams as si_cls
+
         names = tuple(SI)
         params = si_cls(**{k: (int(self[k]) if k == "n" else float(self[k])) for k in names})
         h = float(self["h_internal"])
