@@ -301,8 +301,30 @@ def _string_presets() -> list[str]:
     return sorted(f.stem for f in d.glob("*.toml")) if d.is_dir() else []
 
 
+class StringPreset(Named):
+    """argparse type of a string preset: a listed name (models/presets/strings) or,
+    explicitly, a path to a ``.toml`` file that exists."""
+
+    def __init__(self):
+        super().__init__("string preset", _string_presets)
+
+    @property
+    def allowed(self) -> str:
+        return super().allowed + ", or a path to a .toml file"
+
+    def __call__(self, text: str) -> str:
+        if text.endswith(".toml"):
+            p = Path(text)
+            if not p.is_file():
+                raise argparse.ArgumentTypeError(
+                    f"{text!r}: {'is a folder' if p.is_dir() else 'no such file'}; allowed: "
+                    f"{self.allowed}")
+            return text
+        return super().__call__(text)
+
+
 PRESET = Preset()
-STRING_PRESET = Named("string preset", _string_presets)
+STRING_PRESET = StringPreset()
 NPZ_OUT = OutFile(".npz")
 PLOT_OUT = OutFile(".png", ".pdf", ".svg")
 JSON_OUT = OutFile(".json")

@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError, check_finite, check_range
+from ..errors import FileFormatError, ParameterError, check_finite, check_range, reading
 from ..ranges import STRING
 from .topdrive import TopDriveParams
 
@@ -478,15 +478,32 @@ def string_from_dict(data: dict, name: str = "") -> DrillString:
                        name, check_finite("mud_density", st.get("mud_density", 0.0)))
 
 
+def string_preset_path(name: str) -> Path:
+    """The file of string preset ``name``: a listed name (``strings_dir()/NAME.toml``) or,
+    explicitly, a path ending in ``.toml``; anything else raises ParameterError naming the
+    list."""
+    s = str(name)
+    d = strings_dir()
+    names = ", ".join(sorted(f.stem for f in d.glob("*.toml"))) if d.is_dir() else ""
+    allowed = f"one of: {names or '(none found)'} (folder {d}), or a path to a .toml file"
+    if s.endswith(".toml"):
+        if not Path(s).is_file():
+            raise FileFormatError(s, f"no such file; a string preset is {allowed}",
+                                  "a string preset .toml file")
+        return Path(s)
+    path = d / f"{s}.toml"
+    if not s or "/" in s or "\\" in s or s.startswith(".") or not path.is_file():
+        raise ParameterError("preset", name, allowed)
+    return path
+
+
 def load_string_preset(name: str) -> StringPreset:
-    """Read and validate ``models/presets/strings/<name>.toml`` (bad values: ParameterError)."""
-    path = strings_dir() / f"{name}.toml"
-    if not path.is_file():
-        d = strings_dir()
-        names = ", ".join(sorted(f.stem for f in d.glob("*.toml"))) if d.is_dir() else ""
-        raise ParameterError("preset", name, f"one of: {names or '(none found)'} (folder {d})")
-    with open(path, "rb") as f:
-        data = tomllib.load(f)
+    """Read and validate the string preset ``name``: ``models/presets/strings/<name>.toml`` or
+    a path to a .toml file (:func:`string_preset_path`; bad values: ParameterError)."""
+    path = string_preset_path(name)
+    with reading(path, "a string preset .toml file"):
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
     meta = data.get("preset", {})
     if meta.get("kind") != "string":
         raise ParameterError(f"preset {name} kind", meta.get("kind"), "'string'")
@@ -519,4 +536,4 @@ __all__ = ["Material", "STEEL", "Section", "WaveLine", "DrillString", "uniform_s
            "continuum_frequencies", "reflection_coefficient", "controller_impedance",
            "FAMILIES", "GRAVITY", "hook_load",
            "top_reflection", "StringPreset", "strings_dir", "list_string_presets",
-           "load_string_preset", "string_from_dict", "TOPS"]
+           "load_string_preset", "string_preset_path", "string_from_dict", "TOPS"]
