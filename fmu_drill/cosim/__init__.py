@@ -1,6 +1,8 @@
-"""The co-simulation host: FMU build (``build``: bundle, status guard, compiled kernels), the
-fmpy master (``master``, with its C loop ``master_loop.c``), the SSP writer and reader/runner
-(``ssp``, ``ssp_reader``), the two- and three-FMU systems (``system``, ``string_system``), the
+"""The co-simulation host: FMU build (``build``: scripts from the template, status guard,
+compiled kernels; ``bundle``: what each FMU carries, the import closure of its slave), the
+fmpy master (``master``, with its C loop ``master_loop.c``; ``instance``: one FMU as the
+master drives it; ``record``: what a run keeps), the SSP writer and reader/runner (``ssp``,
+``ssp_reader``), the two- and three-FMU systems (``system``, ``string_system``), the
 co-simulation record as an orbit (``trajectory``) and the DrillBit Jacobian check
 (``jacobian_check``). Nothing here runs inside an FMU (that is :mod:`fmu_drill.fmu`).
 """

@@ -27,24 +27,20 @@ import gc
 import logging
 import os
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
-from ..errors import ParameterError, check_positive, reading
+from ..errors import ParameterError, check_positive
+from .instance import (  # noqa: F401 (re-exported: the master's public names)
+    LEVELS,
+    LOG_KEEP,
+    STATUS,
+    CosimError,
+    FmuInstance,
+    FmuSpec,
+)
+from .record import CosimResult, Recorder
 
-_DOSTEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
-                           ctypes.c_int)
-_RW = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
-                       ctypes.c_void_p)
-STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
-LEVELS = (logging.DEBUG, logging.WARNING, logging.INFO, logging.ERROR, logging.CRITICAL,
-          logging.DEBUG)
-LOG_KEEP = 1000  # FMU messages kept in Master.log (the newest)
 LOG = logging.getLogger(__name__)
 LOOP_ENV = "FMU_DRILL_MASTER_C"  # "0": the Python loop
 _C_LOOP: list = []  # [the compiled fmu_drill_cosim_steps or None], once per process
@@ -73,182 +69,6 @@ def c_loop():
             LOG.info("master loop in Python: %s: %s", type(exc).__name__, exc)
         _C_LOOP.append(fn)
     return _C_LOOP[0]
-
-
-class CosimError(RuntimeError):
-    """An FMU call failed; the message names the FMU, the call, the time and the FMU's log."""
-
-
-@dataclass
-class FmuSpec:
-    """One FMU of the system: instance ``name``, ``path`` of the .fmu, ``start`` values."""
-
-    name: str
-    path: str | Path
-    start: dict = field(default_factory=dict)
-
-
-@dataclass
-class CosimResult:
-    """Recorded co-simulation on the communication grid.
-
-    t [s]: (N,) times; data: {"instance.variable": (N,) values in the variable's unit};
-    units: {"instance.variable": unit}; steps: communication steps; rejected: steps redone
-    after a rollback; wall_time [s]; algorithm; step [s]; meta (start values, FMU paths);
-    kept: what the record keeps of the run (``t_start``, ``t_end``, ``run_start`` [s],
-    ``record_every`` (every K-th communication point), ``keep`` [s], ``rows``, ``complete``).
-    """
-
-    t: np.ndarray
-    data: dict
-    units: dict
-    steps: int
-    rejected: int
-    wall_time: float
-    algorithm: str
-    step: float
-    meta: dict = field(default_factory=dict)
-    kept: dict = field(default_factory=dict)
-
-    def __getitem__(self, key: str) -> np.ndarray:
-        return self.data[key]
-
-    def save(self, path) -> None:
-        import json
-
-        np.savez_compressed(path, t=self.t, **{k.replace(".", "__"): v
-                                                for k, v in self.data.items()},
-                            meta=np.array(json.dumps({
-                                "units": self.units, "steps": self.steps,
-                                "rejected": self.rejected, "wall_time": self.wall_time,
-                                "algorithm": self.algorithm, "step": self.step,
-                                "meta": self.meta, "kept": self.kept})))
-
-
-class _Fmu:
-    """An instantiated FMU with its variables and raw FMI entry points."""
-
-    def __init__(self, spec: FmuSpec, log: list):
-        self.name = spec.name
-        with reading(spec.path, "an FMI 2.0 FMU", broad=True):
-            self.md = read_model_description(str(spec.path))
-            self.dir = extract(str(spec.path))
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
-                               modelIdentifier=self.md.coSimulation.modelIdentifier,
-                               instanceName=spec.name)
-        self.vars = {v.name: v for v in self.md.modelVariables}
-        self.log = log
-
-        def logger(env, instance, status, category, message):
-            text = message.decode(errors="replace") if message else ""
-            name = STATUS[status] if 0 <= status < 6 else str(status)
-            self.log.append((spec.name, name, text))
-            if len(self.log) > 2 * LOG_KEEP:
-                del self.log[:-LOG_KEEP]
-            LOG.log(LEVELS[status] if 0 <= status < 6 else logging.ERROR, "%s (%s): %s",
-                    spec.name, name, text)
-
-        self._logger = fmi2CallbackLoggerTYPE(logger)
-        self.slave.instantiate(callbacks=self._make_callbacks(), loggingOn=True)
-        f = self.slave._functions
-        self.comp = self.slave.component
-        addr = ctypes.cast(f["fmi2DoStep"], ctypes.c_void_p).value
-        self.do_step = _DOSTEP(addr)
-        self.get_real = _RW(ctypes.cast(f["fmi2GetReal"], ctypes.c_void_p).value)
-        self.set_real = _RW(ctypes.cast(f["fmi2SetReal"], ctypes.c_void_p).value)
-        self.get_bool = _RW(ctypes.cast(f["fmi2GetBoolean"], ctypes.c_void_p).value)
-
-    def _make_callbacks(self):
-        cb = fmi2CallbackFunctions()
-        cb.logger = self._logger
-        cb.allocateMemory = defaultCallbacks.allocateMemory
-        cb.freeMemory = defaultCallbacks.freeMemory
-        cb.stepFinished = defaultCallbacks.stepFinished
-        cb.componentEnvironment = None
-        self._callbacks = cb
-        return cb
-
-    def vr(self, name: str) -> int:
-        if name not in self.vars:
-            raise ParameterError(f"{self.name}.{name}", name,
-                                 f"a variable of {self.md.modelName}")
-        return self.vars[name].valueReference
-
-    def call(self, name: str, *args, t: float | None = None, **kwargs):
-        """fmpy's ``FMU2Slave.<name>(*args, **kwargs)``; fmi2Error/fmi2Fatal raise CosimError
-        (fmi2Warning: the FMU's message is logged by the callback)."""
-        try:
-            return getattr(self.slave, name)(*args, **kwargs)
-        except FMICallException as exc:
-            raise CosimError(self.failure(f"fmi2{name[0].upper()}{name[1:]}", exc.status,
-                                          t)) from None
-
-    def failure(self, call: str, st: int, t: float | None) -> str:
-        msgs = "; ".join(m for n, s, m in self.log[-8:] if n == self.name and s != "ok")
-        when = "" if t is None else f" at t = {t:.9g} s"
-        return (f"{self.name}: {call} returned {STATUS[st] if 0 <= st < 6 else st}{when}"
-                + (f": {msgs}" if msgs else ""))
-
-    def set_start(self, start: dict) -> None:
-        for name, value in start.items():
-            v = self.vars.get(name)
-            if v is None:
-                raise ParameterError(f"{self.name}.{name}", value,
-                                     f"a variable of {self.md.modelName}")
-            if v.type == "Real":
-                self.call("setReal", [v.valueReference], [float(value)])
-            elif v.type == "Integer":
-                self.call("setInteger", [v.valueReference], [int(value)])
-            elif v.type == "Boolean":
-                self.call("setBoolean", [v.valueReference], [bool(value)])
-
-
-class Recorder:
-    """What a run keeps of its communication points: every ``record_every``-th one inside the
-    trailing window of ``keep`` seconds (None: the whole run), collected block by block, so
-    its memory is bounded by the window whatever the length of the run."""
-
-    BLOCK = 4096  # rows of the master's working buffer
-
-    def __init__(self, n: int, step: float, t0: float, record_every: int = 1,
-                 keep: float | None = None):
-        if int(record_every) != record_every or record_every < 1:
-            raise ParameterError("record_every", record_every, "an integer >= 1")
-        if keep is not None and not (keep > 0 and np.isfinite(keep)):
-            raise ParameterError("keep", keep, "a time > 0 s (or None: the whole run)")
-        self.n, self.step, self.t0 = n, step, t0
-        self.every = int(record_every)
-        self.keep = keep
-        first = 0 if keep is None else max(0, n - int(np.floor(keep / step + 1e-9)))
-        # first kept index: a multiple of record_every, at most the last one (never empty)
-        self.first = min(-(-first // self.every) * self.every, n - n % self.every)
-        self.rows: list[np.ndarray] = []
-        self.brows: list[np.ndarray] = []
-        self.index: list[np.ndarray] = []
-
-    def add(self, rec: np.ndarray, brec: np.ndarray, k0: int, count: int) -> None:
-        """Rows 0..count-1 of the working buffers are communication points k0..k0+count-1."""
-        lo = max(self.first, k0)
-        lo += (-lo) % self.every
-        if lo >= k0 + count:
-            return
-        sel = np.arange(lo - k0, count, self.every)
-        self.rows.append(rec[sel].copy())
-        self.brows.append(brec[sel].copy())
-        self.index.append(sel + k0)
-
-    def result(self, ncol: int, nbool: int):
-        """(times, real rows, boolean rows, kept) of everything added."""
-        idx = np.concatenate(self.index) if self.index else np.zeros(0, dtype=int)
-        rec = np.concatenate(self.rows) if self.rows else np.zeros((0, max(ncol, 1)))
-        brec = (np.concatenate(self.brows) if self.brows
-                else np.zeros((0, max(nbool, 1)), dtype=np.int32))
-        t = self.t0 + self.step * idx
-        kept = {"t_start": float(t[0]) if t.size else self.t0,
-                "t_end": float(t[-1]) if t.size else self.t0, "run_start": self.t0,
-                "record_every": self.every, "keep": self.keep, "rows": int(t.size),
-                "complete": self.first == 0 and self.every == 1}
-        return t, rec, brec, kept
 
 
 def _addr(fn) -> int:
@@ -280,7 +100,7 @@ class Master:
         self.fmus = {}
         try:
             for spec in fmus:
-                self.fmus[spec.name] = _Fmu(spec, self.log)
+                self.fmus[spec.name] = FmuInstance(spec, self.log)
             self.order = list(order or self.fmus)
             self._setup(fmus, connections, record)
         except Exception:

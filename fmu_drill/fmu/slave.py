@@ -26,68 +26,32 @@ from __future__ import annotations
 import ctypes
 import json
 import math
-import os
 import struct
 import sys
-from dataclasses import dataclass
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import Element
 
 import numpy as np
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real
 
-# unit name -> exponents of the SI base units (kg, m, s, rad) for <UnitDefinitions>
-UNITS = {
-    "s": {"s": 1}, "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "rad": {"rad": 1},
-    "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2}, "m/s2": {"m": 1, "s": -2},
-    "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
-    "N.m.s": {"kg": 1, "m": 2, "s": -1}, "N.m/s": {"kg": 1, "m": 2, "s": -3},
-    "Pa": {"kg": 1, "m": -1, "s": -2}, "kg": {"kg": 1}, "kg.m2": {"kg": 1, "m": 2},
-    "Hz": {"s": -1}, "1": {}, "1/s": {"s": -1}, "1/s2": {"s": -2}, "kg/s": {"kg": 1, "s": -1},
-    "N.s/m": {"kg": 1, "s": -1}, "N/m": {"kg": 1, "s": -2},
-    "N.m/m": {"kg": 1, "m": 1, "s": -2}, "N/rad": {"kg": 1, "m": 1, "s": -2, "rad": -1},
-    "N.s/rad": {"kg": 1, "m": 1, "s": -1, "rad": -1}, "rad/m": {"rad": 1, "m": -1},
-    "rad/(m.s)": {"rad": 1, "m": -1, "s": -1}, "rad/(m.s2)": {"rad": 1, "m": -1, "s": -2},
-    "m/rad": {"m": 1, "rad": -1}, "m/(rad.s)": {"m": 1, "rad": -1, "s": -1},
-    "m/(rad.s2)": {"m": 1, "rad": -1, "s": -2},
-    "kg/m3": {"kg": 1, "m": -3},
-}
+from .fastpath import (  # noqa: F401 (the layout shared with fmi2_guard.c, re-exported)
+    C_MODE,
+    C_NBAD,
+    C_SIZE,
+    FAST_ENV,
+    FAST_VERSION,
+    K_BOOLEAN,
+    K_INPUT,
+    K_INTEGER,
+    K_LAZY,
+    K_REAL,
+    K_TYPE,
+    STEP_FLUSH,
+    attach_fast_path,
+)
+from .variables import UNITS, Var, describe, ranged  # noqa: F401 (re-exported)
 
-
-@dataclass(frozen=True)
-class Var:
-    """One FMI variable.
-
-    causality: 'parameter' (fixed), 'input' or 'output'; type: 'Real', 'Integer', 'Boolean';
-    lo, hi: closed range of a parameter or input (checked, the cause is logged);
-    depends: names of the inputs an output depends on directly (direct feedthrough);
-    tunable: a parameter that may be set in step mode (default: fixed, refused after
-    initialization).
-    """
-
-    name: str
-    causality: str
-    unit: str = ""
-    start: float | int | bool | None = None
-    description: str = ""
-    type: str = "Real"
-    lo: float = -math.inf
-    hi: float = math.inf
-    depends: tuple[str, ...] = ()
-    tunable: bool = False
-
-
-
-def ranged(r, causality: str, start=None, **kw) -> Var:
-    """A Var whose unit, start, description and min/max come from row ``r`` of the one range
-    table (:mod:`fmu_drill.ranges`); ``start`` overrides the table's default."""
-    lo, hi = r.fmi_bounds()
-    return Var(r.name, causality, "" if r.integer else r.unit,
-               r.default if start is None else start, r.description,
-               type="Integer" if r.integer else "Real", lo=lo, hi=hi, **kw)
 
 # pythonfmu 0.7 drops a reference it does not own to the slave module's __dict__ at every
 # instantiation (``Py_DECREF(PyModule_GetDict(...))`` in its class lookup); once the count
@@ -106,57 +70,6 @@ TERMINATED = "terminated"
 ERROR = "error"
 STATE_MAGIC = b"fmu-drill-state\x02"  # first bytes of a serialised state (format 2)
 MODE_CODES = {INSTANTIATED: 0, INITIALIZATION: 1, STEP: 2, TERMINATED: 3, ERROR: 4}
-
-# The status guard's fast path (fmi2_guard.c, "3."): the values live in one array of doubles
-# that the guard reads and writes directly for the calls the slave would accept without a
-# message. Layout shared with fmi2_guard.c (FAST_VERSION, K_*, C_*).
-FAST_VERSION = 2
-STEP_FLUSH = 16  # fast doStep: messages were logged (the guard delivers them)
-_STEP_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.c_double)
-# methods the fast path stands in for: a subclass that overrides one of them gets no fast path
-_VALUE_METHODS = ("get_real", "get_integer", "get_boolean", "set_real", "_get", "_set",
-                  "_invalid", "_set_mode")
-K_REAL, K_INTEGER, K_BOOLEAN, K_INPUT, K_LAZY = 0, 1, 2, 4, 8
-_K_TYPE = {"Real": K_REAL, "Integer": K_INTEGER, "Boolean": K_BOOLEAN}
-C_MODE, C_NBAD, C_SIZE = 0, 1, 8
-FAST_ENV = "FMU_DRILL_FMI_FAST"  # "0": every call goes through Python (the reference path)
-
-
-def _attach_fast_path(slave, resources: str) -> bool:
-    """Register ``slave``'s value array with its status guard (the FMU's already-loaded
-    Linux binary beside ``resources``), for the instance pythonfmu is creating on this thread.
-    False (everything through Python, same results) without a guard, on another platform, or
-    with ``FMU_DRILL_FMI_FAST=0``."""
-    if os.environ.get(FAST_ENV, "1") == "0" or not sys.platform.startswith("linux"):
-        return False
-    cls = type(slave)
-    if any(getattr(cls, m) is not getattr(FmuSlave, m) for m in _VALUE_METHODS):
-        return False  # a subclass that reads or writes values its own way: all through Python
-    path = os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries", "linux64",
-                        f"{slave.modelName}.so")
-    try:  # only if the host has loaded it (RTLD_NOLOAD): the same library, not a second copy
-        lib = ctypes.CDLL(path, mode=os.RTLD_NOW | os.RTLD_NOLOAD)
-    except OSError:
-        return False
-    try:
-        attach = getattr(lib, "fmu_drill_guard_attach", None)  # None: no guard (plain pythonfmu)
-        if attach is None:
-            return False
-        attach.restype = ctypes.c_int
-        attach.argtypes = ([ctypes.c_int] + [ctypes.c_void_p] * 5
-                           + [ctypes.c_size_t, ctypes.c_void_p])
-        # kept alive by the slave; a subclass with its own do_step: every step through Python
-        slave._step_fn = (_STEP_FN(slave._fast_do_step) if cls.do_step is FmuSlave.do_step
-                          else None)
-        return bool(attach(FAST_VERSION, slave._vals.ctypes.data, slave._kind.ctypes.data,
-                           slave._lo.ctypes.data, slave._hi.ctypes.data,
-                           slave._ctl.ctypes.data, len(slave._vals),
-                           ctypes.cast(slave._step_fn, ctypes.c_void_p) if slave._step_fn
-                           else None))
-    finally:
-        import _ctypes
-
-        _ctypes.dlclose(lib._handle)  # give back the reference RTLD_NOLOAD took
 
 _CAUS = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
          "output": Fmi2Causality.output}
@@ -184,7 +97,7 @@ class FmuSlave(Fmi2Slave):
         self._vals = np.zeros(n)
         self._mv = memoryview(self._vals)  # element access: Python floats, ~2x faster
         lazy = frozenset(self.LAZY)
-        self._kind = np.array([_K_TYPE[v.type] | (K_INPUT if v.causality == "input" else 0)
+        self._kind = np.array([K_TYPE[v.type] | (K_INPUT if v.causality == "input" else 0)
                                | (K_LAZY if v.name in lazy else 0) for v in self.VARIABLES],
                               dtype=np.intc)
         big = 1.7976931348623157e308  # the bounds are made finite so that +-inf fails them
@@ -224,7 +137,7 @@ class FmuSlave(Fmi2Slave):
                               for vr in self._inputs}
         resources = kwargs.get("resources")
         self.fast_path = bool(resources is not None and kwargs.get("logger") is not None
-                              and _attach_fast_path(self, resources))
+                              and attach_fast_path(self, resources, FmuSlave))
 
     @staticmethod
     def _default(v: Var):
@@ -644,36 +557,7 @@ class FmuSlave(Fmi2Slave):
 
     # -- model description ----------------------------------------------------------------
     def to_xml(self, model_options=None) -> Element:
-        root = super().to_xml(model_options or {})
-        units = sorted({v.unit for v in self.VARIABLES if v.unit})
-        if units:
-            ud = Element("UnitDefinitions")
-            for u in units:
-                su = SubElement(ud, "Unit", {"name": u})
-                SubElement(su, "BaseUnit", {k: str(e) for k, e in UNITS[u].items()})
-            pos = list(root).index(root.find("CoSimulation")) + 1
-            root.insert(pos, ud)
-        mv = root.find("ModelVariables")
-        for sv, v in zip(mv.findall("ScalarVariable"), self.VARIABLES, strict=True):
-            if v.unit and v.type == "Real":
-                sv.find("Real").set("unit", v.unit)
-        ms = root.find("ModelStructure")
-        for child in list(ms):
-            ms.remove(child)
-        index = {v.name: i + 1 for i, v in enumerate(self.VARIABLES)}
-        outs = [v for v in self.VARIABLES if v.causality == "output"]
-        if outs:
-            node = SubElement(ms, "Outputs")
-            for v in outs:
-                deps = " ".join(str(index[d]) for d in v.depends)
-                SubElement(node, "Unknown", {"index": str(index[v.name]),
-                                             "dependencies": deps})
-            node = SubElement(ms, "InitialUnknowns")
-            for v in outs:
-                deps = " ".join(str(index[d]) for d in v.depends)
-                SubElement(node, "Unknown", {"index": str(index[v.name]),
-                                             "dependencies": deps})
-        return root
+        return describe(super().to_xml(model_options or {}), self.VARIABLES)
 
 
 def _pack(x):
