@@ -175,3 +175,18 @@ def test_the_cache_key_hashes_the_bundled_files_and_only_those(tmp_path, monkeyp
     inside = copy / "fmu_drill/physics/topdrive.py"  # in TopDrive.fmu and DrillString.fmu
     inside.write_text(inside.read_text() + "\n# changed\n")
     assert system.source_digest() != key
+
+
+def test_a_broken_template_stops_the_build(tmp_path, monkeypatch):
+    good = build.template_path().read_text()
+    bad = tmp_path / build.TEMPLATE
+    monkeypatch.setattr(build, "template_path", lambda: bad)
+    bad.write_text(good.replace("__fmu_runtime__", "_fixed_name"))
+    with pytest.raises(bundle.BuildError, match="placeholder __fmu_runtime__ missing"):
+        build.render_script("TopDrive")
+    bad.write_text(good + "\n# __fmu_nosuch__\n")
+    with pytest.raises(bundle.BuildError, match="unknown placeholder near '__fmu_nosuch__"):
+        build.render_script("TopDrive")
+    bad.write_text(good.replace("def _slave_base():", "def _slave_base(:"))
+    with pytest.raises(SyntaxError):
+        build.render_script("TopDrive")

@@ -4,10 +4,11 @@ through fmpy, RSS measured in a child host process (tests/hosts/fmu_leak_cycles.
 pythonfmu 0.7 itself keeps memory per instantiation (docs/fmi.md, "Memory"): a trivial
 pythonfmu FMU (one input, one output, built here) grows the host by about 7 kB per cycle,
 because the slave script is executed again and the class it defines is never freed. The
-DrillBit and TopDrive scripts reuse one class, so they must stay well below that floor.
+scripts rendered from the template reuse one class, so they must stay well below that floor.
 Measured (500-3000 cycles): trivial 6.7-7.2 kB/cycle (spread of three 800-cycle runs 0.02);
-DrillBit 0.8-1.5, TopDrive 1.2 (before the fix 5.6-6.1 and 4.8). The bound, half the floor
-measured in the same test, leaves a margin of about 2x over the largest value seen.
+DrillBit 0.8-1.5, TopDrive 1.2, DrillString 1.6 (before the fix 5.6-6.1, 4.8 and 5.0). The
+bound, half the floor measured in the same test, leaves a margin of about 2x over the largest
+value seen.
 """
 
 from __future__ import annotations
@@ -51,6 +52,6 @@ def _slope(path) -> float:
 def test_fmus_stay_below_the_pythonfmu_floor(fmus):
     floor = _slope(fmus["Trivial"])
     assert floor > 3000.0, floor  # the harness sees pythonfmu's own leak (positive control)
-    for name in ("DrillBit", "TopDrive"):
+    for name in ("DrillBit", "TopDrive", "DrillString"):
         ours = _slope(fmus[name])
         assert ours < 0.5 * floor, (name, ours, floor)

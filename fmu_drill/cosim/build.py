@@ -36,10 +36,9 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..physics.coupled import models_dir
 from .bundle import ROOT, BuildError, Closure, closure
 
-__all__ = ["BuildError", "SLAVES", "TEMPLATE", "bundle_closures", "render_script",
+__all__ = ["BuildError", "SLAVES", "TEMPLATE", "bundle_closures", "bundle_modules", "render_script",
            "make_bundle", "build_fmus", "aot_kernel", "guard_library", "c_library"]
 
 
@@ -94,7 +93,7 @@ def render_script(name: str, modules: list[str] | None = None) -> str:
     spec = SLAVES[name]
     if modules is None:
         modules = bundle_modules(bundle_closures((name,))[name])
-    text = (models_dir() / TEMPLATE).read_text(encoding="utf-8")
+    text = template_path().read_text(encoding="utf-8")
     values = {"__fmu_class__": name, "__fmu_lower__": name.lower(), "__fmu_doc__": spec.doc,
               "__fmu_slave__": spec.module, "__fmu_base__": spec.base,
               "__fmu_runtime__": spec.runtime(name), "__fmu_modules__": " ".join(modules)}
@@ -107,6 +106,15 @@ def render_script(name: str, modules: list[str] | None = None) -> str:
                          f"{text[text.index('__fmu_'):][:40]!r}")
     compile(text, spec.script(name), "exec")  # a SyntaxError here is a broken template
     return text
+
+
+def template_path() -> Path:
+    """The FMU script template: package data of ``fmu_drill_models`` (the repository's
+    ``models/``), wherever the package is installed; ``$FMU_DRILL_MODELS`` moves the presets
+    only."""
+    from importlib.resources import files
+
+    return Path(str(files("fmu_drill_models"))) / TEMPLATE
 
 
 def bundle_modules(c: Closure) -> list[str]:
