@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..errors import ParameterError, check_finite
 from .common import (
+    LAW,
     NPZ_OUT,
     PLOT_OUT,
     PRESET,
@@ -30,6 +31,9 @@ def register(sub) -> None:
     b.add_argument("--out", type=OutDir(), default=".",
                    help="output folder, existing or new in an existing folder (default: the "
                    "current folder); the FMUs appear there only when the build succeeds")
+    b.add_argument("--law", type=LAW, default="rgd",
+                   help="the DrillBit's bit-rock law (see `fmu-drill laws`; default rgd): its "
+                   "parameters become the FMU's")
     b.set_defaults(func=run_build)
 
     c = sub.add_parser("cosim", help="co-simulate DrillBit + TopDrive with the fmpy master",
@@ -89,7 +93,7 @@ def run_build(args) -> int:
     out.mkdir(exist_ok=True)
     # build beside the final place, move the FMUs there only when every build succeeded
     with tempfile.TemporaryDirectory(prefix=".fmu-drill-build-", dir=out) as tmp:
-        built = build_fmus(tmp)
+        built = build_fmus(tmp, law=args.law)
         paths = {}
         for name, path in built.items():
             paths[name] = out.resolve() / Path(path).name
