@@ -82,6 +82,7 @@ N_BP_LEVELS = 3
 FS_BP = 0  # no model slots in FS: the queue starts at 0
 MAX_EVENTS = 3
 KNOWN_BP = True  # constant delay: breaking points at known times
+BREAKING_POINTS = True
 GRAZING = False  # an event function that starts on its surface fires at the node
 EVENT_ALWAYS = False  # an event that keeps the mode is not an event
 PUSH_BP_AT_NODE_SWITCH = False

@@ -254,12 +254,13 @@ class CoupledIntegrator(BufferedKernelDriver):
         # first derivative jump (its right derivatives come from the field), are breaking
         # points of the delay, like every event; they are queued in time (= angle) order
         x_delayed = K.delayed_phase_of(0.0, float(self.HY[m - 1, K.C_PHI]), self.P)
-        for b in breaks:
+        for b in breaks if G.BREAKING_POINTS else ():
             xb = K.phase_of(b, float(np.interp(b, s, y[2])), self.P)
             if xb > x_delayed:  # kinks the delayed time has not passed yet
                 G.push_breaking_point(self.FS, self.S, xb, 1)
-        G.push_breaking_point(self.FS, self.S,
-                              K.phase_of(0.0, float(self.HY[m - 1, K.C_PHI]), self.P), 1)
+        if G.BREAKING_POINTS:
+            G.push_breaking_point(self.FS, self.S,
+                                  K.phase_of(0.0, float(self.HY[m - 1, K.C_PHI]), self.P), 1)
         if record_stride:
             K.record(self.OUT, self.S, self.HT, self.HY, self.HFM, self.HFP, self.FS, self.P,
                      m - 1, self.mode)

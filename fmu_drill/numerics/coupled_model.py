@@ -97,6 +97,7 @@ N_BP = 72
 N_BP_LEVELS = 3
 MAX_EVENTS = 6
 KNOWN_BP = False  # state-dependent delay: breaking points located in the delayed phase
+BREAKING_POINTS = True  # (per instance: the law's DELAYED)
 GRAZING = True
 EVENT_ALWAYS = True  # an event is recorded (and queued) even when the mode stays
 PUSH_BP_AT_NODE_SWITCH = True
@@ -125,15 +126,16 @@ L = None  # the law's kernel module of an instance (see instance); the templates
 
 # -- the delay, the surface (law-independent) ----------------------------------------------
 @njit(inline=True)  # four times a step (RK4), with six arrays: see jit.njit
-def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P):
+def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P, delayed):
     """sigma with theta(sigma) = theta(t) - 2 pi/n on the history, (10).
 
     Returns sigma; nan when the target angle lies before the stored history (no root);
     +inf when it lies after the last node (the step is too long for the delay). Leaves the
-    segment index in S[S_SHINT].
+    segment index in S[S_SHINT]. With a frozen delay, or for a law that has no delay
+    (``delayed`` False: its forces never read the history), sigma = t - tau_n0.
     """
     n = S[S_N]
-    if P[P_FROZEN] != 0.0:
+    if P[P_FROZEN] != 0.0 or not delayed:
         s = t - P[P_TAUN0]
         if s > HT[n - 1] + 1e-12 * (1.0 + abs(s)):
             return math.inf
@@ -471,7 +473,7 @@ def template(fn=None, *, inline: bool = False):
 @template(inline=True)  # four times a step (RK4), with six arrays: see jit.njit
 def evaluate(mode, t, u, up, phip, phi, phit, HT, HY, HFM, HFP, S, P):
     """(u'', phi'', D, sigma) at (t, state) in ``mode``: delay, surface, depth, field."""
-    sig = solve_sigma(HT, HY, HFM, HFP, S, t, phi, P)
+    sig = solve_sigma(HT, HY, HFM, HFP, S, t, phi, P, L.DELAYED)
     if not math.isfinite(sig):
         return math.nan, math.nan, math.nan, sig
     rho_d = _hval(HT, HY, HFM, HFP, S[S_SHINT], sig, C_RHO)
@@ -673,7 +675,7 @@ def set_weight(w_in, HT, HY, HFP, S, FS, P):
                            FS[FS_D], P)
     HFP[n, C_UP] = a
     HFP[n, C_PHIP] = b
-    if step_input:
+    if step_input and BREAKING_POINTS:
         push_breaking_point(FS, S, phase_of(HT[n], HY[n, C_PHI], P), 1)  # noqa: F821
 
 
@@ -709,6 +711,7 @@ def instance(law) -> types.ModuleType:
     tag = f"{safe}_{source_key(*_SOURCES, *law_sources(law))}"
     for name, (fn, inline) in TEMPLATES.items():
         setattr(G, name, instantiate(fn, G.__dict__, tag, inline))
+    G.BREAKING_POINTS = law.kernel.DELAYED  # (a law without delay has none)
     G.mode_event = law.kernel.mode_event
     G.event_tol = law.kernel.event_tol
     G.initial_mode = law.kernel.initial_mode

@@ -308,13 +308,14 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
         tg = (math.floor(t / h0 + 1e-9) + 1.0) * h0
         te = min(tg, t + M.max_step(mode, method, t, y0, f0, a0, HT, HY, HFM, HFP, S, FS,
                                     P))
-        if M.KNOWN_BP and S[S_NBP] > 0 and FS[M.FS_BP] < te:
+        if M.BREAKING_POINTS and M.KNOWN_BP and S[S_NBP] > 0 and FS[M.FS_BP] < te:
             te = FS[M.FS_BP]
         if t_end < te:
             te = t_end
         s = te - t
         if s <= 1e-13 * (1.0 + abs(t)):
-            if M.KNOWN_BP and S[S_NBP] > 0 and FS[M.FS_BP] <= t + 1e-13 * (1.0 + abs(t)):
+            if (M.BREAKING_POINTS and M.KNOWN_BP and S[S_NBP] > 0
+                    and FS[M.FS_BP] <= t + 1e-13 * (1.0 + abs(t))):
                 v, lev = pop_breaking_point(FS, S)
                 if lev < M.N_BP_LEVELS:
                     push_breaking_point(FS, S, M.bp_next(v, t, y0, P), lev + 1)
@@ -357,7 +358,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
         sbp = -1.0
         fresh = False
         rbp = r
-        if not M.KNOWN_BP:
+        if M.BREAKING_POINTS and not M.KNOWN_BP:
             xe = M.delayed_phase(t + s, r[0], P)
             if S[S_NBP] > 0 and FS[M.FS_BP] <= xe:
                 xb = FS[M.FS_BP]
@@ -386,7 +387,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
                     return ST_ZENO
                 new = M.switch_at_node(etbest, mode, method, t, sbest, y0, f0, a0, HT, HY,
                                        HFM, HFP, EV, S, FS, P)
-                if M.PUSH_BP_AT_NODE_SWITCH:
+                if M.BREAKING_POINTS and M.PUSH_BP_AT_NODE_SWITCH:
                     push_breaking_point(FS, S, M.phase_event(t, y0, P), 1)
                 S[S_MODE] = new
                 if S[S_STRIDE] > 0:
@@ -410,9 +411,10 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
             new = mode
             M.commit(HT, HY, HFM, HFP, S, FS, P, tnew, r[0], r[1], r[0], r[1], r[2],
                      mode, mode)
-        if S[S_NBP] > 0 and M.bp_arrived(FS[M.FS_BP], tnew, r[0], P):
+        if (M.BREAKING_POINTS and S[S_NBP] > 0
+                and M.bp_arrived(FS[M.FS_BP], tnew, r[0], P)):
             reach(FS, S, tnew, r[0], P, M.bp_carry(new))
-        if evented and (M.EVENT_ALWAYS or new != mode):
+        if M.BREAKING_POINTS and evented and (M.EVENT_ALWAYS or new != mode):
             push_breaking_point(FS, S, M.phase_event(tnew, r[0], P), 1)
         S[S_ZENO] = 0
         S[S_STEPS] += 1

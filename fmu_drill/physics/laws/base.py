@@ -11,8 +11,9 @@ set-valued frictional contact) and ``velocity-weakening`` (a frictional bit at a
 weight with Stribeck-type friction), are registered exactly like third-party ones.
 
 The kernel functions of a law (numba-compiled in the host, plain Python inside an FMU) are the
-attributes of its ``kernel`` module listed in :data:`KERNEL_FUNCTIONS`; their contracts are in
-docs/architecture.md ("Add a bit-rock law") and in the RGD law's docstrings.
+attributes of its ``kernel`` module listed in :data:`KERNEL_FUNCTIONS`, beside the constant
+``DELAYED`` (True when the forces read the delayed history: the depth of cut); their
+contracts are in docs/architecture.md ("Add a bit-rock law") and the RGD law's docstrings.
 """
 
 from __future__ import annotations

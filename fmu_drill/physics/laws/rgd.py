@@ -51,6 +51,7 @@ from .hookspec import hookimpl
 
 P_PSI, P_LAM, P_BETA = P_LAW, P_LAW + 1, P_LAW + 2
 N_P = P_LAW + 3
+DELAYED = True  # the depth of cut reads the delayed rock surface
 
 
 class Mode(IntEnum):

@@ -56,6 +56,7 @@ from .hookspec import hookimpl
 
 P_TQ, P_MUS, P_MUC, P_WS = P_LAW, P_LAW + 1, P_LAW + 2, P_LAW + 3
 N_P = P_LAW + 4
+DELAYED = False  # the forces read no delayed value (no breaking points either)
 
 SLIP, STICK = 0, 1
 MODE_NAMES = ("slip", "stick")
