@@ -39,8 +39,8 @@ def njit(fn=None, *, inline: bool = False):
     step, docs/coupled-model.md section 7)."""
     if fn is None:
         return lambda f: njit(f, inline=inline)
-    if _numba is None:
-        return fn
+    if _numba is None or os.environ.get("FMU_DRILL_NO_NUMBA", "").strip() not in ("", "0"):
+        return fn  # (read at each decoration too: a law plugin imported inside an FMU)
     if inline:
         return _numba.njit(cache=True, nogil=True, inline="always")(fn)
     return _numba.njit(cache=True, nogil=True)(fn)

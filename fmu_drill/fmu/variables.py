@@ -30,6 +30,25 @@ UNITS = {
 }
 
 
+def base_units(unit: str) -> dict | None:
+    """The SI base-unit exponents of ``unit``: from :data:`UNITS`, or parsed from products
+    and one quotient of known symbols with integer powers (``s/rad``, ``kg.m2/s``: a law
+    plugin's units); None for an unknown symbol."""
+    if unit in UNITS:
+        return UNITS[unit]
+    num, _, den = unit.partition("/")
+    out: dict[str, int] = {}
+    for part, sign in ((num, 1), (den.strip("()"), -1)):
+        for token in filter(None, part.split(".")):
+            sym = token.rstrip("0123456789")
+            power = int(token[len(sym):] or 1)
+            if sym not in UNITS or token == "1" and sign < 0:
+                return None
+            for k, e in UNITS[sym].items():
+                out[k] = out.get(k, 0) + sign * power * e
+    return {k: e for k, e in out.items() if e}
+
+
 @dataclass(frozen=True)
 class Var:
     """One FMI variable.
@@ -73,7 +92,9 @@ def describe(root: Element, variables) -> Element:
         ud = Element("UnitDefinitions")
         for u in units:
             su = SubElement(ud, "Unit", {"name": u})
-            SubElement(su, "BaseUnit", {k: str(e) for k, e in UNITS[u].items()})
+            base = base_units(u)
+            if base is not None:  # (a unit of unknown symbols is declared by its name only)
+                SubElement(su, "BaseUnit", {k: str(e) for k, e in base.items()})
         pos = list(root).index(root.find("CoSimulation")) + 1
         root.insert(pos, ud)
     mv = root.find("ModelVariables")

@@ -14,13 +14,13 @@ ROOT = Path(__file__).resolve().parent.parent  # the fmu_drill package folder
 
 
 def source_key(*files: str, extra: str = "") -> str:
-    """Hash (16 hex digits) of the files (paths relative to the fmu_drill package; a folder
-    means every .py below it) and of ``extra``."""
+    """Hash (16 hex digits) of the files (paths relative to the fmu_drill package, or
+    absolute; a folder means every .py below it) and of ``extra``."""
     h = hashlib.sha256(extra.encode())
     for rel in files:
-        p = ROOT / rel
+        p = ROOT / rel  # (an absolute path stays as it is: a third-party law's file)
         paths = sorted(p.rglob("*.py")) if p.is_dir() else [p]
         for f in paths:
-            h.update(str(f.relative_to(ROOT)).encode())
+            h.update((str(f.relative_to(ROOT)) if f.is_relative_to(ROOT) else f.name).encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]
