@@ -1,45 +1,35 @@
-"""Continuation in omega0 of a coupled-model cycle (the anti-resonance cycle of the preset).
+"""The coupled-model cycle in omega0 by *settled simulations*: a point type of the
+continuation core without a Jacobian (``fmu-drill continuation --model coupled --corrector
+simulation``, the check of the Newton shooting of :mod:`.coupled_shooting`).
 
-Method (honest name): natural-parameter continuation, each point corrected by a *settled
-simulation* of the full coupled model (8)-(11) (state-dependent delay, stick, lift-off,
-events: :class:`~fmu_drill.numerics.coupled_integrator.CoupledIntegrator`), not by Newton
-shooting: a point's run starts from the previous point's last delay window (its history,
-shifted in time) and goes on until its Poincare period (the intervals between entries into
-sliding) has converged: the last ``N_PERIODS`` agree to ``tol`` T at two checks ``CHUNK``
-apart, after at least ``settle`` and at most ``settle_max`` time units (:func:`_settle`).
-A run still converging at ``settle_max`` (the spread falling steadily, already below
-``DECAY_SPREAD`` T) counts as settled: near a loss of stability the slowest multiplier
-tends to 1 and the time to settle diverges. Its Floquet multipliers come from the
-Jacobians along the recorded orbit (:func:`.coupled_floquet.coupled_floquet`, the
-variational DDE with saltation); on a run that is still converging they are accurate to
-about 1e-2 only. Optional secant predictor on the history (``secant``; off by default, it
-threw runs into the coexisting stuck regime). Step control: halve the step when a run
-does not settle or changes regime; stop at ``dw_min``.
+A point is a simulation of the full coupled model (8)-(11) (state-dependent delay, stick,
+lift-off, events: :class:`~fmu_drill.numerics.coupled_integrator.CoupledIntegrator`) from the
+previous point's last delay window (its history, shifted in time), run until its Poincare
+period (the intervals between entries into sliding) has converged: the last ``N_PERIODS``
+agree to ``tol`` T at two checks ``CHUNK`` apart, after at least ``settle`` and at most
+``settle_max`` time units (:func:`_settle`). A run still converging at ``settle_max`` (the
+spread falling steadily, already below ``DECAY_SPREAD`` T) counts as settled: near a loss of
+stability the slowest multiplier tends to 1 and the time to settle diverges. Its Floquet
+multipliers come from the Jacobians along the recorded orbit
+(:func:`.coupled_floquet.coupled_floquet`, the variational DDE with saltation); on a run that
+is still converging they are accurate to about 1e-2 only.
 
-This is the check of the shooting method (:mod:`.coupled_shooting`, the default of
-``fmu-drill continuation --model coupled``; this one is ``--corrector simulation``): Newton
-shooting on the period map follows the branch through its loss of stability and locates the
-points; a settled simulation follows only stable cycles, and near a loss of stability (the
-slowest multiplier -> 1) its time to settle diverges. It also cannot tell the end of a
-branch from a jump to a coexisting attractor: its lower end on the anti-resonance preset
-(~1.381, runs falling into stick-slip) lies above the true end of the cycle found by
-shooting (1.3719, where the entry into sliding reaches F = lambda).
-
-Reported along the branch: omega0, period, the largest non-trivial multiplier modulus,
-stability, the minimum bit speed omega0 + phi' over the cycle, the stick fraction;
-``loses_stability`` and ``starts_to_stick`` are the omega0 (midpoints of two points,
-nearest the preset's omega0) where stability changes (a multiplier modulus above 1 or a
-run that does not settle) and where stick appears; ``multiplier_crossing`` is where the
-largest modulus of the fully settled points, extrapolated linearly from the last three at
-an end, reaches 1 (if within four steps).
+The core takes natural steps in omega0 (:meth:`SettledOrbit.correct_at`): a run that does
+not settle, sticks or fails is a failed corrector, the step is halved down to ``dw_min`` and
+the leg ends there with the run's reason. A settled simulation follows only stable cycles:
+what changes between two points is bracketed, not located, and it cannot tell the end of a
+branch from a jump to a coexisting attractor (its lower end on the anti-resonance preset,
+~1.381, runs falling into stick-slip, lies above the true end of the cycle found by shooting,
+1.3719, where the entry into sliding reaches F = lambda). ``multiplier_crossing``: where the
+largest modulus of the fully settled points, extrapolated linearly from the last three at an
+end, reaches 1 (if within four steps).
 """
 
 from __future__ import annotations
 
-import json
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -51,12 +41,16 @@ from fmu_drill.numerics.coupled_integrator import (
 )
 from fmu_drill.physics.coupled import STUCK_MODES, DimParams, as_dimensionless, load_preset
 
-from .continuation import jsonable
+from . import arclength as core
+from .arclength import Failure, PointType, Solution
+from .branch import Branch, Point, crossing_kind
 from .coupled_floquet import coupled_floquet, measure_period, orbit_from_trajectory
 
 
 @dataclass
 class CoupledPoint:
+    """What one settled run measured."""
+
     omega0: float
     period: float
     settled: bool
@@ -69,43 +63,6 @@ class CoupledPoint:
     reason: str = ""
     simulated: float = math.nan  # time units simulated until the period converged
     decay: float = math.nan  # spread factor per CHUNK when still converging at settle_max
-
-
-@dataclass
-class CoupledBranch:
-    preset: str
-    params: dict
-    points: list
-    loses_stability: float | None = None
-    starts_to_stick: float | None = None
-    end_reason: str = ""
-    method: str = ("natural-parameter continuation in omega0, secant predictor on the history,"
-                   " settled-simulation corrector, coupled Floquet multipliers")
-    timings: dict = field(default_factory=dict)
-    multiplier_crossing: list = field(default_factory=list)
-    settings: dict = field(default_factory=dict)
-
-    def to_dict(self) -> dict:
-        return {"preset": self.preset, "params": self.params, "method": self.method,
-                "loses_stability": self.loses_stability, "starts_to_stick": self.starts_to_stick,
-                "multiplier_crossing": self.multiplier_crossing, "settings": self.settings,
-                "end_reason": self.end_reason, "timings": self.timings,
-                "n_points": len(self.points), "branch": [asdict(p) for p in self.points]}
-
-    def to_json(self) -> str:
-        return json.dumps(jsonable(self.to_dict()), allow_nan=False)
-
-    def plot(self, path) -> None:
-        from fmu_drill.plotting.continuation import plot_coupled_branch
-
-        d = {k: [getattr(p, k) for p in self.points]
-             for k in ("omega0", "period", "max_multiplier", "min_bit_speed", "stable")}
-        d.update(loses_stability=self.loses_stability, starts_to_stick=self.starts_to_stick,
-                 title=f"coupled cycle of the preset {self.preset} continued in omega0 "
-                       f"(n={self.params['n']}, psi={self.params['psi']:g}, "
-                       f"lambda={self.params['lambda_']:g}, beta={self.params['beta']:g}, "
-                       f"v0={self.params['v0']:g})")
-        plot_coupled_branch(d, path)
 
 
 def _window_history(tr, span: float, delta=None, scale: float = 0.0):
@@ -218,110 +175,18 @@ def _point(p: DimParams, opts: CoupledOptions, hist, settle: float, m,
                             simulated=t_sim, decay=decay)
 
 
-def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
-                     omega_max: float = 3.0, dw: float = 0.1, dw_min: float = 0.0125,
-                     settle: float = 40.0, first_settle: float = 200.0, h: float | None = None,
-                     m: int | None = None, direction: int = 0, progress: bool = False,
-                     settle_max: float = 400.0, tol: float = SPREAD_TOL,
-                     secant: bool = False) -> CoupledBranch:
-    """Follow the preset's cycle from its omega0 up to ``omega_max`` and down to
-    ``omega_min`` (``direction`` 0: both, +1: up, -1: down). Each point simulates at least
-    ``settle`` time units and then until its Poincare period has converged to ``tol`` T
-    (:func:`_settle`), at most ``settle_max``. ``secant``: start each run from the last
-    cycle plus the secant of the last two (off by default: measured, it threw 6 of 12 runs
-    into the coexisting stuck regime, each then retried from the last cycle)."""
-    t0 = time.perf_counter()
-    base = as_dimensionless(load_preset(preset))
-    lo = check_positive("omega-min", omega_min)
-    hi = check_positive("omega-max", omega_max)
-    if not hi > lo:
-        raise ParameterError("omega range", f"[{lo:g}, {hi:g}]", "a non-empty increasing range")
-    if not lo <= base.omega0 <= hi:
-        raise ParameterError("omega range", f"[{lo:g}, {hi:g}]",
-                             f"a range containing the preset's omega0 = {base.omega0:g}")
-    dw = check_range("dw", dw, 1e-4, 1.0)
-    settle = check_positive("settle", settle)
-    settle_max = check_range("settle-max", settle_max, settle, 1e5)
-    tol = check_range("tol", tol, 1e-8, 0.1)
-    opts = CoupledOptions(h=h)
-    tr0, p0 = _point(base, opts, None, first_settle, m, max(settle_max, first_settle), tol)
-    if tr0 is None:
-        raise RuntimeError(f"no start cycle at the preset's omega0: {p0.reason}")
-    dirs = (1, -1) if direction == 0 else (int(direction),)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(desc="coupled continuation", unit="pt", leave=False)
-    legs = []
-    reasons = []
-    for sgn in dirs:
-        pts, tr, w, step = [p0], tr0, base.omega0, dw
-        prev_tr = None
-        last_step = step
-        while True:
-            w_new = w + sgn * step
-            if not lo - 1e-12 <= w_new <= hi + 1e-12:
-                reasons.append(f"reached omega0 = {w:.4g} (range end)")
-                break
-            p = replace(base, omega0=float(w_new))
-            span = 3.0 * p.tau_n0 + 1.0
-            delta = None
-            if secant and prev_tr is not None:  # secant: last window minus the one before
-                a = _window_history(tr, span)
-                b = _window_history(prev_tr, span)
-
-                def delta(s, a=a, b=b):
-                    return tuple(x - y for x, y in zip(a(s), b(s), strict=True))
-            hist = _window_history(tr, span, delta,
-                                   step / last_step if delta is not None else 0.0)
-            tr_n, pt = _point(p, opts, hist, settle, m, settle_max, tol)
-            if not pt.settled and delta is not None:
-                # the secant start may fall into another attractor's basin (a coexisting
-                # stick-slip regime): retry from the last cycle itself
-                tr_r, pt_r = _point(p, opts, _window_history(tr, span), settle, m, settle_max,
-                                    tol)
-                if pt_r.settled:
-                    tr_n, pt = tr_r, pt_r
-                    pt.reason = "secant start failed; settled from the last cycle"
-            if bar is not None:
-                bar.update(1)
-            if not pt.settled and step / 2 >= dw_min:
-                step /= 2  # refine towards the change
-                continue
-            pts.append(pt)
-            if not pt.settled:
-                reasons.append(f"stopped at omega0 = {w_new:.4g}: {pt.reason or 'no cycle'}")
-                break
-            prev_tr, tr, w, last_step = tr, tr_n, w_new, step
-        legs.append(pts)
-    if bar is not None:
-        bar.close()
-    down = legs[1][1:][::-1] if len(legs) > 1 else []
-    points = down + legs[0] if dirs[0] == 1 else legs[0][::-1]
-    br = CoupledBranch(preset, base.to_dict(), points, end_reason="; ".join(reasons))
-    br.loses_stability = _first_change(points, base.omega0, lambda q: q.stable)
-    br.starts_to_stick = _first_change(points, base.omega0, lambda q: q.stick_fraction == 0)
-    br.multiplier_crossing = _extrapolated_crossings(points)
-    br.timings = {"total_s": time.perf_counter() - t0, "runs": len(points),
-                  "simulated": float(np.nansum([q.simulated for q in points]))}
-    br.settings = {"settle": settle, "settle_max": settle_max, "tol": tol, "dw": dw,
-                   "dw_min": dw_min, "first_settle": first_settle}
-    return br
-
-
-def _extrapolated_crossings(points) -> list:
+def extrapolated_crossings(points) -> list:
     """Where the largest multiplier modulus of the stable points, extrapolated linearly
     from the last three at each end of the followed branch, reaches 1 (within four
     steps beyond the end point): an estimate of the real loss of stability (a multiplier
     leaving the unit circle), which a settled simulation cannot follow past."""
     good = [q for q in points if q.stable and math.isfinite(q.max_multiplier)
-            and not math.isfinite(q.decay)]  # fully settled: accurate multipliers
+            and not math.isfinite(q.measures["decay"])]  # fully settled: accurate multipliers
     out = []
     for side, end in ((-1, good[:3]), (1, good[-3:])):
         if len(end) < 3 or (side == 1 and len(good) < 4 and out):
             continue
-        w = np.array([q.omega0 for q in end])
+        w = np.array([q.value for q in end])
         mu = np.array([q.max_multiplier for q in end])
         a, b = np.polyfit(w, mu, 1)
         if a == 0:
@@ -335,12 +200,104 @@ def _extrapolated_crossings(points) -> list:
     return out
 
 
-def _first_change(points, w0: float, ok) -> float | None:
-    """Midpoint between the last point with ok() and the first without, nearest to w0."""
-    best = None
-    for a, b in zip(points[:-1], points[1:], strict=True):
-        if ok(a) != ok(b):
-            mid = 0.5 * (a.omega0 + b.omega0)
-            if best is None or abs(mid - w0) < abs(best - w0):
-                best = mid
-    return best
+class SettledOrbit(PointType):
+    """Point type: the coupled cycle as the end of a settled simulation (no Jacobian)."""
+
+    arclength = False
+    parameter = "omega0"
+    orbit = "coupled cycle"
+
+    def __init__(self, base: DimParams, opts: CoupledOptions, settle: float,
+                 settle_max: float, tol: float, m: int | None):
+        self.p0, self.opts = base, opts
+        self.settle, self.settle_max, self.tol, self.m = settle, settle_max, tol, m
+        self.base = {k: v for k, v in base.to_dict().items() if k != "omega0"}
+        self.method = (f"settled simulation (the last {N_PERIODS} Poincare periods agree to "
+                       f"{tol:g} T, {settle:g}-{settle_max:g} time units), multipliers by "
+                       "coupled_floquet along the recorded orbit")
+
+    def weights(self, X) -> np.ndarray:
+        return np.ones(X.size)
+
+    def point(self, tr, cp: CoupledPoint, how: str, step: float) -> Solution:
+        mu = np.array([complex(a, b) for a, b in cp.multipliers], dtype=complex)
+        pt = Point(self.orbit, "omega0", cp.omega0, {**self.base, "omega0": cp.omega0},
+                   cp.period, cp.stable, cp.max_multiplier,
+                   crossing_kind(complex(mu[0])) if mu.size else "", cp.multipliers, [],
+                   self.method, how, step=step,
+                   measures={"min_bit_speed": cp.min_bit_speed,
+                             "stick_fraction": cp.stick_fraction,
+                             "period_spread": cp.period_spread, "settled": cp.settled,
+                             "simulated": cp.simulated, "decay": cp.decay,
+                             "reason": cp.reason})
+        return Solution(np.array([cp.omega0]), None, np.zeros((0, 1)), pt, mu, keep=tr)
+
+    def first(self, first_settle: float) -> Solution:
+        tr, cp = _point(self.p0, self.opts, None, first_settle, self.m,
+                        max(self.settle_max, first_settle), self.tol)
+        if tr is None or not cp.settled:
+            raise RuntimeError(f"no start cycle at the preset's omega0: {cp.reason}")
+        return self.point(tr, cp, "start: settled simulation", 0.0)
+
+    def correct_at(self, sol: Solution, p: float) -> Solution:
+        q = replace(self.p0, omega0=float(p))
+        hist = _window_history(sol.keep, 3.0 * q.tau_n0 + 1.0)
+        tr, cp = _point(q, self.opts, hist, self.settle, self.m, self.settle_max, self.tol)
+        if not cp.settled:
+            raise Failure(cp.reason or "no cycle")
+        return self.point(tr, cp, "natural step (settled simulation)",
+                          abs(p - float(sol.X[-1])))
+
+
+def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
+                     omega_max: float = 3.0, dw: float = 0.1, dw_min: float = 0.0125,
+                     settle: float = 40.0, first_settle: float = 200.0, h: float | None = None,
+                     m: int | None = None, direction: int = 0, progress: bool = False,
+                     settle_max: float = 400.0, tol: float = SPREAD_TOL) -> Branch:
+    """Follow the preset's cycle from its omega0 up to ``omega_max`` and down to
+    ``omega_min`` (``direction`` 0: both, +1: up, -1: down) by natural steps ``dw`` (halved
+    down to ``dw_min`` where a run does not settle). Each point simulates at least
+    ``settle`` time units and then until its Poincare period has converged to ``tol`` T
+    (:func:`_settle`), at most ``settle_max``."""
+    t0 = time.perf_counter()
+    base = as_dimensionless(load_preset(preset))
+    lo = check_positive("omega-min", omega_min)
+    hi = check_positive("omega-max", omega_max)
+    if not hi > lo:
+        raise ParameterError("omega range", f"[{lo:g}, {hi:g}]", "a non-empty increasing range")
+    if not lo <= base.omega0 <= hi:
+        raise ParameterError("omega range", f"[{lo:g}, {hi:g}]",
+                             f"a range containing the preset's omega0 = {base.omega0:g}")
+    dw = check_range("dw", dw, 1e-4, 1.0)
+    settle = check_positive("settle", settle)
+    settle_max = check_range("settle-max", settle_max, settle, 1e5)
+    tol = check_range("tol", tol, 1e-8, 0.1)
+    pt = SettledOrbit(base, CoupledOptions(h=h), settle, settle_max, tol, m)
+    first = core.State(pt.first(first_settle), np.ones(1))
+    rules = core.StepRules(ds=dw, ds_min=dw_min, ds_max=dw, grow=1.0, shrink=1.0,
+                           max_points=10000)
+    br = core.continue_curve(pt, first, rules, 0.0, (lo, hi),
+                             (1, -1) if direction == 0 else (int(direction),),
+                             progress=progress,
+                             settings={"settle": settle, "settle_max": settle_max, "tol": tol,
+                                       "dw": dw, "dw_min": dw_min,
+                                       "first_settle": first_settle, "preset": preset})
+    br.timings = {"total_s": time.perf_counter() - t0, "runs": len(br.points),
+                  "simulated": float(np.nansum(br.values("simulated")))}
+    return br
+
+
+def settled_summary(br: Branch, omega_ref: float) -> dict:
+    """Where the settled runs stop (nearest ``omega_ref``): the loss of stability or the
+    start of stick lies between the last settled point and the first run that did not
+    settle (midpoint); the extrapolated crossings of the largest multiplier."""
+    ends = [e for e in br.ends if e.failed_at is not None]
+    mids = {e.direction: 0.5 * (e.value + e.failed_at) for e in ends}
+    sticks = [0.5 * (e.value + e.failed_at) for e in ends if "sticks" in e.reason]
+    loss = [q.location["bracket"] for q in br.stability_changes()]
+    cands = [0.5 * (a + b) for a, b in loss] + [v for v in mids.values() if v not in sticks]
+    return {"loses_stability": min(cands, key=lambda w: abs(w - omega_ref)) if cands else None,
+            "starts_to_stick": min(sticks, key=lambda w: abs(w - omega_ref)) if sticks
+            else None,
+            "multiplier_crossing": extrapolated_crossings(br.points),
+            "end_reason": br.end_reason, "n_points": len(br.points)}

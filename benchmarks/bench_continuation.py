@@ -38,13 +38,13 @@ def main() -> None:
     runs = [timed(lambda: continue_branch(10.0, 1.0, settings=cfg)) for _ in range(args.repeat)]
     br, t_arc, c_arc = min(runs, key=lambda r: r[1])
     n = len(br.points)
-    print(f"pseudo-arclength: {n} points with multipliers, Hopf {br.hopf.tau:.10f} -> "
+    print(f"pseudo-arclength: {n} points with multipliers, Hopf {br.hopf.value:.10f} -> "
           f"threshold {br.threshold.value:.5f} (bracket {br.threshold.bracket[0]:.5f}.."
           f"{br.threshold.bracket[1]:.5f}), {t_arc:.2f} s wall, {c_arc:.2f} s CPU "
           f"(branch {br.timings['branch_s']:.2f} s, threshold {br.timings['threshold_s']:.2f} s;"
           f" {br.timings['map_runs']} map runs, {br.timings['jacobians']} Jacobians)"
           f" -> {'OK' if n >= 100 and t_arc < 10 else 'MISSED'} (target >= 100 points, < 10 s)")
-    taus = np.array([p.tau for p in br.points if p.tau > 2.25])
+    taus = np.array([p.value for p in br.points if p.value > 2.25])
     taus = np.unique(np.round(taus, 10))
 
     def nat():

@@ -21,6 +21,7 @@ from fmu_drill_analyzers.coupled_shooting import (
     CoupledShooting,
     Mesh,
     continue_shooting,
+    coupled_summary,
     start_from_simulation,
 )
 
@@ -104,10 +105,10 @@ def test_shooting_agrees_with_the_settled_simulation(shot, settled):
     sh, sol = shot
     T_sim, spread = measure_period(orbit_from_trajectory(settled), 8)
     assert spread < 1e-7
-    assert abs(sol["T"] - T_sim) < 3e-6
-    assert sol["residual"] < TOL
+    assert abs(sol.point.period - T_sim) < 3e-6
+    assert sol.point.residual < TOL
     ev_s = settled.events[settled.events["mode_to"] == SLIDE][-1]
-    ev = sol["run"].events
+    ev = sol.run.events
     entry = ev[(ev[:, 2] == SLIDE) & (ev[:, 1] == VPLUS)][0]
     got = entry[[EV_PHI, EV_PHIP, EV_D, EV_TAUN]]
     want = np.array([ev_s["phi"], ev_s["phip"], ev_s["D"], ev_s["tau_n"]])
@@ -122,7 +123,7 @@ def test_multipliers_agree_with_coupled_floquet(shot, settled):
     _, sol = shot
     cf = coupled_floquet(orbit_from_trajectory(settled))
     mu_v = cf.multipliers
-    mu_s = sol["nontrivial"]
+    mu_s = sol.mu
     pair_v = mu_v[mu_v.imag > 1e-3][0]
     pair_s = mu_s[mu_s.imag > 1e-3][0]
     assert abs(pair_v - pair_s) < 1e-3
@@ -131,31 +132,30 @@ def test_multipliers_agree_with_coupled_floquet(shot, settled):
     assert abs(real_v - real_s) < 1e-3
     # the two trivial multipliers: the depth translation (exact up to the difference
     # quotient, measured 2e-6) and the time shift (mesh accuracy, 6e-5 at m = 90)
-    err = np.sort(np.abs(sol["trivial"] - 1.0))
+    err = np.sort(np.abs(sol.keep - 1.0))  # the trivial multipliers
     assert err[0] < 1e-5 and err[1] < 5e-4
 
 
 def test_branch_continues_into_the_unstable_part_and_locates_a_torus_bifurcation(branch):
-    pts = [p for p in branch.points if p.kind == "branch"]
+    pts = branch.points
     unstable = [p for p in pts if not p.stable]
     assert unstable and all(p.max_multiplier > 1.0 for p in unstable)
     assert all(p.residual < TOL for p in pts)  # every point converged (Newton)
-    assert max(p.omega0 for p in unstable) > 1.65
+    assert max(p.value for p in unstable) > 1.65
     # the located loss: a complex pair on the unit circle (secant on |mu| - 1 to 1e-6 or an
-    # omega0 bracket of 1e-6: measured 5 iterations, |mu| - 1 = 7.5e-7); against the
-    # settled-simulation method's ~1.60 (its points bracket
-    # 1.5875-1.60 and its extrapolations give 1.605-1.616: the reference is itself good to
-    # ~0.02, hence the tolerance)
-    sl = branch.stability_loss
-    assert "Neimark-Sacker" in sl["kind"]
-    assert abs(sl["max_multiplier"] - 1.0) < 1e-5 and sl["residual"] < TOL
-    assert sl["bracket"][1] - sl["bracket"][0] < 1e-3
-    assert abs(branch.loses_stability - 1.60) < 0.025
+    # omega0 bracket of 1e-6; d|mu|/d omega0 ~ 0.23, so omega0 to ~5e-6 of the m = 60 mesh's
+    # crossing); the mesh error is tested below (m = 90)
+    s = coupled_summary(branch, P.omega0)
+    sl = s["stability_loss"]
+    assert sl["label"] == "torus" and "Neimark-Sacker" in sl["kind"]
+    assert abs(sl["max_multiplier"] - 1.0) < 1e-6 and sl["residual"] < TOL
+    assert abs(s["loses_stability"] - 1.61574) < 5e-5  # the m = 60 value (docs: 1.615735)
     re, im = sl["multipliers"][0]
     assert abs(im) > 0.5  # a genuinely complex pair (angle ~1.03 rad)
     d = json.loads(branch.to_json())
-    for key in ("omega0", "period", "stable", "max_multiplier", "min_bit_speed", "residual"):
-        assert all(key in q for q in d["branch"])
+    for key in ("value", "period", "stable", "max_multiplier", "residual", "measures"):
+        assert all(key in q for q in d["points"])
+    assert all("min_bit_speed" in q["measures"] for q in d["points"])
 
 
 def test_lower_end_is_the_sliding_boundary_not_a_fold_or_stick(branch):
@@ -164,26 +164,33 @@ def test_lower_end_is_the_sliding_boundary_not_a_fold_or_stick(branch):
     reaches F = lambda (measured at omega0 = 1.371914; below it the lunge ends in a bounce
     into V-): the settled method's lower end 1.381 was a jump to the coexisting stick-slip
     attractor, not the end of the cycle."""
-    edge = branch.sliding_boundary[0]
-    assert abs(edge["entry_F"] - P.lambda_) < 1e-5
-    assert 1.365 < edge["omega0"] < 1.378
-    assert edge["max_multiplier_last_point"] < 0.95 and edge["min_bit_speed"] > 1.0
-    low = [p for p in branch.points if p.kind == "branch" and p.omega0 < 1.381]
+    s = coupled_summary(branch, P.omega0)
+    edge = branch.labelled("sliding entry")[0]
+    assert abs(edge.measures["entry_F"] - P.lambda_) < 1e-5
+    assert abs(s["lower_end"] - 1.371914) < 5e-6
+    assert abs(edge.location["estimate"] - edge.value) < 1e-5
+    lowest = branch.points[0]  # the last branch point before the edge
+    assert lowest.max_multiplier < 0.95 and lowest.measures["min_bit_speed"] > 1.0
+    low = [p for p in branch.points if p.value < 1.381]
     assert low and all(p.stable for p in low)
-    assert branch.starts_to_stick is None  # no stick anywhere on the followed branch
-    assert min(p.min_bit_speed for p in branch.points) > 1.0
+    assert s["starts_to_stick"] is None  # no stick anywhere on the followed branch
+    assert min(p.measures["min_bit_speed"] for p in branch.points) > 1.0
+    assert {e.kind for e in branch.ends} == {"range", "sliding entry"}
 
 
-def test_located_loss_is_stable_under_mesh_and_step_refinement(branch):
-    """m = 60 with omega0 steps <= 0.06 against m = 80 with steps <= 0.03. Measured (docs):
-    the located loss is 1.61555-1.61574 at m = 60 for three step sequences (the anchor's grid
-    phase changes the discretization error by ~2e-4), 1.62126 at m = 80, 1.62188 at 90,
-    1.62287 at 120: it moves by the mesh error of the multiplier, 5.7e-3 from 60 to 80 and
-    6e-4 from 80 to 90."""
-    fine = continue_shooting("anti-resonance", 1.45, 1.65, m=80, ds=0.04, dw_max=0.03,
-                             ds_max=0.25, direction=1)
-    assert fine.loses_stability is not None
-    assert "Neimark-Sacker" in fine.stability_loss["kind"]
-    d = fine.loses_stability - branch.loses_stability
-    assert 0 < d < 1e-2  # measured 5.5e-3 (the coarse mesh loses stability early)
-    assert math.isfinite(fine.stability_loss["period"])
+@pytest.fixture(scope="module")
+def fine():
+    """The up leg at m = 90, the docs' mesh for the stated accuracy (~10 s CPU)."""
+    return continue_shooting("anti-resonance", 1.45, 1.65, m=90, direction=1)
+
+
+def test_neimark_sacker_point_at_the_stated_accuracy(fine, branch):
+    """docs: omega0_NS = 1.623 +- 0.002 (m = 90: 1.6219, m = 120: 1.6229; with the integrator
+    step halved 1.6231, 1.6229). At m = 90 the located torus point lies in that interval; from
+    m = 60 to 90 it moves by the mesh error of the multiplier (docs: 6.3e-3)."""
+    s = coupled_summary(fine, P.omega0)
+    assert "Neimark-Sacker" in s["stability_loss"]["kind"]
+    assert abs(s["loses_stability"] - 1.623) < 0.002
+    d = s["loses_stability"] - coupled_summary(branch, P.omega0)["loses_stability"]
+    assert 5e-3 < d < 8e-3  # the coarse mesh loses stability early
+    assert math.isfinite(s["stability_loss"]["period"])

@@ -1,8 +1,16 @@
-"""The README's main job, end to end: every stage succeeds and writes its files."""
+"""The README's main job, end to end: every stage succeeds and writes its files, and every
+claim of the report is evaluated and reproduced (a claim that cannot be evaluated fails this
+test: it does not show as "not run")."""
 
 import json
+import os
 import subprocess
 import sys
+
+import pytest
+
+from fmu_drill.studies.report import claims_table
+from fmu_drill.studies.results import MainJob
 
 
 def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
@@ -17,19 +25,49 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
     for fig in ("fig2_anti_resonance.png", "fig4_axial_cycle.png", "fig7_analyzer.png",
                 "fig8_analyzer.png", "fig9_analyzer.png", "harmonic_balance_error_vs_K.png",
                 "cosim_softspeed.png", "string_stick_slip_cycle.png", "string_reflection.png",
-                "string_controllers.png", "continuation_coupled_branch.png"):
+                "string_controllers.png", "continuation_branch.png", "continuation_fig9.png",
+                "continuation_coupled_branch.png"):
         assert (out / fig).stat().st_size > 10_000, fig
-    res = summary["stages"]
-    assert abs(res["axial"]["result"]["filippov"]["period"] - 6.590452226) < 1e-8
-    assert res["analyzers"]["result"]["shooting"]["converged"]
-    assert res["coupled"]["result"]["anti-resonance"]["regime"] == "anti-resonance"
-    assert all("No problems found" in v for k, v in res["fmu"]["result"].items()
-               if k.startswith("validate"))
+    job = MainJob.load(summary)  # the typed results, read back from summary.json
+    assert abs(job.axial.period["filippov"] - 6.590452226) < 1e-8
+    assert job.analyzers.details["shooting"]["converged"]
+    assert job.coupled.presets["anti-resonance"]["regime"] == "anti-resonance"
+    assert all(v == "No problems found" for v in job.fmu.validation.values())
     assert (out / "fmus" / "DrillBit.fmu").is_file() and (out / "summary.md").is_file()
-    assert res["regimes"]["result"]["failed"] == 0 and (out / "regime_map.png").is_file()
-    # the report: every claim whose stage ran is reproduced, none is contradicted
-    from fmu_drill.studies.report import claims_table
-
-    rows = claims_table(summary)
-    assert not [r for r in rows if r["status"] == "NOT reproduced"], rows
+    assert job.regimes.failed == 0 and (out / "regime_map.png").is_file()
+    ct = job.continuation
+    assert abs(ct.threshold_tau - 10.82711) < 5e-6  # (the threshold curve has a time budget)
+    assert abs(ct.coupled.loses_stability - 1.6156) < 5e-4
+    # the report: every claim evaluated and reproduced
+    rows = claims_table(job)
+    bad = [r for r in rows if r["status"] != "reproduced"]
+    assert not bad, bad
     assert "claims-table" in (out / "index.html").read_text()
+
+
+def _unwritable_folder():
+    """A folder nobody may create files in, root included (sysfs), or None."""
+    d = "/sys/kernel"
+    if not os.path.isdir(d):
+        return None
+    try:
+        os.close(os.open(os.path.join(d, ".fmu-drill-probe"), os.O_CREAT | os.O_WRONLY))
+    except OSError:
+        return d
+    return None  # pragma: no cover - writable here
+
+
+@pytest.mark.skipif(_unwritable_folder() is None, reason="no unwritable folder on this system")
+@pytest.mark.parametrize("command", ["run", "report"])
+def test_unwritable_out_is_refused_before_any_stage(tmp_path, command):
+    """A folder the user cannot write to gave raw errno text after the first stage had run:
+    now one line naming --out, exit 2, before any work (a folder of sysfs: even root cannot
+    create a file there; permission bits would not stop root)."""
+    ro = _unwritable_folder()
+    for target in (ro, os.path.join(ro, "fmu-drill-new")):  # existing, and new inside it
+        r = subprocess.run([sys.executable, "-m", "fmu_drill", command, "--out", target],
+                           capture_output=True, text=True, timeout=120, cwd=str(tmp_path))
+        assert r.returncode == 2, r.stdout + r.stderr
+        line = r.stderr.strip()
+        assert "\n" not in line and line.startswith(f"fmu-drill: error: out = '{target}'")
+        assert "write to" in line and r.stdout == ""  # (one line: no stage's progress bar)

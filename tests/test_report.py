@@ -12,9 +12,11 @@ import sys
 from html.parser import HTMLParser
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from fmu_drill.studies.report import CLAIMS, claims_table, get, write_report
+from fmu_drill.studies.report import CLAIMS, claims_table, write_report
+from fmu_drill.studies.results import MainJob
 
 
 class _Page(HTMLParser):
@@ -62,17 +64,37 @@ def test_index_html_parses_and_links_every_figure(run_out):
 
 
 def test_claims_are_evaluated_not_assumed(run_out):
-    summary = json.loads((run_out / "summary.json").read_text())
-    rows = {r["claim"]: r for r in claims_table(summary)}
+    job = MainJob.load(json.loads((run_out / "summary.json").read_text()))
+    rows = {r["claim"]: r for r in claims_table(job)}
     ar = "Anti-resonance: axial and torsional modes at one common frequency"
     assert rows[ar]["status"] == "reproduced"
     # stages that did not run are "not run", never "reproduced"
     assert rows["Period of the cycle"]["status"] == "not run"
     # a contradicting measurement turns the same claim into NOT reproduced
-    summary["stages"]["coupled"]["result"]["anti-resonance"]["freq_axial"] *= 1.1
-    assert {r["claim"]: r for r in claims_table(summary)}[ar]["status"] == "NOT reproduced"
-    assert get(summary, "stages.coupled.result.anti-resonance.regime") == "anti-resonance"
-    assert get(summary, "stages.nope.x", "d") == "d"
+    job.results["coupled"].anti_resonance_freq_ratio *= 1.1
+    assert {r["claim"]: r for r in claims_table(job)}[ar]["status"] == "NOT reproduced"
+    # a value the stage did not give (on a stage that ran) is "not evaluated", not "not run"
+    job.results["coupled"].anti_resonance_freq_ratio = None
+    row = {r["claim"]: r for r in claims_table(job)}[ar]
+    assert row["status"] == "not evaluated" and row["reason"]
+    assert job.coupled.presets["anti-resonance"]["regime"] == "anti-resonance"
+
+
+def test_bit_bouncing_claim_states_the_spread_over_perturbed_histories(run_out):
+    """The preset is chaotic (docs/coupled-model.md section 8): the claim is measured over
+    16 histories 1e-9 apart, each run's off-bottom fraction kept; the mean and the standard
+    deviation are what the report shows, and the check asks for bouncing runs, not for one
+    fraction above 0."""
+    job = MainJob.load(json.loads((run_out / "summary.json").read_text()))
+    b = job.coupled.bouncing
+    assert b.runs == 16 == len(b.fractions) == len(b.regimes) and b.perturbation == 1e-9
+    f = np.array(b.fractions)
+    assert abs(b.mean - f.mean()) < 1e-12 and abs(b.std - f.std(ddof=1)) < 1e-12
+    assert b.bouncing_runs == int(np.sum(f > 0.1)) >= 2
+    assert len(set(np.round(f, 6))) > 4  # chaotic: the runs differ (measured 0 .. 0.72)
+    row = next(r for r in claims_table(job) if r["claim"].startswith("Bit bouncing"))
+    assert row["status"] == "reproduced"
+    assert row["measured"].count(",") == 3  # mean, std, bouncing runs, runs
 
 
 def _chromium() -> str | None:
@@ -107,6 +129,6 @@ def test_report_renders_in_headless_chromium_with_every_image(run_out):
 
 
 def test_write_report_leaves_no_partial_file(tmp_path):
-    write_report(tmp_path, {"stages": {}})
+    write_report(tmp_path, MainJob(str(tmp_path)))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["index.html"]
     assert "0 of" in Path(tmp_path / "index.html").read_text()

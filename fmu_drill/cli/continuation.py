@@ -163,32 +163,49 @@ def _lambdas(text) -> list[float]:
     return [check_positive("threshold-curve lambda", v) for v in vals]
 
 
+def _coupled(args, progress: bool) -> int:
+    if args.corrector == "shooting":
+        from fmu_drill_analyzers.coupled_shooting import continue_shooting, coupled_summary
+
+        br = continue_shooting(args.preset, args.omega_min, args.omega_max, m=args.m,
+                               dw_max=args.dw or 0.025, progress=progress)
+        extra = coupled_summary(br, _start_omega(br))
+    else:
+        from fmu_drill_analyzers.coupled_continuation import continue_coupled, settled_summary
+
+        br = continue_coupled(args.preset, args.omega_min, args.omega_max, args.dw or 0.1,
+                              settle=args.settle, settle_max=args.settle_max,
+                              progress=progress)
+        extra = settled_summary(br, _start_omega(br))
+    if args.plot:
+        with Outputs() as out:
+            br.plot(out.path(args.plot))
+    d = {**br.to_dict(), **extra}
+    if args.json:
+        print_json(d)
+    else:
+        print_table({"preset": args.preset, **{k: d[k] for k in (
+            "loses_stability", "starts_to_stick", "n_points", "end_reason")}})
+    return 0
+
+
+def _start_omega(br) -> float:
+    """omega0 of the point the branch started from (the preset's)."""
+    return next((q.value for q in br.points if q.how.startswith("start")), br.points[0].value)
+
+
 def run(args: argparse.Namespace) -> int:
     _check(args)  # all input errors before any work
     progress = not args.no_progress
     if args.model == "coupled":
-        if args.corrector == "shooting":
-            from fmu_drill_analyzers.coupled_shooting import continue_shooting
-
-            br = continue_shooting(args.preset, args.omega_min, args.omega_max, m=args.m,
-                                   dw_max=args.dw or 0.025, progress=progress)
-        else:
-            from fmu_drill_analyzers.coupled_continuation import continue_coupled
-
-            br = continue_coupled(args.preset, args.omega_min, args.omega_max,
-                                  args.dw or 0.1, settle=args.settle,
-                                  settle_max=args.settle_max, progress=progress)
-        if args.plot:
-            with Outputs() as out:
-                br.plot(out.path(args.plot))
-        d = br.to_dict()
-        if args.json:
-            print_json(d)
-        else:
-            print_table({k: d[k] for k in ("preset", "loses_stability", "starts_to_stick",
-                                            "n_points", "end_reason")})
-        return 0
-    from fmu_drill_analyzers.continuation import Settings, continue_branch, threshold_curve
+        return _coupled(args, progress)
+    from fmu_drill_analyzers.continuation import (
+        Settings,
+        continue_branch,
+        fig9_from_branch,
+        summary,
+        threshold_curve,
+    )
 
     cfg = Settings(m=args.m, h=args.h, ds_max=args.ds_max, ds=min(0.05, args.ds_max),
                    threshold_tol=args.threshold_tol)
@@ -197,24 +214,18 @@ def run(args: argparse.Namespace) -> int:
                              p_max=args.tau_max, method=args.method, eps=args.eps,
                              settings=cfg, progress=progress, eta=args.eta)
     else:
-        from fmu_drill_analyzers.continuation import join_branches
-
         p0 = args.lambda_ if args.param == "lambda" else args.v0
         lo = p0 / 4 if args.p_min is None else args.p_min
         hi = 4 * p0 if args.p_max is None else args.p_max
-        legs = [continue_branch(args.lambda_, args.v0, param=args.param, tau=args.tau,
-                                p_min=lo, p_max=hi, method=args.method, eps=args.eps,
-                                settings=cfg, progress=progress, direction=d, eta=args.eta)
-                for d in (-1, 1)]
-        br = join_branches(*legs)
+        br = continue_branch(args.lambda_, args.v0, param=args.param, tau=args.tau, p_min=lo,
+                             p_max=hi, method=args.method, eps=args.eps, settings=cfg,
+                             progress=progress, direction=0, eta=args.eta)
     with Outputs() as files:  # the figures appear only when everything succeeded
         if args.plot:
             br.plot(files.path(args.plot))
         if args.fig9 and args.param == "tau":
-            from fmu_drill_analyzers.continuation import fig9_from_branch
-
             fig9_from_branch(br, files.path(args.fig9))
-        d = br.to_dict()
+        d = {**br.to_dict(), **summary(br)}
         if args.threshold_curve is not None:
             curve = threshold_curve(_lambdas(args.threshold_curve), args.v0, args.method,
                                     args.eps, cfg, progress=progress)
@@ -227,95 +238,13 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(d)
     else:
-        out = {k: d[k] for k in ("param", "method", "hopf_tau", "threshold_tau", "n_points",
-                                 "end_reason") if k in d}
-        out["folds"] = ", ".join(f"{x:.6f}" for x in d["folds"]) or "none"
+        out = {k: d[k] for k in ("parameter", "orbit", "hopf_tau", "threshold_tau",
+                                 "grazing", "n_points", "end_reason")}
+        if d["threshold_tau"] is None and br.threshold is not None:
+            out["threshold"] = br.threshold.how
+        out["folds"] = ", ".join(f"{x:.9f}" for x in d["folds"]) or "none"
         if d.get("slope_points"):
             out["slope dT/dtau (tau in [4, 10])"] = d["slope_mean"]
         out["branch time [s]"] = d["timings"].get("branch_s", math.nan)
         print_table(out)
     return 0
-
-
-def stage_main_job(out) -> dict:
-    """``fmu-drill run`` stage ``continuation``: the Filippov axial branch (lambda 10, vbar0
-    1) from the Hopf point to the threshold, its figure and Fig 9 from it, and (within a
-    time budget) the threshold curve taubar*(lambda) on a coarse mesh, with one point at
-    vbar0 = 0.5 checking the scaling symmetry (taubar* depends on lambda/vbar0 only)."""
-    import time
-    from pathlib import Path
-
-    from fmu_drill_analyzers.continuation import (
-        COARSE,
-        Settings,
-        continue_branch,
-        fig9_from_branch,
-        threshold_curve,
-    )
-
-    from ..plotting.continuation import plot_threshold_curve
-
-    out = Path(out)
-    t0 = time.perf_counter()
-    c0 = time.process_time()
-    br = continue_branch(10.0, 1.0, method="filippov", settings=Settings(m=100))
-    t_branch, c_branch = time.perf_counter() - t0, time.process_time() - c0
-    br.plot(str(out / "continuation_branch.png"))
-    fig9_from_branch(br, str(out / "continuation_fig9.png"))
-    d = br.to_dict()
-    res = {"hopf_tau": br.hopf.tau, "hopf_omega": br.hopf.omega,
-           "hopf_period": br.hopf.period, "dre_dtau": br.hopf.dre_dtau,
-           "threshold_tau": br.threshold.value if br.threshold else None,
-           "threshold_bracket": list(br.threshold.bracket) if br.threshold else None,
-           "threshold_how": br.threshold.how if br.threshold else None,
-           "folds": d["folds"], "corners": br.corners, "n_points": len(br.points),
-           "stable_points": int(sum(p.stable for p in br.points)),
-           "max_multiplier_stable": max((p.max_multiplier for p in br.points
-                                         if p.stable and p.tau > 3.5), default=None),
-           "slope": d.get("slope_mean"), "slope_max_dev": d.get("slope_max_dev"),
-           "slope_points": d.get("slope_points"),
-           "period_minus_tau": d.get("period_minus_tau_mean"), "end_reason": br.end_reason,
-           "branch_wall_s": t_branch, "branch_cpu_s": c_branch,
-           "map_runs": br.timings["map_runs"]}
-    # the threshold curve, coarse (m = 60, h = 0.02), while the stage stays within ~30 s
-    budget = max(0.0, 22.0 - (time.perf_counter() - t0))
-    # (10, 1) and (5, 0.5) have one lambda/vbar0: the scaling symmetry says one threshold
-    curve = threshold_curve([10.0, 5.0, 5.0, 2.5, 20.0], [1, 0.5, 1, 1, 1], settings=COARSE,
-                            budget_s=budget)
-    curve["label"] = "filippov, m = 60"
-    if curve["lambda"]:
-        plot_threshold_curve([curve], str(out / "continuation_threshold_curve.png"))
-    res["threshold_curve"] = {k: curve[k] for k in ("lambda", "v0", "ratio", "threshold_tau",
-                                                     "folds", "skipped")}
-    if len(curve["lambda"]) >= 2:
-        res["threshold_curve"]["scaling_difference"] = abs(curve["threshold_tau"][0]
-                                                           - curve["threshold_tau"][1])
-    res["coupled"] = coupled_main_job(out)
-    return res
-
-
-def coupled_main_job(out) -> dict:
-    """The anti-resonance cycle of the coupled model continued in omega0 by Newton shooting
-    (m = 60, omega0 steps <= 0.04) from the preset up through its loss of stability to 1.7
-    and down to the end of the branch; ``continuation_coupled_branch.png``."""
-    import time
-    from pathlib import Path
-
-    from fmu_drill_analyzers.coupled_shooting import continue_shooting
-
-    t0, c0 = time.perf_counter(), time.process_time()
-    br = continue_shooting("anti-resonance", 1.2, 1.7, m=60, dw_max=0.04, ds_max=0.12)
-    br.plot(str(Path(out) / "continuation_coupled_branch.png"))
-    pts = [p for p in br.points if p.kind == "branch"]
-    edge = br.sliding_boundary[0] if br.sliding_boundary else {}
-    return {"loses_stability": br.loses_stability,
-            "stability_loss_kind": br.stability_loss.get("kind"),
-            "stability_loss_multipliers": br.stability_loss.get("multipliers"),
-            "starts_to_stick": br.starts_to_stick, "lower_end": edge.get("omega0"),
-            "lower_end_entry_F": edge.get("entry_F"), "end_reason": br.end_reason,
-            "n_points": len(pts), "n_unstable": sum(not p.stable for p in pts),
-            "max_residual": max(p.residual for p in br.points),
-            "max_multiplier_range": [min(p.max_multiplier for p in pts),
-                                     max(p.max_multiplier for p in pts)],
-            "min_bit_speed_min": min(p.min_bit_speed for p in pts),
-            "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}

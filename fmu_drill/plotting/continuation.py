@@ -33,32 +33,51 @@ def _stability_line(ax, x, y, stable, color, label=None):
         first[s] = False
 
 
+MARKS = {"hopf": ("o", "C2"), "fold": ("s", "C3"), "torus": ("D", "C3"),
+         "period doubling": ("v", "C4"), "branch point": ("P", "C5"),
+         "grazing": ("X", "0.3"), "sliding entry": ("X", "0.3"), "starts to stick": ("*", "C1")}
+MEASURES = {"w2_max": "max w2 over the cycle", "min_bit_speed": "min of omega0 + phi' (bit speed)"}
+
+
 def plot_branch(d: dict, path: str) -> None:
-    """Period, amplitude and largest non-trivial multiplier along a branch, with the Hopf
-    point, the folds and the threshold."""
-    p, stable = d["p"], d["stable"]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
-    xl = LABELS.get(d["param"], d["param"])
-    for ax, key, yl in zip(axes, ("period", "w2_max", "max_multiplier"),
-                           ("period T", "max w2 over the cycle",
-                            "largest non-trivial |multiplier|"), strict=True):
-        _stability_line(ax, p, d[key], stable, "C0", "branch")
-        ax.plot(p, d[key], ".", ms=2.5, color="C0", alpha=0.5)
-        ax.set_xlabel(xl)
+    """One figure for every branch (``analyzers.branch.Branch.plot``): period, the orbit's own
+    measure (``d['measure']`` = (name, values): max w2 of the axial cycle, min bit speed of
+    the coupled one) and the largest non-trivial multiplier against the parameter; stable
+    solid, unstable dashed; the located points (``special``: (label, value, period, measure))
+    marked, the threshold as a dotted line."""
+    p, stable = np.asarray(d["p"]), np.asarray(d["stable"], dtype=bool)  # in curve order
+    name, mvals = d.get("measure") or (None, None)
+    panels = [("period", np.asarray(d["period"]), "period T")]
+    if name is not None:
+        panels.append((name, np.asarray(mvals), MEASURES.get(name, name)))
+    panels.append(("max_multiplier", np.asarray(d["max_multiplier"]),
+                   "largest non-trivial |multiplier|"))
+    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4.4))
+    for ax, (_, y, yl) in zip(axes, panels, strict=True):
+        _stability_line(ax, p, y, stable, "C0", "branch")
+        ax.plot(p, y, ".", ms=2.5, color="C0", alpha=0.5)
+        ax.set_xlabel(LABELS.get(d["param"], d["param"]))
         ax.set_ylabel(yl)
         ax.grid(alpha=0.3)
-    for f in d["folds"]:
-        axes[0].plot(f[0], f[1], "s", color="C3", ms=7, label=f"fold {f[0]:.5f}")
-        axes[1].plot(f[0], f[2], "s", color="C3", ms=7)
-    if d.get("hopf"):
-        axes[0].plot(*d["hopf"], "o", color="C2", ms=7, label=f"Hopf {d['hopf'][0]:.5f}")
-    if d.get("threshold") is not None and np.isfinite(d["threshold"]):
+    seen = set()
+    for label, x, period, meas in d.get("special", []):
+        mk, col = MARKS.get(label, ("^", "C6"))
+        if not np.isfinite(x):
+            continue
+        axes[0].plot(x, period, mk, color=col, ms=7,
+                     label=f"{label} {x:.5f}" if label not in seen else None)
+        if name is not None and np.isfinite(meas):
+            axes[1].plot(x, meas, mk, color=col, ms=7)
+        axes[-1].axvline(x, color=col, ls=":", lw=1.0)
+        seen.add(label)
+    thr = d.get("threshold")
+    if thr is not None and np.isfinite(thr):
         for ax in axes:
-            ax.axvline(d["threshold"], color="C1", lw=1, ls=":")
-        axes[0].plot([], [], ":", color="C1", label=f"threshold {d['threshold']:.4f}")
-    axes[2].axhline(1.0, color="0.4", lw=0.8)
+            ax.axvline(thr, color="C1", lw=1, ls=":")
+        axes[0].plot([], [], ":", color="C1", label=f"threshold {thr:.4f}")
+    axes[-1].axhline(1.0, color="0.4", lw=0.8)
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"Continuation of the axial cycle in {d['param']} ({d['title']})")
+    fig.suptitle(d["title"], fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -126,43 +145,6 @@ def plot_threshold_curve(curves: list, path: str) -> None:
     for ax in (a1, a2):
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def plot_coupled_branch(d: dict, path: str) -> None:
-    """Coupled-model branch in omega0: period, largest multiplier, minimum bit speed; stable
-    solid, unstable dashed; located points as vertical lines (``marks``: (omega0, label,
-    colour); or the keys ``loses_stability``, ``starts_to_stick``)."""
-    w, stable = np.asarray(d["omega0"]), np.asarray(d["stable"], dtype=bool)
-    order = np.argsort(w)
-    w, stable = w[order], stable[order]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
-    for ax, key, yl in zip(axes, ("period", "max_multiplier", "min_bit_speed"),
-                           ("period T (tau units)", "largest non-trivial |multiplier|",
-                            "min of omega0 + phi' (bit speed)"), strict=True):
-        y = np.asarray(d[key], dtype=float)[order]
-        _stability_line(ax, w, y, stable, "C0", "branch")
-        ax.plot(w[stable], y[stable], ".", color="C0", ms=4)
-        ax.plot(w[~stable], y[~stable], "x", color="C3", ms=4)
-        ax.set_xlabel(LABELS["omega0"])
-        ax.set_ylabel(yl)
-        ax.grid(alpha=0.3)
-    axes[1].axhline(1.0, color="0.4", lw=0.8)
-    axes[2].axhline(0.0, color="0.4", lw=0.8)
-    marks = list(d.get("marks") or [])
-    for x, lab, col in ((d.get("loses_stability"), "loses stability", "C3"),
-                        (d.get("starts_to_stick"), "starts to stick", "C1")):
-        if x is not None and not any(abs(x - m[0]) < 1e-12 for m in marks):
-            marks.append((x, lab, col))
-    for x, lab, col in marks:
-        if x is not None and np.isfinite(x):
-            for ax in axes:
-                ax.axvline(x, color=col, ls=":", lw=1.2)
-            axes[0].plot([], [], ":", color=col, label=f"{lab} {x:.5f}")
-    axes[0].legend(fontsize=8)
-    fig.suptitle(d.get("title", "coupled-model cycle continued in omega0"), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

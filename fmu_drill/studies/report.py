@@ -1,10 +1,12 @@
-"""The main job's report: ``index.html`` beside the figures, from the run's summary.
+"""The main job's report: ``index.html`` beside the figures, from the run's typed results.
 
 The page is self-contained apart from the PNG files next to it (inline CSS, no script, no
 external link): a table of the paper's claims against the values measured in this run, the
-speed figures of the run, and every figure with its caption. ``write_report(out, summary)``
-takes the summary that ``fmu-drill run`` writes to ``summary.json``; a claim whose stage did
-not run shows as "not run", one whose check fails as "NOT reproduced" (never hidden).
+speed figures of the run, and every figure with its caption. ``write_report(out, job)`` takes
+the :class:`~.results.MainJob` of ``fmu-drill run`` (its stages' typed results, read as
+attributes). A claim whose stage was not asked for shows "not run"; one whose stage failed
+"stage failed"; one whose measure cannot be evaluated on a stage that ran "not evaluated"
+(with the reason); one whose check fails "NOT reproduced" (never hidden).
 """
 
 from __future__ import annotations
@@ -17,53 +19,49 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-
-def get(summary: dict, path: str, default=None):
-    """The value at a dotted ``path`` of the summary (``stages.axial.result.filippov.period``);
-    list items by index (``multipliers.0.0``); ``default`` where any part is missing."""
-    cur = summary
-    for part in path.split("."):
-        if isinstance(cur, dict) and part in cur:
-            cur = cur[part]
-        elif isinstance(cur, list) and part.lstrip("-").isdigit() and -len(cur) <= int(part) \
-                < len(cur):
-            cur = cur[int(part)]
-        else:
-            return default
-    return cur
+REPRODUCED, NOT_REPRODUCED = "reproduced", "NOT reproduced"
+NOT_RUN, STAGE_FAILED, NOT_EVALUATED = "not run", "stage failed", "not evaluated"
 
 
 @dataclass(frozen=True)
 class Claim:
     """One claim of the paper (or of MODEL.md) and how this run measures it.
 
-    measure(summary) -> the measured value (None: its stage did not run); check(value) -> the
-    claim holds; expected: what the paper says, in words and numbers.
+    stages: the stages whose results it reads; measure(*results) -> the measured value (from
+    those stages' typed results, in order); check(value) -> the claim holds; expected: what
+    the paper says, in words and numbers.
     """
 
+    stages: tuple
     text: str
     source: str
     expected: str
-    measure: Callable[[dict], object]
+    measure: Callable[[object], object]
     check: Callable[[object], bool]
     fmt: str = "{:.6g}"
 
-    def evaluate(self, summary: dict) -> dict:
+    def evaluate(self, job) -> dict:
+        row = {"claim": self.text, "source": self.source, "expected": self.expected,
+               "stages": list(self.stages), "measured": None}
+        recs = [job.records.get(st) for st in self.stages]
+        if any(rec is None for rec in recs):
+            return {**row, "status": NOT_RUN}
+        failed = [rec for rec in recs if not rec.ok]
+        if failed:
+            return {**row, "status": STAGE_FAILED, "reason": failed[0].error}
         try:
-            value = self.measure(summary)
-        except (TypeError, KeyError, IndexError, ValueError, ZeroDivisionError, AttributeError,
-                StopIteration):
-            value = None
-        if value is None:
-            return {"claim": self.text, "source": self.source, "expected": self.expected,
-                    "measured": None, "status": "not run"}
+            value = self.measure(*(job.results[st] for st in self.stages))
+            if value is None or (isinstance(value, (list, tuple)) and None in value):
+                raise ValueError("the stage gave no value")
+        except (TypeError, KeyError, IndexError, ValueError, ZeroDivisionError,
+                AttributeError, StopIteration) as exc:
+            return {**row, "status": NOT_EVALUATED, "reason": f"{type(exc).__name__}: {exc}"}
         try:
             ok = bool(self.check(value))
         except (TypeError, ValueError):
             ok = False
-        return {"claim": self.text, "source": self.source, "expected": self.expected,
-                "measured": _format(value, self.fmt),
-                "status": "reproduced" if ok else "NOT reproduced"}
+        return {**row, "measured": _format(value, self.fmt),
+                "status": REPRODUCED if ok else NOT_REPRODUCED}
 
 
 def _format(value, fmt: str) -> str:
@@ -74,138 +72,114 @@ def _format(value, fmt: str) -> str:
     return str(value)
 
 
-def _diff(a: str, b: str):
-    return lambda s: abs(get(s, a) - get(s, b))
+def _bounce(r) -> list:
+    b = r.bouncing
+    return [b.mean, b.std, b.bouncing_runs, b.runs]
 
-
-def _ratio(a: str, b: str):
-    return lambda s: get(s, a) / get(s, b)
-
-
-AX = "stages.axial.result"
-AN = "stages.analyzers.result"
-CO = "stages.coupled.result"
-FM = "stages.fmu.result"
-CT = "stages.continuation.result"
-ST = "stages.string.result"
-
-
-def _at_rpm(s: dict, controller: str, rpm: float, key: str = "ssi"):
-    rows = get(s, f"{ST}.comparison.{controller}")
-    return next(r[key] for r in rows if abs(r["rpm"] - rpm) < 1e-9)
 
 CLAIMS: list[Claim] = [
-    Claim("Hopf point of (27)-(28) at taubar = pi/sqrt(2)", "MODEL.md 3, 5; paper sec. 4",
-          "2.221441 (to 1e-6)", lambda s: get(s, f"{CT}.hopf_tau"),
-          lambda v: abs(v - math.pi / math.sqrt(2)) < 1e-6, "{:.9f}"),
-    Claim("Hopf frequency omega = sqrt(2)", "MODEL.md 5", "1.414214 (to 1e-6)",
-          lambda s: get(s, f"{CT}.hopf_omega"), lambda v: abs(v - math.sqrt(2)) < 1e-6,
-          "{:.9f}"),
-    Claim("A bounded limit cycle exists up to a threshold taubar*", "MODEL.md 3; paper sec. 5",
-          "a finite threshold above the Hopf point", lambda s: get(s, f"{CT}.threshold_tau"),
-          lambda v: v > math.pi / math.sqrt(2), "{:.4f}"),
-    Claim("Filippov simulation and shooting give one period (tau 4.5, lambda 10, v0 1)",
-          "MODEL.md 4", "|T_sim - T_shoot| < 1e-8",
-          _diff(f"{AX}.filippov.period", f"{AN}.shooting.period"), lambda v: v < 1e-8, "{:.2e}"),
-    Claim("Period of the cycle", "paper Fig 4", "T = 6.5904522 (order-4 converged value)",
-          lambda s: get(s, f"{AN}.shooting.period"), lambda v: abs(v - 6.5904522262) < 1e-8,
-          "{:.10f}"),
-    Claim("The invariant I = w1 + int w2 is conserved exactly", "MODEL.md 3",
-          "drift at round-off (< 1e-10)", lambda s: get(s, f"{AX}.filippov.invariant_drift"),
+    Claim(("continuation",), "Hopf point of (27)-(28) at taubar = pi/sqrt(2)",
+          "MODEL.md 3, 5; paper sec. 4", "2.221441469079183 (to 2e-15)",
+          lambda r: r.hopf_tau, lambda v: abs(v - math.pi / math.sqrt(2)) < 2e-15, "{:.15f}"),
+    Claim(("continuation",), "Hopf frequency omega = sqrt(2)", "MODEL.md 5", "1.414214 (to 1e-6)",
+          lambda r: r.hopf_omega, lambda v: abs(v - math.sqrt(2)) < 1e-6, "{:.9f}"),
+    Claim(("continuation",), "A bounded limit cycle exists up to a threshold taubar*",
+          "MODEL.md 3; paper sec. 5", "a finite threshold above the Hopf point",
+          lambda r: r.threshold_tau, lambda v: v > math.pi / math.sqrt(2), "{:.5f}"),
+    Claim(("axial", "analyzers"), "Filippov simulation and shooting give one period "
+          "(tau 4.5, lambda 10, v0 1)", "MODEL.md 4", "|T_sim - T_shoot| < 1e-8",
+          lambda ax, an: abs(ax.period["filippov"] - an.shooting_period), lambda v: v < 1e-8,
+          "{:.2e}"),
+    Claim(("analyzers",), "Period of the cycle", "paper Fig 4",
+          "T = 6.5904522 (order-4 converged value)", lambda r: r.shooting_period,
+          lambda v: abs(v - 6.5904522262) < 1e-8, "{:.10f}"),
+    Claim(("axial",), "The invariant I = w1 + int w2 is conserved exactly", "MODEL.md 3",
+          "drift at round-off (< 1e-10)", lambda r: r.invariant_drift["filippov"],
           lambda v: v < 1e-10, "{:.1e}"),
-    Claim("With constraint (34): exactly one Floquet multiplier at 1", "MODEL.md 3, 4; Fig 8",
-          "1 trivial multiplier, |mu - 1| < 1e-9",
-          lambda s: [get(s, f"{AN}.shooting.trivial_multipliers"),
-                     get(s, f"{AN}.shooting.diagnostics.multiplier_one_error")],
+    Claim(("analyzers",), "With constraint (34): exactly one Floquet multiplier at 1",
+          "MODEL.md 3, 4; Fig 8", "1 trivial multiplier, |mu - 1| < 1e-9",
+          lambda r: [r.trivial_multipliers, r.multiplier_one_error],
           lambda v: v[0] == 1 and v[1] < 1e-9, "{:.1e}"),
-    Claim("Without (34): a second multiplier at 1 (the continuum of cycles)",
-          "MODEL.md 3; paper Fig 8", "2 trivial multipliers",
-          lambda s: get(s, f"{AN}.fig8.trivial_free"), lambda v: v == 2),
-    Claim("The cycle is stable", "paper Fig 8", "largest non-trivial |mu| < 1",
-          lambda s: get(s, f"{AN}.shooting.diagnostics.max_nontrivial_modulus"),
-          lambda v: v < 1, "{:.4f}"),
-    Claim("Period against delay has slope 1", "paper Fig 9", "|dT/dtau - 1| < 1e-8 on [4, 8]",
-          lambda s: get(s, f"{AN}.fig9.max_abs_slope_minus_1_tau_4_to_8"), lambda v: v < 1e-8,
-          "{:.1e}"),
-    Claim("Continuation branch: dT/dtau = 1", "paper Fig 9", "|slope - 1| < 1e-6",
-          lambda s: get(s, f"{CT}.slope"), lambda v: abs(v - 1) < 1e-6, "{:.9f}"),
-    Claim("Coexisting cycles from different initial data have one period", "paper Fig 7",
-          "period spread < 1e-8",
-          lambda s: (max(c["period"] for c in get(s, f"{AN}.fig7.cycles"))
-                     - min(c["period"] for c in get(s, f"{AN}.fig7.cycles"))),
+    Claim(("analyzers",), "Without (34): a second multiplier at 1 (the continuum of cycles)",
+          "MODEL.md 3; paper Fig 8", "2 trivial multipliers", lambda r: r.trivial_free,
+          lambda v: v == 2),
+    Claim(("analyzers",), "The cycle is stable", "paper Fig 8", "largest non-trivial |mu| < 1",
+          lambda r: r.max_nontrivial_modulus, lambda v: v < 1, "{:.4f}"),
+    Claim(("analyzers",), "Period against delay has slope 1", "paper Fig 9",
+          "|dT/dtau - 1| < 1e-8 on [4, 8]", lambda r: r.fig9_slope_deviation,
           lambda v: v < 1e-8, "{:.1e}"),
-    Claim("The switch model converges to the Filippov cycle", "MODEL.md 4 (Leine-Nijmeijer)",
-          "|T_switch - T_Filippov| < 1e-6 at eta = 1e-4",
-          _diff(f"{AX}.switch.period", f"{AX}.filippov.period"), lambda v: v < 1e-6, "{:.1e}"),
-    Claim("DFM estimates the dominant frequency well", "paper sec. 4; MODEL.md 4",
-          "frequency error < 10 %", lambda s: get(s, f"{AN}.dfm.diagnostics.relative_error.omega"),
+    Claim(("continuation",), "Continuation branch: dT/dtau = 1", "paper Fig 9",
+          "|slope - 1| < 1e-6 (measured 1.7e-7: the mesh, m = 100)", lambda r: r.slope,
+          lambda v: abs(v - 1) < 1e-6, "{:.9f}"),
+    Claim(("analyzers",), "Coexisting cycles from different initial data have one period",
+          "paper Fig 7", "period spread < 1e-8", lambda r: r.fig7_period_spread,
+          lambda v: v < 1e-8, "{:.1e}"),
+    Claim(("axial",), "The switch model converges to the Filippov cycle",
+          "MODEL.md 4 (Leine-Nijmeijer)", "|T_switch - T_Filippov| < 1e-6 at eta = 1e-4",
+          lambda r: abs(r.period["switch"] - r.period["filippov"]), lambda v: v < 1e-6,
+          "{:.1e}"),
+    Claim(("analyzers",), "DFM estimates the dominant frequency well", "paper sec. 4; MODEL.md 4",
+          "frequency error < 10 %", lambda r: r.dfm_relative_error["omega"],
           lambda v: v < 0.10, "{:.1%}"),
-    Claim("DFM estimates amplitude and mean badly", "paper sec. 4; MODEL.md 4",
+    Claim(("analyzers",), "DFM estimates amplitude and mean badly", "paper sec. 4; MODEL.md 4",
           "amplitude or mean error > 20 %",
-          lambda s: [get(s, f"{AN}.dfm.diagnostics.relative_error.amplitude_w2"),
-                     get(s, f"{AN}.dfm.diagnostics.relative_error.mean_w2")],
+          lambda r: [r.dfm_relative_error["amplitude_w2"], r.dfm_relative_error["mean_w2"]],
           lambda v: max(v) > 0.20, "{:.1%}"),
-    Claim("FDM on the smoothed equation finds the cycle", "paper sec. 4; MODEL.md 4",
-          "converged, period within 1 % of the smoothed simulation",
-          lambda s: abs(get(s, f"{AN}.fdm.period") / get(s, f"{AX}.smooth.period") - 1),
-          lambda v: v < 0.01, "{:.2%}"),
-    Claim("Anti-resonance: axial and torsional modes at one common frequency",
+    Claim(("coupled",), "Anti-resonance: axial and torsional modes at one common frequency",
           "paper Fig 2; MODEL.md 2", "relative difference < 1e-3",
-          lambda s: abs(_ratio(f"{CO}.anti-resonance.freq_axial",
-                               f"{CO}.anti-resonance.freq_torsional")(s) - 1),
-          lambda v: v < 1e-3, "{:.1e}"),
-    Claim("Anti-resonance: the common frequency is above the torsional natural frequency",
-          "paper Fig 2; MODEL.md 2", "f / f_natural > 1",
-          lambda s: get(s, f"{CO}.anti-resonance.freq_torsional"), lambda v: v > 1, "{:.3f}"),
-    Claim("Anti-resonance: axial period close to 1", "MODEL.md 2", "in [0.8, 1.5]",
-          lambda s: get(s, f"{CO}.anti-resonance.period_axial"), lambda v: 0.8 <= v <= 1.5,
-          "{:.3f}"),
-    Claim("Stick-slip: torsion at the natural frequency, axial motion much faster",
+          lambda r: abs(r.anti_resonance_freq_ratio - 1), lambda v: v < 1e-3, "{:.1e}"),
+    Claim(("coupled",), "Anti-resonance: the common frequency is above the torsional natural "
+          "frequency", "paper Fig 2; MODEL.md 2", "f / f_natural > 1",
+          lambda r: r.anti_resonance_freq, lambda v: v > 1, "{:.3f}"),
+    Claim(("coupled",), "Anti-resonance: axial period close to 1", "MODEL.md 2", "in [0.8, 1.5]",
+          lambda r: r.anti_resonance_period_axial, lambda v: 0.8 <= v <= 1.5, "{:.3f}"),
+    Claim(("coupled",), "Stick-slip: torsion at the natural frequency, axial motion much faster",
           "MODEL.md 2", "f_torsion within 5 % of 1; axial lunges > 5 x faster",
-          lambda s: [get(s, f"{CO}.stick-slip.freq_torsional"),
-                     _ratio(f"{CO}.stick-slip.freq_axial_lunges",
-                            f"{CO}.stick-slip.freq_torsional")(s)],
+          lambda r: [r.stick_slip_freq_torsional, r.stick_slip_lunge_ratio],
           lambda v: abs(v[0] - 1) < 0.05 and v[1] > 5, "{:.3f}"),
-    Claim("Bit bouncing preset leaves the bottom", "MODEL.md 2", "off-bottom fraction > 0",
-          lambda s: get(s, f"{CO}.bit-bouncing.bounce_fraction"), lambda v: v > 0, "{:.1%}"),
-    Claim("Anti-resonance lies mainly at low omega0 (regime map omega0 x v0)", "MODEL.md 2",
-          "mean omega0 of anti-resonance points below that of stick-slip points",
-          lambda s: [get(s, "stages.regimes.result.mean_omega0.anti-resonance"),
-                     get(s, "stages.regimes.result.mean_omega0.stick-slip")],
+    Claim(("coupled",), "Bit bouncing: the bit leaves the bottom, in a chaotic regime (16 "
+          "initial histories 1e-9 apart, t = 150, docs/coupled-model.md section 8)",
+          "MODEL.md 2", "off bottom (> 10 % of the time) in at least 2 of the 16 runs; the "
+          "fraction's mean and standard deviation over the runs (no single value is "
+          "reproducible)", _bounce, lambda v: v[2] >= 2, "{:.3g}"),
+    Claim(("axial", "analyzers"), "FDM on the smoothed equation finds the cycle",
+          "paper sec. 4; MODEL.md 4", "converged, period within 1 % of the smoothed simulation",
+          lambda ax, an: abs(an.fdm_period / ax.period["smooth"] - 1), lambda v: v < 0.01,
+          "{:.2%}"),
+    Claim(("regimes",), "Anti-resonance lies mainly at low omega0 (regime map omega0 x v0)",
+          "MODEL.md 2", "mean omega0 of anti-resonance points below that of stick-slip points",
+          lambda r: [r.mean_omega0["anti-resonance"], r.mean_omega0["stick-slip"]],
           lambda v: v[0] < v[1], "{:.2f}"),
-    Claim("A torsional wave reflects at the top drive with R = (Zc - Z)/(Zc + Z)",
+    Claim(("string",), "A torsional wave reflects at the top drive with R = (Zc - Z)/(Zc + Z)",
           "MODEL.md 8", "measured |R| equals the analytic one to 5e-3 (0.02-2 Hz, 3 controllers)",
-          lambda s: max(get(s, f"{ST}.reflection.{c}.max_abs_difference")
-                        for c in ("stiff", "softspeed", "ztorque")),
+          lambda r: max(r.reflection_max_difference[c] for c in ("stiff", "softspeed",
+                                                                 "ztorque")),
           lambda v: v < 5e-3, "{:.1e}"),
-    Claim("SoftSpeed tuned to the first mode absorbs there; a stiff PI reflects almost all",
-          "MODEL.md 6, 8", "|R| at the tuning frequency well below the stiff PI's (near 1)",
-          lambda s: [get(s, f"{ST}.reflection.softspeed.measured")[
-                         get(s, f"{ST}.reflection.softspeed.f_hz").index(0.2)],
-                     get(s, f"{ST}.reflection.stiff.measured")[
-                         get(s, f"{ST}.reflection.stiff.f_hz").index(0.2)]],
+    Claim(("string",), "SoftSpeed tuned to the first mode absorbs there; a stiff PI reflects "
+          "almost all", "MODEL.md 6, 8",
+          "|R| at the tuning frequency well below the stiff PI's (near 1)",
+          lambda r: [r.reflection_at_tuning["softspeed"], r.reflection_at_tuning["stiff"]],
           lambda v: v[0] < 0.5 < 0.9 < v[1], "{:.3f}"),
-    Claim("Absorbing controllers lower torsional stick-slip on a 3 km string (60 rpm)",
-          "issue 9; MODEL.md 6, 8", "SSI softspeed and ztorque < SSI stiff",
-          lambda s: [_at_rpm(s, c, 60.0) for c in ("stiff", "softspeed", "ztorque")],
+    Claim(("string",), "Absorbing controllers lower torsional stick-slip on a 3 km string "
+          "(60 rpm)", "issue 9; MODEL.md 6, 8", "SSI softspeed and ztorque < SSI stiff",
+          lambda r: [r.ssi_60rpm[c] for c in ("stiff", "softspeed", "ztorque")],
           lambda v: v[1] < v[0] and v[2] < v[0], "{:.3f}"),
-    Claim("The anti-resonance cycle of the coupled model loses stability through a complex "
-          "pair of Floquet multipliers (torus, Neimark-Sacker), followed past it by shooting",
-          "issue 10; docs/continuation.md", "|mu| = 1 located in [1.59, 1.63] (settled "
-          "simulations: ~1.60), a complex pair, unstable points converged",
-          lambda s: [get(s, f"{CT}.coupled.loses_stability"),
-                     get(s, f"{CT}.coupled.n_unstable"),
-                     get(s, f"{CT}.coupled.max_residual")],
-          lambda v: 1.59 <= v[0] <= 1.63 and v[1] >= 1 and v[2] < 1e-8, "{:.5g}"),
-    Claim("Every FMU passes fmpy validate (DrillBit, TopDrive, DrillString)", "FMI 2.0",
-          "No problems found",
-          lambda s: [get(s, FM)[f"validate {n}.fmu"] for n in ("DrillBit", "TopDrive",
-                                                              "DrillString")],
+    Claim(("continuation",), "The anti-resonance cycle of the coupled model loses stability "
+          "through a complex pair of Floquet multipliers (torus, Neimark-Sacker), followed "
+          "past it by shooting", "issue 10; docs/continuation.md",
+          "1.623 +- 0.002 on meshes m >= 90; the main job's m = 60 locates it 7e-3 early: "
+          "1.6156 +- 5e-4; a complex pair, unstable points converged (residual < 1e-8)",
+          lambda r: [r.coupled.loses_stability, r.coupled.n_unstable, r.coupled.max_residual,
+                     r.coupled.stability_loss_kind],
+          lambda v: abs(v[0] - 1.6156) < 5e-4 and v[1] >= 1 and v[2] < 1e-8
+          and "Neimark-Sacker" in v[3], "{:.5g}"),
+    Claim(("fmu",), "Every FMU passes fmpy validate (DrillBit, TopDrive, DrillString)",
+          "FMI 2.0", "No problems found",
+          lambda r: [r.validation[f"{n}.fmu"] for n in ("DrillBit", "TopDrive", "DrillString")],
           lambda v: all(x == "No problems found" for x in v)),
-    Claim("A wave-absorbing controller lowers stick-slip severity (field preset)",
+    Claim(("fmu",), "A wave-absorbing controller lowers stick-slip severity (field preset)",
           "MODEL.md 6, 8", "SSI softspeed and ztorque < SSI stiff",
-          lambda s: [get(s, f"{FM}.stiff.ssi"), get(s, f"{FM}.softspeed.ssi"),
-                     get(s, f"{FM}.ztorque.ssi")],
+          lambda r: [r.ssi["stiff"], r.ssi["softspeed"], r.ssi["ztorque"]],
           lambda v: v[1] < v[0] and v[2] < v[0], "{:.3f}"),
 ]
 
@@ -272,27 +246,30 @@ SECTIONS = ("Axial equation", "Analyzers", "Continuation", "Coupled model", "Reg
             "Co-simulation (FMUs)", "Drill string", "Other figures")
 
 
-def speed_rows(summary: dict) -> list[tuple[str, str]]:
+def speed_rows(job) -> list[tuple[str, str]]:
     """Speed figures measured in this run (ratios where a baseline ran in the same run)."""
-    rows = []
-    for name, st in summary.get("stages", {}).items():
-        rows.append((f"stage {name}", f"{st.get('seconds', float('nan')):.1f} s"
-                     + ("" if st.get("ok") else " (failed)")))
-    for c in ("stiff", "softspeed", "ztorque"):
-        v = get(summary, f"{FM}.{c}.real_time_factor")
-        if v is not None:
-            rows.append((f"co-simulation {c}, field preset, 1 ms step", f"{v:.1f} x real time"))
-    for m in ("switch", "smooth"):
-        steps, wall = get(summary, f"{AX}.{m}.steps"), get(summary, f"{AX}.{m}.wall_time")
-        if steps and wall:
-            rows.append((f"axial integration ({m})", f"{steps / wall:.3g} steps/s"))
-    v = get(summary, f"{ST}.three_fmu_stiff.real_time_factor")
-    if v is not None:
+    rows = [(f"stage {n}", f"{r.seconds:.1f} s" + ("" if r.ok else " (failed)"))
+            for n, r in job.records.items()]
+    fm, ax, st, an = job.fmu, job.axial, job.string, job.analyzers
+    if fm is not None:
+        rows += [(f"co-simulation {c}, field preset, 1 ms step", f"{v:.1f} x real time")
+                 for c, v in fm.real_time_factor.items()]
+    if ax is not None:
+        rows += [(f"axial integration ({m})", f"{ax.steps[m] / ax.wall_time_s[m]:.3g} steps/s")
+                 for m in ("switch", "smooth") if ax.wall_time_s.get(m)]
+    if st is not None:
         rows.append(("three-FMU system (TopDrive, DrillString, DrillBit), well-3km, 1 ms step",
-                     f"{v:.1f} x real time"))
-    t = get(summary, f"{AN}.shooting.diagnostics.time_total_s")
-    if t is not None:
-        rows.append(("shooting + Floquet (incl. compilation)", f"{t:.2f} s"))
+                     f"{st.three_fmu_real_time_factor:.1f} x real time"))
+    if an is not None:
+        rows.append(("shooting + Floquet (incl. compilation)", f"{an.shooting_time_s:.2f} s"))
+    ct = job.continuation
+    if ct is not None:
+        rows.append(("axial branch Hopf -> threshold (m = 100)",
+                     f"{ct.n_points} points, {ct.branch_wall_s:.1f} s wall, "
+                     f"{ct.branch_cpu_s:.1f} s CPU"))
+        rows.append(("coupled branch by Newton shooting (m = 60)",
+                     f"{ct.coupled.n_points} points, {ct.coupled.wall_s:.1f} s wall, "
+                     f"{ct.coupled.cpu_s:.1f} s CPU"))
     return rows
 
 
@@ -304,18 +281,23 @@ figure{margin:1.5em 0}img{max-width:100%;border:1px solid #ddd}figcaption{font-s
 code{background:#f4f4f4;padding:0 3px}"""
 
 
-def claims_table(summary: dict) -> list[dict]:
-    return [c.evaluate(summary) for c in CLAIMS]
+def claims_table(job) -> list[dict]:
+    return [c.evaluate(job) for c in CLAIMS]
 
 
-def write_report(out: str | Path, summary: dict) -> Path:
-    """Write ``out/index.html`` for the figures in ``out`` and the run's ``summary``."""
+CLASSES = {REPRODUCED: "ok", NOT_REPRODUCED: "bad", NOT_EVALUATED: "bad", STAGE_FAILED: "bad",
+           NOT_RUN: "na"}
+
+
+def write_report(out: str | Path, job) -> Path:
+    """Write ``out/index.html`` for the figures in ``out`` and the run's ``job``
+    (:class:`~.results.MainJob`)."""
     out = Path(out)
     esc = html.escape
-    rows = claims_table(summary)
-    n_ok = sum(r["status"] == "reproduced" for r in rows)
-    n_bad = sum(r["status"] == "NOT reproduced" for r in rows)
-    cls = {"reproduced": "ok", "NOT reproduced": "bad", "not run": "na"}
+    rows = claims_table(job)
+    n_ok = sum(r["status"] == REPRODUCED for r in rows)
+    n_na = sum(r["status"] == NOT_RUN for r in rows)
+    n_bad = len(rows) - n_ok - n_na
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
              "<title>fmu-drill report</title>", f"<style>{_CSS}</style></head><body>",
              "<h1>fmu-drill: drill-string stick-slip, report of one run</h1>",
@@ -325,31 +307,42 @@ def write_report(out: str | Path, summary: dict) -> Path:
              "(Germay, Sepulchre, van de Wouw, Nijmeijer, ENOC 2005). Every number below was "
              "computed in this run; <code>summary.json</code> holds all of them.</p>",
              f'<h2 id="claims">Claims of the paper against this run</h2><p>{n_ok} of '
-             f"{len(rows)} reproduced, {n_bad} not reproduced, "
-             f"{len(rows) - n_ok - n_bad} not run.</p>",
+             f"{len(rows)} reproduced, {n_bad} not reproduced or not evaluated, "
+             f"{n_na} not run.</p>",
              '<table id="claims-table"><tr><th>#</th><th>claim</th><th>source</th>'
              "<th>expected</th><th>measured</th><th>status</th></tr>"]
     for i, r in enumerate(rows, 1):
+        status = r["status"] + (f" ({r['reason']})" if r.get("reason") else "")
         parts.append(f"<tr><td>{i}</td><td>{esc(r['claim'])}</td><td>{esc(r['source'])}</td>"
                      f"<td>{esc(r['expected'])}</td><td>{esc(r['measured'] or '-')}</td>"
-                     f'<td class="{cls[r["status"]]}">{esc(r["status"])}</td></tr>')
+                     f'<td class="{CLASSES[r["status"]]}">{esc(status)}</td></tr>')
     parts.append("</table>")
-    failed = {k: v for k, v in summary.get("stages", {}).items() if not v.get("ok")}
+    failed = {n: r for n, r in job.records.items() if not r.ok}
     if failed:
         parts.append("<h2>Stages that failed</h2><ul>")
-        parts += [f"<li><b>{esc(k)}</b>: {esc(str(v.get('error')))}</li>"
-                  for k, v in failed.items()]
+        parts += [f"<li><b>{esc(k)}</b>: {esc(v.error)}</li>" for k, v in failed.items()]
         parts.append("</ul>")
     parts.append('<h2 id="speed">Speed in this run</h2><table><tr><th>what</th>'
                  "<th>figure</th></tr>")
-    parts += [f"<tr><td>{esc(a)}</td><td>{esc(b)}</td></tr>" for a, b in speed_rows(summary)]
+    parts += [f"<tr><td>{esc(a)}</td><td>{esc(b)}</td></tr>" for a, b in speed_rows(job)]
     parts.append("</table>")
+    parts += _figures(out)
+    parts.append("</body></html>")
+    path = out / "index.html"
+    tmp = out / "index.html.part"
+    tmp.write_text("\n".join(parts) + "\n", encoding="utf-8")
+    tmp.replace(path)
+    return path
+
+
+def _figures(out: Path) -> list:
+    esc = html.escape
     figs = sorted(p.name for p in out.glob("*.png") if p.name != "report_screenshot.png")
     by_section: dict[str, list[tuple[str, str]]] = {}
     for name in figs:
         sec, cap = _caption(name)
         by_section.setdefault(sec, []).append((name, cap))
-    parts.append('<h2 id="figures">Figures</h2>')
+    parts = ['<h2 id="figures">Figures</h2>']
     for sec in SECTIONS:
         if sec not in by_section:
             continue
@@ -358,9 +351,4 @@ def write_report(out: str | Path, summary: dict) -> Path:
             parts.append(f'<figure><img src="{esc(name)}" alt="{esc(cap)}">'
                          f"<figcaption><code>{esc(name)}</code>: {esc(cap)}</figcaption>"
                          "</figure>")
-    parts.append("</body></html>")
-    path = out / "index.html"
-    tmp = out / "index.html.part"
-    tmp.write_text("\n".join(parts) + "\n", encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return parts
