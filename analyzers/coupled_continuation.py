@@ -65,19 +65,15 @@ class CoupledPoint:
     decay: float = math.nan  # spread factor per CHUNK when still converging at settle_max
 
 
-def _window_history(tr, span: float, delta=None, scale: float = 0.0):
-    """s -> (u, u', phi, phi') on [-span, 0] from the end of ``tr`` (plus ``scale`` times the
-    secant correction ``delta``, a callable of the same form)."""
+def _window_history(tr, span: float):
+    """s -> (u, u', phi, phi') on [-span, 0] from the end of ``tr`` (u shifted so that
+    u(0) = 0: the depth translation)."""
     t_end = float(tr.t[-1])
 
     def hist(s):
-        s = np.asarray(s, dtype=float)
-        x = t_end + s
+        x = t_end + np.asarray(s, dtype=float)
         base = [tr(x, k) for k in ("u", "up", "phi", "phip")]
-        base[0] = base[0] - float(tr(t_end, "u"))  # depth translation: u(0) = 0
-        if delta is not None and scale:
-            d = delta(s)
-            base = [b + scale * dk for b, dk in zip(base, d, strict=True)]
+        base[0] = base[0] - float(tr(t_end, "u"))
         return tuple(base)
 
     return hist
