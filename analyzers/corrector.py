@@ -249,10 +249,10 @@ def step(pt: PointType, st: State, ds: float, tol: float, max_iter: int | None =
     return orient(pt, sol, st.t)
 
 
-def natural_step(pt: PointType, sol: Solution, p: float, tol: float, t_prev,
+def natural_step(pt: PointType, sol: Solution, p: float, tol: float, t_prev=None,
                  how: str = "natural step") -> State:
     """The point at parameter ``p`` by Newton at fixed p from ``sol`` (a corner of the
-    branch), its tangent oriented along ``t_prev``."""
+    branch), its tangent oriented along ``t_prev`` (None: along the secant from ``sol``)."""
     X0 = sol.X.copy()
     X0[-1] = p
     e = np.zeros(X0.size)
@@ -261,6 +261,10 @@ def natural_step(pt: PointType, sol: Solution, p: float, tol: float, t_prev,
     X, ctx, hist, it = newton(pt, X0, frame, e, X0, tol=tol, rules=pt.natural)
     new = pt.finish(X, frame, ctx, {"iterations": it, "residuals": hist, "how": how,
                                     "step": abs(p - float(sol.X[-1]))})
+    if t_prev is None and new.X.size == sol.X.size:
+        t_prev = new.X - sol.X
+    elif t_prev is None:
+        t_prev = np.append(np.zeros(new.X.size - 1), p - float(sol.X[-1]))
     return orient(pt, new, t_prev)
 
 

@@ -249,15 +249,9 @@ class Leg:
         corrector fails there at every step), or None."""
         sign = math.copysign(1.0, st.t[-1]) if abs(st.t[-1]) > 1e-3 else float(self.direction)
         for k in (1.0, 0.25, 0.0625):
-            dp = sign * k * self.rules.ds
+            p = float(st.sol.X[-1]) + sign * k * self.rules.ds
             try:
-                X = st.sol.X.copy()
-                X[-1] += dp
-                sec = X - st.sol.X
-                W = self.pt.weights(X)
-                return natural_step(self.pt, st.sol, float(X[-1]), self.tol,
-                                    sec / math.sqrt(float(sec @ (W * sec))),
-                                    how="natural step (corner)")
+                return natural_step(self.pt, st.sol, p, self.tol, how="natural step (corner)")
             except (Failure, np.linalg.LinAlgError):
                 continue
         return None
