@@ -50,7 +50,7 @@ from scipy.interpolate import CubicSpline
 
 from fmu_drill.errors import ParameterError, check_int
 from fmu_drill.numerics.coupled_orbit import CoupledOrbit
-from fmu_drill.numerics.hermite import HermiteHistory
+from fmu_drill.numerics.hermite import HermiteHistory, hist_sample
 from fmu_drill.physics.laws import law_of
 from fmu_drill.physics.laws.rgd import SLIDE  # (the sliding of the RGD contact: its entries
 
@@ -314,14 +314,7 @@ def _basis_at(th: np.ndarray, Y: np.ndarray, D: np.ndarray, s: np.ndarray, left:
 
 def _sample(integ, s: np.ndarray, c: int) -> np.ndarray:
     """Cubic Hermite value of history column c of the integrator at times s."""
-    n = int(integ.S[1])  # S_N
-    T = integ.HT[:n]
-    k = np.clip(np.searchsorted(T, s, side="right") - 1, 0, n - 2)
-    h = T[k + 1] - T[k]
-    x = (s - T[k]) / h
-    x2, x3 = x * x, x * x * x
-    return ((2 * x3 - 3 * x2 + 1) * integ.HY[k, c] + (x3 - 2 * x2 + x) * h * integ.HFP[k, c]
-            + (-2 * x3 + 3 * x2) * integ.HY[k + 1, c] + (x3 - x2) * h * integ.HFM[k + 1, c])
+    return hist_sample(integ.HT, integ.HY, integ.HFM, integ.HFP, int(integ.S[1]), s, c)
 
 
 def monodromy_finite_difference(integ, period: float, m: int, r: float, breaks,

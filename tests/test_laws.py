@@ -247,3 +247,24 @@ print(json.dumps({{"params": params, "diff": diff, "law_err": law_err}}))
     assert {"R", "gamma", "mu_s", "mu_c", "c_v", "I", "C", "W0", "Omega0"} <= set(res["params"])
     assert "eps" not in res["params"]
     assert res["diff"] < 1e-9 and res["law_err"] < 1e-9 * 45000.0
+
+
+def test_third_party_law_runs_through_shooting(third_party):
+    """Newton shooting (the coupled shooting point type, anchored where u' = -v0: for a law
+    without axial motion, a slip stretch) on the third-party law's stick-slip cycle: the
+    closed-form period, and the cycle is superstable (the stick phase collapses every
+    perturbation but the two trivial ones: the multipliers other than those are 0 up to the
+    finite differences' noise)."""
+    from fmu_drill_analyzers.coupled_shooting import CoupledShooting, start_from_simulation
+
+    law = get("coulomb-viscous")
+    om0, tq, mus, muc = 0.8, 4.0, 0.9, 0.6
+    d = law.dim_class(omega0=om0, tq=tq, mu_s=mus, mu_c=muc, cv=0.0)
+    sh = CoupledShooting(d, m=40)
+    z, T, mesh, dphi = start_from_simulation(sh, om0, t_settle=60.0, history=_stuck(om0))
+    sol = sh.solve(z, T, om0, mesh, dphi=dphi)
+    exact = coulomb_period(om0, tq * (mus - muc))
+    assert sol.point.residual < 1e-9
+    assert abs(sol.point.period - exact) < 1e-8
+    assert sol.point.stable and sol.point.max_multiplier < 1e-5
+    assert sol.point.measures["events"] == ["slip->stick", "stick->slip"]

@@ -67,7 +67,13 @@ class HistoryNodes:
             raise ParameterError("history nodes", shapes, f"arrays of shape ({k}, 4)")
         if not all(np.all(np.isfinite(a)) for a in (s, self.y, self.fm, self.fp)):
             raise ParameterError("history nodes", "non-finite values", "finite values")
-        if np.any(p.omega0 + np.asarray(self.y)[:, 3] < 0.0):
+        # the bit never turns backwards: the angle theta = omega0 s + phi of the nodes does
+        # not decrease (but by the finite-difference steps of a shooting, 1e-7), nor the
+        # slopes but by an interpolation error (a
+        # spline's at the edge of a stuck stretch: ~1e-3 omega0 on the shooting's meshes)
+        theta = p.omega0 * s + np.asarray(self.y)[:, 2]
+        if (np.any(np.diff(theta) < -1e-6 * (1.0 + np.abs(theta[1:])))
+                or np.any(p.omega0 + np.asarray(self.y)[:, 3] < -1e-2 * p.omega0)):
             raise ParameterError("history", "phi' < -omega0",
                                  "a history in which the bit never turns backwards")
 

@@ -17,17 +17,24 @@ import numpy as np
 from ..jit import njit
 
 
+@njit(inline=True)
+def hermite_weights(th):
+    """The cubic Hermite basis at th in [0, 1]: the weights of (y0, h f0, y1, h f1). Also
+    evaluated on numpy arrays (its plain-Python source, :func:`hist_sample`)."""
+    th2 = th * th
+    th3 = th2 * th
+    return (2.0 * th3 - 3.0 * th2 + 1.0, th3 - 2.0 * th2 + th, -2.0 * th3 + 3.0 * th2,
+            th3 - th2)
+
+
 @njit
 def hermite_value(t0, t1, y0, f0, y1, f1, t):
     """Value at ``t`` of the cubic with values y0, y1 and slopes f0, f1 at t0, t1."""
     h = t1 - t0
     if h <= 0.0:
         return y1
-    th = (t - t0) / h
-    th2 = th * th
-    th3 = th2 * th
-    return ((2.0 * th3 - 3.0 * th2 + 1.0) * y0 + (th3 - 2.0 * th2 + th) * h * f0
-            + (-2.0 * th3 + 3.0 * th2) * y1 + (th3 - th2) * h * f1)
+    a, b, c, d = hermite_weights((t - t0) / h)
+    return a * y0 + b * h * f0 + c * y1 + d * h * f1
 
 
 @njit
@@ -178,8 +185,8 @@ def hist_integrals(T, Y, FM, FP, n, a, b, out):
 
 class HermiteHistory:
     """A growing history of array-valued nodes (values, left and right slopes of any shape),
-    evaluated with the same cubic Hermite interpolant (:func:`hermite_value`, run on the arrays
-    themselves): the perturbation histories of the coupled Floquet analysis."""
+    evaluated with the same cubic Hermite basis (:func:`hermite_weights`): the perturbation
+    histories of the coupled Floquet analysis."""
 
     def __init__(self, cap: int, shape: tuple[int, ...]):
         self.T = np.zeros(cap)
@@ -201,8 +208,20 @@ class HermiteHistory:
         n = self.n
         k = int(np.searchsorted(self.T[:n], s, side="right")) - 1
         k = min(max(k, 0), n - 2)
-        return _HERMITE_ARRAYS(self.T[k], self.T[k + 1], self.Y[k], self.FP[k], self.Y[k + 1],
-                               self.FM[k + 1], s)
+        h = self.T[k + 1] - self.T[k]
+        a, b, c, d = _WEIGHTS_ARRAYS((s - self.T[k]) / h)
+        return a * self.Y[k] + b * h * self.FP[k] + c * self.Y[k + 1] + d * h * self.FM[k + 1]
 
 
-_HERMITE_ARRAYS = getattr(hermite_value, "py_func", hermite_value)  # the same source on arrays
+def hist_sample(T, Y, FM, FP, n: int, s, c: int) -> np.ndarray:
+    """Column c of the history interpolant at the times s (numpy, vectorised; segments k with
+    T[k] <= s < T[k+1], the end ones outside the nodes)."""
+    s = np.asarray(s, dtype=float)
+    T = T[:n]
+    k = np.clip(np.searchsorted(T, s, side="right") - 1, 0, n - 2)
+    h = T[k + 1] - T[k]
+    a, b, cc, d = _WEIGHTS_ARRAYS((s - T[k]) / h)
+    return a * Y[k, c] + b * h * FP[k, c] + cc * Y[k + 1, c] + d * h * FM[k + 1, c]
+
+
+_WEIGHTS_ARRAYS = getattr(hermite_weights, "py_func", hermite_weights)  # the source, on arrays
