@@ -62,8 +62,8 @@ BASE = {("axial", "simulate"): ["--tau", "4.5", "--lambda", "10", "--v0", "1", "
         ("coupled", "simulate"): ["--preset", "anti-resonance", "--t-end", "20"],
         ("cosim",): ["--t-end", "0.01"]}
 NO_BASE = {("analyze", n) for n in ("shooting", "floquet", "dfm", "fdm", "coupled-floquet")}
-NO_BASE |= {("presets",), ("build",), ("plugins",), ("run",), ("report",), ("continuation",),
-            ("string", "run")}
+NO_BASE |= {("presets",), ("build",), ("plugins",), ("laws",), ("run",), ("report",),
+            ("continuation",), ("string", "run")}
 BASE[("string", "modes")] = ["--preset", "well-3km"]
 BASE[("sweep",)] = ["coupled", "--grid", "omega0=1:2:2", "--t-end", "1"]
 BASE[("regime-map",)] = ["{root}/sweep.jsonl"]  # placeholders: files of the fixture

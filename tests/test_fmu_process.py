@@ -48,7 +48,7 @@ _CHILD = textwrap.dedent("""
             f.doStep(k * 1e-3, 1e-3)      # fmpy raises on an error status
     w = fs[0].getReal([vr["omega_bit"]])[0]
     jit = sys.modules["_fmu_drill_rt_drillbit.jit"]
-    aot = "_fmu_drill_rt_drillbit.numerics._coupled_aot_ext" in sys.modules
+    aot = "_fmu_drill_rt_drillbit.numerics._coupled_aot_ext_rgd" in sys.modules
     print("aot", aot, "numba-in-fmu", jit.ENABLED, "numba-imported", "numba" in sys.modules,
           "llvmlite-imported", "llvmlite" in sys.modules, "w", w)
     for f in fs:

@@ -12,6 +12,7 @@ from .common import (
     PRESET,
     Number,
     Outputs,
+    Text,
     method_numerics,
     print_json,
     print_table,
@@ -36,6 +37,8 @@ def register(sub) -> None:
                      "rgd); without --preset and the six rgd numbers, the law's default SI "
                      "parameters with --set NAME=VALUE")
     sim.add_argument("--set", dest="set_params", action="append", default=[], metavar="N=V",
+                     type=Text(r"[A-Za-z_][A-Za-z0-9_]*=[^=\s]+", "NAME=VALUE",
+                               ("", "mu_s", "=0.1", "mu_s=", "a b=1")),
                      help="an SI parameter of the law or the BHA (`fmu-drill laws` lists them "
                      "with units and ranges), with --law and no --preset; repeatable")
     g = sim.add_argument_group("dimensionless parameters of rgd (all six, instead of --preset)")

@@ -52,8 +52,9 @@ def plot_coupled(tr, path: str, metrics=None, title: str | None = None,
     _series(ax[0, 1], ax[1, 1], tr, z0, t_end)
     ax[0, 0].legend(loc="upper right", fontsize=7)
     ax[1, 0].legend(loc="upper right", fontsize=7)
-    head = (f"{title + ': ' if title else ''}n={p.n}, psi={p.psi:g}, lambda={p.lambda_:g}, "
-            f"beta={p.beta:g}, omega0={p.omega0:g}, v0={p.v0:g}")
+    law = tr.law
+    values = ", ".join(f"{k.rstrip('_')}={v:g}" for k, v in p.to_dict().items())
+    head = f"{title + ': ' if title else ''}{law.name if law.name != 'rgd' else ''} {values}"
     if metrics is not None:
         head += (f"\nregime: {metrics.regime} ({metrics.regime_detail}); SSI={metrics.ssi:.3g}, "
                  f"freq axial={metrics.freq_axial:.4g}, torsional={metrics.freq_torsional:.4g}"

@@ -134,14 +134,14 @@ def bounce_study(t_end: float = 150.0, runs: int = BOUNCE_RUNS,
 def stage_coupled(out: Path) -> CoupledResult:
     from ..numerics.coupled_integrator import CoupledOptions, simulate
     from ..numerics.metrics import coupled_metrics
-    from ..physics.coupled import SIParams, list_presets, load_preset, preset_info
+    from ..physics.coupled import as_dimensionless, list_presets, load_preset, preset_info
     from ..plotting import plot_coupled
 
     res = {}
     for name, _ in list_presets():
         p = load_preset(name)
-        si = p if isinstance(p, SIParams) else None
-        dim = p.to_dimensionless() if si else p
+        dim = as_dimensionless(p)
+        si = p if dim is not p else None
         run = preset_info(name).get("run", {})
         tr = simulate(dim, CoupledOptions(), float(run.get("t_end", 300.0)))
         m = coupled_metrics(tr, si=si)
