@@ -160,18 +160,53 @@ def test_convergence_in_the_communication_step_is_first_order(fmus):
         assert 0.85 < o[-1] < 1.35 and min(o) > 0.85, (var, o)
 
 
+def _top_reflection_closed_form(controller: str, f_t: float, freqs) -> np.ndarray:
+    """|R| = |(Zc - Z)/(Zc + Z)| at the top of well-3km, written out from docs/string.md
+    (not through physics.string or TopDriveParams.gains): Z = J_p sqrt(G rho) of the 5 in pipe
+    (127/108.6 mm, G 79.3 GPa, 7850 kg/m^3), drive J = 2000 kg m^2; stiff PI Kp = 50 Z,
+    Ki = 5 J, Zc = Kp + Ki/s + J s; SoftSpeed Kp = 2 Z, Ki = (2 pi f_t)^2 J (Jc = 0);
+    ZTorque on the stiff PI with k_zt = 0.5, f_hp = 0.05 Hz:
+    Zc = (Kp + Ki/s + J s)/(1 + (Kp + Ki/s) k_zt HP(s)/Z), HP(s) = s/(s + 2 pi f_hp)."""
+    z = math.pi * (0.127**4 - 0.1086**4) / 32 * math.sqrt(79.3e9 * 7850.0)
+    j = 2000.0
+    s = 2j * math.pi * np.asarray(freqs, dtype=float)
+    if controller == "softspeed":
+        zc = 2 * z + (2 * math.pi * f_t) ** 2 * j / s + j * s
+    else:
+        pi_ = 50 * z + 5 * j / s
+        zc = pi_ + j * s
+        if controller == "ztorque":
+            zc = zc / (1 + pi_ * 0.5 * (s / (s + 2 * math.pi * 0.05)) / z)
+    return np.abs((zc - z) / (zc + z))
+
+
+# docs/string.md, "Reflection coefficient at the top": the run documented there (1 ms, 64 km of
+# pipe, a Gaussian packet of 0.08 s, 40 s window). Largest ||R| measured - |R| closed form|
+# over 0.02-3 Hz, measured 9.5e-5, 2.6e-4, 2.8e-3 (ZTorque at 3 Hz: its string-torque
+# estimate lags one step); |R| at 0.2 Hz 0.965, 0.367, 0.308
+REFLECTION_TOL = {"stiff": 1e-4, "softspeed": 3e-4, "ztorque": 3e-3}
+REFLECTION_AT_0_2_HZ = {"stiff": 0.965, "softspeed": 0.367, "ztorque": 0.308}
+
+
 @pytest.mark.parametrize("controller", ["stiff", "softspeed", "ztorque"])
 def test_measured_reflection_at_the_top_matches_the_controller_impedance(controller):
     p = tuned_topdrive("well-3km", controller)
     pipe = load_string_preset("well-3km").string.sections[0]
-    f = (0.1, p.f_t, 0.5, 1.0)
-    r = measure_reflection(p, pipe, f, dt=2e-3, window=24.0, sigma=0.12)
-    np.testing.assert_allclose(np.abs(r["measured"]), np.abs(r["analytic"]), atol=0.01)
-    if controller == "softspeed":  # inertia cancelled at f_t: R = (k Z - Z)/(k Z + Z)
-        k = p.k_soft
-        assert abs(abs(r["measured"][1]) - (k - 1) / (k + 1)) < 0.01
-    if controller == "stiff":
-        assert np.all(np.abs(r["measured"]) > 0.95)
+    f = np.concatenate([[0.2, p.f_t], np.geomspace(0.02, 3.0, 40)])
+    r = measure_reflection(p, pipe, f)  # the documented run: dt 1 ms, window 40 s
+    assert r["tail"] < 1e-4  # the reflected packet has left the window: R is complete
+    exact = _top_reflection_closed_form(controller, p.f_t, f)
+    # the library's analytic R is this closed form (another transcription of the same law)
+    np.testing.assert_allclose(np.abs(r["analytic"]), exact, rtol=1e-12)
+    err = np.abs(np.abs(r["measured"]) - exact)
+    print(f"{controller}: largest difference {err[2:].max():.2e} at "
+          f"{f[2:][np.argmax(err[2:])]:.3f} Hz; |R(0.2 Hz)| = {abs(r['measured'][0]):.4f}")
+    assert err.max() < REFLECTION_TOL[controller], (err.max(), f[np.argmax(err)])
+    want = REFLECTION_AT_0_2_HZ[controller]
+    assert abs(exact[0] - want) < 5e-4 and abs(abs(r["measured"][0]) - want) < 5e-4
+    if controller == "softspeed":  # inertia cancelled at f_t: R = (k Z - Z)/(k Z + Z) = 1/3
+        assert abs(exact[1] - 1 / 3) < 1e-12
+        assert abs(abs(r["measured"][1]) - 1 / 3) < REFLECTION_TOL[controller]
 
 
 def test_an_absorbing_controller_lowers_stick_slip_severity_on_well_3km():

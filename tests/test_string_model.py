@@ -41,10 +41,10 @@ def test_closed_forms_agree_with_the_transfer_matrix():
     sec = s.sections[0]
     for top in ("clamped", "free"):
         np.testing.assert_allclose(uniform_frequencies(sec.c, 1000.0, sec.inertia, 50.0, 4, top),
-                                   continuum_frequencies(s, 4, top), rtol=1e-10)
+                                   continuum_frequencies(s, 4, top), rtol=1e-13)  # 4e-16
     np.testing.assert_allclose(two_section_frequencies(PIPE, COLLARS, 4),
                                continuum_frequencies(DrillString((PIPE, COLLARS)), 4),
-                               rtol=1e-10)
+                               rtol=1e-13)
     # f_k = (2k - 1) c/(4 L)
     np.testing.assert_allclose(uniform_frequencies(sec.c, 1000.0, sec.inertia, 0.0, 3),
                                [(2 * k - 1) * sec.c / 4000.0 for k in (1, 2, 3)], rtol=1e-14)
@@ -54,7 +54,8 @@ def test_uniform_modes_exact_without_end_inertia():
     s = uniform_string(1000.0)
     ref = continuum_frequencies(s, 5)
     for cells in (10, 40, 100):
-        np.testing.assert_allclose(modes(StringModel(s, cells=cells), 5), ref, rtol=1e-11)
+        # exact but for the eigensolver's round-off: measured 2e-14 at 100 cells
+        np.testing.assert_allclose(modes(StringModel(s, cells=cells), 5), ref, rtol=5e-14)
 
 
 @pytest.mark.parametrize("top", ["clamped", "free"])
@@ -66,7 +67,7 @@ def test_uniform_modes_with_end_inertia_converge_at_second_order(top):
            for n in (16, 32, 64, 128)]
     order = np.log2(np.array(err[:-1]) / np.array(err[1:]))
     assert np.all((order > 1.9) & (order < 2.1)), order  # measured 2.00
-    assert err[-1] < 3e-5
+    assert err[-1] < 1e-5  # max over three modes at 128 cells: 8.4e-6 clamped, 8.8e-6 free
 
 
 def test_two_sections_exact_when_the_cells_fit_the_sections():
@@ -74,7 +75,7 @@ def test_two_sections_exact_when_the_cells_fit_the_sections():
     m = StringModel(s, cells=500)
     np.testing.assert_allclose(m.represented_lengths, [2000.0, 500.0], rtol=1e-12)
     np.testing.assert_allclose(modes(m, 4), two_section_frequencies(PIPE, COLLARS, 4),
-                               rtol=1e-10)
+                               rtol=1e-13)  # measured 2.3e-15
 
 
 def test_two_sections_rounded_to_cells_are_exact_for_the_represented_lengths():
@@ -84,7 +85,7 @@ def test_two_sections_rounded_to_cells_are_exact_for_the_represented_lengths():
     assert np.all(np.abs(rep - [2000.0, 170.0]) <= 0.5 * PIPE.c * m.dt + 1e-9)
     rounded = DrillString(tuple(Section(L, x.od, x.id) for L, x in
                                 zip(rep, s.sections, strict=True)))
-    np.testing.assert_allclose(modes(m, 3), continuum_frequencies(rounded, 3), rtol=1e-9)
+    np.testing.assert_allclose(modes(m, 3), continuum_frequencies(rounded, 3), rtol=1e-13)
 
 
 def _first_arrival(m: StringModel, steps: int = 400) -> tuple[float, float]:
@@ -137,16 +138,19 @@ def _pulse_energy(jb, steps=4000, dt=5e-3):
 
 
 def test_energy_is_kept_without_damping():
-    _, rel = _pulse_energy(0.0)
-    assert np.abs(rel).max() < 1e-12
+    """docs/string.md: without an end inertia the energy is kept to 1e-15 over 20 000 steps
+    (measured 8.9e-16, four units in the last place of 1: the round-off of the cell sum, no
+    drift); with J_B = 30 the one-step map has |z| = 1 to 5e-14 (measured 1.5e-14)."""
+    _, rel = _pulse_energy(0.0, steps=20_000)  # 100 s, 125 round trips
+    assert np.abs(rel).max() < 1e-15
     m, rel = _pulse_energy(30.0)
     # the trapezoidal end mass is lossless (|z| = 1) ...
     z = np.abs(np.linalg.eigvals(m.linear_map().toarray()))
-    assert z.max() < 1 + 1e-12 and z.min() > 1 - 1e-12
+    assert z.max() < 1 + 5e-14 and z.min() > 1 - 5e-14
     # ... the cell-sum energy swings while the wave is at the mass (by O(dt): 1.7 % at
-    # dt = 5 ms, 0.6 % at 1 ms), without a trend over 25 round trips
-    assert np.abs(rel).max() < 0.03
-    assert abs(rel[:1000].mean() - rel[-1000:].mean()) < 1e-3
+    # dt = 5 ms, 0.6 % at 1 ms), without a trend over 25 round trips (measured 1e-5)
+    assert np.abs(rel).max() < 0.02
+    assert abs(rel[:1000].mean() - rel[-1000:].mean()) < 1e-4
 
 
 def test_damping_decays_a_rigid_rotation_exactly():
@@ -213,15 +217,32 @@ def test_numpy_path_equals_the_numba_path():
 
 
 def test_controller_reflection_analytic():
-    z = PIPE.Z
-    stiff = TopDriveParams(controller="stiff", J=2000.0, Z=z)
-    assert np.abs(top_reflection(stiff, [0.2, 1.0])).min() > 0.9
-    soft = TopDriveParams(controller="softspeed", J=2000.0, Z=z, k_soft=2.0, f_t=0.2)
-    r = top_reflection(soft, 0.2)
-    assert complex(r) == pytest.approx((2 * z - z) / (2 * z + z), abs=1e-12)
-    zt = TopDriveParams(controller="ztorque", J=2000.0, Z=z, k_zt=1.0, f_hp=0.01)
-    assert abs(complex(top_reflection(zt, 0.2))) < 0.1  # 0.057 near the first mode
-    assert controller_impedance(stiff, 1j).imag == pytest.approx(2000.0 - stiff.gains()[1])
+    """docs/string.md, "Top-drive boundary impedance" (Z = 296.5, J = 2000): the impedances
+    written out here from the controller laws (stiff PI Kp = 50 Z, Ki = 5 J; SoftSpeed
+    Kp = k Z, Ki = (2 pi f_t)^2 J; ZTorque on the stiff PI), not through TopDriveParams.gains,
+    and the values the docs state: stiff PI |R| = 0.965 at 0.2 Hz, SoftSpeed (k = 2,
+    f_t = 0.2 Hz) R(f_t) = 1/3 exactly, ZTorque (k_zt = 1, f_hp = 0.01 Hz) |R| = 0.099,
+    0.041, 0.057, 0.20, 0.40 at 0.05, 0.1, 0.2, 0.5, 1 Hz."""
+    z, j = PIPE.Z, 2000.0
+    f = np.array([0.05, 0.1, 0.2, 0.5, 1.0])
+    s = 2j * math.pi * f
+    law = {"stiff": 50 * z + 5 * j / s + j * s,
+           "softspeed": 2 * z + (2 * math.pi * 0.2) ** 2 * j / s + j * s,
+           "ztorque": (50 * z + 5 * j / s + j * s)
+           / (1 + (50 * z + 5 * j / s) * (s / (s + 2 * math.pi * 0.01)) / z)}
+    params = {"stiff": TopDriveParams(controller="stiff", J=j, Z=z),
+              "softspeed": TopDriveParams(controller="softspeed", J=j, Z=z, k_soft=2.0,
+                                          f_t=0.2),
+              "ztorque": TopDriveParams(controller="ztorque", J=j, Z=z, k_zt=1.0, f_hp=0.01)}
+    for name, zc in law.items():
+        np.testing.assert_allclose(controller_impedance(params[name], s), zc, rtol=1e-13)
+        np.testing.assert_allclose(top_reflection(params[name], f), (zc - z) / (zc + z),
+                                   rtol=1e-13)
+    r = {name: np.abs(top_reflection(p, f)) for name, p in params.items()}
+    assert r["stiff"][2] == pytest.approx(0.965, abs=5e-4)
+    assert complex(top_reflection(params["softspeed"], 0.2)) == pytest.approx(1 / 3, abs=1e-14)
+    np.testing.assert_allclose(r["ztorque"], [0.099, 0.041, 0.057, 0.20, 0.40], atol=5e-3)
+    np.testing.assert_allclose(r["ztorque"][:3], [0.099, 0.041, 0.057], atol=5e-4)
 
 
 def test_presets_load_and_bad_values_name_the_parameter(tmp_path, monkeypatch):
@@ -260,10 +281,10 @@ def test_axial_closed_forms_agree_with_the_transfer_matrix():
     for top in ("clamped", "free"):  # beta tan beta = rho A L/M_B (clamped top)
         np.testing.assert_allclose(
             uniform_frequencies(ln.c, 1000.0, ln.inertia, AX_M, 4, top),
-            continuum_frequencies(s, 4, top, kind="axial"), rtol=1e-10)
+            continuum_frequencies(s, 4, top, kind="axial"), rtol=1e-13)
     np.testing.assert_allclose(two_section_frequencies(PIPE, COLLARS, 4, kind="axial"),
                                continuum_frequencies(DrillString((PIPE, COLLARS)), 4,
-                                                     kind="axial"), rtol=1e-10)
+                                                     kind="axial"), rtol=1e-13)
 
 
 def test_axial_modes_exact_without_end_mass():
@@ -274,9 +295,9 @@ def test_axial_modes_exact_without_end_mass():
     for cells in (10, 40, 100):
         dt = 1000.0 / PIPE.c_axial / cells
         np.testing.assert_allclose(modes(StringModel(s, dt=dt, kind="axial"), 5), ref,
-                                   rtol=1e-11)
+                                   rtol=5e-14)  # measured 2e-14 at 100 cells
         m = StringModel(s, dt=dt, kind="axial", top="force", bottom="velocity")
-        np.testing.assert_allclose(modes(m, 5), ref, rtol=1e-11)
+        np.testing.assert_allclose(modes(m, 5), ref, rtol=5e-14)
 
 
 @pytest.mark.parametrize("top", ["clamped", "free"])
@@ -291,7 +312,7 @@ def test_axial_modes_with_end_mass_converge_at_second_order(top):
     order = np.log2(np.array(err[:-1]) / np.array(err[1:]))
     print(f"axial, end mass, top {top}: errors {err}, orders {order}")
     assert np.all((order > 1.9) & (order < 2.1)), order  # measured 2.00 (as torsion)
-    assert err[-1] < 3e-5
+    assert err[-1] < 2e-5  # 1.60e-5 clamped, 1.84e-5 free (docs/string.md)
 
 
 def test_axial_two_sections_exact_when_the_cells_fit():
@@ -303,11 +324,11 @@ def test_axial_two_sections_exact_when_the_cells_fit():
     m = StringModel(s, dt=dt, kind="axial")
     assert list(m.cells_per_section) == [400, 100]
     np.testing.assert_allclose(modes(m, 4), continuum_frequencies(s, 4, kind="axial"),
-                               rtol=1e-10)
+                               rtol=1e-13)  # measured 2.9e-15
     hook = StringModel(s, dt=dt, kind="axial", top="force", bottom="velocity")
     mirrored = DrillString((COLLARS, PIPE))
     np.testing.assert_allclose(modes(hook, 4), continuum_frequencies(mirrored, 4, kind="axial"),
-                               rtol=1e-10)
+                               rtol=1e-13)
 
 
 def test_axial_travel_time_is_L_over_c_axial():
@@ -351,9 +372,9 @@ def test_axial_energy_is_kept_without_damping():
     for k in range(4000):
         m.advance((k + 1) * m.dt)
         rel.append(m.energy() / e0 - 1)
-    assert np.abs(rel).max() < 1e-12  # measured 4e-15
+    assert np.abs(rel).max() < 2e-15  # measured 1.8e-15 (8 units in the last place)
     z = np.abs(np.linalg.eigvals(m.linear_map().toarray()))
-    assert z.max() < 1 + 1e-12
+    assert z.max() < 1 + 5e-14  # measured 1.2e-14
 
 
 def test_axial_damping_decays_a_rigid_motion_exactly():
