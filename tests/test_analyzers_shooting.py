@@ -26,17 +26,22 @@ def test_shooting_period_equals_long_simulation(tau):
     res = shoot(AxialProblem(p), svd=False, floquet=False)
     ms = measure(simulate(p, MethodOptions(), t_end=40 * (tau + 2.1)))
     assert res.converged and res.diagnostics["residual_norm"] < 1e-10
-    # both are 4th order at h = 0.01 on the same step grid: measured 1e-13 .. 1e-12 relative
-    # (tau 4.5, 7, 3); 1e-11 leaves a decade for the platform's round-off
-    assert abs(res.period - ms.period) < 1e-11 * ms.period
+    # both are 4th order at h = 0.01 on the same step grid: measured 9.4e-14, 3.6e-13,
+    # 9.9e-13 relative (tau 4.5, 7, 3; README: 5e-13 at tau = 4.5)
+    assert abs(res.period - ms.period) < (5e-13 if tau == 4.5 else 2e-12) * ms.period
 
 
 def test_one_multiplier_at_one_with_constraint(paper):
+    # README and docs/analyzers.md: exactly one multiplier at 1 (to 3e-12), the next 0.108 and
+    # all the others below 1e-3 (the paper's Fig 8). The trivial one is exact in the scheme
+    # (the time shift); 0.1079 is checked against finite differences of the history map in
+    # test_variational_monodromy_agrees_with_finite_differences_of_the_history_map
     mu = paper[True].multipliers
     near = np.abs(mu - 1.0) < 1e-6
-    assert near.sum() == 1
-    assert np.abs(mu[~near]).max() < 0.2  # strictly inside: ~0.108, the rest near 0 (Fig 8)
-    assert np.sum(np.abs(mu) < 1e-3) > 0.95 * mu.size  # entering sliding kills w2 perturbations
+    assert near.sum() == 1 and abs(mu[near][0] - 1.0) < 1e-11  # measured 3.3e-12
+    rest = np.sort(np.abs(mu[~near]))[::-1]
+    assert rest[0] == pytest.approx(0.108, abs=5e-4)  # 0.10791
+    assert np.all(rest[1:] < 1e-3)  # entering sliding kills w2 perturbations
 
 
 def test_two_multipliers_at_one_and_singular_newton_without_constraint(paper):
@@ -44,8 +49,12 @@ def test_two_multipliers_at_one_and_singular_newton_without_constraint(paper):
     assert free.converged
     assert free.trivial_multipliers() == 2
     d = free.diagnostics
-    assert d["rank_deficiency"] == 1 and d["sigma_min"] < 1e-9 * d["sigma_max"]
+    # docs/analyzers.md: sigma_min 3e-12 of 38 (measured 2.3e-12 of 37.7); the second unit
+    # multiplier (the invariant I) exact to 2e-11 (measured 2.1e-11)
+    assert d["rank_deficiency"] == 1 and d["sigma_min"] < 1e-11 and d["sigma_max"] > 30
+    assert np.sort(np.abs(free.multipliers - 1.0))[1] < 5e-11
     c = con.diagnostics
+    # with (34): regular, sigma_min 0.06 of 37
     assert c["rank_deficiency"] == 0 and c["sigma_min"] > 1e-3 * c["sigma_max"]
     # same period along the continuum
     assert abs(free.period - con.period) < 1e-9 * con.period
@@ -57,7 +66,8 @@ def test_trajectory_multipliers_agree_with_shooting(paper):
     fl = floquet_from_trajectory(tr, constraint=True)
     assert fl.converged and fl.trivial_multipliers() == 1
     mu_s, mu_t = paper[True].multipliers, fl.multipliers
-    assert abs(mu_t[0] - mu_s[0]) < 1e-6 and abs(mu_t[1] - mu_s[1]) < 1e-6
+    # the same variational scheme on the trajectory's own nodes: measured 7e-11, 8e-11
+    assert abs(mu_t[0] - mu_s[0]) < 1e-9 and abs(mu_t[1] - mu_s[1]) < 1e-9
     assert floquet_from_trajectory(tr, constraint=False).trivial_multipliers() == 2
 
 
@@ -101,19 +111,20 @@ def test_switch_model_regularizes_and_matches_filippov(paper):
     # one multiplier at 1, to 1.2e-5 only: the perturbations relax across the band in a layer
     # of width tau_s = 1e-3, ten times thinner than the history nodes (hs = 0.01)
     mu = res.multipliers
-    assert np.sum(np.abs(mu - 1) < 1e-4) == 1 and np.abs(mu[1:]).max() < 0.2
+    assert np.sum(np.abs(mu - 1) < 2e-5) == 1 and np.abs(mu[1:]).max() < 0.2  # 1.2e-5
     # the stick band perturbs the cycle by O(eta + tau_s); measured 4.1e-8
-    assert abs(res.period - paper[True].period) < 2e-7
+    assert abs(res.period - paper[True].period) < 1e-7
 
 
 def test_slope_one_of_period_against_delay():
-    taus = np.array([4.0, 5.0, 6.0, 7.0, 8.0])
+    taus = np.array([4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0])
     T = np.array([shoot(AxialProblem(AxialParams(t, 10.0, 1.0)), svd=False,
                         floquet=False).period for t in taus])
     slope = np.diff(T) / np.diff(taus)
-    # measured: the slope is 1 to 4e-12 on [4, 8] (periods to ~1e-12 from shooting); below
-    # tau ~ 3.5 it is not (T - tau grows)
+    # README: dT/dtau = 1 to 1e-10 for tau in [4, 10] (measured 4e-12; periods to ~1e-12 from
+    # shooting), T = tau + 2.0904522262; below tau ~ 3.5 it is not (T - tau grows)
     assert np.all(np.abs(slope - 1.0) < 1e-10)
+    np.testing.assert_allclose(T - taus, 2.0904522262, atol=1e-10)
     T3 = shoot(AxialProblem(AxialParams(3.0, 10.0, 1.0)), svd=False, floquet=False).period
     assert (T3 - 3.0) - (T[0] - 4.0) > 1e-3
 

@@ -14,6 +14,7 @@ from fmu_drill.physics.axial import (
     characteristic,
     characteristic_root,
     jacobians,
+    param_vector,
 )
 
 PAPER = AxialParams(4.5, 10.0, 1.0)  # the paper's Figs 7-8 parameters
@@ -36,6 +37,10 @@ def test_filippov_integrator_keeps_order_four_across_events(paper_periods):
         d = np.abs(np.diff(q))
         orders = np.log2(d[:-1] / d[1:])
         assert np.all(np.abs(orders - 4.0) < 0.5), orders
+    # README: the period 6.5904522261 with successive differences 3.0e-8, 1.9e-9, 1.3e-10,
+    # 7.8e-12 for h = 0.04 ... 0.0025 (the two digits stated)
+    np.testing.assert_allclose(np.abs(np.diff(p)), [3.0e-8, 1.9e-9, 1.3e-10, 7.8e-12], rtol=0.05)
+    assert p[-1] == pytest.approx(6.5904522261, abs=1e-10)
 
 
 def test_period_is_resolved_to_1e_9_at_the_default_step(paper_periods):
@@ -89,9 +94,10 @@ def test_invariant_is_conserved_to_round_off_in_every_mode(method, params, modes
     integ.advance(150.0)
     tr = integ.trajectory()
     assert modes <= set(tr.mode.tolist()) and integ.bounded
-    # ~1.5e4 steps on O(1) numbers: the drift is a random walk of ulps (measured ~1e-13)
-    assert np.abs(tr.invariant() - I0).max() < 1e-12
-    assert abs(integ.invariant() - I0) < 1e-12
+    # ~1.5e4 steps on O(1) numbers: the drift is a random walk of ulps (README: "about
+    # 1e-13"; measured at most 5e-14, 8e-14, 2.4e-13 for Filippov, switch, smooth)
+    assert np.abs(tr.invariant() - I0).max() < 5e-13
+    assert abs(integ.invariant() - I0) < 5e-13
 
 
 def test_cycles_with_different_invariant_have_equal_periods_and_different_amplitudes():
@@ -130,13 +136,16 @@ def test_scaling_symmetry_maps_solutions_to_solutions():
 def test_switch_model_converges_to_filippov_as_the_band_shrinks(paper_periods):
     _, ms = paper_periods
     ref = ms[-1]
-    errs = []
+    errs, period_errs = [], []
     for eta in (1e-2, 1e-3, 1e-4):
         m = measure(simulate(PAPER, MethodOptions(method="switch", eta=eta, tau_s=eta),
                              t_end=400))
-        errs.append(max(abs(m.period - ref.period), abs(m.w1_min - ref.w1_min)))
-    assert errs[0] > errs[1] > errs[2]
-    assert errs[2] < 1e-5 and errs[0] / errs[2] > 20
+        period_errs.append(abs(m.period - ref.period))
+        errs.append(max(period_errs[-1], abs(m.w1_min - ref.w1_min)))
+    # measured 5.5e-5, 5.6e-7, 6.6e-9 (w1_min; the period 2.6e-5, 2.6e-7, 2.7e-9): second
+    # order in the band width; README: the period 2.6e-7 off at eta = 1e-3
+    assert errs[0] / errs[1] > 50 and errs[1] / errs[2] > 50, errs
+    assert period_errs[1] < 3e-7, period_errs
 
 
 def test_arctan_smoothing_converges_to_filippov_as_eps_grows(paper_periods):
@@ -166,7 +175,7 @@ def test_growth_without_bound_beyond_the_threshold_is_reported_not_overflowed():
 
 def test_exported_jacobians_match_finite_differences_of_the_vector_field():
     p, o = AxialParams(3.0, 2.0, 1.0), MethodOptions(method="smooth", eps=50.0)
-    P = np.array([p.tau, p.lambda_, p.v0, o.eps, o.eta, o.tau_s, o.h, 1e8])
+    P = param_vector(p, o)
     x, xd = np.array([-0.4, -0.98]), np.array([0.1, 0.3])
     for mode in (K.VPLUS, K.VMINUS, K.SLIDE, K.STICK, K.SMOOTH):
         A, B = jacobians([mode], [x[1]], p, o)
@@ -189,7 +198,7 @@ def test_saltation_matrices_are_the_textbook_jump_of_the_sensitivity():
     p, o = AxialParams(3.0, 2.0, 1.0), MethodOptions()
     tr = simulate(p, o, t_end=60)
     S = tr.saltation_matrices()
-    P = np.array([p.tau, p.lambda_, p.v0, o.eps, o.eta, o.tau_s, o.h, 1e8])
+    P = param_vector(p, o)
     kinds = set()
     for e, s in zip(tr.events, S, strict=True):
         a, b = int(e["mode_from"]), int(e["mode_to"])
