@@ -90,8 +90,29 @@ def test_stick_slip_torsion_at_natural_frequency_axial_much_faster(runs):
                                                 rel=0.05)
 
 
+def test_anti_resonance_frequency_is_converged_in_the_step():
+    """README: the anti-resonance preset's common frequency is 5.418 x natural (axial period
+    1.16); over t = 0..1000 the fundamental frequencies change by less than 1e-7 when the step
+    is halved (measured 1.4e-8 axial, 1.3e-8 torsional; docs/coupled-model.md section 7,
+    benchmarks/bench_coupled.py times the same two runs)."""
+    p = load_preset("anti-resonance")
+    h = default_step(p)
+    m = [coupled_metrics(simulate(p, CoupledOptions(h=hh), t_end=1000.0)) for hh in (h, h / 2)]
+    for name in ("freq_axial", "freq_torsional"):
+        a, b = getattr(m[0], name), getattr(m[1], name)
+        assert abs(a - b) < 1e-7 * b, (name, a, b)
+        assert b == pytest.approx(5.418, abs=5e-4)
+    assert m[1].period_axial == pytest.approx(1.160, abs=5e-4)  # 1.15975
+    assert m[0].regime == m[1].regime == "anti-resonance"
+
+
 def test_equilibrium_preset_is_linearly_stable_and_others_are_not():
-    assert characteristic_roots(load_preset("equilibrium"))[0].real < -0.05
+    # docs/coupled-model.md section 4: rightmost roots -0.056 +- 0.972i (the decay of small
+    # perturbations at this rate is test_small_perturbations_grow_at_the_rate_of_the_rightmost_
+    # root in tests/test_coupled_model.py)
+    root = characteristic_roots(load_preset("equilibrium"))[0]
+    assert root.real == pytest.approx(-0.056, abs=5e-4)
+    assert abs(root.imag) == pytest.approx(0.972, abs=5e-4)
     for name in ("anti-resonance", "stick-slip", "torsional-oscillation"):
         assert characteristic_roots(load_preset(name))[0].real > 0
 

@@ -4,10 +4,11 @@ through fmpy, RSS measured in a child host process (tests/hosts/fmu_leak_cycles.
 pythonfmu 0.7 itself keeps memory per instantiation (docs/fmi.md, "Memory"): a trivial
 pythonfmu FMU (one input, one output, built here) grows the host by about 7 kB per cycle,
 because the slave script is executed again and the class it defines is never freed. The
-DrillBit and TopDrive scripts reuse one class, so they must stay well below that floor.
-Measured (500-3000 cycles): trivial 6.7-7.2 kB/cycle (spread of three 800-cycle runs 0.02);
-DrillBit 0.8-1.5, TopDrive 1.2 (before the fix 5.6-6.1 and 4.8). The bound, half the floor
-measured in the same test, leaves a margin of about 2x over the largest value seen.
+DrillBit and TopDrive scripts reuse one class, so they stay well below that floor.
+Measured (2026-12-23, 500 cycles, three runs; docs/fmi.md): trivial 6.85-6.88 kB/cycle
+(7.3 at 800, 7.6 at 3000), DrillBit 1.52-1.53 (1.55, 1.59), TopDrive 1.18 (1.24, 1.34):
+0.22 and 0.17 of the floor. The bounds are about 1.3x the largest of these, as a fraction of
+the floor measured in the same test (the reference) and in bytes.
 """
 
 from __future__ import annotations
@@ -48,9 +49,15 @@ def _slope(path) -> float:
     return float(np.polyfit(pts[:, 0], pts[:, 1], 1)[0])
 
 
+# per-cycle bound of each FMU: (fraction of the trivial FMU's floor, bytes)
+BOUNDS = {"DrillBit": (0.29, 2000.0), "TopDrive": (0.23, 1600.0)}
+
+
 def test_fmus_stay_below_the_pythonfmu_floor(fmus):
     floor = _slope(fmus["Trivial"])
-    assert floor > 3000.0, floor  # the harness sees pythonfmu's own leak (positive control)
-    for name in ("DrillBit", "TopDrive"):
+    # the harness sees pythonfmu's own leak (positive control): 6.9-7.6 kB/cycle measured
+    assert 5000.0 < floor < 9000.0, floor
+    for name, (share, size) in BOUNDS.items():
         ours = _slope(fmus[name])
-        assert ours < 0.5 * floor, (name, ours, floor)
+        print(f"{name}: {ours:.0f} B/cycle, {ours / floor:.3f} of the floor ({floor:.0f})")
+        assert ours < share * floor and ours < size, (name, ours, floor)
