@@ -90,6 +90,32 @@ def test_stick_slip_torsion_at_natural_frequency_axial_much_faster(runs):
                                                 rel=0.05)
 
 
+# docs/coupled-model.md section 5, the preset table (and the stick-slip lunges of the same
+# section), to the digits stated: metric -> value
+PRESET_TABLE = {
+    "anti-resonance": {"ssi": 0.18, "rop_ratio": 1.70, "freq_torsional": 5.418},
+    "stick-slip": {"freq_torsional": 0.999, "stick_fraction": 0.0385, "ssi": 1.02,
+                   "freq_axial": 0.499, "freq_axial_lunges": 13.5},
+    "torsional-oscillation": {"ssi": 0.72, "freq_torsional": 0.988},
+}
+
+
+@pytest.mark.parametrize("name", sorted(PRESET_TABLE))
+def test_preset_table_values_are_converged_in_the_step(runs, name):
+    """Each number of the table at the default step, and the same at half the step: the
+    settled metrics change by less than 1e-3 of their value (measured: at most 5e-4, SSI of
+    anti-resonance), so the digits stated are the model's, not the step's."""
+    p = load_preset(name)
+    fine = coupled_metrics(simulate(p, CoupledOptions(h=default_step(p) / 2),
+                                    t_end=preset_info(name)["run"]["t_end"]))
+    m = runs[name][1]
+    for key, want in PRESET_TABLE[name].items():
+        a, b = getattr(m, key), getattr(fine, key)
+        assert abs(a - b) <= 1e-3 * abs(b), (key, a, b)
+        digits = len(repr(want).split(".")[1])
+        assert abs(a - want) <= 0.5 * 10.0 ** -digits + 1e-12, (key, a, want)
+
+
 def test_anti_resonance_frequency_is_converged_in_the_step():
     """README: the anti-resonance preset's common frequency is 5.418 x natural (axial period
     1.16); over t = 0..1000 the fundamental frequencies change by less than 1e-7 when the step
