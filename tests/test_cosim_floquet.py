@@ -49,7 +49,7 @@ def test_core_cycle_has_the_two_trivial_multipliers(core):
     err = np.sort(np.abs(mu - 1.0))
     assert res.converged and res.period == pytest.approx(1.15975, abs=1e-4)
     assert err[0] < 1e-12  # depth translation u -> u + c: exact in the scheme
-    assert err[1] < 2e-4  # time shift: O(h^2)-accurate (4e-5 at h = 0.005)
+    assert err[1] < 1e-4  # time shift: O(h^2)-accurate (6.7e-5 at h = 0.005)
     pair = mu[np.abs(mu.imag) > 1e-3]
     assert pair.size == 2 and 0.9 < abs(pair[0]) < 1.0  # weakly damped torsional pair
     assert np.sort(np.abs(mu))[-5] < 0.2  # the rest are strongly contracting
@@ -97,12 +97,13 @@ def test_cosim_record_gives_the_core_multipliers(core):
         rec = m.run((T_SETTLE + 3.5) * ts, H * ts)
     orb_f = orbit_from_cosim(rec, si)
     res_f = coupled_floquet(orb_f, m=M)
-    assert res_f.diagnostics["t0"] == pytest.approx(res_c.diagnostics["t0"], abs=1e-9)
-    assert res_f.period == pytest.approx(res_c.period, abs=1e-9)
-    # Same nodes (communication step = internal step), same core (pure Python in the FMU,
-    # numba here): the inputs differ by round-off and the SI round trip (6e-10 measured).
+    assert res_f.diagnostics["t0"] == pytest.approx(res_c.diagnostics["t0"], abs=1e-11)
+    assert res_f.period == pytest.approx(res_c.period, abs=1e-11)  # 2e-12 measured
+    # Same nodes (communication step = internal step), same kernel (compiled ahead of time in
+    # the FMU, numba here): the inputs differ by the SI round trip (docs/analyzers.md: the
+    # multipliers to 1.1e-11 measured)
     mf, mc = _sorted(res_f.multipliers), _sorted(res_c.multipliers)
-    assert np.max(np.abs(mf[:6] - mc[:6])) < 1e-7
+    assert np.max(np.abs(mf[:6] - mc[:6])) < 5e-11
     assert np.sort(np.abs(res_f.multipliers - 1.0))[0] < 1e-12
 
 

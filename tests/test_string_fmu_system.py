@@ -127,7 +127,8 @@ def test_lumped_limit_gives_the_two_fmu_system_to_the_coupling_error(fmus):
           f"{math.log2(e_a / e_b):.2f}; two-FMU coupling error h vs h/2 {coupling:.3e}; "
           f"swing {swing:.3f} rad/s")
     assert 0.9 < math.log2(e_a / e_b) < 1.1
-    assert e_a < 1e-3 * swing
+    # docs/fmi.md: 7.6e-5 rad/s at 1 ms, 3.8e-5 at 0.5 ms, of a swing of 1.31 rad/s
+    assert e_a < 1e-4 and e_b < 5e-5 and swing > 1.0
     # measured: 7.6e-5 against 9.9e-6 (the extra step of lag costs about 8x the two-FMU
     # system's own h-vs-h/2 difference; both are first order)
     assert e_a < 12 * coupling
