@@ -28,8 +28,9 @@ def _system(d, algorithm="gauss-seidel", controller=0):
 
 
 def test_drillbit_at_constant_speed_reproduces_the_core_model(fmus):
-    """Issue item 8: same model, same communication points. The FMU runs the pure-Python
-    kernel, the host the compiled one: agreement to round-off growth, 1e-9 relative."""
+    """Issue item 8: same model, same communication points. The FMU runs the kernel compiled
+    ahead of time, the host the JIT-compiled one (the same source, no fast-math): they agree
+    to round-off, 1e-14 relative measured (README: 1e-14)."""
     from fmu_drill.numerics.drillbit_model import DrillBitModel
     from fmu_drill.physics.coupled import load_preset
 
@@ -48,7 +49,7 @@ def test_drillbit_at_constant_speed_reproduces_the_core_model(fmus):
         r = m.run(2.0, H)
     got = np.column_stack([r[f"drillbit.{k}"][1:] for k in keys])
     scale = np.max(np.abs(ref), axis=0)
-    assert np.max(np.abs(got - ref) / scale) < 1e-9
+    assert np.max(np.abs(got - ref) / scale) < 1e-13  # 1.1e-14 (rop), others 1e-15
 
 
 def test_gauss_seidel_and_jacobi_converge_at_first_order(fmus):
