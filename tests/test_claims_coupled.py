@@ -238,3 +238,53 @@ def test_coupled_smoothing_converges_to_filippov_as_eps_grows():
     assert errs[0] > errs[1] > errs[2], errs
     rate = math.log(errs[1] / errs[2]) / math.log(3.0)
     assert rate > 0.3, (errs, rate)
+
+
+def _equilibrium_states(h: float, times) -> tuple[np.ndarray, np.ndarray]:
+    """State (u, u', phi, phi') at ``times`` and the event kinds of the equilibrium preset
+    started from default_history(p, 5.0, 0.5) (docs/coupled-model.md section 7: stick at
+    t = 0.76-2.42, lift-off at 5.77, stuck off bottom from 8.04, landing while stuck at 10.22,
+    slip at 10.93)."""
+    p = load_preset("equilibrium")
+    it = CoupledIntegrator(p, CoupledOptions(h=h), history=default_history(p, 5.0, 0.5),
+                           record_stride=0)
+    z = []
+    for t in times:
+        it.advance(t)
+        z.append(it.state[:4].copy())
+    ev = it.recorded()[1]
+    return np.array(z), ev
+
+
+H_EQ = 0.02
+
+
+def test_order_four_through_a_stick_phase_and_a_lift_off():
+    """State at t = 0.5, 1, .., 7 against h0/128 (h0 = 0.02): through the stick phase
+    (0.76-2.42, entered from V+, left to V-) and the lift-off at 5.77 the errors are 3.7e-9,
+    3.2e-10, 2.0e-11, 1.3e-12 at h0/2 .. h0/16: orders 3.57, 3.99, 3.94."""
+    times = np.arange(0.5, 7.0 + 1e-9, 0.5)
+    ref, ev = _equilibrium_states(H_EQ / 128, times)
+    assert len(ev) == 3  # stick, slip, lift-off
+    errs = [np.abs(_equilibrium_states(H_EQ / 2**k, times)[0] - ref).max() for k in (1, 2, 3, 4)]
+    orders = [math.log2(errs[i] / errs[i + 1]) for i in range(3)]
+    assert errs[-1] < 5e-12 and min(orders[1:]) > 3.7 and orders[0] > 3.3, (errs, orders)
+
+
+@pytest.mark.xfail(strict=True, reason="defect (numerics, not fixed here): a grazing landing is "
+                   "missed at some steps. In the airborne phase of this run the bit touches "
+                   "the rock for 1.2e-4 to 4.4e-4 at t = 7.3246 (off bottom -> V+ -> off "
+                   "bottom); the kernel finds that contact at h0/2, h0/32 and h0/128 but not "
+                   "at h0/4, h0/8, h0/16, h0/64 (both ends of the step are off bottom), "
+                   "so the states differ by 6.6e-5 from t = 7.5 on whatever the step: the "
+                   "claimed order 4 through the landing while stuck (t <= 14.5: errors "
+                   "2.6e-9 .. 4.8e-13, docs/coupled-model.md section 7) does not hold")
+def test_every_step_finds_the_same_events_through_the_landing_while_stuck():
+    times = np.arange(0.5, 14.5 + 1e-9, 0.5)
+    ref, ev_ref = _equilibrium_states(H_EQ / 128, times)
+    errs = []
+    for k in (1, 2, 3, 4):
+        z, ev = _equilibrium_states(H_EQ / 2**k, times)
+        assert len(ev) == len(ev_ref), (k, len(ev), len(ev_ref))
+        errs.append(np.abs(z - ref).max())
+    assert errs[-1] < 1e-10, errs
