@@ -5,6 +5,7 @@ of ``fmu-drill string`` and the presets list."""
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -56,8 +57,8 @@ def test_short_light_string_gives_todays_system_to_the_coupling_error():
     s = DrillingSystem(short, bit, tdp, step=H, string_dt=1e-4, perturbation=1.0)
     w = s.run(5.0)["omega_bit"][1:]
     # one communication step of lag in the top torque (string state, not feedthrough):
-    # measured 0.55 % of the oscillation over 5 s
-    assert np.abs(w - ref).max() < 1e-2 * np.abs(ref - bit.Omega0).max()
+    # measured 0.55 % of the oscillation over 5 s (docs/string.md)
+    assert np.abs(w - ref).max() < 6e-3 * np.abs(ref - bit.Omega0).max()
 
 
 def test_system_rollback_is_bit_for_bit():
@@ -84,7 +85,9 @@ def test_cli_modes_json(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["cells"] == 60
     np.testing.assert_allclose(out["frequencies_hz"], out["continuum_hz"], rtol=1e-10)
-    assert out["frequencies_hz"][0] == pytest.approx(out["wave_speed"] / 12000.0)
+    # f_1 = c/(4 L), c = sqrt(G/rho) of steel (79.3 GPa, 7850 kg/m^3)
+    assert out["frequencies_hz"][0] == pytest.approx(math.sqrt(79.3e9 / 7850.0) / 12000.0,
+                                                     rel=1e-12)
     assert out["impedance"] == pytest.approx(296.5, abs=0.05)
     assert main(["string", "modes", "--preset", "well-3km", "--end-inertia", "21.4",
                  "--top", "free", "--count", "2", "--json"]) == 0
