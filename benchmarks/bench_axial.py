@@ -70,6 +70,23 @@ def main() -> None:
         print(f"RESULT: period error {err:.1e} < 1e-6 at h = {h} in {w * 1e3:.1f} ms "
               f"(target 70 ms: {'met' if w < 0.07 else 'NOT met'}); "
               f"speed-up over the baseline: {base / w:.0f}x")
+    long_run()
+
+
+def long_run(t_end: float = 1.0e5, h: float = 0.01) -> None:
+    """README: 1e7 steps without any buffer growing (tests/test_axial_state.py checks the
+    buffers; this times the same run, nothing recorded). The 400-unit run above, timed in the
+    same process, is the per-step baseline: the ratio of the two rates is printed."""
+    integ = AxialIntegrator(P, MethodOptions(h=h), record_stride=0)
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    integ.advance(t_end)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    short, _ = run(h)
+    rate, short_rate = integ.steps / wall, short.steps / short.wall_time
+    print(f"long run: {integ.steps:.3g} steps (t = 0..{t_end:g}, h = {h}) in {wall:.2f} s wall, "
+          f"{cpu:.2f} s CPU: {rate:.3g} steps/s, {rate / short_rate:.2f}x the 400-unit run's "
+          f"rate ({short_rate:.3g} steps/s)")
 
 
 if __name__ == "__main__":
