@@ -96,7 +96,7 @@ def test_smoothed_hb_converges_spectrally_to_the_smoothed_cycle(smooth10):
     e_o = {k: rows[k]["orbit_max_error_w2"] for k in rows}
     # measured: period 5.1e-2, 1.1e-2, 9e-4, 2e-4, 6.5e-6, 1.1e-7, 4.2e-10 (K = 1..64);
     # max |w2 error| 1.4, .31, .13, .041, 9.4e-3, 1.1e-3, 3.0e-5
-    assert e_T[64] < 2e-9 and e_o[64] < 1e-4
+    assert e_T[64] < 5e-10 and e_o[64] < 4e-5  # README: 4e-10 (measured 4.2e-10, 3.0e-5)
     # spectral (geometric) convergence: the error ratio per doubling of K grows (8.8 -> 36
     # for the orbit, 60 -> 260 for the period); algebraic convergence would keep it constant
     assert e_o[32] / e_o[64] > 2.0 * e_o[16] / e_o[32] > 10.0
@@ -117,13 +117,13 @@ def test_projected_hb_converges_algebraically_to_the_filippov_cycle(filippov):
     e_r = np.array([rows[k]["orbit_rms_error_w2"] for k in K])
     e_T = np.array([rows[k]["period_error"] for k in K])
     # w2 has kinks (entry into sliding): its harmonics fall like k^-2, so the truncated series
-    # is at best O(1/K) in max norm and O(K^-1.5) in RMS; measured slopes -1.15 and -1.6
+    # is at best O(1/K) in max norm and O(K^-1.5) in RMS; measured slopes -1.12 and -1.56
     slope_max = np.polyfit(np.log(K), np.log(e_o), 1)[0]
     slope_rms = np.polyfit(np.log(K), np.log(e_r), 1)[0]
-    assert -1.5 < slope_max < -0.8 and -2.2 < slope_rms < -1.2
+    assert -1.17 < slope_max < -1.07 and -1.61 < slope_rms < -1.51, (slope_max, slope_rms)
     assert np.all(np.diff(e_o) < 0) and np.all(e_o[:-1] / e_o[1:] < 3.0)  # never spectral
     # period: 4.7e-3 (K = 8) -> 1.9e-5 (K = 128); mean of w2 likewise
-    assert e_T[-1] < 1e-4 and e_T[-1] < e_T[0] / 50
+    assert e_T[-1] < 2.5e-5 and e_T[-1] < e_T[0] / 50  # 1.9e-5
     assert rows[128]["mean_w2_error"] < 1e-4 and rows[1]["mean_w2_error"] > 0.1
     assert abs(res.period - ref.period) < 1e-4 * ref.period
 
