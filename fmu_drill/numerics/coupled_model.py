@@ -6,23 +6,10 @@ surface are here; the forces on the bit, its modes, events and transitions are t
 the stepping is the engine's (:mod:`.stepper`). :func:`instance` compiles the model for one law.
 All quantities are dimensionless (MODEL.md section 2).
 
-History (cubic Hermite on the integrator's nodes, :mod:`.hermite`), columns::
-
-    0 u, 1 u', 2 phi, 3 phi', 4 rho (rock surface, perturbed like u), 5 phi_top
-
-with left/right derivatives FM/FP (u' jumps at the stick entry: FM holds the value before).
-
-Per evaluation of the field at (t, state):
-
-* the delay: sigma = t - tau_n solves theta(sigma) = theta(t) - 2 pi/n with the bit angle
-  theta = omega0 t + phi, equation (10), by a safeguarded Newton iteration on the dense
-  history (theta is non-decreasing: the bit never turns backwards). No root (the target lies
-  before the stored history) is an error; a root beyond the last node means the step is too
-  long for the delay and the step is halved;
-* the surface: rho~ = rho(sigma). On bottom the surface is the bit path (rho = u); off bottom
-  it is carried over, rho(t) = rho(sigma) - v0 tau_n (the same absolute depth at the same
-  angle), so rho is the deepest cut ever made at that angle;
-* D = v0 (tau_n - tau_n0) + u - rho~ and the law's accelerations of the mode.
+The delay of (10), the depth of cut's offset D = v0 (tau_n - tau_n0) + u - rho~ and the rock
+surface carried over off bottom are law-independent: :mod:`.coupled_delay` (with the history's
+column layout). Per evaluation of the field: the delay, the surface, D, and the law's
+accelerations of the mode.
 
 Modes the law holds (``L.held``) are integrated in closed form. Breaking points are *located*
 (the engine's second strategy): every event (and t = 0) leaves a derivative jump at its node,
@@ -45,18 +32,33 @@ import types
 from ..jit import instantiate, njit
 from ..physics.laws.base import (
     P_BOUND,
-    P_FROZEN,
     P_H,  # noqa: F401 (the engine reads the grid step as M.P_H)
     P_HMAX,
-    P_N,
     P_OM0,
     P_OMTOP,
-    P_TAUN0,
     P_V0,
     P_WIN,
 )
 from . import stepper
-from .hermite import hermite_slope, hermite_value, hist_find
+from .coupled_delay import (  # noqa: F401 (the model's namespace: the templates use them)
+    C_PHI,
+    C_PHIP,
+    C_PHIT,
+    C_RHO,
+    C_U,
+    C_UP,
+    NC,
+    S_SHINT,
+    TWO_PI,
+    bp_guess,
+    bp_tol,
+    delayed_phase_of,
+    depth_offset,
+    phase_of,
+    solve_sigma,
+    surface_node,
+)
+from .hermite import hist_find
 from .hermite import hist_slope as _hslope
 from .hermite import hist_value as _hval
 from .sources import source_key
@@ -85,11 +87,6 @@ from .stepper import (  # noqa: F401 (re-exported: the engine's header and statu
     ST_UNBOUNDED,
     ST_ZENO,
 )
-
-S_SHINT = S_HINT  # the delay's segment hint
-
-NC = 6
-C_U, C_UP, C_PHI, C_PHIP, C_RHO, C_PHIT = range(NC)
 
 FS_SIG, FS_TAUN, FS_D = range(3)
 FS_BP = 4
@@ -120,183 +117,7 @@ O_FP = 1 + 2 * NC
 O_MODE, O_TAUN, O_SIG, O_D, O_OMTOP, O_WIN, O_OMD, O_VELD = range(1 + 3 * NC, OUT_COLS)
 EV_COLS = 12  # t, from, to, type, u, u'(before), u'(after), phi, phi', phi_top, D, tau_n
 
-TWO_PI = 2.0 * math.pi
 L = None  # the law's kernel module of an instance (see instance); the templates use it
-
-
-# -- the delay, the surface (law-independent) ----------------------------------------------
-@njit(inline=True)  # four times a step (RK4), with six arrays: see jit.njit
-def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P, delayed):
-    """sigma with theta(sigma) = theta(t) - 2 pi/n on the history, (10).
-
-    Returns sigma; nan when the target angle lies before the stored history (no root);
-    +inf when it lies after the last node (the step is too long for the delay). Leaves the
-    segment index in S[S_SHINT]. With a frozen delay, or for a law that has no delay
-    (``delayed`` False: its forces never read the history), sigma = t - tau_n0.
-    """
-    n = S[S_N]
-    if P[P_FROZEN] != 0.0 or not delayed:
-        s = t - P[P_TAUN0]
-        if s > HT[n - 1] + 1e-12 * (1.0 + abs(s)):
-            return math.inf
-        k = hist_find(HT, 0, n, S[S_SHINT], s)
-        if k < 0:
-            return math.nan
-        S[S_SHINT] = k
-        return s
-    om0 = P[P_OM0]
-    target = om0 * t + phi - TWO_PI / P[P_N]
-    tol = 1e-13 * (1.0 + abs(target))
-    k = S[S_SHINT]
-    if k < 0 or k > n - 2:
-        k = 0
-    # walk from the hint to the segment with theta_k <= target <= theta_k+1 (theta is
-    # non-decreasing); targets beyond either end have no root in the stored history
-    tk = om0 * HT[k] + HY[k, C_PHI]
-    while tk > target:
-        if k == 0:
-            if tk > target + tol:
-                return math.nan
-            break
-        k -= 1
-        tk = om0 * HT[k] + HY[k, C_PHI]
-    tk1 = om0 * HT[k + 1] + HY[k + 1, C_PHI]
-    while tk1 < target:
-        if k == n - 2:
-            if tk1 < target - tol:
-                return math.inf
-            break
-        k += 1
-        tk = tk1
-        tk1 = om0 * HT[k + 1] + HY[k + 1, C_PHI]
-    S[S_SHINT] = k
-    a = HT[k]
-    b = HT[k + 1]
-    fa = tk - target
-    fb = tk1 - target
-    if fa >= 0.0:
-        return a
-    if fb <= 0.0:
-        return b
-    y0 = HY[k, C_PHI]
-    f0 = HFP[k, C_PHI]
-    y1 = HY[k + 1, C_PHI]
-    f1 = HFM[k + 1, C_PHI]
-    s = a - fa * (b - a) / (fb - fa)
-    for _ in range(50):
-        f = om0 * s + hermite_value(HT[k], HT[k + 1], y0, f0, y1, f1, s) - target
-        if abs(f) <= tol:
-            break
-        if f > 0.0:
-            b = s
-        else:
-            a = s
-        d = om0 + hermite_slope(HT[k], HT[k + 1], y0, f0, y1, f1, s)
-        sn = s - f / d if d > 0.0 else 0.5 * (a + b)
-        if not (a < sn < b):
-            sn = 0.5 * (a + b)
-        if b - a < 1e-15 * (1.0 + abs(s)):
-            break
-        s = sn
-    return s
-
-
-@njit
-def depth_offset(u, tau_n, rho_d, P):
-    """D = delta - delta0 = v0 (tau_n - tau_n0) + u - rho~, rho~ the delayed surface."""
-    return P[P_V0] * (tau_n - P[P_TAUN0]) + u - rho_d
-
-
-@njit
-def _bp_tol(xb):
-    """Location tolerance of a breaking point in the phase (a point within twice this counts
-    as reached). Misplacing the node by ~1e-10 (1 + |xi|)/(omega0 + phi') in time costs far
-    less than the RK4 error it removes (local error ~ jump x offset x h^2 at a stick entry)."""
-    return 1e-10 * (1.0 + abs(xb))
-
-
-@njit
-def _node_angle(HT, HY, j, om0):
-    return om0 * HT[j] + HY[j, C_PHI]
-
-
-@njit
-def surface_node(on_bottom, side, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S, P):
-    """(rho, rho') at a new node: the bit path on bottom, else the carried-over surface.
-
-    ``side`` -1 gives the left slope, +1 the right one. Off bottom the absolute surface at
-    the bit angle is the one left one blade earlier, R(theta(t)) = R(theta(sigma)), so its
-    slope is R_theta omega with the angular slope R_theta = (d R/d sigma)/(d theta/d sigma)
-    of the delayed pass (the chain rule d sigma/dt = om/om_d).
-
-    One-sided: where the delayed angle sits on delayed nodes (a breaking point: the surface
-    has a kink there, e.g. a lift-off or a landing one or more blades earlier, which the copy
-    does not smooth; or a stuck interval of the history, all at one angle, which sigma jumps
-    over) the slope of this side is taken: the left derivative of the first node at that
-    angle, or the right derivative of the last one, so that each segment of the new pass
-    interpolates one smooth piece.
-
-    At a stick edge of the delayed pass (om_d < 1e-3 om: the bit stopped or restarted there,
-    and d theta/d sigma -> 0) the ratio is 0/0 (a bit that stopped while moving axially even
-    leaves a square-root profile against the angle, R_theta -> infinity): R_theta is then
-    the angular secant over the delayed segment on this side, which is bounded and belongs
-    to the right piece (the surface after the slip on the right of a stuck interval, the
-    one before the stop on its left).
-    """
-    if on_bottom:
-        return u, up
-    k = S[S_SHINT]
-    n = S[S_N]
-    v0 = P[P_V0]
-    om0 = P[P_OM0]
-    rho_d = _hval(HT, HY, HFM, HFP, k, sig, C_RHO)
-    rho = rho_d - v0 * (t - sig)
-    om = om0 + phip
-    if om <= 0.0:
-        return rho, -v0  # the bit does not turn: the surface under it does not change
-    xd = om0 * t + phi - TWO_PI / P[P_N]
-    tol = 2.0 * _bp_tol(xd)
-    j = k
-    if side > 0:
-        while j + 2 < n and _node_angle(HT, HY, j + 1, om0) <= xd + tol:
-            j += 1
-        at_node = _node_angle(HT, HY, j, om0) >= xd - tol
-        if at_node:
-            q_d = HFP[j, C_RHO] + v0
-            om_d = om0 + HFP[j, C_PHI]
-    else:
-        while j > 0 and _node_angle(HT, HY, j, om0) >= xd - tol:
-            j -= 1
-        at_node = _node_angle(HT, HY, j + 1, om0) <= xd + tol
-        if at_node:
-            q_d = HFM[j + 1, C_RHO] + v0
-            om_d = om0 + HFM[j + 1, C_PHI]
-    if not at_node:
-        q_d = _hslope(HT, HY, HFM, HFP, k, sig, C_RHO) + v0  # d(absolute surface)/d sigma
-        om_d = om0 + _hslope(HT, HY, HFM, HFP, k, sig, C_PHI)
-    if om_d > 1e-3 * om:
-        return rho, q_d * om / om_d - v0
-    dth = _node_angle(HT, HY, j + 1, om0) - _node_angle(HT, HY, j, om0)
-    if dth <= 0.0:
-        return rho, -v0
-    r_th = (HY[j + 1, C_RHO] + v0 * HT[j + 1] - HY[j, C_RHO] - v0 * HT[j]) / dth
-    return rho, r_th * om - v0
-
-
-@njit
-def phase_of(t, phi, P):
-    """Phase xi in which the delay is a constant lag: theta = omega0 t + phi, or t (frozen)."""
-    if P[P_FROZEN] != 0.0:
-        return t
-    return P[P_OM0] * t + phi
-
-
-@njit
-def delayed_phase_of(t, phi, P):
-    """xi(sigma(t)): theta(t) - 2 pi/n by (10), or t - tau_n0 (frozen)."""
-    if P[P_FROZEN] != 0.0:
-        return t - P[P_TAUN0]
-    return P[P_OM0] * t + phi - TWO_PI / P[P_N]
 
 
 @njit
@@ -419,43 +240,12 @@ def bp_next(v, t, y, P):
 @njit(inline=True)
 def bp_arrived(v, t, y, P):
     xd = delayed_phase_of(t, y[2], P)
-    return v <= xd + 2.0 * _bp_tol(xd)
-
-
-@njit(inline=True)
-def bp_tol(x):
-    return _bp_tol(x)
+    return v <= xd + 2.0 * bp_tol(xd)
 
 
 @njit(inline=True)
 def bp_dedupe(x):
-    return _bp_tol(x)
-
-
-@njit
-def bp_guess(xb, t, s, y0, f0, y1, f1, P):
-    """First trial of the breaking point's location: the root in (0, s) of xb - xi(sigma) on
-    the cubic Hermite interpolant of phi over the step (error O(s^4), so the full RK4 step at
-    this trial usually meets the tolerance at once); -1 if Newton leaves the bracket (and with
-    a frozen delay, where the engine's secant is exact)."""
-    if P[P_FROZEN] != 0.0:
-        return -1.0
-    phi0 = y0[2]
-    dphi0 = y0[3]
-    phi1 = y1[2]
-    dphi1 = y1[3]
-    om0 = P[P_OM0]
-    target = xb + TWO_PI / P[P_N] - om0 * t  # om0 x + phi(x) = target, x in (0, s)
-    x = s * (target - phi0) / (om0 * s + phi1 - phi0)
-    for _ in range(4):
-        if not (0.0 < x < s):
-            return -1.0
-        f = om0 * x + hermite_value(0.0, s, phi0, dphi0, phi1, dphi1, x) - target
-        d = om0 + hermite_slope(0.0, s, phi0, dphi0, phi1, dphi1, x)
-        if d <= 0.0:
-            return -1.0
-        x -= f / d
-    return x if 0.0 < x < s else -1.0
+    return bp_tol(x)
 
 
 # -- templates: the law's part (instantiated per law, ``L`` the law's kernel) ----------------
@@ -681,7 +471,8 @@ def set_weight(w_in, HT, HY, HFP, S, FS, P):
 
 # -- instances ------------------------------------------------------------------------------
 _INSTANCES: dict = {}
-_SOURCES = ("numerics/coupled_model.py", "numerics/stepper.py", "numerics/hermite.py",
+_SOURCES = ("numerics/coupled_model.py", "numerics/coupled_delay.py", "numerics/stepper.py",
+            "numerics/hermite.py",
             "numerics/rootfind.py", "physics/laws/base.py", "jit.py")
 
 
