@@ -207,7 +207,7 @@ def test_dask_workers_with_other_code_are_refused(tmp_path, monkeypatch):
     """Workers that import another fmu_drill (here the copy bundled in an FMU) are refused
     before any point runs: their results could differ."""
     distributed = pytest.importorskip("distributed")
-    import fmu_drill.studies.sweep as sw
+    import fmu_drill.studies.sweep_dask as sw
 
     monkeypatch.setattr(sw, "code_digest", lambda: "not-the-workers")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
