@@ -9,7 +9,9 @@ refuses (:class:`Parser`, with the option types of :mod:`.common` that carry the
 range), ParameterError from the library (a FileFormatError names the option that gave the
 file), and a numerical failure the given parameters cause (NumericalError: Zeno behaviour, a
 delayed value outside the history), which names the options the user gave. Outputs are written
-under a temporary name and renamed on success (:class:`.common.Outputs`).
+under a temporary name and renamed on success (:class:`.common.Outputs`). Ctrl-C prints
+``fmu-drill: interrupted`` and exits 130, SIGTERM ``fmu-drill: terminated`` and 143, after
+the same clean-up (no partial output file; a sweep's pool workers are stopped).
 """
 
 from __future__ import annotations
@@ -18,7 +20,9 @@ import argparse
 import importlib
 import os
 import re
+import signal
 import sys
+import threading
 
 from ..errors import FileFormatError, NumericalError, ParameterError
 
@@ -155,6 +159,26 @@ def _numerical(args, parser, argv: list[str], exc: NumericalError) -> str:
     return f"{shown}: the integration cannot follow {these} ({what})"
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that every clean-up on the way out runs (exit 143)."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def _catch_sigterm():
+    """Turn SIGTERM into :class:`Terminated` while a command runs (main thread only; a
+    handler the host program installed is kept). Returns the previous handler, or None."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    prev = signal.getsignal(signal.SIGTERM)
+    if prev not in (signal.SIG_DFL, None):
+        return None
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    return prev
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -166,8 +190,15 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     leaf = getattr(args, "cli_parser", None)
+    prev_term = _catch_sigterm()
     try:
         return int(args.func(args) or 0)
+    except Terminated:  # SIGTERM: the same way out as Ctrl-C (partial outputs removed)
+        print(f"{PROG}: terminated", file=sys.stderr)
+        return 143
+    except KeyboardInterrupt:  # partial outputs are removed on the way out (Outputs)
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
     except FileFormatError as exc:
         msg = _option_of_file(args, leaf, exc) or f"{exc.path}: "
         msg += exc.problem
@@ -177,9 +208,9 @@ def main(argv: list[str] | None = None) -> int:
         msg = _numerical(args, leaf, argv, exc)
     except (ValueError, OSError) as exc:
         msg = str(exc)
-    except KeyboardInterrupt:  # partial outputs are removed on the way out (Outputs)
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
+    finally:
+        if prev_term is not None:
+            signal.signal(signal.SIGTERM, prev_term)
     print(f"{PROG}: error: {' '.join(msg.split())}", file=sys.stderr)
     return 2
 

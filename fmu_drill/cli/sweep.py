@@ -147,6 +147,15 @@ def run_sweep_cmd(args) -> int:
     else:
         print_table({k: (v if not isinstance(v, dict) else ", ".join(
             f"{a} {b}" for a, b in v.items())) for k, v in res.items()})
+    if summary.points and summary.failed == summary.points:  # no result at all: say so
+        import sys
+
+        from ..studies.sweep import first_error
+
+        why = " ".join(str(first_error(out) or "").split())[:300]
+        print(f"fmu-drill: error: every point of the sweep failed (the first: {why}); the "
+              f"records are in {out}", file=sys.stderr)
+        return 1
     return 0
 
 

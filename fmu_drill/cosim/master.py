@@ -36,6 +36,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from ..errors import ParameterError, check_positive, reading
+from .interrupt import DeferredSignals
 
 _DOSTEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
                            ctypes.c_int)
@@ -388,11 +389,14 @@ class Master:
         if not rollback:
             gc.disable()
         loop = None if rollback else c_loop()
+        sig = DeferredSignals().start()  # Ctrl-C, SIGTERM: between steps, not inside FMUs
         try:
             if loop is not None:
                 kb = self._run_c(loop, plan, bplan, keeper, rec, brec, n, nb, t0, step,
-                                 progress, every)
+                                 progress, every, sig)
             for k in range(n if loop is None else 0):
+                if sig.pending is not None:
+                    sig.check()
                 t = t0 + k * step
                 j = k - kb
                 if j == nb:  # working buffer full: hand it to the recorder, start again
@@ -424,7 +428,9 @@ class Master:
                             self._check(f, "fmi2GetBoolean", st, t + step)
                 if progress is not None and k % every == 0:
                     progress(k, n)
+            sig.check()
         finally:
+            sig.stop()
             if gc_was_on:
                 gc.enable()
         self.t = t0 + n * step
@@ -438,7 +444,7 @@ class Master:
                            step=step, kept=kept)
 
     def _run_c(self, loop, plan, bplan, keeper, rec, brec, n, nb, t0, step, progress,
-               every) -> int:
+               every, sig) -> int:
         """The plain loop in C (master_loop.c), in chunks between the Python loop's events
         (working buffer full, garbage collection, progress); a status other than fmi2OK ends
         the chunk and the rest of that step runs here, as in the Python loop. Returns the
@@ -461,6 +467,8 @@ class Master:
         rec0, brec0, w = rec.ctypes.data, brec.ctypes.data, where.ctypes.data
         k = kb = 0
         while k < n:
+            if sig.pending is not None:
+                sig.check()
             if k - kb == nb:  # working buffer full: hand it to the recorder, start again
                 keeper.add(rec, brec, kb, nb)
                 rec[0] = rec[nb]

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,8 +59,11 @@ from .sweep_file import (  # noqa: F401
     FORMAT,
     Writer,
     comparable,
+    first_error,
     header,
+    iter_lines,
     load_sweep,
+    locked,
     prepare_output,
     read_records,
 )
@@ -86,7 +89,15 @@ from .sweep_models import (  # noqa: F401
     si_params,
     warm,
 )
-from .sweep_points import GridAxis, build_points, parse_grid, read_list  # noqa: F401
+from .sweep_points import (  # noqa: F401
+    GridAxis,
+    PointSet,
+    build_points,
+    max_points,
+    parse_grid,
+    read_list,
+)
+from .sweep_pool import pool_results
 
 
 @dataclass
@@ -110,40 +121,43 @@ def run_sweep(spec: SweepSpec, points: Sequence[dict], out: str | Path, *,
               tune_workers: bool = True) -> SweepSummary:
     """Run every point not yet in ``out`` and append each result as it finishes.
 
-    workers: local process pool size (default: all cores; 1 runs in this process);
-    scheduler: a dask.distributed address (or pass a ``client``); tune_workers: set each dask
-    worker's allocator for numpy temporaries first (:func:`tune_allocator`) and pause its
-    statistical profiler until the sweep ends (:func:`prepare_worker`, :func:`resume_worker`).
-    Every check is made before the first point runs (names, output file, scheduler)."""
+    points: a :class:`~.sweep_points.PointSet` (:func:`build_points`) or any sequence of
+    dicts; workers: local process pool size (default: all cores; 1 runs in this process; the
+    pool has at most one worker per point to run); scheduler: a dask.distributed address (or
+    pass a ``client``); tune_workers: set each dask worker's allocator for numpy temporaries
+    first (:func:`tune_allocator`) and pause its statistical profiler until the sweep ends
+    (:func:`prepare_worker`, :func:`resume_worker`). Every check is made before the first
+    point runs (names, output file and its lock, scheduler). ``workers`` in the summary is
+    the number of processes that ran points (0 when none was left)."""
     t0 = time.perf_counter()
-    points = [dict(p) for p in points]
     check_points(spec, points)
     if workers is not None and (int(workers) != workers or not 1 <= workers <= 1024):
         raise ParameterError("--workers", workers, "an integer in [1, 1024]")
     head = header(spec, points)
     out = Path(out)
-    done = prepare_output(out, head, points, resume)
-    failed = sum(1 for r in done.values() if r.get("error"))
-    todo = [i for i in range(len(points)) if i not in done]
     with ExitStack() as stack:
+        lock = stack.enter_context(locked(out))
+        done = prepare_output(out, head, points, resume)
+        failed = done.failed
+        ntodo = len(points) - len(done)
+        todo = (i for i in range(len(points)) if i not in done)
         if scheduler is not None and client is None:
             client = connect(scheduler)
             stack.callback(client.close)
         if client is not None:
             check_workers(client, scheduler)
-        if spec.model == "cosim" and todo:
+        if spec.model == "cosim" and ntodo:
             from ..cosim.system import fmu_dir
 
             spec = _with_fmus(spec, str(fmu_dir(spec.fmus)))  # build once, before the points
-        fresh = not (out.exists() and out.stat().st_size)
-        writer = Writer(out, head if fresh else None)
+        writer = Writer(out, None if out.stat().st_size else head)
         stack.callback(writer.close)
         if client is not None:
             nworkers = len(client.scheduler_info().get("workers", {})) or "dask"
-            results = dask_results(client, spec, points, todo, stack, tune_workers)
+            results = dask_results(client, spec, points, todo, ntodo, stack, tune_workers)
         else:
-            nworkers = workers or os.cpu_count() or 1
-            results = _local_results(spec, points, todo, nworkers, stack)
+            results, nworkers = pool_results(spec, points, todo, ntodo,
+                                             workers or os.cpu_count() or 1, stack, (lock,))
         bar = None
         if progress:
             from tqdm import tqdm
@@ -158,31 +172,9 @@ def run_sweep(spec: SweepSpec, points: Sequence[dict], out: str | Path, *,
                 bar.update(1)
                 if failed:
                     bar.set_postfix(failed=failed)
-    return SweepSummary(str(out), head["id"], len(points), len(done), len(todo), failed,
+    return SweepSummary(str(out), head["id"], len(points), len(done), ntodo, failed,
                         nworkers, time.perf_counter() - t0)
-
 
 
 def _with_fmus(spec: SweepSpec, fmus: str) -> SweepSpec:
     return SweepSpec(spec.model, spec.preset, spec.t_end, spec.analyzer, spec.fixed, fmus)
-
-
-def _local_results(spec, points, todo, nworkers, stack: ExitStack) -> Iterator[dict]:
-    """Results in completion order; the pool is started (forked) here, before any thread of
-    the progress bar exists."""
-    if not todo:
-        return iter(())
-    if nworkers == 1 or len(todo) == 1:
-        return (run_point(spec, i, points[i]) for i in todo)
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    warm(spec)  # the compiled kernels are inherited by the forked workers
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    ex = stack.enter_context(ProcessPoolExecutor(max_workers=min(nworkers, len(todo)),
-                                                 mp_context=ctx))
-    futs = [ex.submit(run_point, spec, i, points[i]) for i in todo]
-    stack.callback(lambda: [f.cancel() for f in futs])
-    return (f.result() for f in as_completed(futs))
-
-

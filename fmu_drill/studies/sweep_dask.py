@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import functools
 import hashlib
-from collections.abc import Iterator
+import itertools
+from collections.abc import Iterable, Iterator
 from contextlib import ExitStack
 from pathlib import Path
 
@@ -16,12 +17,14 @@ from .sweep_models import SweepSpec, run_point, warm
 
 
 def connect(address: str, timeout: float = 3.0):
-    """A dask.distributed Client on ``address``; unreachable -> ParameterError (one line)."""
+    """A dask.distributed Client on ``address``; unreachable, or not a dask scheduler (an HTTP
+    server, the dashboard's port) -> ParameterError (one line) within about ``timeout``."""
     try:
         from distributed import Client
     except ImportError:
         raise ParameterError("--scheduler", address, "usable after installing dask "
                              "(pip install 'fmu-drill[dask]')") from None
+    probe_scheduler(address, timeout)
     try:
         return Client(address, timeout=f"{timeout}s", set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
@@ -29,6 +32,50 @@ def connect(address: str, timeout: float = 3.0):
         raise ParameterError("--scheduler", address, f"a reachable dask scheduler (tcp://HOST:"
                              f"PORT); connecting failed within {timeout:g} s: {msg}") from None
 
+
+def probe_scheduler(address: str, timeout: float = 3.0) -> dict:
+    """Ask ``address`` who it is (dask's ``identity`` call, the first thing a Client does),
+    each step under ``timeout``, in a thread of its own (so it works beside a running event
+    loop and never hangs the caller): the reply of a scheduler, else ParameterError. A
+    server that answers but does not speak dask's protocol (an HTTP server waits for a
+    request line and never replies) would otherwise hold a Client's connection for good."""
+    import asyncio
+    import threading
+
+    box: dict = {}
+
+    async def ask():
+        from distributed.comm import connect as dconnect
+
+        comm = await asyncio.wait_for(dconnect(address, timeout=timeout), timeout + 1.0)
+        try:
+            await asyncio.wait_for(comm.write({"op": "identity"}), timeout)
+            return await asyncio.wait_for(comm.read(), timeout)
+        finally:
+            comm.abort()
+
+    def run():
+        try:
+            box["reply"] = asyncio.run(ask())
+        except BaseException as exc:  # noqa: BLE001 - reported below, one line
+            box["error"] = exc
+
+    t = threading.Thread(target=run, name="fmu-drill-scheduler-probe", daemon=True)
+    t.start()
+    t.join(2 * timeout + 2.0)
+    reply, exc = box.get("reply"), box.get("error")
+    if isinstance(reply, dict) and reply.get("type") == "Scheduler":
+        return reply
+    if t.is_alive() or isinstance(exc, (asyncio.TimeoutError, TimeoutError)):
+        why = f"no dask answer within {timeout:g} s"
+    elif exc is not None:
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        why = f"{type(exc).__name__}: {text}"[:160]
+    else:
+        kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
+        why = f"it answers as {kind}, not as a scheduler"
+    raise ParameterError("--scheduler", address, "a reachable dask scheduler (tcp://HOST:PORT; "
+                         f"not the dashboard's http port): {why}")
 
 
 def check_workers(client, address=None) -> None:
@@ -163,18 +210,41 @@ def resume_worker(dask_worker=None) -> list[str]:
 
 
 
-def dask_results(client, spec, points, todo, stack: ExitStack,
-                  tune: bool = True) -> Iterator[dict]:
-    if not todo:
+def dask_results(client, spec, points, todo: Iterable[int], ntodo: int, stack: ExitStack,
+                 tune: bool = True, size: int | None = None) -> Iterator[dict]:
+    """Results in completion order; at most ``size`` tasks (default 4 per worker thread, at
+    least 256) are submitted at a time, so the futures held do not grow with the points."""
+    if ntodo == 0:
         return iter(())
     from distributed import as_completed
 
     client.run(prepare_worker if tune else warm, spec)  # allocator, profiler, kernels
     if tune:  # the workers' profiler runs again after the sweep, however it ends
         stack.callback(client.run, resume_worker)
-    futs = client.map(run_point, [spec] * len(todo), todo, [points[i] for i in todo],
-                      pure=False)
-    stack.callback(client.cancel, futs)
+    if size is None:
+        threads = sum(w.get("nthreads", 1) for w in
+                      client.scheduler_info().get("workers", {}).values())
+        size = max(256, 4 * threads)
+    todo = iter(todo)
+    live: dict = {}
+    stack.callback(lambda: client.cancel(list(live.values())))
+
+    def submit(n):
+        idx = list(itertools.islice(todo, n))
+        futs = client.map(run_point, [spec] * len(idx), idx, [points[i] for i in idx],
+                          pure=False) if idx else []
+        live.update((f.key, f) for f in futs)
+        return futs
+
     # with_results: the client fetches the results of the tasks that finish together in one
     # gather, not one round trip each (each result is still yielded as soon as it is here)
-    return (r for _, r in as_completed(futs, loop=client.loop, with_results=True))
+    ac = as_completed(submit(size), loop=client.loop, with_results=True)
+
+    def stream():
+        for fut, r in ac:
+            live.pop(fut.key, None)
+            if len(live) <= size // 2:
+                ac.update(submit(size - len(live)))
+            yield r
+
+    return stream()

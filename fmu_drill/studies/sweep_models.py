@@ -15,6 +15,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..jsonutil import json_clean as clean
+from ..numerics import budget
+from . import sweep_values
 
 MODELS = ("axial", "coupled", "cosim")
 # outputs that depend on the machine, not on the point (left out when comparing runs)
@@ -33,7 +35,7 @@ COSIM_RUN = ("controller", "t_end", "step", "algorithm", "settle")
 TOPDRIVE_PREFIX = "topdrive."
 DEFAULT_PRESET = {"coupled": "anti-resonance", "cosim": "field"}
 DEFAULT_T_END = {"axial": 400.0, "coupled": 300.0, "cosim": 20.0}
-RPM = 2.0 * math.pi / 60.0  # rad/s per rev/min
+RPM = sweep_values.RPM  # rad/s per rev/min
 
 
 # -- the sweep's definition ---------------------------------------------------------------------
@@ -75,6 +77,10 @@ class SweepSpec:
                 raise ParameterError("--preset", self.preset,
                                      "an SI preset for cosim (e.g. field)")
         self.check_names(dict(self.fixed))
+        kind = self.preset_kind() if self.model != "axial" else ""
+        if self.t_end is not None:
+            sweep_values.table(self.model, kind)["t_end"].full("--t-end", self.t_end)
+        sweep_values.check_fixed(self.model, kind, dict(self.fixed))
 
     def preset_kind(self) -> str:
         return _preset_kind(self.preset)
@@ -132,11 +138,24 @@ def _check_analyzer(model: str, name: str) -> None:
 
 
 def check_points(spec: SweepSpec, points: Iterable[dict]) -> None:
-    """Every name of every point is a parameter of the model (before any work starts)."""
+    """Every name of every point is a parameter of the model, and every value of the kind
+    it needs (a number, a known choice: :mod:`.sweep_values`), before any work starts."""
     fixed = dict(spec.fixed)
-    for k, p in enumerate(points):
-        spec.check_names({**fixed, **p}, "parameter" if k == 0 else f"parameter (point {k})")
-
+    keys = points.key_sets() if hasattr(points, "key_sets") else enumerate(points)
+    for k, p in keys:  # a PointSet: one point per list row (the grid adds the same names)
+        spec.check_names({**fixed, **dict.fromkeys(p)},
+                         "parameter" if k == 0 else f"parameter (point {k})")
+    kind = spec.preset_kind() if spec.model != "axial" else ""
+    if hasattr(points, "axes"):  # a PointSet: its axes and its list rows
+        groups = [("--grid", {a.name: a.values for a in points.axes}), ("--list", {})]
+        rows = [] if points.rows == ({},) else points.rows
+    else:
+        groups, rows = [("parameter", {})], points
+    for row in rows:
+        for name, v in row.items():
+            groups[-1][1].setdefault(name, []).append(v)
+    for where, values in groups:
+        sweep_values.check_kinds(spec.model, kind, values, where)
 
 
 # -- one point ------------------------------------------------------------------------------------
@@ -193,21 +212,27 @@ def _axial(spec: SweepSpec, q: dict) -> dict:
             nontriv = mod[np.abs(mod - 1.0) > 1e-6] if res.trivial_multipliers() else mod
             out["max_multiplier"] = float(nontriv[0]) if nontriv.size else math.nan
         return out
-    from ..numerics.integrators import AxialIntegrator
+    from ..numerics.integrators import AxialIntegrator, check_work, default_keep_nodes
 
     t_end = float(b.get("t_end", spec.t_end or DEFAULT_T_END["axial"]))
     if not 0.0 < t_end <= 1e7:
         raise ParameterError("t_end", t_end, "in (0, 1e7]")
-    integ = AxialIntegrator(params, MethodOptions(**kw), w1_0=b.get("w1_0"))
+    opts = MethodOptions(**kw)
+    check_work(params, opts, t_end)
+    # the record keeps a trailing window, as `axial simulate` does: memory is bounded for
+    # any t_end (the default runs, t_end 400, are shorter than the window)
+    integ = AxialIntegrator(params, opts, w1_0=b.get("w1_0"), keep=budget.KEEP_TIME,
+                            keep_nodes=default_keep_nodes())
     integ.advance(t_end)
     tr = integ.trajectory()
     from ..numerics.measure import measure
 
     m = measure(tr, settle=float(b.get("settle", 0.5)))
     out = m.to_dict()
-    out.update({"t_end": float(tr.t[-1]), "events": int(len(tr.events)), "steps": integ.steps,
-                "invariant_drift": abs(integ.invariant() - integ.invariant0),
-                "wall_time": integ.wall_time, "units": "dimensionless"})
+    out.update({"t_end": float(tr.t[-1]), "events": int(len(tr.events) + integ.dropped_events),
+                "steps": integ.steps, "invariant_drift": abs(integ.invariant() - integ.invariant0),
+                "wall_time": integ.wall_time, "units": "dimensionless",
+                "kept": dict(tr.window, events=int(len(tr.events)))})
     return out
 
 
@@ -235,7 +260,7 @@ def si_params(base, q: dict):
 
 
 def _coupled(spec: SweepSpec, q: dict) -> dict:
-    from ..numerics.coupled_integrator import CoupledOptions, simulate
+    from ..numerics.coupled_integrator import CoupledOptions, default_keep_nodes, simulate
     from ..numerics.metrics import coupled_metrics
     from ..physics.coupled import DimParams, SIParams
 
@@ -254,13 +279,15 @@ def _coupled(spec: SweepSpec, q: dict) -> dict:
     settle = float(q.get("settle", 0.5))
     if not 0.0 <= settle <= 0.95:
         raise ParameterError("settle", settle, "in [0, 0.95]")
-    tr = simulate(p, opts, t_end)
+    tr = simulate(p, opts, t_end, keep=budget.KEEP_TIME, keep_nodes=default_keep_nodes())
     m = coupled_metrics(tr, settle=settle, si=si)
     out = m.to_dict()
     dim = p.to_dict()
     dim["lambda"] = dim.pop("lambda_")
     out.update({"dimensionless": dim, "tau_n0": p.tau_n0, "h": tr.options["h"],
-                "steps": tr.steps, "events": int(len(tr.events)), "wall_time": tr.wall_time})
+                "steps": tr.steps,
+                "events": int(len(tr.events) + tr.window.get("dropped_events", 0)),
+                "wall_time": tr.wall_time, "kept": dict(tr.window, events=len(tr.events))})
     if si is not None:
         out.update({"rpm": si.Omega0 / RPM, "wob": si.W0, "V0": si.V0, "T0": si.T0})
     if spec.analyzer:
@@ -280,21 +307,26 @@ def _coupled(spec: SweepSpec, q: dict) -> dict:
 
 
 def _cosim(spec: SweepSpec, q: dict) -> dict:
-    from ..cosim.system import cosimulate
+    from ..cosim.system import cosimulate, metrics
 
     base, _ = _preset(spec.preset)
     si = si_params(base, q)
     td = {k[len(TOPDRIVE_PREFIX):]: float(v) for k, v in q.items()
           if k.startswith(TOPDRIVE_PREFIX)}
     t_end = float(q.get("t_end", spec.t_end or DEFAULT_T_END["cosim"]))
-    _, summary = cosimulate(controller=str(q.get("controller", "softspeed")), preset=None,
+    settle = float(q.get("settle", 0.5))
+    if not 0.0 <= settle <= 0.95:
+        raise ParameterError("settle", settle, "in [0, 0.95]")
+    res, summary = cosimulate(controller=str(q.get("controller", "softspeed")), preset=None,
                             t_end=t_end, step=float(q.get("step", 1e-3)),
                             algorithm=str(q.get("algorithm", "gauss-seidel")), fmus=spec.fmus,
-                            drillbit={k: getattr(si, k) for k in SI_NAMES}, topdrive=td or None)
+                            drillbit={k: getattr(si, k) for k in SI_NAMES}, topdrive=td or None,
+                            keep=budget.COSIM_KEEP)
+    if settle != 0.5:  # the metrics over the last 1 - settle of the run
+        summary.update(metrics(res, si.a, settle))
     summary.pop("preset", None)
     summary.update({"rpm": si.Omega0 / RPM, "wob": si.W0})
     return summary
-
 
 
 def warm(spec: SweepSpec) -> None:
