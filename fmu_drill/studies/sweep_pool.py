@@ -31,11 +31,12 @@ def window(nworkers: int) -> int:
     return max(64, 4 * int(nworkers))
 
 
-def die_with_parent(parent: int) -> bool:
+def die_with_parent(parent: int, use_prctl: bool = True) -> bool:
     """End this process when ``parent`` (its parent's pid) is gone. Returns whether the
-    kernel's parent-death signal was set (Linux); the watchdog thread runs in any case."""
+    kernel's parent-death signal was set (Linux; ``use_prctl=False`` leaves it to the
+    watchdog, for the test of the other platforms' path); the watchdog runs in any case."""
     armed = False
-    if sys.platform.startswith("linux"):
+    if use_prctl and sys.platform.startswith("linux"):
         try:
             import ctypes
 
@@ -88,7 +89,7 @@ def pool_results(spec: SweepSpec, points: Sequence[dict], todo: Iterable[int], n
         max_workers=n, mp_context=ctx, initializer=_init_worker,
         initargs=(os.getpid(), tuple(close_fds))))
     pending: set = set()
-    stack.push(lambda et, e, tb: _stop(ex, pending, et is not None))
+    stack.push(lambda et, e, tb: _stop(ex, et is not None))
     return _stream(ex, spec, points, iter(todo), pending, window(n)), n
 
 
@@ -108,15 +109,14 @@ def _stream(ex, spec, points, todo: Iterator[int], pending: set, size: int
         yield from sorted((f.result() for f in done), key=lambda r: r["index"])
 
 
-def _stop(ex, pending: set, failed: bool) -> None:
-    """Cancel what has not started; after a failure or an interruption also kill the workers
-    (their points are lost, a resume reruns them) instead of waiting for them."""
-    for f in pending:
-        f.cancel()
+def _stop(ex, failed: bool) -> None:
+    """After a failure or an interruption kill the workers instead of waiting for them (their
+    points are lost, a resume reruns them). The executor then finds itself broken and fails
+    the futures left; none is cancelled here, which would race with that (on Python 3.11
+    its manager thread dies on a cancelled future)."""
     if failed:
         for p in list(getattr(ex, "_processes", {}).values()):  # the executor's workers
             try:
                 p.kill()
             except (OSError, ValueError):  # pragma: no cover - already gone
                 pass
-        ex.shutdown(wait=False, cancel_futures=True)
