@@ -20,6 +20,8 @@ from .common import (
 )
 from .keep import add_keep_options
 
+RPM_RANGE = (1.0, 400.0)  # --rpm [rev/min]
+
 
 def register(sub) -> None:
     b = sub.add_parser("build", help="build DrillBit.fmu, TopDrive.fmu and DrillString.fmu "
@@ -37,7 +39,8 @@ def register(sub) -> None:
                        "model, SI) and the TopDrive FMU (inertia, torque limit, controller). "
                        "Metrics (MODEL.md section 7) over the second half of the run.")
     c.add_argument("--controller", choices=("stiff", "softspeed", "ztorque"),
-                   default="softspeed", help="top-drive controller (default softspeed)")
+                   default=None, help="top-drive controller (default softspeed; not with "
+                   "--ssp)")
     c.add_argument("--preset", type=PRESET, default=None,
                    help="SI preset of the drilling system (a name of `fmu-drill presets`, or a "
                    "path to a .toml file); default: the FMU's built-in field-like set")
@@ -46,8 +49,9 @@ def register(sub) -> None:
                    help="simulated time in (0, 1e5] s (default 20, or the SSP file's stopTime)")
     c.add_argument("--step", type=Number(1e-6, 0.1, unit="s"), default=1e-3,
                    help="communication step in [1e-6, 0.1] s (default 1e-3)")
-    c.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
-                   help="coupling (default gauss-seidel)")
+    c.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default=None,
+                   help="coupling (default gauss-seidel; not with --ssp, which runs "
+                   "Gauss-Seidel in the order of the file)")
     c.add_argument("--fmus", type=InDir("DrillBit.fmu", "TopDrive.fmu"), default=None,
                    help="existing folder with DrillBit.fmu and TopDrive.fmu (`fmu-drill build "
                    "--out DIR`); default: a cache, built when missing")
@@ -57,9 +61,10 @@ def register(sub) -> None:
                    "presets`) instead of the two-FMU system; --t-end defaults to 60 s; JSON "
                    "adds first_mode_hz [Hz] and stick_slip_period [s] (null when the bit does "
                    "not stick)")
-    c.add_argument("--rpm", type=Number(1.0, 400.0, unit="rpm"), default=None,
+    c.add_argument("--rpm", type=Number(*RPM_RANGE, unit="rpm"), default=None,
                    help="with --string: surface speed set-point in [1, 400] rpm (default: "
-                   "the preset's)")
+                   "the preset's); where the bit model of the preset accepts only part of it "
+                   "(a slow speed at a light weight), the message gives that part")
     c.add_argument("--wob", type=Number(0.0, 1e7, lo_open=True, unit="N"), default=None,
                    help="with --string: weight on bit in (0, 1e7] N (default: the preset's)")
     c.add_argument("--ssp", type=InFile(".ssp", ".ssd"), default=None, metavar="FILE",
@@ -99,17 +104,36 @@ def run_build(args) -> int:
     return 0
 
 
-def run_cosim(args) -> int:
-    from ..cosim.system import cosimulate
+# options of the built-in systems that an SSP file defines itself
+NOT_WITH_SSP = ("string", "controller", "preset", "algorithm", "rpm", "wob", "fmus")
 
+
+def check_combination(args) -> None:
+    """Options that the chosen system would silently ignore are refused (one line, exit 2)."""
     if args.ssp:
-        if args.string:
-            raise ParameterError("string", args.string, "not given with --ssp")
-        return run_ssp_file(args)
+        for name in NOT_WITH_SSP:
+            if getattr(args, name) is not None:
+                raise ParameterError(f"--{name}", getattr(args, name), "not given with --ssp "
+                                     "(the SSP file defines its FMUs, their parameters and "
+                                     "their coupling)")
+        return
+    if args.record is not None:
+        raise ParameterError("--record", args.record, "given only with --ssp")
     if args.string is None:
         for name in ("rpm", "wob"):
             if getattr(args, name) is not None:
-                raise ParameterError(name, getattr(args, name), "given only with --string")
+                raise ParameterError(f"--{name}", getattr(args, name),
+                                     "given only with --string")
+
+
+def run_cosim(args) -> int:
+    from ..cosim.system import cosimulate
+
+    check_combination(args)
+    if args.ssp:
+        return run_ssp_file(args)
+    args.controller = args.controller or "softspeed"
+    args.algorithm = args.algorithm or "gauss-seidel"
     default_t = 60.0 if args.string else 20.0
     t_end, step, n = time_grid(default_t if args.t_end is None else args.t_end, args.step,
                                1e-6, 0.1)
@@ -136,9 +160,10 @@ def run_cosim(args) -> int:
     if args.string:
         return run_string(args, t_end, step, lambda: bar, progress)
     try:
-        res, summary = cosimulate(args.controller, args.preset, t_end, step, args.algorithm,
-                                  fmus=args.fmus, progress=progress,
-                                  record_every=args.record_every, keep=args.keep)
+        with fmu_errors_once():
+            res, summary = cosimulate(args.controller, args.preset, t_end, step,
+                                      args.algorithm, fmus=args.fmus, progress=progress,
+                                      record_every=args.record_every, keep=args.keep)
     except CosimError as exc:  # an FMU refused a step: reported naming --step (exit 2)
         raise NumericalError(str(exc)) from None
     finally:
@@ -162,7 +187,9 @@ def run_cosim(args) -> int:
 
 
 def run_ssp_file(args) -> int:
-    """``cosim --ssp FILE``: any SSP system; summary with the final value of every output."""
+    """``cosim --ssp FILE``: any SSP system; summary with the final value of every output.
+    The file is read, checked and unpacked once (``read_ssp``) and that system is run."""
+    from ..cosim.master import CosimError
     from ..cosim.ssp_reader import read_ssp, run_ssp
 
     step = check_finite("step", args.step)
@@ -171,22 +198,23 @@ def run_ssp_file(args) -> int:
     with read_ssp(args.ssp) as system:  # every defect of the file before any FMU starts
         t_end = args.t_end if args.t_end is not None else (
             system.stop_time - system.start_time if system.stop_time is not None else None)
-    if t_end is None:
-        raise ParameterError("t-end", None, "given: the SSP file has no stopTime")
-    t_end = check_finite("t-end", t_end)
-    if not 0 < t_end <= 1e5:
-        raise ParameterError("t-end", t_end, "in (0, 1e5] s")
-    from ..cosim.master import CosimError
+        if t_end is None:
+            raise ParameterError("t-end", None, "given: the SSP file has no stopTime")
+        t_end = check_finite("t-end", t_end)
+        if not 0 < t_end <= 1e5:
+            raise ParameterError("t-end", t_end, "in (0, 1e5] s")
+        try:
+            with fmu_errors_once():
+                res, summary = run_ssp(system, t_end, step, record_every=args.record_every,
+                                       keep=args.keep, record=(
+                    [p.strip() for p in args.record.split(",") if p.strip()]
+                    if args.record else None))
+        except CosimError as exc:  # the system failed while running: one line, status 1
+            import sys
 
-    try:
-        res, summary = run_ssp(args.ssp, t_end, step, record_every=args.record_every,
-                               keep=args.keep, record=(
-            [p.strip() for p in args.record.split(",") if p.strip()] if args.record else None))
-    except CosimError as exc:  # the system failed while running: one line, status 1
-        import sys
-
-        print(f"fmu-drill: error: {args.ssp}: {exc}", file=sys.stderr)
-        return 1
+            print(f"fmu-drill: error: {args.ssp}: {' '.join(str(exc).split())}",
+                  file=sys.stderr)
+            return 1
     with Outputs() as out:
         if args.out:
             res.save(out.path(args.out))
@@ -204,6 +232,24 @@ def run_ssp_file(args) -> int:
     return 0
 
 
+class fmu_errors_once:  # noqa: N801 - used as ``with fmu_errors_once():``
+    """An FMU's error messages are part of the one error line the command prints
+    (CosimError carries them): while a co-simulation runs, the master's logger does not
+    print them a second time (its warnings still show)."""
+
+    def __enter__(self):
+        import logging
+
+        self.log = logging.getLogger("fmu_drill.cosim.master")
+        self.filter = lambda record: record.levelno < logging.ERROR
+        self.log.addFilter(self.filter)
+        return self
+
+    def __exit__(self, *exc):
+        self.log.removeFilter(self.filter)
+        return False
+
+
 def check_string_args(args) -> None:
     """--string with --preset or with a --fmus folder lacking DrillString.fmu: refused; the
     preset loads (values in range)."""
@@ -218,6 +264,41 @@ def check_string_args(args) -> None:
         raise ParameterError("fmus", args.fmus, "a folder with DrillString.fmu too for "
                              "--string (`fmu-drill build --out DIR`)")
     load_string_preset(args.string)
+    lo, hi = string_rpm_range(args.string, args.wob)
+    if args.rpm is not None and not lo <= args.rpm <= hi:
+        at = f" at --wob {args.wob:g} N" if args.wob is not None else ""
+        raise ParameterError("--rpm", args.rpm, f"in [{lo:g}, {hi:g}] rpm for --string "
+                             f"{args.string}{at} (the speeds whose steady rate of penetration "
+                             "and rotation the bit model accepts)")
+
+
+def string_rpm_range(preset: str, wob: float | None) -> tuple[float, float]:
+    """The --rpm interval [rev/min] the bit model of a string preset accepts at this weight
+    (``SIParams.omega_range``) within the option's [1, 400], rounded inwards to 4 digits."""
+    import math
+
+    from ..numerics.drilling_system import preset_system
+
+    try:
+        _, _, bit, _ = preset_system(preset, wob=wob)
+    except ParameterError as exc:
+        if exc.name == "W0" and wob is not None:
+            raise ParameterError("--wob", wob, exc.allowed) from None
+        raise
+    lo, hi = (w * 30.0 / math.pi for w in bit.omega_range())
+    return _digits4(max(lo, RPM_RANGE[0]), math.ceil), _digits4(min(hi, RPM_RANGE[1]),
+                                                                   math.floor)
+
+
+def _digits4(x: float, rounding) -> float:
+    """``x`` to 4 significant digits, rounded by ``rounding`` (math.ceil: never below x) unless
+    it has no more digits than that."""
+    import math
+
+    unit = 10.0 ** (math.floor(math.log10(x)) - 3)
+    q = x / unit
+    q = round(q) if abs(q - round(q)) < 1e-9 else rounding(q)
+    return float(f"{q * unit:.4g}")
 
 
 def run_string(args, t_end: float, step: float, bar, progress) -> int:
@@ -228,10 +309,11 @@ def run_string(args, t_end: float, step: float, bar, progress) -> int:
     from ..errors import NumericalError
 
     try:
-        res, summary = cosimulate_string(args.string, args.controller, args.rpm, args.wob,
-                                         t_end, step, fmus=args.fmus,
-                                         algorithm=args.algorithm, progress=progress,
-                                         record_every=args.record_every, keep=args.keep)
+        with fmu_errors_once():
+            res, summary = cosimulate_string(args.string, args.controller, args.rpm,
+                                             args.wob, t_end, step, fmus=args.fmus,
+                                             algorithm=args.algorithm, progress=progress,
+                                             record_every=args.record_every, keep=args.keep)
     except CosimError as exc:  # an FMU refused a step: reported naming --step (exit 2)
         raise NumericalError(str(exc)) from None
     finally:

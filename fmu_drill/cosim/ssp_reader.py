@@ -12,19 +12,33 @@ and parameter mappings are refused with a message naming them.
 
 Every defect of the file is a :class:`~fmu_drill.errors.ParameterError` naming the file, the
 element and what is wrong (a missing FMU, an unknown variable, a connector that is not an
-output/input of its FMU), raised before any FMU is instantiated.
+output/input of its FMU, a value of the wrong type or outside the FMU's min/max, an input
+driven twice, a component feeding itself: :mod:`.ssp_checks`), raised before any FMU is
+instantiated. An archive is unpacked once, member by member, within the sizes it declares
+and :func:`~.ssp_checks.extract_limit` (a zip bomb is refused before anything is written);
+``run_ssp`` takes the system ``read_ssp`` returned, so nothing is unpacked twice. An FMU that
+refuses its parameters while it is set up is bad input too (ParameterError naming it).
 """
 
 from __future__ import annotations
 
+import math
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import ParameterError
+from .ssp_checks import (
+    check_archive,
+    check_connections,
+    check_fmu_archive,
+    check_parameters,
+    extract_limit,
+)
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
@@ -34,11 +48,15 @@ _FMU_TYPES = ("application/x-fmu-sharedlibrary", None)
 
 @dataclass
 class SspComponent:
-    """One FMU of the system: instance ``name``, ``path`` of the extracted .fmu, ``start``."""
+    """One FMU of the system: instance ``name``, ``path`` of the extracted .fmu, ``start``
+    values, the SSV type of each (``kinds``: Real, Integer, Boolean, String, Enumeration) and
+    the FMU's model description (``md``, read once)."""
 
     name: str
     path: Path
     start: dict = field(default_factory=dict)
+    kinds: dict = field(default_factory=dict)
+    md: object = None
 
 
 @dataclass
@@ -51,6 +69,7 @@ class SspSystem:
     start_time: float = 0.0
     stop_time: float | None = None
     workdir: Path | None = None
+    source: Path | None = None  # the file read
 
     def close(self) -> None:
         if self.workdir is not None:
@@ -68,7 +87,8 @@ def _bad(path, what: str) -> ParameterError:
     return ParameterError("--ssp", str(path), f"a valid SSP 1.0 system file ({what})")
 
 
-def _param_values(elem, path) -> dict:
+def _param_values(elem, path, kinds: dict) -> dict:
+    """{name: value} of the ssv:Parameter elements; ``kinds`` gets each one's SSV type."""
     out = {}
     for p in elem.iterfind(".//ssv:Parameter", NS):
         name = p.get("name")
@@ -94,6 +114,7 @@ def _param_values(elem, path) -> dict:
                 raise _bad(path, f"parameter {name!r} has the unsupported type {kind}")
         except ValueError:
             raise _bad(path, f"parameter {name!r}: {raw!r} is not a {kind}") from None
+        kinds[name] = kind
     return out
 
 
@@ -105,7 +126,9 @@ def _parse_xml(text: bytes, path, what: str):
 
 
 def read_ssp(path: str | Path) -> SspSystem:
-    """Read (and for an archive, extract) an SSP system; check every FMU and connection."""
+    """Read (and for an archive, extract) an SSP system; check every FMU, parameter and
+    connection (:mod:`.ssp_checks`). Extraction is capped by the sizes the archive declares
+    (refused before anything is written) and by the bytes actually written."""
     path = Path(path)
     if not path.exists():
         raise ParameterError("--ssp", str(path), "an existing .ssp or .ssd file")
@@ -115,19 +138,8 @@ def read_ssp(path: str | Path) -> SspSystem:
     if zipfile.is_zipfile(path):
         workdir = Path(tempfile.mkdtemp(prefix="fmu-drill-ssp-"))
         try:
-            with zipfile.ZipFile(path) as z:
-                bad = z.testzip()
-                if bad is not None:
-                    raise _bad(path, f"archive member {bad} is corrupted")
-                for member in z.namelist():  # no member may leave the extraction folder
-                    target = (workdir / member).resolve()
-                    if not str(target).startswith(str(workdir.resolve())):
-                        raise _bad(path, f"archive member {member} points outside the archive")
-                z.extractall(workdir)
-        except (zipfile.BadZipFile, OSError, EOFError) as exc:
-            shutil.rmtree(workdir, ignore_errors=True)
-            raise _bad(path, f"unreadable archive: {exc}") from None
-        except ParameterError:
+            _extract(path, workdir)
+        except BaseException:
             shutil.rmtree(workdir, ignore_errors=True)
             raise
         ssd = workdir / "SystemStructure.ssd"
@@ -145,6 +157,48 @@ def read_ssp(path: str | Path) -> SspSystem:
         raise
 
 
+def _extract(path: Path, workdir: Path) -> None:
+    """Unpack the archive member by member, every CRC checked, no member outside
+    ``workdir``, at most the declared sizes and :func:`.ssp_checks.extract_limit` bytes."""
+    root = workdir.resolve()
+    try:
+        with zipfile.ZipFile(path) as z:
+            check_archive(z, "the archive", path)
+            for info in z.infolist():  # no member may leave the extraction folder
+                target = (workdir / info.filename).resolve()
+                if target != root and root not in target.parents:
+                    raise _bad(path, f"archive member {info.filename} points outside the "
+                               "archive")
+            budget = extract_limit()
+            for info in z.infolist():
+                target = workdir / info.filename
+                if info.is_dir():
+                    target.mkdir(parents=True, exist_ok=True)
+                    continue
+                target.parent.mkdir(parents=True, exist_ok=True)
+                budget -= _copy_member(z, info, target, budget, path)
+    except (zipfile.BadZipFile, EOFError, zlib.error) as exc:
+        raise _bad(path, f"unreadable archive: {' '.join(str(exc).split())}") from None
+    except OSError as exc:
+        raise _bad(path, f"cannot be unpacked: {exc.strerror or exc}") from None
+
+
+def _copy_member(z, info, target: Path, budget: int, path) -> int:
+    """Write one member; bytes beyond its declared size or the budget stop it (a header that
+    lies). Returns the bytes written; a corrupted member fails its CRC check here."""
+    n = 0
+    with z.open(info) as src, open(target, "wb") as dst:
+        while True:
+            block = src.read(1 << 20)
+            if not block:
+                return n
+            n += len(block)
+            if n > info.file_size or n > budget:
+                raise _bad(path, f"archive member {info.filename} unpacks to more than it "
+                           "declares or than the limit (FMU_DRILL_SSP_LIMIT)")
+            dst.write(block)
+
+
 def _read_ssd(ssd: Path, base: Path, path: Path, workdir) -> SspSystem:
     root = _parse_xml(ssd.read_bytes(), path, ssd.name)
     if root.tag != f"{{{NS['ssd']}}}SystemStructureDescription":
@@ -154,37 +208,10 @@ def _read_ssd(ssd: Path, base: Path, path: Path, workdir) -> SspSystem:
         raise _bad(path, "no ssd:System")
     comps: list[SspComponent] = []
     for c in system.iterfind("ssd:Elements/*", NS):
-        tag = c.tag.rsplit("}", 1)[-1]
-        if tag != "Component":
-            raise _bad(path, f"element {c.get('name')!r} is a {tag}; only FMU components "
-                       "are supported")
-        name, source = c.get("name"), c.get("source")
-        if not name or not source:
-            raise _bad(path, "a component without name or source")
-        if c.get("type") not in _FMU_TYPES:
-            raise _bad(path, f"component {name!r} has type {c.get('type')}; only FMUs")
-        fmu = (base / source).resolve()
-        if not fmu.is_file():
-            raise ParameterError(f"component {name}", source,
-                                 f"an FMU present in the system ({fmu} is missing)")
-        start: dict = {}
-        for b in c.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-            if b.find("ssd:ParameterMapping", NS) is not None:
-                raise _bad(path, f"component {name!r}: parameter mappings are not supported")
-            src = b.get("source")
-            if src:
-                f = (base / src).resolve()
-                if not f.is_file():
-                    raise ParameterError(f"component {name}", src,
-                                         "an existing parameter file (.ssv)")
-                start.update(_param_values(_parse_xml(f.read_bytes(), path, src), path))
-            else:
-                pv = b.find("ssd:ParameterValues", NS)
-                if pv is not None:
-                    start.update(_param_values(pv, path))
-        if any(x.name == name for x in comps):
-            raise _bad(path, f"two components named {name!r}")
-        comps.append(SspComponent(name, fmu, start))
+        comp = _component(c, base, path)
+        if any(x.name == comp.name for x in comps):
+            raise _bad(path, f"two components named {comp.name!r}")
+        comps.append(comp)
     if not comps:
         raise _bad(path, "no FMU components")
     conns = []
@@ -195,25 +222,68 @@ def _read_ssd(ssd: Path, base: Path, path: Path, workdir) -> SspSystem:
             raise _bad(path, "a connection to or from the system boundary (startElement "
                        "and endElement must name components)")
         conns.append((f"{a[0]}.{a[1]}", f"{b[0]}.{b[1]}"))
-    exp = root.find("ssd:DefaultExperiment", NS)
-    t0, t1 = 0.0, None
-    if exp is not None:
-        try:
-            t0 = float(exp.get("startTime", 0.0))
-            t1 = float(exp.get("stopTime")) if exp.get("stopTime") else None
-        except ValueError:
-            raise _bad(path, "DefaultExperiment times are not numbers") from None
-    sys_ = SspSystem(system.get("name") or ssd.stem, comps, conns, t0, t1, workdir)
+    t0, t1 = _experiment(root.find("ssd:DefaultExperiment", NS), path)
+    sys_ = SspSystem(system.get("name") or ssd.stem, comps, conns, t0, t1, workdir, path)
     _check_variables(sys_, path)
     return sys_
 
 
+def _component(c, base: Path, path: Path) -> SspComponent:
+    """One ssd:Component: its FMU and its parameter values (inline or in .ssv files)."""
+    tag = c.tag.rsplit("}", 1)[-1]
+    if tag != "Component":
+        raise _bad(path, f"element {c.get('name')!r} is a {tag}; only FMU components "
+                   "are supported")
+    name, source = c.get("name"), c.get("source")
+    if not name or not source:
+        raise _bad(path, "a component without name or source")
+    if c.get("type") not in _FMU_TYPES:
+        raise _bad(path, f"component {name!r} has type {c.get('type')}; only FMUs")
+    fmu = (base / source).resolve()
+    if not fmu.is_file():
+        raise ParameterError(f"component {name}", source,
+                             f"an FMU present in the system ({fmu} is missing)")
+    start: dict = {}
+    kinds: dict = {}
+    for b in c.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+        if b.find("ssd:ParameterMapping", NS) is not None:
+            raise _bad(path, f"component {name!r}: parameter mappings are not supported")
+        src = b.get("source")
+        if src:
+            f = (base / src).resolve()
+            if not f.is_file():
+                raise ParameterError(f"component {name}", src,
+                                     "an existing parameter file (.ssv)")
+            start.update(_param_values(_parse_xml(f.read_bytes(), path, src), path, kinds))
+        else:
+            pv = b.find("ssd:ParameterValues", NS)
+            if pv is not None:
+                start.update(_param_values(pv, path, kinds))
+    return SspComponent(name, fmu, start, kinds)
+
+
+def _experiment(exp, path) -> tuple[float, float | None]:
+    """(startTime, stopTime or None) of ssd:DefaultExperiment: finite, stop after start."""
+    if exp is None:
+        return 0.0, None
+    try:
+        t0 = float(exp.get("startTime", 0.0))
+        t1 = float(exp.get("stopTime")) if exp.get("stopTime") else None
+    except ValueError:
+        raise _bad(path, "DefaultExperiment times are not numbers") from None
+    if not math.isfinite(t0) or (t1 is not None and not (math.isfinite(t1) and t1 > t0)):
+        raise _bad(path, "DefaultExperiment times finite, stopTime after startTime")
+    return t0, t1
+
+
 def _check_variables(system: SspSystem, path) -> None:
-    """Every parameter and connector names a variable of its FMU with the right causality."""
+    """Every FMU readable (and not a zip bomb), every parameter and connection meaningful
+    (:mod:`.ssp_checks`)."""
     from fmpy import read_model_description
 
     mds = {}
     for c in system.components:
+        check_fmu_archive(c, path)
         try:
             md = read_model_description(str(c.path))
         except Exception as exc:  # noqa: BLE001 - any unreadable FMU is the file's defect
@@ -222,34 +292,26 @@ def _check_variables(system: SspSystem, path) -> None:
         if md.fmiVersion != "2.0" or md.coSimulation is None:
             raise ParameterError(f"component {c.name}", c.path.name,
                                  "an FMI 2.0 co-simulation FMU")
+        c.md = md
         mds[c.name] = {v.name: v for v in md.modelVariables}
-        for p in c.start:
-            if p not in mds[c.name]:
-                raise ParameterError(f"{c.name}.{p}", c.start[p],
-                                     f"a variable of {md.modelName}")
-    for a, b in system.connections:
-        for key, want in ((a, "output"), (b, "input")):
-            inst, _, var = key.partition(".")
-            if inst not in mds:
-                raise ParameterError("connection", key, "'instance.variable' with instance "
-                                     "in " + ", ".join(mds))
-            v = mds[inst].get(var)
-            if v is None:
-                raise ParameterError("connection", key, f"a variable of {inst}")
-            if v.causality != want:
-                raise ParameterError("connection", key, f"an {want} of {inst} (it is "
-                                     f"{v.causality})")
-            if v.type != "Real":
-                raise ParameterError("connection", key, "a Real variable")
+        check_parameters(c, mds[c.name], md.modelName)
+    check_connections(system.connections, mds)
+
+
+def _md(c: SspComponent):
+    if c.md is None:
+        from fmpy import read_model_description
+
+        c.md = read_model_description(str(c.path))
+    return c.md
 
 
 def can_roll_back(system: SspSystem) -> list[str]:
     """Names of the components that cannot save and restore their state."""
-    from fmpy import read_model_description
 
     out = []
     for c in system.components:
-        cs = read_model_description(str(c.path)).coSimulation
+        cs = _md(c).coSimulation
         if not cs.canGetAndSetFMUstate:
             out.append(c.name)
     return out
@@ -266,11 +328,10 @@ def record_list(system: SspSystem, patterns: list[str] | None = None) -> list[st
     case: the master reads them to feed the inputs."""
     from fnmatch import fnmatchcase
 
-    from fmpy import read_model_description
 
     names = []
     for c in system.components:
-        for v in read_model_description(str(c.path)).modelVariables:
+        for v in _md(c).modelVariables:
             if v.causality == "output" and v.type in ("Real", "Boolean"):
                 names.append(f"{c.name}.{v.name}")
     if patterns is None:
@@ -284,10 +345,11 @@ def record_list(system: SspSystem, patterns: list[str] | None = None) -> list[st
     return out
 
 
-def run_ssp(path: str | Path, t_end: float | None = None, step: float = 1e-3,
+def run_ssp(path: str | Path | SspSystem, t_end: float | None = None, step: float = 1e-3,
             record: list[str] | None = None, progress=None, max_halvings: int = 4,
             chunk: int = 1000, record_every: int = 1, keep: float | None = 100.0):
-    """Run an SSP system; return (CosimResult, summary).
+    """Run an SSP system (a file, or the :class:`SspSystem` of ``read_ssp``, which the caller
+    then closes); return (CosimResult, summary).
 
     record: output name patterns to record ("instance.variable" globs, see ``record_list``).
     record_every, keep: the result holds every ``record_every``-th communication point of the
@@ -301,67 +363,103 @@ def run_ssp(path: str | Path, t_end: float | None = None, step: float = 1e-3,
     (the fast loop costs nothing extra until a discard). Without state saving a discard is an
     error naming the FMU, the call and the time.
     """
+    step = float(step)
+    if isinstance(path, SspSystem):
+        return _run(path, path.source, t_end, step, record, progress, max_halvings, chunk,
+                    record_every, keep)
+    with read_ssp(path) as system:
+        return _run(system, path, t_end, step, record, progress, max_halvings, chunk,
+                    record_every, keep)
+
+
+def _run(system, path, t_end, step, record, progress, max_halvings, chunk, record_every, keep):
+    from .master import FmuSpec
+
+    if t_end is None:
+        if system.stop_time is None:
+            raise ParameterError("--t-end", None, "given (the SSP file has no stopTime)")
+        t_end = system.stop_time - system.start_time
+    n = int(round(t_end / step))
+    if n < 1 or abs(n * step - t_end) > 1e-9 * max(1.0, t_end):
+        raise ParameterError("--t-end", t_end, f"a positive multiple of the step {step:g} s")
+    specs = [FmuSpec(c.name, c.path, c.start) for c in system.components]
+    roll = not can_roll_back(system)
+    record = record_list(system, record)
+    every = max(1, int(record_every))
+    chunk = max(every, chunk - chunk % every)  # decimation aligned across chunks
+    t_first = (system.start_time if keep is None
+               else system.start_time + max(0.0, t_end - keep))
+    with _master(specs, system, record, path) as m:
+        parts, rejected, wall = _chunks(m, system.start_time, n, step, chunk, every, roll,
+                                        max_halvings, t_first, progress)
+    return _result(system, path, parts, t_end, n, step, every, keep, t_first, rejected, wall,
+                   roll)
+
+
+def _master(specs, system, record, path):
+    """The Master of the system; an FMU that refuses its start values while it is set up
+    (out of its range, say) is bad input: ParameterError naming the file and the FMU."""
+    from .master import CosimError, Master
+
+    try:
+        return Master(specs, system.connections, record=record, t0=system.start_time)
+    except CosimError as exc:
+        raise ParameterError("--ssp", str(path), f"a system whose FMUs accept its values "
+                             f"({' '.join(str(exc).split())})") from None
+
+
+def _chunks(m, t0, n, step, chunk, every, roll, max_halvings, t_first, progress):
+    """Run ``n`` steps in chunks (rolled back and halved where an FMU discards a step);
+    (the kept parts, rejected steps, wall time)."""
+    from .master import CosimError
+
+    parts, rejected, wall, k = [], 0, 0.0, 0
+    while k < n:
+        kk = min(n, k + chunk)
+        t_to = t0 + kk * step
+        states = m.get_states() if roll else None
+        try:
+            r = m.run(t_to, step, record_every=every)
+        except CosimError as exc:
+            if not (roll and "returned discard" in str(exc)):
+                raise
+            m.set_states(states)
+            r = m.run(t_to, step, reject=lambda prev, new, cols: False,
+                      max_halvings=max_halvings, record_every=every)
+        finally:
+            if states is not None:
+                m.free_states(states)
+        parts.append(r)
+        while len(parts) > 1 and parts[1].t[0] <= t_first:  # older than the window
+            parts.pop(0)
+        rejected += r.rejected
+        wall += r.wall_time
+        k = kk
+        if progress is not None:
+            progress(k, n)
+    return parts, rejected, wall
+
+
+def _result(system, path, parts, t_end, n, step, every, keep, t_first, rejected, wall, roll):
     import numpy as np
 
-    from .master import CosimError, CosimResult, FmuSpec, Master
+    from .master import CosimResult
 
-    step = float(step)
-    with read_ssp(path) as system:
-        if t_end is None:
-            if system.stop_time is None:
-                raise ParameterError("--t-end", None, "given (the SSP file has no stopTime)")
-            t_end = system.stop_time - system.start_time
-        n = int(round(t_end / step))
-        if n < 1 or abs(n * step - t_end) > 1e-9 * max(1.0, t_end):
-            raise ParameterError("--t-end", t_end, f"a positive multiple of the step {step:g} s")
-        specs = [FmuSpec(c.name, c.path, c.start) for c in system.components]
-        roll = not can_roll_back(system)
-        record = record_list(system, record)
-        parts, rejected, wall = [], 0, 0.0
-        with Master(specs, system.connections, record=record, t0=system.start_time) as m:
-            every = max(1, int(record_every))
-            chunk = max(every, chunk - chunk % every)  # decimation aligned across chunks
-            t_first = (system.start_time if keep is None
-                       else system.start_time + max(0.0, t_end - keep))
-            k = 0
-            while k < n:
-                kk = min(n, k + chunk)
-                t_to = system.start_time + kk * step
-                states = m.get_states() if roll else None
-                try:
-                    r = m.run(t_to, step, record_every=every)
-                except CosimError as exc:
-                    if not (roll and "returned discard" in str(exc)):
-                        raise
-                    m.set_states(states)
-                    r = m.run(t_to, step, reject=lambda prev, new, cols: False,
-                              max_halvings=max_halvings, record_every=every)
-                finally:
-                    if states is not None:
-                        m.free_states(states)
-                parts.append(r)
-                while len(parts) > 1 and parts[1].t[0] <= t_first:  # older than the window
-                    parts.pop(0)
-                rejected += r.rejected
-                wall += r.wall_time
-                k = kk
-                if progress is not None:
-                    progress(k, n)
-        t = np.concatenate([parts[0].t] + [p.t[1:] for p in parts[1:]])
-        data = {c: np.concatenate([parts[0].data[c]] + [p.data[c][1:] for p in parts[1:]])
-                for c in parts[0].data}
-        first = int(np.searchsorted(t, t_first - 1e-9 * step))
-        t = t[first:]
-        data = {c: v[first:] for c, v in data.items()}
-        res = CosimResult(t=t, data=data, units=parts[0].units, steps=n, rejected=rejected,
-                          wall_time=wall, algorithm=parts[0].algorithm, step=step,
-                          meta={"ssp": str(path)})
-        summary = {"system": system.name, "components": [c.name for c in system.components],
-                   "connections": len(system.connections), "t_end": t_end, "step": step,
-                   "steps": n, "rejected": rejected, "rollback": roll, "wall_time": wall,
-                   "real_time_factor": t_end / wall if wall > 0 else None,
-                   "kept": {"t_start": float(t[0]), "t_end": float(t[-1]),
-                            "record_every": every, "keep": keep, "rows": int(t.size),
-                            "complete": bool(t[0] <= system.start_time)},
-                   "final": {k: float(v[-1]) for k, v in res.data.items()}}
-        return res, summary
+    t = np.concatenate([parts[0].t] + [p.t[1:] for p in parts[1:]])
+    data = {c: np.concatenate([parts[0].data[c]] + [p.data[c][1:] for p in parts[1:]])
+            for c in parts[0].data}
+    first = int(np.searchsorted(t, t_first - 1e-9 * step))
+    t = t[first:]
+    data = {c: v[first:] for c, v in data.items()}
+    res = CosimResult(t=t, data=data, units=parts[0].units, steps=n, rejected=rejected,
+                      wall_time=wall, algorithm=parts[0].algorithm, step=step,
+                      meta={"ssp": str(path)})
+    summary = {"system": system.name, "components": [c.name for c in system.components],
+               "connections": len(system.connections), "t_end": t_end, "step": step,
+               "steps": n, "rejected": rejected, "rollback": roll, "wall_time": wall,
+               "real_time_factor": t_end / wall if wall > 0 else None,
+               "kept": {"t_start": float(t[0]), "t_end": float(t[-1]),
+                        "record_every": every, "keep": keep, "rows": int(t.size),
+                        "complete": bool(t[0] <= system.start_time)},
+               "final": {k: float(v[-1]) for k, v in res.data.items()}}
+    return res, summary

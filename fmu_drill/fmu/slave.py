@@ -657,6 +657,11 @@ class FmuSlave(Fmi2Slave):
         for sv, v in zip(mv.findall("ScalarVariable"), self.VARIABLES, strict=True):
             if v.unit and v.type == "Real":
                 sv.find("Real").set("unit", v.unit)
+            if v.type in ("Real", "Integer") and v.causality in ("parameter", "input"):
+                el = sv.find(v.type)  # the range the slave checks, for importers to see
+                for key, bound in (("min", v.lo), ("max", v.hi)):
+                    if math.isfinite(bound):
+                        el.set(key, str(int(bound)) if v.type == "Integer" else repr(float(bound)))
         ms = root.find("ModelStructure")
         for child in list(ms):
             ms.remove(child)

@@ -336,6 +336,18 @@ class SIParams:
         """Force per unit of D in (8): n a zeta eps L* [N] (w_in = (W - W0)/W_scale)."""
         return self.n * self.a * self.zeta * self.eps * self.L_star
 
+    def omega_range(self) -> tuple[float, float]:
+        """The speeds Omega0 [rad/s] this set accepts with its other values held: omega0 =
+        Omega0 t* and v0 = V0 t*/L* (both proportional to Omega0, V0 = n d0 Omega0/(2 pi))
+        and Omega0 itself inside their rows of the range table (the lower ends of omega0 and
+        v0 are open, so the interval returned is open there; ``to_dimensionless`` refuses
+        what lies outside)."""
+        om = self.t_star  # omega0 and v0 per rad/s of Omega0
+        v0 = self.V0 * self.t_star / (self.L_star * self.Omega0)
+        lo = [SI["Omega0"].lo, DIM["omega0"].lo / om] + ([DIM["v0"].lo / v0] if v0 > 0 else [])
+        hi = [SI["Omega0"].hi, DIM["omega0"].hi / om] + ([DIM["v0"].hi / v0] if v0 > 0 else [])
+        return max(lo), min(hi)
+
     def to_dimensionless(self) -> DimParams:
         """The map of MODEL.md section 2 (derivation in docs/coupled-model.md)."""
         ts = self.t_star
