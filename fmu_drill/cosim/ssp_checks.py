@@ -23,6 +23,7 @@ import os
 import zipfile
 
 from ..errors import ParameterError
+from ..ranges import fmt
 
 INT32 = (-(2 ** 31), 2 ** 31 - 1)
 EXACT_FLOAT = 2 ** 53
@@ -88,8 +89,8 @@ def check_value(label: str, v, kind: str, value) -> None:
         lo, hi = _bound(v, "min"), _bound(v, "max")
         if (lo is not None and value < lo) or (hi is not None and value > hi):
             unit = f" {v.unit}" if getattr(v, "unit", None) else ""
-            raise ParameterError(label, value, f"in [{lo if lo is not None else '-inf'}, "
-                                 f"{hi if hi is not None else 'inf'}]{unit} (the FMU's "
+            raise ParameterError(label, value, f"in [{fmt(lo) if lo is not None else '-inf'}, "
+                                 f"{fmt(hi) if hi is not None else 'inf'}]{unit} (the FMU's "
                                  "min/max)")
 
 
