@@ -12,7 +12,7 @@ from .common import (
     print_json,
     print_table,
 )
-from .keep import add_keep_options
+from .keep import add_keep_options, check_kept
 
 
 def register(sub) -> None:
@@ -70,6 +70,8 @@ def run_simulate(args) -> int:
         from ..errors import ParameterError
 
         raise ParameterError("t-end", t_end, "in (0, 1e7]")
+    h = min(opts.h, 0.5 * params.tau)  # the integrator's nominal (longest) step
+    check_kept(args.keep, args.record_every, t_end, h, context=f" at h = {h:g}")
     tr, summary = simulate_summary(params, opts, t_end, args.w1_0, args.keep,
                                    args.record_every)
     with Outputs() as out:

@@ -18,7 +18,7 @@ from .common import (
     print_table,
     time_grid,
 )
-from .keep import add_keep_options
+from .keep import add_keep_options, check_kept
 
 RPM_RANGE = (1.0, 400.0)  # --rpm [rev/min]
 
@@ -91,14 +91,29 @@ def run_build(args) -> int:
     from ..cosim.build import build_fmus
 
     out = Path(args.out)
-    out.mkdir(exist_ok=True)
+
+    def unwritable(exc: OSError) -> ParameterError:
+        why = exc.strerror or type(exc).__name__
+        return ParameterError("--out", args.out, f"a folder this process can write ({why}"
+                              f"{': ' + exc.filename if exc.filename else ''})")
+
+    try:  # checked before the (minute-long) build: the folder and a file in it
+        out.mkdir(exist_ok=True)
+        stack = tempfile.TemporaryDirectory(prefix=".fmu-drill-build-", dir=out)
+    except OSError as exc:
+        raise unwritable(exc) from None
     # build beside the final place, move the FMUs there only when every build succeeded
-    with tempfile.TemporaryDirectory(prefix=".fmu-drill-build-", dir=out) as tmp:
+    with stack as tmp:
         built = build_fmus(tmp)
         paths = {}
         for name, path in built.items():
             paths[name] = out.resolve() / Path(path).name
-            os.replace(path, paths[name])
+            try:
+                os.replace(path, paths[name])
+            except OSError as exc:
+                for done in list(paths.values())[:-1]:  # all or none
+                    Path(done).unlink(missing_ok=True)
+                raise unwritable(exc) from None
     for name, path in paths.items():
         print(f"{name}: {path}")
     return 0
@@ -137,6 +152,8 @@ def run_cosim(args) -> int:
     default_t = 60.0 if args.string else 20.0
     t_end, step, n = time_grid(default_t if args.t_end is None else args.t_end, args.step,
                                1e-6, 0.1)
+    check_kept(args.keep, args.record_every, t_end, step, unit="s",
+               what="communication point", context=f" at --step {step:g} s")
     if args.string:  # every input checked before any FMU is built or run
         check_string_args(args)
     bar = None
@@ -203,6 +220,8 @@ def run_ssp_file(args) -> int:
         t_end = check_finite("t-end", t_end)
         if not 0 < t_end <= 1e5:
             raise ParameterError("t-end", t_end, "in (0, 1e5] s")
+        check_kept(args.keep, args.record_every, t_end, step, unit="s",
+                   what="communication point", context=f" at --step {step:g} s")
         try:
             with fmu_errors_once():
                 res, summary = run_ssp(system, t_end, step, record_every=args.record_every,

@@ -15,7 +15,7 @@ from .common import (
     print_json,
     print_table,
 )
-from .keep import add_keep_options
+from .keep import add_keep_options, check_kept
 
 
 def register(sub) -> None:
@@ -87,7 +87,12 @@ def _params(args):
 
 def run_simulate(args) -> int:
     from ..errors import check_range
-    from ..numerics.coupled_integrator import CoupledOptions, default_keep_nodes, simulate
+    from ..numerics.coupled_integrator import (
+        CoupledOptions,
+        default_keep_nodes,
+        default_step,
+        simulate,
+    )
     from ..numerics.metrics import coupled_metrics
 
     p, si, run = _params(args)
@@ -95,6 +100,8 @@ def run_simulate(args) -> int:
     check_range("t-end", t_end, 0.0, 1e6, lo_open=True)
     settle = check_range("settle", args.settle, 0.0, 0.95)
     opts = CoupledOptions(method=args.method, h=args.h, frozen=args.frozen)
+    h = opts.h if opts.h is not None else default_step(p)
+    check_kept(args.keep, args.record_every, t_end, h, settle, context=f" at h = {h:.3g}")
     # a numerical failure (NumericalError) is reported by the CLI naming the options given
     tr = simulate(p, opts, t_end, progress=not (args.no_progress or args.json),
                   record_stride=args.record_every, keep=args.keep,

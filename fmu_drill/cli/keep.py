@@ -39,3 +39,35 @@ def add_keep_options(p, default: float, unit: str, what: str = "node") -> None:
                    default=1,
                    metavar="K", help=f"keep every K-th {what} (integer >= 1, default 1 = all; "
                    f"{note})")
+
+
+MIN_ROWS = 10  # points of the settled run the measures need at least (SSI, extrema, ...)
+
+
+def check_kept(keep: float | None, record_every: int, t_end: float, step: float,
+               settle: float = 0.5, unit: str = "", what: str = "node",
+               context: str = "") -> None:
+    """Refuse ``--keep`` / ``--record-every`` that leave the measures of the settled run
+    (its last ``1 - settle``) fewer than :data:`MIN_ROWS` recorded points, where the whole
+    record would give them more; ``step`` is the recording step (for a variable-step
+    integrator its nominal step, the longest, so the count is a lower bound). Before: SSI
+    from one row, reported as 0.0."""
+    import math
+
+    from ..errors import ParameterError
+
+    span = (1.0 - settle) * t_end
+    full = math.floor(span / step + 1e-9) + 1
+    need = min(MIN_ROWS, full)
+    window = span if keep is None else min(span, keep)
+    kept = math.floor(window / (step * record_every) + 1e-9) + 1
+    if kept >= need:
+        return
+    u = f" {unit}" if unit else ""
+    why = (f"the measures of the settled run need at least {need} {what}s of it; this keeps "
+           f"{kept}{context}")
+    if keep is not None and math.floor(window / step + 1e-9) + 1 < need:
+        raise ParameterError("--keep", keep, f">= {(need - 1) * step * record_every:.3g}{u} "
+                             f"or 'all' ({why})")
+    every_max = max(1, math.floor(window / (step * (need - 1)) + 1e-9))
+    raise ParameterError("--record-every", record_every, f"<= {every_max} ({why})")

@@ -7,7 +7,7 @@ import math
 from ..errors import ParameterError, check_finite, check_int
 from ..ranges import STRING
 from .common import STRING_PRESET, Number, print_json, print_table, time_grid
-from .keep import add_keep_options
+from .keep import add_keep_options, check_kept
 
 
 def register(sub) -> None:
@@ -113,6 +113,11 @@ def run_modes(args) -> int:
     model = StringModel(string, dt=travel / cells, kind=family,
                         top="velocity" if args.top == "clamped" else "torque")
     f = modes(model, count)
+    if len(f) < count:  # a chain of N cells has N modes at most: say so, not a shorter list
+        raise ParameterError("--count", count, f"<= {len(f)} for --cells {cells} (the "
+                             f"discretized string of {model.cells} cells has {len(f)} modes; "
+                             f"one per cell: give --cells >= {count} "
+                             f"for {count})")
     top = lines[0]
     if len(lines) == 1:
         cont = uniform_frequencies(top.c, top.length, top.inertia, string.end_inertia,
@@ -153,6 +158,16 @@ def run_run(args) -> int:
         raise ParameterError("rpm", args.rpm, "in [1, 400] rpm")
     if args.wob is not None and not 0.0 < check_finite("wob", args.wob) <= 1e7:
         raise ParameterError("wob", args.wob, "in (0, 1e7] N")
+    check_kept(args.keep, args.record_every, t_end, step, unit="s",
+               what="communication point", context=f" at --step {step:g} s")
+    if args.rpm is not None:  # the part of [1, 400] the preset's bit model accepts
+        from .cosim import string_rpm_range
+
+        lo, hi = string_rpm_range(args.preset, args.wob)
+        if not lo <= args.rpm <= hi:
+            raise ParameterError("--rpm", args.rpm, f"in [{lo:g}, {hi:g}] rpm for --preset "
+                                 f"{args.preset} (the speeds whose steady rate of penetration "
+                                 "and rotation the bit model accepts)")
     sys_ = DrillingSystem.from_preset(args.preset, controller=args.controller, rpm=args.rpm,
                                       wob=args.wob, step=step, h_bit=min(step, 1e-3))
     res = run_window(sys_, t_end, args.record_every, args.keep)
