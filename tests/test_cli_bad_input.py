@@ -194,7 +194,23 @@ def files(tmp_path_factory) -> Files:
     data = Path(fs.whole_ssp).read_bytes()
     Path(fs.truncated_ssp).write_bytes(data[: len(data) // 2])
     Path(fs.flipped_ssp).write_bytes(_flip(data, 60))
+    Path(fs.binary_jsonl).write_bytes(np.random.default_rng(2).bytes(3000))
     return fs
+
+
+def _unwritable_dir(root: Path) -> str:
+    """A folder this process cannot write: a read-only one, or for root (who writes
+    anywhere on a normal file system) sysfs's /sys/kernel."""
+    ro = root / "read-only"
+    ro.mkdir(exist_ok=True)
+    ro.chmod(0o555)
+    for cand in (ro, Path("/sys/kernel")):
+        try:
+            (cand / ".probe").touch()
+        except OSError:
+            return str(cand)
+        (cand / ".probe").unlink()
+    pytest.fail("no unwritable folder to test with")
 
 
 # -- bad values of one option, from its type --------------------------------------------------
@@ -269,6 +285,28 @@ RUNTIME = [
     ("--preset", ["coupled", "simulate", "--preset", "field", "--n", "4"]),
     ("--psi", ["coupled", "simulate", "--n", "4"]),
     ("--eta", [*AX, "--method", "switch", "--eta", "10"]),
+    # hostile use (issue 15, item 9): refused before any work, one line naming the option
+    ("--set", ["sweep", "coupled", "--grid", "omega0=1:2:2", "--set", "h=abc"]),
+    ("--set", ["sweep", "axial", "--grid", "tau=1:2:2", "--set", "method=nosuch"]),
+    ("--grid", ["sweep", "axial", "--grid", "tau=1:2:1000000000"]),
+    ("--grid", ["sweep", "axial", "--grid", "tau=1:2:1000", "--grid", "lambda=1:2:1001"]),
+    ("--resume", ["sweep", "coupled", "--grid", "omega0=1:2:2", "--out", "{binary_jsonl}",
+                  "--resume"]),
+    ("sweep file", ["regime-map", "{binary_jsonl}", "--out", "{root}/map.png"]),
+    *[(opt, ["cosim", "--ssp", "{broken_ssd}", opt, val])
+      for opt, val in (("--controller", "stiff"), ("--algorithm", "jacobi"), ("--rpm", "60"),
+                       ("--preset", "field"), ("--wob", "4e4"), ("--fmus", "{root}/no-fmus"))],
+    ("--record", ["cosim", "--t-end", "0.01", "--record", "drillbit.*"]),
+    ("--rpm", ["cosim", "--string", "well-3km", "--rpm", "1"]),
+    ("--rpm", ["string", "run", "--preset", "well-3km", "--rpm", "1", "--t-end", "1"]),
+    ("--keep", ["cosim", "--t-end", "5", "--keep", "1e-9"]),
+    ("--record-every", ["cosim", "--t-end", "5", "--record-every", "100000"]),
+    ("--keep", [*AX, "--keep", "1e-9"]),
+    ("--record-every", [*AX, "--record-every", "100000"]),
+    ("--keep", ["coupled", "simulate", "--preset", "anti-resonance", "--t-end", "50", "--keep",
+                "1e-9"]),
+    ("--count", ["string", "modes", "--preset", "well-3km", "--count", "100", "--cells", "1"]),
+    ("--out", ["build", "--out", "{unwritable}"]),
 ]
 
 
@@ -377,7 +415,8 @@ def test_bad_input_found_after_parsing(name, argv, files, tmp_path, capsys, monk
                                                           "text_npz", "broken_toml",
                                                           "wrong_toml", "broken_ssd",
                                                           "whole_ssp", "truncated_ssp",
-                                                          "flipped_ssp")}, root=files.root)
+                                                          "flipped_ssp", "binary_jsonl")},
+                     root=files.root, unwritable=_unwritable_dir(files.root))
             for a in argv]
     code, _out, err = _run(capsys, monkeypatch, REAL, argv, tmp_path)
     _check(code, err, argv, name, tmp_path, files.root)
