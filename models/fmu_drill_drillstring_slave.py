@@ -51,8 +51,18 @@ def _runtime():
     return mod
 
 
-_base = importlib.import_module(_runtime().__name__ + ".fmu.drillstring_slave").DrillStringSlave
+def _slave_base():
+    return importlib.import_module(
+        _runtime().__name__ + ".fmu.drillstring_slave").DrillStringSlave
 
 
-class DrillString(_base):
-    """The DrillString FMU (all behaviour in fmu_drill.fmu.drillstring_slave)."""
+# pythonfmu 0.7 executes this script again at every instantiation (in this module's globals,
+# with fresh locals) and keeps every class that run defines alive for good (a list of its MRO
+# that it never frees): a class defined anew per instance is a leak of a few kB per instance
+# (docs/fmi.md, "Memory"; this script did that: 4.2 kB per cycle against 0.3-1.1 for the
+# others). The class made at the first import is therefore reused.
+if "DrillString" in globals():
+    DrillString = globals()["DrillString"]
+else:
+    class DrillString(_slave_base()):
+        """The DrillString FMU (all behaviour in fmu_drill.fmu.drillstring_slave)."""

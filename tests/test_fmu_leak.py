@@ -4,10 +4,11 @@ through fmpy, RSS measured in a child host process (tests/hosts/fmu_leak_cycles.
 pythonfmu 0.7 itself keeps memory per instantiation (docs/fmi.md, "Memory"): a trivial
 pythonfmu FMU (one input, one output, built here) grows the host by about 7 kB per cycle,
 because the slave script is executed again and the class it defines is never freed. The
-DrillBit and TopDrive scripts reuse one class, so they must stay well below that floor.
-Measured (500-3000 cycles): trivial 6.7-7.2 kB/cycle (spread of three 800-cycle runs 0.02);
-DrillBit 0.8-1.5, TopDrive 1.2 (before the fix 5.6-6.1 and 4.8). The bound, half the floor
-measured in the same test, leaves a margin of about 2x over the largest value seen.
+DrillBit, TopDrive and DrillString scripts reuse one class, so they must stay well below that
+floor. Measured (500 cycles, three runs each, 2026-12-23): trivial 6.77-6.92 kB/cycle;
+DrillBit 0.20-0.25, TopDrive 1.14-1.15, DrillString 0.25-0.31 (before its script reused the
+class: 4.2; the issue's probe saw 6.4). Each FMU is held to its own bound, about twice the
+largest value measured (:data:`BOUND`), and to half the floor measured in the same test.
 """
 
 from __future__ import annotations
@@ -48,9 +49,13 @@ def _slope(path) -> float:
     return float(np.polyfit(pts[:, 0], pts[:, 1], 1)[0])
 
 
+# bytes per cycle: about twice the largest of three measured runs (module docstring)
+BOUND = {"DrillBit": 600.0, "TopDrive": 2400.0, "DrillString": 700.0}
+
+
 def test_fmus_stay_below_the_pythonfmu_floor(fmus):
     floor = _slope(fmus["Trivial"])
     assert floor > 3000.0, floor  # the harness sees pythonfmu's own leak (positive control)
-    for name in ("DrillBit", "TopDrive"):
-        ours = _slope(fmus[name])
-        assert ours < 0.5 * floor, (name, ours, floor)
+    slopes = {name: _slope(fmus[name]) for name in BOUND}
+    for name, ours in slopes.items():
+        assert ours < min(BOUND[name], 0.5 * floor), (name, ours, floor, slopes)
