@@ -395,8 +395,7 @@ class Master:
                 kb = self._run_c(loop, plan, bplan, keeper, rec, brec, n, nb, t0, step,
                                  progress, every, sig)
             for k in range(n if loop is None else 0):
-                if sig.pending is not None:
-                    sig.check()
+                sig.check()  # a noted Ctrl-C/SIGTERM, between two steps
                 t = t0 + k * step
                 j = k - kb
                 if j == nb:  # working buffer full: hand it to the recorder, start again
