@@ -137,8 +137,7 @@ def check_combination(args) -> None:
     if args.string is None:
         for name in ("rpm", "wob"):
             if getattr(args, name) is not None:
-                raise ParameterError(f"--{name}", getattr(args, name),
-                                     "given only with --string")
+                raise ParameterError(name, getattr(args, name), "given only with --string")
 
 
 def run_cosim(args) -> int:

@@ -130,6 +130,8 @@ def run_sweep(spec: SweepSpec, points: Sequence[dict], out: str | Path, *,
     point runs (names, output file and its lock, scheduler). ``workers`` in the summary is
     the number of processes that ran points (0 when none was left)."""
     t0 = time.perf_counter()
+    if not isinstance(points, Sequence):  # an iterable of dicts (a generator, say)
+        points = [dict(p) for p in points]
     check_points(spec, points)
     if workers is not None and (int(workers) != workers or not 1 <= workers <= 1024):
         raise ParameterError("--workers", workers, "an integer in [1, 1024]")
