@@ -1,10 +1,10 @@
 """What a sweep's size costs (issue 15, item 9; docs/studies.md "Size and memory").
 
 1. **Points**: building a grid of N points (``build_points``), checking their names and
-   kinds (``check_points``) and hashing them for the header (``header``): seconds and
-   tracemalloc peak, for N = 1e4, 1e5, 1e6 (the cap); cost per point printed (linear).
+   kinds (``check_points``) and hashing them for the header (``header``): seconds and the
+   peak RSS of a fresh process, for N = 1e4, 1e5, 1e6 (the cap); cost per point (linear).
 2. **Resume**: ``prepare_output`` on a file of N finished records (one flag per point kept):
-   seconds and peak, N = 1e4, 1e5.
+   seconds and peak RSS, N = 1e4, 1e5.
 3. **One long point**: an axial point with t_end = 1e5 in a fresh process, as the sweep now
    runs it (a trailing window of the record) and with the whole record kept (what a point did
    before), peak RSS (``wait4``) and wall time of each, and their ratio.
@@ -21,7 +21,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import tracemalloc
 from pathlib import Path
 
 from fmu_drill.studies.sweep import (
@@ -51,16 +50,13 @@ print(rec["error"], rec["period"], time.perf_counter() - t0)
 def points_cost(n: int) -> dict:
     side = int(round(n ** 0.5))
     spec = SweepSpec("axial")
-    tracemalloc.start()
     t0 = time.perf_counter()
     pts = build_points([parse_grid(f"tau=1:2:{side}"), parse_grid(f"lambda=1:2:{n // side}")])
     check_points(spec, pts)
     head = header(spec, pts)
     dt = time.perf_counter() - t0
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
     return {"points": len(pts), "seconds": dt, "us_per_point": 1e6 * dt / len(pts),
-            "peak_MB": peak / 2**20, "hash": head["points_hash"]}
+            "hash": head["points_hash"]}
 
 
 def resume_cost(n: int, folder: Path) -> dict:
@@ -73,15 +69,21 @@ def resume_cost(n: int, folder: Path) -> dict:
         for i in range(n):
             f.write(json.dumps({"index": i, "params": pts[i], "error": None, "period": 6.59,
                                 "w1_min": -4.1, "w2_max": 3.1, "elapsed": 0.01}) + "\n")
-    tracemalloc.start()
     t0 = time.perf_counter()
     done = prepare_output(path, head, pts, resume=True)
     dt = time.perf_counter() - t0
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
     assert len(done) == n
-    return {"records": n, "file_MB": path.stat().st_size / 2**20, "seconds": dt,
-            "peak_MB": peak / 2**20}
+    return {"records": n, "file_MB": path.stat().st_size / 2**20, "seconds": dt}
+
+
+def in_child(kind: str, n: int) -> dict:
+    """Run one case in a fresh process (this script with --child): its result and peak RSS."""
+    proc = subprocess.Popen([sys.executable, __file__, "--child", kind, str(n)],
+                            stdout=subprocess.PIPE, text=True)
+    _, status, usage = os.wait4(proc.pid, 0)
+    res = json.loads(proc.stdout.read())
+    res["peak_rss_MB"] = usage.ru_maxrss / 1024
+    return res
 
 
 def point_cost(keep: str) -> dict:
@@ -98,18 +100,24 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--max", type=float, default=1e6, help="largest grid (1e6, the cap)")
     ap.add_argument("--skip-point", action="store_true", help="skip the long-point runs")
+    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
-    sizes = [n for n in (10**4, 10**5, 10**6) if n <= args.max]
-    print(f"load average {os.getloadavg()[0]:.2f}")
-    for n in sizes:
-        r = points_cost(n)
+    if args.child:
+        kind, n = args.child[0], int(args.child[1])
+        with tempfile.TemporaryDirectory() as d:
+            res = points_cost(n) if kind == "points" else resume_cost(n, Path(d))
+        print(json.dumps(res))
+        return
+    print(f"load average {os.getloadavg()[0]:.2f}; each case in a fresh process (peak RSS "
+          "includes the imports, ~100 MB)")
+    for n in [n for n in (10**4, 10**5, 10**6) if n <= args.max]:
+        r = in_child("points", n)
         print(f"points {r['points']:>8}: {r['seconds']:.2f} s ({r['us_per_point']:.1f} us a "
-              f"point), traced peak {r['peak_MB']:.1f} MB")
-    with tempfile.TemporaryDirectory() as d:
-        for n in (10**4, 10**5):
-            r = resume_cost(n, Path(d))
-            print(f"resume {r['records']:>7} records ({r['file_MB']:.1f} MB): "
-                  f"{r['seconds']:.2f} s, traced peak {r['peak_MB']:.1f} MB")
+              f"point), peak RSS {r['peak_rss_MB']:.0f} MB")
+    for n in (10**4, 10**5):
+        r = in_child("resume", n)
+        print(f"resume {r['records']:>7} records ({r['file_MB']:.1f} MB): "
+              f"{r['seconds']:.2f} s, peak RSS {r['peak_rss_MB']:.0f} MB")
     if not args.skip_point:
         window, whole = point_cost("window"), point_cost("all")
         for r in (window, whole):

@@ -147,6 +147,14 @@ def test_a_sweep_point_of_t_end_1e5_stays_within_a_few_hundred_mb(tmp_path):
     assert rec["kept"]["t_start"] == pytest.approx(99000.0)
 
 
+def test_settle_is_honoured_by_cosim_points():
+    """It was silently ignored (the metrics always over the second half)."""
+    spec = SweepSpec("cosim", t_end=0.5)
+    half, late = run_point(spec, 0, {}), run_point(spec, 1, {"settle": 0.8})
+    assert half["error"] is None and late["error"] is None, (half["error"], late["error"])
+    assert half["t_settle"] == pytest.approx(0.25) and late["t_settle"] == pytest.approx(0.4)
+
+
 # -- workers die with the sweep -----------------------------------------------------------------
 def _children(pid: int) -> list[int]:
     return [int(x) for x in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
