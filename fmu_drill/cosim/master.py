@@ -39,6 +39,7 @@ from .instance import (  # noqa: F401 (re-exported: the master's public names)
     FmuInstance,
     FmuSpec,
 )
+from .interrupt import DeferredSignals
 from .record import CosimResult, Recorder
 
 LOG = logging.getLogger(__name__)
@@ -208,11 +209,13 @@ class Master:
         if not rollback:
             gc.disable()
         loop = None if rollback else c_loop()
+        sig = DeferredSignals().start()  # Ctrl-C, SIGTERM: between steps, not inside FMUs
         try:
             if loop is not None:
                 kb = self._run_c(loop, plan, bplan, keeper, rec, brec, n, nb, t0, step,
-                                 progress, every)
+                                 progress, every, sig)
             for k in range(n if loop is None else 0):
+                sig.check()  # a noted Ctrl-C/SIGTERM, between two steps
                 t = t0 + k * step
                 j = k - kb
                 if j == nb:  # working buffer full: hand it to the recorder, start again
@@ -244,7 +247,9 @@ class Master:
                             self._check(f, "fmi2GetBoolean", st, t + step)
                 if progress is not None and k % every == 0:
                     progress(k, n)
+            sig.check()
         finally:
+            sig.stop()
             if gc_was_on:
                 gc.enable()
         self.t = t0 + n * step
@@ -258,7 +263,7 @@ class Master:
                            step=step, kept=kept)
 
     def _run_c(self, loop, plan, bplan, keeper, rec, brec, n, nb, t0, step, progress,
-               every) -> int:
+               every, sig) -> int:
         """The plain loop in C (master_loop.c), in chunks between the Python loop's events
         (working buffer full, garbage collection, progress); a status other than fmi2OK ends
         the chunk and the rest of that step runs here, as in the Python loop. Returns the
@@ -281,6 +286,8 @@ class Master:
         rec0, brec0, w = rec.ctypes.data, brec.ctypes.data, where.ctypes.data
         k = kb = 0
         while k < n:
+            if sig.pending is not None:
+                sig.check()
             if k - kb == nb:  # working buffer full: hand it to the recorder, start again
                 keeper.add(rec, brec, kb, nb)
                 rec[0] = rec[nb]
