@@ -70,7 +70,42 @@ def main() -> None:
         print(f"RESULT: period error {err:.1e} < 1e-6 at h = {h} in {w * 1e3:.1f} ms "
               f"(target 70 ms: {'met' if w < 0.07 else 'NOT met'}); "
               f"speed-up over the baseline: {base / w:.0f}x")
+        jit = jitcdde_run()
+        if jit is not None:
+            print(f"jitcdde (compiled C, adaptive Bogacki-Shampine, the arctan smoothing eps = "
+                  f"1e3, rtol = atol = 1e-8, sampled every 0.01): {jit * 1e3:.1f} ms for t = "
+                  f"0..{T_END:g}; ratio jitcdde / this kernel: {jit / w:.2f}")
     long_run()
+
+
+def jitcdde_run(rtol: float = 1e-8) -> float | None:
+    """Wall time [s] of jitcdde (pip install -e '.[bench]') on the same run: t = 0..400 with the
+    arctan smoothing (a generic DDE code cannot take the set-valued law), the same initial
+    history, sampled every 0.01 (the best of three; its C compilation excluded); None when
+    jitcdde is missing."""
+    try:
+        import symengine
+        from jitcdde import jitcdde, t, y
+    except ImportError:
+        print("jitcdde baseline: not installed (pip install -e '.[bench]')")
+        return None
+    lam, v0, eps, tau = P.lambda_, P.v0, 1e3, P.tau
+    f = [y(1, t - tau) - y(1),
+         y(0) + 0.5 * lam * (1 - 2 / symengine.pi * symengine.atan(eps * (y(1) + v0)))]
+    amp = 0.1 * v0
+    best = np.inf
+    for _ in range(3):
+        dde = jitcdde(f, verbose=False)
+        dde.past_from_function(lambda s: [0.0, amp * np.sin(np.sqrt(2) * s)])
+        dde.compile_C(simplify=False, verbose=False)
+        dde.set_integration_parameters(rtol=rtol, atol=rtol, max_step=0.5)
+        dde.adjust_diff()
+        ts = np.arange(0.01, T_END + 1e-9, 0.01)
+        t0 = time.perf_counter()
+        for s in ts:
+            dde.integrate(s)
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def long_run(t_end: float = 1.0e5, h: float = 0.01) -> None:

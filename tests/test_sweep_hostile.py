@@ -131,18 +131,25 @@ def test_a_long_axial_point_keeps_a_window_and_the_same_period():
 
 
 def test_a_sweep_point_of_t_end_1e5_stays_within_a_few_hundred_mb(tmp_path):
-    """Before: the point kept its whole record, 2.1 GB of RSS per worker at t_end = 1e5."""
+    """Before: the point kept its whole record, 2.1 GB of RSS per worker at t_end = 1e5.
+
+    The peak is the sweep's and its worker's, measured by a small launcher process: a child
+    forked from the test run itself would count the test run's pages it had before its exec
+    (ru_maxrss is a high-water mark that survives exec)."""
     out = tmp_path / "long.jsonl"
     err = tmp_path / "err.txt"
-    with open(err, "w") as ferr:
-        proc = subprocess.Popen([sys.executable, "-m", "fmu_drill", "sweep", "axial", "--grid",
-                                 "tau=4.5", "--t-end", "1e5", "--workers", "1", "--out",
-                                 str(out), "--no-progress", "--json"],
-                                stdout=subprocess.DEVNULL, stderr=ferr)
-    _, status, usage = os.wait4(proc.pid, 0)  # this child's own peak, not the test run's
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    assert proc.returncode == 0, err.read_text()
-    peak_mb = usage.ru_maxrss / 1024
+    launcher = ("import resource, subprocess, sys\n"
+                "r = subprocess.run(sys.argv[2:], stdout=subprocess.DEVNULL,\n"
+                "                   stderr=open(sys.argv[1], 'w'))\n"
+                "print(r.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n")
+    r = subprocess.run([sys.executable, "-c", launcher, str(err), sys.executable, "-m",
+                        "fmu_drill",
+                        "sweep", "axial", "--grid", "tau=4.5", "--t-end", "1e5", "--workers",
+                        "1", "--out", str(out), "--no-progress", "--json"],
+                       capture_output=True, text=True, timeout=600)
+    code, peak_kb = (int(x) for x in r.stdout.split())
+    assert code == 0, err.read_text()
+    peak_mb = peak_kb / 1024
     assert peak_mb < 600, peak_mb  # measured 198-213 MB (the whole record: 2026-2154 MB)
     _, (rec,) = load_sweep(out)
     assert rec["period"] == pytest.approx(6.5904522262, abs=1e-9)

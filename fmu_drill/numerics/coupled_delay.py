@@ -120,7 +120,7 @@ def depth_offset(u, tau_n, rho_d, P):
     return P[P_V0] * (tau_n - P[P_TAUN0]) + u - rho_d
 
 
-@njit
+@njit(inline=True)  # every step, in the breaking-point tests
 def bp_tol(xb):
     """Location tolerance of a breaking point in the phase (a point within twice this counts
     as reached). Misplacing the node by ~1e-10 (1 + |xi|)/(omega0 + phi') in time costs far
@@ -196,7 +196,7 @@ def surface_node(on_bottom, side, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
     return rho, r_th * om - v0
 
 
-@njit
+@njit(inline=True)  # every step, in the breaking-point tests
 def phase_of(t, phi, P):
     """Phase xi in which the delay is a constant lag: theta = omega0 t + phi, or t (frozen)."""
     if P[P_FROZEN] != 0.0:
@@ -204,7 +204,7 @@ def phase_of(t, phi, P):
     return P[P_OM0] * t + phi
 
 
-@njit
+@njit(inline=True)  # every step, in the breaking-point tests
 def delayed_phase_of(t, phi, P):
     """xi(sigma(t)): theta(t) - 2 pi/n by (10), or t - tau_n0 (frozen)."""
     if P[P_FROZEN] != 0.0:
