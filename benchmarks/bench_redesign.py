@@ -48,11 +48,11 @@ if which in ("axial", "all"):
     from fmu_drill.physics.axial import AxialParams, MethodOptions
     def ax():
         i = AxialIntegrator(AxialParams(4.5, 10.0, 1.0), MethodOptions(h=0.01))
-        t = time.perf_counter(); i.advance(400.0); w = time.perf_counter() - t
+        t = time.process_time(); i.advance(400.0); w = time.process_time() - t
         out["axial_steps"] = i.steps
         return w
     ax()
-    out["axial_s"] = best(ax, 9)
+    out["axial_s"] = best(ax, 15)
     try:
         import symengine
         from jitcdde import jitcdde, t as tt, y
@@ -77,7 +77,7 @@ if which in ("coupled", "all"):
     p = as_dimensionless(load_preset("anti-resonance"))
     def cp():
         i = CoupledIntegrator(p, CoupledOptions(), record_stride=1)
-        t = time.perf_counter(); i.advance(1000.0); w = time.perf_counter() - t
+        t = time.process_time(); i.advance(1000.0); w = time.process_time() - t
         out["coupled_steps"] = i.steps
         return w
     cp()
@@ -86,7 +86,7 @@ if which in ("system", "all"):
     from fmu_drill.numerics.drilling_system import DrillingSystem
     def sysrun():
         s = DrillingSystem.from_preset("well-3km", "softspeed", step=1e-3)
-        t = time.perf_counter(); s.run(20.0); return time.perf_counter() - t
+        t = time.process_time(); s.run(20.0); return time.process_time() - t
     sysrun()
     out["system_x"] = 20.0 / best(sysrun, 3)
 if which in ("fmus", "all"):

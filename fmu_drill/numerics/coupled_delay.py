@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 
 from ..jit import njit
-from ..physics.laws.base import P_FROZEN, P_N, P_OM0, P_TAUN0, P_V0
+from ..physics.laws.base import P_FROZEN, P_LAG, P_OM0, P_TAUN0, P_V0
 from .hermite import hermite_slope, hermite_value, hist_find
 from .hermite import hist_slope as _hslope
 from .hermite import hist_value as _hval
@@ -58,7 +58,7 @@ def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P, delayed):
         S[S_SHINT] = k
         return s
     om0 = P[P_OM0]
-    target = om0 * t + phi - TWO_PI / P[P_N]
+    target = om0 * t + phi - P[P_LAG]
     tol = 1e-13 * (1.0 + abs(target))
     k = S[S_SHINT]
     if k < 0 or k > n - 2:
@@ -167,7 +167,7 @@ def surface_node(on_bottom, side, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
     om = om0 + phip
     if om <= 0.0:
         return rho, -v0  # the bit does not turn: the surface under it does not change
-    xd = om0 * t + phi - TWO_PI / P[P_N]
+    xd = om0 * t + phi - P[P_LAG]
     tol = 2.0 * bp_tol(xd)
     j = k
     if side > 0:
@@ -209,7 +209,7 @@ def delayed_phase_of(t, phi, P):
     """xi(sigma(t)): theta(t) - 2 pi/n by (10), or t - tau_n0 (frozen)."""
     if P[P_FROZEN] != 0.0:
         return t - P[P_TAUN0]
-    return P[P_OM0] * t + phi - TWO_PI / P[P_N]
+    return P[P_OM0] * t + phi - P[P_LAG]
 
 
 @njit
@@ -225,7 +225,7 @@ def bp_guess(xb, t, s, y0, f0, y1, f1, P):
     phi1 = y1[2]
     dphi1 = y1[3]
     om0 = P[P_OM0]
-    target = xb + TWO_PI / P[P_N] - om0 * t  # om0 x + phi(x) = target, x in (0, s)
+    target = xb + P[P_LAG] - om0 * t  # om0 x + phi(x) = target, x in (0, s)
     x = s * (target - phi0) / (om0 * s + phi1 - phi0)
     for _ in range(4):
         if not (0.0 < x < s):

@@ -22,7 +22,7 @@ from ..errors import NumericalError, ParameterError, check_finite, check_positiv
 from ..jit import ENABLED as NUMBA
 from ..physics.coupled import DimParams
 from ..physics.laws import law_of
-from ..physics.laws.base import P_HMAX, P_OMTOP, P_WIN
+from ..physics.laws.base import P_HMAX, P_OMTOP, P_WIN, complete
 from ..ranges import FRICTIONS
 from . import budget
 from . import coupled_model as K
@@ -209,7 +209,7 @@ class CoupledIntegrator(BufferedKernelDriver):
         self.set_keep(keep, keep_nodes)
         check_history(p, o, h, span)
         self.h = h
-        self.P = law.param_vector(p, h, bound, o.eps, o.eta, o.tau_s, o.frozen)
+        self.P = complete(law.param_vector(p, h, bound, o.eps, o.eta, o.tau_s, o.frozen))
         if isinstance(history, HistoryNodes):
             history.check(p)
             s = np.asarray(history.s, dtype=float)

@@ -26,14 +26,20 @@ from ...ranges import Range
 
 # -- the kernel's parameter vector P: slots every law shares, then the law's own ------------
 (P_OM0, P_V0, P_N, P_TAUN0, P_DELTA0, P_H, P_BOUND, P_EPS, P_ETA, P_TAUS, P_FROZEN, P_OMTOP,
- P_WIN, P_HMAX) = range(14)
-P_LAW = 14  # the law's first slot
+ P_WIN, P_HMAX, P_LAG) = range(15)
+P_LAW = 15  # the law's first slot
 """Common slots (dimensionless, MODEL.md section 2): omega0 (steady speed), v0 (steady rate of
 penetration), n (blades: the delay is the time of 2 pi/n of rotation), tau_n0 = 2 pi/(n
 omega0), delta0 (steady depth of cut), h (grid step), bound (|state| declared unbounded),
 eps/eta/tau_s (settings of the smoothed and switch treatments), frozen (constant delay, no stick
 or lift-off), omega_top and w_in (held inputs: top speed, extra weight on bit), h_max (step
-cap)."""
+cap), lag = 2 pi/n (the angle of the delay, set by the integrator: :func:`complete`)."""
+
+
+def complete(P):
+    """Fill the slots derived from the others (the integrator calls it on a law's vector)."""
+    P[P_LAG] = 2.0 * 3.141592653589793 / P[P_N]
+    return P
 
 KERNEL_FUNCTIONS = ("accelerations", "bit_forces", "mode_event", "event_value", "event_tol",
                     "transition", "initial_mode", "max_step", "held", "off_bottom")

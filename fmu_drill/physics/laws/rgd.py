@@ -46,6 +46,7 @@ from .base import (
     P_TAUS,
     P_V0,
     P_WIN,
+    complete,
 )
 from .hookspec import hookimpl
 
@@ -418,7 +419,7 @@ def param_vector(p, h: float, bound: float, eps: float = 1e3, eta: float = 1e-4,
     P[P_H], P[P_BOUND], P[P_EPS], P[P_ETA], P[P_TAUS] = h, bound, eps, eta, tau_s
     P[P_FROZEN] = 1.0 if frozen else 0.0
     P[P_OMTOP], P[P_WIN], P[P_HMAX] = p.omega0, 0.0, h
-    return P
+    return complete(P)
 
 
 def default_step(p) -> float:

@@ -51,6 +51,7 @@ from .base import (
     P_TAUS,
     P_V0,
     P_WIN,
+    complete,
 )
 from .hookspec import hookimpl
 
@@ -259,7 +260,7 @@ def param_vector(p: VWDimParams, h: float, bound: float, eps: float = 1e3, eta: 
     P[P_FROZEN] = 1.0 if frozen else 0.0
     P[P_OMTOP], P[P_WIN], P[P_HMAX] = p.omega0, 0.0, h
     P[P_TQ], P[P_MUS], P[P_MUC], P[P_WS] = p.tq, p.mu_s, p.mu_c, p.ws
-    return P
+    return complete(P)
 
 
 def default_step(p: VWDimParams) -> float:
