@@ -19,7 +19,7 @@ from fmpy.validation import validate_fmu
 from test_fmu_build import built_fmus
 
 from fmu_drill.cosim.string_system import string_values
-from fmu_drill.numerics.string_kernel import DrillStringModel, StringModel
+from fmu_drill.numerics.string_kernel import DrillStringModel
 from fmu_drill.physics.string import load_string_preset
 
 H = 1e-3
@@ -238,37 +238,63 @@ def test_libcosim_runs_the_drillstring_like_fmpy(fmus):
     assert np.all(ref[:, 0] > 200.0) and np.ptp(ref[:, 0]) > 0.5
 
 
-@pytest.mark.parametrize("top,bottom,kind", [
-    ("velocity", "torque", "torsional"), ("torque", "torque", "torsional"),
-    ("torque", "velocity", "axial"), ("velocity", "velocity", "axial")])
-def test_compiled_loop_form_of_the_stepper_equals_wave_steps_bit_for_bit(top, bottom, kind):
-    """string_aot.wave_steps_loops (what the FMU compiles) against string_kernel.wave_steps,
-    run uncompiled on a small string: damping, two section changes, an end inertia (or an
-    imposed bottom velocity), steps at CFL 1 and below, both wave families."""
-    from fmu_drill.numerics import string_kernel as K
-    from fmu_drill.numerics.string_aot import wave_steps_loops
-    from fmu_drill.physics.string import DrillString, Section
+_SCENARIO = """
+import numpy as np
+from fmu_drill.numerics.string_kernel import StringModel
+from fmu_drill.physics.string import DrillString, Section
 
+
+def scenario(top, bottom, kind, kernel=None):
     s = DrillString((Section(300.0, 0.127, 0.1086, damping=0.3, axial_damping=0.2),
                      Section(120.0, 0.168, 0.0714, damping=0.1, axial_damping=0.1),
                      Section(50.0, 0.2, 0.07, damping=0.0)), end_inertia=25.0)
-    ms = [StringModel(s, dt=s.travel_time_of(kind) / 40, top=top, bottom=bottom, kind=kind)
-          for _ in range(2)]
-    kick = 0.01 * np.random.default_rng(3).standard_normal(ms[0].n)
-    for m in ms:
-        m.set_steady(6.0, 3000.0)
-        m.a[:] += kick
+    m = StringModel(s, dt=s.travel_time_of(kind) / 40, top=top, bottom=bottom, kind=kind)
+    if kernel is not None:
+        m.use_kernel(kernel)
+    m.set_steady(6.0, 3000.0)
+    m.a[:] += 0.01 * np.random.default_rng(3).standard_normal(m.n)
     rng = np.random.default_rng(4)
-    for _ in range(150):
-        nu = 1.0 if rng.random() < 0.7 else float(rng.uniform(0.2, 0.9))
-        vals = (int(rng.integers(1, 4)), nu, float(rng.normal(6.0, 0.3)),
-                float(rng.normal(3000, 200)))
-        for m, fn in zip(ms, (K.wave_steps, wave_steps_loops), strict=True):
-            P = m.P
-            P[K.P_NSTEPS], P[K.P_NU], P[K.P_TOPVAL], P[K.P_TBOT] = vals
-            m.W[K.W_HK] = 0.5 * (np.exp(-m.k * nu * m.dt) - 1.0)
-            fn(m.W, m.junc, m.SJ, P, m.S)
-    assert np.array_equal(ms[0].get_state(), ms[1].get_state())
-    # the rows a, b, Z, hk (W_AIN and W_BIN are scratch: numpy reuses one for the damping)
-    rows = [K.W_A, K.W_B, K.W_Z, K.W_HK]
-    assert np.array_equal(ms[0].W[rows], ms[1].W[rows])
+    t, out = 0.0, []
+    for _ in range(150):  # 1-3 steps of CFL 1, and in 30 % of the calls one of CFL < 1
+        span = int(rng.integers(1, 4)) + (0.0 if rng.random() < 0.7 else rng.uniform(0.2, 0.9))
+        m.set_inputs(omega_top=rng.normal(6.0, 0.3), torque_top=rng.normal(3000, 200),
+                     torque_bottom=rng.normal(3000, 200), omega_bottom=rng.normal(6.0, 0.3))
+        t += span * m.dt
+        m.advance(t)
+        out.append(m.output_values())
+    return np.concatenate([m.get_state(), np.ravel(out)])
+"""
+CASES = [("velocity", "torque", "torsional"), ("torque", "torque", "torsional"),
+         ("torque", "velocity", "axial"), ("velocity", "velocity", "axial")]
+
+
+def test_the_stepper_is_one_definition_compiled_ahead_of_time_jit_or_plain(tmp_path):
+    """string_stepper compiled ahead of time (the DrillString FMU's extension), by numba's
+    JIT (the host) and run as plain Python (FMU_DRILL_NO_NUMBA=1: an FMU without the
+    extension): equal bit for bit on a small string with damping, two section changes, an
+    end inertia or an imposed bottom velocity, steps of CFL 1 and below, imposed top speed
+    or torque, both wave families (the state and every output)."""
+    import importlib.util
+
+    from fmu_drill.cosim.build import aot_kernel
+    from fmu_drill.numerics.string_aot import EXT
+
+    path = aot_kernel(fmu="DrillString")
+    assert path is not None
+    spec = importlib.util.spec_from_file_location(EXT, path)
+    ext = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ext)
+    ns: dict = {}
+    exec(_SCENARIO, ns)  # noqa: S102 - the scenario is this file's own code
+    code = _SCENARIO + textwrap.dedent(f"""
+        out = [scenario(*case) for case in {CASES!r}]
+        np.save({str(tmp_path / "plain.npy")!r}, np.concatenate(out))
+    """)
+    env = dict(__import__("os").environ, FMU_DRILL_NO_NUMBA="1")
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, timeout=300)
+    plain = np.load(tmp_path / "plain.npy")
+    jit = np.concatenate([ns["scenario"](*case) for case in CASES])
+    aot = np.concatenate([ns["scenario"](*case, kernel=(ext.advance, ext.outputs, ext.logical))
+                          for case in CASES])
+    assert np.array_equal(jit, aot) and np.array_equal(jit, plain)
+    assert np.ptp(jit) > 1.0  # it moves

@@ -7,11 +7,13 @@ import math
 import os
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from fmu_drill.errors import ParameterError
+from fmu_drill.jit import ENABLED as NUMBA
 from fmu_drill.numerics.string_kernel import StringModel, modes
 from fmu_drill.physics.string import (
     DrillString,
@@ -196,20 +198,68 @@ def test_zero_length_string_passes_through():
     assert o["phi_bottom"] == pytest.approx(0.5)
 
 
-def test_numpy_path_equals_the_numba_path():
+def test_plain_python_path_equals_the_compiled_path():
+    """The stepper run as plain Python (FMU_DRILL_NO_NUMBA=1, inside an FMU without the
+    compiled extension) and numba-compiled: bit for bit on well-3km, partial steps included
+    (advances of 1.3 dt)."""
     code = ("from fmu_drill.numerics.string_kernel import StringModel\n"
             "from fmu_drill.physics.string import load_string_preset\n"
             "m = StringModel(load_string_preset('well-3km').string, dt=1e-3)\n"
             "m.set_steady(6.0, 3000.0); m.set_inputs(omega_top=6.5)\n"
             "[m.advance(k * 1.3e-3) for k in range(1, 300)]\n"
-            "print(repr(m.output_values()))\n")
+            "print(repr(m.output_values() + (float(m.get_state().sum()),)))\n")
     out = []
     for flag in ("1", "0"):
         env = dict(os.environ, FMU_DRILL_NO_NUMBA=flag)
         r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            env=env, check=True)
-        out.append(np.array(eval(r.stdout)))
-    np.testing.assert_allclose(out[0], out[1], rtol=1e-12, atol=1e-9)
+        out.append(eval(r.stdout))
+    assert out[0] == out[1]
+
+
+@pytest.mark.skipif(not NUMBA, reason="the hook is compiled into the stepper")
+def test_per_cell_source_hook_gets_every_cell_once_a_step_in_logical_order():
+    """string_stepper.with_source: a hook that applies the damping of a damped string, with
+    its factor per cell as a per-cell parameter, to the same string without damping gives
+    the damped string's state bit for bit (the hook sees cell j's a and b after the
+    transport, in the ring layout's runs); every cell is visited once a step (a per-cell
+    counter in the per-cell state). The package's own hook (a no-op) switched on changes
+    nothing."""
+    import numba
+
+    from fmu_drill.numerics import string_stepper as W
+
+    @numba.njit(inline="always")
+    def damping_as_source(x, y, j, CP, CS):
+        w = (x + y) * CP[0, j]
+        CS[0, j] += 1.0
+        return x + w, y + w
+
+    ns = W.with_source(damping_as_source)
+    secs = (Section(300.0, 0.127, 0.1086, damping=0.3), Section(3.178, 0.15, 0.07, damping=0.3),
+            Section(120.0, 0.168, 0.0714, damping=0.3))
+    damped = StringModel(DrillString(secs, 25.0), dt=1e-3)
+    assert list(damped.cells_per_section) == [94, 1, 38]
+    plain = DrillString(tuple(replace(s, damping=0.0) for s in secs), 25.0)
+    hooked = StringModel(plain, dt=1e-3, cell_terms=(1, 1))
+    hooked.use_kernel((ns.advance_to, W.outputs, W.to_logical))
+    hooked.set_source(True)
+    hooked.cell_params[0] = 0.5 * (np.exp(-damped.k * 1.0 * damped.dt) - 1.0)
+    noop = StringModel(DrillString(secs, 25.0), dt=1e-3)
+    noop.set_source(True)
+    for m in (damped, noop):
+        m.set_steady(6.0, 3000.0)  # (with the damping's drag in the torque profile)
+    hooked.set_state(np.concatenate([damped.get_state(), np.zeros(hooked.n)]))
+    rng = np.random.default_rng(5)
+    for k in range(1, 301):
+        w, tb = rng.normal(6.0, 0.3), rng.normal(3000.0, 300.0)
+        for m in (damped, hooked, noop):
+            m.set_inputs(omega_top=w, torque_bottom=tb)
+            m.advance(k * 1e-3)
+    np.testing.assert_array_equal(hooked.get_state()[:-hooked.n], damped.get_state())
+    np.testing.assert_array_equal(hooked.cell_state[0], 300.0)
+    np.testing.assert_array_equal(noop.get_state(), damped.get_state())
+    assert np.ptp(damped.profile()["omega"]) > 0.1
 
 
 def test_controller_reflection_analytic():

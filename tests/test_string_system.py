@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from fmu_drill.cli import main
-from fmu_drill.errors import ParameterError
 from fmu_drill.jit import ENABLED as NUMBA
 from fmu_drill.numerics.drillbit_model import DrillBitModel, field_like_params
 from fmu_drill.numerics.drilling_system import RECORD, DrillingSystem, drilling_metrics
@@ -112,8 +111,8 @@ def test_presets_lists_the_strings_with_their_length(capsys):
     assert strings == {"well-2km": 2000.0, "well-3km": 3000.0, "well-5km": 5000.0}
 
 
-# -- the fused compiled loop against the step-by-step system ----------------------------------
-numba_only = pytest.mark.skipif(not NUMBA, reason="the fused loop needs numba")
+# -- one call of the loop for a run against one call per step --------------------------------
+numba_only = pytest.mark.skipif(not NUMBA, reason="compiled loop (plain Python: too slow here)")
 
 
 def _pair(string=None, controller="softspeed", **kw):
@@ -156,7 +155,7 @@ def test_fused_loop_equals_the_step_path_bit_for_bit(controller):
     bit: every recorded sample and the whole final state (every cell of both families, the top
     drive, every buffer of the bit) are equal."""
     a, b = _pair(controller=controller, perturbation=0.3)
-    assert a.fusable and a.string.cells >= 100
+    assert a.string.cells >= 100
     ra, rb = a.run(6.0, fused=True), b.run(6.0, fused=False)
     _assert_same_record(ra, rb)
     _assert_same_state(a, b)
@@ -216,19 +215,29 @@ def test_fused_ring_buffers_on_odd_strings(end_inertia, damping, sub):
             Section(1.0 * c * dt, 0.2, 0.07, damping=damping))
     string = DrillString(secs, end_inertia=end_inertia)
     a, b = _pair(string, controller="softspeed", string_dt=dt)
-    assert list(a.string.cells_per_section) == [61, 1, 17, 1] and a.fusable
+    assert list(a.string.cells_per_section) == [61, 1, 17, 1]
     ra, rb = a.run(2.0, fused=True), b.run(2.0, fused=False)
     _assert_same_record(ra, rb)
     _assert_same_state(a, b)
 
 
-def test_fused_needs_a_string_and_numba():
-    s = DrillingSystem(DrillString(()), field_like_params(),
-                       TopDriveParams(controller="stiff", omega_sp=field_like_params().Omega0))
-    assert not s.fusable
-    with pytest.raises(ParameterError, match="fused"):
-        s.run(0.01, fused=True)
-    assert s.run(0.01).steps == 10  # the default falls back to the step path
+def test_zero_length_string_and_partial_string_steps_run_in_the_one_loop():
+    """The one coupling serves every string: a string of zero length (passthrough) and a
+    string step that does not divide the communication step (2.5 CFL-1 steps and one of
+    CFL 0.5 per step) give the same results in one call of the loop and step by step; the
+    zero-length one is today's two-body system."""
+    bit = field_like_params()
+    tdp = TopDriveParams(controller="stiff", omega_sp=bit.Omega0)
+    a, b = (DrillingSystem(DrillString(()), bit, tdp, perturbation=1.0) for _ in range(2))
+    ra, rb = a.run(0.5), b.run(0.5, fused=False)
+    _assert_same_record(ra, rb)
+    _assert_same_state(a, b)
+    np.testing.assert_array_equal(ra["omega_bit"][1:], _todays_system(bit, tdp, 500))
+    a, b = _pair(string_dt=0.4 * H, perturbation=0.3)
+    ra, rb = a.run(1.5), b.run(1.5, fused=False)  # the bit's waves reach the top
+    _assert_same_record(ra, rb)
+    _assert_same_state(a, b)
+    assert np.ptp(ra["torque_top"]) > 1.0
 
 
 def test_run_window_keeps_the_trailing_samples_of_one_run_in_bounded_memory():

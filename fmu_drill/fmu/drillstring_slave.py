@@ -23,7 +23,8 @@ Variables (SI; value references follow this order):
   the top zero, the default; 1: hook velocity held, input ``velocity_hook``);
   ``mud_density`` [kg/m3] (buoyancy: the mean hook load only); ``compiled_kernel``
   (Boolean): run the stepper compiled ahead of time (numba.pycc, shipped for the build
-  platform), else vectorised numpy; numba's JIT never runs inside the FMU.
+  platform), else the same stepper as plain Python (slower); numba's JIT never runs inside
+  the FMU.
 * inputs: ``omega_top`` [rad/s] (the top drive's speed), ``torque_bottom`` [N m] (the bit
   model's string torque), ``velocity_bottom`` [m/s] (the bit's axial velocity, DrillBit.rop),
   ``velocity_hook`` [m/s] (hook = 1).
@@ -47,23 +48,13 @@ range is refused with its name logged.
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
+import numpy as np
+
 from ..errors import ParameterError
-from ..numerics.string_kernel import (
-    HOOKS,
-    P_NSTEPS,
-    P_NU,
-    P_TBOT,
-    P_TOPVAL,
-    S_OMB,
-    S_PHIB,
-    S_PHIT,
-    S_T,
-    TOP_VELOCITY,
-    DrillStringModel,
-)
+from ..numerics.string_kernel import HOOKS, DrillStringModel
+from ..numerics.string_stepper import TOP_VELOCITY, U_OMBOT, U_OMTOP, U_TBOT
 from ..physics.string import DrillString, Material, Section
 from ..ranges import STRING
 from .slave import FmuSlave, Var, ranged
@@ -197,68 +188,49 @@ class DrillStringSlave(FmuSlave):
     def _use_compiled_kernel(self) -> None:
         from ..numerics.string_aot import load
 
-        fn, where = load() if self["compiled_kernel"] else (None, "compiled_kernel = false")
-        self.kernel = fn
-        self.log(f"string stepper: {'compiled ahead of time, ' if fn else 'numpy ('}"
-                 f"{where}{'' if fn else ')'}; {self.core.torsion.cells} torsional and "
+        kernel, where = load() if self["compiled_kernel"] else (None, "compiled_kernel = "
+                                                                      "false")
+        self.core.torsion.use_kernel(kernel)
+        self.core.axial.use_kernel(kernel)
+        self._V = np.zeros(7)
+        self.log(f"string stepper: {'compiled ahead of time, ' if kernel else 'plain Python ('}"
+                 f"{where}{'' if kernel else ')'}; {self.core.torsion.cells} torsional and "
                  f"{self.core.axial.cells} axial cells, dt = {self.core.dt:.6g} s")
 
-    def _advance_family(self, m, t_end: float, top_val: float, bot_val: float) -> None:
-        """One family to t_end: the full CFL-1 steps in the compiled stepper (counted as
-        StringModel.advance does), the remainder (CFL < 1) or everything in StringModel."""
-        fn = self.kernel
-        if fn is not None and m.n:
-            S = m.S
-            span = t_end - float(S[S_T])
-            k = int(math.floor(span / m.dt * (1.0 + 1e-12) + 1e-9))
-            if k > 0:
-                P = m.P
-                P[P_NSTEPS] = k
-                P[P_NU] = 1.0
-                P[P_TOPVAL] = top_val
-                P[P_TBOT] = bot_val
-                fn(m.W, m.junc, m.SJ, P, S)
-                if span - k * m.dt <= 1e-9 * m.dt:
-                    S[S_T] = t_end
-                    return
-        m.advance(t_end)
-
     def _step(self, t_end: float) -> str | None:
+        """Both families to ``t_end`` with the inputs held (StringModel.advance)."""
         vals = self._vals
         i0, i1, i2, i3 = self._vr_in
         tor, ax = self.core.torsion, self.core.axial
-        w = tor.omega_top = float(vals[i0])
-        tb = tor.torque_bottom = float(vals[i1])
-        vb = ax.omega_bottom_in = float(vals[i2])
+        U = tor.U
+        U[U_OMTOP] = vals[i0]
+        U[U_TBOT] = vals[i1]
+        ax.U[U_OMBOT] = vals[i2]
         if self._hook_velocity:
-            top = ax.omega_top = float(vals[i3])
-        else:
-            top = ax.torque_top_in
-        self._advance_family(tor, t_end, w, tb)
-        self._advance_family(ax, t_end, top, vb)
+            ax.U[U_OMTOP] = vals[i3]
+        tor.advance(t_end)
+        ax.advance(t_end)
         return None
 
     def _outputs(self) -> None:
-        m, vals, lo = self.core.torsion, self._vals, self._vr_out
-        if m.n:  # StringModel.output_values without the tuple (top velocity imposed)
-            S = m.S
-            vals[lo] = float(m.Z[0]) * (m.omega_top - float(m.b[0]))
-            vals[lo + 1] = float(S[S_OMB]) if m.jb > 0.0 else (
-                float(m.a[-1]) - m.torque_bottom / float(m.Z[-1]))
-            pt, pb = float(S[S_PHIT]), float(S[S_PHIB])
-        else:
-            out = m.output_values()  # (tt, wt, pt, wb, pb, tb, twist)
-            vals[lo], vals[lo + 1], pt, pb = out[0], out[3], out[2], out[4]
-        vals[lo + 2] = pt
-        vals[lo + 3] = pb
-        vals[lo + 4] = pt - pb
-        ft, vt, zt, _, zb, fb, _ = self.core.axial.output_values()
+        """The outputs of both families (string_stepper.outputs: torque_top, omega_top,
+        phi_top, omega_bottom, phi_bottom, torque_bottom, twist) into the variables."""
+        vals, lo, V = self._vals, self._vr_out, self._V
+        m = self.core.torsion
+        m._outputs(m.F, m.I, V)
+        vals[lo] = V[0]
+        vals[lo + 1] = V[3]
+        vals[lo + 2] = V[2]
+        vals[lo + 3] = V[4]
+        vals[lo + 4] = V[6]
+        m = self.core.axial
+        m._outputs(m.F, m.I, V)
         k = self._vr_ax
-        vals[k] = fb
-        vals[k + 1] = self._weight - ft  # physics.string.hook_load
-        vals[k + 2] = vt
-        vals[k + 3] = zt
-        vals[k + 4] = zb
+        vals[k] = V[5]
+        vals[k + 1] = self._weight - V[0]  # physics.string.hook_load
+        vals[k + 2] = V[1]
+        vals[k + 3] = V[2]
+        vals[k + 4] = V[4]
 
     def _refresh(self, vrs) -> None:
         """The stored energy (a sum over every cell) only when it is read."""

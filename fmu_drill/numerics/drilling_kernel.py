@@ -1,0 +1,204 @@
+"""The Gauss-Seidel coupling of top drive, string and bit: one compiled definition.
+
+The loop ``system_steps`` (built by :func:`kernels`) takes communication steps of the
+drilling system, each in the order of the three-FMU master: the top drive (:func:`fmu_drill.physics.topdrive.topdrive_step`) with the
+string's top torque of the last step, the torsional string with the new top speed
+(:func:`.string_stepper.advance_to`), the bit's top-speed input from the string's bottom speed,
+the axial string with the bit's axial velocity of the last step and the bit's weight from the
+force of its lowest cell (``coupled_kernel.set_weight``), the bit (``coupled_kernel.advance``),
+then the bit's torque and axial velocity into the strings and the string's new top torque;
+it records every ``every``-th step. :class:`.drilling_system.DrillingSystem` calls that loop
+for a whole run (``run``) and for one step (``step_once``, and ``run(..., fused=False)`` step
+by step), so the coupling exists once.
+
+State in per-component records (numba tuples of arrays, updated in place):
+
+* :data:`TopDriveRec` ``(X, Q, ctrl)``: X the top drive's state in ``TopDrive.get_state``
+  order, Q its parameters (:data:`Q_SP` ...), ctrl the controller index;
+* the torsional and the axial string: ``(F, I)``, the flat arrays of a
+  :mod:`.string_stepper` line (cells, scalar state, held inputs);
+* :data:`BitRec`: the bit integrator's buffers (``CoupledIntegrator.buffers``), its SI scales
+  (``DrillBitModel.sc``) and a row for its outputs (``drillbit_model.output_row``);
+* the coupling state ``IS`` (int64: steps done, phase of the current step, rows recorded, bit
+  frozen, axial string on) and ``FX`` (float64: the string's top torque [N m], the bit's
+  top-speed input [rad/s], its weight input [N], the buoyed weight of the string [N]).
+
+A step is resumable: when the bit kernel stops for its buffers (events full, history full) or
+an error, the loop returns its status in phase 1; the caller lets the bit's Python driver
+finish that advance (``DrillBitModel.advance``: flushing, growing, raising) and resumes in
+phase 2.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+from ..jit import njit
+from ..physics.coupled import P_OMTOP
+from ..physics.topdrive import topdrive_step
+from . import coupled_kernel as K
+from .drillbit_model import SC_TS, SC_W0, SC_WOB, SC_WSC, output_row
+from .string_stepper import (
+    I_N,
+    N_S,
+    U_OMBOT,
+    U_OMTOP,
+    U_TBOT,
+    advance_to,
+    bottom_omega,
+    bottom_torque,
+    top_torque,
+)
+
+TopDriveRec = namedtuple("TopDriveRec", "X Q ctrl")
+BitRec = namedtuple("BitRec", "HT HY HFM HFP OUT EV S FS P SC ROW")
+# the top drive's parameters Q (topdrive_step's arguments after the state)
+Q_SP, Q_J, Q_JC, Q_KP, Q_KI, Q_TMAX, Q_Z, Q_KZT, Q_FHP = range(9)
+N_Q = 9
+# coupling state IS: steps done in this call, phase of the current step (0: next is the top
+# drive; 1: the bit advance is pending; 2: the bit has advanced), rows recorded, bit frozen
+# (its integrator stopped unbounded: it no longer advances), axial string on
+I_K, I_PHASE, I_ROW, I_FROZEN, I_AXIAL = range(5)
+N_IS = 5
+# coupling state FX: the string's top torque [N m], the bit's top-speed input [rad/s], its
+# weight input [N], the buoyed weight of the string [N] (the hook load is it minus the force
+# at the top)
+F_TAUTOP, F_OMBIT, F_WOB, F_WB = range(4)
+N_FX = 4
+ST_BAD_WOB = -100  # the axial string pulls the bit (weight < 0): refused (DrillBitModel)
+# the bit's outputs used (drillbit_model.OUTPUT_UNITS): omega_bit, torque_string,
+# torque_bit, wob, rop, depth, mode
+O_OMEGA, O_TSTRING, O_TBIT, O_WOB, O_ROP, O_DEPTH, O_MODE = 0, 1, 2, 3, 5, 6, 12
+# the recorded columns (drilling_system.RECORD)
+N_REC = 13
+
+
+@njit(inline=True)
+def _topdrive(X, Q, ctrl, h, tau_top):
+    """One top-drive step with the string torque held (X, Q: the TopDriveRec arrays)."""
+    (X[0], X[1], X[2], X[3], X[4], X[5], X[6]) = topdrive_step(
+        ctrl, h, tau_top, X[0], X[1], X[2], X[3], X[4], X[5], X[6], Q[Q_SP], Q[Q_J],
+        Q[Q_JC], Q[Q_KP], Q[Q_KI], Q[Q_TMAX], Q[Q_Z], Q[Q_KZT], Q[Q_FHP])
+    X[7] += h
+
+
+@njit(inline=True)
+def _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, wb):
+    """Sample r of the record REC (one row per column of :data:`.drilling_system.RECORD`)
+    from the state now: the top drive's X, the strings (Ft, It), (Fa, Ia), the bit's
+    current output row ROW."""
+    REC[0, r] = X[0]  # omega_top
+    REC[1, r] = X[5]  # tau_motor
+    REC[2, r] = top_torque(Ft, It)
+    REC[3, r] = bottom_omega(Ft, It)  # the string's bottom speed with the new bit torque
+    REC[4, r] = ROW[O_OMEGA]
+    REC[5, r] = ROW[O_TSTRING]
+    REC[6, r] = ROW[O_TBIT]
+    REC[7, r] = ROW[O_WOB]
+    REC[8, r] = ROW[O_ROP]
+    REC[9, r] = ROW[O_DEPTH]
+    REC[10, r] = ROW[O_MODE]
+    if axial:
+        REC[11, r] = bottom_torque(Fa, Ia)
+        REC[12, r] = wb - top_torque(Fa, Ia)  # physics.string.hook_load
+    else:
+        REC[11, r] = SC[SC_W0]
+        REC[12, r] = math.nan
+
+
+def _make(key: str):
+    """The compiled loop and the record of the state now; their disk cache keyed by ``key``
+    (a closure variable: numba's cache key hashes the closure's values but not the sources
+    of the functions they call, so without it an edit of the bit kernel, the stepper or the
+    physics would leave a stale loop cached)."""
+
+    def system_steps(nsteps, k0, h, every, td, tor, ax, bit, IS, FX, REC, TT):
+        """Communication steps IS[I_K] + 1 .. ``nsteps`` of a call that started after step
+        ``k0`` (time (k0 + k) h), each the Gauss-Seidel step of the module docstring from
+        phase IS[I_PHASE] on; a sample (a column of REC, an entry of TT) every ``every``
+        steps (IS[I_ROW] next). Returns ``ST_DONE`` at the end, :data:`ST_BAD_WOB`, or the
+        bit kernel's status when its advance stops (phase 1 kept: the caller finishes it,
+        sets phase 2, calls again).
+        The records are unpacked once here: numba counts references per array each time a
+        record is passed on."""
+        if len(key) == 0:  # the cache key (see _make); never true
+            return -1
+        X, Q, ctrl = td
+        Ft, It = tor
+        Fa, Ia = ax
+        HT, HY, HFM, HFP, OUT, EV, S, FS, P, SC, ROW = bit
+        ts = SC[SC_TS]
+        axial = IS[I_AXIAL] != 0
+        status = K.ST_DONE
+        k = IS[I_K]
+        while k < nsteps:
+            t1 = (k0 + k + 1) * h
+            if IS[I_PHASE] == 0:
+                # the top drive with the string's top torque of the last step, the string
+                # with the new top speed, the bit's top speed from the string's bottom
+                _topdrive(X, Q, ctrl, h, FX[F_TAUTOP])
+                Ft[It[I_N] * 2 + N_S + U_OMTOP] = X[0]
+                advance_to(Ft, It, t1)
+                FX[F_OMBIT] = bottom_omega(Ft, It)
+                P[P_OMTOP] = FX[F_OMBIT] * ts
+                if axial:  # the axial string with the bit's last axial velocity; its force
+                    advance_to(Fa, Ia, t1)  # on the bit is the bit's weight
+                    FX[F_WOB] = bottom_torque(Fa, Ia)
+                    if FX[F_WOB] < 0.0:
+                        status = ST_BAD_WOB
+                        break
+                    K.set_weight((FX[F_WOB] - SC[SC_W0]) / SC[SC_WSC], HT, HY, HFP, S, FS, P)
+                    SC[SC_WOB] = FX[F_WOB]
+                IS[I_PHASE] = 1
+            if IS[I_PHASE] == 1:
+                if IS[I_FROZEN] == 0:
+                    status = K.advance(t1 / ts, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
+                    if status != K.ST_DONE:
+                        break
+                IS[I_PHASE] = 2
+            # phase 2: the bit's torque and axial velocity into the strings, the string's new
+            # top torque for the next step
+            output_row(HT, HY, FS, S, EV, P, SC, ROW, 0)
+            Ft[It[I_N] * 2 + N_S + U_TBOT] = ROW[O_TSTRING]
+            if axial:
+                Fa[Ia[I_N] * 2 + N_S + U_OMBOT] = ROW[O_ROP]
+            FX[F_TAUTOP] = top_torque(Ft, It)
+            IS[I_PHASE] = 0
+            k += 1
+            IS[I_K] = k
+            if k % every == 0:
+                r = IS[I_ROW]
+                _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, FX[F_WB])
+                TT[r] = t1
+                IS[I_ROW] = r + 1
+        return status
+
+    def record_now(td, tor, ax, bit, IS, FX, REC, r):
+        """Sample r of REC from the state now (the bit's outputs evaluated)."""
+        if len(key) == 0:
+            return
+        HT, HY, HFM, HFP, OUT, EV, S, FS, P, SC, ROW = bit
+        output_row(HT, HY, FS, S, EV, P, SC, ROW, 0)
+        _record(REC, r, td[0], tor[0], tor[1], ax[0], ax[1], SC, ROW, IS[I_AXIAL] != 0,
+                FX[F_WB])
+
+    return njit(system_steps), njit(record_now)
+
+
+_KERNELS: list = []
+
+
+def kernels():
+    """(system_steps, record_now), compiled on first use (their cache key hashes the kernel
+    sources, :func:`.coupled_aot.source_key`)."""
+    if not _KERNELS:
+        from .coupled_aot import source_key
+
+        _KERNELS.extend(_make(source_key()))
+    return tuple(_KERNELS)
+
+
+__all__ = ["TopDriveRec", "BitRec", "kernels", "ST_BAD_WOB",
+           "I_K", "I_PHASE", "I_ROW", "I_FROZEN", "I_AXIAL", "N_IS", "F_TAUTOP", "F_OMBIT",
+           "F_WOB", "F_WB", "N_FX", "N_Q", "N_REC"]

@@ -1,0 +1,516 @@
+"""The CFL-1 wave step of a drill string: the one definition (both wave families).
+
+One wave family of one string (torsional: angular velocity and torque; axial: axial velocity
+and compressive force, the same equations with c_a, Z_a, k_a) is a *line* of cells stored in
+two flat arrays, ``F`` (float64) and ``I`` (int64), laid out by :func:`layout`; :func:`geometry`
+reads their offsets from ``I`` (ints only: the functions below pass no array records around,
+which would cost numba a reference count per array and call). Everything below is
+numba-compiled in the host (``fmu_drill.jit``), compiled ahead of time for the DrillString
+FMU (:mod:`.string_aot`, numba.pycc: the entry points :func:`advance_to`, :func:`outputs`
+and :func:`to_logical`) and runs as plain Python when numba is off (the same code, slower:
+a Python loop over the cells). Users: :class:`.string_kernel.StringModel` (the in-process
+string and the FMU's core), the fused drilling-system loop (:mod:`.drilling_kernel`) and
+the DrillString FMU.
+
+Scheme (docs/string.md): Riemann invariants a = omega + T/Z (down, +c) and b = omega - T/Z
+(up, -c) on finite volumes aligned with the sections, upwind at CFL 1 in every section, so a
+step moves every wave by exactly one cell. With CFL 1 the cells of a section are *rings*:
+after s steps (counted from the logical layout, s = 0) a of logical cell j of a section of N
+cells sits in slot (j - s) mod N and b in (j + s) mod N (``R[k]`` = s mod N per section). A
+step moves no cell: each section receives one new a at its top and one new b at its bottom,
+written into the slots of the values that leave it (the faces: top boundary, exact junctions,
+bottom boundary). Then one per-cell pass walks every cell **in logical order** over at most
+three contiguous runs of slots per section: the distributed damping (omega times exp(-k dt),
+a and b of a cell together, torque kept) and the per-cell source hook :func:`cell_source`
+(a no-op today; the wall friction of MODEL.md section 9 goes there, with its per-cell
+parameters ``CP`` and state ``CS`` in logical order: docs/string.md, "Per-cell terms").
+A step of CFL nu < 1 (a remainder of a communication step that is not a multiple of dt)
+rotates the rings back to the logical layout first and smears (first order).
+"""
+
+from __future__ import annotations
+
+import math
+from types import FunctionType, SimpleNamespace
+
+import numpy as np
+
+from ..jit import njit
+
+TOP_VELOCITY, TOP_TORQUE = 0, 1
+BOT_TORQUE, BOT_VELOCITY = 0, 1
+# scalar state S: bottom inertia speed, top angle, bottom angle, time
+S_OMB, S_PHIT, S_PHIB, S_T = range(4)
+N_S = 4
+# held inputs U: top speed, top torque (top = "torque"), bottom torque, bottom speed
+# (bottom = "velocity"): the inputs of StringModel.set_inputs, in its state vector's order
+U_OMTOP, U_TTOP, U_TBOT, U_OMBOT = range(4)
+N_U = 4
+# header of I: cells, sections, top kind, bottom kind, damped, per-cell source on, rows of
+# the per-cell parameters CP and of the per-cell state CS; then the first cell of each section
+# and the total (nsec + 1 entries), then the ring offsets R (nsec)
+I_N, I_NSEC, I_TOP, I_BOT, I_DAMPED, I_SRC, I_NCP, I_NCS = range(8)
+I_OFF = 8
+# F: a (n), b (n), S, U, dt, J_B, then per section Z, the damping factor of a full step
+# (exp(-k dt) - 1)/2, k [1/s], the junction weights Z1/(Z1+Z2), Z2/(Z1+Z2) at its top (entry
+# 0 unused), two face work rows; then CP (ncp x n) and CS (ncs x n)
+F_DT, F_JB = 0, 1
+N_FP = 2
+N_SECROWS = 7
+
+
+
+def layout(n: int, nsec: int, ncp: int = 0, ncs: int = 0) -> tuple[int, int]:
+    """(len(F), len(I)) of a line of ``n`` cells in ``nsec`` sections with ``ncp`` rows of
+    per-cell parameters and ``ncs`` of per-cell state."""
+    return 2 * n + N_S + N_U + N_FP + N_SECROWS * nsec + (ncp + ncs) * n, I_OFF + 2 * nsec + 1
+
+
+# the geometry of a line, from its header (ints only: no array, so no reference counting
+# when it is passed around): G_N cells, G_NSEC sections, where S, U, the two parameters, the
+# section rows (Z, HK, KD, S1, S2, INA, INB), CP and CS start in F, where R starts in I, the
+# end kinds and the damped and source flags
+(G_N, G_NSEC, G_S, G_U, G_P, G_Z, G_HK, G_KD, G_S1, G_S2, G_INA, G_INB, G_CP, G_CS, G_R,
+ G_TOP, G_BOT, G_DAMPED, G_SRC) = range(19)
+
+
+@njit(inline=True)
+def geometry(I):  # noqa: E741 - I is the int record
+    """The :data:`G_N` ... tuple of a line (offsets into F and I)."""
+    n = I[I_N]
+    nsec = I[I_NSEC]
+    o = 2 * n + N_S + N_U + N_FP
+    q = o + N_SECROWS * nsec
+    return (n, nsec, 2 * n, 2 * n + N_S, 2 * n + N_S + N_U, o, o + nsec, o + 2 * nsec,
+            o + 3 * nsec, o + 4 * nsec, o + 5 * nsec, o + 6 * nsec, q, q + I[I_NCP] * n,
+            I_OFF + nsec + 1, I[I_TOP], I[I_BOT], I[I_DAMPED], I[I_SRC])
+
+
+# -- the face laws --------------------------------------------------------------------------
+@njit(inline=True)
+def top_face(top_kind, top_val, b0, z0):
+    """Top face: (a leaving the top into the first cell, the top speed) from the arriving b0;
+    imposed velocity (a = 2 omega_top - b) or imposed torque (a = b + 2 T/Z)."""
+    if top_kind == TOP_VELOCITY:
+        return 2.0 * top_val - b0, top_val
+    a_top = b0 + 2.0 * top_val / z0
+    return a_top, 0.5 * (a_top + b0)
+
+
+@njit(inline=True)
+def junction(s1, s2, a1, b2):
+    """Exact junction between sections (continuity of omega and T): from the arriving a1
+    (upper cell) and b2 (lower cell), s1 = Z1/(Z1+Z2), s2 = Z2/(Z1+Z2), the leaving
+    (a into the lower section, b into the upper one)."""
+    w = s1 * a1 + s2 * b2
+    return 2.0 * w - b2, 2.0 * w - a1
+
+
+@njit(inline=True)
+def bottom_speed(bot_kind, jb, omb, a_n, t_bot, zb):
+    """Bottom speed at the start of a step: the imposed one (BOT_VELOCITY, t_bot is then the
+    velocity), the end inertia's (jb > 0) or, without one, a - T_b/Z of the arriving a_n."""
+    if bot_kind == BOT_VELOCITY:
+        return t_bot
+    if jb > 0.0:
+        return omb
+    return a_n - t_bot / zb
+
+
+@njit(inline=True)
+def bottom_speed_end(bot_kind, jb, h, w_b0, a_n, a_n1, t_bot, zb):
+    """Bottom speed at the end of a step of length h: the imposed one, the end inertia by the
+    trapezoidal rule (a_n, a_n1: arriving a at the start and end), or a_n1 - T_b/Z."""
+    if bot_kind == BOT_VELOCITY:
+        return t_bot
+    if jb > 0.0:
+        c0 = jb / h
+        return ((c0 - 0.5 * zb) * w_b0 + 0.5 * zb * (a_n + a_n1) - t_bot) / (c0 + 0.5 * zb)
+    return a_n1 - t_bot / zb
+
+
+@njit(inline=True)
+def cell_source(x, y, j, CP, CS):
+    """The per-cell source term hook: (a, b) of logical cell j after this step's transport and
+    damping -> their new values; CP[:, j] the cell's parameters, CS[:, j] its state (logical
+    order, kept across steps). A no-op: no per-cell term yet (called only when the line's
+    source flag is on). The next issue's wall friction (MODEL.md section 9) changes omega =
+    (a + b)/2 of the cell by dv (a += dv, b += dv, the torque kept) and sets its stick state."""
+    return x, y
+
+
+# -- accessors: F and I indexed here, scalars out -------------------------------------------
+@njit(inline=True)
+def top_value(F, g):
+    """The imposed top value: speed (top velocity) or torque."""
+    return F[g[G_U] + U_OMTOP] if g[G_TOP] == TOP_VELOCITY else F[g[G_U] + U_TTOP]
+
+
+@njit(inline=True)
+def bottom_value(F, g):
+    """The imposed bottom value: torque (bottom torque) or speed (bottom velocity)."""
+    return F[g[G_U] + U_OMBOT] if g[G_BOT] == BOT_VELOCITY else F[g[G_U] + U_TBOT]
+
+
+@njit(inline=True)
+def top_b(F, I, g):  # noqa: E741
+    """b of logical cell 0 (arriving at the top face)."""
+    return F[g[G_N] + I[I_OFF] + I[g[G_R]]]
+
+
+@njit(inline=True)
+def bottom_a(F, I, g):  # noqa: E741
+    """a of the last logical cell (arriving at the bottom face)."""
+    k = g[G_NSEC] - 1
+    return F[I[I_OFF + k + 1] - 1 - I[g[G_R] + k]]
+
+
+# -- the per-cell pass ----------------------------------------------------------------------
+@njit(inline=True)
+def _next_run(n1, j, ia, ib, m):
+    """After a run of m cells from logical cell j (a in slot ia, b in ib) of a section of n1
+    cells: the next run's start (the slots wrap around the ring)."""
+    ia += m
+    ib += m
+    return j + m, 0 if ia == n1 else ia, 0 if ib == n1 else ib
+
+
+@njit
+def _source_pass(F, I, g, hk0):  # noqa: E741
+    """Damping (if on) and :func:`cell_source`, every cell once in logical order."""
+    n = g[G_N]
+    CP = F[g[G_CP]:g[G_CS]].reshape((I[I_NCP], n))
+    CS = F[g[G_CS]:g[G_CS] + I[I_NCS] * n].reshape((I[I_NCS], n))
+    damped = g[G_DAMPED] != 0
+    for k in range(g[G_NSEC]):
+        o = I[I_OFF + k]
+        n1 = I[I_OFF + k + 1] - o
+        r1 = I[g[G_R] + k]
+        hk = F[hk0 + k]
+        ia = n1 - r1 if r1 > 0 else 0  # slot of a of logical cell 0
+        ib = r1  # slot of b of logical cell 0
+        j = 0
+        while j < n1:
+            m = min(n1 - ia, n1 - ib, n1 - j)
+            Av = F[o + ia:o + ia + m]
+            Bv = F[n + o + ib:n + o + ib + m]
+            for q in range(m):
+                x = Av[q]
+                y = Bv[q]
+                if damped:
+                    w = (x + y) * hk
+                    x = x + w
+                    y = y + w
+                Av[q], Bv[q] = cell_source(x, y, o + j + q, CP, CS)
+            j, ia, ib = _next_run(n1, j, ia, ib, m)
+
+
+@njit(inline=True)
+def cell_pass(F, I, g, hk0):  # noqa: E741
+    """Damping (factors F[hk0 + k] per section) and the per-cell source, every cell once in
+    logical order, over at most three contiguous runs of slots per section (the loops
+    vectorise)."""
+    if g[G_SRC] != 0:
+        _source_pass(F, I, g, hk0)
+        return
+    if g[G_DAMPED] == 0:
+        return
+    n = g[G_N]
+    for k in range(g[G_NSEC]):
+        o = I[I_OFF + k]
+        n1 = I[I_OFF + k + 1] - o
+        r1 = I[g[G_R] + k]
+        hk = F[hk0 + k]
+        ia = n1 - r1 if r1 > 0 else 0  # slot of a of logical cell 0
+        ib = r1  # slot of b of logical cell 0
+        j = 0
+        while j < n1:  # runs of cells whose a and b slots are both contiguous
+            m = min(n1 - ia, n1 - ib, n1 - j)
+            Av = F[o + ia:o + ia + m]  # contiguous views: the loop vectorises
+            Bv = F[n + o + ib:n + o + ib + m]
+            for q in range(m):
+                x = Av[q]
+                y = Bv[q]
+                w = (x + y) * hk
+                Av[q] = x + w
+                Bv[q] = y + w
+            j, ia, ib = _next_run(n1, j, ia, ib, m)
+
+
+# -- steps ----------------------------------------------------------------------------------
+@njit(inline=True)
+def _faces(F, I, g, top_val, t_bot):  # noqa: E741
+    """The values entering every section (row INA at its top, INB at its bottom) from the
+    arriving ones; returns (top speed, bottom speed, arriving a at the bottom) at the start."""
+    n = g[G_N]
+    nsec = g[G_NSEC]
+    R = g[G_R]
+    a_top, w_top0 = top_face(g[G_TOP], top_val, top_b(F, I, g), F[g[G_Z]])
+    F[g[G_INA]] = a_top
+    for k in range(nsec - 1):
+        j = I[I_OFF + k + 1]
+        F[g[G_INA] + k + 1], F[g[G_INB] + k] = junction(
+            F[g[G_S1] + k + 1], F[g[G_S2] + k + 1], F[j - 1 - I[R + k]], F[n + j + I[R + k + 1]])
+    a_n = bottom_a(F, I, g)
+    w_b0 = bottom_speed(g[G_BOT], F[g[G_P] + F_JB], F[g[G_S] + S_OMB], a_n, t_bot,
+                        F[g[G_Z] + nsec - 1])
+    F[g[G_INB] + nsec - 1] = 2.0 * w_b0 - a_n
+    return w_top0, w_b0, a_n
+
+
+@njit(inline=True)
+def _end(F, I, g, h, top_val, t_bot, w_top0, w_b0, a_n):  # noqa: E741
+    """The scalar state at the end of a step of length h: end inertia, top and bottom angles
+    (trapezoidal), time."""
+    S = g[G_S]
+    jb = F[g[G_P] + F_JB]
+    w_b1 = bottom_speed_end(g[G_BOT], jb, h, w_b0, a_n, bottom_a(F, I, g), t_bot,
+                            F[g[G_Z] + g[G_NSEC] - 1])
+    if jb > 0.0:
+        F[S + S_OMB] = w_b1
+    w_top1 = top_val if g[G_TOP] == TOP_VELOCITY else top_b(F, I, g) + top_val / F[g[G_Z]]
+    F[S + S_PHIT] += 0.5 * h * (w_top0 + w_top1)
+    F[S + S_PHIB] += 0.5 * h * (w_b0 + w_b1)
+    F[S + S_T] += h
+
+
+@njit
+def ring_steps(F, I, nsteps):  # noqa: E741
+    """``nsteps`` exact CFL-1 steps of a line with cells, the held inputs U."""
+    g = geometry(I)
+    n = g[G_N]
+    R = g[G_R]
+    top_val = top_value(F, g)
+    t_bot = bottom_value(F, g)
+    dt = F[g[G_P] + F_DT]
+    for _ in range(nsteps):
+        w_top0, w_b0, a_n = _faces(F, I, g, top_val, t_bot)
+        for k in range(g[G_NSEC]):
+            lo = I[I_OFF + k]
+            hi = I[I_OFF + k + 1]
+            r1 = I[R + k]
+            F[hi - 1 - r1] = F[g[G_INA] + k]  # a: the slot of the new top cell
+            F[n + lo + r1] = F[g[G_INB] + k]  # b: the slot of the new bottom cell
+            r1 += 1
+            I[R + k] = 0 if r1 == hi - lo else r1
+        cell_pass(F, I, g, g[G_HK])
+        _end(F, I, g, dt, top_val, t_bot, w_top0, w_b0, a_n)
+
+
+@njit(inline=True)
+def _reverse(F, i, j):
+    j -= 1
+    while i < j:
+        F[i], F[j] = F[j], F[i]
+        i += 1
+        j -= 1
+
+
+@njit
+def to_logical(F, I):  # noqa: E741
+    """Rotate the rings back to the logical layout (cell j in slot j); R becomes 0."""
+    g = geometry(I)
+    n = g[G_N]
+    for k in range(g[G_NSEC]):
+        o = I[I_OFF + k]
+        e = I[I_OFF + k + 1]
+        r = I[g[G_R] + k]
+        if r == 0:
+            continue
+        # a of cell j sits in slot (j - r) mod N: rotate right by r; b: rotate left by r
+        _reverse(F, o, e)
+        _reverse(F, o, o + r)
+        _reverse(F, o + r, e)
+        _reverse(F, n + o, n + o + r)
+        _reverse(F, n + o + r, n + e)
+        _reverse(F, n + o, n + e)
+        I[g[G_R] + k] = 0
+
+
+@njit
+def partial_step(F, I, nu):  # noqa: E741
+    """One upwind step of CFL ``nu`` < 1 (length nu dt, first order, it smears), in the
+    logical layout; damping exp(-k nu dt)."""
+    to_logical(F, I)
+    g = geometry(I)
+    n = g[G_N]
+    top_val = top_value(F, g)
+    t_bot = bottom_value(F, g)
+    w_top0, w_b0, a_n = _faces(F, I, g, top_val, t_bot)
+    for k in range(g[G_NSEC]):  # a moves down (upstream: the cell above), b up
+        lo = I[I_OFF + k]
+        hi = I[I_OFF + k + 1]
+        for i in range(hi - 1, lo, -1):
+            F[i] += nu * (F[i - 1] - F[i])
+        F[lo] += nu * (F[g[G_INA] + k] - F[lo])
+        for i in range(n + lo, n + hi - 1):
+            F[i] += nu * (F[i + 1] - F[i])
+        F[n + hi - 1] += nu * (F[g[G_INB] + k] - F[n + hi - 1])
+    dt = F[g[G_P] + F_DT]
+    for k in range(g[G_NSEC]):  # the faces are used: row INA holds this step's damping
+        F[g[G_INA] + k] = 0.5 * (math.exp(-F[g[G_KD] + k] * nu * dt) - 1.0)
+    cell_pass(F, I, g, g[G_INA])
+    _end(F, I, g, nu * dt, top_val, t_bot, w_top0, w_b0, a_n)
+
+
+@njit
+def advance_to(F, I, t_end):  # noqa: E741
+    """Integrate to ``t_end`` [s] (>= t, checked by the caller) with the inputs held: steps of
+    dt, then one of CFL < 1 for a remainder; a span within 1e-6 dt of a whole number of steps
+    is that number of exact steps (the round-off of long times adds no spurious partial
+    step). A line without cells passes through (both angles advance with the speed)."""
+    S = 2 * I[I_N]
+    U = S + N_S
+    span = t_end - F[S + S_T]
+    if span <= 0.0:
+        return
+    if I[I_N] == 0:
+        w = F[U + U_OMBOT] if I[I_BOT] == BOT_VELOCITY else F[U + U_OMTOP]
+        F[S + S_PHIT] += span * w
+        F[S + S_PHIB] += span * w
+        F[S + S_T] = t_end
+        return
+    dt = F[U + N_U + F_DT]
+    m = int(round(span / dt))
+    rem = 0.0
+    if abs(span - m * dt) > 1e-6 * dt:
+        m = int(math.floor(span / dt))
+        rem = span - m * dt
+    if m:
+        ring_steps(F, I, m)
+    if rem > 1e-9 * dt:
+        partial_step(F, I, rem / dt)
+    F[S + S_T] = t_end
+
+
+# -- outputs (from the state and the held inputs) -------------------------------------------
+@njit(inline=True)
+def top_torque(F, I):  # noqa: E741
+    """Top torque [N m] (axial: force [N]) now."""
+    g = geometry(I)
+    U = g[G_U]
+    if g[G_N] == 0:
+        return F[U + U_TBOT] if g[G_TOP] == TOP_VELOCITY else F[U + U_TTOP]
+    if g[G_TOP] == TOP_VELOCITY:
+        return F[g[G_Z]] * (F[U + U_OMTOP] - top_b(F, I, g))
+    return F[U + U_TTOP]
+
+
+@njit(inline=True)
+def bottom_omega(F, I):  # noqa: E741
+    """Bottom angular velocity [rad/s] (axial: velocity [m/s]) now."""
+    g = geometry(I)
+    U = g[G_U]
+    if g[G_BOT] == BOT_VELOCITY:
+        return F[U + U_OMBOT]
+    if g[G_N] == 0:
+        return F[U + U_OMTOP]
+    if F[g[G_P] + F_JB] > 0.0:
+        return F[g[G_S] + S_OMB]
+    return bottom_a(F, I, g) - F[U + U_TBOT] / F[g[G_Z] + g[G_NSEC] - 1]
+
+
+@njit(inline=True)
+def bottom_torque(F, I):  # noqa: E741
+    """Bottom torque [N m] (axial: the force on the bit [N]) now: the input, or with an
+    imposed bottom velocity Z (a - v_b) of the arriving a (the top torque for no cells)."""
+    g = geometry(I)
+    U = g[G_U]
+    if g[G_BOT] != BOT_VELOCITY:
+        return F[U + U_TBOT]
+    if g[G_N] == 0:
+        return F[U + U_TTOP]
+    return F[g[G_Z] + g[G_NSEC] - 1] * (bottom_a(F, I, g) - F[U + U_OMBOT])
+
+
+@njit
+def outputs(F, I, V):  # noqa: E741
+    """V[0:7] = torque_top, omega_top, phi_top, omega_bottom, phi_bottom, torque_bottom,
+    twist (:data:`.string_kernel.OUTPUT_NAMES`), from the state and the held inputs."""
+    g = geometry(I)
+    U = g[G_U]
+    S = g[G_S]
+    if g[G_N] == 0:
+        wt = bottom_omega(F, I) if g[G_BOT] == BOT_VELOCITY else F[U + U_OMTOP]
+    elif g[G_TOP] == TOP_VELOCITY:
+        wt = F[U + U_OMTOP]
+    else:
+        wt = top_b(F, I, g) + F[U + U_TTOP] / F[g[G_Z]]
+    V[0] = top_torque(F, I)
+    V[1] = wt
+    V[2] = F[S + S_PHIT]
+    V[3] = bottom_omega(F, I)
+    V[4] = F[S + S_PHIB]
+    V[5] = bottom_torque(F, I)
+    V[6] = F[S + S_PHIT] - F[S + S_PHIB]
+
+
+@njit
+def steps(F, I, nsteps):  # noqa: E741
+    """``nsteps`` exact CFL-1 steps (:func:`ring_steps`) with the held inputs."""
+    ring_steps(F, I, nsteps)
+
+
+# the functions that reach cell_source, in call order (each compiled after what it calls)
+_CHAIN = ("_source_pass", "cell_pass", "ring_steps", "partial_step", "advance_to", "steps")
+_INLINE = {"cell_pass"}
+
+
+def with_source(source) -> SimpleNamespace:
+    """The stepper compiled with ``source`` (an ``fmu_drill.jit.njit`` function of the
+    signature of :func:`cell_source`) as the per-cell term: a namespace of :data:`_CHAIN`'s
+    functions, compiled afresh (not cached). For tests, benchmarks and the next per-cell
+    terms; the package's own stepper calls :func:`cell_source`."""
+    ns = dict(globals())
+    ns["cell_source"] = source
+    for name in _CHAIN:
+        fn = globals()[name]
+        py = getattr(fn, "py_func", fn)
+        new = FunctionType(py.__code__, ns, name, py.__defaults__, py.__closure__)
+        ns[name] = new if not hasattr(fn, "py_func") else _jit(new, name in _INLINE)
+    return SimpleNamespace(**{n: ns[n] for n in _CHAIN})
+
+
+def _jit(fn, inline: bool):
+    import numba
+
+    return numba.njit(nogil=True, inline="always" if inline else "never")(fn)
+
+
+def new_line(sections_cells: np.ndarray, Z: np.ndarray, damping: np.ndarray, dt: float,
+             jb: float, top: int, bottom: int, ncp: int = 0, ncs: int = 0):
+    """(F, I) of a line: ``sections_cells`` cells per section, ``Z`` and ``damping`` [1/s]
+    per section, step ``dt`` [s], end inertia ``jb``, the kinds of its ends; cells zero
+    (logical layout), inputs zero. The junction weights and the full step's damping factor
+    are computed here, with numpy, as before this module existed (bit for bit)."""
+    cnt = np.asarray(sections_cells, dtype=np.int64)
+    nsec = int(cnt.size)
+    n = int(cnt.sum())
+    nf, ni = layout(n, nsec, ncp, ncs)
+    F = np.zeros(nf)
+    I = np.zeros(ni, dtype=np.int64)  # noqa: E741
+    I[[I_N, I_NSEC, I_TOP, I_BOT, I_NCP, I_NCS]] = (n, nsec, top, bottom, ncp, ncs)
+    I[I_OFF:I_OFF + nsec + 1] = np.concatenate([[0], np.cumsum(cnt)])
+    zc = np.repeat(np.asarray(Z, dtype=float), cnt)  # per cell
+    kc = np.repeat(np.asarray(damping, dtype=float), cnt)
+    I[I_DAMPED] = 1 if bool(np.any(kc > 0)) else 0
+    o = 2 * n + N_S + N_U
+    F[o + F_DT] = dt
+    F[o + F_JB] = jb
+    o += N_FP
+    if nsec:
+        first = I[I_OFF:I_OFF + nsec]
+        F[o:o + nsec] = zc[first]
+        F[o + nsec:o + 2 * nsec] = (0.5 * (np.exp(-kc * 1.0 * dt) - 1.0))[first]
+        F[o + 2 * nsec:o + 3 * nsec] = kc[first]
+        z1, z2 = zc[first[1:] - 1], zc[first[1:]]
+        F[o + 3 * nsec + 1:o + 4 * nsec] = z1 / (z1 + z2)
+        F[o + 4 * nsec + 1:o + 5 * nsec] = z2 / (z1 + z2)
+    return F, I
+
+
+__all__ = ["layout", "geometry", "new_line", "top_face", "junction", "bottom_speed",
+           "bottom_speed_end", "cell_source", "cell_pass", "ring_steps", "partial_step",
+           "to_logical", "advance_to", "outputs", "top_torque", "bottom_omega",
+           "bottom_torque", "top_b", "bottom_a", "steps", "with_source", "TOP_VELOCITY",
+           "TOP_TORQUE", "BOT_TORQUE", "BOT_VELOCITY"]
