@@ -1,15 +1,16 @@
 """The Gauss-Seidel coupling of top drive, string and bit: one compiled definition.
 
 The loop ``system_steps`` (built by :func:`kernels`) takes communication steps of the
-drilling system, each in the order of the three-FMU master: the top drive (:func:`fmu_drill.physics.topdrive.topdrive_step`) with the
-string's top torque of the last step, the torsional string with the new top speed
-(:func:`.string_stepper.advance_to`), the bit's top-speed input from the string's bottom speed,
-the axial string with the bit's axial velocity of the last step and the bit's weight from the
-force of its lowest cell (``coupled_kernel.set_weight``), the bit (``coupled_kernel.advance``),
-then the bit's torque and axial velocity into the strings and the string's new top torque;
-it records every ``every``-th step. :class:`.drilling_system.DrillingSystem` calls that loop
-for a whole run (``run``) and for one step (``step_once``, and ``run(..., fused=False)`` step
-by step), so the coupling exists once.
+drilling system, each in the order of the three-FMU master: the top drive
+(:func:`fmu_drill.physics.topdrive.topdrive_step`) with the string's top torque of the last
+step, the torsional string with the new top speed (:func:`.string_stepper.advance_to`), the
+bit's top-speed input from the string's bottom speed, the axial string with the bit's axial
+velocity of the last step and the bit's weight from the force of its lowest cell
+(``coupled_kernel.set_weight``), the bit (``coupled_kernel.advance``), then the bit's torque
+and axial velocity into the strings (``drillbit_model.output_row``) and the string's new top
+torque; it records every ``every``-th step. :class:`.drilling_system.DrillingSystem` calls
+that loop for a whole run (``run``) and for one step (``step_once``, and
+``run(..., fused=False)`` step by step), so the coupling exists once.
 
 State in per-component records (numba tuples of arrays, updated in place):
 
