@@ -194,7 +194,13 @@ def _cli(*args, capsys=None):
     return rc, out.out, out.err
 
 
-def test_cli_cosim_string_json_and_plot(fmus, tmp_path, capsys):
+def test_cli_cosim_string_json_and_plot(fmus, tmp_path, capsys, monkeypatch):
+    """... and the preset is read once (checked, then passed on as the object)."""
+    import fmu_drill.physics.string as S
+
+    loads: list = []
+    real = S.load_string_preset
+    monkeypatch.setattr(S, "load_string_preset", lambda name: loads.append(name) or real(name))
     png = tmp_path / "s.png"
     rc, stdout, err = _cli("cosim", "--string", "well-2km", "--controller", "ztorque", "--rpm",
                            "80", "--t-end", "2", "--json", "--plot", str(png), "--fmus",
@@ -207,6 +213,7 @@ def test_cli_cosim_string_json_and_plot(fmus, tmp_path, capsys):
     assert out["controller"] == "ztorque" and out["steps"] == 2000
     assert out["stick_slip_period"] is None and out["stick_fraction"] == 0.0
     assert 0.1 < out["first_mode_hz"] < 0.5 and png.stat().st_size > 10_000
+    assert loads == ["well-2km"]
 
 
 @pytest.mark.parametrize("args, name", [

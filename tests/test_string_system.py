@@ -104,6 +104,31 @@ def test_cli_modes_bad_input_one_line_exit_2(capsys, argv, name):
                                                     f"fmu-drill: error: --{name}: "))
 
 
+def test_a_preset_is_read_once_along_every_path(monkeypatch, capsys):
+    """The in-process system, the three-FMU start values, the controller study (comparison
+    and reflection) and the CLI read a preset named to them once and pass the object on
+    (the three-FMU run itself: tests/test_string_fmu_system.py)."""
+    import fmu_drill.physics.string as S
+    from fmu_drill.cosim.string_system import string_starts
+    from fmu_drill.studies.string_controllers import compare_controllers, reflection_study
+
+    loads: list = []
+    real = S.load_string_preset
+    monkeypatch.setattr(S, "load_string_preset", lambda name: loads.append(name) or real(name))
+    counts = []
+    for run in (lambda: DrillingSystem.from_preset("well-2km", "stiff"),
+                lambda: string_starts("well-2km", "ztorque"),
+                lambda: compare_controllers("well-2km", rpms=(60, 80), t_end=0.02),
+                lambda: reflection_study("well-2km", freqs=[0.2], dt=0.01),
+                lambda: main(["string", "run", "--preset", "well-2km", "--t-end", "0.02",
+                              "--json"])):
+        loads.clear()
+        run()
+        counts.append(len(loads))
+    capsys.readouterr()
+    assert counts == [1] * 5
+
+
 def test_presets_lists_the_strings_with_their_length(capsys):
     assert main(["presets", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

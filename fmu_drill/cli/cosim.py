@@ -206,7 +206,7 @@ def run_ssp_file(args) -> int:
 
 def check_string_args(args) -> None:
     """--string with --preset or with a --fmus folder lacking DrillString.fmu: refused; the
-    preset loads (values in range)."""
+    preset loads (values in range), once: ``args.string_preset`` is passed on."""
     from pathlib import Path
 
     from ..physics.string import load_string_preset
@@ -217,7 +217,7 @@ def check_string_args(args) -> None:
     if args.fmus is not None and not (Path(args.fmus) / "DrillString.fmu").is_file():
         raise ParameterError("fmus", args.fmus, "a folder with DrillString.fmu too for "
                              "--string (`fmu-drill build --out DIR`)")
-    load_string_preset(args.string)
+    args.string_preset = load_string_preset(args.string)
 
 
 def run_string(args, t_end: float, step: float, bar, progress) -> int:
@@ -228,7 +228,7 @@ def run_string(args, t_end: float, step: float, bar, progress) -> int:
     from ..errors import NumericalError
 
     try:
-        res, summary = cosimulate_string(args.string, args.controller, args.rpm, args.wob,
+        res, summary = cosimulate_string(args.string_preset, args.controller, args.rpm, args.wob,
                                          t_end, step, fmus=args.fmus,
                                          algorithm=args.algorithm, progress=progress,
                                          record_every=args.record_every, keep=args.keep)

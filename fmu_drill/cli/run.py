@@ -178,16 +178,17 @@ def stage_string(out: Path) -> dict:
         write_string_ssp,
     )
     from ..cosim.system import fmu_dir
+    from ..physics.string import load_string_preset
     from ..plotting.string import plot_comparison, plot_reflection, plot_string_system
     from ..studies.string_controllers import FREQS, compare_controllers, reflection_study
 
-    preset = "well-3km"
-    res: dict = {"preset": preset}
+    preset = load_string_preset("well-3km")  # once: every study below gets the object
+    res: dict = {"preset": preset.name}
     # reflection coefficient at the top, measured by a wave sent up a long pipe
     freqs = np.unique(np.concatenate([np.geomspace(0.02, 3.0, 36), FREQS]))
     refl = reflection_study(preset, freqs)
     plot_reflection(refl, out / "string_reflection.png",
-                    title=f"torsional-wave reflection at the top drive ({preset} pipe, "
+                    title=f"torsional-wave reflection at the top drive ({preset.name} pipe, "
                     f"Z = {next(iter(refl.values()))['Z']:.1f} N m s/rad)")
     res["reflection"] = {c: {"f_hz": list(FREQS),
                              "measured": [float(abs(d["measured"][list(freqs).index(f)]))
@@ -201,7 +202,7 @@ def stage_string(out: Path) -> dict:
     rpms = (40, 60, 80, 100, 120, 140, 160)
     table = compare_controllers(preset, rpms, t_end=60.0)
     plot_comparison(table, out / "string_controllers.png",
-                    title=f"{preset}: controllers against the surface set-point (60 s runs, "
+                    title=f"{preset.name}: controllers against the surface set-point (60 s runs, "
                     "metrics over the last 30 s)")
     keys = ("rpm", "ssi", "stick_fraction", "rop", "mse", "stick_slip_period")
     res["comparison"] = {c: [{k: r[k] for k in keys} for r in rows] for c, rows in
@@ -216,10 +217,10 @@ def stage_string(out: Path) -> dict:
     r, summary = cosimulate_string(preset, "stiff", rpm=worst["rpm"], t_end=60.0, fmus=fmus)
     period = summary["stick_slip_period"] or 5.0
     plot_string_system(as_system_result(r), out / "string_stick_slip_cycle.png",
-                       title=f"stiff PI, {preset}, {worst['rpm']:g} rpm (three FMUs, last "
+                       title=f"stiff PI, {preset.name}, {worst['rpm']:g} rpm (three FMUs, last "
                        "two cycles)", window=(60.0 - 2.2 * period, 60.0))
     plot_string_system(as_system_result(r), out / "string_cosim_stiff.png",
-                       title=f"stiff PI, {preset}, {worst['rpm']:g} rpm (three FMUs)")
+                       title=f"stiff PI, {preset.name}, {worst['rpm']:g} rpm (three FMUs)")
     res["three_fmu_stiff"] = summary
     write_string_ssp(out / "string_system.ssp", string_starts(preset, "softspeed"), fmus)
     res["ssp"] = str(out / "string_system.ssp")

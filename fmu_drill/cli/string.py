@@ -147,13 +147,15 @@ def run_run(args) -> int:
         first_mode_hz,
         run_window,
     )
+    from ..physics.string import load_string_preset
 
     t_end, step, _ = time_grid(args.t_end, args.step, 1e-5, 0.01)
     if args.rpm is not None and not 1.0 <= check_finite("rpm", args.rpm) <= 400.0:
         raise ParameterError("rpm", args.rpm, "in [1, 400] rpm")
     if args.wob is not None and not 0.0 < check_finite("wob", args.wob) <= 1e7:
         raise ParameterError("wob", args.wob, "in (0, 1e7] N")
-    sys_ = DrillingSystem.from_preset(args.preset, controller=args.controller, rpm=args.rpm,
+    preset = load_string_preset(args.preset)  # once: the object is passed on
+    sys_ = DrillingSystem.from_preset(preset, controller=args.controller, rpm=args.rpm,
                                       wob=args.wob, step=step, h_bit=min(step, 1e-3))
     res = run_window(sys_, t_end, args.record_every, args.keep)
     out = {"controller": args.controller, "preset": args.preset,

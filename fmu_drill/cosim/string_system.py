@@ -38,7 +38,7 @@ from ..numerics.drilling_system import (
     first_mode_hz,
     preset_system,
 )
-from ..physics.string import DrillString, StringPreset, load_string_preset
+from ..physics.string import DrillString, StringPreset, as_preset
 from ..physics.topdrive import CONTROLLERS
 from .master import CosimResult, FmuSpec, Master
 from .ssp import write_system
@@ -105,7 +105,8 @@ def string_starts(preset: str | StringPreset = "well-3km", controller: str = "so
     impedance, both as in :meth:`DrillingSystem.from_preset`.
     """
     from ..numerics.drillbit_model import DrillBitModel
-    _, string, bitp, tdp = preset_system(preset, controller, rpm, wob, string, topdrive)
+    _, string, bitp, tdp = preset_system(as_preset(preset), controller, rpm, wob, string,
+                                         topdrive)
     omega = tdp.omega_sp
     h_bit = min(step, bitp.t_star)
     t0 = DrillBitModel(bitp, h=h_bit).output_values()[1]  # steady torque on the string
@@ -147,7 +148,7 @@ def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str =
     rop [m/s], mse [Pa], steps, wall_time [s], first_mode_hz, stick_slip_period [s] or None,
     ...). Metrics over the second half of the kept record; record_every, keep [s]: what the
     record keeps (every K-th point of the trailing window; None: all), so memory is bounded."""
-    p = load_string_preset(preset) if isinstance(preset, str) else preset
+    p = as_preset(preset)  # loaded once (a name), then passed on as the object
     starts = string_starts(p, controller, rpm, wob, step)
     with make_string_master(starts, fmus, algorithm) as m:
         res = m.run(t_end, step, progress=progress, record_every=record_every, keep=keep)

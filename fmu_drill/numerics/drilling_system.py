@@ -30,6 +30,7 @@ Metrics (MODEL.md section 7) over the settled part: :func:`drilling_metrics`.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -39,7 +40,7 @@ import numpy as np
 from ..errors import ParameterError, check_positive
 from ..jit import ENABLED as NUMBA
 from ..physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES, SIParams
-from ..physics.string import DrillString, StringPreset, load_string_preset
+from ..physics.string import DrillString, StringPreset, as_preset
 from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams
 from . import coupled_kernel as K
 from .drillbit_model import N_OUT, DrillBitModel
@@ -96,7 +97,7 @@ def preset_system(preset: str | StringPreset, controller: str = "softspeed",
     the bottom) and the controllers' Z to the top section's impedance; ``string`` replaces the
     preset's string, ``topdrive`` overrides controller settings. The one definition used by
     the in-process system and the three-FMU system."""
-    p = load_string_preset(preset) if isinstance(preset, str) else preset
+    p = as_preset(preset)
     if controller not in CONTROLLERS:
         raise ParameterError("controller", controller, "one of " + ", ".join(CONTROLLERS))
     string = p.string if string is None else string
@@ -143,9 +144,11 @@ def run_window(system, t_end: float, record_every: int = 1, keep: float | None =
                         steps=n, wall_time=wall, units=parts[0].units)
 
 
+@functools.lru_cache(maxsize=32)
 def first_mode_hz(string: DrillString, end_inertia: float = 0.0, cells: int = 400) -> float:
     """First natural frequency [Hz] of the discretised string, top clamped (the drive holds
-    the speed), ``end_inertia`` [kg m^2] at the bottom."""
+    the speed), ``end_inertia`` [kg m^2] at the bottom (computed once per string: the
+    systems, the controller tuning and the summaries of one preset ask for it again)."""
     m = StringModel(string.with_(end_inertia=end_inertia, sections=tuple(
         s.__class__(s.length, s.od, s.id, s.material, 0.0, s.name) for s in string.sections)),
         cells=cells)

@@ -514,9 +514,21 @@ def load_string_preset(name: str) -> StringPreset:
     return StringPreset(name, str(meta.get("description", "")), string, bit, td, rpm, lumped)
 
 
+def as_preset(preset: str | StringPreset) -> StringPreset:
+    """A string preset as an object: loaded (once, here) when given by name, passed through
+    when it is one already. The entry points (the in-process system, the three-FMU system,
+    the controller study, the CLI) take either and pass the object on."""
+    if isinstance(preset, StringPreset):
+        return preset
+    if isinstance(preset, str):
+        return load_string_preset(preset)
+    raise ParameterError("preset", type(preset).__name__, "a string preset name or a "
+                         "StringPreset")
+
+
 __all__ = ["Material", "STEEL", "Section", "WaveLine", "DrillString", "uniform_string",
            "polar_moment", "cross_section", "uniform_frequencies", "two_section_frequencies",
            "continuum_frequencies", "reflection_coefficient", "controller_impedance",
            "FAMILIES", "GRAVITY", "hook_load",
            "top_reflection", "StringPreset", "strings_dir", "list_string_presets",
-           "load_string_preset", "string_from_dict", "TOPS"]
+           "load_string_preset", "string_from_dict", "TOPS", "as_preset"]

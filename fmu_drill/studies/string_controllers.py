@@ -29,25 +29,20 @@ import time
 
 import numpy as np
 
-from ..numerics.drilling_system import DrillingSystem, drilling_metrics, first_mode_hz
+from ..numerics.drilling_system import DrillingSystem, drilling_metrics, preset_system
 from ..numerics.string_kernel import StringModel
-from ..physics.string import DrillString, Section, load_string_preset, top_reflection
+from ..physics.string import DrillString, Section, StringPreset, as_preset, top_reflection
 from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams
 
 FREQS = (0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0)  # Hz, the table's
 
 
-def tuned_topdrive(preset: str = "well-3km", controller: str = "softspeed",
+def tuned_topdrive(preset: str | StringPreset = "well-3km", controller: str = "softspeed",
                    rpm: float | None = None) -> TopDriveParams:
     """The controller as the drilling system of ``preset`` runs it (SoftSpeed's f_t = the
-    string's first mode with the bit inertia at the bottom; Z = the top section's)."""
-    p = load_string_preset(preset)
-    td = dict(p.topdrive)
-    td.setdefault("Z", p.string.sections[0].Z)
-    if "f_t" not in td:
-        td["f_t"] = first_mode_hz(p.string, end_inertia=float(p.bit.get("I", 0.0)))
-    rpm = p.rpm if rpm is None else rpm
-    return TopDriveParams(controller=controller, omega_sp=rpm * math.pi / 30.0, **td)
+    string's first mode with the bit inertia at the bottom; Z = the top section's): the
+    top drive of :func:`.drilling_system.preset_system`."""
+    return preset_system(as_preset(preset), controller, rpm)[3]
 
 
 def measure_reflection(params: TopDriveParams, pipe: Section, freqs=FREQS, dt: float = 1e-3,
@@ -97,27 +92,29 @@ def measure_reflection(params: TopDriveParams, pipe: Section, freqs=FREQS, dt: f
                                                             / np.max(np.abs(aout)))}
 
 
-def reflection_study(preset: str = "well-3km", freqs=None, dt: float = 1e-3) -> dict:
+def reflection_study(preset: str | StringPreset = "well-3km", freqs=None,
+                     dt: float = 1e-3) -> dict:
     """:func:`measure_reflection` for the three controllers tuned to ``preset``'s string."""
-    p = load_string_preset(preset)
+    p = as_preset(preset)  # loaded once (a name), then passed on as the object
     pipe = p.string.sections[0]
     freqs = np.geomspace(0.02, 3.0, 40) if freqs is None else np.asarray(freqs, dtype=float)
     out = {}
     for c in CONTROLLERS:
-        params = tuned_topdrive(preset, c)
+        params = tuned_topdrive(p, c)
         out[c] = measure_reflection(params, pipe, freqs, dt=dt)
         out[c]["f_t"] = params.f_t
     return out
 
 
-def compare_controllers(preset: str = "well-3km", rpms=(40, 60, 80, 100, 120, 140, 160),
-                        controllers=CONTROLLERS, t_end: float = 60.0, step: float = 1e-3,
-                        progress=None) -> dict:
+def compare_controllers(preset: str | StringPreset = "well-3km",
+                        rpms=(40, 60, 80, 100, 120, 140, 160), controllers=CONTROLLERS,
+                        t_end: float = 60.0, step: float = 1e-3, progress=None) -> dict:
     """Metrics per controller and set-point: {controller: [summary per rpm]} (in process)."""
+    p = as_preset(preset)  # loaded once (a name), then passed on as the object
     out: dict = {c: [] for c in controllers}
     for c in controllers:
         for rpm in rpms:
-            sys_ = DrillingSystem.from_preset(preset, controller=c, rpm=float(rpm), step=step)
+            sys_ = DrillingSystem.from_preset(p, controller=c, rpm=float(rpm), step=step)
             res = sys_.run(t_end)
             m = drilling_metrics(res, sys_.bit_params.a)
             out[c].append({"rpm": float(rpm), **m, "wall_time": res.wall_time})
