@@ -314,10 +314,12 @@ _KERNEL: list = []
 def run_baseline(system, t_end: float, every: int = 1):
     """Run ``system`` (a fresh DrillingSystem, string with cells, axial string on, numba)
     to ``t_end`` [s] with today's fused loop on copies of its string state (its top drive and
-    bit advance); returns (record, t, wall [s], cpu [s])."""
+    bit advance); returns (record, t, wall [s], cpu [s]), the times from the allocation of the
+    record to the end of the loop, as ``DrillingSystem.run`` counts its own."""
     if not _KERNEL:
         _KERNEL.append(_make_fused())
     kernel = _KERNEL[0]
+    w0, c0 = time.perf_counter(), time.process_time()
     td, st, ax, bit, h = system.td, system.string, system.strings.axial, system.bit, system.h
     it = bit.integrator
     p = system.td_params
@@ -326,7 +328,7 @@ def run_baseline(system, t_end: float, every: int = 1):
     rec = np.zeros((rows, 13))
     tt = np.zeros(rows)
     first = np.zeros((13, 1))
-    system._record(first, 0)
+    system._record(first, np.zeros(1), 0)
     rec[0] = first[:, 0]
     tdx = np.array(td.get_state(), dtype=float)
     tq = np.array([p.omega_sp, p.J, td.jc, td.kp, td.ki, p.tau_max, p.Z, p.k_zt, p.f_hp])
@@ -343,7 +345,6 @@ def run_baseline(system, t_end: float, every: int = 1):
     tmp, tmp2 = np.zeros(int(cnt.max())), np.zeros(int(cnt2.max()))
     sub = int(round(h / st.dt))
     k0 = system.k
-    w0, c0 = time.perf_counter(), time.process_time()
     while True:
         HT, HY, HFM, HFP, OUT, EV, S, FS, P = it.buffers
         status = kernel(n, k0, h, every, IS, FX, rec, tt, td.ctrl, tdx, tq,

@@ -8,13 +8,16 @@
   and bit kernel in one compiled loop), recording every step and every 10th step, and with
   the axial string off (``axial=False``: the bit's weight held at W0, the loop before the
   axial waves);
-* baselines in the same run: the step-by-step system (``run(fused=False)``: three Python
-  objects per step, the FMUs' structure) and today's two-body system (top drive + DrillBit
-  model, the same bit and step, no string, step by step);
+* baselines in the same run: **today's fused loop** (``benchmarks/baseline_fused.py``, the
+  loop of commit 90ea01b with its 50 positional arguments and its own ring stepper, run on a
+  copy of the same system: the ratio new / today, and its record checked equal bit for
+  bit), the step-by-step system (``run(fused=False)``: one call of the loop per step) and
+  the two-body system (top drive + DrillBit model, the same bit and step, no string);
 * the parts of the fused loop alone, each in a compiled loop over the same number of steps:
   the bit kernel (``coupled_kernel.advance`` once per communication step, fed the string's
   bottom speed and weight on bit of a fused run, ``coupled_kernel.set_weight``), the
-  string's ring-buffer CFL-1 steps (torsional, axial), the top-drive law.
+  string's CFL-1 step (``string_stepper.advance_to``, torsional, axial), the top-drive law;
+* the cost of a call of the loop from Python (the records' dispatch: ``step_once``).
 
 Elapsed time is given two ways: wall clock (``perf_counter``), and the process's CPU time
 (``process_time``). On a shared machine the wall clock counts the time other processes hold
@@ -30,7 +33,9 @@ import argparse
 import json
 import os
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -43,17 +48,14 @@ if ENABLED:  # the loops below are compiled afresh each run: numba's disk cache 
 else:  # pragma: no cover
     from fmu_drill.jit import njit
 from fmu_drill.numerics import coupled_kernel as K
-from fmu_drill.numerics.drilling_system import DrillingSystem
-from fmu_drill.numerics.string_kernel import (
-    BOT_TORQUE,
-    BOT_VELOCITY,
-    TOP_TORQUE,
-    TOP_VELOCITY,
-    ring_steps,
-)
+from fmu_drill.numerics.drilling_system import RECORD, DrillingSystem
+from fmu_drill.numerics.string_stepper import I_N, S_T, advance_to
 from fmu_drill.physics.coupled import P_OMTOP
 from fmu_drill.physics.string import DrillString
 from fmu_drill.physics.topdrive import topdrive_step
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from baseline_fused import run_baseline  # noqa: E402 - the benchmarks' own module
 
 PRESET = "well-3km"
 CONTROLLER = "softspeed"
@@ -79,6 +81,44 @@ def run_system(t_end: float, fused: bool, every: int = 1, string: bool = True,
                axial: bool = True):
     s = _system(string, axial)
     return _timed(lambda: s.run(s.t + t_end, record_every=every, fused=fused))
+
+
+_SAME: list = []
+
+
+def run_today(t_end: float):
+    """Today's fused loop on a system like the others: (wall, cpu); its record is compared
+    with the package's loop bit for bit (once)."""
+    s = _system()
+    t0 = s.t
+    rec, tt, w, c = run_baseline(s, t0 + t_end)
+    if not _SAME:
+        ref = _system()
+        r = ref.run(t0 + t_end)
+        _SAME.append(bool(np.array_equal(tt, r.t) and all(
+            np.array_equal(rec[:, i], r[k], equal_nan=True) for i, k in enumerate(RECORD))))
+    return w, c
+
+
+@njit
+def _string_loop(F, I, n, h):  # noqa: E741
+    t = F[2 * I[I_N] + S_T]
+    for k in range(n):
+        advance_to(F, I, t + (k + 1) * h)
+
+
+def dispatch_cost(reps: int = 2000) -> float:
+    """CPU seconds per ``step_once`` (a call of the compiled loop from Python with the
+    per-component records, one communication step) minus the step itself."""
+    s = _system()
+    s.run(s.t + 0.01)
+    c0 = time.process_time()
+    for _ in range(reps):
+        s.step_once()
+    per = (time.process_time() - c0) / reps
+    c1 = time.process_time()
+    s.run(s.t + reps * s.h)
+    return per - (time.process_time() - c1) / reps
 
 
 @njit
@@ -122,19 +162,9 @@ def run_parts(t_end: float, w_in: np.ndarray, wob: np.ndarray
                 k += 1
 
     out["bit kernel"] = _timed(bit)
-    st = s.string
-    nsec = st.section_offsets.size
-    ina, inb, ring = np.zeros(nsec), np.zeros(nsec), np.zeros(nsec, dtype=np.int64)
-    out["string (ring)"] = _timed(lambda: ring_steps(
-        n, ring, st.a, st.b, st.section_offsets, st.cells_per_section, st.section_hk, st.SJ,
-        ina, inb, TOP_VELOCITY, st.omega_top, BOT_TORQUE, st.torque_bottom, st.jb, st.dt,
-        st.damped, float(st.Z[0]), float(st.Z[-1]), st.S))
-    ax = s.axial
-    ring2 = np.zeros(ax.section_offsets.size, dtype=np.int64)
-    out["axial string (ring)"] = _timed(lambda: ring_steps(
-        n, ring2, ax.a, ax.b, ax.section_offsets, ax.cells_per_section, ax.section_hk, ax.SJ,
-        ina, inb, TOP_TORQUE, ax.torque_top_in, BOT_VELOCITY, ax.omega_bottom_in, 0.0, ax.dt,
-        ax.damped, float(ax.Z[0]), float(ax.Z[-1]), ax.S))
+    for name, m in (("string step (torsional)", s.string), ("string step (axial)", s.axial)):
+        _string_loop(m.F, m.I, 2, s.h)
+        out[name] = _timed(lambda m=m: _string_loop(m.F, m.I, n, s.h))
     td, p = s.td, s.td_params
     x = np.array(td.get_state())
     args = (td.ctrl, p.omega_sp, p.J, td.jc, td.kp, td.ki, p.tau_max, p.Z, p.k_zt, p.f_hp,
@@ -157,6 +187,7 @@ def main() -> None:
     wob = r["force_bottom"][1:].copy()
     cases = {
         "fused, record every step": lambda: run_system(T, True, 1),
+        "today's fused loop": lambda: run_today(T),
         "fused, record every 10th": lambda: run_system(T, True, 10),
         "fused, axial string off": lambda: run_system(T, True, 1, axial=False),
         "step by step (baseline)": lambda: run_system(T, False, 1),
@@ -181,6 +212,10 @@ def main() -> None:
             for k in parts_wall}
     fused = med["fused, record every step"]
     base = med["step by step (baseline)"]
+    today = med["today's fused loop"]
+    ratios = [a / b for a, b in zip(cpu["fused, record every step"], cpu["today's fused loop"],
+                                    strict=True)]
+    disp = dispatch_cost()
     if args.json:
         print(json.dumps({"preset": PRESET, "cells": cells, "t_end": T, "step": ref.h,
                           "rtf_wall": {k: v[0] for k, v in med.items()},
@@ -188,7 +223,8 @@ def main() -> None:
                           "runs_wall": wall, "runs_cpu": cpu,
                           "parts_us_per_step_wall": {k: v[0] for k, v in pmed.items()},
                           "parts_us_per_step_cpu": {k: v[1] for k, v in pmed.items()},
-                          "load": load}))
+                          "cpu_ratio_to_today": ratios, "same_record_as_today": _SAME[0],
+                          "step_once_call_us": disp * 1e6, "load": load}))
         return
     print(f"{PRESET}, {cells[0]} torsional + {cells[1]} axial cells, 1 ms step, {T:g} s "
           f"simulated, {CONTROLLER}; load average {', '.join(f'{x:.1f}' for x in load)} on "
@@ -201,6 +237,10 @@ def main() -> None:
     for k, (w, c) in pmed.items():
         print(f"  {k:<27} {w:7.3f} / {c:7.3f}")
     print(f"  fused loop, all parts       {1e3 / fused[0]:7.3f} / {1e3 / fused[1]:7.3f}")
+    print(f"against today's fused loop, same run: CPU ratio per run "
+          f"{', '.join(f'{r:.3f}' for r in ratios)} (median of the factors "
+          f"{fused[1] / today[1]:.3f}; > 1: faster); record equal bit for bit: {_SAME[0]}")
+    print(f"a call of the loop from Python (step_once, records' dispatch): {disp * 1e6:.1f} us")
     print(f"fused / step by step: {fused[0] / base[0]:.1f}x (wall), {fused[1] / base[1]:.1f}x "
           f"(CPU); target >= 500x: wall {'met' if fused[0] >= 500 else 'NOT met'}, CPU "
           f"{'met' if fused[1] >= 500 else 'NOT met'}")

@@ -1,6 +1,6 @@
 """The Gauss-Seidel coupling of top drive, string and bit: one compiled definition.
 
-The loop ``system_steps`` (built by :func:`kernels`) takes communication steps of the
+The loop ``system_steps`` (built by :func:`kernel`) takes communication steps of the
 drilling system, each in the order of the three-FMU master: the top drive
 (:func:`fmu_drill.physics.topdrive.topdrive_step`) with the string's top torque of the last
 step, the torsional string with the new top speed (:func:`.string_stepper.advance_to`), the
@@ -20,9 +20,10 @@ State in per-component records (numba tuples of arrays, updated in place):
   :mod:`.string_stepper` line (cells, scalar state, held inputs);
 * :data:`BitRec`: the bit integrator's buffers (``CoupledIntegrator.buffers``), its SI scales
   (``DrillBitModel.sc``) and a row for its outputs (``drillbit_model.output_row``);
-* the coupling state ``IS`` (int64: steps done, phase of the current step, rows recorded, bit
-  frozen, axial string on) and ``FX`` (float64: the string's top torque [N m], the bit's
-  top-speed input [rad/s], its weight input [N], the buoyed weight of the string [N]).
+* the coupling state ``IS`` (int64: steps done, phase of the current step, samples recorded,
+  bit frozen, axial string on, take a sample now) and ``FX`` (float64: the string's top
+  torque [N m], the bit's top-speed input [rad/s], its weight input [N], the buoyed weight
+  of the string [N]).
 
 A step is resumable: when the bit kernel stops for its buffers (events full, history full) or
 an error, the loop returns its status in phase 1; the caller lets the bit's Python driver
@@ -58,10 +59,11 @@ BitRec = namedtuple("BitRec", "HT HY HFM HFP OUT EV S FS P SC ROW")
 Q_SP, Q_J, Q_JC, Q_KP, Q_KI, Q_TMAX, Q_Z, Q_KZT, Q_FHP = range(9)
 N_Q = 9
 # coupling state IS: steps done in this call, phase of the current step (0: next is the top
-# drive; 1: the bit advance is pending; 2: the bit has advanced), rows recorded, bit frozen
-# (its integrator stopped unbounded: it no longer advances), axial string on
-I_K, I_PHASE, I_ROW, I_FROZEN, I_AXIAL = range(5)
-N_IS = 5
+# drive; 1: the bit advance is pending; 2: the bit has advanced), samples recorded, bit frozen
+# (its integrator stopped unbounded: it no longer advances), axial string on, take a sample
+# of the state now before the first step (then cleared)
+I_K, I_PHASE, I_ROW, I_FROZEN, I_AXIAL, I_SAMPLE = range(6)
+N_IS = 6
 # coupling state FX: the string's top torque [N m], the bit's top-speed input [rad/s], its
 # weight input [N], the buoyed weight of the string [N] (the hook load is it minus the force
 # at the top)
@@ -109,7 +111,7 @@ def _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, wb):
 
 
 def _make(key: str):
-    """The compiled loop and the record of the state now; their disk cache keyed by ``key``
+    """The compiled loop, its disk cache keyed by ``key``
     (a closure variable: numba's cache key hashes the closure's values but not the sources
     of the functions they call, so without it an edit of the bit kernel, the stepper or the
     physics would leave a stale loop cached)."""
@@ -118,9 +120,9 @@ def _make(key: str):
         """Communication steps IS[I_K] + 1 .. ``nsteps`` of a call that started after step
         ``k0`` (time (k0 + k) h), each the Gauss-Seidel step of the module docstring from
         phase IS[I_PHASE] on; a sample (a column of REC, an entry of TT) every ``every``
-        steps (IS[I_ROW] next). Returns ``ST_DONE`` at the end, :data:`ST_BAD_WOB`, or the
-        bit kernel's status when its advance stops (phase 1 kept: the caller finishes it,
-        sets phase 2, calls again).
+        steps (IS[I_ROW] next), and first one of the state now if IS[I_SAMPLE] is set.
+        Returns ``ST_DONE`` at the end, :data:`ST_BAD_WOB`, or the bit kernel's status when
+        its advance stops (phase 1 kept: the caller finishes it, sets phase 2, calls again).
         The records are unpacked once here: numba counts references per array each time a
         record is passed on."""
         if len(key) == 0:  # the cache key (see _make); never true
@@ -131,9 +133,21 @@ def _make(key: str):
         HT, HY, HFM, HFP, OUT, EV, S, FS, P, SC, ROW = bit
         ts = SC[SC_TS]
         axial = IS[I_AXIAL] != 0
+        if IS[I_SAMPLE] != 0:  # a sample of the state now first: the bit's outputs now
+            output_row(HT, HY, FS, S, EV, P, SC, ROW, 0)
+        sample = IS[I_SAMPLE] != 0
+        t_sample = k0 * h
         status = K.ST_DONE
         k = IS[I_K]
-        while k < nsteps:
+        while True:
+            if sample:  # the bit's output row is current (phase 2 evaluates it)
+                r = IS[I_ROW]
+                _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, FX[F_WB])
+                TT[r] = t_sample
+                IS[I_ROW] = r + 1
+                IS[I_SAMPLE] = 0
+            if k >= nsteps:
+                break
             t1 = (k0 + k + 1) * h
             if IS[I_PHASE] == 0:
                 # the top drive with the string's top torque of the last step, the string
@@ -168,38 +182,26 @@ def _make(key: str):
             IS[I_PHASE] = 0
             k += 1
             IS[I_K] = k
-            if k % every == 0:
-                r = IS[I_ROW]
-                _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, FX[F_WB])
-                TT[r] = t1
-                IS[I_ROW] = r + 1
+            sample = k % every == 0
+            t_sample = t1
         return status
 
-    def record_now(td, tor, ax, bit, IS, FX, REC, r):
-        """Sample r of REC from the state now (the bit's outputs evaluated)."""
-        if len(key) == 0:
-            return
-        HT, HY, HFM, HFP, OUT, EV, S, FS, P, SC, ROW = bit
-        output_row(HT, HY, FS, S, EV, P, SC, ROW, 0)
-        _record(REC, r, td[0], tor[0], tor[1], ax[0], ax[1], SC, ROW, IS[I_AXIAL] != 0,
-                FX[F_WB])
-
-    return njit(system_steps), njit(record_now)
+    return njit(system_steps)
 
 
 _KERNELS: list = []
 
 
-def kernels():
-    """(system_steps, record_now), compiled on first use (their cache key hashes the kernel
-    sources, :func:`.coupled_aot.source_key`)."""
+def kernel():
+    """``system_steps``, compiled on first use (its cache key hashes the kernel sources,
+    :func:`.coupled_aot.source_key`)."""
     if not _KERNELS:
         from .coupled_aot import source_key
 
-        _KERNELS.extend(_make(source_key()))
-    return tuple(_KERNELS)
+        _KERNELS.append(_make(source_key()))
+    return _KERNELS[0]
 
 
-__all__ = ["TopDriveRec", "BitRec", "kernels", "ST_BAD_WOB",
-           "I_K", "I_PHASE", "I_ROW", "I_FROZEN", "I_AXIAL", "N_IS", "F_TAUTOP", "F_OMBIT",
-           "F_WOB", "F_WB", "N_FX", "N_Q", "N_REC"]
+__all__ = ["TopDriveRec", "BitRec", "kernel", "ST_BAD_WOB", "I_K", "I_PHASE", "I_ROW",
+           "I_FROZEN", "I_AXIAL", "I_SAMPLE", "N_IS", "F_TAUTOP", "F_OMBIT", "F_WOB", "F_WB",
+           "N_FX", "N_Q", "N_REC"]

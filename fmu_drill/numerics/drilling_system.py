@@ -54,12 +54,13 @@ from .drilling_kernel import (
     I_K,
     I_PHASE,
     I_ROW,
+    I_SAMPLE,
     N_FX,
     N_IS,
     ST_BAD_WOB,
     BitRec,
     TopDriveRec,
-    kernels,
+    kernel,
 )
 from .metrics import fundamental_period
 from .string_kernel import DrillStringModel, StringModel, modes
@@ -191,8 +192,8 @@ class DrillingSystem:
         self._IS = np.zeros(N_IS, dtype=np.int64)
         self._IS[I_AXIAL] = 1 if axial else 0
         self._FX = np.zeros(N_FX)
-        self._FX[[F_TAUTOP, F_WOB, F_WB]] = (self.string.output_values()[0], self.bit._wob,
-                                             string.buoyed_weight())
+        self._FX[[F_TAUTOP, F_OMBIT, F_WOB, F_WB]] = (
+            self.string.output_values()[0], bit.Omega0, self.bit._wob, string.buoyed_weight())
         self.td.preload(self._FX[F_TAUTOP])
         td = self.td
         self._tdq = np.array([topdrive.omega_sp, topdrive.J, td.jc, td.kp, td.ki,
@@ -231,16 +232,18 @@ class DrillingSystem:
                 (self.string.F, self.string.I), (self.strings.axial.F, self.strings.axial.I),
                 BitRec(*it.buffers, self.bit.sc, self._row))
 
-    def _advance(self, n: int, every: int, rec: np.ndarray, tt: np.ndarray, row: int) -> None:
-        """``n`` communication steps through :func:`.drilling_kernel.system_steps`,
-        recording every ``every``-th into rec, tt from row ``row`` on; the bit's Python driver
-        finishes a step whose bit advance stopped, then the loop resumes."""
+    def _advance(self, n: int, every: int, rec: np.ndarray, tt: np.ndarray, row: int,
+                 sample: bool = False) -> None:
+        """``n`` communication steps through the loop of :mod:`.drilling_kernel`, a sample
+        into rec, tt every ``every``-th from sample ``row`` on (first one of the state now
+        when ``sample``); the bit's Python driver finishes a step whose bit advance stopped,
+        then the loop resumes."""
         bit = self.bit
         it = bit.integrator
         IS, FX = self._IS, self._FX
-        IS[[I_K, I_PHASE, I_ROW]] = (0, 0, row)
+        IS[[I_K, I_PHASE, I_ROW, I_SAMPLE]] = (0, 0, row, 1 if sample else 0)
         IS[I_FROZEN] = 1 if it.status == K.ST_UNBOUNDED else 0
-        steps, _ = kernels()
+        steps = kernel()
         td, tor, ax, _ = self._records()
         k0 = self.k
         while True:
@@ -256,6 +259,8 @@ class DrillingSystem:
             if it.status == K.ST_UNBOUNDED:
                 IS[I_FROZEN] = 1
             IS[I_PHASE] = 2
+        if n == 0:  # a sample only
+            return
         self.td.set_state(td.X)
         if self.axial is not None:
             bit.set_inputs(float(FX[F_OMBIT]), float(FX[F_WOB]))
@@ -285,25 +290,23 @@ class DrillingSystem:
         rows = n // every + 1
         rec = np.zeros((len(RECORD), rows))  # a row per column: no copies at the end
         tt = np.zeros(rows)
-        self._record(rec, 0)
-        tt[0] = self.t
         w0 = time.perf_counter()
         if fused is None or fused:
-            self._advance(n, every, rec, tt, 1)
+            self._advance(n, every, rec, tt, 0, sample=True)
         else:
+            self._record(rec, tt, 0)
             for k in range(1, n + 1):
                 self.step_once()
                 if k % every == 0:
-                    self._record(rec, k // every)
-                    tt[k // every] = self.t
+                    self._record(rec, tt, k // every)
         wall = time.perf_counter() - w0
         data = dict(zip(RECORD, rec, strict=True))
         return SystemResult(t=tt, data=data, step=self.h * every, steps=n, wall_time=wall)
 
-    def _record(self, rec: np.ndarray, r: int) -> None:
-        """Sample r of rec (a row per column) from the state now."""
-        _, record_now = kernels()
-        record_now(*self._records(), self._IS, self._FX, rec, r)
+    def _record(self, rec: np.ndarray, tt: np.ndarray, r: int) -> None:
+        """Sample r of rec (a row per column) and tt from the state now (the loop for no
+        step)."""
+        self._advance(0, 1, rec, tt, r, sample=True)
 
     # -- state (rollback) --------------------------------------------------------------
     def get_state(self):

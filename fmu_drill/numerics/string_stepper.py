@@ -57,6 +57,9 @@ I_OFF = 8
 F_DT, F_JB = 0, 1
 N_FP = 2
 N_SECROWS = 7
+# whether the per-cell pass calls cell_source: False in the package's stepper (its hook is a
+# no-op, so the branch is not compiled); with_source compiles the stepper with it set
+HOOKED = False
 
 
 
@@ -153,16 +156,16 @@ def bottom_value(F, g):
 
 
 @njit(inline=True)
-def top_b(F, I, g):  # noqa: E741
+def top_b(F, I):  # noqa: E741
     """b of logical cell 0 (arriving at the top face)."""
-    return F[g[G_N] + I[I_OFF] + I[g[G_R]]]
+    return F[I[I_N] + I[I_OFF] + I[I_OFF + I[I_NSEC] + 1]]
 
 
 @njit(inline=True)
-def bottom_a(F, I, g):  # noqa: E741
+def bottom_a(F, I):  # noqa: E741
     """a of the last logical cell (arriving at the bottom face)."""
-    k = g[G_NSEC] - 1
-    return F[I[I_OFF + k + 1] - 1 - I[g[G_R] + k]]
+    nsec = I[I_NSEC]
+    return F[I[I_OFF + nsec] - 1 - I[I_OFF + 2 * nsec]]
 
 
 # -- the per-cell pass ----------------------------------------------------------------------
@@ -210,7 +213,7 @@ def cell_pass(F, I, g, hk0):  # noqa: E741
     """Damping (factors F[hk0 + k] per section) and the per-cell source, every cell once in
     logical order, over at most three contiguous runs of slots per section (the loops
     vectorise)."""
-    if g[G_SRC] != 0:
+    if HOOKED and g[G_SRC] != 0:  # (HOOKED: a constant, the branch compiled only when set)
         _source_pass(F, I, g, hk0)
         return
     if g[G_DAMPED] == 0:
@@ -245,13 +248,13 @@ def _faces(F, I, g, top_val, t_bot):  # noqa: E741
     n = g[G_N]
     nsec = g[G_NSEC]
     R = g[G_R]
-    a_top, w_top0 = top_face(g[G_TOP], top_val, top_b(F, I, g), F[g[G_Z]])
+    a_top, w_top0 = top_face(g[G_TOP], top_val, top_b(F, I), F[g[G_Z]])
     F[g[G_INA]] = a_top
     for k in range(nsec - 1):
         j = I[I_OFF + k + 1]
         F[g[G_INA] + k + 1], F[g[G_INB] + k] = junction(
             F[g[G_S1] + k + 1], F[g[G_S2] + k + 1], F[j - 1 - I[R + k]], F[n + j + I[R + k + 1]])
-    a_n = bottom_a(F, I, g)
+    a_n = bottom_a(F, I)
     w_b0 = bottom_speed(g[G_BOT], F[g[G_P] + F_JB], F[g[G_S] + S_OMB], a_n, t_bot,
                         F[g[G_Z] + nsec - 1])
     F[g[G_INB] + nsec - 1] = 2.0 * w_b0 - a_n
@@ -264,11 +267,11 @@ def _end(F, I, g, h, top_val, t_bot, w_top0, w_b0, a_n):  # noqa: E741
     (trapezoidal), time."""
     S = g[G_S]
     jb = F[g[G_P] + F_JB]
-    w_b1 = bottom_speed_end(g[G_BOT], jb, h, w_b0, a_n, bottom_a(F, I, g), t_bot,
+    w_b1 = bottom_speed_end(g[G_BOT], jb, h, w_b0, a_n, bottom_a(F, I), t_bot,
                             F[g[G_Z] + g[G_NSEC] - 1])
     if jb > 0.0:
         F[S + S_OMB] = w_b1
-    w_top1 = top_val if g[G_TOP] == TOP_VELOCITY else top_b(F, I, g) + top_val / F[g[G_Z]]
+    w_top1 = top_val if g[G_TOP] == TOP_VELOCITY else top_b(F, I) + top_val / F[g[G_Z]]
     F[S + S_PHIT] += 0.5 * h * (w_top0 + w_top1)
     F[S + S_PHIB] += 0.5 * h * (w_b0 + w_b1)
     F[S + S_T] += h
@@ -385,57 +388,65 @@ def advance_to(F, I, t_end):  # noqa: E741
 
 # -- outputs (from the state and the held inputs) -------------------------------------------
 @njit(inline=True)
+def _u(I):  # noqa: E741
+    """Where the held inputs U start in F."""
+    return 2 * I[I_N] + N_S
+
+
+@njit(inline=True)
+def _z(F, I, k):  # noqa: E741
+    """Z of section k."""
+    return F[2 * I[I_N] + N_S + N_U + N_FP + k]
+
+
+@njit(inline=True)
 def top_torque(F, I):  # noqa: E741
     """Top torque [N m] (axial: force [N]) now."""
-    g = geometry(I)
-    U = g[G_U]
-    if g[G_N] == 0:
-        return F[U + U_TBOT] if g[G_TOP] == TOP_VELOCITY else F[U + U_TTOP]
-    if g[G_TOP] == TOP_VELOCITY:
-        return F[g[G_Z]] * (F[U + U_OMTOP] - top_b(F, I, g))
+    U = _u(I)
+    if I[I_N] == 0:
+        return F[U + U_TBOT] if I[I_TOP] == TOP_VELOCITY else F[U + U_TTOP]
+    if I[I_TOP] == TOP_VELOCITY:
+        return _z(F, I, 0) * (F[U + U_OMTOP] - top_b(F, I))
     return F[U + U_TTOP]
 
 
 @njit(inline=True)
 def bottom_omega(F, I):  # noqa: E741
     """Bottom angular velocity [rad/s] (axial: velocity [m/s]) now."""
-    g = geometry(I)
-    U = g[G_U]
-    if g[G_BOT] == BOT_VELOCITY:
+    U = _u(I)
+    if I[I_BOT] == BOT_VELOCITY:
         return F[U + U_OMBOT]
-    if g[G_N] == 0:
+    if I[I_N] == 0:
         return F[U + U_OMTOP]
-    if F[g[G_P] + F_JB] > 0.0:
-        return F[g[G_S] + S_OMB]
-    return bottom_a(F, I, g) - F[U + U_TBOT] / F[g[G_Z] + g[G_NSEC] - 1]
+    if F[U + N_U + F_JB] > 0.0:
+        return F[2 * I[I_N] + S_OMB]
+    return bottom_a(F, I) - F[U + U_TBOT] / _z(F, I, I[I_NSEC] - 1)
 
 
 @njit(inline=True)
 def bottom_torque(F, I):  # noqa: E741
     """Bottom torque [N m] (axial: the force on the bit [N]) now: the input, or with an
     imposed bottom velocity Z (a - v_b) of the arriving a (the top torque for no cells)."""
-    g = geometry(I)
-    U = g[G_U]
-    if g[G_BOT] != BOT_VELOCITY:
+    U = _u(I)
+    if I[I_BOT] != BOT_VELOCITY:
         return F[U + U_TBOT]
-    if g[G_N] == 0:
+    if I[I_N] == 0:
         return F[U + U_TTOP]
-    return F[g[G_Z] + g[G_NSEC] - 1] * (bottom_a(F, I, g) - F[U + U_OMBOT])
+    return _z(F, I, I[I_NSEC] - 1) * (bottom_a(F, I) - F[U + U_OMBOT])
 
 
 @njit
 def outputs(F, I, V):  # noqa: E741
     """V[0:7] = torque_top, omega_top, phi_top, omega_bottom, phi_bottom, torque_bottom,
     twist (:data:`.string_kernel.OUTPUT_NAMES`), from the state and the held inputs."""
-    g = geometry(I)
-    U = g[G_U]
-    S = g[G_S]
-    if g[G_N] == 0:
-        wt = bottom_omega(F, I) if g[G_BOT] == BOT_VELOCITY else F[U + U_OMTOP]
-    elif g[G_TOP] == TOP_VELOCITY:
+    U = _u(I)
+    S = 2 * I[I_N]
+    if I[I_N] == 0:
+        wt = bottom_omega(F, I) if I[I_BOT] == BOT_VELOCITY else F[U + U_OMTOP]
+    elif I[I_TOP] == TOP_VELOCITY:
         wt = F[U + U_OMTOP]
     else:
-        wt = top_b(F, I, g) + F[U + U_TTOP] / F[g[G_Z]]
+        wt = top_b(F, I) + F[U + U_TTOP] / _z(F, I, 0)
     V[0] = top_torque(F, I)
     V[1] = wt
     V[2] = F[S + S_PHIT]
@@ -463,6 +474,7 @@ def with_source(source) -> SimpleNamespace:
     terms; the package's own stepper calls :func:`cell_source`."""
     ns = dict(globals())
     ns["cell_source"] = source
+    ns["HOOKED"] = True
     for name in _CHAIN:
         fn = globals()[name]
         py = getattr(fn, "py_func", fn)
