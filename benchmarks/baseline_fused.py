@@ -328,7 +328,7 @@ def run_baseline(system, t_end: float, every: int = 1):
     rec = np.zeros((rows, 13))
     tt = np.zeros(rows)
     first = np.zeros((13, 1))
-    system._record(first, np.zeros(1), 0)
+    system._record(first, tt, 0)
     rec[0] = first[:, 0]
     tdx = np.array(td.get_state(), dtype=float)
     tq = np.array([p.omega_sp, p.J, td.jc, td.kp, td.ki, p.tau_max, p.Z, p.k_zt, p.f_hp])

@@ -182,6 +182,7 @@ def main() -> None:
     T = args.t_end
     ref = _system()
     cells = ref.strings.cells
+    run_baseline(_system(), 0.2)  # compile today's loop (it is not cached)
     r = ref.run(ref.t + T)
     w_in = r["omega_string_bottom"][1:].copy()  # the bit's input sequence
     wob = r["force_bottom"][1:].copy()
