@@ -162,7 +162,7 @@ def ring_to_logical(R, A, B, off, cnt, TMP):
 
 
 
-def _make_fused():
+def _make_fused():  # noqa: C901 - the innermost loop of commit 90ea01b, kept verbatim
     """The fused loop of commit 90ea01b (compiled afresh, not cached)."""
 
     def fused_steps(nsteps, k0, h, every, IS, FX, REC, TT, ctrl, TDX, TQ,

@@ -78,7 +78,7 @@ def no_term(x, y, j, CP, CS):
     return x, y
 
 
-def _options(term):
+def _options(term):  # noqa: C901 - a factory of three compiled inner loops (the options)
     """The three other layouts, compiled with the per-cell ``term``."""
 
     @njit(inline="always")
