@@ -274,7 +274,7 @@ class fmu_errors_once:  # noqa: N801 - used as ``with fmu_errors_once():``
 
 def check_string_args(args) -> None:
     """--string with --preset or with a --fmus folder lacking DrillString.fmu: refused; the
-    preset loads (values in range)."""
+    preset loads (values in range), once: ``args.string_preset`` is passed on."""
     from pathlib import Path
 
     from ..physics.string import load_string_preset
@@ -285,8 +285,8 @@ def check_string_args(args) -> None:
     if args.fmus is not None and not (Path(args.fmus) / "DrillString.fmu").is_file():
         raise ParameterError("fmus", args.fmus, "a folder with DrillString.fmu too for "
                              "--string (`fmu-drill build --out DIR`)")
-    load_string_preset(args.string)
-    lo, hi = string_rpm_range(args.string, args.wob)
+    args.string_preset = load_string_preset(args.string)  # once: passed on
+    lo, hi = string_rpm_range(args.string_preset, args.wob)
     if args.rpm is not None and not lo <= args.rpm <= hi:
         at = f" at --wob {args.wob:g} N" if args.wob is not None else ""
         raise ParameterError("--rpm", args.rpm, f"in [{lo:g}, {hi:g}] rpm for --string "
@@ -294,7 +294,7 @@ def check_string_args(args) -> None:
                              "and rotation the bit model accepts)")
 
 
-def string_rpm_range(preset: str, wob: float | None) -> tuple[float, float]:
+def string_rpm_range(preset, wob: float | None) -> tuple[float, float]:
     """The --rpm interval [rev/min] the bit model of a string preset accepts at this weight
     (``SIParams.omega_range``) within the option's [1, 400], rounded inwards to 4 digits."""
     import math
@@ -332,7 +332,7 @@ def run_string(args, t_end: float, step: float, bar, progress) -> int:
 
     try:
         with fmu_errors_once():
-            res, summary = cosimulate_string(args.string, args.controller, args.rpm,
+            res, summary = cosimulate_string(args.string_preset, args.controller, args.rpm,
                                              args.wob, t_end, step, fmus=args.fmus,
                                              algorithm=args.algorithm, progress=progress,
                                              record_every=args.record_every, keep=args.keep)

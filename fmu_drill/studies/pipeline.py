@@ -218,15 +218,16 @@ def stage_string(out: Path) -> StringResult:
         write_string_ssp,
     )
     from ..cosim.system import fmu_dir
+    from ..physics.string import load_string_preset
     from ..plotting.string import plot_comparison, plot_reflection, plot_string_system
     from .string_controllers import FREQS, compare_controllers, reflection_study
 
-    preset = "well-3km"
+    preset = load_string_preset("well-3km")  # once: every study below gets the object
     # reflection coefficient at the top, measured by a wave sent up a long pipe
     freqs = np.unique(np.concatenate([np.geomspace(0.02, 3.0, 36), FREQS]))
     refl = reflection_study(preset, freqs)
     plot_reflection(refl, out / "string_reflection.png",
-                    title=f"torsional-wave reflection at the top drive ({preset} pipe, "
+                    title=f"torsional-wave reflection at the top drive ({preset.name} pipe, "
                     f"Z = {next(iter(refl.values()))['Z']:.1f} N m s/rad)")
     at = [list(freqs).index(f) for f in FREQS]
     reflection = {c: {"f_hz": list(FREQS),
@@ -239,7 +240,7 @@ def stage_string(out: Path) -> StringResult:
     rpms = (40, 60, 80, 100, 120, 140, 160)
     table = compare_controllers(preset, rpms, t_end=60.0)
     plot_comparison(table, out / "string_controllers.png",
-                    title=f"{preset}: controllers against the surface set-point (60 s runs, "
+                    title=f"{preset.name}: controllers against the surface set-point (60 s runs, "
                     "metrics over the last 30 s)")
     keys = ("rpm", "ssi", "stick_fraction", "rop", "mse", "stick_slip_period")
     comparison = {c: [{k: r[k] for k in keys} for r in rows] for c, rows in table.items()}
@@ -253,14 +254,14 @@ def stage_string(out: Path) -> StringResult:
     r, summary = cosimulate_string(preset, "stiff", rpm=worst["rpm"], t_end=60.0, fmus=fmus)
     period = summary["stick_slip_period"] or 5.0
     plot_string_system(as_system_result(r), out / "string_stick_slip_cycle.png",
-                       title=f"stiff PI, {preset}, {worst['rpm']:g} rpm (three FMUs, last "
+                       title=f"stiff PI, {preset.name}, {worst['rpm']:g} rpm (three FMUs, last "
                        "two cycles)", window=(60.0 - 2.2 * period, 60.0))
     plot_string_system(as_system_result(r), out / "string_cosim_stiff.png",
-                       title=f"stiff PI, {preset}, {worst['rpm']:g} rpm (three FMUs)")
+                       title=f"stiff PI, {preset.name}, {worst['rpm']:g} rpm (three FMUs)")
     write_string_ssp(out / "string_system.ssp", string_starts(preset, "softspeed"), fmus)
     tuning = list(FREQS).index(0.2)
     return StringResult(
-        preset, {c: d["max_abs_difference"] for c, d in reflection.items()},
+        preset.name, {c: d["max_abs_difference"] for c, d in reflection.items()},
         {c: d["measured"][tuning] for c, d in reflection.items()},
         {c: next(r["ssi"] for r in rows if abs(r["rpm"] - 60.0) < 1e-9)
          for c, rows in comparison.items()},
