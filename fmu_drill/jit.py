@@ -10,12 +10,22 @@ with its own globals, compiled like any kernel function. That is how one engine
 (:mod:`fmu_drill.numerics.stepper`) serves every model and one coupled model every bit-rock
 law, with numba's disk cache per instance (the ``tag`` in the compiled function's name: a hash
 of the sources it compiles, so a changed source is compiled afresh).
+
+numba refreshes a function's disk cache when the function's own file changes, not when a
+constant or function it takes from another file does (a law plugin's slot numbers come from
+:mod:`fmu_drill.physics.laws.base`; every kernel inlines helpers of other modules). Every
+function compiled here is therefore cached under a name that carries :func:`kernel_key`, a
+hash of every source a kernel can take names from (``physics/``, ``numerics/`` and the
+modules they use): a changed or upgraded package is compiled afresh, never run from a stale
+cache.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import types
+from pathlib import Path
 
 _DISABLED = os.environ.get("FMU_DRILL_NO_NUMBA", "").strip() not in ("", "0")
 
@@ -27,6 +37,42 @@ except ImportError:  # pragma: no cover
     _numba = None
 
 ENABLED = _numba is not None
+ROOT = Path(__file__).resolve().parent  # the package folder
+KERNEL_SOURCES = ("physics", "numerics", "jit.py", "errors.py", "ranges.py")
+"""The sources (relative to the package) a compiled kernel can take names from."""
+_KEY: list = []
+
+
+def hash_sources(*files: str, extra: str = "") -> str:
+    """Hash (16 hex digits) of the files (paths relative to the package folder, or absolute;
+    a folder means every .py below it) and of ``extra``."""
+    h = hashlib.sha256(extra.encode())
+    for rel in files:
+        p = ROOT / rel  # (an absolute path stays as it is: a third-party law's file)
+        paths = sorted(p.rglob("*.py")) if p.is_dir() else [p]
+        for f in paths:
+            h.update((str(f.relative_to(ROOT)) if f.is_relative_to(ROOT) else f.name).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def kernel_key() -> str:
+    """:func:`hash_sources` of :data:`KERNEL_SOURCES` (computed once per process)."""
+    if not _KEY:
+        _KEY.append(hash_sources(*KERNEL_SOURCES))
+    return _KEY[0]
+
+
+def _renamed(fn, namespace: dict, qualname: str):
+    """A copy of ``fn`` with ``namespace`` as its globals, named ``qualname`` (numba's disk
+    cache entry is named after it)."""
+    g = types.FunctionType(fn.__code__, namespace, fn.__name__, fn.__defaults__,
+                           fn.__closure__)
+    g.__qualname__ = qualname
+    g.__doc__ = fn.__doc__
+    g.__module__ = namespace.get("__name__", fn.__module__)
+    g.__kwdefaults__ = fn.__kwdefaults__
+    return g
 
 
 def njit(fn=None, *, inline: bool = False):
@@ -41,6 +87,13 @@ def njit(fn=None, *, inline: bool = False):
         return lambda f: njit(f, inline=inline)
     if _numba is None or os.environ.get("FMU_DRILL_NO_NUMBA", "").strip() not in ("", "0"):
         return fn  # (read at each decoration too: a law plugin imported inside an FMU)
+    return _compile(_renamed(fn, fn.__globals__, f"{fn.__qualname__}__k{kernel_key()}"),
+                    inline)
+
+
+def _compile(fn, inline: bool):
+    if _numba is None or os.environ.get("FMU_DRILL_NO_NUMBA", "").strip() not in ("", "0"):
+        return fn
     if inline:
         return _numba.njit(cache=True, nogil=True, inline="always")(fn)
     return _numba.njit(cache=True, nogil=True)(fn)
@@ -48,11 +101,7 @@ def njit(fn=None, *, inline: bool = False):
 
 def instantiate(fn, namespace: dict, tag: str, inline: bool = False):
     """``fn`` with ``namespace`` as its globals, compiled (:func:`njit`) under the name
-    ``<name>__<tag>`` (its own numba cache entry): one instance of a template function."""
-    g = types.FunctionType(fn.__code__, namespace, fn.__name__, fn.__defaults__,
-                           fn.__closure__)
-    g.__qualname__ = f"{fn.__qualname__}__{tag}"
-    g.__doc__ = fn.__doc__
-    g.__module__ = namespace.get("__name__", fn.__module__)
-    g.__kwdefaults__ = fn.__kwdefaults__
-    return njit(g, inline=inline)
+    ``<name>__<tag>`` (its own numba cache entry): one instance of a template function. The
+    tag hashes the sources the instance compiles (with :func:`kernel_key` when
+    they are the package's)."""
+    return _compile(_renamed(fn, namespace, f"{fn.__qualname__}__{tag}"), inline)

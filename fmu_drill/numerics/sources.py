@@ -7,20 +7,8 @@ every source they compile (:mod:`.stepper`), and so do the ahead-of-time kernels
 
 from __future__ import annotations
 
-import hashlib
-from pathlib import Path
+from ..jit import ROOT, hash_sources
 
-ROOT = Path(__file__).resolve().parent.parent  # the fmu_drill package folder
+source_key = hash_sources
 
-
-def source_key(*files: str, extra: str = "") -> str:
-    """Hash (16 hex digits) of the files (paths relative to the fmu_drill package, or
-    absolute; a folder means every .py below it) and of ``extra``."""
-    h = hashlib.sha256(extra.encode())
-    for rel in files:
-        p = ROOT / rel  # (an absolute path stays as it is: a third-party law's file)
-        paths = sorted(p.rglob("*.py")) if p.is_dir() else [p]
-        for f in paths:
-            h.update((str(f.relative_to(ROOT)) if f.is_relative_to(ROOT) else f.name).encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+__all__ = ["ROOT", "source_key"]
