@@ -187,6 +187,34 @@ def _field(A, B, z, zd):
     return A @ z + B[:, (0, 2)] @ zd
 
 
+def _stage_coefficients(coef, k: int, a: float, b: float) -> list:
+    """(A, B, sigma) of step k over [a, b] at its start, middle and end (each on its own
+    side of the step's ends)."""
+    st = []
+    for s_, ins in ((a, a + 1e-9 * (b - a)), (0.5 * (a + b), 0.5 * (a + b)),
+                    (b, b - 1e-9 * (b - a))):
+        A_, B_, tn = coef(k, s_, ins)
+        st.append((A_, B_, s_ - tn))
+    return st
+
+
+def _saltations(orb: CoupledOrbit, TF) -> dict:
+    """The saltation matrices at the nodes TF[j] of the window (TF[0], TF[-1]] where the orbit
+    has events (each event exactly at a node: a record of every node), by node index."""
+    p = orb.params
+    t0, t_end = TF[0], TF[-1]
+    tol = 1e-11 * (1.0 + abs(t_end))
+    sal = {}
+    for te, mf, mt in zip(orb.events_t, orb.events_from, orb.events_to, strict=True):
+        if t0 + tol < te <= t_end + tol:
+            j = int(np.argmin(np.abs(TF - te)))
+            if abs(TF[j] - te) > tol:
+                raise ParameterError("orbit", f"event at t = {te:.12g}",
+                                     "events at node times (record every node)")
+            sal[j] = saltation(int(mf), int(mt), p) @ sal.get(j, np.eye(4))
+    return sal
+
+
 def monodromy(orb: CoupledOrbit, t0: float, period: float, m: int, r: float | None = None,
               breaks=None, start_of_record: bool = False) -> dict:
     """Monodromy matrix of (V) over [t0, t0 + period] on the history mesh (module docstring).
@@ -215,15 +243,7 @@ def monodromy(orb: CoupledOrbit, t0: float, period: float, m: int, r: float | No
     TF = np.append(t[k0:k1], t_end) if t[k1] > t_end + 1e-12 * (1 + t_end) else t[k0:k1 + 1]
     nsteps = TF.size - 1
     coef = _Coefficients(orb, k0, k0 + nsteps)
-    stages = []  # per step: (A, B, sigma) at its start, middle and end
-    for k in range(nsteps):
-        a, b = TF[k], TF[k + 1]
-        st = []
-        for s_, ins in ((a, a + 1e-9 * (b - a)), (0.5 * (a + b), 0.5 * (a + b)),
-                        (b, b - 1e-9 * (b - a))):
-            A_, B_, tn = coef(k0 + k, s_, ins)
-            st.append((A_, B_, s_ - tn))
-        stages.append(st)
+    stages = [_stage_coefficients(coef, k0 + k, TF[k], TF[k + 1]) for k in range(nsteps)]
     sigma = np.array([st[0][2] for st in stages] + [stages[-1][2][2]])
     if r is None:
         r = _history_length(orb, t0, float(np.max(t0 - sigma)))
@@ -254,16 +274,7 @@ def monodromy(orb: CoupledOrbit, t0: float, period: float, m: int, r: float | No
     z[1, 2 * nk] = 1.0
     z[3, 2 * nk + 1] = 1.0
     hist.FP[hist.n - 1] = z[(1, 3), :]
-    # saltation at the nodes of the window (events exactly at TF[j])
-    tol = 1e-11 * (1.0 + abs(t_end))
-    sal = {}
-    for te, mf, mt in zip(et, orb.events_from, orb.events_to, strict=True):
-        if t0 + tol < te <= t_end + tol:
-            j = int(np.argmin(np.abs(TF - te)))
-            if abs(TF[j] - te) > tol:
-                raise ParameterError("orbit", f"event at t = {te:.12g}",
-                                     "events at node times (record every node)")
-            sal[j] = saltation(int(mf), int(mt), p) @ sal.get(j, np.eye(4))
+    sal = _saltations(orb, TF)
     for k in range(nsteps):
         s = TF[k + 1] - TF[k]
         (A0, B0, s0), (Am, Bm, sm), (A1, B1, s1) = stages[k]

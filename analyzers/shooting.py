@@ -226,6 +226,63 @@ def _orbit(tr, T):
     return tr.t[sel].copy(), tr.y[sel, 0].copy(), tr.y[sel, 1].copy()
 
 
+def _start(problem: AxialProblem, guess, m: int):
+    """(y, w1_0, T, c) of a starting guess (see :func:`shoot`); None for a neighbouring
+    result that did not converge."""
+    if guess is None:
+        guess = simulate_guess(problem)
+    if isinstance(guess, AnalysisResult):
+        if not guess.converged:
+            return None
+        return guess_from_result(guess, problem.params.tau, m)
+    if isinstance(guess, tuple):
+        y, w1_0, T, c = guess
+        y = np.asarray(y, dtype=float)
+        if y.ndim != 1 or y.size != m + 1:
+            raise ParameterError("guess", f"history of {y.size} samples", f"{m + 1} samples")
+        return y, w1_0, T, c
+    return guess_from_trajectory(guess, m)
+
+
+def _damped_step(problem: AxialProblem, dx, y, w1_0, T, c, breaks, norm: float, tol: float):
+    """The Newton step ``dx`` halved (at most seven times) until the residual decreases:
+    (y, w1_0, T, orbit, residual, breaks) after it, or None when no step is accepted. While
+    the residual is large the events move: the history is re-split at the new ones."""
+    tau = problem.params.tau
+    lam = 1.0
+    while lam >= 1 / 128:
+        dy = lam * dx
+        lam *= 0.5
+        if problem.constraint:
+            y_n, w1_n, T_n = y + dy[:-1], w1_0, T + dy[-1]
+        else:
+            y_n, w1_n, T_n = y + dy[1:-1], w1_0 + dy[0], T + dy[-1]
+        if T_n <= tau:
+            continue
+        try:
+            tr_n = run_orbit(problem, y_n, w1_n, T_n, breaks)
+            b_n = breaks
+            if norm > FREEZE_BREAKS:  # the events moved: re-split the history
+                b_n = _breaks(tr_n, T_n, tau)
+                if b_n.size != breaks.size or np.any(np.abs(b_n - breaks) > 1e-13):
+                    tr_n = run_orbit(problem, y_n, w1_n, T_n, b_n)
+            r_n = _residual(problem, tr_n, y_n, w1_n, T_n, c)
+        except RuntimeError:
+            continue
+        norm_n = float(np.abs(r_n).max())
+        if norm_n < norm or norm_n < tol:
+            return y_n, w1_n, T_n, tr_n, r_n, b_n
+    return None
+
+
+def _singular_values(J) -> dict:
+    """The extreme singular values of the Newton Jacobian, its condition and rank deficiency."""
+    s = np.linalg.svd(J, compute_uv=False)
+    return {"sigma_min": float(s[-1]), "sigma_max": float(s[0]),
+            "condition": float(s[0] / s[-1]) if s[-1] > 0 else math.inf,
+            "rank_deficiency": int(np.sum(s < RANK_TOL * s[0])), "rank_tol": RANK_TOL}
+
+
 def shoot(problem: AxialProblem, guess=None, m: int | None = None, tol: float = 1e-10,
           max_iter: int = 30, svd: bool = True, floquet: bool = True) -> AnalysisResult:
     """Periodic orbit by shooting; see the module docstring. ``guess``: None (simulate), a
@@ -243,21 +300,12 @@ def shoot(problem: AxialProblem, guess=None, m: int | None = None, tol: float = 
     max_iter = check_int("max_iter", max_iter, 1, 500)
     params, opts = problem.describe()
     try:
-        if guess is None:
-            guess = simulate_guess(problem)
-        if isinstance(guess, AnalysisResult):
-            if not guess.converged:
-                return failure(NAME, "the neighbouring solution did not converge", problem)
-            y, w1_0, T, c = guess_from_result(guess, p.tau, m)
-        elif isinstance(guess, tuple):
-            y, w1_0, T, c = guess
-            y = np.asarray(y, dtype=float)
-            if y.ndim != 1 or y.size != m + 1:
-                raise ParameterError("guess", f"history of {y.size} samples", f"{m + 1} samples")
-        else:
-            y, w1_0, T, c = guess_from_trajectory(guess, m)
+        start = _start(problem, guess, m)
     except (RuntimeError, IntegrationError) as exc:
         return failure(NAME, f"no starting guess: {exc}", problem)
+    if start is None:
+        return failure(NAME, "the neighbouring solution did not converge", problem)
+    y, w1_0, T, c = start
     t_guess = time.perf_counter() - t_start
     y = y.copy()
     y[-1] = c
@@ -283,34 +331,11 @@ def shoot(problem: AxialProblem, guess=None, m: int | None = None, tol: float = 
                 dx = np.linalg.solve(J, -r)
             else:
                 dx = np.linalg.lstsq(J, -r, rcond=None)[0]
-            lam = 1.0
-            while True:
-                dy = lam * dx
-                if problem.constraint:
-                    y_n, w1_n, T_n = y + dy[:-1], w1_0, T + dy[-1]
-                else:
-                    y_n, w1_n, T_n = y + dy[1:-1], w1_0 + dy[0], T + dy[-1]
-                ok = T_n > p.tau
-                if ok:
-                    try:
-                        tr_n = run_orbit(problem, y_n, w1_n, T_n, breaks)
-                        b_n = breaks
-                        if norm > FREEZE_BREAKS:  # the events moved: re-split the history
-                            b_n = _breaks(tr_n, T_n, p.tau)
-                            if b_n.size != breaks.size or np.any(np.abs(b_n - breaks) > 1e-13):
-                                tr_n = run_orbit(problem, y_n, w1_n, T_n, b_n)
-                        r_n = _residual(problem, tr_n, y_n, w1_n, T_n, c)
-                        norm_n = float(np.abs(r_n).max())
-                        ok = norm_n < norm or norm_n < tol
-                    except RuntimeError:
-                        ok = False
-                if ok or lam < 1 / 64:
-                    break
-                lam *= 0.5
-            if not ok:
+            step = _damped_step(problem, dx, y, w1_0, T, c, breaks, norm, tol)
+            if step is None:
                 reason = f"Newton step rejected at iteration {it} (residual {norm:.3g})"
                 break
-            y, w1_0, T, tr, r, breaks = y_n, w1_n, T_n, tr_n, r_n, b_n
+            y, w1_0, T, tr, r, breaks = step
         else:
             reason = f"no convergence in {max_iter} Newton iterations (residual {norm:.3g})"
     except (RuntimeError, IntegrationError, np.linalg.LinAlgError) as exc:
@@ -326,11 +351,7 @@ def shoot(problem: AxialProblem, guess=None, m: int | None = None, tol: float = 
     if svd:
         if J is None or converged:  # at the solution, split at its own events
             J, _ = _jacobian(problem, tr, y, T, _breaks(tr, T, p.tau))
-        s = np.linalg.svd(J, compute_uv=False)
-        diag.update({"sigma_min": float(s[-1]), "sigma_max": float(s[0]),
-                     "condition": float(s[0] / s[-1]) if s[-1] > 0 else math.inf,
-                     "rank_deficiency": int(np.sum(s < RANK_TOL * s[0])),
-                     "rank_tol": RANK_TOL})
+        diag.update(_singular_values(J))
     mu = None
     if floquet and converged:
         t1 = time.perf_counter()

@@ -228,23 +228,8 @@ class Master:
                 if rollback:
                     self._step_checked(t, step, j, rec, brec, reject, max_halvings)
                 else:
-                    base = rec0 + j * rowb
-                    for f, comp, feeds, start, nread, rvr in plan:
-                        for offb, nv, vr in feeds:
-                            st = f.set_real(comp, vr, nv, base + offb)
-                            if st:
-                                self._check(f, "fmi2SetReal", st, t)
-                        st = f.do_step(comp, t, step, 1)
-                        if st:
-                            self._check(f, "fmi2DoStep", st, t)
-                        st = f.get_real(comp, rvr, nread, base + rowb + 8 * start)
-                        if st:
-                            self._check(f, "fmi2GetReal", st, t + step)
-                    bbase = bplan[0] + (j + 1) * browb
-                    for f, get_bool, comp, vr, nv, off in bplan[1]:
-                        st = get_bool(comp, vr, nv, bbase + off)
-                        if st:
-                            self._check(f, "fmi2GetBoolean", st, t + step)
+                    self._step_plain(plan, bplan, rec0 + j * rowb, rowb,
+                                     bplan[0] + (j + 1) * browb, t, step)
                 if progress is not None and k % every == 0:
                     progress(k, n)
             sig.check()
@@ -261,6 +246,27 @@ class Master:
         return CosimResult(t=tt, data=data, units=dict(self.units), steps=n,
                            rejected=self.rejected, wall_time=wall, algorithm=self.algorithm,
                            step=step, kept=kept)
+
+    def _step_plain(self, plan, bplan, base: int, rowb: int, bbase: int, t: float,
+                    step: float) -> None:
+        """One communication step without rollback, through the raw FMI functions: inputs
+        from the row at address ``base``, outputs into the next row, Booleans into the
+        Boolean row at ``bbase``; every status checked."""
+        for f, comp, feeds, start, nread, rvr in plan:
+            for offb, nv, vr in feeds:
+                st = f.set_real(comp, vr, nv, base + offb)
+                if st:
+                    self._check(f, "fmi2SetReal", st, t)
+            st = f.do_step(comp, t, step, 1)
+            if st:
+                self._check(f, "fmi2DoStep", st, t)
+            st = f.get_real(comp, rvr, nread, base + rowb + 8 * start)
+            if st:
+                self._check(f, "fmi2GetReal", st, t + step)
+        for f, get_bool, comp, vr, nv, off in bplan[1]:
+            st = get_bool(comp, vr, nv, bbase + off)
+            if st:
+                self._check(f, "fmi2GetBoolean", st, t + step)
 
     def _run_c(self, loop, plan, bplan, keeper, rec, brec, n, nb, t0, step, progress,
                every, sig) -> int:

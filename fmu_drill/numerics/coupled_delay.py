@@ -39,7 +39,7 @@ TWO_PI = 2.0 * math.pi
 
 
 @njit(inline=True)  # four times a step (RK4), with six arrays: see jit.njit
-def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P, delayed):
+def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P, delayed):  # noqa: C901 - kernel inner loop
     """sigma with theta(sigma) = theta(t) - 2 pi/n on the history, (10).
 
     Returns sigma; nan when the target angle lies before the stored history (no root);

@@ -69,76 +69,96 @@ def started(host, name="bad"):
     return f, log
 
 
+def _before_start(host, scenario, res):
+    """A call out of order before the run starts; the run can still start after it."""
+    f, log = host.open()
+    f.setupExperiment(startTime=0.0)
+    if scenario == "doStep_before_init":
+        res["bad"] = status(f.doStep, 0.0, H)
+    elif scenario == "exit_without_enter":
+        res["bad"] = status(f.exitInitializationMode)
+    else:
+        f.enterInitializationMode()
+        if scenario == "enter_twice":
+            res["bad"] = status(f.enterInitializationMode)
+        elif scenario == "setup_in_init":
+            res["bad"] = status(f.setupExperiment, None, 0.0)
+        else:
+            res["bad"] = status(f.doStep, 0.0, H)
+        gc.collect()
+        res["then"] = status(f.exitInitializationMode)  # the run can still start
+    return f, log
+
+
+def _foreign_blob(f, other, kind):
+    """A serialized state that is not this instance's: empty, random, another FMU's or a
+    truncated own blob."""
+    if kind == "empty_blob":
+        return b""
+    if kind == "random_blob":
+        return os.urandom(256)
+    if kind == "other_fmu_blob":
+        g, _ = started(other, "other")
+        blob = bytes(g.serializeFMUstate(g.getFMUstate()))
+        g.terminate()
+        g.freeInstance()
+        return blob
+    blob = bytes(f.serializeFMUstate(f.getFMUstate()))  # truncated own blob
+    return blob[:len(blob) // 2]
+
+
+def _set_state(f, other, kind, res):
+    if kind == "other_fmu_in_memory":
+        g, _ = started(other, "other")
+        s = g.getFMUstate()
+        res["bad"] = status(f.setFMUstate, s)
+        g.freeFMUstate(s)
+        g.terminate()
+        g.freeInstance()
+        return
+    s = f.deSerializeFMUstate(_foreign_blob(f, other, kind))
+    res["bad"] = status(f.setFMUstate, s)
+    f.freeFMUstate(s)
+
+
+def _fixed_parameter(f, par, res):
+    res["bad"] = status(f.setReal, [par.valueReference], [float(par.start) * 1.5])
+    res["value_after"] = f.getReal([par.valueReference])[0]
+    res["start"] = float(par.start)
+
+
+def _after_terminate(f, call):
+    f.terminate()
+    return status(*call)
+
+
+BEFORE_START = ("doStep_before_init", "exit_without_enter", "enter_twice", "doStep_in_init",
+                "setup_in_init")
+
+
 def run(host, other, scenario):
     res = {"scenario": scenario}
-    inp = host.first("input")
-    out = host.first("output")
-    par = host.first("parameter")
-    if scenario in ("doStep_before_init", "exit_without_enter", "enter_twice",
-                    "doStep_in_init", "setup_in_init"):
-        f, log = host.open()
-        f.setupExperiment(startTime=0.0)
-        if scenario == "doStep_before_init":
-            res["bad"] = status(f.doStep, 0.0, H)
-        elif scenario == "exit_without_enter":
-            res["bad"] = status(f.exitInitializationMode)
-        else:
-            f.enterInitializationMode()
-            if scenario == "enter_twice":
-                res["bad"] = status(f.enterInitializationMode)
-            elif scenario == "setup_in_init":
-                res["bad"] = status(f.setupExperiment, None, 0.0)
-            else:
-                res["bad"] = status(f.doStep, 0.0, H)
-            gc.collect()
-            res["then"] = status(f.exitInitializationMode)  # the run can still start
+    if scenario in BEFORE_START:
+        f, log = _before_start(host, scenario, res)
     else:
+        inp, out, par = host.first("input"), host.first("output"), host.first("parameter")
         f, log = started(host)
-        if scenario == "getReal_unknown":
-            res["bad"] = status(f.getReal, [10**6])
-        elif scenario == "getReal_max_vr":
-            res["bad"] = status(f.getReal, [2**32 - 1])
-        elif scenario == "setReal_unknown":
-            res["bad"] = status(f.setReal, [10**6], [1.0])
-        elif scenario == "getReal_wrong_type":
-            res["bad"] = status(f.getReal, [host.other_type().valueReference])
-        elif scenario == "setReal_output":
-            res["bad"] = status(f.setReal, [out.valueReference], [1.0])
-        elif scenario == "setReal_fixed_parameter":
-            res["bad"] = status(f.setReal, [par.valueReference], [float(par.start) * 1.5])
-            res["value_after"] = f.getReal([par.valueReference])[0]
-            res["start"] = float(par.start)
-        elif scenario == "doStep_after_terminate":
-            f.terminate()
-            res["bad"] = status(f.doStep, H, H)
-        elif scenario == "setReal_after_terminate":
-            f.terminate()
-            res["bad"] = status(f.setReal, [inp.valueReference], [float(inp.start or 0.0)])
+        calls = {
+            "getReal_unknown": lambda: status(f.getReal, [10**6]),
+            "getReal_max_vr": lambda: status(f.getReal, [2**32 - 1]),
+            "setReal_unknown": lambda: status(f.setReal, [10**6], [1.0]),
+            "getReal_wrong_type": lambda: status(f.getReal, [host.other_type().valueReference]),
+            "setReal_output": lambda: status(f.setReal, [out.valueReference], [1.0]),
+            "doStep_after_terminate": lambda: _after_terminate(f, (f.doStep, H, H)),
+            "setReal_after_terminate": lambda: _after_terminate(
+                f, (f.setReal, [inp.valueReference], [float(inp.start or 0.0)])),
+        }
+        if scenario == "setReal_fixed_parameter":
+            _fixed_parameter(f, par, res)
         elif scenario.startswith("setFMUstate_"):
-            kind = scenario.split("_", 1)[1]
-            if kind == "other_fmu_in_memory":
-                g, _ = started(other, "other")
-                s = g.getFMUstate()
-                res["bad"] = status(f.setFMUstate, s)
-                g.freeFMUstate(s)
-                g.terminate()
-                g.freeInstance()
-            else:
-                if kind == "empty_blob":
-                    blob = b""
-                elif kind == "random_blob":
-                    blob = os.urandom(256)
-                elif kind == "other_fmu_blob":
-                    g, _ = started(other, "other")
-                    blob = bytes(g.serializeFMUstate(g.getFMUstate()))
-                    g.terminate()
-                    g.freeInstance()
-                else:  # truncated own blob
-                    blob = bytes(f.serializeFMUstate(f.getFMUstate()))
-                    blob = blob[:len(blob) // 2]
-                s = f.deSerializeFMUstate(blob)
-                res["bad"] = status(f.setFMUstate, s)
-                f.freeFMUstate(s)
+            _set_state(f, other, scenario.split("_", 1)[1], res)
+        else:
+            res["bad"] = calls[scenario]()
         gc.collect()
         if scenario not in ("doStep_after_terminate", "setReal_after_terminate"):
             res["then"] = status(f.doStep, H, H)  # unchanged and usable: the next step works
