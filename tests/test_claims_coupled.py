@@ -278,7 +278,12 @@ def test_order_four_through_a_stick_phase_and_a_lift_off():
                    "at h0/4, h0/8, h0/16, h0/64 (both ends of the step are off bottom), "
                    "so the states differ by 6.6e-5 from t = 7.5 on whatever the step: the "
                    "claimed order 4 through the landing while stuck (t <= 14.5: errors "
-                   "2.6e-9 .. 4.8e-13, docs/coupled-model.md section 7) does not hold")
+                   "2.6e-9 .. 4.8e-13, docs/coupled-model.md section 7) does not hold. "
+                   "Cause: a carried-over surface feature (where the bit stopped while "
+                   "moving axially at t = 0.76, two blades earlier) narrower than a step, "
+                   "represented between two nodes of the airborne pass in between; its "
+                   "height depends on that pass's nodes (contact 1.2e-3, 4.4e-4, 1.1e-4 at "
+                   "h0/2, h0/32, h0/128)")
 def test_every_step_finds_the_same_events_through_the_landing_while_stuck():
     times = np.arange(0.5, 14.5 + 1e-9, 0.5)
     ref, ev_ref = _equilibrium_states(H_EQ / 128, times)
