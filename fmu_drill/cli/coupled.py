@@ -163,7 +163,7 @@ def run_simulate(args) -> int:
     m = coupled_metrics(tr, settle=settle, si=si)
     summary = {"preset": args.preset, "law": tr.law.name, "params": p.to_dict(),
                "tau_n0": p.tau_n0,
-               "method": opts.method, "frozen": opts.frozen, "t_end": float(tr.t[-1]),
+               "method": opts.method, "frozen": opts.frozen, "t_end": float(t_end),
                "h": tr.options["h"]}
     summary.update(m.to_dict())
     summary.update({"steps": tr.steps,
