@@ -52,9 +52,8 @@ from fmu_drill.errors import ParameterError, check_int
 from fmu_drill.numerics.coupled_orbit import CoupledOrbit
 from fmu_drill.numerics.hermite import HermiteHistory, hist_sample
 from fmu_drill.physics.laws import law_of
-from fmu_drill.physics.laws.rgd import SLIDE  # (the sliding of the RGD contact: its entries
 
-# start the analysed stretch)
+from .coupled_section import section_period, section_times, sliding_mode
 from .hookspec import AnalyzerInfo, hookimpl
 from .result import AnalysisResult
 
@@ -403,20 +402,25 @@ def _history_length(orb: CoupledOrbit, t0: float, r_min: float) -> float:
     return t0 - mid
 
 
+def _section(orb: CoupledOrbit) -> np.ndarray:
+    """The section of a cycle that does not stick (:mod:`.coupled_section`): the entries
+    into sliding of a law with axial sliding (RGD: :meth:`CoupledOrbit.entries`), else the
+    upward crossings of phi' = 0."""
+    return section_times(law_of(orb.params), False, orb.events_t, orb.events_from,
+                         orb.events_to, orb.t, orb.z[:, 3])[0]
+
+
 def measure_period(orb: CoupledOrbit, n_last: int = 4) -> tuple[float, float]:
-    """(period, spread) from the last entries into sliding (exact event times): the mean of
-    the last ``n_last`` intervals and their max - min. (nan, nan) with fewer entries."""
-    e = orb.entries()
-    if e.size < 2:
-        return math.nan, math.nan
-    d = np.diff(e)[-n_last:]
-    return float(np.mean(d[-1:])), float(np.ptp(d))
+    """(period, spread) from the last crossings of the section (the entries into sliding:
+    exact event times): the last interval and the max - min of the last ``n_last``. (nan,
+    nan) with fewer crossings."""
+    return section_period(_section(orb), n_last)
 
 
 def choose_t0(orb: CoupledOrbit, period: float) -> float:
     """A node in the middle of the last slipping stretch that leaves one period behind it."""
     t = orb.t
-    e = orb.entries()
+    e = _section(orb)
     e = e[e <= t[-1] - 1e-9]
     limit = t[-1] - period
     cand = e[e <= limit + 1e-12]
@@ -424,7 +428,9 @@ def choose_t0(orb: CoupledOrbit, period: float) -> float:
         raise ParameterError("orbit", f"length {t[-1] - t[0]:.6g}", "at least one period "
                              "after an entry into sliding plus the delay")
     te = cand[-1]
-    ex = orb.events_t[(orb.events_t < te) & (orb.events_to != SLIDE)]
+    slide = sliding_mode(law_of(orb.params))
+    ex = orb.events_t[(orb.events_t < te) & ((orb.events_to != slide) if slide is not None
+                                             else True)]
     ts = ex[-1] if ex.size else te - 0.1 * period
     mid = 0.5 * (ts + te)
     slip = law_of(orb.params).slip_modes

@@ -24,6 +24,7 @@ from fmu_drill.physics.laws import law_of
 
 from .arclength import Failure
 from .coupled_floquet import _basis_at, _sample, history_knots
+from .coupled_section import sliding_mode
 
 BREAK_TOL = 1e-9  # a mesh is consistent when its breaks match the run's events to this * r
 C_U, C_PHI, C_UP, C_PHIP = K.C_U, K.C_PHI, K.C_UP, K.C_PHIP  # history columns
@@ -111,6 +112,18 @@ def history(integ) -> tuple[np.ndarray, np.ndarray]:
     return integ.HT[:n], integ.HY[:n]
 
 
+def reserve(integ, nodes: int) -> None:
+    """Room for ``nodes`` more history nodes without a compaction: the integrator keeps its
+    history back to the delayed point only when its buffer fills (it drops what the delay no
+    longer reads), while a shooting samples its image on a window of RFAC tau_n0 at the end
+    of the run, longer than that when the bit turns faster than omega0 (the
+    velocity-weakening bit's slip). Grows the buffers as the integrator itself does; the
+    numbers of a run do not depend on the capacity."""
+    n = int(integ.S[K.S_N])
+    while integ.HT.shape[0] - 8 < n + nodes:
+        integ._grow_history()
+
+
 def events(integ) -> np.ndarray:
     """Every event of the run so far (rows of the kernel's event record)."""
     ev = integ._ev_chunks + [integ.EV[: integ.S[K.S_NEV]]]
@@ -124,13 +137,14 @@ def sample(integ, s: np.ndarray, column: int) -> np.ndarray:
 
 def min_speed(integ, omega0: float, t_from: float, t_to: float) -> float:
     """min of omega0 + phi' over [t_from, t_to] from the nodes (refined by the parabola through
-    the smallest node and its neighbours)."""
+    the smallest node and its neighbours unless the bit is at rest there: 0)."""
     T, Y = history(integ)
     sel = np.flatnonzero((T >= t_from - 1e-12) & (T <= t_to + 1e-12))
     v = Y[sel, C_PHIP]
     k = int(np.argmin(v))
     best = float(v[k])
-    if 0 < k < sel.size - 1:
+    if 0 < k < sel.size - 1 and omega0 + best > 0.0:  # (at rest: 0, no parabola through
+        # the kink of a stick)
         t3 = T[sel[k - 1:k + 2]]
         v3 = v[k - 1:k + 2]
         c = np.polyfit(t3 - t3[1], v3, 2)
@@ -151,11 +165,6 @@ def law_of_name(name: str | None = None):
     from fmu_drill.physics.laws import get
 
     return get(name)
-
-
-def sliding_mode(law) -> int | None:
-    """The law's Filippov sliding mode of the axial contact (RGD: SLIDE), if it has one."""
-    return getattr(law.kernel, "SLIDE", None)
 
 
 def entry_depth(ev: np.ndarray, T: float, law=None) -> float:

@@ -73,6 +73,7 @@ from .coupled_mesh import (
     events,
     history,
     min_speed,
+    reserve,
     sample,
     sample_at,
     sliding_mode,
@@ -165,6 +166,7 @@ class CoupledShooting:
             raise ShootingError(f"tau_n(t0) = {taun:.6g} outside the window r = {r:.6g}")
         if not T > 0.5 * r:
             raise ShootingError(f"period T = {T:.6g} below half the window")
+        reserve(integ, int(2.0 * (T + extra) / integ.h) + 256)  # the image window kept
         try:
             integ.advance(T + extra)
         except IntegrationError as exc:
@@ -376,6 +378,7 @@ class CoupledOrbit(PointType):
             step=float(info["step"]),
             measures={"min_bit_speed": float(run.min_speed),
                       "entry_F": entry_depth(run.events, run.T, self.sh.law),
+                      "stick_fraction": stuck_time(run.events, T, self.sh.law) / T,
                       "events": [f"{a}->{b}" for _, a, b in event_list(run.events, 0.0, T,
                                                                        self.sh.law)],
                       "residuals": [float(r) for r in residuals], "nk": int(mesh.nk),
@@ -401,17 +404,11 @@ class CoupledOrbit(PointType):
         return tuple(sol.point.measures["events"])
 
 
-def _stick_test(sol: Solution, law) -> float:
-    """Min bit speed of a cycle that does not stick; minus its stuck time over the period if
-    it sticks or leaves the bottom (so that the start of stick is a sign change). Not
-    exercised on the anti-resonance branch (it never sticks)."""
-    run, T = sol.run, sol.point.period
-    ev = run.events
+def stuck_time(ev: np.ndarray, T: float, law) -> float:
+    """Time of (0, T] spent in the law's stuck modes, from a run's events (the run starts
+    turning: the anchor is a slip stretch)."""
     sel = ev[(ev[:, EV_T] > 0) & (ev[:, EV_T] <= T)]
     stuck_modes = tuple(law.stuck_modes)
-    odd = stuck_modes + tuple(law.off_bottom_modes)
-    if not any(int(e[EV_TO]) in odd or int(e[EV_FROM]) in odd for e in sel):
-        return float(run.min_speed)
     stuck, t_in = 0.0, None
     for e in sel:
         if int(e[EV_TO]) in stuck_modes and t_in is None:
@@ -421,7 +418,20 @@ def _stick_test(sol: Solution, law) -> float:
             t_in = None
     if t_in is not None:
         stuck += T - t_in
-    return -max(stuck, 1e-12) / T
+    return float(stuck)
+
+
+def _stick_test(sol: Solution, law) -> float:
+    """Min bit speed of a cycle that does not stick; minus its stuck time over the period if
+    it sticks or leaves the bottom (so that the start of stick is a sign change). Not
+    exercised on the anti-resonance branch (it never sticks)."""
+    run, T = sol.run, sol.point.period
+    ev = run.events
+    sel = ev[(ev[:, EV_T] > 0) & (ev[:, EV_T] <= T)]
+    odd = tuple(law.stuck_modes) + tuple(law.off_bottom_modes)
+    if not any(int(e[EV_TO]) in odd or int(e[EV_FROM]) in odd for e in sel):
+        return float(run.min_speed)
+    return -max(stuck_time(ev, T, law), 1e-12) / T
 
 
 def start_from_simulation(sh: CoupledShooting, omega0: float, t_settle: float = 200.0,
