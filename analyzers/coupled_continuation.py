@@ -258,8 +258,8 @@ class SettledOrbit(PointType):
                              "reason": cp.reason})
         return Solution(np.array([cp.omega0]), None, np.zeros((0, 1)), pt, mu, keep=tr)
 
-    def first(self, first_settle: float) -> Solution:
-        tr, cp = _point(self.p0, self.opts, None, first_settle, self.m,
+    def first(self, first_settle: float, history=None) -> Solution:
+        tr, cp = _point(self.p0, self.opts, history, first_settle, self.m,
                         max(self.settle_max, first_settle), self.tol)
         if tr is None or not cp.settled:
             raise RuntimeError(f"no start cycle at the preset's omega0: {cp.reason}")
@@ -284,12 +284,15 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
                      omega_max: float = 3.0, dw: float = 0.1, dw_min: float = 0.0125,
                      settle: float = 40.0, first_settle: float = 200.0, h: float | None = None,
                      m: int | None = None, direction: int = 0, progress: bool = False,
-                     settle_max: float = 400.0, tol: float = SPREAD_TOL) -> Branch:
+                     settle_max: float = 400.0, tol: float = SPREAD_TOL,
+                     history=None) -> Branch:
     """Follow the preset's cycle from its omega0 up to ``omega_max`` and down to
     ``omega_min`` (``direction`` 0: both, +1: up, -1: down) by natural steps ``dw`` (halved
     down to ``dw_min`` where a run does not settle). Each point simulates at least
     ``settle`` time units and then until its Poincare period has converged to ``tol`` T
-    (:func:`_settle`), at most ``settle_max``."""
+    (:func:`_settle`), at most ``settle_max``; the first from ``history`` (None: the law's
+    default; :func:`~fmu_drill.physics.laws.base.rest_history`: the bit at rest), the others
+    from the previous point's last window."""
     t0 = time.perf_counter()
     base = as_dimensionless(load_preset(preset))
     lo = check_positive("omega-min", omega_min)
@@ -304,7 +307,7 @@ def continue_coupled(preset: str = "anti-resonance", omega_min: float = 0.8,
     settle_max = check_range("settle-max", settle_max, settle, 1e5)
     tol = check_range("tol", tol, 1e-8, 0.1)
     pt = SettledOrbit(base, CoupledOptions(h=h), settle, settle_max, tol, m)
-    first = core.State(pt.first(first_settle), np.ones(1))
+    first = core.State(pt.first(first_settle, history), np.ones(1))
     rules = core.StepRules(ds=dw, ds_min=dw_min, ds_max=dw, grow=1.0, shrink=1.0,
                            max_points=10000)
     br = core.continue_curve(pt, first, rules, 0.0, (lo, hi),

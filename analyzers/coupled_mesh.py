@@ -74,14 +74,19 @@ class Mesh:
         """Length of the full state z."""
         return 2 * self.nk + 2
 
-    def nodes(self, z: np.ndarray, r: float) -> HistoryNodes:
-        """The integrator's history for state z on the window of length r."""
+    def nodes(self, z: np.ndarray, r: float, omega0: float = np.inf) -> HistoryNodes:
+        """The integrator's history for state z on the window of length r; the spline's
+        slopes of phi at the knots before the last are held at phi' >= -omega0 (the bit
+        does not turn backwards; a spline through the sharp stop of a stick undershoots:
+        the velocity-weakening bit's near a small omega_s)."""
         nk = self.nk
         u, phi = z[:nk], z[nk:2 * nk]
         s = r * (self.knots - 1.0)
         s[-1] = 0.0
         ur, ul = self.SR @ u / r, self.SL @ u / r
         pr, pl = self.SR @ phi / r, self.SL @ phi / r
+        pr[:-1] = np.maximum(pr[:-1], -omega0)
+        pl[:-1] = np.maximum(pl[:-1], -omega0)
         y = np.column_stack([u, ur, phi, pr])
         y[-1, 1], y[-1, 3] = z[2 * nk], z[2 * nk + 1]
         r2 = r * r

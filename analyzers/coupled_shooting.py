@@ -146,7 +146,7 @@ class CoupledShooting:
     def start(self, z, omega0: float, mesh: Mesh, record: int = 0) -> CoupledIntegrator:
         try:
             return CoupledIntegrator(self.params(omega0), self.options,
-                                     mesh.nodes(z, self.window(omega0)),
+                                     mesh.nodes(z, self.window(omega0), omega0),
                                      record_stride=record, span=self.window(omega0))
         except ParameterError as exc:
             raise ShootingError(f"start: {exc}") from None
@@ -441,6 +441,7 @@ def start_from_simulation(sh: CoupledShooting, omega0: float, t_settle: float = 
     p = sh.params(omega0)
     integ = CoupledIntegrator(p, sh.options, history, record_stride=1,
                               span=3.0 * p.tau_n0 + 1.0)
+    reserve(integ, int(2.0 * t_settle / integ.h) + 256)  # the stretches found in the history
     integ.advance(t_settle)
     if sliding_mode(sh.law) is not None:
         T, _ = measure_period(orbit_from_trajectory(integ.trajectory()), 8)
@@ -460,9 +461,12 @@ def continue_shooting(preset: str = "anti-resonance", omega_min: float = 1.0,
                       ds_max: float = 0.08, ds_min: float = 5e-4, dw_max: float = 0.025,
                       max_points: int = 200, tol: float = TOL, h: float | None = None,
                       direction: int = 0, t_settle: float = 300.0, progress: bool = False,
-                      budget_s: float | None = None) -> Branch:
+                      budget_s: float | None = None, history=None) -> Branch:
     """Follow the preset's cycle by Newton shooting and pseudo-arclength continuation from
     its omega0 up to ``omega_max`` and down to ``omega_min`` (``direction`` 0: both, +1, -1).
+    The preset names its bit-rock law (any law of the registry); the start is a simulation
+    of ``t_settle`` from ``history`` (None: the law's default, a small perturbation of
+    steady rotation; :func:`~fmu_drill.physics.laws.base.rest_history`: the bit at rest).
 
     The core's steps: predictor along the tangent (W-norm step, at most ``dw_max`` in
     omega0), chord-Newton corrector, mesh made consistent, fresh Jacobian (multipliers, next
@@ -471,11 +475,11 @@ def continue_shooting(preset: str = "anti-resonance", omega_min: float = 1.0,
     unit circle, and the start of stick, are located by the secant iteration."""
     t_wall, t_cpu = time.perf_counter(), time.process_time()
     base = as_dimensionless(load_preset(preset))
-    if not omega_min < base.omega0 < omega_max:
+    if not omega_min <= base.omega0 <= omega_max:
         raise ParameterError("omega range", f"[{omega_min:g}, {omega_max:g}]",
                              f"a range containing the preset's omega0 = {base.omega0:g}")
     sh = CoupledShooting(base, m=m, options=CoupledOptions(h=h))
-    z, T, mesh, dphi = start_from_simulation(sh, base.omega0, t_settle)
+    z, T, mesh, dphi = start_from_simulation(sh, base.omega0, t_settle, history)
     pt = CoupledOrbit(sh, tol)
     frame = (mesh, sh.phase_row(z, dphi, mesh), z[mesh.nk:2 * mesh.nk].copy())
     X = np.append(sh.to_X(z, T, mesh.nk), base.omega0)

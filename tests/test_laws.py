@@ -4,8 +4,6 @@ coupled model, the CLI and the DrillBit FMU; the velocity-weakening law against 
 
 import json
 import math
-import os
-import pathlib
 import subprocess
 import sys
 
@@ -15,34 +13,8 @@ import pytest
 from fmu_drill.cli import main
 from fmu_drill.numerics.coupled_integrator import CoupledIntegrator, CoupledOptions, simulate
 from fmu_drill.physics.coupled import load_preset
-from fmu_drill.physics.laws import get, law_of, laws, registry
-
-PLUGIN_DIR = pathlib.Path(__file__).parent / "plugins"
-
-
-def _reset_registry():
-    registry._MANAGER = None
-    registry._LAWS = None
-
-
-@pytest.fixture
-def third_party(tmp_path, monkeypatch):
-    """The example plugin package installed the way pip would (a dist-info with its entry
-    points on the path), for this process and its children."""
-    dist = tmp_path / "fmu_drill_example_plugin-0.1.0.dist-info"
-    dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: fmu-drill-example-plugin\n"
-                                   "Version: 0.1.0\n")
-    (dist / "entry_points.txt").write_text(
-        "[fmu_drill.analyzers]\nsimulation_period = fmu_drill_example_plugin\n\n"
-        "[fmu_drill.laws]\ncoulomb-viscous = fmu_drill_example_law\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.syspath_prepend(str(PLUGIN_DIR))
-    path = os.pathsep.join([str(tmp_path), str(PLUGIN_DIR), os.environ.get("PYTHONPATH", "")])
-    monkeypatch.setenv("PYTHONPATH", path.rstrip(os.pathsep))
-    _reset_registry()
-    yield tmp_path
-    _reset_registry()
+from fmu_drill.physics.laws import get, law_of, laws
+from fmu_drill.physics.laws.velocity_weakening import coulomb_cycle
 
 
 def _stuck(om0):
@@ -57,9 +29,8 @@ def _stuck(om0):
 def coulomb_period(om0: float, dT: float) -> float:
     """Stick-slip period of a spring-driven inertia with static and kinetic friction (torque
     excess dT = tq (mu_s - mu_c) over the kinetic torque, drive speed om0; t* and C units):
-    slip is a harmonic half-oscillation about the kinetic torque from +dT to -dT, stick the
-    winding back up at rate om0."""
-    return math.pi + 2.0 * math.atan(om0 / dT) + 2.0 * dT / om0
+    the closed form of physics.laws.velocity_weakening.coulomb_cycle."""
+    return coulomb_cycle(om0, dT)["period"]
 
 
 # -- the registry -----------------------------------------------------------------------------

@@ -100,6 +100,10 @@ def register(sub) -> None:
     c.add_argument("--settle-max", dest="settle_max", type=POSITIVE, default=400.0,
                    help="time units simulated at most per point, in [settle, 1e5] "
                    "(default 400)")
+    c.add_argument("--from-rest", dest="from_rest", action="store_true",
+                   help="start from the bit at rest (the start-up of drilling) instead of a "
+                   "small perturbation of steady rotation: reaches a stick-slip cycle that "
+                   "small perturbations do not (Coulomb friction); for a law without delay")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", type=PLOT_OUT, default=None,
                    help="write the branch figure to this PNG file")
@@ -125,6 +129,8 @@ def _check(args) -> None:
         if not args.settle <= args.settle_max <= 1e5:
             raise ParameterError("settle-max", args.settle_max, f"in [settle, 1e5] = "
                                  f"[{args.settle:g}, 1e5]")
+        if args.from_rest:
+            _rest_law(args.preset)
         return
     from fmu_drill_analyzers.continuation import Settings, check_interval, check_method, check_param
 
@@ -163,19 +169,38 @@ def _lambdas(text) -> list[float]:
     return [check_positive("threshold-curve lambda", v) for v in vals]
 
 
+def _rest_law(preset) -> None:
+    """--from-rest: the preset's law must not read a delayed value (a bit at rest has no
+    angle 2 pi/n back)."""
+    from ..physics.coupled import load_preset
+    from ..physics.laws import law_of
+
+    law = law_of(load_preset(preset))
+    if law.kernel.DELAYED:
+        raise ParameterError("from-rest", True, f"a preset whose law reads no delayed value "
+                             f"(law {law.name} reads the delayed depth of cut: start from "
+                             "its default history)")
+
+
 def _coupled(args, progress: bool) -> int:
+    hist = None
+    if args.from_rest:
+        from ..physics.coupled import as_dimensionless, load_preset
+        from ..physics.laws.base import rest_history
+
+        hist = rest_history(as_dimensionless(load_preset(args.preset)))
     if args.corrector == "shooting":
         from fmu_drill_analyzers.coupled_shooting import continue_shooting, coupled_summary
 
         br = continue_shooting(args.preset, args.omega_min, args.omega_max, m=args.m,
-                               dw_max=args.dw or 0.025, progress=progress)
+                               dw_max=args.dw or 0.025, progress=progress, history=hist)
         extra = coupled_summary(br, _start_omega(br))
     else:
         from fmu_drill_analyzers.coupled_continuation import continue_coupled, settled_summary
 
         br = continue_coupled(args.preset, args.omega_min, args.omega_max, args.dw or 0.1,
                               settle=args.settle, settle_max=args.settle_max,
-                              progress=progress)
+                              progress=progress, history=hist)
         extra = settled_summary(br, _start_omega(br))
     if args.plot:
         with Outputs() as out:

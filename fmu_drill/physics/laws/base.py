@@ -41,6 +41,21 @@ def complete(P):
     P[P_LAG] = 2.0 * 3.141592653589793 / P[P_N]
     return P
 
+def rest_history(p):
+    """s -> (u, u', phi, phi') on s <= 0 of a bit at rest (Phi' = U' = 0) with the string at
+    the steady torque at s = 0 (u(0) = phi(0) = 0): the start-up of drilling, the top drive
+    turning a bit that has not moved yet. For a law whose forces read no delayed value
+    (``DELAYED`` False): with the bit at rest there is no angle 2 pi/n back to take a delay
+    from."""
+    import numpy as np
+
+    def hist(s):
+        s = np.asarray(s, dtype=float)
+        return -p.v0 * s, -p.v0 + 0.0 * s, -p.omega0 * s, -p.omega0 + 0.0 * s
+
+    return hist
+
+
 KERNEL_FUNCTIONS = ("accelerations", "bit_forces", "mode_event", "event_value", "event_tol",
                     "transition", "initial_mode", "max_step", "held", "off_bottom")
 """The njit functions a law's kernel module defines (called by the coupled model):

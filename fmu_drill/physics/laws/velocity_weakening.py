@@ -289,6 +289,25 @@ def default_bound(p: VWDimParams) -> float:
     return 1e6 * max(1.0, p.omega0, p.tq)
 
 
+# -- the omega_s -> 0 limit --------------------------------------------------------------------
+def coulomb_cycle(omega0: float, dT: float) -> dict:
+    """The stick-slip cycle of the limit omega_s -> 0 (Coulomb friction with stiction: mu_c
+    while turning, mu_s at rest), dimensionless (t* = sqrt(I/C), torques over C), drive speed
+    omega0, static excess dT = tq (mu_s - mu_c) over the kinetic torque.
+
+    Slip starts from rest at the static torque: with y the string torque minus the kinetic
+    one, y'' = -y, y(0) = dT, y'(0) = omega0, the bit speed omega0 - y' = omega0 (1 - cos t)
+    + dT sin t returns to 0 after pi + 2 atan(omega0/dT), at y = -dT; stuck, the spring winds
+    back up to +dT at the drive speed in 2 dT/omega0. Returns period, slip, stick (times),
+    stick_fraction and peak_speed = omega0 + sqrt(omega0^2 + dT^2) (the bit's largest
+    speed)."""
+    slip = math.pi + 2.0 * math.atan(omega0 / dT)
+    stick = 2.0 * dT / omega0
+    return {"period": slip + stick, "slip": slip, "stick": stick,
+            "stick_fraction": stick / (slip + stick),
+            "peak_speed": omega0 + math.hypot(omega0, dT)}
+
+
 # -- Jacobians and saltation ------------------------------------------------------------------
 def jacobians(mode: int, up: float, phip: float, D: float, omega_d: float, vel_d: float,
               P: np.ndarray):
