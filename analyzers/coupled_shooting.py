@@ -73,6 +73,7 @@ from .coupled_mesh import (
     events,
     history,
     min_speed,
+    reserve,
     sample,
     sample_at,
     sliding_mode,
@@ -145,7 +146,7 @@ class CoupledShooting:
     def start(self, z, omega0: float, mesh: Mesh, record: int = 0) -> CoupledIntegrator:
         try:
             return CoupledIntegrator(self.params(omega0), self.options,
-                                     mesh.nodes(z, self.window(omega0)),
+                                     mesh.nodes(z, self.window(omega0), omega0),
                                      record_stride=record, span=self.window(omega0))
         except ParameterError as exc:
             raise ShootingError(f"start: {exc}") from None
@@ -165,6 +166,7 @@ class CoupledShooting:
             raise ShootingError(f"tau_n(t0) = {taun:.6g} outside the window r = {r:.6g}")
         if not T > 0.5 * r:
             raise ShootingError(f"period T = {T:.6g} below half the window")
+        reserve(integ, int(2.0 * (T + extra) / integ.h) + 256)  # the image window kept
         try:
             integ.advance(T + extra)
         except IntegrationError as exc:
@@ -376,6 +378,7 @@ class CoupledOrbit(PointType):
             step=float(info["step"]),
             measures={"min_bit_speed": float(run.min_speed),
                       "entry_F": entry_depth(run.events, run.T, self.sh.law),
+                      "stick_fraction": stuck_time(run.events, T, self.sh.law) / T,
                       "events": [f"{a}->{b}" for _, a, b in event_list(run.events, 0.0, T,
                                                                        self.sh.law)],
                       "residuals": [float(r) for r in residuals], "nk": int(mesh.nk),
@@ -401,17 +404,11 @@ class CoupledOrbit(PointType):
         return tuple(sol.point.measures["events"])
 
 
-def _stick_test(sol: Solution, law) -> float:
-    """Min bit speed of a cycle that does not stick; minus its stuck time over the period if
-    it sticks or leaves the bottom (so that the start of stick is a sign change). Not
-    exercised on the anti-resonance branch (it never sticks)."""
-    run, T = sol.run, sol.point.period
-    ev = run.events
+def stuck_time(ev: np.ndarray, T: float, law) -> float:
+    """Time of (0, T] spent in the law's stuck modes, from a run's events (the run starts
+    turning: the anchor is a slip stretch)."""
     sel = ev[(ev[:, EV_T] > 0) & (ev[:, EV_T] <= T)]
     stuck_modes = tuple(law.stuck_modes)
-    odd = stuck_modes + tuple(law.off_bottom_modes)
-    if not any(int(e[EV_TO]) in odd or int(e[EV_FROM]) in odd for e in sel):
-        return float(run.min_speed)
     stuck, t_in = 0.0, None
     for e in sel:
         if int(e[EV_TO]) in stuck_modes and t_in is None:
@@ -421,7 +418,20 @@ def _stick_test(sol: Solution, law) -> float:
             t_in = None
     if t_in is not None:
         stuck += T - t_in
-    return -max(stuck, 1e-12) / T
+    return float(stuck)
+
+
+def _stick_test(sol: Solution, law) -> float:
+    """Min bit speed of a cycle that does not stick; minus its stuck time over the period if
+    it sticks or leaves the bottom (so that the start of stick is a sign change). Not
+    exercised on the anti-resonance branch (it never sticks)."""
+    run, T = sol.run, sol.point.period
+    ev = run.events
+    sel = ev[(ev[:, EV_T] > 0) & (ev[:, EV_T] <= T)]
+    odd = tuple(law.stuck_modes) + tuple(law.off_bottom_modes)
+    if not any(int(e[EV_TO]) in odd or int(e[EV_FROM]) in odd for e in sel):
+        return float(run.min_speed)
+    return -max(stuck_time(ev, T, law), 1e-12) / T
 
 
 def start_from_simulation(sh: CoupledShooting, omega0: float, t_settle: float = 200.0,
@@ -431,6 +441,7 @@ def start_from_simulation(sh: CoupledShooting, omega0: float, t_settle: float = 
     p = sh.params(omega0)
     integ = CoupledIntegrator(p, sh.options, history, record_stride=1,
                               span=3.0 * p.tau_n0 + 1.0)
+    reserve(integ, int(2.0 * t_settle / integ.h) + 256)  # the stretches found in the history
     integ.advance(t_settle)
     if sliding_mode(sh.law) is not None:
         T, _ = measure_period(orbit_from_trajectory(integ.trajectory()), 8)
@@ -450,9 +461,12 @@ def continue_shooting(preset: str = "anti-resonance", omega_min: float = 1.0,
                       ds_max: float = 0.08, ds_min: float = 5e-4, dw_max: float = 0.025,
                       max_points: int = 200, tol: float = TOL, h: float | None = None,
                       direction: int = 0, t_settle: float = 300.0, progress: bool = False,
-                      budget_s: float | None = None) -> Branch:
+                      budget_s: float | None = None, history=None) -> Branch:
     """Follow the preset's cycle by Newton shooting and pseudo-arclength continuation from
     its omega0 up to ``omega_max`` and down to ``omega_min`` (``direction`` 0: both, +1, -1).
+    The preset names its bit-rock law (any law of the registry); the start is a simulation
+    of ``t_settle`` from ``history`` (None: the law's default, a small perturbation of
+    steady rotation; :func:`~fmu_drill.physics.laws.base.rest_history`: the bit at rest).
 
     The core's steps: predictor along the tangent (W-norm step, at most ``dw_max`` in
     omega0), chord-Newton corrector, mesh made consistent, fresh Jacobian (multipliers, next
@@ -461,11 +475,11 @@ def continue_shooting(preset: str = "anti-resonance", omega_min: float = 1.0,
     unit circle, and the start of stick, are located by the secant iteration."""
     t_wall, t_cpu = time.perf_counter(), time.process_time()
     base = as_dimensionless(load_preset(preset))
-    if not omega_min < base.omega0 < omega_max:
+    if not omega_min <= base.omega0 <= omega_max:
         raise ParameterError("omega range", f"[{omega_min:g}, {omega_max:g}]",
                              f"a range containing the preset's omega0 = {base.omega0:g}")
     sh = CoupledShooting(base, m=m, options=CoupledOptions(h=h))
-    z, T, mesh, dphi = start_from_simulation(sh, base.omega0, t_settle)
+    z, T, mesh, dphi = start_from_simulation(sh, base.omega0, t_settle, history)
     pt = CoupledOrbit(sh, tol)
     frame = (mesh, sh.phase_row(z, dphi, mesh), z[mesh.nk:2 * mesh.nk].copy())
     X = np.append(sh.to_X(z, T, mesh.nk), base.omega0)
