@@ -49,6 +49,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..jit import instantiate, njit
 from .rootfind import illinois_point, illinois_update
 
@@ -62,6 +64,22 @@ ST_DONE, ST_OUT_FULL, ST_EV_FULL, ST_HIST_FULL, ST_UNBOUNDED, ST_NO_ROOT, ST_ZEN
 ST_NO_HISTORY = ST_NO_ROOT  # (the axial model's name: a delayed value outside the history)
 
 ZENO_LIMIT = 20  # events at one node in a row before the integration stops (status Zeno)
+
+FLAGS = ("BREAKING_POINTS", "EVENT_ALWAYS", "GRAZING", "KNOWN_BP", "PUSH_BP_AT_NODE_SWITCH",
+         "RECORD_BP_NODES")
+"""The model's switches, bound as plain globals of each instance (:func:`build`): numba
+prunes a branch on a global constant before it types the branch, not one on an attribute of
+the model (``M.GRAZING``), so a model compiles only the parts of the engine it uses."""
+BREAKING_POINTS = EVENT_ALWAYS = GRAZING = KNOWN_BP = False  # (bound per instance)
+PUSH_BP_AT_NODE_SWITCH = RECORD_BP_NODES = False
+
+
+@njit
+def no_event():
+    """The event type of a step that ends on no event (-1), typed int64: with a literal -1
+    (at a call site, or as the first value of a variable) numba compiles the callee a
+    second time for ``Literal[int](-1)``, while the variable's type is not yet inferred."""
+    return np.int64(-1)
 
 
 @njit
@@ -160,7 +178,7 @@ def reach(FS, S, t, y, P, carry):
         v, lev = pop_breaking_point(FS, S)
         S[S_BPHIT] += 1
         if carry and lev == 1:
-            push_breaking_point(FS, S, M.bp_next(v, t, y, P), 1)
+            push_breaking_point(FS, S, M.bp_next(v, t, y, P), np.int64(1))
         elif lev < M.N_BP_LEVELS:
             push_breaking_point(FS, S, M.bp_next(v, t, y, P), lev + 1)
 
@@ -196,12 +214,12 @@ def locate(mode, method, et, sa, ea, sb, eb, HT, HY, HFM, HFP, S, FS, P):
     ea > 0 >= eb are the event values at sa and sb."""
     s = sb
     tol = M.event_tol(P)
-    side = 0
+    side = np.int64(0)  # (typed: see no_event)
     for _ in range(100):
         if eb - ea == 0.0:
             break
         sc = illinois_point(sa, ea, sb, eb)
-        y, f, a = step(mode, sc, -1, HT, HY, HFM, HFP, S, FS, P)
+        y, f, a = step(mode, sc, no_event(), HT, HY, HFM, HFP, S, FS, P)
         ec = M.event_value(et, mode, method, y, f, a, P)
         sa, ea, sb, eb, side = illinois_update(sa, ea, sb, eb, sc, ec, side)
         if abs(ec) < tol:
@@ -224,7 +242,7 @@ def grazing(mode, method, et, s, e1, HT, HY, HFM, HFP, S, FS, P):
     epos = 0.0
     for i in range(1, 9):
         sc = s * i / 8.0
-        y, f, a = step(mode, sc, -1, HT, HY, HFM, HFP, S, FS, P)
+        y, f, a = step(mode, sc, no_event(), HT, HY, HFM, HFP, S, FS, P)
         ec = M.event_value(et, mode, method, y, f, a, P) if i < 8 else e1
         if ec > 0.0:
             sprev = sc
@@ -240,7 +258,7 @@ def grazing(mode, method, et, s, e1, HT, HY, HFM, HFP, S, FS, P):
             eb = ec
             for _ in range(40):
                 sc = 0.5 * sb
-                y, f, a = step(mode, sc, -1, HT, HY, HFM, HFP, S, FS, P)
+                y, f, a = step(mode, sc, no_event(), HT, HY, HFM, HFP, S, FS, P)
                 ec = M.event_value(et, mode, method, y, f, a, P)
                 if ec > 0.0:
                     return locate(mode, method, et, sc, ec, sb, eb, HT, HY, HFM, HFP,
@@ -261,14 +279,14 @@ def locate_bp(mode, xb, ea, sb, eb, y0, f0, r1, HT, HY, HFM, HFP, S, FS, P):
     sa = 0.0
     t = HT[S[S_N] - 1]
     tol = M.bp_tol(xb)
-    side = 0
+    side = np.int64(0)  # (typed: see no_event)
     sc = M.bp_guess(xb, t, sb, y0, f0, r1[0], r1[1], P)
     for _ in range(60):
         if eb - ea == 0.0:
             break
         if sc <= sa or sc >= sb:
             sc = illinois_point(sa, ea, sb, eb)
-        r = step(mode, sc, -1, HT, HY, HFM, HFP, S, FS, P)
+        r = step(mode, sc, no_event(), HT, HY, HFM, HFP, S, FS, P)
         ec = xb - M.delayed_phase(t + sc, r[0], P)
         if abs(ec) < tol and M.valid(r[2]):
             return sc, True, r
@@ -308,32 +326,32 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
         tg = (math.floor(t / h0 + 1e-9) + 1.0) * h0
         te = min(tg, t + M.max_step(mode, method, t, y0, f0, a0, HT, HY, HFM, HFP, S, FS,
                                     P))
-        if M.BREAKING_POINTS and M.KNOWN_BP and S[S_NBP] > 0 and FS[M.FS_BP] < te:
+        if BREAKING_POINTS and KNOWN_BP and S[S_NBP] > 0 and FS[M.FS_BP] < te:
             te = FS[M.FS_BP]
         if t_end < te:
             te = t_end
         s = te - t
         if s <= 1e-13 * (1.0 + abs(t)):
-            if (M.BREAKING_POINTS and M.KNOWN_BP and S[S_NBP] > 0
+            if (BREAKING_POINTS and KNOWN_BP and S[S_NBP] > 0
                     and FS[M.FS_BP] <= t + 1e-13 * (1.0 + abs(t))):
                 v, lev = pop_breaking_point(FS, S)
                 if lev < M.N_BP_LEVELS:
                     push_breaking_point(FS, S, M.bp_next(v, t, y0, P), lev + 1)
                 continue
             s = 1e-13 * (1.0 + abs(t))
-        r = step(mode, s, -1, HT, HY, HFM, HFP, S, FS, P)
+        r = step(mode, s, no_event(), HT, HY, HFM, HFP, S, FS, P)
         halv = 0
         while M.too_long(r[2]) and halv < 40:
             s *= 0.5
             halv += 1
-            r = step(mode, s, -1, HT, HY, HFM, HFP, S, FS, P)
+            r = step(mode, s, no_event(), HT, HY, HFM, HFP, S, FS, P)
         S[S_HALVINGS] += halv
         status = M.check(r, P)
         if status != ST_DONE:
             return status
         # events
         jbest = -1
-        etbest = -1
+        etbest = no_event()
         sbest = s
         for j in range(M.MAX_EVENTS):
             et = M.mode_event(mode, method, j, P)
@@ -344,7 +362,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
                 e0 = M.event_value(et, mode, method, y0, f0, a0, P)
                 if e0 <= 0.0:
                     sj = 0.0
-                    if M.GRAZING:
+                    if GRAZING:
                         sj = grazing(mode, method, et, s, e1, HT, HY, HFM, HFP, S,
                                          FS, P)
                 else:
@@ -358,7 +376,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
         sbp = -1.0
         fresh = False
         rbp = r
-        if M.BREAKING_POINTS and not M.KNOWN_BP:
+        if BREAKING_POINTS and not KNOWN_BP:
             xe = M.delayed_phase(t + s, r[0], P)
             if S[S_NBP] > 0 and FS[M.FS_BP] <= xe:
                 xb = FS[M.FS_BP]
@@ -373,7 +391,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
             if fresh:
                 r = rbp
             else:
-                r = step(mode, sbp, -1, HT, HY, HFM, HFP, S, FS, P)
+                r = step(mode, sbp, no_event(), HT, HY, HFM, HFP, S, FS, P)
             if not M.valid(r[2]):
                 return ST_NO_ROOT
             tnew = t + sbp
@@ -387,8 +405,8 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
                     return ST_ZENO
                 new = M.switch_at_node(etbest, mode, method, t, sbest, y0, f0, a0, HT, HY,
                                        HFM, HFP, EV, S, FS, P)
-                if M.BREAKING_POINTS and M.PUSH_BP_AT_NODE_SWITCH:
-                    push_breaking_point(FS, S, M.phase_event(t, y0, P), 1)
+                if BREAKING_POINTS and PUSH_BP_AT_NODE_SWITCH:
+                    push_breaking_point(FS, S, M.phase_event(t, y0, P), np.int64(1))
                 S[S_MODE] = new
                 if S[S_STRIDE] > 0:
                     if S[S_NREC] > 0 and OUT[S[S_NREC] - 1, 0] == t:
@@ -403,7 +421,7 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
                                        HY, HFM, HFP, S, FS, P)
             M.commit(HT, HY, HFM, HFP, S, FS, P, tnew, r[0], r[1], yr, fr, r[2], mode,
                      new)
-            if M.EVENT_ALWAYS or new != mode:
+            if EVENT_ALWAYS or new != mode:
                 M.write_event(EV, S, tnew, mode, new, etbest, r[0], yr, r[2], P)
                 S[S_MODE] = new
         else:
@@ -411,15 +429,15 @@ def advance(t_end, HT, HY, HFM, HFP, OUT, EV, S, FS, P):  # noqa: C901 - the eng
             new = mode
             M.commit(HT, HY, HFM, HFP, S, FS, P, tnew, r[0], r[1], r[0], r[1], r[2],
                      mode, mode)
-        if (M.BREAKING_POINTS and S[S_NBP] > 0
+        if (BREAKING_POINTS and S[S_NBP] > 0
                 and M.bp_arrived(FS[M.FS_BP], tnew, r[0], P)):
             reach(FS, S, tnew, r[0], P, M.bp_carry(new))
-        if M.BREAKING_POINTS and evented and (M.EVENT_ALWAYS or new != mode):
-            push_breaking_point(FS, S, M.phase_event(tnew, r[0], P), 1)
+        if BREAKING_POINTS and evented and (EVENT_ALWAYS or new != mode):
+            push_breaking_point(FS, S, M.phase_event(tnew, r[0], P), np.int64(1))
         S[S_ZENO] = 0
         S[S_STEPS] += 1
         stride = S[S_STRIDE]
-        if stride > 0 and (M.RECORD_BP_NODES or not (sbp > 0.0 and not evented)):
+        if stride > 0 and (RECORD_BP_NODES or not (sbp > 0.0 and not evented)):
             # (located breaking-point nodes are not recorded: the recorded nodes stay the
             # grid points and the events)
             S[S_SINCE] += 1
@@ -439,6 +457,7 @@ def build(model, tag: str) -> dict:
     instance's namespace."""
     ns = dict(globals())
     ns["M"] = model
+    ns.update({name: bool(getattr(model, name)) for name in FLAGS})
     ns["__name__"] = model.__name__
     for name in ENGINE:
         ns[name] = instantiate(globals()[name], ns, f"{model.__name__.rsplit('.', 1)[-1]}_{tag}")
