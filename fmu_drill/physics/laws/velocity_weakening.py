@@ -308,6 +308,19 @@ def coulomb_cycle(omega0: float, dT: float) -> dict:
             "peak_speed": omega0 + math.hypot(omega0, dT)}
 
 
+def steady_rotation_roots(omega0: float, tq: float, mu_s: float, mu_c: float,
+                          ws: float) -> tuple[complex, complex]:
+    """The two roots s of the steady rotation at omega0 linearised (dimensionless, t* =
+    sqrt(I/C), the top drive at constant speed, w_in = 0): with phi the angle's perturbation,
+    phi'' + c phi' + phi = 0, c = tq mu'(omega0) = -tq (mu_s - mu_c)/ws exp(-omega0/ws) <= 0
+    (the friction slope: negative damping), so s = -c/2 +- sqrt(c^2/4 - 1). For mu_s > mu_c
+    the growth rate Re s = -c/2 > 0 (|c| < 2): the steady rotation of this bit is unstable at
+    every speed, with a rate that falls like exp(-omega0/ws). Roots ordered by real part."""
+    c = -tq * (mu_s - mu_c) / ws * math.exp(-abs(omega0) / ws)
+    disc = complex(0.25 * c * c - 1.0) ** 0.5
+    return -0.5 * c + disc, -0.5 * c - disc
+
+
 # -- Jacobians and saltation ------------------------------------------------------------------
 def jacobians(mode: int, up: float, phip: float, D: float, omega_d: float, vel_d: float,
               P: np.ndarray):
