@@ -16,6 +16,7 @@ Stages:
                 the top, the controller comparison on well-3km
   continuation  the axial branch from Hopf to threshold, Fig 9 from it, taubar*(lambda), the
                 coupled anti-resonance branch in omega0
+  laws          the two bit-rock laws on one BHA over surface speeds (law_comparison.py)
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from .results import (
     CoupledBranchResult,
     CoupledResult,
     FmuResult,
+    LawComparisonResult,
     MainJob,
     RegimesResult,
     StageRecord,
@@ -334,9 +336,17 @@ def coupled_branch(out: Path) -> CoupledBranchResult:
         s["min_bit_speed_min"], time.perf_counter() - t0, time.process_time() - c0)
 
 
+def stage_laws(out: Path) -> LawComparisonResult:
+    """RGD (field preset) against the velocity-weakening bit on the field BHA, 20-200 rpm:
+    stick fraction, period, peak speed, stability of steady rotation; law_comparison.png."""
+    from .law_comparison import compare_laws
+
+    return LawComparisonResult(**compare_laws(out))
+
+
 STAGES = {"axial": stage_axial, "analyzers": stage_analyzers, "coupled": stage_coupled,
           "regimes": stage_regimes, "fmu": stage_fmu, "string": stage_string,
-          "continuation": stage_continuation}
+          "continuation": stage_continuation, "laws": stage_laws}
 
 
 def check_output_folder(path) -> Path:

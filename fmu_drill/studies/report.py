@@ -173,6 +173,31 @@ CLAIMS: list[Claim] = [
                      r.coupled.stability_loss_kind],
           lambda v: abs(v[0] - 1.6156) < 5e-4 and v[1] >= 1 and v[2] < 1e-8
           and "Neimark-Sacker" in v[3], "{:.5g}"),
+    Claim(("laws",), "Velocity-weakening bit: the growth rate of its steady rotation is the "
+          "closed form tq (mu_s - mu_c)/(2 ws) exp(-omega0/ws) of the linearisation (negative "
+          "friction slope)", "issue 15 item 2; docs/laws.md",
+          "simulated growth rates at 20, 30, 40 rpm equal it to 1e-5 relative",
+          lambda r: r.vw_growth_max_rel_error, lambda v: v < 1e-5, "{:.1e}"),
+    Claim(("laws",), "Steady rotation on the field BHA: the RGD bit's loses stability below a "
+          "speed (the delay's axial mode), the velocity-weakening bit's at every speed",
+          "issue 15 item 2; docs/laws.md",
+          "RGD axial mode crosses at 188.0350 +- 1e-3 rpm (characteristic roots, bisection); "
+          "VW Re s > 0 at every speed 20-200 rpm (smallest: 1.3e-9 1/s at 200 rpm)",
+          lambda r: [r.rgd_loses_stability_rpm, min(r.vw_growth_closed)],
+          lambda v: abs(v[0] - 188.0350) < 1e-3 and v[1] > 0, "{:.6g}"),
+    Claim(("laws",), "The velocity-weakening bit sticks at every speed and more than the RGD "
+          "bit; both stick-slip periods are near the string's 2 pi sqrt(I/C)",
+          "issue 15 item 2; docs/laws.md",
+          "min over speeds of VW - RGD stuck fraction > 0; VW stuck > 7 % at 200 rpm; RGD "
+          "stuck <= 12 %; RGD period within 3 % of 2 pi sqrt(I/C); VW's > 1.2 x at 20 rpm, "
+          "within 0.5 % at 200 rpm",
+          lambda r: [min(v - g for v, g in zip(r.vw["stick_fraction"], r.rgd["stick_fraction"],
+                                               strict=True)), r.vw["stick_fraction"][-1],
+                     max(r.rgd["stick_fraction"]),
+                     max(abs(x - 1) for x in r.rgd["period_ratio"]), r.vw["period_ratio"][0],
+                     r.vw["period_ratio"][-1] - 1],
+          lambda v: v[0] > 0 and v[1] > 0.07 and v[2] <= 0.12 and v[3] < 0.03 and v[4] > 1.2
+          and v[5] < 5e-3, "{:.4g}"),
     Claim(("fmu",), "Every FMU passes fmpy validate (DrillBit, TopDrive, DrillString)",
           "FMI 2.0", "No problems found",
           lambda r: [r.validation[f"{n}.fmu"] for n in ("DrillBit", "TopDrive", "DrillString")],
@@ -216,6 +241,12 @@ CAPTIONS: dict[str, tuple[str, str]] = {
                                         "multiplier and minimum bit speed (stable solid, "
                                         "unstable dashed), the located loss of stability "
                                         "and the lower end of the branch."),
+    "law_comparison.png": ("Bit-rock laws", "The RGD bit (field preset) against the "
+                           "velocity-weakening bit on the same BHA over surface speeds: stuck "
+                           "fraction, torsional period over 2 pi sqrt(I/C), peak bit speed over "
+                           "Omega0, and the growth rate of steady rotation (RGD: the "
+                           "characteristic roots of the coupled model; VW: the closed form and "
+                           "simulated rates)."),
     "regime_map.png": ("Regime maps", "Regimes of the coupled model over omega0 x v0 (8 x 8 "
                        "sweep), colour by regime, contours of the stick-slip severity SSI."),
     "string_stick_slip_cycle.png": ("Drill string", "Three-FMU system (TopDrive, DrillString, "
@@ -242,7 +273,8 @@ def _caption(name: str) -> tuple[str, str]:
     return "Other figures", name[:-4].replace("_", " ")
 
 
-SECTIONS = ("Axial equation", "Analyzers", "Continuation", "Coupled model", "Regime maps",
+SECTIONS = ("Axial equation", "Analyzers", "Continuation", "Coupled model", "Bit-rock laws",
+            "Regime maps",
             "Co-simulation (FMUs)", "Drill string", "Other figures")
 
 
@@ -317,6 +349,10 @@ def write_report(out: str | Path, job) -> Path:
                      f"<td>{esc(r['expected'])}</td><td>{esc(r['measured'] or '-')}</td>"
                      f'<td class="{CLASSES[r["status"]]}">{esc(status)}</td></tr>')
     parts.append("</table>")
+    if job.laws is not None:
+        parts.append('<h2 id="laws">Bit-rock laws compared</h2>'
+                     f"<p>{esc(job.laws.headline())} Figure <code>law_comparison.png</code>."
+                     "</p>")
     failed = {n: r for n, r in job.records.items() if not r.ok}
     if failed:
         parts.append("<h2>Stages that failed</h2><ul>")

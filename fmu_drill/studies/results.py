@@ -172,9 +172,56 @@ class ContinuationResult:
     coupled: CoupledBranchResult
 
 
+@dataclass
+class LawComparisonResult:
+    """Stage laws: the RGD bit (field preset) against the velocity-weakening bit on the same
+    BHA over surface speeds (studies/law_comparison.py; rpm, s, 1/s, N m as named; the
+    per-law columns rgd, vw: regime, stick_fraction, period_ratio = torsional period / (2 pi
+    sqrt(I/C)), peak_ratio = peak bit speed / Omega0, torque_max [N m], steps)."""
+
+    preset: str
+    speeds_rpm: list
+    t_star_s: float  # sqrt(I/C) [s]
+    torsional_period_s: float  # 2 pi sqrt(I/C) [s]
+    mu_s: float  # the VW coefficients of the rule (docs/laws.md)
+    mu_c: float
+    omega_s: float  # [rad/s]
+    T0_rgd: float  # the RGD bit's steady torque [N m] (rate-independent)
+    T_static: float  # the RGD bit's largest torque at the lowest speed [N m] (= W0 R mu_s)
+    rgd: dict  # column -> one value per speed
+    vw: dict
+    rgd_axial_growth: list  # Re s of the RGD delay's axial mode per speed [1/s]
+    rgd_torsional_growth: list  # Re s of the RGD torsional mode per speed [1/s]
+    rgd_loses_stability_rpm: float | None  # the axial mode is unstable below it
+    vw_growth_closed: list  # Re s of the VW steady rotation per speed, closed form [1/s]
+    vw_growth_check: dict  # rpm -> closed, measured (simulation) [1/s]
+    vw_growth_max_rel_error: float  # max |measured / closed - 1|
+    wall_s: float = 0.0
+
+    def headline(self) -> str:
+        """One line for summary.md and the report."""
+        rgd_stuck = [r for r, f in zip(self.speeds_rpm, self.rgd["stick_fraction"],
+                                       strict=True) if f > 0]
+        band = (f"{min(rgd_stuck):g}-{max(rgd_stuck):g} rpm (stuck at most "
+                f"{max(self.rgd['stick_fraction']):.1%})" if rgd_stuck else "no speed")
+        vw_f, vw_T = self.vw["stick_fraction"], self.vw["period_ratio"]
+        lo, hi = self.speeds_rpm[0], self.speeds_rpm[-1]
+        loss = (f"below {self.rgd_loses_stability_rpm:.2f} rpm (the delay's axial mode)"
+                if self.rgd_loses_stability_rpm is not None else "nowhere in the range")
+        return (f"On the {self.preset} BHA over {lo:g}-{hi:g} rpm the velocity-weakening bit "
+                f"(mu_s {self.mu_s:.4f}, mu_c {self.mu_c:.4f}, omega_s {self.omega_s:g} rad/s) "
+                f"sticks at every speed ({vw_f[0]:.1%} at {lo:g} rpm to {vw_f[-1]:.1%} at "
+                f"{hi:g} rpm, period {vw_T[0]:.3f} to {vw_T[-1]:.4f} x 2 pi sqrt(I/C)); the RGD "
+                f"bit sticks at {band}, its period within "
+                f"{max(abs(v - 1) for v in self.rgd['period_ratio']):.1%} of 2 pi sqrt(I/C). "
+                f"Steady rotation: RGD unstable {loss}, VW unstable at every speed (Re s "
+                f"{self.vw_growth_closed[0]:.3g} to {self.vw_growth_closed[-1]:.2g} 1/s; closed "
+                f"form against simulation {self.vw_growth_max_rel_error:.1e} relative).")
+
+
 RESULTS = {"axial": AxialResult, "analyzers": AnalyzersResult, "coupled": CoupledResult,
            "regimes": RegimesResult, "fmu": FmuResult, "string": StringResult,
-           "continuation": ContinuationResult}
+           "continuation": ContinuationResult, "laws": LawComparisonResult}
 
 
 def from_dict(cls, d: dict):
@@ -242,6 +289,9 @@ class MainJob:
             if not st["ok"]:
                 lines += ["```", st["error"], "```", ""]
                 continue
+            head = getattr(self.results[name], "headline", None)
+            if head is not None:
+                lines += [head(), ""]
             lines += ["```json", json.dumps(jsonutil.json_clean(st["result"]), indent=1)[:6000],
                       "```", ""]
         lines.append("Figures: " + ", ".join(self.figures))
