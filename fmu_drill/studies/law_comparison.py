@@ -20,7 +20,8 @@ default history, the VW bit from rest: the start-up of drilling; t = 0..300 t*, 
 the second half). Where the steady rotation loses stability: the RGD bit's from the
 characteristic equation of the coupled model (``physics.coupled.characteristic_roots``: the
 delay's axial mode crosses the imaginary axis, located by bisection in Omega0; the torsional
-mode's real part stated beside it), the VW bit's from the closed form of its linearisation
+mode's real part stated beside it; checked against the growth rate of simulations from a
+small axial perturbation either side), the VW bit's from the closed form of its linearisation
 (``physics.laws.velocity_weakening.steady_rotation_roots``), checked against the growth rate
 of simulations from a small perturbation.
 """
@@ -81,8 +82,8 @@ def rgd_roots(si, rpm: float) -> tuple[float, float]:
     from ..physics.coupled import characteristic_roots
 
     r = characteristic_roots(replace(si, Omega0=rpm * RPM).to_dimensionless())
-    axial = [z.real for z in r if z.imag > AXIAL_IM]
-    tors = [z.real for z in r if z.imag <= AXIAL_IM]
+    axial = [float(z.real) for z in r if z.imag > AXIAL_IM]
+    tors = [float(z.real) for z in r if z.imag <= AXIAL_IM]
     return (max(axial) if axial else -math.inf), (max(tors) if tors else -math.inf)
 
 
@@ -108,25 +109,53 @@ def vw_growth_closed(dim) -> float:
     return steady_rotation_roots(dim.omega0, dim.tq, dim.mu_s, dim.mu_c, dim.ws)[0].real
 
 
+def peak_growth(tr, name: str, t0: float, t1: float, per_unit: int = 200) -> float:
+    """The least-squares slope of log |x| at the peaks of |x| on [t0, t1] (x the
+    trajectory's ``name``, sampled ``per_unit`` times per unit of time, each peak refined by a
+    parabola through log |x|): the growth rate of an oscillation [1/time]."""
+    s = np.linspace(t0, t1, int((t1 - t0) * per_unit) + 1)
+    v = np.abs(tr(s, name))
+    k = np.flatnonzero((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:])) + 1
+    a, b, c = np.log(v[k - 1]), np.log(v[k]), np.log(v[k + 1])
+    shift = 0.5 * (a - c) / (a - 2 * b + c)
+    return float(np.polyfit(s[k] + shift * (s[1] - s[0]), b - 0.25 * (a - c) * shift, 1)[0])
+
+
 def vw_growth_measured(dim) -> float:
     """The growth rate [1/t*] of a small perturbation of the VW bit's steady rotation in a
-    simulation: the least-squares slope of log |phi'| at its peaks while the perturbation
-    grows by GROWTH_FACTOR from GROWTH_AMPLITUDE (the law's default history scaled down)."""
+    simulation (:func:`peak_growth` of phi') while it grows by GROWTH_FACTOR from
+    GROWTH_AMPLITUDE (the law's default history scaled down)."""
     from ..numerics.coupled_integrator import CoupledOptions, simulate
     from ..physics.laws import get
 
     sigma = vw_growth_closed(dim)
     t_end = min(math.log(GROWTH_FACTOR) / max(sigma, 1e-9), 600.0)
     hist = get("velocity-weakening").default_history(dim, torsional=GROWTH_AMPLITUDE)
-    tr = simulate(dim, CoupledOptions(), t_end, history=hist)
-    s = np.linspace(0.0, t_end, int(t_end * 200) + 1)
-    v = np.abs(tr(s, "phip"))
-    k = np.flatnonzero((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:])) + 1
-    a, b, c = np.log(v[k - 1]), np.log(v[k]), np.log(v[k + 1])
-    shift = 0.5 * (a - c) / (a - 2 * b + c)  # parabolic refinement of each peak
-    tk = s[k] + shift * (s[1] - s[0])
-    lk = b - 0.25 * (a - c) * shift
-    return float(np.polyfit(tk, lk, 1)[0])
+    return peak_growth(simulate(dim, CoupledOptions(), t_end, history=hist), "phip", 0.0,
+                       t_end)
+
+
+def rgd_axial_rate_measured(si, rpm: float, t_end: float = 12.0) -> float:
+    """The growth (decay) rate [1/t*] of a small axial perturbation (1e-6 v0) of the RGD
+    bit's steady drilling at ``rpm`` in a simulation (:func:`peak_growth` of u' on [1,
+    t_end]: about 35 periods of the axial mode; the bit stays in V+, the linear regime)."""
+    from ..numerics.coupled_integrator import CoupledOptions, simulate
+    from ..physics.laws import get
+
+    d = replace(si, Omega0=rpm * RPM).to_dimensionless()
+    hist = get("rgd").default_history(d, axial=1e-6, torsional=0.0)
+    return peak_growth(simulate(d, CoupledOptions(), t_end, history=hist), "up", 1.0, t_end,
+                       per_unit=20000)
+
+
+def rgd_check(si, rpm_c: float) -> dict:
+    """The axial mode's rate from the roots and from simulations 8 and 2 rpm below the
+    crossing and 2 rpm above it [1/s]: rpm -> closed, measured."""
+    out = {}
+    for r in (rpm_c - 8.0, rpm_c - 2.0, rpm_c + 2.0):
+        out[f"{r:.2f}"] = {"closed": rgd_roots(si, r)[0] / si.t_star,
+                           "measured": rgd_axial_rate_measured(si, r) / si.t_star}
+    return out
 
 
 def compare_laws(out: Path | None = None, speeds=SPEEDS_RPM, preset: str = "field") -> dict:
@@ -152,6 +181,7 @@ def compare_laws(out: Path | None = None, speeds=SPEEDS_RPM, preset: str = "fiel
     vw_dims = {r: vw_params(si, mu_s, mu_c, OMEGA_S, r).to_dimensionless() for r in speeds}
     growth = {r: {"closed": vw_growth_closed(vw_dims[r]) / ts,
                   "measured": vw_growth_measured(vw_dims[r]) / ts} for r in GROWTH_RPM}
+    rpm_c = rgd_loses_stability(si, speeds[0], speeds[-1])
     res = {
         "preset": preset, "speeds_rpm": speeds, "t_star_s": ts,
         "torsional_period_s": 2.0 * math.pi * ts, "mu_s": mu_s, "mu_c": mu_c,
@@ -159,12 +189,16 @@ def compare_laws(out: Path | None = None, speeds=SPEEDS_RPM, preset: str = "fiel
         "rgd": _columns(rgd), "vw": _columns(vw),
         "rgd_axial_growth": [a / ts for a, _ in roots],
         "rgd_torsional_growth": [b / ts for _, b in roots],
-        "rgd_loses_stability_rpm": rgd_loses_stability(si, speeds[0], speeds[-1]),
+        "rgd_loses_stability_rpm": rpm_c,
+        "rgd_growth_check": rgd_check(si, rpm_c) if rpm_c is not None else {},
         "vw_growth_closed": [vw_growth_closed(vw_dims[r]) / ts for r in speeds],
         "vw_growth_check": {f"{r:g}": g for r, g in growth.items()},
         "vw_growth_max_rel_error": max(abs(g["measured"] / g["closed"] - 1.0)
                                        for g in growth.values()),
     }
+    chk = res["rgd_growth_check"].values()
+    res["rgd_growth_max_rel_error"] = (max(abs(g["measured"] / g["closed"] - 1.0) for g in chk)
+                                       if chk else None)
     if out is not None:
         from ..plotting.laws import plot_law_comparison
 
@@ -177,6 +211,6 @@ def _columns(rows: list[dict]) -> dict:
     return {k: [r[k] for r in rows] for k in rows[0]}
 
 
-__all__ = ["GROWTH_RPM", "OMEGA_S", "SPEEDS_RPM", "compare_laws", "rgd_loses_stability",
-           "rgd_roots", "vw_coefficients", "vw_growth_closed", "vw_growth_measured",
-           "vw_params"]
+__all__ = ["GROWTH_RPM", "OMEGA_S", "SPEEDS_RPM", "compare_laws", "peak_growth",
+           "rgd_axial_rate_measured", "rgd_check", "rgd_loses_stability", "rgd_roots",
+           "vw_coefficients", "vw_growth_closed", "vw_growth_measured", "vw_params"]

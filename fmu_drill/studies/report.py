@@ -181,10 +181,12 @@ CLAIMS: list[Claim] = [
     Claim(("laws",), "Steady rotation on the field BHA: the RGD bit's loses stability below a "
           "speed (the delay's axial mode), the velocity-weakening bit's at every speed",
           "issue 15 item 2; docs/laws.md",
-          "RGD axial mode crosses at 188.0350 +- 1e-3 rpm (characteristic roots, bisection); "
-          "VW Re s > 0 at every speed 20-200 rpm (smallest: 1.3e-9 1/s at 200 rpm)",
-          lambda r: [r.rgd_loses_stability_rpm, min(r.vw_growth_closed)],
-          lambda v: abs(v[0] - 188.0350) < 1e-3 and v[1] > 0, "{:.6g}"),
+          "RGD axial mode crosses at 188.0350 +- 1e-3 rpm (characteristic roots, bisection), "
+          "its rate 8 and 2 rpm below and 2 rpm above equal to simulated ones to 1e-3 "
+          "relative; VW Re s > 0 at every speed 20-200 rpm (smallest: 1.3e-9 1/s at 200 rpm)",
+          lambda r: [r.rgd_loses_stability_rpm, r.rgd_growth_max_rel_error,
+                     min(r.vw_growth_closed)],
+          lambda v: abs(v[0] - 188.0350) < 1e-3 and v[1] < 1e-3 and v[2] > 0, "{:.6g}"),
     Claim(("laws",), "The velocity-weakening bit sticks at every speed and more than the RGD "
           "bit; both stick-slip periods are near the string's 2 pi sqrt(I/C)",
           "issue 15 item 2; docs/laws.md",

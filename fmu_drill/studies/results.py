@@ -193,9 +193,11 @@ class LawComparisonResult:
     rgd_axial_growth: list  # Re s of the RGD delay's axial mode per speed [1/s]
     rgd_torsional_growth: list  # Re s of the RGD torsional mode per speed [1/s]
     rgd_loses_stability_rpm: float | None  # the axial mode is unstable below it
+    rgd_growth_check: dict  # rpm -> closed (roots), measured (simulation) axial rate [1/s]
     vw_growth_closed: list  # Re s of the VW steady rotation per speed, closed form [1/s]
     vw_growth_check: dict  # rpm -> closed, measured (simulation) [1/s]
     vw_growth_max_rel_error: float  # max |measured / closed - 1|
+    rgd_growth_max_rel_error: float | None = None  # the same for rgd_growth_check
     wall_s: float = 0.0
 
     def headline(self) -> str:
