@@ -20,13 +20,13 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["stages"]) == {"axial", "analyzers", "coupled", "regimes", "fmu",
-                                      "string", "continuation"}
+                                      "string", "continuation", "laws"}
     assert all(st["ok"] for st in summary["stages"].values())
     for fig in ("fig2_anti_resonance.png", "fig4_axial_cycle.png", "fig7_analyzer.png",
                 "fig8_analyzer.png", "fig9_analyzer.png", "harmonic_balance_error_vs_K.png",
                 "cosim_softspeed.png", "string_stick_slip_cycle.png", "string_reflection.png",
                 "string_controllers.png", "continuation_branch.png", "continuation_fig9.png",
-                "continuation_coupled_branch.png"):
+                "continuation_coupled_branch.png", "law_comparison.png"):
         assert (out / fig).stat().st_size > 10_000, fig
     job = MainJob.load(summary)  # the typed results, read back from summary.json
     assert abs(job.axial.period["filippov"] - 6.590452226) < 1e-8
@@ -38,6 +38,9 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
     ct = job.continuation
     assert abs(ct.threshold_tau - 10.82711) < 5e-6  # (the threshold curve has a time budget)
     assert abs(ct.coupled.loses_stability - 1.6156) < 5e-4
+    lw = job.laws  # the two bit-rock laws (tests/test_law_comparison.py checks its numbers)
+    assert abs(lw.rgd_loses_stability_rpm - 188.0350) < 1e-3 and lw.wall_s < 60.0
+    assert lw.headline() in (out / "summary.md").read_text()
     # the report: every claim evaluated and reproduced
     rows = claims_table(job)
     bad = [r for r in rows if r["status"] != "reproduced"]
