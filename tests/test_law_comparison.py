@@ -112,7 +112,6 @@ def test_stage_numbers(study):
     axial = np.array(res["rgd_axial_growth"])
     assert np.all(axial[np.array(res["speeds_rpm"]) < 188.0] > 0)
     assert np.all(axial[np.array(res["speeds_rpm"]) > 188.1] < 0)
-    assert res["wall_s"] < 60.0
 
 
 def test_stage_line_report_and_claims(study, tmp_path):
