@@ -190,3 +190,14 @@ def test_a_broken_template_stops_the_build(tmp_path, monkeypatch):
     bad.write_text(good.replace("def _slave_base():", "def _slave_base(:"))
     with pytest.raises(SyntaxError):
         build.render_script("TopDrive")
+
+
+def test_a_changed_source_is_parsed_afresh_within_one_process(tmp_path):
+    """imports_of keeps each module's imports by its text (a build parses once per process):
+    an edit of the same length, written within the same clock tick, is still seen."""
+    root = _tree(tmp_path, {"fmu_drill/fmu/x_slave.py": "from ..numerics import a\n",
+                            "fmu_drill/numerics/a.py": "", "fmu_drill/numerics/b.py": ""})
+    assert "fmu_drill.numerics.a" in bundle.closure("fmu_drill.fmu.x_slave", root).modules
+    (root / "fmu_drill/fmu/x_slave.py").write_text("from ..numerics import b\n")
+    mods = bundle.closure("fmu_drill.fmu.x_slave", root).modules
+    assert "fmu_drill.numerics.b" in mods and "fmu_drill.numerics.a" not in mods

@@ -118,11 +118,24 @@ def _extra(tree: ast.Module, where: str) -> list[str]:
     return []
 
 
+_IMPORTS: dict = {}
+"""imports_of's results by (module, root, the file's text): a build parses each source once
+per process (the parse was 0.9 s of a 1.4 s ten-second co-simulation of three FMUs)."""
+
+
 def imports_of(name: str, root: Path) -> list[tuple[str, int, bool]]:
     """(module inside fmu_drill or a host-only package, line, absolute?) of every import in
     module ``name`` (ast; :data:`EXTRA` entries come with line 0)."""
     path = module_file(name, root)
-    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    text = path.read_text(encoding="utf-8")
+    key = (name, str(root), text)
+    if key not in _IMPORTS:
+        _IMPORTS[key] = _parse_imports(name, root, path, text)
+    return list(_IMPORTS[key])
+
+
+def _parse_imports(name: str, root: Path, path: Path, text: str) -> list[tuple[str, int, bool]]:
+    tree = ast.parse(text, filename=str(path))
     package = name if _is_package(name, root) else name.rpartition(".")[0]
     found: list[tuple[str, int, bool]] = []
     for node in _import_nodes(tree):
