@@ -178,13 +178,13 @@ def compact(HT, HY, HFM, HFP, S, FS, P):
 
 
 # -- the engine's interface: state algebra and breaking points ------------------------------
-@njit(inline=True)
+@njit
 def axpy(y, a, k):
     return (y[0] + a * k[0], y[1] + a * k[1], y[2] + a * k[2], y[3] + a * k[3],
             y[4] + a * k[4])
 
 
-@njit(inline=True)
+@njit
 def combine(y, s, k1, k2, k3, k4):
     """RK4's combination; phi_top (driven by the held top speed) moves linearly."""
     s6 = s / 6.0
@@ -195,22 +195,22 @@ def combine(y, s, k1, k2, k3, k4):
             y[4] + s * k1[4])
 
 
-@njit(inline=True)
+@njit
 def zero_f(f):
     return 0.0, 0.0, 0.0, 0.0, 0.0
 
 
-@njit(inline=True)
+@njit
 def valid(aux):
     return math.isfinite(aux[1])
 
 
-@njit(inline=True)
+@njit
 def too_long(aux):
     return aux[1] == math.inf
 
 
-@njit(inline=True)
+@njit
 def check(r, P):
     y = r[0]
     bound = P[P_BOUND]
@@ -222,28 +222,28 @@ def check(r, P):
     return ST_DONE
 
 
-@njit(inline=True)
+@njit
 def delayed_phase(t, y, P):
     return delayed_phase_of(t, y[2], P)
 
 
-@njit(inline=True)
+@njit
 def phase_event(t, y, P):
     return phase_of(t, y[2], P)
 
 
-@njit(inline=True)
+@njit
 def bp_next(v, t, y, P):
     return phase_of(t, y[2], P)
 
 
-@njit(inline=True)
+@njit
 def bp_arrived(v, t, y, P):
     xd = delayed_phase_of(t, y[2], P)
     return v <= xd + 2.0 * bp_tol(xd)
 
 
-@njit(inline=True)
+@njit
 def bp_dedupe(x):
     return bp_tol(x)
 
@@ -295,7 +295,7 @@ def finish(mode, s, et, t, y0, f0, ye, a4, HT, HY, HFM, HFP, S, FS, P):
     return ye, (ye[1], a, ye[3], b, P[P_OMTOP] - P[P_OM0]), (D, sig)
 
 
-@template(inline=True)
+@template
 def closed(mode):
     return L.held(mode) != 0
 
@@ -315,7 +315,7 @@ def closed_step(mode, s, et, t, y0, f0, a0, HT, HY, HFM, HFP, S, FS, P):
     return (ue, upe, phie, phip, phite), (upe, a, phip, b, dphit), (D, sig)
 
 
-@template(inline=True)
+@template
 def max_step(mode, method, t, y, f, aux, HT, HY, HFM, HFP, S, FS, P):
     """At most h_max; at most half the delay while the bit turns; the law's limit."""
     hmax = P[P_HMAX]
@@ -324,19 +324,19 @@ def max_step(mode, method, t, y, f, aux, HT, HY, HFM, HFP, S, FS, P):
     return min(hmax, L.max_step(mode, y[1], P))
 
 
-@template(inline=True)  # every step: see jit.njit
+@template  # every step: see jit.njit
 def event_value(et, mode, method, y, f, aux, P):
     return L.event_value(et, mode, method, y[1], y[3], y[2], y[4], aux[0], P)
 
 
-@template(inline=True)
+@template
 def switch_changes(et, mode, method, y, f, aux, P):
     """Whether the switch at the node for event et changes the mode or the state."""
     new, snap = L.transition(et, mode, method, y[1], aux[0], P)
     return new != mode or not (math.isnan(snap) or snap == y[1])
 
 
-@template(inline=True)
+@template
 def bp_carry(mode):
     return L.off_bottom(mode)
 
