@@ -38,7 +38,8 @@ def _tracked() -> list[str]:
             return files
     except (OSError, subprocess.SubprocessError):
         pass
-    skip = {".git", ".venv", ".venv-test", "__pycache__", ".pytest_cache", ".ruff_cache", "build", "dist"}
+    skip = {".git", ".venv", ".venv-test", "__pycache__", ".pytest_cache", ".ruff_cache",
+            "build", "dist"}
     return [p.relative_to(ROOT).as_posix() for p in ROOT.rglob("*")
             if p.is_file() and not skip & set(p.relative_to(ROOT).parts)]
 
