@@ -17,10 +17,11 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from cli_checks import assert_one_line as _one_line
+from cli_checks import run_cli as _cli
 from test_fmu_build import built_fmus
 
 import fmu_drill.cosim.ssp_reader as ssp_reader
-from fmu_drill.cli import main
 from fmu_drill.cosim.ssp import CONNECTIONS, write_system
 from fmu_drill.cosim.ssp_reader import read_ssp
 from fmu_drill.errors import ParameterError
@@ -33,20 +34,6 @@ def fmus(tmp_path_factory):
 
 def _two(fmus) -> dict:
     return {"topdrive": fmus["TopDrive"], "drillbit": fmus["DrillBit"]}
-
-
-def _cli(argv, capsys):
-    rc = main(argv)
-    cap = capsys.readouterr()
-    return rc, cap.out, cap.err
-
-
-def _one_line(rc, err, *words, code=2):
-    assert rc == code, err
-    assert err.count("\n") == 1 and err.startswith("fmu-drill: error: "), err
-    assert "Traceback" not in err
-    for w in words:
-        assert w in err, (w, err)
 
 
 def _ssp_dirs() -> set:

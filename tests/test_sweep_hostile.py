@@ -20,10 +20,11 @@ import tracemalloc
 from pathlib import Path
 
 import pytest
+from cli_checks import assert_one_line as _one_line
+from cli_checks import run_cli as _cli
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fmu_drill.cli import main
 from fmu_drill.errors import ParameterError
 from fmu_drill.studies.sweep import (
     GridAxis,
@@ -38,20 +39,6 @@ from fmu_drill.studies.sweep import (
     run_sweep,
 )
 from fmu_drill.studies.sweep_points import canonical
-
-
-def _cli(argv, capsys):
-    rc = main(argv)
-    cap = capsys.readouterr()
-    return rc, cap.out, cap.err
-
-
-def _one_line(rc, err, *words, code=2):
-    assert rc == code, err
-    assert err.count("\n") == 1 and err.startswith("fmu-drill: error: "), err
-    assert "Traceback" not in err
-    for w in words:
-        assert w in err, (w, err)
 
 
 # -- grids too large to build ----------------------------------------------------------------
