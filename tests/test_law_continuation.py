@@ -72,8 +72,8 @@ def test_vw_cycle_by_shooting_is_the_long_simulations_cycle(vw_branch):
     assert np.all(np.diff(T) < 0) and np.all(np.diff(frac) < 0)  # both fall with omega0
     for q in pts[::3]:
         T_sim, f_sim = _settled_cycle(replace(VW, omega0=q.value))
-        assert abs(q.period - T_sim) < 2e-9
-        assert abs(q.measures["stick_fraction"] - f_sim) < 1e-10
+        assert abs(q.period - T_sim) < 5e-10  # measured <= 2.3e-10
+        assert abs(q.measures["stick_fraction"] - f_sim) < 5e-11  # measured <= 1.2e-11
     s = coupled_summary(vw_branch, VW.omega0)
     assert s["loses_stability"] is None and s["lower_end"] is None and s["n_unstable"] == 0
 
@@ -90,8 +90,9 @@ def test_vw_cycle_by_settled_simulations_is_the_shooting_cycle():
         assert q.stable and q.measures["settled"] and math.isnan(q.max_multiplier)
         z, T, mesh, dphi = start_from_simulation(sh, q.value, 100.0)
         sol = sh.solve(z, T, q.value, mesh, dphi=dphi)
-        assert abs(q.period - sol.point.period) < 2e-9
-        assert abs(q.measures["stick_fraction"] - sol.point.measures["stick_fraction"]) < 1e-10
+        assert abs(q.period - sol.point.period) < 1e-9  # measured <= 4e-10
+        d_frac = q.measures["stick_fraction"] - sol.point.measures["stick_fraction"]
+        assert abs(d_frac) < 5e-11  # measured <= 2e-11
     s = settled_summary(br, VW.omega0)
     assert s["starts_to_stick"] is None and s["stops_sticking"] is None
     assert s["loses_stability"] is None
@@ -146,8 +147,8 @@ def test_third_party_law_continued_through_the_cli_is_the_closed_form(third_part
         assert len(pts) >= 4 and pts[0]["value"] <= 0.8 + 1e-9 and pts[-1]["value"] > 1.55
         for q in pts:
             exact = coulomb_cycle(q["value"], dT)
-            assert abs(q["period"] - exact["period"]) < 2e-9
-            assert abs(q["measures"]["stick_fraction"] - exact["stick_fraction"]) < 1e-10
+            assert abs(q["period"] - exact["period"]) < 1e-9  # measured 4.2e-10
+            assert abs(q["measures"]["stick_fraction"] - exact["stick_fraction"]) < 5e-11  # 2.6e-11
             assert q["stable"]
     # without --from-rest the small perturbation stays on the centre: no cycle, one line
     assert main(argv[:-3] + ["--json", "--no-progress"]) != 0
