@@ -38,10 +38,14 @@ from collections import namedtuple
 
 from ..jit import njit
 from ..physics.coupled import P_OMTOP
+from ..physics.laws.rgd import AIR, AIRSTICK
 from ..physics.topdrive import topdrive_step
 from . import coupled_kernel as K
 from .drillbit_model import SC_TS, SC_W0, SC_WOB, SC_WSC, output_row
+from .string_friction import CS_W
 from .string_stepper import (
+    G_CS,
+    I_FRIC,
     I_N,
     N_S,
     U_OMBOT,
@@ -50,6 +54,8 @@ from .string_stepper import (
     advance_to,
     bottom_omega,
     bottom_torque,
+    exchange_lines,
+    geometry,
     top_torque,
 )
 
@@ -61,9 +67,12 @@ N_Q = 9
 # coupling state IS: steps done in this call, phase of the current step (0: next is the top
 # drive; 1: the bit advance is pending; 2: the bit has advanced), samples recorded, bit frozen
 # (its integrator stopped unbounded: it no longer advances), axial string on, take a sample
-# of the state now before the first step (then cleared)
-I_K, I_PHASE, I_ROW, I_FROZEN, I_AXIAL, I_SAMPLE = range(6)
-N_IS = 6
+# of the state now before the first step (then cleared), wall friction on in both strings
+# (their face speeds exchanged after each step), bit off bottom (no bit: the string's
+# bottom is free, its end inertia the lumped BHA, and the bit's columns of the record are
+# the string's bottom speed and zeros)
+I_K, I_PHASE, I_ROW, I_FROZEN, I_AXIAL, I_SAMPLE, I_WALL, I_OFFB = range(8)
+N_IS = 8
 # coupling state FX: the string's top torque [N m], the bit's top-speed input [rad/s], its
 # weight input [N], the buoyed weight of the string [N] (the hook load is it minus the force
 # at the top)
@@ -110,6 +119,58 @@ def _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, wb):
         REC[12, r] = math.nan
 
 
+@njit(inline=True)
+def _off_bottom_row(ROW, Ft, It):  # noqa: E741
+    """The bit's output row off bottom: its speed is the string's bottom speed, no torque,
+    weight or penetration (depth kept); mode "off-bottom", or "stuck off bottom" while the
+    wall friction holds the lowest face."""
+    ROW[O_OMEGA] = bottom_omega(Ft, It)
+    ROW[O_TSTRING] = 0.0
+    ROW[O_TBIT] = 0.0
+    ROW[O_WOB] = 0.0
+    ROW[O_ROP] = 0.0
+    n = It[I_N]  # stuck when the wall friction holds the lowest face (face n - 1)
+    stuck = It[I_FRIC] != 0 and n > 1 and Ft[geometry(It)[G_CS] + CS_W * n + n - 1] == 0.0
+    ROW[O_MODE] = AIRSTICK if stuck else AIR
+
+
+@njit(inline=True)
+def _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC):  # noqa: E741
+    """The bit's output row now (off bottom: :func:`_off_bottom_row`)."""
+    if offb:
+        _off_bottom_row(ROW, Ft, It)
+    else:
+        output_row(HT, HY, FS, S, EV, P, SC, ROW, 0)
+
+
+@njit(inline=True)
+def _strings(X, Q, ctrl, h, t1, Ft, It, Fa, Ia, FX, P, ts, axial, wall):  # noqa: E741
+    """Phase 0 up to the bit: the top drive with the string's top torque of the last step,
+    the torsional string with the new top speed, the bit's top speed from its bottom, the
+    axial string with the bit's last axial velocity, the face speeds of the wall friction
+    exchanged."""
+    _topdrive(X, Q, ctrl, h, FX[F_TAUTOP])
+    Ft[It[I_N] * 2 + N_S + U_OMTOP] = X[0]
+    advance_to(Ft, It, t1)
+    FX[F_OMBIT] = bottom_omega(Ft, It)
+    P[P_OMTOP] = FX[F_OMBIT] * ts
+    if axial:
+        advance_to(Fa, Ia, t1)
+        if wall:
+            exchange_lines(Ft, It, Fa, Ia)
+
+
+@njit(inline=True)
+def _weight(FX, Fa, Ia, HT, HY, HFP, S, FS, P, SC):  # noqa: E741
+    """The axial string's force on the bit as the bit's weight; ST_BAD_WOB when it pulls."""
+    FX[F_WOB] = bottom_torque(Fa, Ia)
+    if FX[F_WOB] < 0.0:
+        return ST_BAD_WOB
+    K.set_weight((FX[F_WOB] - SC[SC_W0]) / SC[SC_WSC], HT, HY, HFP, S, FS, P)
+    SC[SC_WOB] = FX[F_WOB]
+    return K.ST_DONE
+
+
 def _make(key: str):
     """The compiled loop, its disk cache keyed by ``key``
     (a closure variable: numba's cache key hashes the closure's values but not the sources
@@ -133,8 +194,10 @@ def _make(key: str):
         HT, HY, HFM, HFP, OUT, EV, S, FS, P, SC, ROW = bit
         ts = SC[SC_TS]
         axial = IS[I_AXIAL] != 0
+        wall = IS[I_WALL] != 0 and axial
+        offb = IS[I_OFFB] != 0
         if IS[I_SAMPLE] != 0:  # a sample of the state now first: the bit's outputs now
-            output_row(HT, HY, FS, S, EV, P, SC, ROW, 0)
+            _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC)
         sample = IS[I_SAMPLE] != 0
         t_sample = k0 * h
         status = K.ST_DONE
@@ -150,22 +213,14 @@ def _make(key: str):
                 break
             t1 = (k0 + k + 1) * h
             if IS[I_PHASE] == 0:
-                # the top drive with the string's top torque of the last step, the string
-                # with the new top speed, the bit's top speed from the string's bottom
-                _topdrive(X, Q, ctrl, h, FX[F_TAUTOP])
-                Ft[It[I_N] * 2 + N_S + U_OMTOP] = X[0]
-                advance_to(Ft, It, t1)
-                FX[F_OMBIT] = bottom_omega(Ft, It)
-                P[P_OMTOP] = FX[F_OMBIT] * ts
-                if axial:  # the axial string with the bit's last axial velocity; its force
-                    advance_to(Fa, Ia, t1)  # on the bit is the bit's weight
-                    FX[F_WOB] = bottom_torque(Fa, Ia)
-                    if FX[F_WOB] < 0.0:
-                        status = ST_BAD_WOB
+                # the top drive with the string's top torque of the last step, the strings,
+                # the bit's top speed and weight from the string's bottom
+                _strings(X, Q, ctrl, h, t1, Ft, It, Fa, Ia, FX, P, ts, axial, wall)
+                if axial and not offb:
+                    status = _weight(FX, Fa, Ia, HT, HY, HFP, S, FS, P, SC)
+                    if status != K.ST_DONE:
                         break
-                    K.set_weight((FX[F_WOB] - SC[SC_W0]) / SC[SC_WSC], HT, HY, HFP, S, FS, P)
-                    SC[SC_WOB] = FX[F_WOB]
-                IS[I_PHASE] = 1
+                IS[I_PHASE] = 2 if offb else 1  # off bottom: no bit to advance
             if IS[I_PHASE] == 1:
                 if IS[I_FROZEN] == 0:
                     status = K.advance(t1 / ts, HT, HY, HFM, HFP, OUT, EV, S, FS, P)
@@ -174,7 +229,7 @@ def _make(key: str):
                 IS[I_PHASE] = 2
             # phase 2: the bit's torque and axial velocity into the strings, the string's new
             # top torque for the next step
-            output_row(HT, HY, FS, S, EV, P, SC, ROW, 0)
+            _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC)
             Ft[It[I_N] * 2 + N_S + U_TBOT] = ROW[O_TSTRING]
             if axial:
                 Fa[Ia[I_N] * 2 + N_S + U_OMBOT] = ROW[O_ROP]
@@ -203,5 +258,6 @@ def kernel():
 
 
 __all__ = ["TopDriveRec", "BitRec", "kernel", "ST_BAD_WOB", "I_K", "I_PHASE", "I_ROW",
-           "I_FROZEN", "I_AXIAL", "I_SAMPLE", "N_IS", "F_TAUTOP", "F_OMBIT", "F_WOB", "F_WB",
+           "I_FROZEN", "I_AXIAL", "I_SAMPLE", "I_WALL", "I_OFFB", "N_IS", "F_TAUTOP",
+           "F_OMBIT", "F_WOB", "F_WB",
            "N_FX", "N_Q", "N_REC"]

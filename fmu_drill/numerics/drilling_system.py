@@ -52,9 +52,11 @@ from .drilling_kernel import (
     I_AXIAL,
     I_FROZEN,
     I_K,
+    I_OFFB,
     I_PHASE,
     I_ROW,
     I_SAMPLE,
+    I_WALL,
     N_FX,
     N_IS,
     ST_BAD_WOB,
@@ -64,6 +66,7 @@ from .drilling_kernel import (
 )
 from .metrics import fundamental_period
 from .string_kernel import DrillStringModel, StringModel, modes
+from .string_wall import WallContact
 
 RECORD = ("omega_top", "tau_motor", "torque_top", "omega_string_bottom", "omega_bit",
           "torque_string", "torque_bit", "wob", "rop", "depth", "mode", "force_bottom",
@@ -168,29 +171,49 @@ class DrillingSystem:
     def __init__(self, string: DrillString, bit: SIParams, topdrive: TopDriveParams,
                  step: float = 1e-3, string_dt: float | None = None,
                  friction: str = "filippov", h_bit: float | None = None,
-                 perturbation: float = 0.0, axial: bool = True, hook: str = "load"):
+                 perturbation: float = 0.0, axial: bool = True, hook: str = "load",
+                 wall: WallContact | None = None, off_bottom: bool = False,
+                 start: str = "steady"):
         self.h = check_positive("step", step, "s")
         if not isinstance(bit, SIParams):
             raise ParameterError("bit", type(bit).__name__, "an SIParams")
-        self.strings = DrillStringModel(string, dt=string_dt or self.h, hook=hook)
+        if start not in ("steady", "rest"):
+            raise ParameterError("start", start, "'steady' (drilling, or off bottom rotating "
+                                 "at the set-point) or 'rest'")
+        if wall is not None and not isinstance(wall, WallContact):
+            raise ParameterError("wall", type(wall).__name__, "a WallContact or None")
+        self.off_bottom = bool(off_bottom)
+        if self.off_bottom:  # the bit leaves the rock: the lumped BHA is the string's end
+            string = string.with_(end_inertia=string.end_inertia + bit.I)
+            axial = False  # the string hangs from the hook at rest axially
+        self.wall = wall
+        self.strings = DrillStringModel(string, dt=string_dt or self.h, hook=hook,
+                                        friction=wall is not None)
+        if wall is not None:
+            wall.apply(self.strings)
         self.string = self.strings.torsion
         # the axial string (None: the bit keeps the constant weight W0, as before issue 9)
         self.axial = self.strings.axial if axial else None
         self.bit = DrillBitModel(bit, friction=friction, h=h_bit, perturbation=perturbation)
-        self.td = TopDrive(topdrive, omega0=bit.Omega0)
+        omega0 = 0.0 if start == "rest" else bit.Omega0
+        self.td = TopDrive(topdrive, omega0=omega0)
         self.bit_params = bit
         self.td_params = topdrive
         # steady drilling: bit torque T0, string twisted to carry it, drive preloaded; axially
-        # the string moves at the rate of penetration V0 and carries W0 to the bit
+        # the string moves at the rate of penetration V0 and carries W0 to the bit; off
+        # bottom: no bit torque, no motion axially; at rest: nothing moves
         ob = self.bit.output_values()
-        t0 = ob[1]
-        self.strings.set_steady(bit.Omega0, t0, bit.V0, bit.W0)
+        t0 = 0.0 if self.off_bottom else ob[1]
+        v0 = 0.0 if self.off_bottom or start == "rest" else bit.V0
+        self.strings.set_steady(omega0, t0, v0, 0.0 if self.off_bottom else bit.W0)
         # the bit's axial velocity now (V0, or off it with a perturbed start), as the FMUs'
         # master passes it before the first step
         self.strings.axial.set_inputs(omega_bottom=ob[5])
         # the coupling state (drilling_kernel): the string's top torque for the first step
         self._IS = np.zeros(N_IS, dtype=np.int64)
         self._IS[I_AXIAL] = 1 if axial else 0
+        self._IS[I_WALL] = 1 if wall is not None else 0
+        self._IS[I_OFFB] = 1 if self.off_bottom else 0
         self._FX = np.zeros(N_FX)
         self._FX[[F_TAUTOP, F_OMBIT, F_WOB, F_WB]] = (
             self.string.output_values()[0], bit.Omega0, self.bit._wob, string.buoyed_weight())

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..errors import ParameterError, check_finite, check_int, check_positive
 from ..physics.string import DrillString, WaveLine, hook_load
+from . import string_friction as SF
 from . import string_stepper as W
 from .string_stepper import (
     BOT_TORQUE,
@@ -118,7 +119,7 @@ class StringModel:
 
     def __init__(self, string: DrillString, dt: float | None = None, cells: int | None = None,
                  kind: str = "torsional", top: str = "velocity", bottom: str = "torque",
-                 cell_terms: tuple[int, int] = (0, 0)):
+                 cell_terms: tuple[int, int] = (0, 0), friction: bool = False):
         if not isinstance(string, DrillString):
             raise ParameterError("string", type(string).__name__, "a DrillString")
         if top not in TOP_KINDS:
@@ -153,6 +154,9 @@ class StringModel:
         self.Z = np.repeat([ln.Z for ln in self.lines], cnt).astype(float)  # per cell
         self.k = np.repeat([ln.damping for ln in self.lines], cnt).astype(float)
         ncp, ncs = (check_int(f"cell_terms[{i}]", v, 0, 64) for i, v in enumerate(cell_terms))
+        self.friction = bool(friction)
+        if self.friction:  # the wall friction's rows first (string_friction; off until set)
+            ncp, ncs = ncp + SF.N_CP, ncs + SF.N_CS
         self.F, self.I = W.new_line(cnt, [ln.Z for ln in self.lines],
                                     [ln.damping for ln in self.lines], self.dt, self.jb,
                                     self.top_kind, self.bottom_kind, ncp, ncs)
@@ -218,6 +222,37 @@ class StringModel:
         """Invariant b per cell, top to bottom (as :attr:`a`)."""
         self._logical_cells()
         return self.B
+
+    @property
+    def face_positions(self) -> np.ndarray:
+        """Position [m] of every cell boundary from the top in the discretised lengths
+        (n + 1 values: 0, the faces between cells, the bottom); face j of the wall friction
+        (between cells j-1 and j) is entry j."""
+        dx = np.concatenate([np.full(m, ln.c * self.dt) for m, ln in
+                             zip(self.cells_per_section, self.lines, strict=True)]) \
+            if self.n else np.zeros(0)
+        return np.concatenate([[0.0], np.cumsum(dx)])
+
+    def set_wall_friction(self, params: np.ndarray | None) -> None:
+        """Switch the wall friction on with the rows of :func:`.string_friction.
+        face_parameters` (or off with None); the face state is reset to rest."""
+        if not self.friction:
+            raise ParameterError("friction", False, "True when the model is made (its rows "
+                                 "are allocated then)")
+        if params is None:
+            self.I[W.I_FRIC] = 0
+            return
+        params = np.asarray(params, dtype=float)
+        if params.shape != (SF.N_CP, self.n):
+            raise ParameterError("params", params.shape, f"({SF.N_CP}, {self.n})")
+        self.cell_params[:SF.N_CP] = params
+        self.cell_state[:SF.N_CS] = 0.0
+        self.I[W.I_FRIC] = 1 if self.n > 1 else 0
+
+    @property
+    def friction_work(self) -> float:
+        """Work dissipated by the wall friction since the start [J] (0 without friction)."""
+        return float(self.cell_state[SF.CS_FORCE, 0]) if self.friction else 0.0
 
     def set_source(self, on: bool) -> None:
         """Call the stepper's per-cell source hook (:func:`.string_stepper.cell_source`, with
@@ -294,11 +329,15 @@ class StringModel:
         return e + 0.5 * self.jb * float(self.S[S_OMB]) ** 2
 
     # -- initial state -----------------------------------------------------------------
-    def set_steady(self, omega: float, torque_bottom: float) -> None:
+    def set_steady(self, omega: float, torque_bottom: float, other: float = 0.0) -> None:
         """Steady rotation at ``omega`` [rad/s] against ``torque_bottom`` [N m]: the torque
-        grows upwards by the damping drag k rho J omega per metre (continuum profile); the
-        inputs are set to match (omega_top, torque_bottom; torque_top for top = "torque")."""
+        grows upwards by the damping drag k rho J omega per metre (continuum profile) and,
+        with wall friction on, by each face's kinetic friction along the combined slip with
+        the other family moving at ``other`` (its speed: axial [m/s] for torsion, angular
+        [rad/s] for the axial family); the inputs are set to match (omega_top,
+        torque_bottom; torque_top for top = "torque")."""
         omega = check_finite("omega", omega)
+        other = check_finite("other", other)
         torque_bottom = check_finite("torque_bottom", torque_bottom)
         self.set_inputs(omega_top=omega, torque_bottom=torque_bottom, omega_bottom=omega)
         self.S[S_OMB] = omega
@@ -309,9 +348,36 @@ class StringModel:
         drag = self.k * self.Z * self.dt * omega
         below = np.cumsum(drag[::-1])[::-1] - 0.5 * drag
         T = torque_bottom + below
+        wall = 0.0
+        if self.friction and self.I[W.I_FRIC]:
+            carried = self._steady_friction(omega, other)
+            T = T + carried
+            wall = float(carried[0])
         self.a[:] = omega + T / self.Z
         self.b[:] = omega - T / self.Z
-        self.torque_top_in = float(torque_bottom + drag.sum())
+        self.torque_top_in = float(torque_bottom + drag.sum()) + wall
+
+    def _steady_friction(self, omega: float, other: float) -> np.ndarray:
+        """The wall friction carried below each cell in steady sliding (the face state set
+        to it): face j's kinetic capacity along the combined slip, summed over the faces
+        below the cell."""
+        P = self.cell_params
+        C = self.cell_state
+        u = omega * P[SF.CP_SELF]
+        v = other * P[SF.CP_OTHER]
+        s = np.hypot(u, v)
+        cap = P[SF.CP_CAPD].copy()
+        vs = P[SF.CP_ZW_L, 0]
+        if vs > 0.0:
+            cap += (P[SF.CP_CAPS] - cap) * np.exp(-s / vs)
+        f = np.where(s > 0.0, cap * np.abs(u) / np.where(s > 0.0, s, 1.0), 0.0)
+        f = np.sign(omega) * f
+        f[0] = 0.0
+        C[SF.CS_W, 1:] = omega
+        C[SF.CS_FORCE, 1:] = f[1:]
+        C[SF.CS_VO, 1:] = other
+        # the torque of cell j carries the faces j+1 .. n-1 below it
+        return np.concatenate([np.cumsum(f[::-1])[::-1][1:], [0.0]])
 
     # -- state (complete: every cell) ---------------------------------------------------
     @property
@@ -403,16 +469,17 @@ class DrillStringModel:
     AXIAL_OUTPUT_NAMES = AXIAL_OUTPUT_NAMES
 
     def __init__(self, string: DrillString, dt: float | None = None, cells: int | None = None,
-                 hook: str = "load"):
+                 hook: str = "load", friction: bool = False):
         if hook not in HOOKS:
             raise ParameterError("hook", hook, "'load' (hook load held) or 'velocity'")
         self.hook = hook
-        self.torsion = StringModel(string, dt=dt, cells=cells)
+        self.torsion = StringModel(string, dt=dt, cells=cells, friction=friction)
         self.dt = self.torsion.dt
         self.axial = StringModel(string, dt=self.dt, kind="axial",
                                  top="force" if hook == "load" else "velocity",
-                                 bottom="velocity")
+                                 bottom="velocity", friction=friction)
         self.string = string
+        self.friction = bool(friction)
 
     @property
     def cells(self) -> tuple[int, int]:
@@ -428,16 +495,25 @@ class DrillStringModel:
         self.axial.set_inputs(omega_bottom=velocity_bottom, omega_top=velocity_hook)
 
     def advance(self, t_end: float) -> None:
+        """Both families to ``t_end`` [s]; with wall friction on, each family's face speeds
+        then go to the other's faces (the combined slip of the next advance)."""
         self.torsion.advance(t_end)
         self.axial.advance(t_end)
+        if self.friction and self.torsion.I[W.I_FRIC] and self.axial.I[W.I_FRIC]:
+            W.exchange_lines(self.torsion.F, self.torsion.I, self.axial.F, self.axial.I)
+
+    @property
+    def friction_work(self) -> float:
+        """Work dissipated by the wall friction, both families [J]."""
+        return self.torsion.friction_work + self.axial.friction_work
 
     def set_steady(self, omega: float, torque_bottom: float, velocity: float = 0.0,
                    force_bottom: float = 0.0) -> None:
         """Steady drilling: rotation at omega [rad/s] with the bottom torque [N m], axial
         motion at ``velocity`` [m/s] (the rate of penetration) with ``force_bottom`` [N] on
         the bit (the weight on bit); the held hook load (or velocity) is set to match."""
-        self.torsion.set_steady(omega, torque_bottom)
-        self.axial.set_steady(velocity, force_bottom)
+        self.torsion.set_steady(omega, torque_bottom, other=velocity)
+        self.axial.set_steady(velocity, force_bottom, other=omega)
 
     def force_bottom(self) -> float:
         """Force on the bit [N] now (from the state and the current bottom velocity)."""

@@ -36,6 +36,7 @@ from types import FunctionType, SimpleNamespace
 import numpy as np
 
 from ..jit import njit
+from .string_friction import exchange, face_pass
 
 TOP_VELOCITY, TOP_TORQUE = 0, 1
 BOT_TORQUE, BOT_VELOCITY = 0, 1
@@ -47,10 +48,11 @@ N_S = 4
 U_OMTOP, U_TTOP, U_TBOT, U_OMBOT = range(4)
 N_U = 4
 # header of I: cells, sections, top kind, bottom kind, damped, per-cell source on, rows of
-# the per-cell parameters CP and of the per-cell state CS; then the first cell of each section
+# the per-cell parameters CP and of the per-cell state CS, wall friction on (its rows are the
+# first of CP and CS: string_friction); then the first cell of each section
 # and the total (nsec + 1 entries), then the ring offsets R (nsec)
-I_N, I_NSEC, I_TOP, I_BOT, I_DAMPED, I_SRC, I_NCP, I_NCS = range(8)
-I_OFF = 8
+I_N, I_NSEC, I_TOP, I_BOT, I_DAMPED, I_SRC, I_NCP, I_NCS, I_FRIC = range(9)
+I_OFF = 9
 # F: a (n), b (n), S, U, dt, J_B, then per section Z, the damping factor of a full step
 # (exp(-k dt) - 1)/2, k [1/s], the junction weights Z1/(Z1+Z2), Z2/(Z1+Z2) at its top (entry
 # 0 unused), two face work rows; then CP (ncp x n) and CS (ncs x n)
@@ -74,7 +76,7 @@ def layout(n: int, nsec: int, ncp: int = 0, ncs: int = 0) -> tuple[int, int]:
 # section rows (Z, HK, KD, S1, S2, INA, INB), CP and CS start in F, where R starts in I, the
 # end kinds and the damped and source flags
 (G_N, G_NSEC, G_S, G_U, G_P, G_Z, G_HK, G_KD, G_S1, G_S2, G_INA, G_INB, G_CP, G_CS, G_R,
- G_TOP, G_BOT, G_DAMPED, G_SRC) = range(19)
+ G_TOP, G_BOT, G_DAMPED, G_SRC, G_FRIC) = range(20)
 
 
 @njit(inline=True)
@@ -86,7 +88,7 @@ def geometry(I):  # noqa: E741 - I is the int record
     q = o + N_SECROWS * nsec
     return (n, nsec, 2 * n, 2 * n + N_S, 2 * n + N_S + N_U, o, o + nsec, o + 2 * nsec,
             o + 3 * nsec, o + 4 * nsec, o + 5 * nsec, o + 6 * nsec, q, q + I[I_NCP] * n,
-            I_OFF + nsec + 1, I[I_TOP], I[I_BOT], I[I_DAMPED], I[I_SRC])
+            I_OFF + nsec + 1, I[I_TOP], I[I_BOT], I[I_DAMPED], I[I_SRC], I[I_FRIC])
 
 
 # -- the face laws --------------------------------------------------------------------------
@@ -296,6 +298,8 @@ def ring_steps(F, I, nsteps):  # noqa: E741
             F[n + lo + r1] = F[g[G_INB] + k]  # b: the slot of the new bottom cell
             r1 += 1
             I[R + k] = 0 if r1 == hi - lo else r1
+        if g[G_FRIC] != 0:
+            face_pass(F, n, g[G_NSEC], I_OFF, R, g[G_CP], g[G_CS], dt, 1.0, I)
         cell_pass(F, I, g, g[G_HK])
         _end(F, I, g, dt, top_val, t_bot, w_top0, w_b0, a_n)
 
@@ -350,6 +354,8 @@ def partial_step(F, I, nu):  # noqa: E741
             F[i] += nu * (F[i + 1] - F[i])
         F[n + hi - 1] += nu * (F[g[G_INB] + k] - F[n + hi - 1])
     dt = F[g[G_P] + F_DT]
+    if g[G_FRIC] != 0:  # the wall friction's impulse of a step of nu dt (first order)
+        face_pass(F, n, g[G_NSEC], I_OFF, -1, g[G_CP], g[G_CS], nu * dt, nu, I)
     for k in range(g[G_NSEC]):  # the faces are used: row INA holds this step's damping
         F[g[G_INA] + k] = 0.5 * (math.exp(-F[g[G_KD] + k] * nu * dt) - 1.0)
     cell_pass(F, I, g, g[G_INA])
@@ -457,6 +463,15 @@ def outputs(F, I, V):  # noqa: E741
 
 
 @njit
+def exchange_lines(Ft, It, Fa, Ia):  # noqa: E741
+    """The wall friction's combined slip: each family's face speeds to the other's faces
+    (:func:`.string_friction.exchange`; both lines with friction on)."""
+    gt = geometry(It)
+    ga = geometry(Ia)
+    exchange(Ft, gt[G_N], Fa, ga[G_N], gt[G_CP], gt[G_CS], ga[G_CP], ga[G_CS])
+
+
+@njit
 def steps(F, I, nsteps):  # noqa: E741
     """``nsteps`` exact CFL-1 steps (:func:`ring_steps`) with the held inputs."""
     ring_steps(F, I, nsteps)
@@ -524,5 +539,6 @@ def new_line(sections_cells: np.ndarray, Z: np.ndarray, damping: np.ndarray, dt:
 __all__ = ["layout", "geometry", "new_line", "top_face", "junction", "bottom_speed",
            "bottom_speed_end", "cell_source", "cell_pass", "ring_steps", "partial_step",
            "to_logical", "advance_to", "outputs", "top_torque", "bottom_omega",
-           "bottom_torque", "top_b", "bottom_a", "steps", "with_source", "TOP_VELOCITY",
+           "bottom_torque", "top_b", "bottom_a", "steps", "exchange_lines", "I_FRIC",
+           "with_source", "TOP_VELOCITY",
            "TOP_TORQUE", "BOT_TORQUE", "BOT_VELOCITY"]
