@@ -75,7 +75,7 @@ def _renamed(fn, namespace: dict, qualname: str):
     return g
 
 
-def njit(fn=None, *, inline: bool = False):
+def njit(fn=None, *, inline: bool = False, numpy_errors: bool = False):
     """Compile ``fn`` with numba (cached on disk) when available, else return it unchanged.
 
     ``@njit(inline=True)``: numba inlines the function into every compiled caller (in its
@@ -84,19 +84,23 @@ def njit(fn=None, *, inline: bool = False):
     arrays with reference-count calls (the delay solve of the coupled kernel: 1.0 -> 0.8 us a
     step, docs/coupled-model.md section 7)."""
     if fn is None:
-        return lambda f: njit(f, inline=inline)
+        return lambda f: njit(f, inline=inline, numpy_errors=numpy_errors)
     if _numba is None or os.environ.get("FMU_DRILL_NO_NUMBA", "").strip() not in ("", "0"):
         return fn  # (read at each decoration too: a law plugin imported inside an FMU)
     return _compile(_renamed(fn, fn.__globals__, f"{fn.__qualname__}__k{kernel_key()}"),
-                    inline)
+                    inline, numpy_errors)
 
 
-def _compile(fn, inline: bool):
+def _compile(fn, inline: bool, numpy_errors: bool = False):
+    """``numpy_errors``: numba's error model "numpy" (a division by zero gives inf or nan
+    instead of a check and an exception on every division: loops with divisions can then
+    vectorise); for functions whose divisors cannot be zero."""
     if _numba is None or os.environ.get("FMU_DRILL_NO_NUMBA", "").strip() not in ("", "0"):
         return fn
+    kw = {"error_model": "numpy"} if numpy_errors else {}
     if inline:
-        return _numba.njit(cache=True, nogil=True, inline="always")(fn)
-    return _numba.njit(cache=True, nogil=True)(fn)
+        return _numba.njit(cache=True, nogil=True, inline="always", **kw)(fn)
+    return _numba.njit(cache=True, nogil=True, **kw)(fn)
 
 
 def instantiate(fn, namespace: dict, tag: str, inline: bool = False):

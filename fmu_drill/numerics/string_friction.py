@@ -45,72 +45,112 @@ import numpy as np
 
 from ..jit import njit
 
-CP_ZW_L, CP_ZW_U, CP_ZS, CP_CAPS, CP_CAPD, CP_SELF, CP_OTHER, CP_MAP = range(8)
-N_CP = 8
+CP_ZW_L, CP_ZW_U, CP_ZS, CP_CAPS, CP_CAPD, CP_SELF, CP_OTHER, CP_MAP, CP_IZS = range(9)
+N_CP = 9
 CS_W, CS_FORCE, CS_VO = range(3)
 N_CS = 3
 
 
 @njit(inline=True)
-def _face(x, y, j, CP, CS, vs, hscale):
-    """One face: the crossing values (x, y) -> their new values; CS updated."""
-    zs = CP[CP_ZS, j]
-    wf = CP[CP_ZW_L, j] * x + CP[CP_ZW_U, j] * y
+def _cap(caps, capd, u_own, u_oth, vs):
+    """The face's capacity now: static at rest (both families' slip zero in the last step),
+    else kinetic (Stribeck, vs > 0: of the slip speed) along the own family's share of the
+    slip."""
+    s2 = u_own * u_own + u_oth * u_oth
+    rest = s2 == 0.0
+    s = math.sqrt(s2)
+    c = capd
+    if vs > 0.0:
+        c = capd + (caps - capd) * math.exp(-s / vs)
+    share = 1.0 if u_oth == 0.0 else abs(u_own) / (1.0 if rest else s)
+    return caps if rest else c * share
+
+
+@njit(inline=True)
+def _cap_coulomb(caps, capd, u_own, u_oth):
+    """:func:`_cap` without the Stribeck decay (no exp: the loop vectorises)."""
+    s2 = u_own * u_own + u_oth * u_oth
+    rest = s2 == 0.0
+    share = 1.0 if u_oth == 0.0 else abs(u_own) / math.sqrt(1.0 if rest else s2)
+    return caps if rest else capd * share
+
+
+@njit(inline=True)
+def _face(x, y, cap, wl, wu, zs, izs):
+    """One face: (new x, new y, face speed w, friction force f) for the capacity cap."""
+    wf = wl * x + wu * y
     f0 = wf * zs
-    u_own = CS[CS_W, j] * CP[CP_SELF, j]
-    u_oth = CS[CS_VO, j] * CP[CP_OTHER, j]
-    s = math.sqrt(u_own * u_own + u_oth * u_oth)
-    if s == 0.0:
-        cap = CP[CP_CAPS, j] * hscale
-    else:
-        capd = CP[CP_CAPD, j]
-        if vs > 0.0:
-            capd += (CP[CP_CAPS, j] - capd) * math.exp(-s / vs)
-        cap = capd * (abs(u_own) / s) * hscale
-    if abs(f0) <= cap:
-        CS[CS_W, j] = 0.0
-        CS[CS_FORCE, j] = f0
-        return x - 2.0 * wf, y - 2.0 * wf, 0.0
-    f = cap if f0 > 0.0 else -cap
-    w = wf - f / zs
-    CS[CS_W, j] = w
-    CS[CS_FORCE, j] = f
-    d = 2.0 * f / zs
-    return x - d, y - d, f * w
+    stuck = abs(f0) <= cap
+    f = f0 if stuck else (cap if wf > 0.0 else -cap)
+    d = wf if stuck else f * izs
+    w = 0.0 if stuck else wf - d
+    return x - 2.0 * d, y - 2.0 * d, w, f
 
 
-@njit
+@njit(inline=True)
+def _run(Av, Bv, CAPS, CAPD, W, FF, VO, m, wl, wu, zs, izs, fself, fother, vs, hscale):
+    """m faces whose crossing values are the contiguous Av[q] (a entering the lower cell)
+    and Bv[q] (b entering the upper cell), with the same impedances and radius (one section,
+    or one junction face): their capacities CAPS, CAPD and state W, FF, VO (views of the
+    rows of CP and CS). Returns the work per unit time."""
+    work = 0.0
+    if vs > 0.0:
+        for q in range(m):
+            cap = _cap(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother, vs) * hscale
+            Av[q], Bv[q], W[q], FF[q] = _face(Av[q], Bv[q], cap, wl, wu, zs, izs)
+            work += FF[q] * W[q]
+        return work
+    for q in range(m):  # branch-free
+        cap = _cap_coulomb(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother) * hscale
+        Av[q], Bv[q], W[q], FF[q] = _face(Av[q], Bv[q], cap, wl, wu, zs, izs)
+        work += FF[q] * W[q]
+    return work
+
+
+@njit(inline=True)
+def _faces_from(F, CP, CS, ia, ib, j, m, vs, hscale):
+    """Faces j .. j+m-1 (the same impedances and radius), a at F[ia ...], b at F[ib ...]."""
+    return _run(F[ia:ia + m], F[ib:ib + m], CP[CP_CAPS, j:j + m], CP[CP_CAPD, j:j + m],
+                CS[CS_W, j:j + m], CS[CS_FORCE, j:j + m], CS[CS_VO, j:j + m], m,
+                CP[CP_ZW_L, j], CP[CP_ZW_U, j], CP[CP_ZS, j], CP[CP_IZS, j],
+                CP[CP_SELF, j], CP[CP_OTHER, j], vs, hscale)
+
+
+@njit(numpy_errors=True)  # (divisors: a slip speed > 0)
 def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
     """The friction of every interior face of a line, in logical order, after the
     transport of a step of length ``h`` [s] (``hscale``: the share of a full step's impulse,
     1 for a CFL-1 step). ``off``: where the section offsets start in I, ``ring``: where the
-    ring offsets start (0 in the logical layout: ``ring`` < 0), ``cp0``/``cs0``: where CP
-    and CS start in F."""
+    ring offsets start (the logical layout: ``ring`` < 0), ``cp0``/``cs0``: where CP and CS
+    start in F. Inside a section the faces go in runs of contiguous slots (at most three per
+    section: the rings wrap), a junction face alone."""
     CP = F[cp0:cp0 + N_CP * n].reshape((N_CP, n))
     CS = F[cs0:cs0 + N_CS * n].reshape((N_CS, n))
     vs = CP[CP_ZW_L, 0]
     work = 0.0
-    ib_prev = -1  # index in F of b of the cell above the face
+    ib_last = -1  # index in F of b of the last cell of the section above
     for k in range(nsec):
         o = I[off + k]
         n1 = I[off + k + 1] - o
         r = I[ring + k] if ring >= 0 else 0
         ia = n1 - r if r > 0 else 0  # slot of a of local cell 0
-        ib = r  # slot of b of local cell 0
-        for jl in range(n1):
-            j = o + jl
-            if j > 0:
-                x, y, dw = _face(F[o + ia], F[ib_prev], j, CP, CS, vs, hscale)
-                F[o + ia] = x
-                F[ib_prev] = y
-                work += dw
-            ib_prev = n + o + ib
-            ia += 1
-            if ia == n1:
-                ia = 0
-            ib += 1
-            if ib == n1:
-                ib = 0
+        if k > 0:  # the junction face: a of this section's first cell, b of the last above
+            work += _faces_from(F, CP, CS, o + ia, ib_last, o, 1, vs, hscale)
+        # faces jl = 1 .. n1-1: a of cell jl in slot (jl - r) mod n1, b of cell jl-1 in
+        # (jl - 1 + r) mod n1
+        ja = ia + 1
+        ja = 0 if ja == n1 else ja
+        jb = r
+        jl = 1
+        while jl < n1:
+            mm = min(n1 - ja, n1 - jb, n1 - jl)
+            work += _faces_from(F, CP, CS, o + ja, n + o + jb, o + jl, mm, vs, hscale)
+            jl += mm
+            ja += mm
+            jb += mm
+            ja = 0 if ja == n1 else ja
+            jb = 0 if jb == n1 else jb
+        ib_last = n + o + ((n1 - 1 + r) % n1)
     CS[CS_FORCE, 0] += work * h
 
 
@@ -145,6 +185,7 @@ def face_parameters(z_cells: np.ndarray, cap_static: np.ndarray, cap_kinetic: np
         P[CP_ZW_L, 1:] = zl / zs
         P[CP_ZW_U, 1:] = zu / zs
         P[CP_ZS, 1:] = zs
+        P[CP_IZS, 1:] = 1.0 / zs
     for row, v in ((CP_CAPS, cap_static), (CP_CAPD, cap_kinetic), (CP_SELF, self_factor),
                    (CP_OTHER, other_factor), (CP_MAP, other_index)):
         v = np.asarray(v, dtype=float)
@@ -154,5 +195,5 @@ def face_parameters(z_cells: np.ndarray, cap_static: np.ndarray, cap_kinetic: np
 
 
 __all__ = ["face_pass", "exchange", "face_parameters", "N_CP", "N_CS", "CP_ZW_L", "CP_ZW_U",
-           "CP_ZS", "CP_CAPS", "CP_CAPD", "CP_SELF", "CP_OTHER", "CP_MAP", "CS_W", "CS_FORCE",
-           "CS_VO"]
+           "CP_ZS", "CP_CAPS", "CP_CAPD", "CP_SELF", "CP_OTHER", "CP_MAP", "CP_IZS", "CS_W",
+           "CS_FORCE", "CS_VO"]
