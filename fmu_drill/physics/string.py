@@ -49,6 +49,7 @@ import numpy as np
 from ..errors import FileFormatError, ParameterError, check_finite, check_range, reading
 from ..ranges import STRING
 from .topdrive import TopDriveParams
+from .well import Well, vertical_well, well_from_dict
 
 TOPS = ("clamped", "free")
 FAMILIES = ("torsional", "axial")
@@ -418,6 +419,11 @@ class StringPreset:
     topdrive: dict = field(default_factory=dict)
     rpm: float = 60.0
     lumped_length: float = 0.0  # m of BHA lumped in the bit model (its I and C)
+    well: Well | None = None  # the [well] table; None: vertical, frictionless, of length
+
+    def __post_init__(self):
+        if self.well is None:
+            object.__setattr__(self, "well", vertical_well(self.length))
 
     @property
     def length(self) -> float:
@@ -528,7 +534,16 @@ def load_string_preset(name: str) -> StringPreset:
                                  f"the SIParams fields ({exc})") from None
     lumped = check_range("lumped_length", data.get("string", {}).get("lumped_length", 0.0),
                          0.0, 1e3, unit="m")
-    return StringPreset(name, str(meta.get("description", "")), string, bit, td, rpm, lumped)
+    length = string.length + lumped
+    well = None
+    if "well" in data:
+        well = well_from_dict(data["well"], path.parent, name)
+        if well.length < length:
+            raise ParameterError(f"string preset {name} [well] survey (md of its last station)",
+                                 well.length, f">= {length:g} m, the string's length "
+                                 "(sections + lumped_length)")
+    return StringPreset(name, str(meta.get("description", "")), string, bit, td, rpm, lumped,
+                        well)
 
 
 def as_preset(preset: str | StringPreset) -> StringPreset:
