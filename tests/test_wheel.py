@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # source folder -> import name in the wheel (pyproject.toml [tool.setuptools.package-dir])
 FOLDERS = {"fmu_drill": "fmu_drill", "analyzers": "fmu_drill_analyzers",
            "models": "fmu_drill_models"}
-DATA = (".py", ".toml", ".c")  # the files of a package folder that the wheel must carry
+DATA = (".py", ".toml", ".c", ".csv")  # the files of a package folder that the wheel must carry
 
 
 def _tracked() -> list[str]:

@@ -27,7 +27,7 @@ import threading
 from ..errors import FileFormatError, NumericalError, ParameterError
 
 COMMAND_MODULES = ("axial", "analyze", "coupled", "cosim", "plugins", "laws", "run",
-                   "continuation", "string", "sweep")
+                   "continuation", "string", "sweep", "well")
 PROG = "fmu-drill"
 
 
