@@ -65,6 +65,8 @@ NO_BASE = {("analyze", n) for n in ("shooting", "floquet", "dfm", "fdm", "couple
 NO_BASE |= {("presets",), ("build",), ("plugins",), ("laws",), ("run",), ("report",),
             ("continuation",), ("string", "run")}
 BASE[("string", "modes")] = ["--preset", "well-3km"]
+BASE[("well", "show")] = ["--preset", "well-j-2500"]
+BASE[("well", "torque-drag")] = ["--preset", "well-j-2500"]
 BASE[("sweep",)] = ["coupled", "--grid", "omega0=1:2:2", "--t-end", "1"]
 BASE[("regime-map",)] = ["{root}/sweep.jsonl"]  # placeholders: files of the fixture
 

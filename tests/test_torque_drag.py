@@ -111,7 +111,7 @@ def test_capstan_limit_weightless_string_over_a_bend():
         errs.append(abs(up.hook_load / (t_in * math.exp(mu * theta)) - 1))
         assert abs(down.hook_load / (t_in * math.exp(-mu * theta)) - 1) < 1.2e-8 / 16 ** (
             len(errs) - 1)
-    assert errs[0] < 1e-8
+    np.testing.assert_allclose(errs, [9.0e-9, 5.7e-10, 3.6e-11], rtol=0.05)
     orders = np.log2(np.array(errs[:-1]) / errs[1:])
     np.testing.assert_allclose(orders, 4.0, atol=0.1)
     assert abs(_capstan("pickup", 1.0).hook_load / (t_in * math.exp(mu * theta)) - 1) < 1e-13
@@ -282,3 +282,20 @@ def test_bad_arguments_name_the_parameter():
         td.soft_string(t, pipe, "combined", 0.1)
     with pytest.raises(ParameterError, match=r"^survey \(md of its last station\) = 2000.0"):
         td.soft_string(Trajectory.vertical(2000.0), pipe, "pickup", 0.1)
+
+
+def test_where_n_passes_through_zero_and_the_lateral_in_compression():
+    """docs/well.md: N = 0 (the kink) in well-j-2500's slack-off profile at 2040 m and in
+    well-h-3000's static one at 1380 m (to a cell); well-h-3000's slack-off is in compression
+    below 906 m, down to -105.1 kN at 1578 m (soft string: no buckling check)."""
+    for name, mode, md, build in (("well-j-2500", "slackoff", 2040.0, (1500, 2100)),
+                                  ("well-h-3000", "static", 1380.0, (1200, 1740))):
+        p = td.torque_drag(load_string_preset(name)).profiles[mode]
+        sel = (p.md > build[0] + 1) & (p.md < build[1])  # inside the build
+        i = np.argmin(p.normal_force[sel])
+        assert p.md[sel][i] == pytest.approx(md, abs=1.0)
+        assert p.normal_force[sel][i] < 0.02 < p.normal_force[sel].max() * 1e-3
+    h = td.torque_drag(load_string_preset("well-h-3000")).profiles["slackoff"]
+    assert h.tension.min() == pytest.approx(-105.1e3, abs=50)
+    assert h.md[np.argmin(h.tension)] == pytest.approx(1578.0, abs=1.0)  # in the build
+    assert h.md[np.argmax(h.tension < 0)] == pytest.approx(906.0, abs=1.0)
