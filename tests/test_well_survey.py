@@ -176,9 +176,12 @@ def test_survey_validation_names_the_station_and_the_rule(stations, match):
     assert "\n" not in str(exc.value)
 
 
-def test_azimuth_normalised():
+def test_azimuth_normalised_and_equality_by_value():
     tr = Trajectory([[0, 0, 0], [100, 10, -90], [200, 10, 450]])
     np.testing.assert_allclose(tr.stations[:, 2], [0, 270, 90])
+    same = Trajectory([[0, 0, 0], [100, 10, 270], [200, 10, 90]])
+    assert tr == same and hash(tr) == hash(same) and tr != Trajectory.vertical(200)
+    assert load_string_preset("well-j-2500") == load_string_preset("well-j-2500")
 
 
 @pytest.mark.parametrize("kw, match", [

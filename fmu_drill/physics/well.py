@@ -211,6 +211,12 @@ class Trajectory:
         """DLS [deg/30 m] of the arc holding each md."""
         return self.kappa[self.segment(md)] * DLS_LENGTH / DEG
 
+    def __eq__(self, other) -> bool:  # by value: two loads of one survey are equal
+        return isinstance(other, Trajectory) and np.array_equal(self.stations, other.stations)
+
+    def __hash__(self) -> int:
+        return hash(self.stations.tobytes())
+
     def __repr__(self) -> str:
         return f"Trajectory({len(self.md)} stations to md {self.length:g} m)"
 
