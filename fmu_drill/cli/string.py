@@ -6,7 +6,15 @@ import math
 
 from ..errors import ParameterError, check_finite, check_int
 from ..ranges import STRING
-from .common import STRING_PRESET, Number, print_json, print_table, time_grid
+from .common import (
+    PLOT_OUT,
+    STRING_PRESET,
+    Number,
+    Outputs,
+    print_json,
+    print_table,
+    time_grid,
+)
 from .keep import add_keep_options, check_kept
 
 
@@ -66,6 +74,16 @@ def register(sub) -> None:
                    help="simulated time in (0, 1e5] s (default 60)")
     r.add_argument("--step", type=Number(1e-5, 0.01, unit="s"), default=1e-3,
                    help="communication step in [1e-5, 0.01] s (default 1e-3)")
+    r.add_argument("--off-bottom", dest="off_bottom", action="store_true",
+                   help="the bit off bottom: no bit-rock contact, the hook holds the string "
+                   "(it hangs at rest axially), the lumped BHA is the string's end inertia; "
+                   "with a deviated preset the wall friction alone loads the string")
+    r.add_argument("--start", choices=("steady", "rest"), default="steady",
+                   help="initial state: steady (drilling, or off bottom rotating at the "
+                   "set-point; default) or rest (nothing turns: a start-up)")
+    r.add_argument("--plot", type=PLOT_OUT,
+                   help="write a figure of surface speed and torque, bit speed, weight on "
+                   "bit and hook load against time (.png, .pdf or .svg)")
     add_keep_options(r, 100.0, "s", "communication point")
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.set_defaults(func=run_run)
@@ -171,8 +189,10 @@ def run_run(args) -> int:
                                  f"{args.preset} (the speeds whose steady rate of penetration "
                                  "and rotation the bit model accepts)")
     sys_ = DrillingSystem.from_preset(preset, controller=args.controller, rpm=args.rpm,
-                                      wob=args.wob, step=step, h_bit=min(step, 1e-3))
+                                      wob=args.wob, step=step, h_bit=min(step, 1e-3),
+                                      off_bottom=args.off_bottom, start=args.start)
     res = run_window(sys_, t_end, args.record_every, args.keep)
+    well = preset.well
     out = {"controller": args.controller, "preset": args.preset,
            **drilling_metrics(res, sys_.bit_params.a), "steps": res.steps,
            "wall_time": res.wall_time, "cells": sys_.string.cells,
@@ -180,7 +200,20 @@ def run_run(args) -> int:
                     "record_every": args.record_every, "keep": args.keep,
                     "rows": int(res.t.size), "complete": bool(res.t[0] <= 0.0)},
            "first_mode_hz": first_mode_hz(sys_.string.string, sys_.bit_params.I),
+           "off_bottom": args.off_bottom, "start": args.start,
+           "friction_static": well.friction_static,
+           "friction_dynamic": well.friction_dynamic,
+           "friction_work": sys_.strings.friction_work,
            "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf}
+    if args.plot:
+        from ..plotting.string import plot_string_system
+
+        with Outputs() as o:
+            plot_string_system(res, o.path(args.plot),
+                               title=f"{args.controller}, {args.preset}, "
+                               f"{'off bottom, ' if args.off_bottom else ''}"
+                               f"{args.rpm or preset.rpm:g} rpm (in process)")
+        out["plot"] = args.plot
     if args.json:
         print_json(out)
     else:

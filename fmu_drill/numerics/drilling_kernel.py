@@ -96,10 +96,11 @@ def _topdrive(X, Q, ctrl, h, tau_top):
 
 
 @njit(inline=True)
-def _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, wb):
+def _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, wb, offb):
     """Sample r of the record REC (one row per column of :data:`.drilling_system.RECORD`)
     from the state now: the top drive's X, the strings (Ft, It), (Fa, Ia), the bit's
-    current output row ROW."""
+    current output row ROW (off bottom: no force on the bit, the hook load the string's
+    static weight ``wb``)."""
     REC[0, r] = X[0]  # omega_top
     REC[1, r] = X[5]  # tau_motor
     REC[2, r] = top_torque(Ft, It)
@@ -114,6 +115,9 @@ def _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, wb):
     if axial:
         REC[11, r] = bottom_torque(Fa, Ia)
         REC[12, r] = wb - top_torque(Fa, Ia)  # physics.string.hook_load
+    elif offb:  # off bottom: the hook holds it all
+        REC[11, r] = 0.0
+        REC[12, r] = wb
     else:
         REC[11, r] = SC[SC_W0]
         REC[12, r] = math.nan
@@ -205,7 +209,7 @@ def _make(key: str):
         while True:
             if sample:  # the bit's output row is current (phase 2 evaluates it)
                 r = IS[I_ROW]
-                _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, FX[F_WB])
+                _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, FX[F_WB], offb)
                 TT[r] = t_sample
                 IS[I_ROW] = r + 1
                 IS[I_SAMPLE] = 0

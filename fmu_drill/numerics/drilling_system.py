@@ -42,6 +42,7 @@ from ..jit import ENABLED as NUMBA
 from ..physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES, SIParams
 from ..physics.string import DrillString, StringPreset, as_preset
 from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams
+from ..physics.torque_drag import static_normal_force, tension_static
 from . import coupled_kernel as K
 from .drillbit_model import N_OUT, DrillBitModel
 from .drilling_kernel import (
@@ -120,6 +121,31 @@ def preset_system(preset: str | StringPreset, controller: str = "softspeed",
     return p, string, bitp, TopDriveParams(controller=controller, omega_sp=omega, **td)
 
 
+def well_contact(preset: StringPreset, wob: float = 0.0) -> WallContact | None:
+    """The wall contact of a preset's well (None for a frictionless one): the soft-string
+    normal force of the frictionless static tension with the bit carrying ``wob`` [N]
+    (:func:`fmu_drill.physics.torque_drag.static_normal_force`; docs/string.md says why the
+    static profile), the well's coefficients, the preset's lumped length."""
+    well = preset.well
+    if well.frictionless:
+        return None
+    return WallContact(lambda md: static_normal_force(preset, md, wob), well.friction_static,
+                       well.friction_dynamic, well.stribeck_speed or 0.0,
+                       preset.lumped_length)
+
+
+def along_hole_weight(preset: StringPreset) -> float:
+    """The buoyed weight the string's sections hang on the hook with no friction [N]: each
+    section's weight per length times the vertical depth it spans (the hook load's static
+    part; the lumped bottom part is the bit model's)."""
+    traj = preset.well.trajectory
+    s = preset.string
+    tops = np.concatenate([[0.0], np.cumsum([x.length for x in s.sections])])
+    tvd = traj.at(tops).tvd
+    return float(sum(x.buoyed_weight(s.mud_density) / x.length * (tvd[i + 1] - tvd[i])
+                     for i, x in enumerate(s.sections)))
+
+
 def run_window(system, t_end: float, record_every: int = 1, keep: float | None = None,
                chunk: float = 10.0) -> SystemResult:
     """Advance ``system`` (a :class:`DrillingSystem`) to ``t_end`` [s] in chunks of about
@@ -173,7 +199,7 @@ class DrillingSystem:
                  friction: str = "filippov", h_bit: float | None = None,
                  perturbation: float = 0.0, axial: bool = True, hook: str = "load",
                  wall: WallContact | None = None, off_bottom: bool = False,
-                 start: str = "steady"):
+                 start: str = "steady", string_weight: float | None = None):
         self.h = check_positive("step", step, "s")
         if not isinstance(bit, SIParams):
             raise ParameterError("bit", type(bit).__name__, "an SIParams")
@@ -216,7 +242,8 @@ class DrillingSystem:
         self._IS[I_OFFB] = 1 if self.off_bottom else 0
         self._FX = np.zeros(N_FX)
         self._FX[[F_TAUTOP, F_OMBIT, F_WOB, F_WB]] = (
-            self.string.output_values()[0], bit.Omega0, self.bit._wob, string.buoyed_weight())
+            self.string.output_values()[0], bit.Omega0, self.bit._wob,
+            string.buoyed_weight() if string_weight is None else string_weight)
         self.td.preload(self._FX[F_TAUTOP])
         td = self.td
         self._tdq = np.array([topdrive.omega_sp, topdrive.J, td.jc, td.kp, td.ki,
@@ -233,8 +260,14 @@ class DrillingSystem:
         """The system of a string preset (models/presets/strings; a name is loaded once);
         SoftSpeed's f_t defaults to the string's first mode (top clamped, the bit inertia I at
         the bottom) and Z of the controllers to the top section's impedance."""
-        _, string, bitp, tdp = preset_system(preset, controller, rpm, wob)
+        p, string, bitp, tdp = preset_system(preset, controller, rpm, wob)
         kw.setdefault("h_bit", min(step, bitp.t_star))  # one bit step per communication step
+        if "wall" not in kw:
+            kw["wall"] = well_contact(p, 0.0 if kw.get("off_bottom") else bitp.W0)
+        if "string_weight" not in kw and kw.get("off_bottom"):  # the hook holds it all
+            kw["string_weight"] = float(tension_static(p, 0.0))
+        elif "string_weight" not in kw and np.any(p.well.trajectory.stations[:, 1] != 0.0):
+            kw["string_weight"] = along_hole_weight(p)
         return cls(string, bitp, tdp, step=step, **kw)
 
     @property
@@ -353,7 +386,9 @@ def drilling_metrics(res: SystemResult, a: float, settle: float = 0.5) -> dict:
     ssi = (max - min omega_bit)/(2 mean omega_bit); stick_fraction, bounce_fraction: time
     fractions (from the bit mode); rop [m/s]; mse [Pa] = (mean(T_bit omega_bit) +
     mean(W rop))/(pi a^2 mean rop); stick_slip_period [s] (fundamental period of omega_bit
-    when the bit sticks, else None); torque_range [N m] of the surface torque.
+    when the bit sticks, else None); torque_range [N m], surface_torque_mean and
+    surface_torque_max [N m] of the surface torque; hook_load_mean [N] (None without the
+    axial string).
     """
     k = int(settle * (res.t.size - 1))
     w = res["omega_bit"][k:]
@@ -366,7 +401,10 @@ def drilling_metrics(res: SystemResult, a: float, settle: float = 0.5) -> dict:
     stick = float(np.mean(np.isin(mode, STUCK_MODES)))
     period = fundamental_period(w, res.step) if stick > 0 else math.nan
     tq = res["torque_top"][k:]
-    return {"ssi": float((w.max() - w.min()) / (2 * mw)) if mw > 0 else math.inf,
+    hook = res["hook_load"][k:]
+    return {"surface_torque_mean": float(np.mean(tq)), "surface_torque_max": float(tq.max()),
+            "hook_load_mean": float(np.mean(hook)) if np.all(np.isfinite(hook)) else None,
+            "ssi": float((w.max() - w.min()) / (2 * mw)) if mw > 0 else math.inf,
             "stick_fraction": stick,
             "bounce_fraction": float(np.mean(np.isin(mode, OFF_BOTTOM_MODES))),
             "rop": mrop, "mse": mse, "omega_bit_mean": mw,

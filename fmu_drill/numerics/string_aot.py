@@ -27,8 +27,10 @@ EXT = "_string_aot_ext"
 # (name in the extension, function of string_stepper, signature)
 EXPORTS = (("advance", "advance_to", "void(f8[::1], i8[::1], f8)"),
            ("outputs", "outputs", "void(f8[::1], i8[::1], f8[::1])"),
-           ("logical", "to_logical", "void(f8[::1], i8[::1])"))
-_SOURCES = ("numerics/string_stepper.py", "numerics/string_aot.py", "jit.py")
+           ("logical", "to_logical", "void(f8[::1], i8[::1])"),
+           ("exchange", "exchange_lines", "void(f8[::1], i8[::1], f8[::1], i8[::1])"))
+_SOURCES = ("numerics/string_stepper.py", "numerics/string_friction.py",
+            "numerics/string_aot.py", "jit.py")
 
 
 def source_key() -> str:
