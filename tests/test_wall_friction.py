@@ -262,3 +262,27 @@ def test_wall_contact_needs_the_rows():
         m.set_wall_friction(None)
     N, _ = _normal(s)
     assert WallContact(N, 0.3, 0.2).friction_static == 0.3
+
+
+def test_slack_off_hook_load_rises_with_rpm_on_the_j_well():
+    """Lowering the J well's string at 0.3 m/s (bit off bottom, moving with it) while
+    rotating: the hook load rises with rpm (rotation takes the axial share of the friction),
+    within 3 % of the soft-string combined mode (whose normal force follows the slack-off
+    tension; the dynamics keep the static profile's: docs/string.md)."""
+    from fmu_drill.physics.torque_drag import combined, static_normal_force, tension_static
+
+    p = load_string_preset("well-j-2500")
+    v = 0.3
+    hooks, ref = [], []
+    for rpm in (0.0, 10.0, 30.0, 60.0, 120.0):
+        m = DrillStringModel(p.string, dt=DT, hook="velocity", friction=True)
+        set_wall_friction(m, lambda md: static_normal_force(p, md), 0.2, 0.2,
+                          lumped_length=p.lumped_length)
+        om = rpm * math.pi / 30
+        m.set_steady(om, 0.0, velocity=v, force_bottom=0.0)
+        m.set_inputs(velocity_hook=v, velocity_bottom=v, omega_top=om)
+        m.advance(1.0)
+        hooks.append(float(tension_static(p, 0.0)) - m.axial.torque_top())
+        ref.append(combined(p, -v, rpm).hook_load)
+    assert np.all(np.diff(hooks) > 0)
+    np.testing.assert_allclose(hooks, ref, rtol=3e-2)

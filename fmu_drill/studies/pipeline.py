@@ -42,6 +42,7 @@ from .results import (
     RegimesResult,
     StageRecord,
     StringResult,
+    WellStudyResult,
 )
 
 BOUNCE_RUNS = 16  # perturbed histories of the bit-bouncing preset
@@ -344,9 +345,17 @@ def stage_laws(out: Path) -> LawComparisonResult:
     return LawComparisonResult(**compare_laws(out))
 
 
+def stage_well(out: Path) -> WellStudyResult:
+    """The J well (issue 16): trajectory, torque and drag, off-bottom rotation and stick-slip,
+    controllers on bottom with the wall friction, a friction x rpm regime map."""
+    from .well_study import deviated_well_study
+
+    return WellStudyResult(**deviated_well_study(out))
+
+
 STAGES = {"axial": stage_axial, "analyzers": stage_analyzers, "coupled": stage_coupled,
           "regimes": stage_regimes, "fmu": stage_fmu, "string": stage_string,
-          "continuation": stage_continuation, "laws": stage_laws}
+          "continuation": stage_continuation, "laws": stage_laws, "well": stage_well}
 
 
 def check_output_folder(path) -> Path:

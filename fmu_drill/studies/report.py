@@ -173,6 +173,23 @@ CLAIMS: list[Claim] = [
                      r.coupled.stability_loss_kind],
           lambda v: abs(v[0] - 1.6156) < 5e-4 and v[1] >= 1 and v[2] < 1e-8
           and "Neimark-Sacker" in v[3], "{:.5g}"),
+    Claim(("well",), "Steady rotation off bottom on a deviated well: the surface torque is "
+          "the soft-string rotating torque (Johancsik et al. 1984) with the wall friction in "
+          "every cell of the dynamic string", "issue 16 items 2, 3; MODEL.md section 9",
+          "J well at 60 rpm: mean surface torque = soft-string torque (mu_d) + the string's "
+          "viscous drag within 1 %, and the hook load the static one to 1e-9",
+          lambda r: [r.off_bottom["steady_rel_error"],
+                     abs(r.off_bottom["hook_load"] / r.off_bottom["hook_load_static"] - 1)],
+          lambda v: v[0] < 1e-2 and v[1] < 1e-9, "{:.2e}"),
+    Claim(("well",), "Off-bottom torsional stick-slip on a deviated well with no bit, only "
+          "when the static wall friction is above the dynamic (Aarsnes and Shor 2018)",
+          "issue 16 item 7; MODEL.md section 9",
+          "J well, stiff PI 5 rpm from rest: the string's bottom stuck > 25 % of the time with "
+          "friction 0.3/0.2, never with 0.2/0.2; the swing is compared, not claimed, against "
+          "the lumped 2 (1 - mu_d/mu_s) x break-off torque (docs/string.md: not reproduced)",
+          lambda r: [r.off_bottom["start_up"]["mu_s > mu_d"]["stick_fraction"],
+                     r.off_bottom["start_up"]["mu_s = mu_d"]["stick_fraction"]],
+          lambda v: v[0] > 0.25 and v[1] == 0.0, "{:.3f}"),
     Claim(("laws",), "Velocity-weakening bit: the growth rate of its steady rotation is the "
           "closed form tq (mu_s - mu_c)/(2 ws) exp(-omega0/ws) of the linearisation (negative "
           "friction slope)", "issue 15 item 2; docs/laws.md",
@@ -249,6 +266,21 @@ CAPTIONS: dict[str, tuple[str, str]] = {
                            "Omega0, and the growth rate of steady rotation (RGD: the "
                            "characteristic roots of the coupled model; VW: the closed form and "
                            "simulated rates)."),
+    "well_trajectory.png": ("Deviated well", "The J well (well-j-2500): vertical section and "
+                            "plan view of the minimum-curvature path through its survey, the "
+                            "string's sections drawn along it."),
+    "well_torque_drag.png": ("Deviated well", "Soft-string torque and drag on the J well: "
+                             "tension (pick-up, slack-off, static, rotating), torque and the "
+                             "wall's normal force along the string."),
+    "well_off_bottom.png": ("Deviated well", "Off bottom on the J well, stiff PI at 5 rpm from "
+                            "rest: the wall friction alone (static 0.3 above dynamic 0.2) "
+                            "sticks and slips the string's bottom, no bit."),
+    "well_controllers.png": ("Deviated well", "Controller comparison on the J well on bottom "
+                             "with the wall friction in every cell: SSI, stick fraction, ROP "
+                             "and MSE against the surface set-point."),
+    "well_regime_map.png": ("Deviated well", "SSI of the stiff PI on the J well on bottom over "
+                            "the wall friction coefficient (static 1.5 x dynamic) and the "
+                            "surface speed; red: the bit sticks."),
     "regime_map.png": ("Regime maps", "Regimes of the coupled model over omega0 x v0 (8 x 8 "
                        "sweep), colour by regime, contours of the stick-slip severity SSI."),
     "string_stick_slip_cycle.png": ("Drill string", "Three-FMU system (TopDrive, DrillString, "
@@ -277,7 +309,7 @@ def _caption(name: str) -> tuple[str, str]:
 
 SECTIONS = ("Axial equation", "Analyzers", "Continuation", "Coupled model", "Bit-rock laws",
             "Regime maps",
-            "Co-simulation (FMUs)", "Drill string", "Other figures")
+            "Co-simulation (FMUs)", "Drill string", "Deviated well", "Other figures")
 
 
 def speed_rows(job) -> list[tuple[str, str]]:
@@ -351,6 +383,9 @@ def write_report(out: str | Path, job) -> Path:
                      f"<td>{esc(r['expected'])}</td><td>{esc(r['measured'] or '-')}</td>"
                      f'<td class="{CLASSES[r["status"]]}">{esc(status)}</td></tr>')
     parts.append("</table>")
+    if job.well is not None:
+        parts.append('<h2 id="well">Deviated well</h2>'
+                     f"<p>{esc(job.well.headline())}</p>")
     if job.laws is not None:
         parts.append('<h2 id="laws">Bit-rock laws compared</h2>'
                      f"<p>{esc(job.laws.headline())} Figure <code>law_comparison.png</code>."

@@ -221,9 +221,42 @@ class LawComparisonResult:
                 f"form against simulation {self.vw_growth_max_rel_error:.1e} relative).")
 
 
+@dataclass
+class WellStudyResult:
+    """Stage well: drilling studies on the J well (studies/well_study.py; N m, N, rpm, m/s,
+    s as named): off bottom (steady rotation against the soft-string torque, start-ups from
+    rest at 5 rpm with and without static friction above dynamic), the controller comparison
+    on bottom with and without the wall friction, a regime map over friction x rpm."""
+
+    preset: str
+    off_bottom: dict
+    controllers: dict  # controller -> rows (rpm, ssi, stick_fraction, rop, mse, period)
+    controllers_frictionless: dict
+    regime_map: dict  # mu_dynamic, rpm, ssi [mu][rpm], stick_fraction [mu][rpm]
+
+    def headline(self) -> str:
+        """One line for summary.md and the report."""
+        o = self.off_bottom
+        a, b = o["start_up"]["mu_s > mu_d"], o["start_up"]["mu_s = mu_d"]
+        ssi = lambda t: next(r["ssi"] for r in t["stiff"] if r["rpm"] == 40.0)  # noqa: E731
+        return (f"{self.preset} off bottom: steady 60 rpm surface torque "
+                f"{o['steady_torque']:.0f} N m against the soft string's "
+                f"{o['soft_string_torque']:.0f} + drag {o['viscous_drag']:.0f} N m "
+                f"({o['steady_rel_error']:.1e}); from rest at 5 rpm (stiff PI) the bit sticks "
+                f"{a['stick_fraction']:.1%} of the time with friction "
+                f"{a['friction_static']:g}/{a['friction_dynamic']:g} (period "
+                f"{a['stick_slip_period'] or 0:.2f} s, surface-torque swing "
+                f"{a['torque_swing']:.0f} N m against the lumped estimate "
+                f"{o['lumped_swing_estimate']:.0f} N m) and {b['stick_fraction']:.1%} with "
+                f"{b['friction_static']:g}/{b['friction_dynamic']:g}. On bottom at 40 rpm the "
+                f"wall friction lowers the SSI from {ssi(self.controllers_frictionless):.2f} "
+                f"to {ssi(self.controllers):.2f} (stiff PI).")
+
+
 RESULTS = {"axial": AxialResult, "analyzers": AnalyzersResult, "coupled": CoupledResult,
            "regimes": RegimesResult, "fmu": FmuResult, "string": StringResult,
-           "continuation": ContinuationResult, "laws": LawComparisonResult}
+           "continuation": ContinuationResult, "laws": LawComparisonResult,
+           "well": WellStudyResult}
 
 
 def from_dict(cls, d: dict):
