@@ -286,3 +286,24 @@ def test_slack_off_hook_load_rises_with_rpm_on_the_j_well():
         ref.append(combined(p, -v, rpm).hook_load)
     assert np.all(np.diff(hooks) > 0)
     np.testing.assert_allclose(hooks, ref, rtol=3e-2)
+
+
+@pytest.mark.parametrize("omega", [0.5, 2.0, 6.0])
+def test_stribeck_decay_at_the_sliding_speed(omega):
+    """With a Stribeck speed v_s the kinetic capacity is mu_d + (mu_s - mu_d) exp(-|u|/v_s)
+    of the slip speed u = r_o omega: the steady state at omega carries exactly that torque and
+    is a fixed point of the step."""
+    _, s = _string(damping=0.0)
+    m = StringModel(s, dt=DT, friction=True)
+    N, _ = _normal(s)
+    _, PR = face_loads(m, N, 30.0)
+    r = 0.5 * np.array([x.od for x in s.sections])
+    rf = np.where(m.face_positions[:-1] < s.sections[0].length, r[0], r[1])
+    vs = 0.2
+    m.set_wall_friction(SF.face_parameters(m.Z, 0.3 * PR, 0.2 * PR, rf, 0.0, 0, stribeck=vs))
+    m.set_steady(omega, 0.0)
+    mu = 0.2 + 0.1 * np.exp(-np.abs(rf[1:] * omega) / vs)
+    expected = float(np.sum(mu * PR[1:]))
+    assert m.torque_top() == pytest.approx(expected, rel=1e-12)
+    m.advance(500 * DT)
+    assert m.torque_top() == pytest.approx(expected, rel=1e-9)
