@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 
 from ..errors import ParameterError, check_finite, check_int
@@ -11,6 +12,7 @@ from .common import (
     STRING_PRESET,
     Number,
     Outputs,
+    Text,
     print_json,
     print_table,
     time_grid,
@@ -84,10 +86,42 @@ def register(sub) -> None:
     r.add_argument("--plot", type=PLOT_OUT,
                    help="write a figure of surface speed and torque, bit speed, weight on "
                    "bit and hook load against time (.png, .pdf or .svg)")
+    r.add_argument("--autodriller", type=AutodrillerSetting(), default=None,
+                   metavar="MODE=VALUE",
+                   help="release the block to hold a set-point (the hook velocity then "
+                   "follows the autodriller): wob=N (weight on bit in (0, 1e7] N) or rop=M "
+                   "(rate of penetration in (0, 360] m/h); on bottom only")
+    r.add_argument("--wob-max", dest="wob_max", type=Number(0.0, 1e7, lo_open=True, unit="N"),
+                   default=None,
+                   help="the autodriller's weight limit in rop mode, in (0, 1e7] N "
+                   "(default none)")
     add_keep_options(r, 100.0, "s", "communication point")
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.set_defaults(func=run_run)
     s.set_defaults(func=lambda args: (s.print_help(), 0)[1])
+
+
+class AutodrillerSetting(Text):
+    """argparse type of ``--autodriller MODE=VALUE``: wob=N in (0, 1e7] or rop=M/H in
+    (0, 360]; refused in one line otherwise (a :class:`.common.Text`: its ``bad`` examples
+    are the bad-input table's)."""
+
+    def __init__(self):
+        super().__init__(r"(wob|rop)=\S+", "wob=N with N in (0, 1e7] (newtons) or rop=M with "
+                         "M in (0, 360] (m/h)", ("", "wob", "rop=0", "rop=400", "wob=-1",
+                                                 "wob=abc", "torque=5", "wob=nan", "rop=inf"))
+
+    def __call__(self, text: str):
+        mode, _, value = super().__call__(text).partition("=")
+        hi = {"wob": 1e7, "rop": 360.0}[mode]
+        try:
+            v = float(value)
+        except ValueError:
+            v = math.nan
+        if not math.isfinite(v) or not 0.0 < v <= hi:
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed; allowed: "
+                                             f"{self.allowed}")
+        return mode, v
 
 
 def _string_from_args(args):
@@ -188,9 +222,22 @@ def run_run(args) -> int:
             raise ParameterError("--rpm", args.rpm, f"in [{lo:g}, {hi:g}] rpm for --preset "
                                  f"{args.preset} (the speeds whose steady rate of penetration "
                                  "and rotation the bit model accepts)")
+    ad = None
+    if args.wob_max is not None and (args.autodriller is None or args.autodriller[0] != "rop"):
+        raise ParameterError("--wob-max", args.wob_max, "given only with --autodriller rop=M")
+    if args.autodriller is not None:
+        from ..physics.autodriller import AutodrillerParams
+
+        if args.off_bottom:
+            raise ParameterError("--autodriller", "=".join(map(str, args.autodriller)),
+                                 "not given with --off-bottom (the bit must be on bottom)")
+        mode, value = args.autodriller
+        ad = AutodrillerParams(mode, value / 3600.0 if mode == "rop" else value,
+                               **({"wob_max": args.wob_max} if args.wob_max else {}))
     sys_ = DrillingSystem.from_preset(preset, controller=args.controller, rpm=args.rpm,
                                       wob=args.wob, step=step, h_bit=min(step, 1e-3),
-                                      off_bottom=args.off_bottom, start=args.start)
+                                      off_bottom=args.off_bottom, start=args.start,
+                                      autodriller=ad)
     res = run_window(sys_, t_end, args.record_every, args.keep)
     well = preset.well
     out = {"controller": args.controller, "preset": args.preset,
@@ -204,6 +251,10 @@ def run_run(args) -> int:
            "friction_static": well.friction_static,
            "friction_dynamic": well.friction_dynamic,
            "friction_work": sys_.strings.friction_work,
+           "autodriller": None if ad is None else {
+               "mode": ad.mode, "setpoint": args.autodriller[1],
+               "setpoint_unit": "m/h" if ad.mode == "rop" else "N",
+               "block_velocity_end": sys_.block_velocity, "wob_max": ad.wob_max},
            "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf}
     if args.plot:
         from ..plotting.string import plot_string_system

@@ -37,6 +37,7 @@ import math
 from collections import namedtuple
 
 from ..jit import njit
+from ..physics.autodriller import autodriller_step, low_pass
 from ..physics.coupled import P_OMTOP
 from ..physics.laws.rgd import AIR, AIRSTICK
 from ..physics.topdrive import topdrive_step
@@ -78,6 +79,13 @@ N_IS = 8
 # at the top)
 F_TAUTOP, F_OMBIT, F_WOB, F_WB = range(4)
 N_FX = 4
+# the autodriller AD (float64): on, mode, integrator, set-point, kp, ki, v_min, v_max,
+# wob_max, the weight limit's gain [(m/s)/N], the block speed now [m/s], the bit's ROP
+# at the end of the last step [m/s] (the measurement of the next step), the filter's time
+# constant [s], the filtered weight [N] and ROP [m/s]
+(A_ON, A_MODE, A_INT, A_SP, A_KP, A_KI, A_VMIN, A_VMAX, A_WMAX, A_GW, A_V, A_ROP, A_TF,
+ A_WF, A_RF) = range(15)
+N_AD = 15
 ST_BAD_WOB = -100  # the axial string pulls the bit (weight < 0): refused (DrillBitModel)
 # the bit's outputs used (drillbit_model.OUTPUT_UNITS): omega_bit, torque_string,
 # torque_bit, wob, rop, depth, mode
@@ -148,6 +156,19 @@ def _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC):  # noqa: E741
 
 
 @njit(inline=True)
+def _autodriller(AD, h, wob, rop, Fa, Ia):  # noqa: E741
+    """The block speed of this step from the last step's weight and ROP (low-passed), into
+    the axial string's top (hook velocity held over the step)."""
+    AD[A_WF] = low_pass(AD[A_WF], wob, h, AD[A_TF])
+    AD[A_RF] = low_pass(AD[A_RF], rop, h, AD[A_TF])
+    v, AD[A_INT] = autodriller_step(
+        int(AD[A_MODE]), h, AD[A_WF], AD[A_RF], AD[A_INT], AD[A_SP], AD[A_KP], AD[A_KI],
+        AD[A_VMIN], AD[A_VMAX], AD[A_WMAX], AD[A_GW])
+    AD[A_V] = v
+    Fa[Ia[I_N] * 2 + N_S + U_OMTOP] = v
+
+
+@njit(inline=True)
 def _strings(X, Q, ctrl, h, t1, Ft, It, Fa, Ia, FX, P, ts, axial, wall):  # noqa: E741
     """Phase 0 up to the bit: the top drive with the string's top torque of the last step,
     the torsional string with the new top speed, the bit's top speed from its bottom, the
@@ -181,7 +202,7 @@ def _make(key: str):
     of the functions they call, so without it an edit of the bit kernel, the stepper or the
     physics would leave a stale loop cached)."""
 
-    def system_steps(nsteps, k0, h, every, td, tor, ax, bit, IS, FX, REC, TT):
+    def system_steps(nsteps, k0, h, every, td, tor, ax, bit, IS, FX, REC, TT, AD):
         """Communication steps IS[I_K] + 1 .. ``nsteps`` of a call that started after step
         ``k0`` (time (k0 + k) h), each the Gauss-Seidel step of the module docstring from
         phase IS[I_PHASE] on; a sample (a column of REC, an entry of TT) every ``every``
@@ -219,6 +240,8 @@ def _make(key: str):
             if IS[I_PHASE] == 0:
                 # the top drive with the string's top torque of the last step, the strings,
                 # the bit's top speed and weight from the string's bottom
+                if AD[A_ON] != 0.0 and axial:
+                    _autodriller(AD, h, FX[F_WOB], AD[A_ROP], Fa, Ia)
                 _strings(X, Q, ctrl, h, t1, Ft, It, Fa, Ia, FX, P, ts, axial, wall)
                 if axial and not offb:
                     status = _weight(FX, Fa, Ia, HT, HY, HFP, S, FS, P, SC)
@@ -234,6 +257,7 @@ def _make(key: str):
             # phase 2: the bit's torque and axial velocity into the strings, the string's new
             # top torque for the next step
             _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC)
+            AD[A_ROP] = ROW[O_ROP]
             Ft[It[I_N] * 2 + N_S + U_TBOT] = ROW[O_TSTRING]
             if axial:
                 Fa[Ia[I_N] * 2 + N_S + U_OMBOT] = ROW[O_ROP]
@@ -263,5 +287,7 @@ def kernel():
 
 __all__ = ["TopDriveRec", "BitRec", "kernel", "ST_BAD_WOB", "I_K", "I_PHASE", "I_ROW",
            "I_FROZEN", "I_AXIAL", "I_SAMPLE", "I_WALL", "I_OFFB", "N_IS", "F_TAUTOP",
-           "F_OMBIT", "F_WOB", "F_WB",
+           "F_OMBIT", "F_WOB", "F_WB", "N_AD", "A_ON", "A_MODE", "A_INT", "A_SP",
+           "A_KP", "A_KI", "A_VMIN", "A_VMAX", "A_WMAX", "A_GW", "A_V", "A_ROP", "A_TF",
+           "A_WF", "A_RF",
            "N_FX", "N_Q", "N_REC"]

@@ -39,6 +39,7 @@ import numpy as np
 
 from ..errors import ParameterError, check_positive
 from ..jit import ENABLED as NUMBA
+from ..physics.autodriller import AutodrillerParams
 from ..physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES, SIParams
 from ..physics.string import DrillString, StringPreset, as_preset
 from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams
@@ -46,6 +47,21 @@ from ..physics.torque_drag import static_normal_force, tension_static
 from . import coupled_kernel as K
 from .drillbit_model import N_OUT, DrillBitModel
 from .drilling_kernel import (
+    A_GW,
+    A_INT,
+    A_KI,
+    A_KP,
+    A_MODE,
+    A_ON,
+    A_RF,
+    A_ROP,
+    A_SP,
+    A_TF,
+    A_V,
+    A_VMAX,
+    A_VMIN,
+    A_WF,
+    A_WMAX,
     F_OMBIT,
     F_TAUTOP,
     F_WB,
@@ -58,6 +74,7 @@ from .drilling_kernel import (
     I_ROW,
     I_SAMPLE,
     I_WALL,
+    N_AD,
     N_FX,
     N_IS,
     ST_BAD_WOB,
@@ -199,7 +216,8 @@ class DrillingSystem:
                  friction: str = "filippov", h_bit: float | None = None,
                  perturbation: float = 0.0, axial: bool = True, hook: str = "load",
                  wall: WallContact | None = None, off_bottom: bool = False,
-                 start: str = "steady", string_weight: float | None = None):
+                 start: str = "steady", string_weight: float | None = None,
+                 autodriller: AutodrillerParams | None = None):
         self.h = check_positive("step", step, "s")
         if not isinstance(bit, SIParams):
             raise ParameterError("bit", type(bit).__name__, "an SIParams")
@@ -213,6 +231,15 @@ class DrillingSystem:
             string = string.with_(end_inertia=string.end_inertia + bit.I)
             axial = False  # the string hangs from the hook at rest axially
         self.wall = wall
+        if autodriller is not None:
+            if not isinstance(autodriller, AutodrillerParams):
+                raise ParameterError("autodriller", type(autodriller).__name__,
+                                     "an AutodrillerParams or None")
+            if self.off_bottom or not axial:
+                raise ParameterError("autodriller", autodriller.mode, "on bottom with the "
+                                     "axial string (not with off_bottom or axial=False)")
+            hook = "velocity"  # the autodriller moves the block
+        self.autodriller = autodriller
         self.strings = DrillStringModel(string, dt=string_dt or self.h, hook=hook,
                                         friction=wall is not None)
         if wall is not None:
@@ -245,6 +272,18 @@ class DrillingSystem:
             self.string.output_values()[0], bit.Omega0, self.bit._wob,
             string.buoyed_weight() if string_weight is None else string_weight)
         self.td.preload(self._FX[F_TAUTOP])
+        self._ad = np.zeros(N_AD)
+        if autodriller is not None:
+            ad = autodriller
+            self._ad[[A_ON, A_MODE, A_SP, A_KP, A_KI, A_VMIN, A_VMAX, A_WMAX, A_GW, A_TF]] = (
+                1.0, ad.code, ad.setpoint, ad.kp, ad.ki, ad.v_min, ad.v_max, ad.wob_max,
+                ad.wob_gain, ad.filter_time)
+            # steady drilling: the block lowered at V0, the integrator holding it (bumpless)
+            e = (ad.setpoint - bit.W0 if ad.mode == "wob"
+                 else min(ad.setpoint - bit.V0, ad.wob_gain * (ad.wob_max - bit.W0)))
+            self._ad[A_INT] = (v0 - ad.kp * e) / ad.ki if ad.ki > 0 else 0.0
+            self._ad[[A_V, A_ROP, A_WF, A_RF]] = (v0, ob[5], bit.W0, ob[5])
+            self.strings.axial.set_inputs(omega_top=v0)
         td = self.td
         self._tdq = np.array([topdrive.omega_sp, topdrive.J, td.jc, td.kp, td.ki,
                               topdrive.tau_max, topdrive.Z, topdrive.k_zt, topdrive.f_hp])
@@ -269,6 +308,11 @@ class DrillingSystem:
         elif "string_weight" not in kw and np.any(p.well.trajectory.stations[:, 1] != 0.0):
             kw["string_weight"] = along_hole_weight(p)
         return cls(string, bitp, tdp, step=step, **kw)
+
+    @property
+    def block_velocity(self) -> float | None:
+        """The autodriller's block speed now [m/s] (down > 0), None without one."""
+        return float(self._ad[A_V]) if self.autodriller is not None else None
 
     @property
     def _tau_top(self) -> float:
@@ -304,7 +348,7 @@ class DrillingSystem:
         k0 = self.k
         while True:
             bitr = self._records()[3]  # the driver may have replaced its buffers
-            status = steps(n, k0, self.h, every, td, tor, ax, bitr, IS, FX, rec, tt)
+            status = steps(n, k0, self.h, every, td, tor, ax, bitr, IS, FX, rec, tt, self._ad)
             if status == K.ST_DONE:
                 break
             if status == ST_BAD_WOB:  # as the bit model refuses it (ParameterError)
@@ -368,10 +412,12 @@ class DrillingSystem:
     def get_state(self):
         ax = self.axial.get_state() if self.axial is not None else None
         return (self.td.get_state(), self.string.get_state(), self.bit.get_state(),
-                self._tau_top, self.t, self.k, ax)
+                self._tau_top, self.t, self.k, ax, self._ad.copy(), float(self._FX[F_WOB]))
 
     def set_state(self, s) -> None:
-        td, st, bit, tau_top, self.t, self.k, ax = s
+        td, st, bit, tau_top, self.t, self.k, ax, ad, wob = s
+        self._ad[:] = ad
+        self._FX[F_WOB] = wob
         self._FX[F_TAUTOP] = tau_top
         self.td.set_state(td)
         self.string.set_state(st)
