@@ -10,6 +10,7 @@ from ..ranges import STRING
 from .common import (
     PLOT_OUT,
     STRING_PRESET,
+    InFile,
     Number,
     Outputs,
     Text,
@@ -91,6 +92,12 @@ def register(sub) -> None:
                    help="release the block to hold a set-point (the hook velocity then "
                    "follows the autodriller): wob=N (weight on bit in (0, 1e7] N) or rop=M "
                    "(rate of penetration in (0, 360] m/h); on bottom only")
+    r.add_argument("--procedure", type=InFile(".toml"), default=None, metavar="FILE",
+                   help="run a driller's procedure: a .toml of [[step]] tables (duration "
+                   "[s], rpm ramped over the step, wob [N] or rop [m/h] on bottom, wob_max) "
+                   "and [procedure] bottom = 'off' or 'on' (docs/string.md, 'Procedures'); "
+                   "--rpm, --wob, --t-end, --off-bottom, --start and --autodriller come "
+                   "from the file then")
     r.add_argument("--wob-max", dest="wob_max", type=Number(0.0, 1e7, lo_open=True, unit="N"),
                    default=None,
                    help="the autodriller's weight limit in rop mode, in (0, 1e7] N "
@@ -206,6 +213,8 @@ def run_run(args) -> int:
     )
     from ..physics.string import load_string_preset
 
+    if args.procedure is not None:
+        return run_procedure_cli(args)
     t_end, step, _ = time_grid(args.t_end, args.step, 1e-5, 0.01)
     if args.rpm is not None and not 1.0 <= check_finite("rpm", args.rpm) <= 400.0:
         raise ParameterError("rpm", args.rpm, "in [1, 400] rpm")
@@ -269,4 +278,66 @@ def run_run(args) -> int:
         print_json(out)
     else:
         print_table({k: ("" if v is None else v) for k, v in out.items()})
+    return 0
+
+
+PROCEDURE_CONFLICTS = ("rpm", "wob", "autodriller", "wob_max")
+
+
+def run_procedure_cli(args) -> int:
+    """``string run --procedure FILE``: the steps in process; per step its means over its
+    second half; the figure with ``--plot``."""
+    import numpy as np
+
+    from ..physics.string import load_string_preset
+    from ..studies.procedure import load_procedure, run_procedure
+
+    for name in PROCEDURE_CONFLICTS:
+        if getattr(args, name) is not None:
+            raise ParameterError(f"--{name.replace('_', '-')}", getattr(args, name),
+                                 "not given with --procedure (the file holds the set-points)")
+    if args.off_bottom or args.start != "steady" or args.t_end != 60.0:
+        raise ParameterError("--procedure", args.procedure, "without --off-bottom, --start "
+                             "and --t-end (the file's [procedure] bottom and its steps)")
+    _, step, _ = time_grid(1.0, args.step, 1e-5, 0.01)
+    preset = load_string_preset(args.preset)
+    proc = load_procedure(args.procedure)
+    res, starts = run_procedure(preset, proc, controller=args.controller, step=step)
+    ends = starts[1:] + [float(res.t[-1])]
+    steps = []
+    for s, a, b in zip(proc.steps, starts, ends, strict=True):
+        m = (res.t >= a + 0.5 * (b - a)) & (res.t <= b)
+        mean = {k: float(np.mean(res[k][m])) for k in ("omega_top", "omega_bit",
+                                                        "torque_top", "force_bottom",
+                                                        "hook_load", "rop")}
+        steps.append({"name": s.name, "t_start": a, "t_end": b,
+                      "rpm": mean["omega_top"] * 30 / math.pi,
+                      "bit_rpm": mean["omega_bit"] * 30 / math.pi,
+                      "surface_torque": mean["torque_top"], "wob": mean["force_bottom"],
+                      "hook_load": mean["hook_load"], "rop_m_per_h": mean["rop"] * 3600})
+    k = res.t.size // 2
+    tq = res["torque_top"][k:]
+    out = {"preset": args.preset, "procedure": args.procedure, "controller": args.controller,
+           "bottom": proc.bottom, "duration": proc.duration,
+           "surface_torque_mean": float(np.mean(tq)), "surface_torque_max": float(tq.max()),
+           "hook_load_mean": float(np.mean(res["hook_load"][k:])), "steps": steps,
+           "units": {"rpm": "rpm", "surface_torque": "N m", "wob": "N", "hook_load": "N",
+                     "rop_m_per_h": "m/h", "t_start": "s", "t_end": "s"},
+           "wall_time": res.wall_time}
+    if args.plot:
+        from ..plotting.procedure import plot_procedure
+
+        with Outputs() as o:
+            plot_procedure(res, starts, [s.name for s in proc.steps], o.path(args.plot),
+                           title=f"{args.preset}, {args.controller}: procedure "
+                           f"{args.procedure} (bit {proc.bottom} bottom, in process)")
+        out["plot"] = args.plot
+    if args.json:
+        print_json(out)
+    else:
+        print_table({k: v for k, v in out.items() if k not in ("steps", "units")})
+        for st in steps:
+            print(f"  {st['name']}: {st['t_start']:.1f}-{st['t_end']:.1f} s, "
+                  f"{st['rpm']:.1f} rpm, torque {st['surface_torque']:.0f} N m, "
+                  f"WOB {st['wob']:.0f} N, hook {st['hook_load']:.0f} N")
     return 0
