@@ -73,9 +73,8 @@ def test_off_bottom_procedure_ramps_holds_and_traps_torque(jwell, tmp_path):
     td = torque_drag(jwell).torque_rotating
     assert np.mean(r["torque_top"][hold]) == pytest.approx(td, rel=3e-2)
     end = r.t > 40.0
-    # the string's faces hold; the lumped BHA below the last face (an end inertia with no
-    # contact of its own) rings at its own mode with 8e-3 rad/s (docs/string.md, weak points)
-    assert np.all(np.abs(r["omega_bit"][end]) < 2e-2)
+    # the string's faces and the lumped BHA's own contact (the end inertia) hold: exactly still
+    assert np.all(r["omega_bit"][end] == 0.0)
     assert np.min(r["torque_top"][end]) > 0.5 * td  # trapped torque, held by the wall
     assert np.all(r["force_bottom"] == 0.0)
 

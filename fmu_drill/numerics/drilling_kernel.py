@@ -135,14 +135,15 @@ def _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, wb, offb):
 def _off_bottom_row(ROW, Ft, It):  # noqa: E741
     """The bit's output row off bottom: its speed is the string's bottom speed, no torque,
     weight or penetration (depth kept); mode "off-bottom", or "stuck off bottom" while the
-    wall friction holds the lowest face."""
+    end (the lumped BHA) stands still or the wall friction holds the lowest face."""
     ROW[O_OMEGA] = bottom_omega(Ft, It)
     ROW[O_TSTRING] = 0.0
     ROW[O_TBIT] = 0.0
     ROW[O_WOB] = 0.0
     ROW[O_ROP] = 0.0
     n = It[I_N]  # stuck when the wall friction holds the lowest face (face n - 1)
-    stuck = It[I_FRIC] != 0 and n > 1 and Ft[geometry(It)[G_CS] + CS_W * n + n - 1] == 0.0
+    stuck = ROW[O_OMEGA] == 0.0 or (It[I_FRIC] != 0 and n > 1
+                                     and Ft[geometry(It)[G_CS] + CS_W * n + n - 1] == 0.0)
     ROW[O_MODE] = AIRSTICK if stuck else AIR
 
 

@@ -34,7 +34,9 @@ carry :data:`N_CP` rows (weights Z_l/(Z_u+Z_l), Z_u/(Z_u+Z_l), Z_u + Z_l, static
 capacity, the own and the other family's speed-to-slip factors, the other family's face
 index; column 0 of row :data:`CP_ZW_L`: the Stribeck speed) and the per-cell state CS
 :data:`N_CS` rows (face speed of the last step, friction force of the last step, the other
-family's face speed; column 0 of row :data:`CS_FORCE`: the dissipated work [J]).
+family's face speed; column 0 of row :data:`CS_FORCE`: the dissipated work [J]). A line
+with an end inertia (the lumped BHA off bottom) gives it a contact of its own: its static and
+kinetic capacities in column 0 of rows :data:`CP_CAPS`, :data:`CP_CAPD` (:func:`end_friction`).
 """
 
 from __future__ import annotations
@@ -154,6 +156,21 @@ def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
     CS[CS_FORCE, 0] += work * h
 
 
+@njit(inline=True)
+def end_friction(num, den, w0, caps, capd):
+    """The end inertia's wall contact (the lumped BHA off bottom) over a step of the
+    trapezoidal rule den w1 = num - F: (w1, F). At rest it stays at rest while |num| is within
+    the static capacity; sliding, the kinetic capacity opposes it and it stops rather than
+    reverse."""
+    if w0 == 0.0 and abs(num) <= caps:
+        return 0.0, num
+    f = capd if num > 0.0 else -capd
+    w1 = (num - f) / den
+    if (w1 > 0.0) != (num > 0.0) or abs(num) <= capd:
+        return 0.0, num
+    return w1, f
+
+
 @njit
 def exchange(Ft, nt, Fa, na, cpt, cst, cpa, csa):
     """The other family's face speed at each face of both lines (the torsional line's
@@ -194,6 +211,7 @@ def face_parameters(z_cells: np.ndarray, cap_static: np.ndarray, cap_kinetic: np
     return P
 
 
-__all__ = ["face_pass", "exchange", "face_parameters", "N_CP", "N_CS", "CP_ZW_L", "CP_ZW_U",
+__all__ = ["face_pass", "exchange", "end_friction", "face_parameters", "N_CP", "N_CS",
+           "CP_ZW_L", "CP_ZW_U",
            "CP_ZS", "CP_CAPS", "CP_CAPD", "CP_SELF", "CP_OTHER", "CP_MAP", "CP_IZS", "CS_W",
            "CS_FORCE", "CS_VO"]

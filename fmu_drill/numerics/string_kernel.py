@@ -351,6 +351,9 @@ class StringModel:
         wall = 0.0
         if self.friction and self.I[W.I_FRIC]:
             carried = self._steady_friction(omega, other)
+            if self.jb > 0.0 and omega != 0.0:  # the end inertia's own contact, sliding
+                end = math.copysign(float(self.cell_params[SF.CP_CAPD, 0]), omega)
+                carried = carried + end
             T = T + carried
             wall = float(carried[0])
         self.a[:] = omega + T / self.Z

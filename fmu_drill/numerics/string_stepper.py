@@ -36,7 +36,7 @@ from types import FunctionType, SimpleNamespace
 import numpy as np
 
 from ..jit import njit
-from .string_friction import exchange, face_pass
+from .string_friction import CP_CAPD, CP_CAPS, CS_FORCE, end_friction, exchange, face_pass
 
 TOP_VELOCITY, TOP_TORQUE = 0, 1
 BOT_TORQUE, BOT_VELOCITY = 0, 1
@@ -264,14 +264,32 @@ def _faces(F, I, g, top_val, t_bot):  # noqa: E741
 
 
 @njit(inline=True)
+def _end_contact(F, g, h, jb, w_b0, a_n, a_n1, t_bot, zb):
+    """The end inertia's speed at the end of the step with its wall contact (capacities in
+    column 0 of the friction rows), its work added to the line's."""
+    n = g[G_N]
+    caps = F[g[G_CP] + CP_CAPS * n]
+    capd = F[g[G_CP] + CP_CAPD * n]
+    c0 = jb / h
+    den = c0 + 0.5 * zb
+    num = (c0 - 0.5 * zb) * w_b0 + 0.5 * zb * (a_n + a_n1) - t_bot
+    w1, f = end_friction(num, den, w_b0, caps, capd)
+    F[g[G_CS] + CS_FORCE * n] += f * 0.5 * (w_b0 + w1) * h
+    return w1
+
+
+@njit(inline=True)
 def _end(F, I, g, h, top_val, t_bot, w_top0, w_b0, a_n):  # noqa: E741
     """The scalar state at the end of a step of length h: end inertia, top and bottom angles
     (trapezoidal), time."""
     S = g[G_S]
     jb = F[g[G_P] + F_JB]
-    w_b1 = bottom_speed_end(g[G_BOT], jb, h, w_b0, a_n, bottom_a(F, I), t_bot,
-                            F[g[G_Z] + g[G_NSEC] - 1])
+    zb = F[g[G_Z] + g[G_NSEC] - 1]
+    a_n1 = bottom_a(F, I)
+    w_b1 = bottom_speed_end(g[G_BOT], jb, h, w_b0, a_n, a_n1, t_bot, zb)
     if jb > 0.0:
+        if g[G_FRIC] != 0 and g[G_BOT] == BOT_TORQUE:  # the end inertia's own wall contact
+            w_b1 = _end_contact(F, g, h, jb, w_b0, a_n, a_n1, t_bot, zb)
         F[S + S_OMB] = w_b1
     w_top1 = top_val if g[G_TOP] == TOP_VELOCITY else top_b(F, I) + top_val / F[g[G_Z]]
     F[S + S_PHIT] += 0.5 * h * (w_top0 + w_top1)

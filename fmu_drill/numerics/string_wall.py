@@ -30,6 +30,7 @@ import numpy as np
 from ..errors import ParameterError, check_finite
 from . import string_friction as SF
 from .string_kernel import DrillStringModel, StringModel
+from .string_stepper import BOT_TORQUE
 
 
 def true_depth(model: StringModel, x) -> np.ndarray:
@@ -119,10 +120,17 @@ def set_wall_friction(strings: DrillStringModel, normal_force, mu_static: float,
     md_t, md_a = face_depths(tor), face_depths(ax)
     map_t = _nearest(md_a, md_t)
     map_a = _nearest(md_t, md_a)
-    P, PR = face_loads(tor, normal_force, lumped_length)
+    end = tor.jb > 0.0 and tor.bottom_kind == BOT_TORQUE  # the lumped BHA: an end inertia
+    P, PR = face_loads(tor, normal_force, 0.0 if end else lumped_length)
     r_t = _radius(tor, md_t)
-    tor.set_wall_friction(SF.face_parameters(tor.Z, mu_s * PR, mu_d * PR, r_t, 1.0, map_t,
-                                             stribeck))
+    rows = SF.face_parameters(tor.Z, mu_s * PR, mu_d * PR, r_t, 1.0, map_t, stribeck)
+    if end and lumped_length > 0.0:  # its wall contact: the lumped part's, on the inertia
+        L = true_depth(tor, tor.face_positions[-1])
+        md = np.linspace(L, L + lumped_length, 65)
+        nr = np.asarray(normal_force(md), dtype=float) * _radius(tor, md)
+        pr = float(np.sum(0.5 * (nr[1:] + nr[:-1]) * np.diff(md)))
+        rows[SF.CP_CAPS, 0], rows[SF.CP_CAPD, 0] = mu_s * pr, mu_d * pr
+    tor.set_wall_friction(rows)
     Pa, _ = face_loads(ax, normal_force, lumped_length)
     ax.set_wall_friction(SF.face_parameters(ax.Z, mu_s * Pa, mu_d * Pa, 1.0,
                                             _radius(ax, md_a), map_a, stribeck))
