@@ -215,6 +215,23 @@ STRING = _table(  # the distributed string (physics.string, the DrillString FMU,
           "bit)"),
     Range("hook", "1", 0, 1, 0, "top axial boundary: 0 hook load held (dynamic force zero at "
           "the top), 1 hook velocity held (input velocity_hook)", integer=True),
+    # the well (physics.well: a survey and the wall friction; the DrillString FMU)
+    Range("n_stations", "1", 0, 50, 0, "number of survey stations used (0: a vertical well "
+          "of the string's length, else 2..50 from the surface)", integer=True),
+    Range("survey_md", "m", 0.0, 2e5, 0.0, "measured depth (0 at the first station, strictly "
+          "increasing)"),
+    Range("survey_inc", "deg", 0.0, 180.0, 0.0, "inclination"),
+    Range("survey_azi", "deg", 0.0, 360.0, 0.0, "azimuth", hi_open=True),
+    Range("friction_static", "1", 0.0, 1.0, 0.0, "static Coulomb coefficient of the pipe on "
+          "the wall (0: no wall friction)"),
+    Range("friction_dynamic", "1", 0.0, 1.0, 0.0, "kinetic Coulomb coefficient of the pipe "
+          "on the wall (<= friction_static)"),
+    Range("stribeck_speed", "m/s", 0.0, 100.0, 0.0, "Stribeck decay speed from static to "
+          "kinetic friction (0: a plain step)"),
+    Range("lumped_length", "m", 0.0, 2e4, 0.0, "length of the BHA lumped in the bit model "
+          "below the string (its wall friction on the last face)"),
+    Range("wall_wob", "N", 0.0, 1e8, 0.0, "weight on bit of the static tension the wall's "
+          "normal force is computed for (0: off bottom)"),
     Range("omega_top", "rad/s", -1e3, 1e3, 6.283, "top-drive angular velocity"),
     Range("torque_bottom", "N.m", -1e9, 1e9, 0.0, "torque the bit model takes from the string "
           "bottom"),

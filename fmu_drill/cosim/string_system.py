@@ -30,14 +30,17 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import ParameterError
-from ..fmu.drillstring_slave import N_SECTIONS
+from ..fmu.drillstring_slave import N_SECTIONS, N_STATIONS
 from ..numerics.drilling_system import (
     SystemResult,
     drilling_metrics,
     first_mode_hz,
     preset_system,
 )
+from ..physics.laws.rgd import AIR, AIRSTICK
 from ..physics.string import DrillString, StringPreset, as_preset
 from ..physics.topdrive import CONTROLLERS
 from .master import CosimResult, FmuSpec, Master
@@ -92,9 +95,32 @@ def string_values(string: DrillString) -> dict:
     return out
 
 
+def well_values(preset: StringPreset, wall_wob: float = 0.0,
+                off_bottom: bool = False) -> dict:
+    """DrillString FMU parameters of a preset's well: the survey stations (none for a
+    vertical well: n_stations = 0), the wall friction, the lumped length and the weight on
+    bit ``wall_wob`` [N] of the static tension the normal force is computed for."""
+    w = preset.well
+    st = w.trajectory.stations
+    vertical = st.shape[0] == 2 and not np.any(st[:, 1:])
+    out: dict = {"lumped_length": preset.lumped_length, "friction_static": w.friction_static,
+                 "friction_dynamic": w.friction_dynamic,
+                 "stribeck_speed": w.stribeck_speed or 0.0, "wall_wob": wall_wob,
+                 "off_bottom": bool(off_bottom), "n_stations": 0 if vertical else len(st)}
+    if vertical:
+        return out
+    if len(st) > N_STATIONS:
+        raise ParameterError("survey", f"{len(st)} stations", f"at most {N_STATIONS} for the "
+                             "DrillString FMU (resample the survey)")
+    for k, (md, inc, azi) in enumerate(st.tolist(), 1):
+        out.update({f"survey_md_{k}": md, f"survey_inc_{k}": inc, f"survey_azi_{k}": azi})
+    return out
+
+
 def string_starts(preset: str | StringPreset = "well-3km", controller: str = "softspeed",
                   rpm: float | None = None, wob: float | None = None, step: float = 1e-3,
-                  string: DrillString | None = None, topdrive: dict | None = None) -> dict:
+                  string: DrillString | None = None, topdrive: dict | None = None,
+                  off_bottom: bool = False, start: str = "steady") -> dict:
     """Start values {"topdrive": ..., "drillstring": ..., "drillbit": ...} of a string preset.
 
     rpm: surface speed set-point (default the preset's); wob [N] (default the preset's);
@@ -102,40 +128,76 @@ def string_starts(preset: str | StringPreset = "well-3km", controller: str = "so
     the bit's internal step (at most t* = sqrt(I/C)); string: replaces the preset's string;
     topdrive: overrides of the controller settings. SoftSpeed's f_t defaults to the string's
     first mode (top clamped, the bit inertia I at the bottom), Z to the top section's
-    impedance, both as in :meth:`DrillingSystem.from_preset`.
+    impedance, both as in :meth:`DrillingSystem.from_preset`. The preset's well (survey, wall
+    friction) goes to the DrillString (:func:`well_values`), its normal force for the weight
+    on bit (0 off bottom).
+
+    off_bottom: the bit off bottom (no "drillbit" entry: TopDrive + DrillString, the bit's
+    lumped inertia I the string's end inertia, no torque at the bottom, the string at rest
+    axially), as ``DrillingSystem(off_bottom=True)``; start: "steady" or "rest" (the top
+    drive and the string start at rest, as ``DrillingSystem(start="rest")``).
     """
     from ..numerics.drillbit_model import DrillBitModel
-    _, string, bitp, tdp = preset_system(as_preset(preset), controller, rpm, wob, string,
+    if start not in ("steady", "rest"):
+        raise ParameterError("start", start, "'steady' (drilling, or off bottom rotating at "
+                             "the set-point) or 'rest'")
+    p, string, bitp, tdp = preset_system(as_preset(preset), controller, rpm, wob, string,
                                          topdrive)
     omega = tdp.omega_sp
     h_bit = min(step, bitp.t_star)
     t0 = DrillBitModel(bitp, h=h_bit).output_values()[1]  # steady torque on the string
-    return {"topdrive": {"controller": CONTROLLERS.index(controller), "omega_sp": omega,
-                         **{k: getattr(tdp, k) for k in _TD_FIELDS},
-                         "hold_initial_torque": True},
-            "drillstring": {**string_values(string), "dt": step, "cells": 0,
-                            "omega_init": omega, "torque_init": t0,
-                            "velocity_init": bitp.V0, "force_init": bitp.W0, "hook": 0},
-            "drillbit": {**{k: getattr(bitp, k) for k in SI_NAMES}, "friction": 0,
-                         "h_internal": h_bit, "wob_from_input": True}}
+    rest = start == "rest"
+    ds = {**string_values(string), **well_values(p, 0.0 if off_bottom else bitp.W0, off_bottom),
+          "dt": step, "cells": 0, "omega_init": 0.0 if rest else omega,
+          "torque_init": 0.0 if off_bottom else t0,
+          "velocity_init": 0.0 if off_bottom or rest else bitp.V0,
+          "force_init": 0.0 if off_bottom else bitp.W0, "hook": 0}
+    if off_bottom:  # the bit leaves the rock: the lumped BHA is the string's end
+        ds["end_inertia"] = string.end_inertia + bitp.I
+    out = {"topdrive": {"controller": CONTROLLERS.index(controller), "omega_sp": omega,
+                        **{k: getattr(tdp, k) for k in _TD_FIELDS},
+                        "hold_initial_torque": True, "start_at_rest": rest},
+           "drillstring": ds}
+    if not off_bottom:
+        out["drillbit"] = {**{k: getattr(bitp, k) for k in SI_NAMES}, "friction": 0,
+                           "h_internal": h_bit, "wob_from_input": True}
+    return out
 
 
 def make_string_master(starts: dict, fmus: str | Path | None = None,
                        algorithm: str = "gauss-seidel",
                        record: list[str] | None = RECORD) -> Master:
-    """A :class:`Master` of the three FMUs (Gauss-Seidel order top drive, string, bit)."""
+    """A :class:`Master` of the three FMUs (Gauss-Seidel order top drive, string, bit), or of
+    TopDrive + DrillString when ``starts`` has no "drillbit" (off bottom)."""
     d = fmu_dir(fmus, FMUS)
-    return Master([FmuSpec("topdrive", d / "TopDrive.fmu", starts["topdrive"]),
-                   FmuSpec("drillstring", d / "DrillString.fmu", starts["drillstring"]),
-                   FmuSpec("drillbit", d / "DrillBit.fmu", starts["drillbit"])], CONNECTIONS,
-                  algorithm=algorithm, order=ORDER, record=record)
+    specs = [FmuSpec("topdrive", d / "TopDrive.fmu", starts["topdrive"]),
+             FmuSpec("drillstring", d / "DrillString.fmu", starts["drillstring"])]
+    if "drillbit" not in starts:  # off bottom
+        rec = None if record is None else [r for r in record if not r.startswith("drillbit.")]
+        if rec is not None and "drillstring.bottom_stuck" not in rec:
+            rec.append("drillstring.bottom_stuck")
+        return Master(specs, CONNECTIONS[:2], algorithm=algorithm, order=ORDER[:2],
+                      record=rec)
+    specs.append(FmuSpec("drillbit", d / "DrillBit.fmu", starts["drillbit"]))
+    return Master(specs, CONNECTIONS, algorithm=algorithm, order=ORDER, record=record)
 
 
 def as_system_result(res: CosimResult) -> SystemResult:
-    """The record in the columns of the in-process system (drilling_system.RECORD)."""
-    return SystemResult(t=res.t, data={k: res[v] for k, v in _AS_INPROCESS.items()
-                                       if v in res.data},
-                        step=res.step, steps=res.steps, wall_time=res.wall_time)
+    """The record in the columns of the in-process system (drilling_system.RECORD); off
+    bottom (no DrillBit) the bit's columns as the in-process system records them: its speed
+    the string's bottom speed, no torque, weight or penetration, the mode off bottom or stuck
+    off bottom (``drillstring.bottom_stuck``)."""
+    data = {k: res[v] for k, v in _AS_INPROCESS.items() if v in res.data}
+    if "drillbit.omega_bit" not in res.data and "drillstring.omega_bottom" in res.data:
+        w = res["drillstring.omega_bottom"]
+        zero = np.zeros_like(w)
+        stuck = res["drillstring.bottom_stuck"] if "drillstring.bottom_stuck" in res.data \
+            else zero
+        data.update({"omega_bit": w, "torque_string": zero, "torque_bit": zero, "wob": zero,
+                     "rop": zero, "depth": zero,
+                     "mode": np.where(np.asarray(stuck) != 0, float(AIRSTICK), float(AIR))})
+    return SystemResult(t=res.t, data=data, step=res.step, steps=res.steps,
+                        wall_time=res.wall_time)
 
 
 def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str = "softspeed",
@@ -143,21 +205,30 @@ def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str =
                       t_end: float = 60.0, step: float = 1e-3,
                       fmus: str | Path | None = None, algorithm: str = "gauss-seidel",
                       progress=None, record_every: int = 1,
-                      keep: float | None = None) -> tuple[CosimResult, dict]:
-    """Run the three-FMU system; return (record, summary: controller, ssi, stick_fraction,
-    rop [m/s], mse [Pa], steps, wall_time [s], first_mode_hz, stick_slip_period [s] or None,
-    ...). Metrics over the second half of the kept record; record_every, keep [s]: what the
-    record keeps (every K-th point of the trailing window; None: all), so memory is bounded."""
+                      keep: float | None = None, off_bottom: bool = False,
+                      start: str = "steady") -> tuple[CosimResult, dict]:
+    """Run the three-FMU system (off_bottom: TopDrive + DrillString, :func:`string_starts`);
+    return (record, summary: controller, ssi, stick_fraction, rop [m/s], mse [Pa],
+    surface_torque_mean, surface_torque_max [N m], hook_load_mean [N], steps, wall_time [s],
+    first_mode_hz, stick_slip_period [s] or None, friction_work [J], ...). Metrics over the
+    second half of the kept record; record_every, keep [s]: what the record keeps (every K-th
+    point of the trailing window; None: all), so memory is bounded."""
     p = as_preset(preset)  # loaded once (a name), then passed on as the object
-    starts = string_starts(p, controller, rpm, wob, step)
+    _, _, bitp, _ = preset_system(p, controller, rpm, wob)
+    starts = string_starts(p, controller, rpm, wob, step, off_bottom=off_bottom, start=start)
     with make_string_master(starts, fmus, algorithm) as m:
         res = m.run(t_end, step, progress=progress, record_every=record_every, keep=keep)
-    a = starts["drillbit"]["a"]
-    met = drilling_metrics(as_system_result(res), a)
-    f1 = first_mode_hz(p.string, end_inertia=starts["drillbit"]["I"])
+        ds = m.fmus["drillstring"]
+        work = float(ds.call("getReal", [ds.vr("friction_work")])[0])
+    met = drilling_metrics(as_system_result(res), bitp.a)
+    f1 = first_mode_hz(p.string, end_inertia=bitp.I)
+    w = p.well
     summary = {"controller": controller, "preset": p.name,
                "rpm": starts["topdrive"]["omega_sp"] * 30.0 / math.pi,
-               "wob": starts["drillbit"]["W0"], **met, "steps": res.steps,
+               "wob": 0.0 if off_bottom else bitp.W0, **met, "off_bottom": bool(off_bottom),
+               "start": start, "friction_static": w.friction_static,
+               "friction_dynamic": w.friction_dynamic, "friction_work": work,
+               "steps": res.steps,
                "wall_time": res.wall_time, "first_mode_hz": f1,
                "f_t": starts["topdrive"]["f_t"], "Z": starts["topdrive"]["Z"],
                "cells": int(round(p.string.travel_time / step)), "t_end": t_end, "step": step,
@@ -177,5 +248,5 @@ def write_string_ssp(path: str | Path, starts: dict, fmus: str | Path | None = N
 
 
 __all__ = ["CONNECTIONS", "CONNECTION_TABLE", "ORDER", "FMUS", "RECORD", "string_values",
-           "string_starts", "make_string_master", "as_system_result", "cosimulate_string",
-           "write_string_ssp"]
+           "well_values", "string_starts", "make_string_master", "as_system_result",
+           "cosimulate_string", "write_string_ssp"]

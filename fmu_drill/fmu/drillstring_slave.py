@@ -48,18 +48,28 @@ range is refused with its name logged.
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
 
 from ..errors import ParameterError
+from ..numerics import string_friction as SF
+from ..numerics import string_stepper as W
+from ..numerics.drilling_system import along_hole_weight, well_contact
 from ..numerics.string_kernel import HOOKS, DrillStringModel
 from ..numerics.string_stepper import TOP_VELOCITY, U_OMBOT, U_OMTOP, U_TBOT
-from ..physics.string import DrillString, Material, Section
+from ..physics.string import DrillString, Material, Section, StringPreset
+from ..physics.torque_drag import tension_static
+from ..physics.well import Trajectory, Well
 from ..ranges import STRING
 from .slave import FmuSlave, Var, ranged
 
 N_SECTIONS = 8
+N_STATIONS = int(STRING["n_stations"].hi)  # survey stations the FMU takes
+STATION_FIELDS = ("survey_md", "survey_inc", "survey_azi")
+WELL_FIELDS = ("friction_static", "friction_dynamic", "stribeck_speed", "lumped_length",
+               "wall_wob")
 # defaults: the distributed part of models/presets/strings/well-3km.toml
 _DEFAULT = [(2800.0, 0.127, 0.1086), (170.0, 0.17145, 0.07144)] + [(0.0, 0.127, 0.1086)] * (
     N_SECTIONS - 2)
@@ -92,6 +102,15 @@ _P += [
                         "velocity_init", "force_init", "hook", "mud_density")),
     Var("compiled_kernel", "parameter", "", True, "run the stepper compiled ahead of time "
         "(shipped for the build platform; false or missing: numpy)", type="Boolean"),
+    # the well: survey stations and the wall friction (docs/fmi.md, "The well")
+    _row("n_stations"),
+    *(_row(f, var=f"{f}_{k}", description=f"{STRING[f].description} of survey station {k}")
+      for k in range(1, N_STATIONS + 1) for f in STATION_FIELDS),
+    *(_row(k) for k in WELL_FIELDS),
+    Var("off_bottom", "parameter", "", False, "the bit off bottom: the string hangs from the "
+        "hook at rest axially (the axial family is not stepped), force_bottom 0, hook_load the "
+        "static hook load; torque_bottom stays 0 (no bit) and end_inertia carries the lumped "
+        "BHA", type="Boolean"),
 ]
 _I = [_row(k, "input") for k in ("omega_top", "torque_bottom", "velocity_bottom",
                                   "velocity_hook")]
@@ -114,7 +133,11 @@ _O = [Var("torque_top", "output", "N.m", description="string torque at the surfa
       Var("z_top", "output", "m", description="axial displacement of the top since the start "
           "(down)"),
       Var("z_bottom", "output", "m", description="axial displacement of the bottom since the "
-          "start (down)")]
+          "start (down)"),
+      Var("friction_work", "output", "N.m", description="work dissipated by the wall friction "
+          "since the start, both families [J]"),
+      Var("bottom_stuck", "output", "", False, "the wall friction holds the lowest face at "
+          "rest (off bottom: the bit stuck)", type="Boolean")]
 
 VARIABLES = tuple(_P + _I + _O)
 
@@ -141,6 +164,59 @@ def string_from_values(get) -> DrillString:
                        mud_density=float(get("mud_density")))
 
 
+_STATION = re.compile(r"survey station (\d+)\b.*\b(md|inclination|azimuth|direction)$")
+_FIELD = {"md": "survey_md", "inclination": "survey_inc", "azimuth": "survey_azi",
+          "direction": "survey_inc"}  # (a dogleg over 179 deg: the station's inclination)
+
+
+def survey_from_values(get) -> np.ndarray | None:
+    """The survey stations [md m, inc deg, azi deg] of the parameter values (None:
+    n_stations = 0, a vertical well); ParameterError names the FMU parameter."""
+    n = int(get("n_stations"))
+    if n == 0:
+        return None
+    if n == 1:
+        raise ParameterError("n_stations", n, f"0 (a vertical well) or in [2, {N_STATIONS}]")
+    return np.array([[float(get(f"{f}_{k}")) for f in STATION_FIELDS]
+                     for k in range(1, n + 1)])
+
+
+def preset_from_values(get, string: DrillString) -> StringPreset:
+    """The well of the parameter values as the StringPreset the in-process system computes
+    the wall contact and the hook load of (string, lumped_length, survey and friction);
+    ParameterError names the FMU parameter (e.g. ``survey_inc_3``) and its range."""
+    stations = survey_from_values(get)
+    lumped = float(get("lumped_length"))
+    length = string.length + lumped
+    try:
+        traj = Trajectory.vertical(length) if stations is None else Trajectory(stations)
+    except ParameterError as exc:
+        m = _STATION.search(exc.name)
+        if m is None:
+            raise
+        raise ParameterError(f"{_FIELD[m.group(2)]}_{m.group(1)}", exc.value,
+                             exc.allowed) from None
+    if traj.length < length * (1.0 - 1e-12):
+        n = int(get("n_stations"))
+        raise ParameterError(f"survey_md_{n}", traj.length, f">= {length:g} m (the string's "
+                             "length with lumped_length: the survey must reach the bit)")
+    vs = float(get("stribeck_speed"))
+    well = Well(traj, float(get("friction_static")), float(get("friction_dynamic")),
+                vs if vs > 0.0 else None)
+    return StringPreset("DrillString FMU", "", string, lumped_length=lumped, well=well)
+
+
+def hook_weight(preset: StringPreset, off_bottom: bool) -> float:
+    """The static weight the hook load is measured from [N], as the in-process system
+    (``DrillingSystem.from_preset``) takes it: off bottom the frictionless static hook load,
+    on bottom the along-hole weight of a deviated well, else the string's buoyed weight."""
+    if off_bottom:
+        return float(tension_static(preset, 0.0))
+    if np.any(preset.well.trajectory.stations[:, 1] != 0.0):
+        return along_hole_weight(preset)
+    return preset.string.buoyed_weight()
+
+
 class DrillStringSlave(FmuSlave):
     """pythonfmu slave of the DrillString FMU (the class in models/ only names it)."""
 
@@ -156,6 +232,7 @@ class DrillStringSlave(FmuSlave):
             return msg
         try:
             string = string_from_values(self.__getitem__)
+            preset_from_values(self.__getitem__, string)
         except ParameterError as exc:
             return f"parameter {exc}"
         if int(self["hook"]) == 1 and not string.lines("axial"):
@@ -166,15 +243,25 @@ class DrillStringSlave(FmuSlave):
     # -- hooks ----------------------------------------------------------------------------
     def _create(self) -> None:
         string = string_from_values(self.__getitem__)
+        preset = preset_from_values(self.__getitem__, string)
+        # the face loads as the in-process system computes them (one definition)
+        wall = well_contact(preset, float(self["wall_wob"]))
         cells = int(self["cells"])
         hook = HOOKS[int(self["hook"])]
+        fric = wall is not None
         if string.length > 0.0 and cells > 0:
-            core = DrillStringModel(string, cells=cells, hook=hook)
+            core = DrillStringModel(string, cells=cells, hook=hook, friction=fric)
         else:
-            core = DrillStringModel(string, dt=float(self["dt"]), hook=hook)
+            core = DrillStringModel(string, dt=float(self["dt"]), hook=hook, friction=fric)
+        if fric:
+            wall.apply(core)
+        self._off_bottom = bool(self["off_bottom"])
+        # the face speeds of both families exchanged after each step (drilling_kernel)
+        self._exchange = fric and not self._off_bottom
         core.set_steady(float(self["omega_init"]), float(self["torque_init"]),
                         float(self["velocity_init"]), float(self["force_init"]))
         self.core = core
+        self._vr_work = self._vr["friction_work"]
         vr = self._vr
         self._vr_in = (vr["omega_top"], vr["torque_bottom"], vr["velocity_bottom"],
                        vr["velocity_hook"])
@@ -182,7 +269,7 @@ class DrillStringSlave(FmuSlave):
         self._vr_energy = vr["energy"]
         self._vr_ax = vr["force_bottom"]  # force_bottom, hook_load, velocity_top, z_top, z_bottom
         self._hook_velocity = core.axial.top_kind == TOP_VELOCITY
-        self._weight = string.buoyed_weight()
+        self._weight = hook_weight(preset, self._off_bottom)
         self._use_compiled_kernel()
 
     def _use_compiled_kernel(self) -> None:
@@ -192,6 +279,13 @@ class DrillStringSlave(FmuSlave):
                                                                       "false")
         self.core.torsion.use_kernel(kernel)
         self.core.axial.use_kernel(kernel)
+        self._exchange_fn = W.exchange_lines
+        if kernel is not None:
+            from ..numerics.coupled_aot import load_extension
+            from ..numerics.string_aot import EXT
+
+            fn, _ = load_extension(EXT, "exchange")
+            self._exchange_fn = fn or W.exchange_lines
         self._V = np.zeros(7)
         self.log(f"string stepper: {'compiled ahead of time, ' if kernel else 'plain Python ('}"
                  f"{where}{'' if kernel else ')'}; {self.core.torsion.cells} torsional and "
@@ -209,7 +303,10 @@ class DrillStringSlave(FmuSlave):
         if self._hook_velocity:
             ax.U[U_OMTOP] = vals[i3]
         tor.advance(t_end)
-        ax.advance(t_end)
+        if not self._off_bottom:  # off bottom the string hangs at rest axially
+            ax.advance(t_end)
+            if self._exchange:
+                self._exchange_fn(tor.F, tor.I, ax.F, ax.I)
         return None
 
     def _outputs(self) -> None:
@@ -226,11 +323,21 @@ class DrillStringSlave(FmuSlave):
         m = self.core.axial
         m._outputs(m.F, m.I, V)
         k = self._vr_ax
-        vals[k] = V[5]
-        vals[k + 1] = self._weight - V[0]  # physics.string.hook_load
+        if self._off_bottom:  # drilling_kernel._record: the hook holds it all
+            vals[k] = 0.0
+            vals[k + 1] = self._weight
+        else:
+            vals[k] = V[5]
+            vals[k + 1] = self._weight - V[0]  # physics.string.hook_load
         vals[k + 2] = V[1]
         vals[k + 3] = V[2]
         vals[k + 4] = V[4]
+        w = self._vr_work
+        tor = self.core.torsion
+        vals[w] = self.core.friction_work
+        n = tor.n  # drilling_kernel._off_bottom_row: the lowest face at rest
+        vals[w + 1] = 1.0 if (tor.friction and tor.I[W.I_FRIC] and n > 1
+                              and tor.cell_state[SF.CS_W, n - 1] == 0.0) else 0.0
 
     def _refresh(self, vrs) -> None:
         """The stored energy (a sum over every cell) only when it is read."""
@@ -244,4 +351,5 @@ class DrillStringSlave(FmuSlave):
         self.core.from_bytes(b)
 
 
-__all__ = ["DrillStringSlave", "VARIABLES", "N_SECTIONS", "string_from_values"]
+__all__ = ["DrillStringSlave", "VARIABLES", "N_SECTIONS", "N_STATIONS", "string_from_values",
+           "preset_from_values", "survey_from_values", "hook_weight"]

@@ -2,7 +2,8 @@
 
 Parameters: ``controller`` (0 stiff PI, 1 SoftSpeed, 2 ZTorque) and the fields of
 ``TopDriveParams``, plus ``hold_initial_torque``: at the first step the integrator is
-preloaded with the string torque then received, so that a steady start stays steady.
+preloaded with the string torque then received, so that a steady start stays steady;
+``start_at_rest``: the drive starts at rest (omega 0) instead of at the set-point (a start-up).
 Input: ``tau_string`` [N m].
 Outputs: ``omega_top`` [rad/s], ``tau_motor`` [N m], ``phi_top`` [rad]. The outputs at a
 communication point come from the state; they do not depend directly on the input.
@@ -24,6 +25,8 @@ VARIABLES = (
       for k in ("kp_stiff", "ki_stiff", "k_soft", "f_t", "Jc", "k_zt", "f_hp")),
     Var("hold_initial_torque", "parameter", "", True, "preload the integrator with the string "
         "torque of the first step (steady start)", type="Boolean"),
+    Var("start_at_rest", "parameter", "", False, "start at rest (omega_top 0: a start-up) "
+        "instead of turning at omega_sp", type="Boolean"),
     ranged(TOPDRIVE["tau_string"], "input"),
     Var("omega_top", "output", "rad/s", description="top-drive angular velocity"),
     Var("tau_motor", "output", "N.m", description="motor torque"),
@@ -43,7 +46,7 @@ class TopDriveSlave(FmuSlave):
     def _create(self) -> None:
         p = TopDriveParams(controller=CONTROLLERS[int(self["controller"])],
                            **{k: float(self[k]) for k in _FIELDS})
-        self.core = TopDrive(p)
+        self.core = TopDrive(p, omega0=0.0 if self["start_at_rest"] else None)
         self._fresh = bool(self["hold_initial_torque"])
         self._vr_tau = self._vr["tau_string"]
         self._vr_out = (self._vr["omega_top"], self._vr["tau_motor"], self._vr["phi_top"])
