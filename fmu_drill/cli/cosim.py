@@ -71,6 +71,15 @@ def register(sub) -> None:
                    "(a slow speed at a light weight), the message gives that part")
     c.add_argument("--wob", type=Number(0.0, 1e7, lo_open=True, unit="N"), default=None,
                    help="with --string: weight on bit in (0, 1e7] N (default: the preset's)")
+    c.add_argument("--off-bottom", dest="off_bottom", action="store_true", default=None,
+                   help="with --string: the bit off bottom: TopDrive + DrillString (no DrillBit "
+                   "FMU), the hook holds the string (at rest axially), the bit's lumped "
+                   "inertia is the string's end inertia, the wall friction of the preset's "
+                   "well on (as `fmu-drill string run --off-bottom`); not with --wob")
+    c.add_argument("--start", choices=("steady", "rest"), default=None,
+                   help="with --string: initial state, steady (drilling, or off bottom "
+                   "rotating at the set-point; default) or rest (the top drive and the string "
+                   "at rest: a start-up)")
     c.add_argument("--ssp", type=InFile(".ssp", ".ssd"), default=None, metavar="FILE",
                    help="run this SSP 1.0 system (.ssp archive or .ssd) of any FMI 2.0 "
                    "co-simulation FMUs instead of the built-in system; --t-end defaults to "
@@ -124,7 +133,8 @@ def run_build(args) -> int:
 
 
 # options of the built-in systems that an SSP file defines itself
-NOT_WITH_SSP = ("string", "controller", "preset", "algorithm", "rpm", "wob", "fmus")
+NOT_WITH_SSP = ("string", "controller", "preset", "algorithm", "rpm", "wob", "fmus",
+                "off_bottom", "start")
 
 
 def check_combination(args) -> None:
@@ -132,16 +142,21 @@ def check_combination(args) -> None:
     if args.ssp:
         for name in NOT_WITH_SSP:
             if getattr(args, name) is not None:
-                raise ParameterError(f"--{name}", getattr(args, name), "not given with --ssp "
+                raise ParameterError(f"--{name.replace('_', '-')}", getattr(args, name),
+                                     "not given with --ssp "
                                      "(the SSP file defines its FMUs, their parameters and "
                                      "their coupling)")
         return
     if args.record is not None:
         raise ParameterError("--record", args.record, "given only with --ssp")
     if args.string is None:
-        for name in ("rpm", "wob"):
+        for name in ("rpm", "wob", "off_bottom", "start"):
             if getattr(args, name) is not None:
-                raise ParameterError(name, getattr(args, name), "given only with --string")
+                shown = name if name in ("rpm", "wob") else f"--{name.replace('_', '-')}"
+                raise ParameterError(shown, getattr(args, name), "given only with --string")
+    if args.off_bottom and args.wob is not None:
+        raise ParameterError("--wob", args.wob, "not given with --off-bottom (no weight on "
+                             "the bit)")
 
 
 def run_cosim(args) -> int:
@@ -286,6 +301,10 @@ def check_string_args(args) -> None:
         raise ParameterError("fmus", args.fmus, "a folder with DrillString.fmu too for "
                              "--string (`fmu-drill build --out DIR`)")
     args.string_preset = load_string_preset(args.string)  # once: passed on
+    from ..cosim.string_system import string_values, well_values
+
+    string_values(args.string_preset.string)  # what the DrillString FMU takes (sections,
+    well_values(args.string_preset)  # survey stations): refused before any FMU is built
     lo, hi = string_rpm_range(args.string_preset, args.wob)
     if args.rpm is not None and not lo <= args.rpm <= hi:
         at = f" at --wob {args.wob:g} N" if args.wob is not None else ""
@@ -335,7 +354,9 @@ def run_string(args, t_end: float, step: float, bar, progress) -> int:
             res, summary = cosimulate_string(args.string_preset, args.controller, args.rpm,
                                              args.wob, t_end, step, fmus=args.fmus,
                                              algorithm=args.algorithm, progress=progress,
-                                             record_every=args.record_every, keep=args.keep)
+                                             record_every=args.record_every, keep=args.keep,
+                                             off_bottom=bool(args.off_bottom),
+                                             start=args.start or "steady")
     except CosimError as exc:  # an FMU refused a step: reported naming --step (exit 2)
         raise NumericalError(str(exc)) from None
     finally:
@@ -350,7 +371,9 @@ def run_string(args, t_end: float, step: float, bar, progress) -> int:
 
             plot_string_system(as_system_result(res), out.path(args.plot),
                                title=f"{args.controller}, {args.string}, "
-                               f"{summary['rpm']:g} rpm (three FMUs)")
+                               f"{'off bottom, ' if args.off_bottom else ''}"
+                               f"{summary['rpm']:g} rpm "
+                               f"({'two' if args.off_bottom else 'three'} FMUs)")
             summary["plot"] = args.plot
     if args.json:
         print_json(summary)
