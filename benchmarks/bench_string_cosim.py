@@ -14,8 +14,15 @@
 4. Baseline in the same run: today's two-FMU system (TopDrive + DrillBit, the same bit and
    controller, no string), interleaved with the three-FMU runs (A/B, so that the machine's
    load drifts equally over both): the ratio of their real-time factors.
+5. The deviated J well (``well-j-2500``, 2470 m of string, 486 torsional and 478 axial cells)
+   with the wall friction on every face (its survey and coefficients as DrillString
+   parameters, issue 16 item 10: target >= 40x through the three FMUs), against the same
+   three-FMU system with the friction off (friction_static = friction_dynamic = 0, the same
+   survey), interleaved A/B in the same run, ``--well-t-end`` s each (median of
+   ``--repeat``); and the DrillString FMU alone with and without friction: the cost of the
+   friction per step and per face.
 
-Run: python benchmarks/bench_string_cosim.py [--t-end 100] [--repeat 3]
+Run: python benchmarks/bench_string_cosim.py [--t-end 100] [--repeat 3] [--well-t-end 30]
 """
 
 from __future__ import annotations
@@ -94,12 +101,70 @@ def alone(fmus: dict, starts: dict, name: str, fmu: str, n: int, h: float) -> fl
         return m.run(n * h, h).wall_time / n
 
 
+WELL = "well-j-2500"
+
+
+def _system(fmus, starts):
+    return Master([FmuSpec("topdrive", fmus["TopDrive"], starts["topdrive"]),
+                   FmuSpec("drillstring", fmus["DrillString"], starts["drillstring"]),
+                   FmuSpec("drillbit", fmus["DrillBit"], starts["drillbit"])],
+                  CONNECTIONS, order=ORDER, record=RECORD)
+
+
+def well_runs(fmus: dict, a) -> dict:
+    """Section 5: the J well's three-FMU system with and without the wall friction (A/B,
+    fresh instances each run), and the DrillString FMU alone both ways."""
+    n = round(a.well_t_end / a.step)
+    on = string_starts(WELL, a.controller, step=a.step)
+    off = {k: dict(v) for k, v in on.items()}
+    off["drillstring"].update(friction_static=0.0, friction_dynamic=0.0)
+    walls = {"on": [], "off": []}
+    cells = ""
+    for _ in range(a.repeat):
+        for key, st in (("on", on), ("off", off)):
+            with _system(fmus, st) as m:
+                if not cells:
+                    cells = next((msg for name, _, msg in m.log if name == "drillstring"
+                                  and "cells" in msg), "")
+                walls[key].append(m.run(n * a.step, a.step).wall_time)
+    m_alone = min(n, 10000)
+    alone_on = alone(fmus, on, "drillstring", "DrillString", m_alone, a.step)
+    alone_off = alone(fmus, off, "drillstring", "DrillString", m_alone, a.step)
+    return {"n": n, "walls": walls, "cells": cells, "alone_on": alone_on,
+            "alone_off": alone_off}
+
+
+def report_well(w: dict, a) -> None:
+    med = {k: statistics.median(v) for k, v in w["walls"].items()}
+    rtf = {k: a.well_t_end / v for k, v in med.items()}
+    n = w["n"]
+    faces = None
+    if w["cells"]:  # "...; 486 torsional and 478 axial cells, dt = ..."
+        part = w["cells"].split("; ", 1)[-1].split(" cells")[0].split()
+        faces = int(part[0]) - 1 + int(part[3]) - 1
+    per_face = (w["alone_on"] - w["alone_off"]) / faces * 1e9 if faces else float("nan")
+    print(f"{WELL}, {a.controller}, {a.well_t_end:g} s at h = {a.step:g} s, {n} steps; "
+          f"DrillString: {w['cells'].split('; ', 1)[-1] if w['cells'] else '?'}")
+    for k, label in (("on", "wall friction on every face"), ("off", "friction off")):
+        print(f"  three FMUs, {label}: wall "
+              f"{', '.join(f'{x:.2f}' for x in w['walls'][k])} s (median {rtf[k]:.1f}x)")
+    print(f"  DrillString FMU alone per step: friction on {w['alone_on'] * 1e6:.1f} us, off "
+          f"{w['alone_off'] * 1e6:.1f} us: the friction costs "
+          f"{(w['alone_on'] - w['alone_off']) * 1e6:.1f} us a step, {per_face:.1f} ns per "
+          f"face ({faces} faces, both families, with the exchange)")
+    print(f"J WELL REAL-TIME FACTOR {rtf['on']:7.1f}x   (three FMUs, wall friction on; "
+          f"without it {rtf['off']:.1f}x, ratio {rtf['on'] / rtf['off']:.2f}, same run; "
+          f"target >= 40x: {'met' if rtf['on'] >= 40 else 'NOT met'})")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=100.0, help="simulated seconds (100)")
     ap.add_argument("--step", type=float, default=1e-3, help="communication step (1e-3 s)")
     ap.add_argument("--repeat", type=int, default=3, help="runs of the system (3)")
     ap.add_argument("--controller", default="softspeed", help="controller (softspeed)")
+    ap.add_argument("--well-t-end", type=float, default=30.0,
+                    help="simulated seconds of each J-well run (30; 0: skip section 5)")
     a = ap.parse_args(argv)
     n = round(a.t_end / a.step)
     starts = string_starts(PRESET, a.controller, step=a.step)
@@ -132,6 +197,7 @@ def main(argv=None) -> int:
         per = {name: alone(fmus, starts, name, fmu, m_alone, a.step)
                for name, fmu in (("topdrive", "TopDrive"), ("drillstring", "DrillString"),
                                  ("drillbit", "DrillBit"))}
+        well = well_runs(fmus, a) if a.well_t_end > 0 else None
     rtf = a.t_end / master
     print(f"{PRESET}, {a.controller}, {a.t_end:g} s at h = {a.step:g} s, {n} steps; "
           f"DrillString: {cells.split('; ', 1)[-1] if cells else '?'}")
@@ -156,6 +222,8 @@ def main(argv=None) -> int:
           f"{a.t_end / cpu:.1f}x; target >= 40x: {'met' if rtf >= 40 else 'NOT met'})")
     print(f"MASTER OVERHEAD RATIO {master / bare:7.2f}    (master / bare fmpy loop over the "
           f"same three FMUs, same run; < 1: the master is faster than the bare loop)")
+    if well is not None:
+        report_well(well, a)
     return 0
 
 

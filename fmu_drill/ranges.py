@@ -221,7 +221,7 @@ STRING = _table(  # the distributed string (physics.string, the DrillString FMU,
     Range("survey_md", "m", 0.0, 2e5, 0.0, "measured depth (0 at the first station, strictly "
           "increasing)"),
     Range("survey_inc", "deg", 0.0, 180.0, 0.0, "inclination"),
-    Range("survey_azi", "deg", 0.0, 360.0, 0.0, "azimuth", hi_open=True),
+    Range("survey_azi", "deg", 0.0, 360.0, 0.0, "azimuth (360 is 0)"),
     Range("friction_static", "1", 0.0, 1.0, 0.0, "static Coulomb coefficient of the pipe on "
           "the wall (0: no wall friction)"),
     Range("friction_dynamic", "1", 0.0, 1.0, 0.0, "kinetic Coulomb coefficient of the pipe "

@@ -239,12 +239,15 @@ def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str =
 
 def write_string_ssp(path: str | Path, starts: dict, fmus: str | Path | None = None,
                      t_end: float = 60.0) -> Path:
-    """SSP 1.0 archive of the three-FMU system (the FMUs copied into it)."""
+    """SSP 1.0 archive of the three-FMU system (the FMUs copied into it); of TopDrive +
+    DrillString when ``starts`` has no "drillbit" (off bottom)."""
     d = fmu_dir(fmus, FMUS)
-    return write_system(path, {"topdrive": d / "TopDrive.fmu",
-                               "drillstring": d / "DrillString.fmu",
-                               "drillbit": d / "DrillBit.fmu"}, CONNECTIONS, starts, t_end,
-                        "StringDrillingSystem")
+    files = {"topdrive": d / "TopDrive.fmu", "drillstring": d / "DrillString.fmu"}
+    if "drillbit" not in starts:
+        return write_system(path, files, CONNECTIONS[:2], starts, t_end,
+                            "StringOffBottomSystem")
+    files["drillbit"] = d / "DrillBit.fmu"
+    return write_system(path, files, CONNECTIONS, starts, t_end, "StringDrillingSystem")
 
 
 __all__ = ["CONNECTIONS", "CONNECTION_TABLE", "ORDER", "FMUS", "RECORD", "string_values",
