@@ -340,3 +340,49 @@ def test_exchange_is_exported_by_the_compiled_stepper():
     ext = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ext)
     assert callable(ext.exchange) and callable(ext.advance)
+
+
+def test_pycc_honours_the_numpy_error_model_of_a_called_kernel(tmp_path):
+    """face_pass is ``fmu_drill.jit.njit(numpy_errors=True)`` and reached from the exported
+    ``advance``: numba.pycc compiles a called dispatcher with its own error model (a division
+    by zero gives inf), while a default kernel raises ZeroDivisionError; so the compiled
+    stepper of the FMU has the face pass's numpy error model, as the host's JIT."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        from numba.pycc import CC
+        from fmu_drill.jit import njit
+
+        @njit(numpy_errors=True)
+        def div_np(a, b):
+            return a / b
+
+        @njit
+        def div_py(a, b):
+            return a / b
+
+        def f_np(a, b):
+            return div_np(a, b)
+
+        def f_py(a, b):
+            return div_py(a, b)
+
+        cc = CC("errm_ext")
+        cc.output_dir = "."
+        cc.export("f_np", "f8(f8, f8)")(f_np)
+        cc.export("f_py", "f8(f8, f8)")(f_py)
+        cc.compile()
+        import errm_ext
+        print(errm_ext.f_np(1.0, 0.0))
+        try:
+            errm_ext.f_py(1.0, 0.0)
+        except ZeroDivisionError:
+            print("raised")
+    """)
+    (tmp_path / "errm.py").write_text(code)  # a file: the kernels cache on disk
+    r = subprocess.run([sys.executable, "errm.py"], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.split() == ["inf", "raised"]

@@ -181,13 +181,16 @@ def survey_from_values(get) -> np.ndarray | None:
                      for k in range(1, n + 1)])
 
 
-def preset_from_values(get, string: DrillString) -> StringPreset:
+def preset_from_values(get, string: DrillString) -> StringPreset | None:
     """The well of the parameter values as the StringPreset the in-process system computes
-    the wall contact and the hook load of (string, lumped_length, survey and friction);
+    the wall contact and the hook load of (string, lumped_length, survey and friction); None
+    for a string of zero length without a survey (no well: nothing touches a wall);
     ParameterError names the FMU parameter (e.g. ``survey_inc_3``) and its range."""
     stations = survey_from_values(get)
     lumped = float(get("lumped_length"))
     length = string.length + lumped
+    if stations is None and length <= 0.0:
+        return None
     try:
         traj = Trajectory.vertical(length) if stations is None else Trajectory(stations)
     except ParameterError as exc:
@@ -206,10 +209,13 @@ def preset_from_values(get, string: DrillString) -> StringPreset:
     return StringPreset("DrillString FMU", "", string, lumped_length=lumped, well=well)
 
 
-def hook_weight(preset: StringPreset, off_bottom: bool) -> float:
+def hook_weight(preset: StringPreset | None, off_bottom: bool,
+                string: DrillString) -> float:
     """The static weight the hook load is measured from [N], as the in-process system
     (``DrillingSystem.from_preset``) takes it: off bottom the frictionless static hook load,
     on bottom the along-hole weight of a deviated well, else the string's buoyed weight."""
+    if preset is None:
+        return string.buoyed_weight()
     if off_bottom:
         return float(tension_static(preset, 0.0))
     if np.any(preset.well.trajectory.stations[:, 1] != 0.0):
@@ -245,7 +251,7 @@ class DrillStringSlave(FmuSlave):
         string = string_from_values(self.__getitem__)
         preset = preset_from_values(self.__getitem__, string)
         # the face loads as the in-process system computes them (one definition)
-        wall = well_contact(preset, float(self["wall_wob"]))
+        wall = None if preset is None else well_contact(preset, float(self["wall_wob"]))
         cells = int(self["cells"])
         hook = HOOKS[int(self["hook"])]
         fric = wall is not None
@@ -269,7 +275,7 @@ class DrillStringSlave(FmuSlave):
         self._vr_energy = vr["energy"]
         self._vr_ax = vr["force_bottom"]  # force_bottom, hook_load, velocity_top, z_top, z_bottom
         self._hook_velocity = core.axial.top_kind == TOP_VELOCITY
-        self._weight = hook_weight(preset, self._off_bottom)
+        self._weight = hook_weight(preset, self._off_bottom, string)
         self._use_compiled_kernel()
 
     def _use_compiled_kernel(self) -> None:
