@@ -24,7 +24,15 @@ Variables (SI; value references follow this order):
   ``mud_density`` [kg/m3] (buoyancy: the mean hook load only); ``compiled_kernel``
   (Boolean): run the stepper compiled ahead of time (numba.pycc, shipped for the build
   platform), else the same stepper as plain Python (slower); numba's JIT never runs inside
-  the FMU.
+  the FMU. The well (docs/fmi.md, "The well in the DrillString FMU"): ``n_stations`` (0: a
+  vertical well; else 2..50) and per station k ``survey_md_k`` [m], ``survey_inc_k``,
+  ``survey_azi_k`` [deg]; ``friction_static``, ``friction_dynamic`` (Coulomb coefficients of
+  the pipe on the wall; static 0: no wall friction), ``stribeck_speed`` [m/s] (0: none),
+  ``lumped_length`` [m] (the BHA lumped in the bit model), ``wall_wob`` [N] (the weight on
+  bit of the static tension the normal force is computed for); ``off_bottom`` (Boolean: the
+  axial family not stepped, the string hanging from the hook). The face loads are computed at
+  instantiation by the in-process functions (``drilling_system.well_contact`` ->
+  ``string_wall.set_wall_friction``), the face speeds exchanged after each step.
 * inputs: ``omega_top`` [rad/s] (the top drive's speed), ``torque_bottom`` [N m] (the bit
   model's string torque), ``velocity_bottom`` [m/s] (the bit's axial velocity, DrillBit.rop),
   ``velocity_hook`` [m/s] (hook = 1).
@@ -32,7 +40,8 @@ Variables (SI; value references follow this order):
   ``phi_top``, ``phi_bottom``, ``twist`` [rad], ``energy`` [N m = J] stored in the string
   (both families), ``force_bottom`` [N] (the force on the bit: to DrillBit.wob_in),
   ``hook_load`` [N], ``velocity_top`` [m/s], ``z_top``, ``z_bottom`` [m] (axial
-  displacements since the start, down). Direct feedthrough (declared in ModelStructure):
+  displacements since the start, down), ``friction_work`` [J] (dissipated by the wall
+  friction), ``bottom_stuck`` (Boolean: the lowest face held at rest). Direct feedthrough (declared in ModelStructure):
   ``torque_top`` on ``omega_top`` (and on ``torque_bottom`` for a string of zero length),
   ``omega_bottom`` on ``torque_bottom`` (no end inertia) and on ``omega_top`` (zero length),
   ``force_bottom`` on ``velocity_bottom`` (and ``velocity_hook``), ``hook_load`` and
@@ -268,6 +277,7 @@ class DrillStringSlave(FmuSlave):
                         float(self["velocity_init"]), float(self["force_init"]))
         self.core = core
         self._vr_work = self._vr["friction_work"]
+        self._faces = self._face_slots() if fric else None
         vr = self._vr
         self._vr_in = (vr["omega_top"], vr["torque_bottom"], vr["velocity_bottom"],
                        vr["velocity_hook"])
@@ -277,6 +287,20 @@ class DrillStringSlave(FmuSlave):
         self._hook_velocity = core.axial.top_kind == TOP_VELOCITY
         self._weight = hook_weight(preset, self._off_bottom, string)
         self._use_compiled_kernel()
+
+    def _face_slots(self):
+        """(torsional F, axial F as memoryviews, the slots of each family's dissipated work
+        and of the lowest torsional face's speed): the friction outputs read as scalars."""
+        tor, ax = self.core.torsion, self.core.axial
+
+        def slot(m, row, col):  # cell_state is a view of F: its row-major slot in F
+            g = W.geometry(m.I)
+            return int(g[W.G_CS]) + row * m.n + col
+
+        if tor.n < 2 or not tor.I[W.I_FRIC]:
+            return None  # no face: no friction (the outputs stay 0 and false)
+        return (memoryview(tor.F), memoryview(ax.F), slot(tor, SF.CS_FORCE, 0),
+                slot(ax, SF.CS_FORCE, 0), slot(tor, SF.CS_W, tor.n - 1))
 
     def _use_compiled_kernel(self) -> None:
         from ..numerics.string_aot import load
@@ -338,12 +362,11 @@ class DrillStringSlave(FmuSlave):
         vals[k + 2] = V[1]
         vals[k + 3] = V[2]
         vals[k + 4] = V[4]
-        w = self._vr_work
-        tor = self.core.torsion
-        vals[w] = self.core.friction_work
-        n = tor.n  # drilling_kernel._off_bottom_row: the lowest face at rest
-        vals[w + 1] = 1.0 if (tor.friction and tor.I[W.I_FRIC] and n > 1
-                              and tor.cell_state[SF.CS_W, n - 1] == 0.0) else 0.0
+        if self._faces is not None:  # the dissipated work, the lowest face held at rest
+            ft, fa, kw, kwa, kst = self._faces
+            w = self._vr_work
+            vals[w] = ft[kw] + fa[kwa]  # (StringModel.friction_work of both families)
+            vals[w + 1] = 1.0 if ft[kst] == 0.0 else 0.0  # drilling_kernel._off_bottom_row
 
     def _refresh(self, vrs) -> None:
         """The stored energy (a sum over every cell) only when it is read."""
