@@ -386,3 +386,19 @@ def test_pycc_honours_the_numpy_error_model_of_a_called_kernel(tmp_path):
                        text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.split() == ["inf", "raised"]
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"survey_md_3": 1400.0}, ["survey_md_3", "strictly increasing"]),  # at initialization
+    ({"survey_inc_3": 181.0}, ["survey_inc_3", "[0, 180] deg"]),  # before any FMU starts
+    ({"friction_dynamic": 0.5}, ["friction_dynamic", "friction_static"]),
+])
+def test_bad_well_values_in_an_ssp_file_are_one_line_exit_2(fmus, tmp_path, capsys, change,
+                                                             words):
+    st = string_starts(J, "softspeed")
+    st["drillstring"].update(change)
+    ssp = write_string_ssp(tmp_path / "bad.ssp", st, _dir(fmus), t_end=0.1)
+    rc, _, err = run_cli(["cosim", "--ssp", str(ssp), "--out", str(tmp_path / "o.npz")],
+                         capsys)
+    assert_one_line(rc, err, *words)
+    assert not (tmp_path / "o.npz").exists()
