@@ -14,7 +14,7 @@
 4. Baseline in the same run: today's two-FMU system (TopDrive + DrillBit, the same bit and
    controller, no string), interleaved with the three-FMU runs (A/B, so that the machine's
    load drifts equally over both): the ratio of their real-time factors.
-5. The deviated J well (``well-j-2500``, 2470 m of string, 486 torsional and 478 axial cells)
+5. The deviated J well (``well-j-2500``, 2470 m of string, 777 torsional and 478 axial cells)
    with the wall friction on every face (its survey and coefficients as DrillString
    parameters, issue 16 item 10: target >= 40x through the three FMUs), against the same
    three-FMU system with the friction off (friction_static = friction_dynamic = 0, the same

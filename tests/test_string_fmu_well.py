@@ -140,9 +140,14 @@ def test_fmus_of_the_j_well_equal_the_in_process_system(fmus, off_bottom, start)
     the in-process DrillingSystem.from_preset to 1e-10 of each column's scale, the
     dissipated work too."""
     r, ref, work, s = _both(fmus, J, off_bottom, start, 3.0, 0.0 if off_bottom else 0.3)
+    diffs = {}
     for col in [c for c, _ in COLS] + ["mode"]:
         scale = max(np.max(np.abs(ref[col])), 1.0)
         np.testing.assert_allclose(r[col], ref[col], rtol=0, atol=1e-10 * scale, err_msg=col)
+        diffs[col] = float(np.max(np.abs(r[col] - ref[col])) / scale)
+    print(f"J well, off_bottom={off_bottom}, start={start}: largest difference / scale "
+          + ", ".join(f"{k} {v:.1e}" for k, v in diffs.items())
+          + f"; friction work {work:.6g} J, in process {s.strings.friction_work:.6g} J")
     assert abs(work - s.strings.friction_work) <= 1e-10 * s.strings.friction_work
     assert work > 1e3
     if off_bottom:
