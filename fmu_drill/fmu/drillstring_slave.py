@@ -41,7 +41,8 @@ Variables (SI; value references follow this order):
   (both families), ``force_bottom`` [N] (the force on the bit: to DrillBit.wob_in),
   ``hook_load`` [N], ``velocity_top`` [m/s], ``z_top``, ``z_bottom`` [m] (axial
   displacements since the start, down), ``friction_work`` [J] (dissipated by the wall
-  friction), ``bottom_stuck`` (Boolean: the lowest face held at rest). Direct feedthrough (declared in ModelStructure):
+  friction), ``bottom_stuck`` (Boolean: the lowest face held at rest). Direct
+  feedthrough (declared in ModelStructure):
   ``torque_top`` on ``omega_top`` (and on ``torque_bottom`` for a string of zero length),
   ``omega_bottom`` on ``torque_bottom`` (no end inertia) and on ``omega_top`` (zero length),
   ``force_bottom`` on ``velocity_bottom`` (and ``velocity_hook``), ``hook_load`` and
