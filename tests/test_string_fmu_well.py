@@ -407,3 +407,17 @@ def test_bad_well_values_in_an_ssp_file_are_one_line_exit_2(fmus, tmp_path, caps
                          capsys)
     assert_one_line(rc, err, *words)
     assert not (tmp_path / "o.npz").exists()
+
+
+@pytest.mark.parametrize("preset", ["well-3d-3000", "well-h-3000"])
+@pytest.mark.parametrize("off_bottom, start", [(False, "steady"), (True, "rest")])
+def test_fmus_of_the_3d_and_horizontal_wells_equal_the_in_process_system(fmus, preset,
+                                                                          off_bottom, start):
+    """The 3-D build-and-turn well (its survey from a csv, 10 stations) and the horizontal
+    well (a 1260 m lateral): the same equality, 2 s."""
+    r, ref, work, s = _both(fmus, preset, off_bottom, start, 2.0)
+    for col in [c for c, _ in COLS] + ["mode"]:
+        scale = max(np.max(np.abs(ref[col])), 1.0)
+        np.testing.assert_allclose(r[col], ref[col], rtol=0, atol=1e-10 * scale, err_msg=col)
+    assert abs(work - s.strings.friction_work) <= 1e-10 * s.strings.friction_work
+    assert work > 0.0
