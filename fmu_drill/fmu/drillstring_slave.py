@@ -31,7 +31,7 @@ Variables (SI; value references follow this order):
   ``lumped_length`` [m] (the BHA lumped in the bit model), ``wall_wob`` [N] (the weight on
   bit of the static tension the normal force is computed for); ``off_bottom`` (Boolean: the
   axial family not stepped, the string hanging from the hook). The face loads are computed at
-  instantiation by the in-process functions (``drilling_system.well_contact`` ->
+  instantiation by the in-process functions (``string_wall.well_contact`` ->
   ``string_wall.set_wall_friction``), the face speeds exchanged after each step.
 * inputs: ``omega_top`` [rad/s] (the top drive's speed), ``torque_bottom`` [N m] (the bit
   model's string torque), ``velocity_bottom`` [m/s] (the bit's axial velocity, DrillBit.rop),
@@ -41,7 +41,7 @@ Variables (SI; value references follow this order):
   (both families), ``force_bottom`` [N] (the force on the bit: to DrillBit.wob_in),
   ``hook_load`` [N], ``velocity_top`` [m/s], ``z_top``, ``z_bottom`` [m] (axial
   displacements since the start, down), ``friction_work`` [J] (dissipated by the wall
-  friction), ``bottom_stuck`` (Boolean: the lowest face held at rest). Direct
+  friction), ``bottom_stuck`` (Boolean: the string's bottom at rest). Direct
   feedthrough (declared in ModelStructure):
   ``torque_top`` on ``omega_top`` (and on ``torque_bottom`` for a string of zero length),
   ``omega_bottom`` on ``torque_bottom`` (no end inertia) and on ``omega_top`` (zero length),
@@ -66,9 +66,9 @@ import numpy as np
 from ..errors import ParameterError
 from ..numerics import string_friction as SF
 from ..numerics import string_stepper as W
-from ..numerics.drilling_system import along_hole_weight, well_contact
 from ..numerics.string_kernel import HOOKS, DrillStringModel
 from ..numerics.string_stepper import TOP_VELOCITY, U_OMBOT, U_OMTOP, U_TBOT
+from ..numerics.string_wall import along_hole_weight, well_contact
 from ..physics.string import DrillString, Material, Section, StringPreset
 from ..physics.torque_drag import tension_static
 from ..physics.well import Trajectory, Well
@@ -146,8 +146,8 @@ _O = [Var("torque_top", "output", "N.m", description="string torque at the surfa
           "start (down)"),
       Var("friction_work", "output", "N.m", description="work dissipated by the wall friction "
           "since the start, both families [J]"),
-      Var("bottom_stuck", "output", "", False, "the wall friction holds the lowest face at "
-          "rest (off bottom: the bit stuck)", type="Boolean")]
+      Var("bottom_stuck", "output", "", False, "the string's bottom held at rest (its end "
+          "still or the lowest face held; off bottom: the bit stuck)", type="Boolean")]
 
 VARIABLES = tuple(_P + _I + _O)
 
@@ -367,7 +367,9 @@ class DrillStringSlave(FmuSlave):
             ft, fa, kw, kwa, kst = self._faces
             w = self._vr_work
             vals[w] = ft[kw] + fa[kwa]  # (StringModel.friction_work of both families)
-            vals[w + 1] = 1.0 if ft[kst] == 0.0 else 0.0  # drilling_kernel._off_bottom_row
+            # drilling_kernel._off_bottom_row: the end (the lumped BHA) still, or the lowest
+            # face held
+            vals[w + 1] = 1.0 if vals[lo + 1] == 0.0 or ft[kst] == 0.0 else 0.0
 
     def _refresh(self, vrs) -> None:
         """The stored energy (a sum over every cell) only when it is read."""

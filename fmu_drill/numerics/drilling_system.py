@@ -43,7 +43,7 @@ from ..physics.autodriller import AutodrillerParams
 from ..physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES, SIParams
 from ..physics.string import DrillString, StringPreset, as_preset
 from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams
-from ..physics.torque_drag import static_normal_force, tension_static
+from ..physics.torque_drag import tension_static
 from . import coupled_kernel as K
 from .drillbit_model import N_OUT, DrillBitModel
 from .drilling_kernel import (
@@ -84,7 +84,7 @@ from .drilling_kernel import (
 )
 from .metrics import fundamental_period
 from .string_kernel import DrillStringModel, StringModel, modes
-from .string_wall import WallContact
+from .string_wall import WallContact, along_hole_weight, well_contact
 
 RECORD = ("omega_top", "tau_motor", "torque_top", "omega_string_bottom", "omega_bit",
           "torque_string", "torque_bit", "wob", "rop", "depth", "mode", "force_bottom",
@@ -136,31 +136,6 @@ def preset_system(preset: str | StringPreset, controller: str = "softspeed",
         td["f_t"] = first_mode_hz(string, end_inertia=bitp.I)
     td.update(topdrive or {})
     return p, string, bitp, TopDriveParams(controller=controller, omega_sp=omega, **td)
-
-
-def well_contact(preset: StringPreset, wob: float = 0.0) -> WallContact | None:
-    """The wall contact of a preset's well (None for a frictionless one): the soft-string
-    normal force of the frictionless static tension with the bit carrying ``wob`` [N]
-    (:func:`fmu_drill.physics.torque_drag.static_normal_force`; docs/string.md says why the
-    static profile), the well's coefficients, the preset's lumped length."""
-    well = preset.well
-    if well.frictionless:
-        return None
-    return WallContact(lambda md: static_normal_force(preset, md, wob), well.friction_static,
-                       well.friction_dynamic, well.stribeck_speed or 0.0,
-                       preset.lumped_length)
-
-
-def along_hole_weight(preset: StringPreset) -> float:
-    """The buoyed weight the string's sections hang on the hook with no friction [N]: each
-    section's weight per length times the vertical depth it spans (the hook load's static
-    part; the lumped bottom part is the bit model's)."""
-    traj = preset.well.trajectory
-    s = preset.string
-    tops = np.concatenate([[0.0], np.cumsum([x.length for x in s.sections])])
-    tvd = traj.at(tops).tvd
-    return float(sum(x.buoyed_weight(s.mud_density) / x.length * (tvd[i + 1] - tvd[i])
-                     for i, x in enumerate(s.sections)))
 
 
 def run_window(system, t_end: float, record_every: int = 1, keep: float | None = None,

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError, check_finite
+from ..physics.string import StringPreset
+from ..physics.torque_drag import static_normal_force
 from . import string_friction as SF
 from .string_kernel import DrillStringModel, StringModel
 from .string_stepper import BOT_TORQUE
@@ -169,5 +171,30 @@ def _nearest(md_other: np.ndarray, md: np.ndarray) -> np.ndarray:
     return (k + 1).astype(float)
 
 
-__all__ = ["WallContact", "true_depth", "face_spans", "face_loads", "face_depths",
-           "set_wall_friction"]
+def well_contact(preset: StringPreset, wob: float = 0.0) -> WallContact | None:
+    """The wall contact of a preset's well (None for a frictionless one): the soft-string
+    normal force of the frictionless static tension with the bit carrying ``wob`` [N]
+    (:func:`fmu_drill.physics.torque_drag.static_normal_force`; docs/string.md says why the
+    static profile), the well's coefficients, the preset's lumped length."""
+    well = preset.well
+    if well.frictionless:
+        return None
+    return WallContact(lambda md: static_normal_force(preset, md, wob), well.friction_static,
+                       well.friction_dynamic, well.stribeck_speed or 0.0,
+                       preset.lumped_length)
+
+
+def along_hole_weight(preset: StringPreset) -> float:
+    """The buoyed weight the string's sections hang on the hook with no friction [N]: each
+    section's weight per length times the vertical depth it spans (the hook load's static
+    part; the lumped bottom part is the bit model's)."""
+    traj = preset.well.trajectory
+    s = preset.string
+    tops = np.concatenate([[0.0], np.cumsum([x.length for x in s.sections])])
+    tvd = traj.at(tops).tvd
+    return float(sum(x.buoyed_weight(s.mud_density) / x.length * (tvd[i + 1] - tvd[i])
+                     for i, x in enumerate(s.sections)))
+
+
+__all__ = ["well_contact", "along_hole_weight", "WallContact", "true_depth", "face_spans",
+           "face_loads", "face_depths", "set_wall_friction"]
