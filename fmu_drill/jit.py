@@ -91,17 +91,38 @@ def njit(fn=None, *, inline: bool = False):
                     inline)
 
 
-def _compile(fn, inline: bool):
+NO_NRT: list = []
+"""The functions compiled without reference counting (:func:`instantiate`), for the check
+that none of them returns an array (tests/test_jit_cache.py)."""
+
+
+def _compile(fn, inline: bool, nrt: bool = True):
     if _numba is None or os.environ.get("FMU_DRILL_NO_NUMBA", "").strip() not in ("", "0"):
         return fn
+    opts = dict(cache=True, nogil=True)
     if inline:
-        return _numba.njit(cache=True, nogil=True, inline="always")(fn)
-    return _numba.njit(cache=True, nogil=True)(fn)
+        opts["inline"] = "always"
+    if not nrt:
+        opts["_nrt"] = False
+    out = _numba.njit(**opts)(fn)
+    if not nrt:
+        NO_NRT.append(out)
+    return out
 
 
 def instantiate(fn, namespace: dict, tag: str, inline: bool = False):
     """``fn`` with ``namespace`` as its globals, compiled (:func:`njit`) under the name
     ``<name>__<tag>`` (its own numba cache entry): one instance of a template function. The
     tag hashes the sources the instance compiles (with :func:`kernel_key` when
-    they are the package's)."""
-    return _compile(_renamed(fn, namespace, f"{fn.__qualname__}__{tag}"), inline)
+    they are the package's).
+
+    An instance is compiled without numba's reference counting (NRT, numba's option
+    ``_nrt=False``; numba is pinned to 0.68.x): the templates are the steppers' loops and
+    hooks, which work in place on buffers their caller owns for the whole call, and in them
+    every array argument, copy and inlined call cost a pair of ``NRT_incref``/``NRT_decref``
+    calls, each spilling the live floating-point registers (the coupled kernel spent 42 % of
+    its perf samples in and around them: docs/architecture.md, "Reference counts"). So an
+    instance must not allocate an array (numba refuses to compile it) nor return one (its
+    caller would count a reference it was never given): checked for every compiled
+    signature by tests/test_jit_cache.py through :data:`NO_NRT`."""
+    return _compile(_renamed(fn, namespace, f"{fn.__qualname__}__{tag}"), inline, nrt=False)
