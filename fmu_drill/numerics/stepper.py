@@ -192,20 +192,31 @@ def step(mode, s, et, HT, HY, HFM, HFP, S, FS, P):
     if M.closed(mode):
         return M.closed_step(mode, s, et, t, y0, f0, a0, HT, HY, HFM, HFP, S, FS, P)
     hs = 0.5 * s
-    k2, a2 = M.rhs(mode, t + hs, M.axpy(y0, hs, f0), a0, False, HT, HY, HFM, HFP, S,
-                     FS, P)
-    if not M.valid(a2):
-        return y0, M.zero_f(f0), a2
-    k3, a3 = M.rhs(mode, t + hs, M.axpy(y0, hs, k2), a2, True, HT, HY, HFM, HFP, S,
-                     FS, P)
-    if not M.valid(a3):
-        return y0, M.zero_f(f0), a3
-    k4, a4 = M.rhs(mode, t + s, M.axpy(y0, s, k3), a3, False, HT, HY, HFM, HFP, S,
-                     FS, P)
-    if not M.valid(a4):
-        return y0, M.zero_f(f0), a4
+    # the three stages in one loop: one call site of the model's field (a model inlines it,
+    # and each inlined copy is compiled anew: docs/architecture.md, "Cold compile")
+    k2 = k3 = k4 = f0
+    a = a0
+    for i in range(3):
+        if i == 0:
+            ts = t + hs
+            yi = M.axpy(y0, hs, f0)
+        elif i == 1:
+            ts = t + hs
+            yi = M.axpy(y0, hs, k2)
+        else:
+            ts = t + s
+            yi = M.axpy(y0, s, k3)
+        k, a = M.rhs(mode, ts, yi, a, i == 1, HT, HY, HFM, HFP, S, FS, P)
+        if not M.valid(a):
+            return y0, M.zero_f(f0), a
+        if i == 0:
+            k2 = k
+        elif i == 1:
+            k3 = k
+        else:
+            k4 = k
     ye = M.combine(y0, s, f0, k2, k3, k4)
-    return M.finish(mode, s, et, t, y0, f0, ye, a4, HT, HY, HFM, HFP, S, FS, P)
+    return M.finish(mode, s, et, t, y0, f0, ye, a, HT, HY, HFM, HFP, S, FS, P)
 
 
 # -- events --------------------------------------------------------------------------
