@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 import sys
 
+import numpy as np
+
 from ..jit import njit
 from ..physics.axial import (  # noqa: F401 (re-exported: the model's modes and P layout)
     BANDDOWN,
@@ -96,11 +98,11 @@ EV_COLS = 7  # t, from, to, w1, w2, w2(t - tau), event index
 def delayed(HT, HY, HFM, HFP, S, s):
     """w2(s) on the history (nan outside it); the segment index is kept in S[S_HINT]."""
     n = S[S_N]
-    k = hist_find(HT, 0, n, S[S_HINT], s)
+    k = hist_find(HT, np.int64(0), n, S[S_HINT], s)
     if k < 0:
         return math.nan
     S[S_HINT] = k
-    return hist_value(HT, HY, HFM, HFP, k, s, 1)
+    return hist_value(HT, HY, HFM, HFP, k, s, np.int64(1))
 
 
 # -- the model's state algebra and field ----------------------------------------------------
@@ -161,7 +163,7 @@ def _exact_w1(mode, s, t, w1, w2, k1b, w2e, a, b, HT, HY, HFM, HFP, S, P):
     tau = P[P_TAU]
     if a == 1.0:
         b = friction(mode, w2e, P)
-    D = hist_integral(HT, HY, HFM, HFP, 0, S[S_N], t - tau, t + s - tau, 1)
+    D = hist_integral(HT, HY, HFM, HFP, np.int64(0), S[S_N], t - tau, t + s - tau, np.int64(1))
     w1e = (w1 + D - 0.5 * s * (w2 + w2e) - s * s * (k1b - b) / 12.0) / (1.0 - a * s * s / 12.0)
     return w1e
 
@@ -421,7 +423,7 @@ def compact(HT, HY, HFM, HFP, S, FS, P):
     """Drop history nodes older than t - tau - 2h (keeping one node before it)."""
     n = S[S_N]
     keep_from = HT[n - 1] - P[P_TAU] - 2.0 * P[P_H]
-    k = hist_find(HT, 0, n, 0, keep_from)
+    k = hist_find(HT, np.int64(0), n, np.int64(0), keep_from)
     if k <= 0:
         return False
     S[S_N] = stepper.compact_rows(HT, HY, HFM, HFP, k, n)

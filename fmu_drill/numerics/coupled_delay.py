@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..jit import njit
 from ..physics.laws.base import P_FROZEN, P_LAG, P_OM0, P_TAUN0, P_V0
 from .hermite import hermite_slope, hermite_value, hist_find
@@ -52,7 +54,7 @@ def solve_sigma(HT, HY, HFM, HFP, S, t, phi, P, delayed):  # noqa: C901 - kernel
         s = t - P[P_TAUN0]
         if s > HT[n - 1] + 1e-12 * (1.0 + abs(s)):
             return math.inf
-        k = hist_find(HT, 0, n, S[S_SHINT], s)
+        k = hist_find(HT, np.int64(0), n, S[S_SHINT], s)
         if k < 0:
             return math.nan
         S[S_SHINT] = k
@@ -162,7 +164,7 @@ def surface_node(on_bottom, side, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
     n = S[S_N]
     v0 = P[P_V0]
     om0 = P[P_OM0]
-    rho_d = _hval(HT, HY, HFM, HFP, k, sig, C_RHO)
+    rho_d = _hval(HT, HY, HFM, HFP, k, sig, np.int64(C_RHO))
     rho = rho_d - v0 * (t - sig)
     om = om0 + phip
     if om <= 0.0:
@@ -185,8 +187,8 @@ def surface_node(on_bottom, side, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
             q_d = HFM[j + 1, C_RHO] + v0
             om_d = om0 + HFM[j + 1, C_PHI]
     if not at_node:
-        q_d = _hslope(HT, HY, HFM, HFP, k, sig, C_RHO) + v0  # d(absolute surface)/d sigma
-        om_d = om0 + _hslope(HT, HY, HFM, HFP, k, sig, C_PHI)
+        q_d = _hslope(HT, HY, HFM, HFP, k, sig, np.int64(C_RHO)) + v0  # d(absolute surface)/d sigma
+        om_d = om0 + _hslope(HT, HY, HFM, HFP, k, sig, np.int64(C_PHI))
     if om_d > 1e-3 * om:
         return rho, q_d * om / om_d - v0
     dth = _node_angle(HT, HY, j + 1, om0) - _node_angle(HT, HY, j, om0)

@@ -29,6 +29,8 @@ import math
 import sys
 import types
 
+import numpy as np
+
 from ..jit import instantiate, njit
 from ..physics.laws.base import (
     P_BOUND,
@@ -136,10 +138,10 @@ def record(OUT, S, HT, HY, HFM, HFP, FS, P, k, mode):
     OUT[r, O_WIN] = P[P_WIN]
     # delayed bit speed omega0 + phi'(sigma) and surface speed v0 + rho'(sigma) (Jacobians)
     sig = FS[FS_SIG]
-    j = hist_find(HT, 0, S[S_N], S[S_SHINT], sig)
+    j = hist_find(HT, np.int64(0), S[S_N], S[S_SHINT], sig)
     if j >= 0:
-        OUT[r, O_OMD] = P[P_OM0] + _hslope(HT, HY, HFM, HFP, j, sig, C_PHI)
-        OUT[r, O_VELD] = P[P_V0] + _hslope(HT, HY, HFM, HFP, j, sig, C_RHO)
+        OUT[r, O_OMD] = P[P_OM0] + _hslope(HT, HY, HFM, HFP, j, sig, np.int64(C_PHI))
+        OUT[r, O_VELD] = P[P_V0] + _hslope(HT, HY, HFM, HFP, j, sig, np.int64(C_RHO))
     else:
         OUT[r, O_OMD] = math.nan
         OUT[r, O_VELD] = math.nan
@@ -266,7 +268,7 @@ def evaluate(mode, t, u, up, phip, phi, phit, HT, HY, HFM, HFP, S, P):
     sig = solve_sigma(HT, HY, HFM, HFP, S, t, phi, P, L.DELAYED)
     if not math.isfinite(sig):
         return math.nan, math.nan, math.nan, sig
-    rho_d = _hval(HT, HY, HFM, HFP, S[S_SHINT], sig, C_RHO)
+    rho_d = _hval(HT, HY, HFM, HFP, S[S_SHINT], sig, np.int64(C_RHO))
     D = depth_offset(u, t - sig, rho_d, P)
     upp, phipp = L.accelerations(mode, up, phip, phi, phit, D, P)
     return upp, phipp, D, sig
@@ -373,13 +375,13 @@ def commit(HT, HY, HFM, HFP, S, FS, P, t, yl, fl, yr, fr, aux, mode_left, mode_r
     if on_left:
         rho_l, drho_l = u, upl
     else:
-        rho_l, drho_l = surface_node(False, -1, t, u, upl, phi, phip, sig, HT, HY, HFM, HFP,
-                                     S, P)
+        rho_l, drho_l = surface_node(np.bool_(False), np.int64(-1), t, u, upl, phi, phip, sig,
+                                     HT, HY, HFM, HFP, S, P)
     if on_right:
         rho_r, drho_r = u, up
     else:
-        rho_r, drho_r = surface_node(False, 1, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
-                                     P)
+        rho_r, drho_r = surface_node(np.bool_(False), np.int64(1), t, u, up, phi, phip, sig, HT,
+                                     HY, HFM, HFP, S, P)
     HT[n] = t
     HY[n, C_U] = u
     HY[n, C_UP] = up
@@ -434,11 +436,11 @@ def switch_at_node(et, mode, method, t, sbest, y, f, aux, HT, HY, HFM, HFP, EV, 
         # off bottom from here: the right slope is the carried surface's (with the new phi'),
         # found on the delayed segment of this node's sigma
         k0 = S[S_SHINT]
-        ks = hist_find(HT, 0, n, k0, FS[FS_SIG])
+        ks = hist_find(HT, np.int64(0), n, k0, FS[FS_SIG])
         if ks >= 0:
             S[S_SHINT] = ks
-            HFP[n - 1, C_RHO] = surface_node(False, 1, t, u, up1, phi, phip1, FS[FS_SIG], HT,
-                                             HY, HFM, HFP, S, P)[1]
+            HFP[n - 1, C_RHO] = surface_node(np.bool_(False), np.int64(1), t, u, up1, phi, phip1,
+                                             FS[FS_SIG], HT, HY, HFM, HFP, S, P)[1]
         S[S_SHINT] = k0
     write_event_row(EV, S, t, mode, new, et, u, up, up1, phi, phip1, phit, D0, FS[FS_TAUN])
     return new
@@ -466,7 +468,8 @@ def set_weight(w_in, HT, HY, HFP, S, FS, P):
     HFP[n, C_UP] = a
     HFP[n, C_PHIP] = b
     if step_input and BREAKING_POINTS:
-        push_breaking_point(FS, S, phase_of(HT[n], HY[n, C_PHI], P), 1)  # noqa: F821
+        push_breaking_point(FS, S, phase_of(HT[n], HY[n, C_PHI], P),  # noqa: F821
+                            np.int64(1))
 
 
 # -- instances ------------------------------------------------------------------------------

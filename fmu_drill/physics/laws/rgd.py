@@ -181,8 +181,9 @@ def net_torque(mode, D, phi, phit, P):
     so the bit slips exactly when its slip dynamics would accelerate it forward.
     """
     if mode == AIRSTICK:
-        return accelerations(AIR, -P[P_V0], -P[P_OM0], phi, phit, D, P)[1]
-    return accelerations(SLIDE, -P[P_V0], -P[P_OM0], phi, phit, D, P)[1]
+        return accelerations(np.int64(AIR), -P[P_V0], -P[P_OM0], phi, phit, D, P)[1]
+    # (np.int64: a literal mode would compile accelerations once more for it)
+    return accelerations(np.int64(SLIDE), -P[P_V0], -P[P_OM0], phi, phit, D, P)[1]
 
 
 @njit
@@ -276,7 +277,8 @@ def event_value(et, mode, method, up, phip, phi, phit, D, P):
         tol = 1e-12 * (1.0 + P[P_N] * (P[P_DELTA0] + P[P_LAM]))
         if method == METHOD_SMOOTH and mode == STICK:
             # slip when the smoothed slip dynamics at U' = 0 accelerates the bit forward
-            return tol - accelerations(SMOOTH, -P[P_V0], -P[P_OM0], phi, phit, D, P)[1]
+            return tol - accelerations(np.int64(SMOOTH), -P[P_V0], -P[P_OM0], phi, phit, D,
+                                       P)[1]
         return tol - net_torque(mode, D, phi, phit, P)
     if et == E_F0:
         return F
