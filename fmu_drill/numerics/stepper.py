@@ -193,7 +193,7 @@ def step(mode, s, et, HT, HY, HFM, HFP, S, FS, P):
         return M.closed_step(mode, s, et, t, y0, f0, a0, HT, HY, HFM, HFP, S, FS, P)
     hs = 0.5 * s
     # the three stages in one loop: one call site of the model's field (a model inlines it,
-    # and each inlined copy is compiled anew: docs/architecture.md, "Cold compile")
+    # and each inlined copy is compiled anew: docs/architecture.md 3.1)
     k2 = k3 = k4 = f0
     a = a0
     for i in range(3):
