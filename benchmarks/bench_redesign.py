@@ -16,8 +16,11 @@ Workloads (each timed as the best of a few repetitions inside its process, after
 * cold compile: a copy of the tree's package without any numba cache, in a fresh process:
   the time to the first axial run, the first coupled run and the first system step.
 
-Prints the medians of each tree and the ratios new / baseline (> 1: the new tree is faster;
-for the compile time < 1 is faster). Run from the repository root:
+Prints the medians of each tree and the ratios new / baseline (> 1: the new tree is faster,
+for the compile time too: baseline / new). Measured on 2026-12-24 (two runs of
+``--rounds 2`` against 90ea01b, the 2 cores loaded to 2-4 by other jobs): axial 1.28-1.55,
+coupled 1.45-1.49, well-3km in process 1.32-1.33, three FMUs 1.32-1.36, cold compile 1.06 and
+1.06 (medians; one of the four A/B pairs 0.96). Run from the repository root:
 
     python benchmarks/bench_redesign.py [--baseline-rev 90ea01b] [--rounds 2] [--quick]
 """
