@@ -75,23 +75,20 @@ def _renamed(fn, namespace: dict, qualname: str):
     return g
 
 
-def njit(fn=None, *, inline: bool = False, nrt: bool = True):
+def njit(fn=None, *, inline: bool = False):
     """Compile ``fn`` with numba (cached on disk) when available, else return it unchanged.
 
     ``@njit(inline=True)``: numba inlines the function into every compiled caller (in its
     IR: the same operations, no call). For a small function that a hot loop calls several
     times a step with arrays: each call of a compiled function that is not inlined passes its
     arrays with reference-count calls (the delay solve of the coupled kernel: 1.0 -> 0.8 us a
-    step, docs/coupled-model.md section 7).
-
-    ``@njit(nrt=False)``: compiled without reference counting, as the template instances are
-    (:func:`instantiate`, which says why and what such a function must not do)."""
+    step, docs/coupled-model.md section 7)."""
     if fn is None:
-        return lambda f: njit(f, inline=inline, nrt=nrt)
+        return lambda f: njit(f, inline=inline)
     if _numba is None or os.environ.get("FMU_DRILL_NO_NUMBA", "").strip() not in ("", "0"):
         return fn  # (read at each decoration too: a law plugin imported inside an FMU)
     return _compile(_renamed(fn, fn.__globals__, f"{fn.__qualname__}__k{kernel_key()}"),
-                    inline, nrt)
+                    inline)
 
 
 NO_NRT: list = []
