@@ -36,6 +36,8 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
+import numpy as np
+
 from ..jit import njit
 from ..physics.autodriller import autodriller_step, low_pass
 from ..physics.coupled import P_OMTOP
@@ -153,7 +155,7 @@ def _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC):  # noqa: E741
     if offb:
         _off_bottom_row(ROW, Ft, It)
     else:
-        output_row(HT, HY, FS, S, EV, P, SC, ROW, 0)
+        output_row(HT, HY, FS, S, EV, P, SC, ROW, np.int64(0))  # (a literal: a second compile)
 
 
 @njit(inline=True)
