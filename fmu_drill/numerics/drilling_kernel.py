@@ -158,7 +158,7 @@ def _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC):  # noqa: E741
         output_row(HT, HY, FS, S, EV, P, SC, ROW, np.int64(0))  # (a literal: a second compile)
 
 
-@njit(inline=True)
+@njit  # (not inlined: a small function of its own, compiled once)
 def _autodriller(AD, h, wob, rop, Fa, Ia):  # noqa: E741
     """The block speed of this step from the last step's weight and ROP (low-passed), into
     the axial string's top (hook velocity held over the step)."""

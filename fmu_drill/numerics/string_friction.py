@@ -89,21 +89,18 @@ def _face(x, y, cap, wl, wu, zs, izs):
     return x - 2.0 * d, y - 2.0 * d, w, f
 
 
-@njit(inline=True)
+@njit(numpy_errors=True)  # (not inlined: compiled once for its two call sites)
 def _run(Av, Bv, CAPS, CAPD, W, FF, VO, m, wl, wu, zs, izs, fself, fother, vs, hscale):
     """m faces whose crossing values are the contiguous Av[q] (a entering the lower cell)
     and Bv[q] (b entering the upper cell), with the same impedances and radius (one section,
     or one junction face): their capacities CAPS, CAPD and state W, FF, VO (views of the
     rows of CP and CS). Returns the work per unit time."""
     work = 0.0
-    if vs > 0.0:
-        for q in range(m):
+    for q in range(m):
+        if vs > 0.0:
             cap = _cap(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother, vs) * hscale
-            Av[q], Bv[q], W[q], FF[q] = _face(Av[q], Bv[q], cap, wl, wu, zs, izs)
-            work += FF[q] * W[q]
-        return work
-    for q in range(m):  # branch-free
-        cap = _cap_coulomb(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother) * hscale
+        else:
+            cap = _cap_coulomb(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother) * hscale
         Av[q], Bv[q], W[q], FF[q] = _face(Av[q], Bv[q], cap, wl, wu, zs, izs)
         work += FF[q] * W[q]
     return work

@@ -263,7 +263,7 @@ def _faces(F, I, g, top_val, t_bot):  # noqa: E741
     return w_top0, w_b0, a_n
 
 
-@njit(inline=True)
+@njit  # (not inlined: compiled once, called only with an end inertia and friction on)
 def _end_contact(F, g, h, jb, w_b0, a_n, a_n1, t_bot, zb):
     """The end inertia's speed at the end of the step with its wall contact (capacities in
     column 0 of the friction rows), its work added to the line's."""
