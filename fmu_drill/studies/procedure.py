@@ -31,7 +31,19 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FileFormatError, ParameterError, reading
-from ..numerics.drilling_kernel import A_INT, A_KI, A_KP, A_MODE, A_SP, A_V, A_WMAX, Q_SP
+from ..numerics.drilling_kernel import (
+    A_GW,
+    A_INT,
+    A_KI,
+    A_KP,
+    A_MODE,
+    A_RF,
+    A_SP,
+    A_V,
+    A_WF,
+    A_WMAX,
+    Q_SP,
+)
 from ..numerics.drilling_system import RECORD, DrillingSystem, SystemResult
 from ..physics.autodriller import DEFAULT_GAINS, MODES, AutodrillerParams
 
@@ -145,14 +157,17 @@ def _set_autodriller(sys_: DrillingSystem, s: Step) -> None:
     the integrator re-set so that the block speed is kept)."""
     ad = sys_._ad
     mode = "wob" if s.wob is not None else "rop"
-    sp = s.wob if s.wob is not None else s.rop / 3600.0
-    kp, ki = DEFAULT_GAINS[mode]
-    if MODES[int(ad[A_MODE])] != mode:
-        ad[A_MODE], ad[A_KP], ad[A_KI] = MODES.index(mode), kp, ki
-        ad[A_INT] = ad[A_V] / ki  # the error is not known here: the block speed kept
-    ad[A_SP] = sp
+    ad[A_SP] = s.wob if s.wob is not None else s.rop / 3600.0
     if mode == "rop":
         ad[A_WMAX] = s.wob_max or 1e6
+    if MODES[int(ad[A_MODE])] != mode:
+        kp, ki = DEFAULT_GAINS[mode]
+        ad[A_MODE], ad[A_KP], ad[A_KI] = MODES.index(mode), kp, ki
+        # the new law's error from the filtered measurements, its integrator set so that its
+        # first output is the block speed now (autodriller_step's errors)
+        e = (ad[A_SP] - ad[A_WF] if mode == "wob"
+             else min(ad[A_SP] - ad[A_RF], ad[A_GW] * (ad[A_WMAX] - ad[A_WF])))
+        ad[A_INT] = (ad[A_V] - kp * e) / ki
 
 
 def run_procedure(preset, proc: Procedure, controller: str = "softspeed",
