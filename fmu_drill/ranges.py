@@ -169,7 +169,9 @@ DRILLBIT = _table(  # further DrillBit FMU parameters and inputs
     Range("perturbation", "1", 0.0, 10.0, 0.0, "amplitude factor of the initial history "
           "(0: exact steady drilling)"),
     Range("omega_top", "rad/s", -1e3, 1e3, 6.283, "top-drive angular velocity"),
-    Range("wob_in", "N", 0.0, 1e8, 45e3, "weight on bit (used if wob_from_input)"),
+    Range("wob_in", "N", -1e8, 1e8, 45e3, "the string's force on the bit, down > 0 (used if "
+          "wob_from_input; < 0 the string pulls it: the RGD bit leaves the rock, a law "
+          "without lift-off refuses it)"),
 )
 TOPDRIVE = _table(  # TopDrive FMU (physics.topdrive.TopDriveParams); defaults there
     Range("controller", "1", 0, 2, 1, "controller: 0 stiff PI, 1 SoftSpeed, 2 ZTorque",

@@ -89,6 +89,69 @@ def test_on_bottom_procedure_steps_the_weight(jwell, tmp_path):
     assert r["depth"][-1] > r["depth"][0]
 
 
+LIFT = """
+[procedure]
+bottom = "on"
+[[step]]
+name = "drill"
+duration = 10.0
+rpm = 100.0
+[[step]]
+name = "pick up"
+duration = 6.0
+block_speed = -300.0
+[[step]]
+name = "hold"
+duration = 6.0
+block_speed = 0.0
+[[step]]
+name = "lower to tag"
+duration = 20.0
+block_speed = 90.0
+[[step]]
+name = "put on weight"
+duration = 10.0
+wob = 60e3
+"""
+
+
+def test_a_string_picked_up_lifts_the_bit_and_lowered_again_it_tags_where_it_left(
+        tmp_path, capsys):
+    """Drilling the J well, the block picked up at 300 m/h: the string pulls the bit off the
+    rock (the rock's force on the bit is never negative; the string's is, while it pulls),
+    the bit hangs above the bottom; lowered, it lands on the rock surface it left (within a
+    revolution's cut of its deepest point) and drills on under the autodriller."""
+    f = _write(tmp_path, LIFT)
+    png = tmp_path / "lift.png"
+    rc, out, err = run_cli(["string", "run", "--preset", "well-j-2500", "--procedure", str(f),
+                            "--plot", str(png), "--json"], capsys)
+    assert rc == 0, err
+    steps = {s["name"]: s for s in json.loads(out)["steps"]}
+    assert steps["drill"]["off_bottom_fraction"] == 0.0
+    assert steps["pick up"]["off_bottom_fraction"] == 1.0 and steps["pick up"]["wob"] == 0.0
+    assert steps["hold"]["off_bottom_fraction"] == 1.0
+    assert steps["pick up"]["block_speed_m_per_h"] == pytest.approx(-300.0)
+    assert steps["put on weight"]["off_bottom_fraction"] < 0.1
+    assert steps["put on weight"]["wob"] > 30e3 and steps["put on weight"]["rop_m_per_h"] > 5.0
+    assert png.stat().st_size > 20_000
+
+    from fmu_drill.physics.coupled import OFF_BOTTOM_MODES
+
+    r, starts = run_procedure(load_string_preset("well-j-2500"),
+                              load_procedure(f))
+    assert np.min(r["wob"]) >= 0.0  # the rock never pulls
+    lifting = (r.t > 10.0) & (r.t < 16.0)
+    assert np.min(r["force_bottom"][lifting]) < 0.0  # the string does, picking up
+    off = np.isin(r["mode"], OFF_BOTTOM_MODES)
+    assert np.all(off[(r.t > 13.0) & (r.t <= starts[3])])  # off bottom (after some bounces)
+    deepest = float(np.max(r["depth"][r.t <= starts[3]]))
+    assert float(np.min(r["depth"])) < deepest - 0.2  # it hung 0.2 m and more above
+    k_land = int(np.argmax(~off & (r.t > starts[3])))  # back on the rock, lowered
+    assert starts[3] < r.t[k_land] < starts[4]
+    rev_cut = float(np.mean(r["rop"][r.t < 10.0])) * 60.0 / 100.0  # [m] per revolution
+    assert deepest - rev_cut - 1e-3 < r["depth"][k_land] < deepest + 1e-3
+
+
 def test_the_command_writes_the_figure_and_the_steps(tmp_path, capsys):
     f = _write(tmp_path, OFF)
     png = tmp_path / "p.png"
@@ -115,8 +178,12 @@ BAD = [
     ("[procedure]\nbottom = 'on'\n[[step]]\nduration = 5.0\nrpm = 60.0\nwob_max = 4e4\n",
      ("step 1", "wob_max")),
     ("[procedure]\nbottom = 'on'\n[[step]]\nduration = 5.0\n", ("step 1", "rpm")),
-    ("[procedure]\nbottom = 'on'\n[[step]]\nduration = 5.0\nrpm = 60.0\n[[step]]\n"
-     "duration = 5.0\nrpm = 0.0\n", ("rpm",)),
+    ("[procedure]\nbottom = 'on'\n[[step]]\nduration = 5.0\nrpm = 0.0\n", ("step 1", "rpm")),
+    ("[[step]]\nduration = 5.0\nblock_speed = -60.0\n", ("step 1", "block_speed")),  # off
+    ("[procedure]\nbottom = 'on'\n[[step]]\nduration = 5.0\nrpm = 60.0\n"
+     "block_speed = 5000.0\n", ("step 1", "block_speed", "3600")),
+    ("[procedure]\nbottom = 'on'\n[[step]]\nduration = 5.0\nrpm = 60.0\nwob = 4e4\n"
+     "block_speed = -60.0\n", ("step 1", "wob and block_speed")),
     ("[procedure]\nbottom = 'sideways'\n[[step]]\nduration = 5.0\n", ("bottom",)),
     ("[procedure]\nspeed = 3\n[[step]]\nduration = 5.0\n", ("procedure", "speed")),
     ("[[step]]\nduration = 6000.0\n[[step]]\nduration = 6000.0\n", ("duration",)),

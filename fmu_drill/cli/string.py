@@ -289,6 +289,7 @@ def run_procedure_cli(args) -> int:
     second half; the figure with ``--plot``."""
     import numpy as np
 
+    from ..physics.coupled import OFF_BOTTOM_MODES
     from ..physics.string import load_string_preset
     from ..studies.procedure import load_procedure, run_procedure
 
@@ -308,21 +309,28 @@ def run_procedure_cli(args) -> int:
     for s, a, b in zip(proc.steps, starts, ends, strict=True):
         m = (res.t >= a + 0.5 * (b - a)) & (res.t <= b)
         mean = {k: float(np.mean(res[k][m])) for k in ("omega_top", "omega_bit",
-                                                        "torque_top", "force_bottom",
-                                                        "hook_load", "rop")}
+                                                        "torque_top", "force_bottom", "wob",
+                                                        "hook_load", "rop", "block_velocity")}
         steps.append({"name": s.name, "t_start": a, "t_end": b,
                       "rpm": mean["omega_top"] * 30 / math.pi,
                       "bit_rpm": mean["omega_bit"] * 30 / math.pi,
-                      "surface_torque": mean["torque_top"], "wob": mean["force_bottom"],
-                      "hook_load": mean["hook_load"], "rop_m_per_h": mean["rop"] * 3600})
+                      "surface_torque": mean["torque_top"], "wob": mean["wob"],
+                      "force_bottom": mean["force_bottom"],
+                      "hook_load": mean["hook_load"], "rop_m_per_h": mean["rop"] * 3600,
+                      "block_speed_m_per_h": mean["block_velocity"] * 3600,
+                      "off_bottom_fraction": float(np.mean(np.isin(res["mode"][m],
+                                                                   OFF_BOTTOM_MODES)))})
     k = res.t.size // 2
     tq = res["torque_top"][k:]
     out = {"preset": args.preset, "procedure": args.procedure, "controller": args.controller,
            "bottom": proc.bottom, "duration": proc.duration,
            "surface_torque_mean": float(np.mean(tq)), "surface_torque_max": float(tq.max()),
            "hook_load_mean": float(np.mean(res["hook_load"][k:])), "steps": steps,
-           "units": {"rpm": "rpm", "surface_torque": "N m", "wob": "N", "hook_load": "N",
-                     "rop_m_per_h": "m/h", "t_start": "s", "t_end": "s"},
+           "units": {"rpm": "rpm", "surface_torque": "N m", "wob": "N (the rock's force on "
+                     "the bit, never < 0)", "force_bottom": "N (the string's force on the "
+                     "bit, < 0 pulling)", "hook_load": "N", "rop_m_per_h": "m/h",
+                     "block_speed_m_per_h": "m/h (down > 0)", "off_bottom_fraction": "1",
+                     "t_start": "s", "t_end": "s"},
            "wall_time": res.wall_time}
     if args.plot:
         from ..plotting.procedure import plot_procedure

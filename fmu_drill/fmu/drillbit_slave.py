@@ -182,7 +182,8 @@ class DrillBitSlave(FmuSlave):
         fast = self._fast
         if fast is not None and fast[1].status == 0:  # not stopped (ST_UNBOUNDED)
             w, wob, use = vals[a], vals[b], bool(vals[c])
-            if math.isfinite(w) and (not use or (math.isfinite(wob) and wob >= 0.0)):
+            if math.isfinite(w) and (not use or (math.isfinite(wob)
+                                                 and (wob >= 0.0 or core.lifts_off))):
                 # the step, the inputs (DrillBitModel.set_inputs' checks made here) and the
                 # outputs into the value array in one compiled call (drillbit_model.step_row)
                 fn, it, sc, v, lo, nev, tev = fast

@@ -27,8 +27,8 @@ import math
 import numpy as np
 
 from ..jit import njit
-from ..physics.laws.base import P_FROZEN, P_LAG, P_OM0, P_TAUN0, P_V0
-from .hermite import hermite_slope, hermite_value, hist_find
+from ..physics.laws.base import P_DELTA0, P_FROZEN, P_LAG, P_OM0, P_TAUN0, P_V0
+from .hermite import hermite_curvature, hermite_slope, hermite_value, hist_find
 from .hermite import hist_slope as _hslope
 from .hermite import hist_value as _hval
 from .stepper import S_HINT, S_N
@@ -164,11 +164,13 @@ def surface_node(on_bottom, side, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
     n = S[S_N]
     v0 = P[P_V0]
     om0 = P[P_OM0]
+    om = om0 + phip
+    if om <= 0.0:  # the bit does not turn: the surface under it does not change (the last
+        # node's: the carried surface if it stopped off bottom, the bit path if it was
+        # pulled up from a stuck rest)
+        return HY[n - 1, C_RHO] - v0 * (t - HT[n - 1]), -v0
     rho_d = _hval(HT, HY, HFM, HFP, k, sig, np.int64(C_RHO))
     rho = rho_d - v0 * (t - sig)
-    om = om0 + phip
-    if om <= 0.0:
-        return rho, -v0  # the bit does not turn: the surface under it does not change
     xd = om0 * t + phi - P[P_LAG]
     tol = 2.0 * bp_tol(xd)
     j = k
@@ -196,6 +198,33 @@ def surface_node(on_bottom, side, t, u, up, phi, phip, sig, HT, HY, HFM, HFP, S,
         return rho, -v0
     r_th = (HY[j + 1, C_RHO] + v0 * HT[j + 1] - HY[j, C_RHO] - v0 * HT[j]) / dth
     return rho, r_th * om - v0
+
+
+@njit
+def surface_motion(HT, HY, HFM, HFP, k, sig, up, phip, D, P):
+    """The motion of the rock surface under the blade, for a bit that rides it (d = 0):
+    (A, K, d, d') with the surface's absolute depth S(t) = R(sigma(t)), R = rho + v0 sigma
+    the surface the previous blade left, so that S'' = A + K phi''(t) (sigma' = om/om_d,
+    om_d the bit speed at sigma, and sigma'' = phi''/om_d - om^2 om_d'/om_d^3), d the depth
+    of cut and d' = u' + v0 - S' its rate. Segment k of the history holds sigma."""
+    v0 = P[P_V0]
+    om0 = P[P_OM0]
+    t0 = HT[k]
+    t1 = HT[k + 1]
+    r_s = hermite_slope(t0, t1, HY[k, C_RHO], HFP[k, C_RHO], HY[k + 1, C_RHO],
+                        HFM[k + 1, C_RHO], sig) + v0
+    r_ss = hermite_curvature(t0, t1, HY[k, C_RHO], HFP[k, C_RHO], HY[k + 1, C_RHO],
+                             HFM[k + 1, C_RHO], sig)
+    om_d = om0 + hermite_value(t0, t1, HY[k, C_PHIP], HFP[k, C_PHIP], HY[k + 1, C_PHIP],
+                               HFM[k + 1, C_PHIP], sig)
+    om_ds = hermite_slope(t0, t1, HY[k, C_PHIP], HFP[k, C_PHIP], HY[k + 1, C_PHIP],
+                          HFM[k + 1, C_PHIP], sig)
+    om = om0 + phip
+    if om_d <= 1e-9 * om0:  # the previous pass stood still here: a step of the surface
+        return 0.0, 0.0, D + P[P_DELTA0], up + v0
+    sp = om / om_d
+    a = r_ss * sp * sp - r_s * om * om * om_ds / (om_d * om_d * om_d)
+    return a, r_s / om_d, D + P[P_DELTA0], up + v0 - r_s * sp
 
 
 @njit(inline=True)  # every step, in the breaking-point tests

@@ -58,6 +58,7 @@ from .coupled_delay import (  # noqa: F401 (the model's namespace: the templates
     depth_offset,
     phase_of,
     solve_sigma,
+    surface_motion,
     surface_node,
 )
 from .hermite import hist_find
@@ -120,6 +121,8 @@ O_MODE, O_TAUN, O_SIG, O_D, O_OMTOP, O_WIN, O_OMD, O_VELD = range(1 + 3 * NC, OU
 EV_COLS = 12  # t, from, to, type, u, u'(before), u'(after), phi, phi', phi_top, D, tau_n
 
 L = None  # the law's kernel module of an instance (see instance); the templates use it
+RIDE = -1  # the law's mode riding the rock (its motion from surface_motion), -1: none
+P_RIDE = 0  # its first P slot
 
 
 @njit
@@ -268,10 +271,39 @@ def evaluate(mode, t, u, up, phip, phi, phit, HT, HY, HFM, HFP, S, P):
     sig = solve_sigma(HT, HY, HFM, HFP, S, t, phi, P, L.DELAYED)
     if not math.isfinite(sig):
         return math.nan, math.nan, math.nan, sig
-    rho_d = _hval(HT, HY, HFM, HFP, S[S_SHINT], sig, np.int64(C_RHO))
+    if L.held(mode) == 2:
+        # the rotation held off bottom: the blade stays at one angle, over the surface the
+        # last node left there (coupled_delay.surface_node), so the depth of cut is taken
+        # from that surface, not from the one a blade earlier (they differ after the string
+        # pulled a stuck bit up out of its cut: it lands where it left)
+        m = S[S_N] - 1
+        rho_d = HY[m, C_RHO] + P[P_V0] * (HT[m] - sig)
+    else:
+        rho_d = _hval(HT, HY, HFM, HFP, S[S_SHINT], sig, np.int64(C_RHO))
     D = depth_offset(u, t - sig, rho_d, P)
+    if mode == RIDE:  # the law's mode riding the rock surface: its motion into P
+        _ride_motion(HT, HY, HFM, HFP, S[S_SHINT], sig, up, phip, phi - phit, D, P)
     upp, phipp = L.accelerations(mode, up, phip, phi, phit, D, P)
     return upp, phipp, D, sig
+
+
+@template
+def _ride_motion(HT, HY, HFM, HFP, k, sig, up, phip, tw, D, P):
+    """The surface's motion under a riding blade and the string's twist tw into P's riding
+    slots (a law's RIDE mode and its transitions read them: coupled_delay.surface_motion)."""
+    (P[P_RIDE], P[P_RIDE + 1], P[P_RIDE + 2], P[P_RIDE + 3]) = surface_motion(
+        HT, HY, HFM, HFP, k, sig, up, phip, D, P)
+    P[P_RIDE + 4] = tw
+
+
+@template
+def _ride_at(HT, HY, HFM, HFP, S, sig, up, phip, tw, D, P):
+    """:func:`_ride_motion` at an event point (delayed time sig: its segment found from the
+    hint), before the law's transition there, which may enter the riding mode."""
+    n = S[S_N]
+    k = hist_find(HT, np.int64(0), n, S[S_SHINT], sig)
+    if k >= 0 and k < n - 1:
+        _ride_motion(HT, HY, HFM, HFP, k, sig, up, phip, tw, D, P)
 
 
 @template(inline=True)
@@ -328,6 +360,8 @@ def max_step(mode, method, t, y, f, aux, HT, HY, HFM, HFP, S, FS, P):
 
 @template  # every step: see jit.njit
 def event_value(et, mode, method, y, f, aux, P):
+    if mode == RIDE:  # riding: the contact force follows from u'' at this state
+        P[P_RIDE + 5] = f[1]
     return L.event_value(et, mode, method, y[1], y[3], y[2], y[4], aux[0], P)
 
 
@@ -347,6 +381,8 @@ def bp_carry(mode):
 def transition(et, mode, method, t, y, f, aux, HT, HY, HFM, HFP, S, FS, P):
     """(new mode, state and right derivatives) after event et at (t, y): the law's new
     mode and snapped u'; a held rotation starts at phi' = -omega0."""
+    if RIDE >= 0:  # the surface's motion here, for a transition into riding
+        _ride_at(HT, HY, HFM, HFP, S, aux[1], y[1], y[3], y[2] - y[4], aux[0], P)
     new, snap = L.transition(et, mode, method, y[1], aux[0], P)
     up1 = y[1] if math.isnan(snap) else snap
     phip1 = -P[P_OM0] if L.held(new) != 0 else y[3]
@@ -419,6 +455,8 @@ def switch_at_node(et, mode, method, t, sbest, y, f, aux, HT, HY, HFM, HFP, EV, 
     n = S[S_N]
     u, up, phi, phip, phit = y
     D0 = aux[0]
+    if RIDE >= 0:
+        _ride_at(HT, HY, HFM, HFP, S, FS[FS_SIG], up, phip, phi - phit, D0, P)
     new, snap = L.transition(et, mode, method, up, D0, P)
     up1 = up if math.isnan(snap) else snap
     phip1 = -P[P_OM0] if L.held(new) != 0 else phip
@@ -502,6 +540,10 @@ def instance(law) -> types.ModuleType:
     sys.modules[G.__name__] = G  # (numba's disk cache imports a function's module by name)
     G.L = law.kernel
     G.law = law
+    # a law's mode riding the rock surface and its P slots (coupled_delay.surface_motion's
+    # motion, then u''), or none (-1)
+    G.RIDE = int(getattr(law.kernel, "RIDE", -1))
+    G.P_RIDE = int(getattr(law.kernel, "P_RIDE", 0))
     tag = f"{safe}_{source_key(*_SOURCES, *law_sources(law))}"
     for name, (fn, inline) in TEMPLATES.items():
         setattr(G, name, instantiate(fn, G.__dict__, tag, inline))

@@ -183,6 +183,9 @@ class DrillBitModel:
     def __init__(self, params, friction: str = "filippov", h: float | None = None,
                  perturbation: float = 0.0):
         self.law = law = law_of(params)
+        # whether the bit can leave the rock (the law has off-bottom modes): then a negative
+        # weight, the string pulling it up, is a motion, not an error
+        self.lifts_off = bool(law.off_bottom_modes)
         if not isinstance(params, law.si_class):
             raise ParameterError("params", type(params).__name__, f"the SI parameters of the "
                                  f"{law.name} law ({law.si_class.__name__})")
@@ -240,8 +243,9 @@ class DrillBitModel:
         self._omega_top = omega_top
         if wob is not None:
             wob = check_finite("wob", wob)
-            if wob < 0.0:
-                raise ParameterError("wob", wob, ">= 0 N")
+            if wob < 0.0 and not self.lifts_off:
+                raise ParameterError("wob", wob, f">= 0 N (the {self.law.name} law has no "
+                                     "lift-off: its bit cannot leave the rock)")
             self._integ.set_weight((wob - p.W0) / p.W_scale)
             self._wob = self.sc[SC_WOB] = wob
 

@@ -88,7 +88,7 @@ N_FX = 4
 (A_ON, A_MODE, A_INT, A_SP, A_KP, A_KI, A_VMIN, A_VMAX, A_WMAX, A_GW, A_V, A_ROP, A_TF,
  A_WF, A_RF) = range(15)
 N_AD = 15
-ST_BAD_WOB = -100  # the axial string pulls the bit (weight < 0): refused (DrillBitModel)
+ST_BAD_WOB = -100  # (no longer returned: the RGD bit lifts off when the string pulls it)
 # the bit's outputs used (drillbit_model.OUTPUT_UNITS): omega_bit, torque_string,
 # torque_bit, wob, rop, depth, mode
 O_OMEGA, O_TSTRING, O_TBIT, O_WOB, O_ROP, O_DEPTH, O_MODE = 0, 1, 2, 3, 5, 6, 12
@@ -190,10 +190,9 @@ def _strings(X, Q, ctrl, h, t1, Ft, It, Fa, Ia, FX, P, ts, axial, wall):  # noqa
 
 @njit(inline=True)
 def _weight(FX, Fa, Ia, HT, HY, HFP, S, FS, P, SC):  # noqa: E741
-    """The axial string's force on the bit as the bit's weight; ST_BAD_WOB when it pulls."""
+    """The axial string's force on the bit as the bit's weight (< 0: the string pulls the bit
+    up; the RGD bit leaves the rock: its lift-off events)."""
     FX[F_WOB] = bottom_torque(Fa, Ia)
-    if FX[F_WOB] < 0.0:
-        return ST_BAD_WOB
     K.set_weight((FX[F_WOB] - SC[SC_W0]) / SC[SC_WSC], HT, HY, HFP, S, FS, P)
     SC[SC_WOB] = FX[F_WOB]
     return K.ST_DONE

@@ -37,9 +37,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ParameterError, check_positive
+from ..errors import ParameterError, check_finite, check_positive
 from ..jit import ENABLED as NUMBA
-from ..physics.autodriller import AutodrillerParams
+from ..physics.autodriller import DEFAULT_GAINS, MODES, AutodrillerParams
 from ..physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES, SIParams
 from ..physics.string import DrillString, StringPreset, as_preset
 from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams
@@ -286,8 +286,51 @@ class DrillingSystem:
 
     @property
     def block_velocity(self) -> float | None:
-        """The autodriller's block speed now [m/s] (down > 0), None without one."""
+        """The block speed now [m/s] (down > 0): the autodriller's, or the one held by
+        :meth:`hold_block_velocity`; None without an autodriller."""
         return float(self._ad[A_V]) if self.autodriller is not None else None
+
+    def hold_block_velocity(self, v: float) -> None:
+        """Release the autodriller and move the block at ``v`` [m/s] (down > 0, < 0 picks the
+        string up; |v| <= 1 m/s) from the next step on, the driller's hand on the brake:
+        lowering to tag bottom, picking up off bottom (the bit lifts off when the string
+        pulls it). :meth:`engage_autodriller` gives the block back to the autodriller."""
+        if self.autodriller is None:
+            raise ParameterError("block velocity", v, "a system with an autodriller (it moves "
+                                 "the block: hook velocity held)")
+        v = check_finite("block velocity", v)
+        if abs(v) > 1.0:
+            raise ParameterError("block velocity", v, "in [-1, 1] m/s (down > 0)")
+        self._ad[A_ON] = 0.0
+        self._ad[A_V] = v
+        self.strings.axial.set_inputs(omega_top=v)
+
+    def engage_autodriller(self, mode: str, setpoint: float, wob_max: float | None = None
+                           ) -> None:
+        """The autodriller holds ``setpoint`` (mode "wob" [N] or "rop" [m/s]; ``wob_max`` [N]
+        the weight limit of the ROP mode) from the next step, bumplessly: on a change of mode
+        or after the block was held by hand, its filters restart at the measurements of the
+        last step and its integrator is set so that its first block speed is the one now."""
+        if self.autodriller is None:
+            raise ParameterError("autodriller", mode, "a system built with an autodriller")
+        ad = self._ad
+        if mode not in MODES:
+            raise ParameterError("autodriller mode", mode, " or ".join(MODES))
+        ad[A_SP] = check_finite("autodriller set-point", setpoint)
+        if mode == "rop":
+            ad[A_WMAX] = 1e6 if wob_max is None else wob_max
+        fresh = ad[A_ON] == 0.0 or MODES[int(ad[A_MODE])] != mode
+        if not fresh:
+            return
+        if ad[A_ON] == 0.0:  # held by hand until now: the filters restart here
+            ad[A_WF] = self._FX[F_WOB] if self.axial is not None else 0.0
+            ad[A_RF] = ad[A_ROP]
+        kp, ki = DEFAULT_GAINS[mode]
+        ad[A_ON], ad[A_MODE], ad[A_KP], ad[A_KI] = 1.0, MODES.index(mode), kp, ki
+        # the new law's error from the filtered measurements (autodriller_step's errors)
+        e = (ad[A_SP] - ad[A_WF] if mode == "wob"
+             else min(ad[A_SP] - ad[A_RF], ad[A_GW] * (ad[A_WMAX] - ad[A_WF])))
+        ad[A_INT] = (ad[A_V] - kp * e) / ki
 
     @property
     def _tau_top(self) -> float:

@@ -50,6 +50,17 @@ def hermite_slope(t0, t1, y0, f0, y1, f1, t):
 
 
 @njit
+def hermite_curvature(t0, t1, y0, f0, y1, f1, t):
+    """Second derivative at ``t`` of the same cubic."""
+    h = t1 - t0
+    if h <= 0.0:
+        return 0.0
+    th = (t - t0) / h
+    return ((12.0 * th - 6.0) * (y0 - y1) / (h * h) + ((6.0 * th - 4.0) * f0
+            + (6.0 * th - 2.0) * f1) / h)
+
+
+@njit
 def _hermite_antideriv(th, h, y0, f0, y1, f1):
     th2 = th * th
     th3 = th2 * th

@@ -27,10 +27,18 @@ def plot_procedure(res, starts, names, path, title: str = "") -> None:
     hook = np.asarray(res["hook_load"], dtype=float)
     ax[2].plot(t, hook / 1e3, lw=0.8, color="C4")
     ax[2].set_ylabel("hook load [kN]")
-    ax[3].plot(t, res["force_bottom"] / 1e3, lw=0.8, color="C3")
-    ax[3].set_ylabel("weight on bit [kN]")
-    ax[4].plot(t, res["depth"], lw=0.8, color="C2")
+    ax[3].plot(t, res["force_bottom"] / 1e3, lw=0.6, color="0.55",
+               label="string on bit (< 0 pulling)")
+    ax[3].plot(t, res["wob"] / 1e3, lw=0.8, color="C3", label="rock on bit (WOB)")
+    ax[3].set_ylabel("force on bit [kN]")
+    ax[3].legend(loc="upper right", fontsize=8)
+    ax[4].plot(t, res["depth"], lw=0.8, color="C2", label="bit depth")
     ax[4].set_ylabel("bit depth [m]\n(from the start)")
+    ax[4].invert_yaxis()  # deeper down
+    if "block_velocity" in res.data:
+        b = ax[4].twinx()
+        b.plot(t, np.asarray(res["block_velocity"]) * 3600.0, lw=0.8, color="C1", ls="--")
+        b.set_ylabel("block speed [m/h]\n(dashed, down > 0)", color="C1")
     ax[4].set_xlabel("time [s]")
     for a in ax:
         for s in starts[1:]:

@@ -13,11 +13,14 @@ that hold from its start (``rpm`` ramps linearly over the step from the value be
     [[step]]
     duration = 30.0         # hold
 
-On bottom the weight or the rate of penetration is the autodriller's set-point: ``wob`` [N]
-or ``rop`` [m/h] (one of them per step; ``wob_max`` [N] limits the weight in ROP mode), held
-from the step's start. The bit stays on or off bottom for the whole procedure: lifting it off
-and tagging bottom again need the bit's lift-off, which the bit model does not have yet (a
-procedure that changes ``bottom`` is refused naming the step). Every key is checked before any
+On bottom (``bottom = "on"``: the procedure starts from steady drilling) each step may set
+the autodriller's set-point, ``wob`` [N] or ``rop`` [m/h] (one of them per step; ``wob_max``
+[N] limits the weight in ROP mode), or take the block by hand: ``block_speed`` [m/h], down > 0
+(lowering, tagging bottom), < 0 picking up (the string pulls the bit and the bit lifts off the
+rock, then hangs from it). The set-point or the block speed holds until a step changes it;
+until the first one, the autodriller holds the steady weight. ``rpm = 0`` stops the rotation
+(on bottom the bit sticks in its cut). Off bottom (``bottom = "off"``, the hook holding the
+string, the bit never on the rock) only ``rpm`` is set. Every key is checked before any
 work: one line naming the step, the key and the allowed range.
 """
 
@@ -32,23 +35,14 @@ import numpy as np
 
 from ..errors import FileFormatError, ParameterError, reading
 from ..numerics.drilling_kernel import (
-    A_GW,
-    A_INT,
-    A_KI,
-    A_KP,
-    A_MODE,
-    A_RF,
-    A_SP,
-    A_V,
-    A_WF,
-    A_WMAX,
     Q_SP,
 )
 from ..numerics.drilling_system import RECORD, DrillingSystem, SystemResult
-from ..physics.autodriller import DEFAULT_GAINS, MODES, AutodrillerParams
+from ..physics.autodriller import AutodrillerParams
 
 STEP_KEYS = {"name": None, "duration": (0.0, 1e4, "s"), "rpm": (0.0, 400.0, "rpm"),
-             "wob": (0.0, 1e7, "N"), "rop": (0.0, 360.0, "m/h"), "wob_max": (0.0, 1e7, "N")}
+             "wob": (0.0, 1e7, "N"), "rop": (0.0, 360.0, "m/h"), "wob_max": (0.0, 1e7, "N"),
+             "block_speed": (-3600.0, 3600.0, "m/h")}
 CHUNK = 0.01  # s: the set-points are updated every CHUNK (a ramp is a staircase of CHUNK)
 MAX_DURATION = 1e4  # s in total
 
@@ -61,6 +55,7 @@ class Step:
     wob: float | None = None
     rop: float | None = None  # m/h
     wob_max: float | None = None
+    block_speed: float | None = None  # m/h, down > 0
 
 
 @dataclass(frozen=True)
@@ -91,14 +86,20 @@ def _step(i: int, raw: dict) -> Step:
             continue
         lo, hi, unit = rng
         v = raw[k]
+        closed = k in ("rpm", "block_speed")  # (0 allowed: stop rotating, hold the block)
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) \
-                or not (lo < v <= hi or (k == "rpm" and v == 0.0)):
-            allowed = f"in [0, {hi:g}] {unit}" if k == "rpm" else f"in (0, {hi:g}] {unit}"
+                or not (lo < v <= hi or (closed and lo <= v <= hi)):
+            allowed = (f"in [{lo:g}, {hi:g}] {unit}" if closed
+                       else f"in (0, {hi:g}] {unit}")
+            if k == "block_speed":
+                allowed += " (down > 0, < 0 picks up)"
             raise ParameterError(f"procedure {where} {k}", v, allowed)
         vals[k] = float(v)
-    if "wob" in vals and "rop" in vals:
-        raise ParameterError(f"procedure {where}", "wob and rop", "one autodriller set-point "
-                             "per step")
+    given = [k for k in ("wob", "rop", "block_speed") if k in vals]
+    if len(given) > 1:
+        raise ParameterError(f"procedure {where}", " and ".join(given), "one of wob, rop "
+                             "(the autodriller's set-point) and block_speed (the block by "
+                             "hand) per step")
     if "wob_max" in vals and "rop" not in vals:
         raise ParameterError(f"procedure {where} wob_max", vals["wob_max"],
                              "given with rop (the weight limit of the ROP mode)")
@@ -126,16 +127,17 @@ def load_procedure(path: str | Path) -> Procedure:
         raise FileFormatError(str(path), "no [[step]] table", "a procedure .toml file")
     steps = tuple(_step(i, s) for i, s in enumerate(raw))
     for i, s in enumerate(steps):
-        if bottom == "off" and (s.wob is not None or s.rop is not None):
-            raise ParameterError(f"procedure step {i + 1} ({s.name})", "wob" if s.wob else "rop",
-                                 "no weight or ROP set-point off bottom (bottom = 'off'; "
-                                 "lifting off and tagging bottom are not in the model yet)")
-    if bottom == "on" and steps[0].rpm is None:
-        raise ParameterError("procedure step 1 rpm", "missing", "the drilling speed in (0, 400] "
-                             "rpm (on bottom the procedure starts from steady drilling)")
-    if bottom == "on" and any(s.rpm == 0.0 for s in steps):
-        raise ParameterError("procedure rpm", 0.0, "> 0 rpm on bottom (stopping the rotation "
-                             "on bottom needs lift-off, not in the model yet)")
+        key = next((k for k in ("wob", "rop", "block_speed") if getattr(s, k) is not None),
+                   None)
+        if bottom == "off" and key is not None:
+            raise ParameterError(f"procedure step {i + 1} ({s.name})", key,
+                                 "no weight, ROP or block speed with bottom = 'off' (the "
+                                 "hook holds the string still; with bottom = 'on' a negative "
+                                 "block_speed picks the bit up off bottom)")
+    if bottom == "on" and not steps[0].rpm:
+        raise ParameterError("procedure step 1 rpm", steps[0].rpm or "missing",
+                             "the drilling speed in (0, 400] rpm (on bottom the procedure "
+                             "starts from steady drilling)")
     if sum(s.duration for s in steps) > MAX_DURATION:
         raise ParameterError("procedure duration", sum(s.duration for s in steps),
                              f"<= {MAX_DURATION:g} s in total (the record, a sample every "
@@ -143,31 +145,24 @@ def load_procedure(path: str | Path) -> Procedure:
     return Procedure(bottom, steps)
 
 
-def _autodriller(proc: Procedure) -> AutodrillerParams | None:
-    first = next((s for s in proc.steps if s.wob is not None or s.rop is not None), None)
-    if first is None:
-        return None
-    if first.wob is not None:
-        return AutodrillerParams("wob", first.wob)
-    return AutodrillerParams("rop", first.rop / 3600.0, wob_max=first.wob_max or 1e6)
+def _autodriller(proc: Procedure, wob0: float) -> AutodrillerParams:
+    """The autodriller of an on-bottom procedure: the first step's set-point, else holding
+    the steady weight ``wob0`` [N] until a step sets one."""
+    first = proc.steps[0]
+    if first.rop is not None:
+        return AutodrillerParams("rop", first.rop / 3600.0, wob_max=first.wob_max or 1e6)
+    return AutodrillerParams("wob", wob0 if first.wob is None else first.wob)
 
 
-def _set_autodriller(sys_: DrillingSystem, s: Step) -> None:
-    """A step's WOB or ROP set-point into the running autodriller (bumpless on a mode change:
-    the integrator re-set so that the block speed is kept)."""
-    ad = sys_._ad
-    mode = "wob" if s.wob is not None else "rop"
-    ad[A_SP] = s.wob if s.wob is not None else s.rop / 3600.0
-    if mode == "rop":
-        ad[A_WMAX] = s.wob_max or 1e6
-    if MODES[int(ad[A_MODE])] != mode:
-        kp, ki = DEFAULT_GAINS[mode]
-        ad[A_MODE], ad[A_KP], ad[A_KI] = MODES.index(mode), kp, ki
-        # the new law's error from the filtered measurements, its integrator set so that its
-        # first output is the block speed now (autodriller_step's errors)
-        e = (ad[A_SP] - ad[A_WF] if mode == "wob"
-             else min(ad[A_SP] - ad[A_RF], ad[A_GW] * (ad[A_WMAX] - ad[A_WF])))
-        ad[A_INT] = (ad[A_V] - kp * e) / ki
+def _apply(sys_: DrillingSystem, s: Step) -> None:
+    """A step's axial set-point: the autodriller's (bumpless on a change of mode or after the
+    block was held by hand) or the block speed by hand."""
+    if s.block_speed is not None:
+        sys_.hold_block_velocity(s.block_speed / 3600.0)
+    elif s.wob is not None:
+        sys_.engage_autodriller("wob", s.wob)
+    elif s.rop is not None:
+        sys_.engage_autodriller("rop", s.rop / 3600.0, s.wob_max)
 
 
 def run_procedure(preset, proc: Procedure, controller: str = "softspeed",
@@ -176,19 +171,24 @@ def run_procedure(preset, proc: Procedure, controller: str = "softspeed",
     every CHUNK, and the steps' start times)."""
     rpm0 = proc.steps[0].rpm if proc.drilling else 0.0
     first_rpm = next((s.rpm for s in proc.steps if s.rpm), 60.0)
+    kw = {}
+    if proc.drilling:
+        from ..numerics.drilling_system import preset_system
+
+        kw["autodriller"] = _autodriller(proc, preset_system(preset, controller, rpm0)[2].W0)
     sys_ = DrillingSystem.from_preset(
         preset, controller=controller, rpm=rpm0 if proc.drilling else first_rpm, step=step,
-        off_bottom=not proc.drilling, start="steady" if proc.drilling else "rest",
-        autodriller=_autodriller(proc) if proc.drilling else None)
+        off_bottom=not proc.drilling, start="steady" if proc.drilling else "rest", **kw)
     every = max(1, int(round(CHUNK / step)))
     chunk = every * step
     rpm_now = rpm0
     parts, starts, t = [], [], 0.0
+    block = [sys_.block_velocity or 0.0]  # the block speed [m/s] at each sample
     sys_._tdq[Q_SP] = rpm_now * math.pi / 30.0
     for s in proc.steps:
         starts.append(t)
-        if s.wob is not None or s.rop is not None:
-            _set_autodriller(sys_, s)
+        if proc.drilling:
+            _apply(sys_, s)
         target = rpm_now if s.rpm is None else s.rpm
         n = max(1, int(round(s.duration / chunk)))
         for k in range(n):
@@ -196,14 +196,17 @@ def run_procedure(preset, proc: Procedure, controller: str = "softspeed",
             sys_._tdq[Q_SP] = r * math.pi / 30.0
             res = sys_.run(sys_.t + chunk, record_every=every)
             parts.append(res)
+            block.append(sys_.block_velocity or 0.0)
             if progress is not None:
                 progress(sys_.t, proc.duration)
         rpm_now = target
         t = sys_.t
     data = {c: np.concatenate([parts[0][c][:1]] + [p[c][1:] for p in parts]) for c in RECORD}
+    data["block_velocity"] = np.array(block)
     tt = np.concatenate([parts[0].t[:1]] + [p.t[1:] for p in parts])
+    units = dict(parts[0].units) | {"block_velocity": "m/s"}
     return SystemResult(tt, data, chunk, sum(p.steps for p in parts),
-                        sum(p.wall_time for p in parts)), starts
+                        sum(p.wall_time for p in parts), units=units), starts
 
 
 __all__ = ["Procedure", "Step", "load_procedure", "run_procedure", "STEP_KEYS"]

@@ -13,10 +13,11 @@ extra weight on bit::
 This module is the whole law: the modes of the bit (:class:`Mode`), the forces (:func:`friction_g`,
 :func:`accelerations`, :func:`bit_forces`), the contact rule on u' + v0 = 0 (Filippov sliding,
 :func:`sigma_decision`; the switch model's band; the arctan smoothing (30)), bit bouncing (the
-bit leaves the rock when the depth of cut reaches 0), the stick decision (:func:`net_torque`),
-the events and transitions of every mode, the Jacobians along a path (:func:`jacobians`) and
-the saltation matrices (:func:`saltation`). Its parameters are :class:`~fmu_drill.physics.
-coupled.SIParams` and :class:`~fmu_drill.physics.coupled.DimParams`.
+bit leaves the rock when the depth of cut reaches 0, and the stuck bit when the string pulls it
+up: its contact force, the applied weight, would turn negative), the stick decision
+(:func:`net_torque`), the events and transitions of every mode, the Jacobians along a path
+(:func:`jacobians`) and the saltation matrices (:func:`saltation`). Its parameters are
+:class:`~fmu_drill.physics.coupled.SIParams` and :class:`~fmu_drill.physics.coupled.DimParams`.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import numpy as np
 
 from ...jit import njit
 from ...ranges import FRICTIONS, SI
-from ..friction import METHOD_SMOOTH, METHOD_SWITCH, arctan_g, arctan_slope
+from ..friction import METHOD_FILIPPOV, METHOD_SMOOTH, METHOD_SWITCH, arctan_g, arctan_slope
 from .base import (
     P_BOUND,
     P_DELTA0,
@@ -51,7 +52,14 @@ from .base import (
 from .hookspec import hookimpl
 
 P_PSI, P_LAM, P_BETA = P_LAW, P_LAW + 1, P_LAW + 2
-N_P = P_LAW + 3
+# riding the rock (RIDE): the motion of the surface under the blade, written by the coupled
+# model at each field evaluation in that mode and before each transition
+# (coupled_delay.surface_motion: S'' = A + K phi'', the depth of cut d and its rate d'), the
+# string's twist phi - phi_top there, and u'' at the state an event function is evaluated
+# at (the contact force follows from it)
+P_RIDE = P_LAW + 3
+P_RA, P_RK, P_RD, P_RDD, P_RTW, P_RUPP = range(P_RIDE, P_RIDE + 6)
+N_P = P_LAW + 9
 DELAYED = True  # the depth of cut reads the delayed rock surface
 
 
@@ -71,11 +79,15 @@ class Mode(IntEnum):
     BSTICK = 6  # switch model: stick band, u' + v0 relaxes to 0 with time constant tau_s
     BUP = 7  # switch model: in the band, slipping with g = 0
     BDOWN = 8  # switch model: in the band, slipping with g = lambda
-    AIRSTICK = 9  # off bottom with the rotation stopped (Phi' = 0): the bit falls freely
+    AIRSTICK = 9  # off bottom with the rotation stopped (Phi' = 0): the bit moves freely
+    # axially (falls, or is pulled up: entered from STICK when the weight turns negative)
+    RIDE = 10  # on the rock without cutting (d = 0): the blade rides the surface the one
+    # before it left, the contact force c in [0, lambda] what that motion needs (Filippov
+    # sliding on d = 0 between V+ (c = lambda) and off bottom (c = 0))
 
 
 MODE_NAMES = ("V+", "V-", "sliding", "off-bottom", "stick", "smooth", "stick-band",
-              "band-slip+", "band-slip-", "stuck off bottom")
+              "band-slip+", "band-slip-", "stuck off bottom", "riding")
 # plain-int copies of Mode for the numba kernels (numba folds int globals to constants)
 VPLUS = int(Mode.VPLUS)
 VMINUS = int(Mode.VMINUS)
@@ -87,18 +99,20 @@ BSTICK = int(Mode.BSTICK)
 BUP = int(Mode.BUP)
 BDOWN = int(Mode.BDOWN)
 AIRSTICK = int(Mode.AIRSTICK)
+RIDE = int(Mode.RIDE)
 STUCK_MODES = (STICK, AIRSTICK)
 OFF_BOTTOM_MODES = (AIR, AIRSTICK)
-ON_BOTTOM_SLIP = (VPLUS, VMINUS, SLIDE, SMOOTH, BSTICK, BUP, BDOWN)
+ON_BOTTOM_SLIP = (VPLUS, VMINUS, SLIDE, SMOOTH, BSTICK, BUP, BDOWN, RIDE)
 SLIP_MODES = (VPLUS, VMINUS)  # the modes the coupled Floquet analysis integrates through
 
 # event types
 (E_SIG_DOWN, E_SIG_UP, E_AIR, E_LAND, E_STICK, E_SLIP, E_F0, E_FLAM, E_BTOP, E_BBOT, E_NEGF,
- E_FLAM2) = range(12)
+ E_FLAM2, E_LIFT, E_RLIFT, E_RCUT) = range(15)
 EVENT_NAMES = ("reach u'+v0=0 from above", "reach u'+v0=0 from below", "lift off (d=0)",
                "land (d=0)", "stick (Phi'=0)", "slip (net torque>0)", "leave sliding (F=0)",
                "leave sliding (F=lambda)", "leave band upward", "leave band downward",
-               "band: F=0", "band: F=lambda")
+               "band: F=0", "band: F=lambda", "lift off stuck (weight on bit < 0)",
+               "leave the surface (contact force 0)", "cut into the rock (contact force lambda)")
 
 
 # -- forces ---------------------------------------------------------------------------------
@@ -111,6 +125,8 @@ def friction_g(mode, up, D, P):
     lam = P[P_LAM]
     if mode == VPLUS or mode == BUP:
         return 0.0
+    if mode == RIDE:
+        return lam - P[P_RUPP]
     if mode == VMINUS or mode == BDOWN or mode == AIR or mode == AIRSTICK:
         return lam
     if mode == SMOOTH:
@@ -136,8 +152,12 @@ def accelerations(mode, up, phip, phi, phit, D, P):
     if mode == STICK:
         return 0.0, 0.0
     n = P[P_N]
-    if mode == AIR or mode == AIRSTICK:
-        D = -P[P_DELTA0]
+    if mode == RIDE:
+        c = ride_contact(phi - phit, P)
+        return P[P_PSI] * n * (P[P_DELTA0] + P[P_LAM] + P[P_WIN] - c), \
+            ride_phi0(phi - phit, P) - n * P[P_BETA] * c
+    if mode == AIR or mode == AIRSTICK or D < -P[P_DELTA0]:
+        D = -P[P_DELTA0]  # no cut off bottom (nor a hair above the rock, sliding)
     g = friction_g(mode, up, D, P)
     if mode == SLIDE:
         upp = 0.0
@@ -149,6 +169,28 @@ def accelerations(mode, up, phip, phi, phit, D, P):
         return upp, 0.0
     phipp = -n * D + n * P[P_BETA] * g - (phi - phit)
     return upp, phipp
+
+
+@njit
+def ride_phi0(tw, P):
+    """phi'' of (9) riding the rock (d = 0) without its contact torque, for the string's twist
+    tw = phi - phi_top: phi'' = this - n beta c for the contact force c."""
+    n = P[P_N]
+    return n * P[P_DELTA0] + n * P[P_BETA] * P[P_LAM] - tw
+
+
+@njit
+def ride_contact(tw, P):
+    """The contact force c (over the scale of W) that keeps the riding blade on the surface:
+    u'' = psi n (W - c) = S'' - 2 a d' - a^2 d with the surface's S'' = A + K phi'' (P's
+    riding slots) and phi'' = ride_phi0 - n beta c, a = 4 sqrt(n psi) pulling the drift of d
+    (the interpolated surface's error) back to 0."""
+    n = P[P_N]
+    pn = P[P_PSI] * n
+    a = 4.0 * math.sqrt(pn)
+    target = P[P_RA] - 2.0 * a * P[P_RDD] - a * a * P[P_RD]
+    w = P[P_DELTA0] + P[P_LAM] + P[P_WIN]
+    return (pn * w - target - P[P_RK] * ride_phi0(tw, P)) / (pn - P[P_RK] * n * P[P_BETA])
 
 
 @njit
@@ -166,6 +208,11 @@ def bit_forces(mode, up, phip, D, phi, phit, P):
                 P[P_N] * (P[P_DELTA0] + P[P_BETA] * P[P_LAM]) + phit - phi)
     if mode == AIR or mode == AIRSTICK:
         return 0.0, 0.0
+    if mode == RIDE:  # no cut; the contact force of the last field evaluation (the node's)
+        c = ride_contact(phi - phit, P)
+        return c, P[P_N] * P[P_BETA] * c
+    if D < -P[P_DELTA0]:
+        D = -P[P_DELTA0]
     g = friction_g(mode, up, D, P)
     delta = D + P[P_DELTA0]
     return delta + P[P_LAM] - g, P[P_N] * (delta + P[P_BETA] * (P[P_LAM] - g))
@@ -226,12 +273,16 @@ def mode_event(mode, method, j, P):
         et = (E_SIG_DOWN, E_AIR, E_STICK)[j] if j < 3 else -1
     elif mode == VMINUS:
         et = (E_SIG_UP, E_AIR, E_STICK)[j] if j < 3 else -1
-    elif mode == SLIDE or mode == BSTICK:
+    elif mode == SLIDE:
+        et = (E_F0, E_FLAM, E_STICK, E_AIR)[j] if j < 4 else -1
+    elif mode == BSTICK:
         et = (E_F0, E_FLAM, E_STICK)[j] if j < 3 else -1
+    elif mode == RIDE:
+        et = (E_RLIFT, E_RCUT, E_SIG_DOWN, E_STICK)[j] if j < 4 else -1
     elif mode == AIR:
         et = (E_LAND, E_STICK)[j] if j < 2 else -1
     elif mode == STICK:
-        et = E_SLIP if j == 0 else -1
+        et = (E_SLIP, E_LIFT)[j] if j < 2 else -1
     elif mode == AIRSTICK:
         et = (E_SLIP, E_LAND)[j] if j < 2 else -1
     elif mode == SMOOTH:
@@ -255,6 +306,26 @@ def band_eta(method, P):
     return P[P_ETA] * math.sqrt(P[P_N] * P[P_PSI])
 
 
+@njit(inline=True)
+def rock_event_value(et, D, P):
+    """The event functions of leaving and reaching the rock (lift-off, landing, the stuck
+    bit pulled up, the riding blade leaving the surface or cutting into it)."""
+    if et == E_AIR:
+        # a hair (1e-12) below the rock, beyond the event tolerance: a bit that has just
+        # landed, moving into the rock, cannot lift off again at the same instant (a
+        # tolerance-wide root at the node: a Zeno loop); sliding holds d at 0 where the
+        # surface ahead is flat
+        return D + P[P_DELTA0] + 1e-12 * (1.0 + P[P_DELTA0])
+    if et == E_LAND:
+        return -(D + P[P_DELTA0])
+    if et == E_LIFT:  # the stuck bit's contact force, the applied weight, leaves the rock
+        return P[P_DELTA0] + P[P_LAM] + P[P_WIN] + 1e-12 * (1.0 + P[P_DELTA0] + P[P_LAM])
+    # riding: the contact force c from u'' at this state (P's slot, written by the model)
+    c = P[P_DELTA0] + P[P_LAM] + P[P_WIN] - P[P_RUPP] / (P[P_PSI] * P[P_N])
+    tol = 1e-12 * (1.0 + P[P_LAM])
+    return c + tol if et == E_RLIFT else P[P_LAM] - c + tol
+
+
 @njit(inline=True)  # every step: see jit.njit
 def event_value(et, mode, method, up, phip, phi, phit, D, P):
     """Event function of type ``et``; the event happens where it falls from > 0 to <= 0."""
@@ -265,10 +336,8 @@ def event_value(et, mode, method, up, phip, phi, phit, D, P):
         return r - eta
     if et == E_SIG_UP:
         return -r - eta
-    if et == E_AIR:
-        return D + P[P_DELTA0]
-    if et == E_LAND:
-        return -(D + P[P_DELTA0])
+    if et == E_AIR or et == E_LAND or et == E_LIFT or et == E_RLIFT or et == E_RCUT:
+        return rock_event_value(et, D, P)
     # stick and slip fire a hair (1e-12 relative) past zero so that a slip at zero net torque
     # cannot re-stick at the same instant (no Zeno loop at a grazing stick/slip)
     if et == E_STICK:
@@ -330,6 +399,26 @@ def contact_mode(method, r, D, P):
 
 
 @njit
+def rock_transition(et, mode, method, up, D, P):
+    """(new mode, snapped u') leaving or reaching the rock (:func:`transition`)."""
+    v0 = P[P_V0]
+    if et == E_AIR or et == E_RLIFT:
+        return AIR, math.nan
+    if et == E_RCUT:
+        return VPLUS, math.nan
+    # landing
+    if mode == AIRSTICK:
+        return STICK, -v0  # landing while stuck: the bit is stopped (held)
+    if method == METHOD_FILIPPOV and up + v0 > 0.0 and \
+            0.0 < ride_contact(P[P_RTW], P) < P[P_LAM]:
+        # on the surface moving down, a contact force within the contact's set holding it
+        # there (the model wrote the surface's motion here): riding it (Filippov sliding on
+        # d = 0); else it cuts in (V+) or leaves again
+        return RIDE, math.nan
+    return contact_mode(method, up + v0, D, P), math.nan
+
+
+@njit
 def transition(et, mode, method, up, D, P):
     """(new mode, snapped u') after an event of type ``et`` (nan: u' unchanged; STICK also
     holds phi' = -omega0)."""
@@ -340,16 +429,14 @@ def transition(et, mode, method, up, D, P):
         if method == METHOD_SWITCH:
             return band_decision(D, P), snap
         return sigma_decision(D, P), snap
-    if et == E_AIR:
-        return AIR, math.nan
-    if et == E_LAND:
-        if mode == AIRSTICK:
-            return STICK, -v0  # landing while stuck: the bit is stopped (held)
-        return contact_mode(method, up + v0, D, P), math.nan
+    if et == E_AIR or et == E_LAND or et == E_RLIFT or et == E_RCUT:
+        return rock_transition(et, mode, method, up, D, P)
     if et == E_STICK:
         if mode == AIR:
             return AIRSTICK, math.nan
         return STICK, -v0
+    if et == E_LIFT:
+        return AIRSTICK, math.nan  # pulled up from rest: u' = -v0 (still), rotation held
     if et == E_SLIP:
         if mode == AIRSTICK:
             return AIR, math.nan
@@ -383,6 +470,8 @@ def max_step(mode, up, P):
     lim = math.inf
     if mode == BSTICK and abs(up + P[P_V0]) > 1e-14 * (1.0 + P[P_V0]):
         lim = 0.5 * P[P_TAUS]
+    if mode == RIDE:
+        lim = 0.125 / math.sqrt(P[P_N] * P[P_PSI])  # (a h <= 0.5 for the drift's pull)
     if mode == SMOOTH:
         r = P[P_EPS] * (up + P[P_V0]) / math.sqrt(P[P_N] * P[P_PSI])
         stiff = P[P_LAM] * P[P_EPS] * math.sqrt(P[P_N] * P[P_PSI]) / (math.pi * (1.0 + r * r))
@@ -494,8 +583,8 @@ def jacobians(mode: int, up: float, phip: float, D: float, omega_d: float, vel_d
         A[2, 3] = 0.0
         Bu[1, 1] = psi * n
         return A, B, Bu
-    if mode == SLIDE:
-        pass  # u'' = 0
+    if mode == SLIDE or mode == RIDE:
+        pass  # u'' = 0 (riding: the exported Jacobian is sliding's, not the constrained one's)
     elif mode == BSTICK:
         A[1, 1] = -1.0 / P[P_TAUS]
     else:
