@@ -14,7 +14,7 @@ from scipy.optimize import brentq
 from fmu_drill.errors import ParameterError
 from fmu_drill.numerics.drillbit_model import SC_T0C, DrillBitModel
 from fmu_drill.physics.coupled import load_preset
-from fmu_drill.physics.laws.rgd import AIR, AIRSTICK, E_LAND, E_LIFT, STICK
+from fmu_drill.physics.laws.rgd import AIR, AIRSTICK, E_LAND, E_LIFT, RIDE, SLIDE, STICK
 
 H = 1e-3  # s, the communication step
 
@@ -116,3 +116,24 @@ def test_a_law_without_lift_off_refuses_a_pulling_string():
     m = DrillBitModel(p)
     with pytest.raises(ParameterError, match="no lift-off"):
         m.set_inputs(1.0, -1.0)
+
+
+def test_a_gentle_landing_rides_the_rock_with_the_contact_force_in_its_set():
+    """Resting on bottom at half the contact's capacity (the surface flattened under it), the
+    bit lifted a few micrometres and lowered at 0.3 of the capacity lands gently: it rides
+    the surface (mode "riding": no cut, the rock's force in [0, capacity]) and settles
+    sliding on it; the depth it overshoots the surface by while riding is bounded by the
+    landing speed over the drift's pull rate a = 4 sqrt(n psi)/t*."""
+    p, m = _bit()
+    cap = p.n * p.a * p.l * p.sigma  # the contact's capacity [N]
+    _run(m, 3.0, p.Omega0, p.W0)
+    _run(m, 3.0, p.Omega0, 0.5 * cap)
+    rows = _run(m, 0.05, p.Omega0, -0.002 * p.W0) + _run(m, 2.0, p.Omega0, 0.3 * cap)
+    riding = [r for r in rows if r["mode"] == RIDE]
+    assert riding and rows[-1]["mode"] == SLIDE
+    assert all(0.0 <= r["wob"] <= cap for r in riding)
+    d = p.to_dimensionless()
+    pull = 4.0 * math.sqrt(d.n * d.psi) / p.t_star  # [1/s]
+    v_land = max(abs(r["rop"]) for r in rows)
+    assert max(abs(r["depth_of_cut"]) for r in riding) < 2.0 * v_land / pull
+    assert rows[-1]["wob"] == pytest.approx(0.3 * cap, rel=1e-12)
