@@ -188,6 +188,36 @@ TOPDRIVE = _table(  # TopDrive FMU (physics.topdrive.TopDriveParams); defaults t
     Range("k_zt", "1", 0.0, 1.0, None, "ZTorque feedback gain"),
     Range("f_hp", "Hz", 1e-6, 1e3, None, "ZTorque high-pass corner"),
     Range("tau_string", "N.m", -1e9, 1e9, 0.0, "string torque at the surface"),
+    # the axial channel: the block (hook) speed, by hand or by the autodriller
+    # (physics.autodriller; its defaults there)
+    Range("autodriller", "1", 0, 2, 0, "axial channel: 0 the block by hand at block_speed, 1 "
+          "the autodriller holding ad_wob_setpoint, 2 holding ad_rop_setpoint (tunable)",
+          integer=True),
+    Range("block_speed", "m/s", -1.0, 1.0, 0.0, "block speed by hand (autodriller 0), down > 0 "
+          "(tunable)"),
+    Range("ad_wob_setpoint", "N", 0.0, 1e7, 45e3, "autodriller weight-on-bit set-point "
+          "(tunable)", lo_open=True),
+    Range("ad_rop_setpoint", "m/s", 0.0, 0.1, 5e-3, "autodriller rate-of-penetration set-point "
+          "(tunable)", lo_open=True),
+    Range("ad_wob_max", "N", 0.0, 1e7, 1e6, "autodriller weight limit in ROP mode (tunable)",
+          lo_open=True),
+    Range("ad_kp_wob", "m/(s.N)", 0.0, 1e3, None, "autodriller WOB mode: proportional gain"),
+    Range("ad_ki_wob", "m/(s2.N)", 0.0, 1e3, None, "autodriller WOB mode: integral gain"),
+    Range("ad_kp_rop", "1", 0.0, 1e3, None, "autodriller ROP mode: proportional gain"),
+    Range("ad_ki_rop", "1/s", 0.0, 1e3, None, "autodriller ROP mode: integral gain"),
+    Range("ad_v_min", "m/s", -1.0, 1.0, 0.0, "autodriller: lowest block speed (< ad_v_max)"),
+    Range("ad_v_max", "m/s", -1.0, 1.0, 0.05, "autodriller: highest block speed"),
+    Range("ad_wob_gain", "m/(s.N)", 0.0, 1e3, 2e-7, "autodriller ROP mode: the weight limit's "
+          "error as a speed"),
+    Range("ad_filter_time", "s", 0.0, 1e3, 2.0, "autodriller: low-pass time constant of the "
+          "measurements (0: none)"),
+    Range("ad_wob_init", "N", -1e9, 1e9, 0.0, "autodriller: the weight measured at the start "
+          "(its filter's initial value)"),
+    Range("ad_rop_init", "m/s", -1e3, 1e3, 0.0, "autodriller: the ROP measured at the start"),
+    Range("wob_measured", "N", -1e9, 1e9, 0.0, "the weight on bit measured (the string's force "
+          "on the bit)"),
+    Range("rop_measured", "m/s", -1e3, 1e3, 0.0, "the rate of penetration measured (the bit's "
+          "axial speed)"),
 )
 STRING = _table(  # the distributed string (physics.string, the DrillString FMU, string modes)
     # per section

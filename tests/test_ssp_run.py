@@ -169,7 +169,7 @@ def test_cli_cosim_ssp_runs_a_file_and_refuses_a_bad_one(fmus, tmp_path):
     # the patterns' outputs, plus the connected ones (the master always reads those)
     assert set(out["final"]) == {"drillbit.omega_bit", "topdrive.omega_top",
                                  "topdrive.tau_motor", "topdrive.phi_top",
-                                 "drillbit.torque_string"}
+                                 "topdrive.block_velocity", "drillbit.torque_string"}
     assert (tmp_path / "s.png").stat().st_size > 10_000
     for bad, what in (([str(tmp_path / "none.ssp")], "--ssp"),
                       ([str(path), "--record", "nope.*"], "--record"),

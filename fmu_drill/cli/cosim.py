@@ -80,6 +80,13 @@ def register(sub) -> None:
                    help="with --string: initial state, steady (drilling, or off bottom "
                    "rotating at the set-point; default) or rest (the top drive and the string "
                    "at rest: a start-up)")
+    c.add_argument("--procedure", type=InFile(".toml"), default=None, metavar="FILE",
+                   help="with --string: run a driller's procedure through the FMUs (the file "
+                   "of `fmu-drill string run --procedure`: [[step]] tables of a duration and "
+                   "set-points, docs/string.md 'Procedures'): the TopDrive's set-point and "
+                   "its axial channel (the autodriller, or the block by hand) set at each "
+                   "step; the summary per step and, with --plot, the procedure's figure; not "
+                   "with --rpm, --wob, --off-bottom, --start, --t-end, --out")
     c.add_argument("--ssp", type=InFile(".ssp", ".ssd"), default=None, metavar="FILE",
                    help="run this SSP 1.0 system (.ssp archive or .ssd) of any FMI 2.0 "
                    "co-simulation FMUs instead of the built-in system; --t-end defaults to "
@@ -134,7 +141,7 @@ def run_build(args) -> int:
 
 # options of the built-in systems that an SSP file defines itself
 NOT_WITH_SSP = ("string", "controller", "preset", "algorithm", "rpm", "wob", "fmus",
-                "off_bottom", "start")
+                "off_bottom", "start", "procedure")
 
 
 def check_combination(args) -> None:
@@ -149,8 +156,14 @@ def check_combination(args) -> None:
         return
     if args.record is not None:
         raise ParameterError("--record", args.record, "given only with --ssp")
+    if args.procedure is not None:
+        for name in ("rpm", "wob", "off_bottom", "start", "t_end", "out"):
+            if getattr(args, name) is not None:
+                raise ParameterError(f"--{name.replace('_', '-')}", getattr(args, name),
+                                     "not given with --procedure (the file holds the "
+                                     "set-points, the bottom and the durations)")
     if args.string is None:
-        for name in ("rpm", "wob", "off_bottom", "start"):
+        for name in ("rpm", "wob", "off_bottom", "start", "procedure"):
             if getattr(args, name) is not None:
                 shown = name if name in ("rpm", "wob") else f"--{name.replace('_', '-')}"
                 raise ParameterError(shown, getattr(args, name), "given only with --string")
@@ -192,6 +205,8 @@ def run_cosim(args) -> int:
     from ..cosim.master import CosimError
     from ..errors import NumericalError
 
+    if args.string and args.procedure is not None:
+        return run_string_procedure(args, step, progress, lambda: bar)
     if args.string:
         return run_string(args, t_end, step, lambda: bar, progress)
     try:
@@ -340,6 +355,30 @@ def _digits4(x: float, rounding) -> float:
     q = x / unit
     q = round(q) if abs(q - round(q)) < 1e-9 else rounding(q)
     return float(f"{q * unit:.4g}")
+
+
+def run_string_procedure(args, step: float, progress, bar) -> int:
+    """``cosim --string P --procedure F``: the procedure through the FMUs
+    (studies/procedure.py, ``through="fmus"``), reported as ``string run --procedure``."""
+    from ..cosim.master import CosimError
+    from ..errors import NumericalError
+    from ..studies.procedure import load_procedure, run_procedure
+    from .string import report_procedure
+
+    proc = load_procedure(args.procedure)  # checked before any FMU is built or run
+    try:
+        with fmu_errors_once():
+            res, starts = run_procedure(args.string_preset, proc, controller=args.controller,
+                                        step=step, through="fmus", fmus=args.fmus,
+                                        progress=None if args.json else
+                                        (lambda t, total: progress(int(t / step),
+                                                                   int(total / step))))
+    except CosimError as exc:
+        raise NumericalError(str(exc)) from None
+    finally:
+        if bar() is not None:
+            bar().close()
+    return report_procedure(args, args.string, res, proc, starts, "fmus")
 
 
 def run_string(args, t_end: float, step: float, bar, progress) -> int:

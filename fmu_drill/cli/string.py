@@ -287,9 +287,7 @@ PROCEDURE_CONFLICTS = ("rpm", "wob", "autodriller", "wob_max")
 def run_procedure_cli(args) -> int:
     """``string run --procedure FILE``: the steps in process; per step its means over its
     second half; the figure with ``--plot``."""
-    import numpy as np
 
-    from ..physics.coupled import OFF_BOTTOM_MODES
     from ..physics.string import load_string_preset
     from ..studies.procedure import load_procedure, run_procedure
 
@@ -304,48 +302,33 @@ def run_procedure_cli(args) -> int:
     preset = load_string_preset(args.preset)
     proc = load_procedure(args.procedure)
     res, starts = run_procedure(preset, proc, controller=args.controller, step=step)
-    ends = starts[1:] + [float(res.t[-1])]
-    steps = []
-    for s, a, b in zip(proc.steps, starts, ends, strict=True):
-        m = (res.t >= a + 0.5 * (b - a)) & (res.t <= b)
-        mean = {k: float(np.mean(res[k][m])) for k in ("omega_top", "omega_bit",
-                                                        "torque_top", "force_bottom", "wob",
-                                                        "hook_load", "rop", "block_velocity")}
-        steps.append({"name": s.name, "t_start": a, "t_end": b,
-                      "rpm": mean["omega_top"] * 30 / math.pi,
-                      "bit_rpm": mean["omega_bit"] * 30 / math.pi,
-                      "surface_torque": mean["torque_top"], "wob": mean["wob"],
-                      "force_bottom": mean["force_bottom"],
-                      "hook_load": mean["hook_load"], "rop_m_per_h": mean["rop"] * 3600,
-                      "block_speed_m_per_h": mean["block_velocity"] * 3600,
-                      "off_bottom_fraction": float(np.mean(np.isin(res["mode"][m],
-                                                                   OFF_BOTTOM_MODES)))})
-    k = res.t.size // 2
-    tq = res["torque_top"][k:]
-    out = {"preset": args.preset, "procedure": args.procedure, "controller": args.controller,
-           "bottom": proc.bottom, "duration": proc.duration,
-           "surface_torque_mean": float(np.mean(tq)), "surface_torque_max": float(tq.max()),
-           "hook_load_mean": float(np.mean(res["hook_load"][k:])), "steps": steps,
-           "units": {"rpm": "rpm", "surface_torque": "N m", "wob": "N (the rock's force on "
-                     "the bit, never < 0)", "force_bottom": "N (the string's force on the "
-                     "bit, < 0 pulling)", "hook_load": "N", "rop_m_per_h": "m/h",
-                     "block_speed_m_per_h": "m/h (down > 0)", "off_bottom_fraction": "1",
-                     "t_start": "s", "t_end": "s"},
-           "wall_time": res.wall_time}
+    return report_procedure(args, args.preset, res, proc, starts, "process")
+
+
+def report_procedure(args, preset: str, res, proc, starts, through: str) -> int:
+    """The output of a procedure run (``string run --procedure``, ``cosim --string P
+    --procedure``): the summary (JSON or a table with a line per step) and the figure."""
+    from ..studies.procedure import procedure_summary
+
+    out = {"preset": preset, "procedure": args.procedure, "controller": args.controller,
+           "through": through, **procedure_summary(res, proc, starts)}
     if args.plot:
         from ..plotting.procedure import plot_procedure
 
+        how = "in process" if through == "process" else "through the FMUs"
         with Outputs() as o:
             plot_procedure(res, starts, [s.name for s in proc.steps], o.path(args.plot),
-                           title=f"{args.preset}, {args.controller}: procedure "
-                           f"{args.procedure} (bit {proc.bottom} bottom, in process)")
+                           title=f"{preset}, {args.controller}: procedure "
+                           f"{args.procedure} (bit {proc.bottom} bottom, {how})")
         out["plot"] = args.plot
     if args.json:
         print_json(out)
     else:
         print_table({k: v for k, v in out.items() if k not in ("steps", "units")})
-        for st in steps:
+        for st in out["steps"]:
             print(f"  {st['name']}: {st['t_start']:.1f}-{st['t_end']:.1f} s, "
                   f"{st['rpm']:.1f} rpm, torque {st['surface_torque']:.0f} N m, "
-                  f"WOB {st['wob']:.0f} N, hook {st['hook_load']:.0f} N")
+                  f"WOB {st['wob']:.0f} N, hook {st['hook_load']:.0f} N, "
+                  f"block {st['block_speed_m_per_h']:.1f} m/h, "
+                  f"off bottom {100 * st['off_bottom_fraction']:.0f} %")
     return 0

@@ -60,6 +60,11 @@ CONNECTION_TABLE = [("omega_top", "rad/s", "TopDrive -> DrillString"),
                     ("torque_string -> torque_bottom", "N m", "DrillBit -> DrillString"),
                     ("force_bottom -> wob_in", "N", "DrillString -> DrillBit"),
                     ("rop -> velocity_bottom", "m/s", "DrillBit -> DrillString")]
+# the axial channel (a driller's procedure, the autodriller): the TopDrive moves the block,
+# the DrillString's hook velocity held (its hook 1), on the weight and the ROP measured
+AXIAL_CONNECTIONS = [("topdrive.block_velocity", "drillstring.velocity_hook"),
+                     ("drillstring.force_bottom", "topdrive.wob_measured"),
+                     ("drillbit.rop", "topdrive.rop_measured")]
 ORDER = ["topdrive", "drillstring", "drillbit"]
 FMUS = ("TopDrive", "DrillString", "DrillBit")
 RECORD = ["topdrive.omega_top", "topdrive.tau_motor", "drillstring.torque_top",
@@ -120,7 +125,8 @@ def well_values(preset: StringPreset, wall_wob: float = 0.0,
 def string_starts(preset: str | StringPreset = "well-3km", controller: str = "softspeed",
                   rpm: float | None = None, wob: float | None = None, step: float = 1e-3,
                   string: DrillString | None = None, topdrive: dict | None = None,
-                  off_bottom: bool = False, start: str = "steady") -> dict:
+                  off_bottom: bool = False, start: str = "steady",
+                  autodriller=None) -> dict:
     """Start values {"topdrive": ..., "drillstring": ..., "drillbit": ...} of a string preset.
 
     rpm: surface speed set-point (default the preset's); wob [N] (default the preset's);
@@ -136,6 +142,11 @@ def string_starts(preset: str | StringPreset = "well-3km", controller: str = "so
     lumped inertia I the string's end inertia, no torque at the bottom, the string at rest
     axially), as ``DrillingSystem(off_bottom=True)``; start: "steady" or "rest" (the top
     drive and the string start at rest, as ``DrillingSystem(start="rest")``).
+
+    autodriller: an :class:`~fmu_drill.physics.autodriller.AutodrillerParams` (on bottom): the
+    TopDrive's axial channel moves the block (:data:`AXIAL_CONNECTIONS`, the DrillString's
+    hook velocity held), taking over the steady block speed bumplessly, as
+    ``DrillingSystem(autodriller=...)``.
     """
     from ..numerics.drillbit_model import DrillBitModel
     if start not in ("steady", "rest"):
@@ -161,6 +172,18 @@ def string_starts(preset: str | StringPreset = "well-3km", controller: str = "so
     if not off_bottom:
         out["drillbit"] = {**{k: getattr(bitp, k) for k in SI_NAMES}, "friction": 0,
                            "h_internal": h_bit, "wob_from_input": True}
+    if autodriller is not None:
+        if off_bottom:
+            raise ParameterError("autodriller", autodriller.mode, "on bottom (not off_bottom)")
+        ad = autodriller
+        ds["hook"] = 1  # the block's speed held at the top
+        out["topdrive"].update({
+            "autodriller": ad.code + 1,
+            "ad_wob_setpoint" if ad.mode == "wob" else "ad_rop_setpoint": ad.setpoint,
+            "ad_wob_max": ad.wob_max, f"ad_kp_{ad.mode}": ad.kp, f"ad_ki_{ad.mode}": ad.ki,
+            "ad_v_min": ad.v_min, "ad_v_max": ad.v_max, "ad_wob_gain": ad.wob_gain,
+            "ad_filter_time": ad.filter_time, "block_speed": 0.0 if rest else bitp.V0,
+            "ad_wob_init": bitp.W0, "ad_rop_init": 0.0 if rest else bitp.V0})
     return out
 
 
@@ -179,7 +202,12 @@ def make_string_master(starts: dict, fmus: str | Path | None = None,
         return Master(specs, CONNECTIONS[:2], algorithm=algorithm, order=ORDER[:2],
                       record=rec)
     specs.append(FmuSpec("drillbit", d / "DrillBit.fmu", starts["drillbit"]))
-    return Master(specs, CONNECTIONS, algorithm=algorithm, order=ORDER, record=record)
+    conns = CONNECTIONS
+    if starts["drillstring"].get("hook") == 1:  # the TopDrive moves the block
+        conns = CONNECTIONS + AXIAL_CONNECTIONS
+        if record is not None and "topdrive.block_velocity" not in record:
+            record = [*record, "topdrive.block_velocity"]
+    return Master(specs, conns, algorithm=algorithm, order=ORDER, record=record)
 
 
 def as_system_result(res: CosimResult) -> SystemResult:
@@ -250,6 +278,6 @@ def write_string_ssp(path: str | Path, starts: dict, fmus: str | Path | None = N
     return write_system(path, files, CONNECTIONS, starts, t_end, "StringDrillingSystem")
 
 
-__all__ = ["CONNECTIONS", "CONNECTION_TABLE", "ORDER", "FMUS", "RECORD", "string_values",
-           "well_values", "string_starts", "make_string_master", "as_system_result",
-           "cosimulate_string", "write_string_ssp"]
+__all__ = ["CONNECTIONS", "AXIAL_CONNECTIONS", "CONNECTION_TABLE", "ORDER", "FMUS", "RECORD",
+           "string_values", "well_values", "string_starts", "make_string_master",
+           "as_system_result", "cosimulate_string", "write_string_ssp"]

@@ -118,7 +118,8 @@ class FmuSlave(Fmi2Slave):
             self._vals[vr] = self._default(v)
             kw = {"causality": _CAUS[v.causality], "description": v.description or None}
             if v.causality == "parameter":
-                kw["variability"] = Fmi2Variability.fixed
+                kw["variability"] = (Fmi2Variability.tunable if v.tunable
+                                     else Fmi2Variability.fixed)
             elif v.type != "Real":
                 kw["variability"] = Fmi2Variability.discrete
             else:
@@ -197,8 +198,20 @@ class FmuSlave(Fmi2Slave):
         self._checked.add(key)
         return None
 
+    def _tunable_out_of_range(self, vrs, values, kind: str) -> str | None:
+        """Why a tunable parameter's new value is refused in step mode (its range), or None
+        (in initialization the parameters are checked together when it ends)."""
+        if self._mode != STEP:
+            return None
+        for vr, x in zip(vrs, values, strict=False):
+            v = self.VARIABLES[vr]
+            if v.causality == "parameter" and not (self._lo[vr] <= x <= self._hi[vr]):
+                return (f"fmi2Set{kind}: {v.name} = {x!r} is out of its range "
+                        f"[{v.lo:g}, {v.hi:g}]; the value is unchanged")
+        return None
+
     def _set(self, vrs, values, kind: str) -> None:
-        why = self._invalid(vrs, kind, True)
+        why = self._invalid(vrs, kind, True) or self._tunable_out_of_range(vrs, values, kind)
         if why:
             self._refuse(why)
             return

@@ -39,7 +39,25 @@ from collections import namedtuple
 import numpy as np
 
 from ..jit import njit
-from ..physics.autodriller import autodriller_step, low_pass
+from ..physics.autodriller import (  # noqa: F401 (the record's layout, re-exported)
+    A_GW,
+    A_INT,
+    A_KI,
+    A_KP,
+    A_MODE,
+    A_ON,
+    A_RF,
+    A_ROP,
+    A_SP,
+    A_TF,
+    A_V,
+    A_VMAX,
+    A_VMIN,
+    A_WF,
+    A_WMAX,
+    N_AD,
+    ad_step,
+)
 from ..physics.coupled import P_OMTOP
 from ..physics.laws.rgd import AIR, AIRSTICK
 from ..physics.topdrive import topdrive_step
@@ -81,13 +99,7 @@ N_IS = 8
 # at the top)
 F_TAUTOP, F_OMBIT, F_WOB, F_WB = range(4)
 N_FX = 4
-# the autodriller AD (float64): on, mode, integrator, set-point, kp, ki, v_min, v_max,
-# wob_max, the weight limit's gain [(m/s)/N], the block speed now [m/s], the bit's ROP
-# at the end of the last step [m/s] (the measurement of the next step), the filter's time
-# constant [s], the filtered weight [N] and ROP [m/s]
-(A_ON, A_MODE, A_INT, A_SP, A_KP, A_KI, A_VMIN, A_VMAX, A_WMAX, A_GW, A_V, A_ROP, A_TF,
- A_WF, A_RF) = range(15)
-N_AD = 15
+# the autodriller's record AD: physics.autodriller (A_ON ... A_RF, N_AD)
 ST_BAD_WOB = -100  # (no longer returned: the RGD bit lifts off when the string pulls it)
 # the bit's outputs used (drillbit_model.OUTPUT_UNITS): omega_bit, torque_string,
 # torque_bit, wob, rop, depth, mode
@@ -162,13 +174,7 @@ def _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC):  # noqa: E741
 def _autodriller(AD, h, wob, rop, Fa, Ia):  # noqa: E741
     """The block speed of this step from the last step's weight and ROP (low-passed), into
     the axial string's top (hook velocity held over the step)."""
-    AD[A_WF] = low_pass(AD[A_WF], wob, h, AD[A_TF])
-    AD[A_RF] = low_pass(AD[A_RF], rop, h, AD[A_TF])
-    v, AD[A_INT] = autodriller_step(
-        int(AD[A_MODE]), h, AD[A_WF], AD[A_RF], AD[A_INT], AD[A_SP], AD[A_KP], AD[A_KI],
-        AD[A_VMIN], AD[A_VMAX], AD[A_WMAX], AD[A_GW])
-    AD[A_V] = v
-    Fa[Ia[I_N] * 2 + N_S + U_OMTOP] = v
+    Fa[Ia[I_N] * 2 + N_S + U_OMTOP] = ad_step(AD, h, wob, rop)
 
 
 @njit(inline=True)

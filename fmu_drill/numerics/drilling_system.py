@@ -39,7 +39,13 @@ import numpy as np
 
 from ..errors import ParameterError, check_finite, check_positive
 from ..jit import ENABLED as NUMBA
-from ..physics.autodriller import DEFAULT_GAINS, MODES, AutodrillerParams
+from ..physics.autodriller import (
+    MODES,
+    AutodrillerParams,
+    ad_engage,
+    ad_hold,
+    ad_start,
+)
 from ..physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES, SIParams
 from ..physics.string import DrillString, StringPreset, as_preset
 from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams
@@ -47,21 +53,8 @@ from ..physics.torque_drag import tension_static
 from . import coupled_kernel as K
 from .drillbit_model import N_OUT, DrillBitModel
 from .drilling_kernel import (
-    A_GW,
-    A_INT,
-    A_KI,
-    A_KP,
-    A_MODE,
-    A_ON,
-    A_RF,
     A_ROP,
-    A_SP,
-    A_TF,
     A_V,
-    A_VMAX,
-    A_VMIN,
-    A_WF,
-    A_WMAX,
     F_OMBIT,
     F_TAUTOP,
     F_WB,
@@ -249,15 +242,8 @@ class DrillingSystem:
         self.td.preload(self._FX[F_TAUTOP])
         self._ad = np.zeros(N_AD)
         if autodriller is not None:
-            ad = autodriller
-            self._ad[[A_ON, A_MODE, A_SP, A_KP, A_KI, A_VMIN, A_VMAX, A_WMAX, A_GW, A_TF]] = (
-                1.0, ad.code, ad.setpoint, ad.kp, ad.ki, ad.v_min, ad.v_max, ad.wob_max,
-                ad.wob_gain, ad.filter_time)
             # steady drilling: the block lowered at V0, the integrator holding it (bumpless)
-            e = (ad.setpoint - bit.W0 if ad.mode == "wob"
-                 else min(ad.setpoint - bit.V0, ad.wob_gain * (ad.wob_max - bit.W0)))
-            self._ad[A_INT] = (v0 - ad.kp * e) / ad.ki if ad.ki > 0 else 0.0
-            self._ad[[A_V, A_ROP, A_WF, A_RF]] = (v0, ob[5], bit.W0, ob[5])
+            ad_start(self._ad, autodriller, v0, bit.W0, ob[5])
             self.strings.axial.set_inputs(omega_top=v0)
         td = self.td
         self._tdq = np.array([topdrive.omega_sp, topdrive.J, td.jc, td.kp, td.ki,
@@ -301,36 +287,24 @@ class DrillingSystem:
         v = check_finite("block velocity", v)
         if abs(v) > 1.0:
             raise ParameterError("block velocity", v, "in [-1, 1] m/s (down > 0)")
-        self._ad[A_ON] = 0.0
-        self._ad[A_V] = v
+        ad_hold(self._ad, v)
         self.strings.axial.set_inputs(omega_top=v)
 
     def engage_autodriller(self, mode: str, setpoint: float, wob_max: float | None = None
                            ) -> None:
         """The autodriller holds ``setpoint`` (mode "wob" [N] or "rop" [m/s]; ``wob_max`` [N]
-        the weight limit of the ROP mode) from the next step, bumplessly: on a change of mode
-        or after the block was held by hand, its filters restart at the measurements of the
-        last step and its integrator is set so that its first block speed is the one now."""
+        the weight limit of the ROP mode) from the next step, bumplessly
+        (:func:`~fmu_drill.physics.autodriller.ad_engage`: its filters restart at the last
+        step's measurements after the block was held by hand)."""
         if self.autodriller is None:
             raise ParameterError("autodriller", mode, "a system built with an autodriller")
-        ad = self._ad
         if mode not in MODES:
             raise ParameterError("autodriller mode", mode, " or ".join(MODES))
-        ad[A_SP] = check_finite("autodriller set-point", setpoint)
-        if mode == "rop":
-            ad[A_WMAX] = 1e6 if wob_max is None else wob_max
-        fresh = ad[A_ON] == 0.0 or MODES[int(ad[A_MODE])] != mode
-        if not fresh:
-            return
-        if ad[A_ON] == 0.0:  # held by hand until now: the filters restart here
-            ad[A_WF] = self._FX[F_WOB] if self.axial is not None else 0.0
-            ad[A_RF] = ad[A_ROP]
-        kp, ki = DEFAULT_GAINS[mode]
-        ad[A_ON], ad[A_MODE], ad[A_KP], ad[A_KI] = 1.0, MODES.index(mode), kp, ki
-        # the new law's error from the filtered measurements (autodriller_step's errors)
-        e = (ad[A_SP] - ad[A_WF] if mode == "wob"
-             else min(ad[A_SP] - ad[A_RF], ad[A_GW] * (ad[A_WMAX] - ad[A_WF])))
-        ad[A_INT] = (ad[A_V] - kp * e) / ki
+        ad_engage(self._ad, mode, check_finite("autodriller set-point", setpoint),
+                  wob_max if mode == "rop" and wob_max is not None else
+                  (1e6 if mode == "rop" else None),
+                  float(self._FX[F_WOB]) if self.axial is not None else 0.0,
+                  float(self._ad[A_ROP]))
 
     @property
     def _tau_top(self) -> float:

@@ -124,5 +124,77 @@ def low_pass(y, x, h, tf):
     return x + (y - x) * math.exp(-h / tf)
 
 
+# -- the autodriller's record AD (float64), shared by the in-process coupling
+# (numerics/drilling_kernel.py) and the TopDrive FMU's axial channel: on (0: the block held
+# by hand at A_V), mode, integrator, set-point, kp, ki, v_min, v_max, wob_max, the weight
+# limit's gain [(m/s)/N], the block speed now [m/s], the bit's ROP at the end of the last step
+# [m/s] (in process: the measurement of the next step), the filter's time constant [s], the
+# filtered weight [N] and ROP [m/s]
+(A_ON, A_MODE, A_INT, A_SP, A_KP, A_KI, A_VMIN, A_VMAX, A_WMAX, A_GW, A_V, A_ROP, A_TF,
+ A_WF, A_RF) = range(15)
+N_AD = 15
+
+
+@njit  # (not inlined: a small function of its own, compiled once)
+def ad_step(AD, h, wob, rop):
+    """The block speed [m/s] of this step from the last step's weight [N] and ROP [m/s]
+    (low-passed): the autodriller's law on its record AD, which it updates."""
+    AD[A_WF] = low_pass(AD[A_WF], wob, h, AD[A_TF])
+    AD[A_RF] = low_pass(AD[A_RF], rop, h, AD[A_TF])
+    v, AD[A_INT] = autodriller_step(
+        int(AD[A_MODE]), h, AD[A_WF], AD[A_RF], AD[A_INT], AD[A_SP], AD[A_KP], AD[A_KI],
+        AD[A_VMIN], AD[A_VMAX], AD[A_WMAX], AD[A_GW])
+    AD[A_V] = v
+    return v
+
+
+def _mode_error(AD) -> float:
+    """The error of AD's mode from its filtered measurements (autodriller_step's)."""
+    if int(AD[A_MODE]) == AD_WOB:
+        return AD[A_SP] - AD[A_WF]
+    return min(AD[A_SP] - AD[A_RF], AD[A_GW] * (AD[A_WMAX] - AD[A_WF]))
+
+
+def ad_start(AD, params: AutodrillerParams, v0: float, wob0: float, rop0: float) -> None:
+    """AD of an autodriller with ``params`` taking over a block moving at ``v0`` [m/s], the
+    weight ``wob0`` [N] and the ROP ``rop0`` [m/s] now (bumpless: its first block speed is
+    v0)."""
+    AD[:] = 0.0
+    AD[[A_ON, A_MODE, A_SP, A_KP, A_KI, A_VMIN, A_VMAX, A_WMAX, A_GW, A_TF]] = (
+        1.0, params.code, params.setpoint, params.kp, params.ki, params.v_min, params.v_max,
+        params.wob_max, params.wob_gain, params.filter_time)
+    AD[[A_V, A_ROP, A_WF, A_RF]] = (v0, rop0, wob0, rop0)
+    AD[A_INT] = (v0 - params.kp * _mode_error(AD)) / params.ki if params.ki > 0 else 0.0
+
+
+def ad_hold(AD, v: float) -> None:
+    """The block held by hand at ``v`` [m/s] (down > 0) from the next step: the autodriller
+    released."""
+    AD[A_ON] = 0.0
+    AD[A_V] = v
+
+
+def ad_engage(AD, mode: str, setpoint: float, wob_max: float | None, wob_now: float,
+              rop_now: float, gains: tuple[float, float] | None = None) -> None:
+    """The autodriller holds ``setpoint`` (mode "wob" [N] or "rop" [m/s]; ``wob_max`` [N] the
+    weight limit of the ROP mode, None: kept) from the next step, bumplessly: on a change of
+    mode, or after the block was held by hand (then its filters restart at the measurements
+    ``wob_now`` [N], ``rop_now`` [m/s]), its integrator is set so that its first block speed
+    is the one now; ``gains`` (kp, ki) of the new mode (default :data:`DEFAULT_GAINS`)."""
+    AD[A_SP] = setpoint
+    if mode == "rop" and wob_max is not None:
+        AD[A_WMAX] = wob_max
+    if AD[A_ON] != 0.0 and MODES[int(AD[A_MODE])] == mode:
+        return
+    if AD[A_ON] == 0.0:  # held by hand until now: the filters restart here
+        AD[A_WF] = wob_now
+        AD[A_RF] = rop_now
+    kp, ki = DEFAULT_GAINS[mode] if gains is None else gains
+    AD[A_ON], AD[A_MODE], AD[A_KP], AD[A_KI] = 1.0, MODES.index(mode), kp, ki
+    AD[A_INT] = (AD[A_V] - kp * _mode_error(AD)) / ki if ki > 0 else 0.0
+
+
 __all__ = ["AutodrillerParams", "autodriller_step", "low_pass", "MODES", "AD_WOB", "AD_ROP",
-           "DEFAULT_GAINS"]
+           "DEFAULT_GAINS", "ad_step", "ad_start", "ad_hold", "ad_engage", "N_AD", "A_ON",
+           "A_MODE", "A_INT", "A_SP", "A_KP", "A_KI", "A_VMIN", "A_VMAX", "A_WMAX", "A_GW",
+           "A_V", "A_ROP", "A_TF", "A_WF", "A_RF"]

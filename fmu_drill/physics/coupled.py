@@ -82,13 +82,13 @@ from .laws.rgd import (  # noqa: E402, F401
     bit_forces,
     bit_forces_array,
     friction_g,
-    jacobians,
     net_torque,
     param_vector,
     sigma_decision,
     stuck_flags,
 )
 from .laws.rgd import Mode as CoupledMode  # noqa: E402, F401
+from .laws.rgd_linear import jacobians, saltation  # noqa: E402, F401
 
 # -- parameters -----------------------------------------------------------------------------
 # ranges: the one table, fmu_drill.ranges (DIM, SI)
