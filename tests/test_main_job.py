@@ -28,7 +28,7 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
                 "string_controllers.png", "continuation_branch.png", "continuation_fig9.png",
                 "continuation_coupled_branch.png", "law_comparison.png",
                 "well_trajectory.png", "well_torque_drag.png", "well_off_bottom.png",
-                "well_controllers.png", "well_regime_map.png"):
+                "well_controllers.png", "well_regime_map.png", "well_procedure.png"):
         assert (out / fig).stat().st_size > 10_000, fig
     job = MainJob.load(summary)  # the typed results, read back from summary.json
     assert abs(job.axial.period["filippov"] - 6.590452226) < 1e-8
@@ -45,6 +45,7 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
     assert lw.headline() in (out / "summary.md").read_text()
     wl = job.well  # the deviated well (tests/test_off_bottom.py checks the physics)
     assert wl.off_bottom["steady_rel_error"] < 1e-2
+    assert wl.procedure["held_off_bottom"] == 1.0 and wl.procedure["min_wob"] >= 0.0
     assert wl.headline() in (out / "summary.md").read_text()
     assert 'id="well"' in (out / "index.html").read_text()
     # the report: every claim evaluated and reproduced

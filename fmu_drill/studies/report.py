@@ -190,6 +190,17 @@ CLAIMS: list[Claim] = [
           lambda r: [r.off_bottom["start_up"]["mu_s > mu_d"]["stick_fraction"],
                      r.off_bottom["start_up"]["mu_s = mu_d"]["stick_fraction"]],
           lambda v: v[0] > 0.25 and v[1] == 0.0, "{:.3f}"),
+    Claim(("well",), "A string picked up lifts the bit off the rock; lowered again the bit "
+          "tags the rock surface it left", "issue 16 items 4, 7; docs/string.md",
+          "J well drilling at 100 rpm, the block picked up at 300 m/h: the bit off bottom for "
+          "the whole hold, more than 0.1 m above its deepest cut, the rock's force on it never "
+          "negative; lowered at 90 m/h it is back on the rock within a revolution's cut "
+          "(+ 1 mm) of its deepest point",
+          lambda r: [r.procedure.get("held_off_bottom"), r.procedure.get("lift"),
+                     r.procedure.get("min_wob"), r.procedure.get("tag_offset"),
+                     r.procedure.get("revolution_cut")],
+          lambda v: (v[0] == 1.0 and v[1] > 0.1 and v[2] >= 0.0
+                     and -v[4] - 1e-3 < v[3] < 1e-3), "{:.3g}"),
     Claim(("laws",), "Velocity-weakening bit: the growth rate of its steady rotation is the "
           "closed form tq (mu_s - mu_c)/(2 ws) exp(-omega0/ws) of the linearisation (negative "
           "friction slope)", "issue 15 item 2; docs/laws.md",
@@ -281,6 +292,11 @@ CAPTIONS: dict[str, tuple[str, str]] = {
     "well_regime_map.png": ("Deviated well", "SSI of the stiff PI on the J well on bottom over "
                             "the wall friction coefficient (static 1.5 x dynamic) and the "
                             "surface speed; red: the bit sticks."),
+    "well_procedure.png": ("Deviated well", "A driller's procedure on the J well, in process: "
+                           "drilling at 100 rpm, the block picked up at 300 m/h (the string "
+                           "pulls the bit off the rock: the rock's force on it drops to 0, "
+                           "the string's below 0), held, lowered at 90 m/h until the bit tags "
+                           "the surface it left, the weight put back on by the autodriller."),
     "regime_map.png": ("Regime maps", "Regimes of the coupled model over omega0 x v0 (8 x 8 "
                        "sweep), colour by regime, contours of the stick-slip severity SSI."),
     "string_stick_slip_cycle.png": ("Drill string", "Three-FMU system (TopDrive, DrillString, "

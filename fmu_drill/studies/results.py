@@ -233,6 +233,9 @@ class WellStudyResult:
     controllers: dict  # controller -> rows (rpm, ssi, stick_fraction, rop, mse, period)
     controllers_frictionless: dict
     regime_map: dict  # mu_dynamic, rpm, ssi [mu][rpm], stick_fraction [mu][rpm]
+    # the pick-up-and-tag procedure (well_study.pick_up_and_tag): lift, held_off_bottom,
+    # tag_offset, tag_time, revolution_cut, min_wob, min_force_bottom (m, 1, m, s, m, N, N)
+    procedure: dict = dataclasses.field(default_factory=dict)
 
     def headline(self) -> str:
         """One line for summary.md and the report."""

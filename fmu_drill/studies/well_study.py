@@ -12,7 +12,10 @@ On the J well (``well-j-2500``, in process, the wall friction in every cell):
 * on bottom: the controller comparison (SSI, stick fraction, ROP, MSE against rpm; stiff,
   SoftSpeed, ZTorque) with the wall friction and without it (``well_controllers.png``);
 * a regime map over the dynamic friction coefficient (static = 1.5 x dynamic) and rpm, stiff
-  PI, on bottom (``well_regime_map.png``).
+  PI, on bottom (``well_regime_map.png``);
+* a driller's procedure, in process: drilling at 100 rpm, the block picked up at 300 m/h (the
+  string lifts the bit off the rock), held, lowered at 90 m/h to tag bottom, the weight put
+  back on by the autodriller (``well_procedure.png``).
 """
 
 from __future__ import annotations
@@ -88,6 +91,38 @@ def regime_map(p, mus=MAP_MU, rpms=MAP_RPM, t_end: float = 40.0) -> dict:
             "stick_fraction": stick.tolist()}
 
 
+PICK_UP_AND_TAG = (("drill", 10.0, {"rpm": 100.0}), ("pick up", 6.0, {"block_speed": -300.0}),
+                   ("hold", 6.0, {"block_speed": 0.0}),
+                   ("lower to tag", 20.0, {"block_speed": 90.0}),
+                   ("put on weight", 10.0, {"wob": 60e3}))
+
+
+def pick_up_and_tag(p) -> tuple[dict, object, list, object]:
+    """The procedure :data:`PICK_UP_AND_TAG` on bottom in process: (numbers, record, step
+    starts, procedure). Numbers [m, N, 1]: ``lift`` the bit's height above its deepest cut
+    at the end of the hold, ``held_off_bottom`` the fraction of the hold off the rock,
+    ``tag_offset`` the depth where it is back on the rock minus its deepest cut,
+    ``revolution_cut`` the depth drilled in a revolution before, ``min_wob`` the rock's least
+    force on the bit, ``min_force_bottom`` the string's (< 0: it pulled)."""
+    from ..physics.coupled import OFF_BOTTOM_MODES
+    from .procedure import Procedure, Step, run_procedure
+
+    proc = Procedure("on", tuple(Step(n, d, **kw) for n, d, kw in PICK_UP_AND_TAG))
+    r, starts = run_procedure(p, proc)
+    off = np.isin(r["mode"], OFF_BOTTOM_MODES)
+    hold = (r.t > starts[2] + 1.0) & (r.t <= starts[3])
+    deepest = float(np.max(r["depth"][r.t <= starts[3]]))
+    k_land = int(np.argmax(~off & (r.t > starts[3])))
+    nums = {"lift": deepest - float(r["depth"][hold][-1]),
+            "held_off_bottom": float(np.mean(off[hold])),
+            "tag_offset": float(r["depth"][k_land]) - deepest,
+            "tag_time": float(r.t[k_land]),
+            "revolution_cut": float(np.mean(r["rop"][r.t < starts[1]])) * 60.0 / 100.0,
+            "min_wob": float(np.min(r["wob"])),
+            "min_force_bottom": float(np.min(r["force_bottom"]))}
+    return nums, r, starts, proc
+
+
 def deviated_well_study(out: Path) -> dict:
     """The stage's numbers (a dict of the fields of ``WellStudyResult``) and its figures."""
     from ..plotting.string import plot_comparison, plot_string_system
@@ -111,9 +146,17 @@ def deviated_well_study(out: Path) -> dict:
     rmap = regime_map(p)
     plot_regime_map(rmap, out / "well_regime_map.png",
                     title=f"{p.name} on bottom, stiff PI: SSI over wall friction and speed")
+    from ..plotting.procedure import plot_procedure
+
+    proc_nums, rec, starts, proc = pick_up_and_tag(p)
+    plot_procedure(rec, starts, [s.name for s in proc.steps], out / "well_procedure.png",
+                   title=f"{p.name}, softspeed: drill, pick up (the bit lifts off), hold, "
+                   "lower to tag, put on weight (in process)")
     pick = lambda t: {c: [{k: r[k] for k in KEYS} for r in rows] for c, rows in t.items()}  # noqa: E731
     return {"preset": p.name, "off_bottom": off, "controllers": pick(table),
-            "controllers_frictionless": pick(flat), "regime_map": rmap}
+            "controllers_frictionless": pick(flat), "regime_map": rmap,
+            "procedure": proc_nums}
 
 
-__all__ = ["deviated_well_study", "off_bottom_runs", "regime_map", "PRESET"]
+__all__ = ["deviated_well_study", "off_bottom_runs", "regime_map", "pick_up_and_tag", "PRESET",
+           "PICK_UP_AND_TAG"]
