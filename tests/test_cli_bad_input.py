@@ -197,7 +197,23 @@ def files(tmp_path_factory) -> Files:
     Path(fs.truncated_ssp).write_bytes(data[: len(data) // 2])
     Path(fs.flipped_ssp).write_bytes(_flip(data, 60))
     Path(fs.binary_jsonl).write_bytes(np.random.default_rng(2).bytes(3000))
+    _schema_violations(fs)
     return fs
+
+
+# SSP files that violate the SSP schemas (issue 18, item 3): refused naming the element
+SCHEMA_BAD = {"kind_ssp": ('kind="output"', 'kind="outpt"'),
+              "nosource_ssp": ('source="resources/TopDrive.fmu" ', ""),
+              "version_ssp": ('version="1.0" name=', 'version="3.0" name=')}
+
+
+def _schema_violations(fs: Files) -> None:
+    from fmu_drill.cosim.ssp import system_description
+
+    good = system_description({"topdrive": {"J": 2.0}}, 1.0)
+    for key, (a, b) in SCHEMA_BAD.items():
+        with zipfile.ZipFile(getattr(fs, key), "w") as z:
+            z.writestr("SystemStructure.ssd", good.replace(a, b, 1))
 
 
 def _unwritable_dir(root: Path) -> str:
@@ -281,7 +297,7 @@ RUNTIME = [
     ("--preset", ["cosim", "--t-end", "0.01", "--preset", "stick-slip", *FAKE]),
     ("--t-end", ["cosim", "--t-end", "0.0015", "--step", "0.001"]),
     *[("--ssp", ["cosim", "--ssp", f"{{{f}}}"])
-      for f in ("broken_ssd", "whole_ssp", "truncated_ssp", "flipped_ssp")],
+      for f in ("broken_ssd", "whole_ssp", "truncated_ssp", "flipped_ssp", *SCHEMA_BAD)],
     ("--preset", ["coupled", "simulate", "--preset", "{broken_toml}"]),
     ("--preset", ["coupled", "simulate", "--preset", "{wrong_toml}"]),
     ("--preset", ["coupled", "simulate", "--preset", "field", "--n", "4"]),
@@ -420,7 +436,8 @@ def test_bad_input_found_after_parsing(name, argv, files, tmp_path, capsys, monk
                                                           "text_npz", "broken_toml",
                                                           "wrong_toml", "broken_ssd",
                                                           "whole_ssp", "truncated_ssp",
-                                                          "flipped_ssp", "binary_jsonl")},
+                                                          "flipped_ssp", "binary_jsonl",
+                                                          *SCHEMA_BAD)},
                      root=files.root, unwritable=_unwritable_dir(files.root))
             for a in argv]
     code, _out, err = _run(capsys, monkeypatch, REAL, argv, tmp_path)

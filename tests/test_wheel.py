@@ -25,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 # source folder -> import name in the wheel (pyproject.toml [tool.setuptools.package-dir])
 FOLDERS = {"fmu_drill": "fmu_drill", "analyzers": "fmu_drill_analyzers",
            "models": "fmu_drill_models"}
-DATA = (".py", ".toml", ".c", ".csv")  # the files of a package folder that the wheel must carry
+# the files of a package folder that the wheel must carry
+DATA = (".py", ".toml", ".c", ".csv", ".xsd")
 
 
 def _tracked() -> list[str]:
@@ -99,7 +100,8 @@ def test_the_wheel_carries_every_package_folder_and_its_data(installed):
     for data in ("fmu_drill_models/presets/field.toml",
                  "fmu_drill_models/presets/strings/well-3km.toml",
                  "fmu_drill_models/fmu_slave_template.py", "fmu_drill/cosim/fmi2_guard.c",
-                 "fmu_drill/cosim/master_loop.c"):
+                 "fmu_drill/cosim/master_loop.c", "fmu_drill/cosim/ssp_xsd/LICENSE.txt",
+                 "fmu_drill/cosim/ssp_xsd/1.0.1/SystemStructureDescription.xsd"):
         assert data in names, data
 
 
@@ -146,3 +148,24 @@ def test_installed_commands_run_from_another_directory(installed, tmp_path):
     ref = json.loads(ref.stdout)
     for key in ("ssi", "stick_fraction", "rop", "mse"):
         assert cosim[key] == pytest.approx(ref[key], rel=1e-12, abs=0.0), key
+
+
+def test_installed_package_checks_ssp_files_against_its_schemas(installed):
+    """The SSP schemas are package data: from the wheel, a file the package writes validates
+    and a user's schema violation is one line naming the element, exit 2 (issue 18, item 3)."""
+    bindir, work, env, _, _ = installed
+    check = ("from fmu_drill.cosim.ssp import system_description as d; "
+             "from fmu_drill.cosim.ssp_schema import first_violation as v, schema_dir; "
+             "print(schema_dir()); assert v(d({'topdrive': {'J': 2.0}}, 1.0).encode()) is None")
+    where = _run([str(bindir / "python"), "-c", check], work, env).stdout
+    assert str(ROOT) not in where and "site-packages" in where, where
+    bad = work / "bad.ssp"
+    from fmu_drill.cosim.ssp import system_description
+
+    with zipfile.ZipFile(bad, "w") as z:
+        z.writestr("SystemStructure.ssd", system_description({}, 1.0).replace(
+            'kind="output"', 'kind="outpt"', 1))
+    p = subprocess.run([str(bindir / "fmu-drill"), "cosim", "--ssp", str(bad)], cwd=work,
+                       env=env, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert "element ssd:Connector" in p.stderr and "Traceback" not in p.stderr, p.stderr

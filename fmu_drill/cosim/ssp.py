@@ -1,7 +1,8 @@
 """SSP 1.0 file of the drilling system: both FMUs, their parameters and connections.
 
 ``write_ssp(path, fmus_dir, ...)`` writes an .ssp archive (SystemStructure.ssd plus the FMUs in
-resources/) that a second tool loads (tests: libcosim through libcosimpy).
+resources/) that a second tool loads (tests: libcosim through libcosimpy). Every file written
+validates against the SSP 1.0.1 schemas (:mod:`.ssp_schema`; checked before it is written).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from .ssp_schema import check_ssd
 from .system import CONNECTIONS
 
 _NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
@@ -75,10 +77,11 @@ def write_system(path: str | Path, fmus: dict[str, str | Path],
     """Write an .ssp archive of any system: fmus = {instance: path of its .fmu}."""
     path = Path(path)
     files = {inst: Path(f).name for inst, f in fmus.items()}
+    ssd = system_description(start or {}, t_end, files, connections, name)
+    check_ssd(ssd)  # the file this package writes is valid SSP 1.0 (ssp_schema), or none
     tmp = path.with_name(path.name + ".part")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd",
-                   system_description(start or {}, t_end, files, connections, name))
+        z.writestr("SystemStructure.ssd", ssd)
         for inst, f in fmus.items():
             if f"resources/{files[inst]}" not in z.namelist():
                 z.write(f, f"resources/{files[inst]}")

@@ -7,8 +7,10 @@ with the fmpy :class:`~fmu_drill.cosim.master.Master` (Gauss-Seidel in the order
 
 What is read: ``ssd:Component`` (``name``, ``source``), inline ``ssd:ParameterBinding`` values
 and external ``.ssv`` parameter files (``source=``), ``ssd:Connection`` (Real connectors),
-``ssd:DefaultExperiment`` (``startTime``, ``stopTime``). Nested systems, signal dictionaries
-and parameter mappings are refused with a message naming them.
+``ssd:DefaultExperiment`` (``startTime``, ``stopTime``). The .ssd and every .ssv are first
+checked against the SSP schemas of their version (1.0: release 1.0.1; 2.0;
+:mod:`.ssp_schema`): a violation is refused naming its line and element. Nested systems,
+signal dictionaries and parameter mappings are refused with a message naming them.
 
 Every defect of the file is a :class:`~fmu_drill.errors.ParameterError` naming the file, the
 element and what is wrong (a missing FMU, an unknown variable, a connector that is not an
@@ -39,6 +41,7 @@ from .ssp_checks import (
     check_parameters,
     extract_limit,
 )
+from .ssp_schema import first_violation
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
@@ -199,10 +202,20 @@ def _copy_member(z, info, target: Path, budget: int, path) -> int:
             dst.write(block)
 
 
+def _schema_valid(data: bytes, path, what: str) -> None:
+    """The document against the SSP schemas of its version (:mod:`.ssp_schema`): the first
+    violation, naming the element, is the file's defect."""
+    why = first_violation(data, what)
+    if why is not None:
+        raise _bad(path, why)
+
+
 def _read_ssd(ssd: Path, base: Path, path: Path, workdir) -> SspSystem:
-    root = _parse_xml(ssd.read_bytes(), path, ssd.name)
+    data = ssd.read_bytes()
+    root = _parse_xml(data, path, ssd.name)
     if root.tag != f"{{{NS['ssd']}}}SystemStructureDescription":
         raise _bad(path, "the root element is not ssd:SystemStructureDescription")
+    _schema_valid(data, path, ssd.name)
     system = root.find("ssd:System", NS)
     if system is None:
         raise _bad(path, "no ssd:System")
@@ -254,7 +267,10 @@ def _component(c, base: Path, path: Path) -> SspComponent:
             if not f.is_file():
                 raise ParameterError(f"component {name}", src,
                                      "an existing parameter file (.ssv)")
-            start.update(_param_values(_parse_xml(f.read_bytes(), path, src), path, kinds))
+            data = f.read_bytes()
+            root = _parse_xml(data, path, src)
+            _schema_valid(data, path, src)
+            start.update(_param_values(root, path, kinds))
         else:
             pv = b.find("ssd:ParameterValues", NS)
             if pv is not None:
