@@ -36,6 +36,10 @@ def register(sub) -> None:
     b.add_argument("--law", type=LAW, default="rgd",
                    help="the DrillBit's bit-rock law (see `fmu-drill laws`; default rgd): its "
                    "parameters become the FMU's")
+    b.add_argument("--fmi", choices=("2", "3"), default="2",
+                   help="FMI version: 2 (default: DrillBit.fmu, TopDrive.fmu, DrillString.fmu) "
+                   "or 3 (FMI 3.0 co-simulation through pythonfmu3: <Name>_fmi3.fmu, and the "
+                   "systems' SSP files *_fmi3.ssp; docs/fmi.md, \"FMI 3.0\")")
     b.set_defaults(func=run_build)
 
     c = sub.add_parser("cosim", help="co-simulate DrillBit + TopDrive with the fmpy master",
@@ -117,7 +121,13 @@ def run_build(args) -> int:
         raise unwritable(exc) from None
     # build beside the final place, move the FMUs there only when every build succeeded
     with stack as tmp:
-        built = build_fmus(tmp, law=args.law)
+        if getattr(args, "fmi", "2") == "3":
+            from ..cosim.build3 import build_fmus3, write_fmi3_ssps
+
+            built = build_fmus3(tmp, law=args.law)
+            built.update(write_fmi3_ssps(tmp))
+        else:
+            built = build_fmus(tmp, law=args.law)
         paths = {}
         for name, path in built.items():
             paths[name] = out.resolve() / Path(path).name

@@ -1,0 +1,172 @@
+"""A fixed-step Gauss-Seidel master for FMI 3.0 co-simulation FMUs through fmpy's
+``FMU3Slave`` (the FMI 3.0 twins of ``fmu-drill build --fmi 3``; docs/fmi.md, "FMI 3.0").
+
+It runs what :class:`.master.Master` runs for FMI 2.0, with the same semantics, so that the
+two can be compared value for value: every FMU is instantiated with logging on, enters
+initialization mode at ``t0``, gets its start values there, and leaves it; the outputs are
+read at ``t0``; then at each communication point each FMU in ``order`` gets its inputs (from
+the FMUs before it in the order at t + h, from the others at t), does its step and has its
+outputs read. No rollback, no C loop: it is plain Python over fmpy's calls (FMI 3.0 is not the
+project's production path; the FMI 2.0 master is). A status above fmi3Warning is a
+:class:`~.instance.CosimError` naming the FMU, the call, the time and the FMU's messages.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ParameterError, reading
+from .instance import LEVELS, STATUS, CosimError, FmuSpec
+
+LOG = logging.getLogger(__package__ + ".master3")
+
+
+class Fmi3Instance:
+    """An instantiated FMI 3.0 co-simulation FMU (fmpy ``FMU3Slave``) and its variables."""
+
+    def __init__(self, spec: FmuSpec, log: list):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi3 import FMU3Slave
+
+        self.name = spec.name
+        with reading(spec.path, "an FMI 3.0 FMU", broad=True):
+            self.md = read_model_description(str(spec.path))
+            if self.md.fmiVersion != "3.0" or self.md.coSimulation is None:
+                raise ParameterError(spec.name, str(spec.path), "an FMI 3.0 co-simulation "
+                                     f"FMU (fmiVersion {self.md.fmiVersion})")
+            self.dir = extract(str(spec.path))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.log = log
+        self.slave = FMU3Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier,
+                               instanceName=spec.name)
+
+        def logger(env, status, category, message):
+            text = message.decode(errors="replace") if message else ""
+            name = STATUS[status] if 0 <= status < 5 else str(status)
+            self.log.append((spec.name, name, text))
+            LOG.log(LEVELS[status] if 0 <= status < 5 else logging.ERROR, "%s (%s): %s",
+                    spec.name, name, text)
+
+        self.slave.instantiate(loggingOn=True, logMessage=logger)
+
+    def vr(self, name: str) -> int:
+        if name not in self.vars:
+            raise ParameterError(f"{self.name}.{name}", name,
+                                 f"a variable of {self.md.modelName}")
+        return self.vars[name].valueReference
+
+    def call(self, name: str, *args, t: float | None = None):
+        """fmpy's ``FMU3Slave.<name>(*args)``; a status above warning raises CosimError."""
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            return getattr(self.slave, name)(*args)
+        except FMICallException as exc:
+            msgs = "; ".join(m for n, s, m in self.log[-8:] if n == self.name and s != "ok")
+            when = "" if t is None else f" at t = {t:.9g} s"
+            st = STATUS[exc.status] if 0 <= exc.status < 5 else exc.status
+            raise CosimError(f"{self.name}: fmi3{name[0].upper()}{name[1:]} returned {st}"
+                             f"{when}" + (f": {msgs}" if msgs else "")) from None
+
+    def set_start(self, start: dict) -> None:
+        setters = {"Float64": ("setFloat64", float), "Int32": ("setInt32", int),
+                   "Boolean": ("setBoolean", bool), "UInt64": ("setUInt64", int)}
+        for name, value in start.items():
+            v = self.vars.get(name)
+            if v is None or v.type not in setters:
+                raise ParameterError(f"{self.name}.{name}", value,
+                                     f"a Float64, Int32, Boolean or UInt64 variable of "
+                                     f"{self.md.modelName}")
+            fn, cast = setters[v.type]
+            self.call(fn, [v.valueReference], [cast(value)])
+
+    def close(self) -> None:
+        import shutil
+
+        try:
+            self.slave.terminate()
+        finally:
+            self.slave.freeInstance()
+            shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def cosimulate3(specs: list[FmuSpec], connections: list[tuple[str, str]], t_end: float,
+                step: float, order: list[str] | None = None, record: list[str] | None = None,
+                t0: float = 0.0) -> dict[str, np.ndarray]:
+    """Run the FMI 3.0 FMUs ``specs`` coupled by ``connections`` ("inst.output",
+    "inst.input") with Gauss-Seidel in ``order`` (default: the order of ``specs``) at the
+    fixed step ``step`` up to ``t_end``; return {"time": ..., "inst.var": values at every
+    communication point} for the connected outputs and ``record`` (scalar Float64 or
+    Boolean outputs)."""
+    n = round((t_end - t0) / step)
+    if n < 1:
+        raise ParameterError("t_end", t_end, f"at least one step of {step} s after {t0} s")
+    log: list = []
+    fmus: dict[str, Fmi3Instance] = {}
+    try:
+        for s in specs:
+            fmus[s.name] = Fmi3Instance(s, log)
+        for s in specs:
+            f = fmus[s.name]
+            f.call("enterInitializationMode", None, t0, None)
+            f.set_start(s.start)
+        for f in fmus.values():
+            f.call("exitInitializationMode", t=t0)
+        return _loop(fmus, connections, order or [s.name for s in specs], record or [], n,
+                     t0, step)
+    finally:
+        for f in fmus.values():
+            f.close()
+
+
+def _loop(fmus, connections, order, record, n, t0, step) -> dict[str, np.ndarray]:
+    keys = list(dict.fromkeys([a for a, _ in connections] + list(record)))
+    split = {k: k.split(".", 1) for k in keys}
+    reads = {name: [(k, fmus[name].vr(v), fmus[name].vars[v].type) for k, (i, v) in
+                    split.items() if i == name] for name in fmus}
+    feeds = {name: [] for name in fmus}
+    for a, b in connections:
+        (ia, _), (ib, vb) = a.split(".", 1), b.split(".", 1)
+        feeds[ib].append((a, fmus[ib].vr(vb), ia))
+    pos = {name: i for i, name in enumerate(order)}
+    out = {k: np.zeros(n + 1) for k in keys}
+    now = {}
+
+    def read(name, k):
+        f = fmus[name]
+        for key, vr, typ in reads[name]:
+            v = f.call("getBoolean" if typ == "Boolean" else "getFloat64", [vr], t=t0)[0]
+            now[key] = float(v)
+            out[key][k] = float(v)
+
+    for name in order:
+        read(name, 0)
+    for k in range(n):
+        t = t0 + k * step
+        old = dict(now)
+        for name in order:
+            f = fmus[name]
+            for src, vr, inst in feeds[name]:
+                value = now[src] if pos[inst] < pos[name] else old[src]
+                f.call("setFloat64", [vr], [value], t=t)
+            f.call("doStep", t, step, True, t=t)
+            read(name, k + 1)
+    out["time"] = t0 + step * np.arange(n + 1)
+    return out
+
+
+def fmi3_specs(starts: dict[str, dict], fmus_dir: str | Path) -> list[FmuSpec]:
+    """The FMU specs of a system's start values ({instance: {var: value}}, the instances
+    "topdrive", "drillstring", "drillbit") with the FMI 3.0 FMUs of ``fmus_dir``."""
+    from .build3 import fmu_file
+
+    names = {"topdrive": "TopDrive", "drillstring": "DrillString", "drillbit": "DrillBit"}
+    return [FmuSpec(inst, Path(fmus_dir) / fmu_file(names[inst]), dict(start))
+            for inst, start in starts.items()]
+
+
+__all__ = ["Fmi3Instance", "cosimulate3", "fmi3_specs"]
