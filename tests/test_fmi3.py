@@ -1,0 +1,356 @@
+"""FMI 3.0 twins of the FMUs (`fmu-drill build --fmi 3`, issue 18 item 2): they validate, run
+in fmpy (simulate_fmu and a three-FMU FMI 3.0 loop), give the FMI 2.0 FMUs' results, carry
+the string's profiles as float64 arrays, save and restore their state, and refuse wrong calls
+with fmi3Error (doStep) or a logged error, never fatal."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+from test_fmu_build import built_fmus
+
+from fmu_drill.cosim.build3 import build_fmus3, fmu_file, write_fmi3_ssps
+from fmu_drill.cosim.master3 import cosimulate3, fmi3_specs
+from fmu_drill.cosim.ssp_schema import first_violation
+from fmu_drill.cosim.string_system import (
+    CONNECTIONS,
+    ORDER,
+    RECORD,
+    make_string_master,
+    string_starts,
+)
+from fmu_drill.cosim.system import CONNECTIONS as TWO
+from fmu_drill.cosim.system import drillbit_start, make_master, topdrive_start
+from fmu_drill.fmu.slave3 import PROFILE_POINTS, PROFILES
+
+NAMES = ("TopDrive", "DrillBit", "DrillString")
+_CACHE: dict = {}
+
+
+def built3(tmp_path_factory) -> dict:
+    if "fmus3" not in _CACHE:
+        _CACHE["fmus3"] = build_fmus3(tmp_path_factory.mktemp("fmus3"))
+    return _CACHE["fmus3"]
+
+
+@pytest.fixture(scope="module")
+def fmus2(tmp_path_factory):
+    return built_fmus(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def fmus3(tmp_path_factory):
+    return built3(tmp_path_factory)
+
+
+def _dir(fmus):
+    return next(iter(fmus.values())).parent
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fmpy_validate_reports_no_problems(fmus3, name):
+    assert fmus3[name].name == fmu_file(name)
+    assert validate_fmu(str(fmus3[name])) == []
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_same_variables_as_the_fmi2_fmu(fmus2, fmus3, name):
+    """Every FMI 2.0 variable, with its value reference, causality, unit, start and range;
+    then time; DrillString adds profile_points and the profiles."""
+    md2 = read_model_description(str(fmus2[name]))
+    md3 = read_model_description(str(fmus3[name]))
+    assert md3.fmiVersion == "3.0" and md3.coSimulation.modelIdentifier == name
+    cs = md3.coSimulation
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    v2, v3 = md2.modelVariables, md3.modelVariables
+    types = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+    for a, b in zip(v2, v3, strict=False):
+        assert (a.name, a.valueReference, a.causality, a.unit) == (
+            b.name, b.valueReference, b.causality, b.unit), a.name
+        assert types[a.type] == b.type, a.name
+        assert (a.min, a.max) == (b.min, b.max) or a.type == "Boolean", a.name
+        if a.start is not None:
+            assert str(a.start).lower() == str(b.start).lower(), a.name
+    extra = [(v.name, v.causality) for v in v3[len(v2):]]
+    want = [("time", "independent")]
+    if name == "DrillString":
+        want += [("profile_points", "structuralParameter")] + [(p, "output")
+                                                                for p, _, _ in PROFILES]
+    assert extra == want
+    # the same direct dependencies (FMI 2.0: indices, FMI 3.0: value references)
+    dep2 = {u.variable.name: sorted(d.name for d in u.dependencies)
+            for u in md2.outputs}
+    dep3 = {u.variable.name: sorted(d.name for d in u.dependencies)
+            for u in md3.outputs}
+    assert {k: v for k, v in dep3.items() if k in dep2} == dep2
+    if name == "DrillString":
+        with zipfile.ZipFile(fmus3[name]) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+        arrays = [v for v in root.find("ModelVariables") if v.find("Dimension") is not None]
+        assert {v.get("name") for v in arrays} == {p for p, _, _ in PROFILES}
+        vr_points = str(len(v2) + 1)
+        assert all(v.find("Dimension").get("valueReference") == vr_points for v in arrays)
+
+
+def _three(fmus2, fmus3, starts, t_end):
+    m = make_string_master(starts, _dir(fmus2))
+    try:
+        ref = m.run(t_end, 1e-3)
+    finally:
+        m.close()
+    rec = [r for r in RECORD if "drillbit" in starts or not r.startswith("drillbit.")]
+    conns = CONNECTIONS if "drillbit" in starts else CONNECTIONS[:2]
+    order = [o for o in ORDER if o in starts]
+    got = cosimulate3(fmi3_specs(starts, _dir(fmus3)), conns, t_end, 1e-3, order, rec)
+    return ref, got, rec
+
+
+@pytest.mark.parametrize("off_bottom", [False, True], ids=["on bottom", "off bottom"])
+def test_three_fmu_fmi3_loop_equals_the_fmi2_system(fmus2, fmus3, off_bottom):
+    """The J well (wall friction on every face), SoftSpeed, 1 s at 1 ms: the FMI 3.0 FMUs in
+    fmpy's FMU3Slave give the FMI 2.0 system's outputs (measured: identical, bit for bit;
+    asserted to 1e-12 of each column's scale)."""
+    starts = string_starts("well-j-2500", "softspeed", off_bottom=off_bottom,
+                           start="rest" if off_bottom else "steady")
+    if not off_bottom:
+        starts["drillbit"]["perturbation"] = 0.3
+    ref, got, rec = _three(fmus2, fmus3, starts, 1.0)
+    worst = 0.0
+    for k in rec:
+        a, b = np.asarray(ref[k], dtype=float), got[k]
+        assert a.shape == b.shape == (1001,), k
+        scale = max(np.max(np.abs(a)), 1e-30)
+        d = float(np.max(np.abs(a - b))) / scale
+        worst = max(worst, d)
+        assert d <= 1e-12, (k, d)
+    print(f"largest difference / scale: {worst:.3g}")
+    moved = got["topdrive.omega_top" if off_bottom else "drillbit.omega_bit"]
+    assert np.ptp(moved) > 0.1  # it moved (from rest; the bit perturbed)
+
+
+def test_two_fmu_system_equals_fmi2(fmus2, fmus3):
+    m = make_master("stiff", None, fmus=_dir(fmus2))
+    try:
+        ref = m.run(0.5, 1e-3)
+    finally:
+        m.close()
+    starts = {"topdrive": topdrive_start("stiff", 6.283), "drillbit": drillbit_start(None)}
+    keys = ["topdrive.omega_top", "drillbit.omega_bit", "drillbit.torque_string",
+            "drillbit.rop", "drillbit.wob"]
+    got = cosimulate3(fmi3_specs(starts, _dir(fmus3)), TWO, 0.5, 1e-3, record=keys)
+    for k in keys:
+        assert np.array_equal(np.asarray(ref[k]), got[k]), k
+
+
+def test_simulate_fmu_runs_each_fmi3_fmu_as_its_fmi2_twin(fmus2, fmus3):
+    """fmpy.simulate_fmu: the TopDrive with a torque input, the DrillString and the DrillBit
+    alone: the same outputs as the FMI 2.0 FMUs."""
+    t = np.linspace(0.0, 0.2, 21)
+    inp = np.array(list(zip(t, 2000.0 + 5000.0 * (t > 0.05), strict=True)),
+                   dtype=[("time", float), ("tau_string", float)])
+    cases = {"TopDrive": ({"controller": 0}, inp, ["omega_top", "tau_motor"]),
+             "DrillString": ({"omega_init": 6.0, "torque_init": 1500.0}, None,
+                             ["torque_top", "omega_bottom", "hook_load"]),
+             "DrillBit": ({"perturbation": 0.5}, None, ["omega_bit", "torque_string", "rop"])}
+    for name, (start, signal, outs) in cases.items():
+        kw = {"stop_time": 0.2, "output_interval": 1e-3, "start_values": start,
+              "output": outs, "input": signal}
+        r2 = simulate_fmu(str(fmus2[name]), **kw)
+        r3 = simulate_fmu(str(fmus3[name]), **kw)
+        assert r3.size == r2.size == 201, name
+        for k in outs:
+            assert np.array_equal(r2[k], r3[k]), (name, k)
+        assert np.ptp(r3[outs[0]]) > 0.0, name  # it moved
+
+
+class Slave3:
+    """One FMI 3.0 FMU instance through fmpy, its log kept."""
+
+    def __init__(self, path, name="x"):
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.log: list = []
+        self.f = FMU3Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
+                           modelIdentifier=self.md.coSimulation.modelIdentifier,
+                           instanceName=name)
+        self.f.instantiate(loggingOn=True, logMessage=lambda env, st, cat, msg:
+                           self.log.append((st, msg.decode())))
+
+    def status(self, fn, *args):
+        """(status, result) of one call; the log of this call only."""
+        self.log.clear()
+        try:
+            return 0, getattr(self.f, fn)(*args)
+        except FMICallException as exc:
+            return exc.status, None
+
+    def start(self, **values):
+        self.f.enterInitializationMode(None, 0.0, None)
+        for k, v in values.items():
+            self.f.setFloat64([self.vr[k]], [v])
+        self.f.exitInitializationMode()
+
+    def close(self):
+        self.f.terminate()
+        self.f.freeInstance()
+
+
+def test_profiles_along_md(fmus3):
+    """Steady rotation at 6 rad/s carrying 1500 N m at the bottom and moving down at 1 mm/s:
+    the profiles are that steady state along md (omega 6 everywhere, the torque from the
+    bottom torque up to the top torque); their size is profile_points; reading them every
+    step changes nothing."""
+    runs = []
+    for read in (False, True):
+        s = Slave3(fmus3["DrillString"])
+        assert s.status("setUInt64", [s.vr["profile_points"]], [7])[0] == 0
+        s.start(omega_init=6.0, torque_init=1500.0, velocity_init=1e-3, omega_top=6.0,
+                torque_bottom=1500.0, velocity_bottom=1e-3)
+        vrs = [s.vr[p] for p, _, _ in PROFILES]
+        tops = [s.vr[k] for k in ("torque_top", "omega_bottom", "hook_load")]
+        rows = []
+        for k in range(50):
+            s.f.doStep(k * 1e-3, 1e-3)
+            if read:
+                prof = np.array(s.f.getFloat64(vrs, 7 * len(vrs))).reshape(len(vrs), 7)
+            rows.append(s.f.getFloat64(tops))
+        prof = np.array(s.f.getFloat64(vrs, 7 * len(vrs))).reshape(len(vrs), 7)
+        top = s.f.getFloat64(tops)
+        assert s.status("setUInt64", [s.vr["profile_points"]], [9])[0] == 0
+        assert "can be set only before" in s.log[0][1]
+        s.close()
+        runs.append(np.array(rows))
+    assert np.array_equal(runs[0], runs[1])
+    md, torque, omega, force, vel = prof
+    assert md[0] == 0.0 and 2800.0 < md[-1] < 3000.0 and np.all(np.diff(md) > 0)
+    assert np.allclose(omega, 6.0, rtol=1e-4)  # steady (the top cell: 2.5e-5 off)
+    assert np.allclose(vel, 1e-3, rtol=1e-4)
+    assert np.all(np.diff(torque) < 0)  # the drag torque grows upwards
+    assert abs(torque[-1] - 1500.0) < 0.02 * (top[0] - 1500.0)  # within a cell of the bit
+    assert abs(torque[0] - top[0]) < 0.02 * (top[0] - 1500.0)
+    assert np.all(np.isfinite(force))
+
+
+def test_profile_points_range_and_default(fmus3):
+    s = Slave3(fmus3["DrillString"])
+    vr = s.vr["profile_points"]
+    assert s.f.getUInt64([vr]) == [PROFILE_POINTS[3]]
+    st, _ = s.status("setUInt64", [vr], [1])
+    assert st == 0 and "profile_points = 1 is out of range" in s.log[0][1]
+    assert s.f.getUInt64([vr]) == [PROFILE_POINTS[3]]
+    s.start()
+    got = s.f.getFloat64([s.vr["omega_profile"]], PROFILE_POINTS[3])
+    assert len(got) == PROFILE_POINTS[3]
+    s.close()
+
+
+def test_wrong_calls_are_refused_never_fatal(fmus3):
+    """doStep refusals return fmi3Error, a step with a bad input fmi3Discard; a wrong get/set
+    is refused with its message logged at status error (pythonfmu3 returns fmi3OK from those
+    calls: docs/fmi.md, "FMI 3.0"); the instance keeps working."""
+    s = Slave3(fmus3["TopDrive"])
+    vr = s.vr
+    assert s.status("doStep", 0.0, 1e-3)[0] == 3
+    assert "called in state instantiated" in s.log[0][1]
+    cases = [("setFloat64", [vr["omega_top"]], [1.0], "omega_top is an output"),
+             ("getFloat64", [999], None, "unknown value reference 999"),
+             ("getFloat64", [vr["controller"]], None, "is Int32, not Float64"),
+             ("getBoolean", [vr["J"]], None, "is Float64, not Boolean")]
+    for fn, vrs, vals, words in cases:
+        st, _ = s.status(fn, vrs, *([vals] if vals is not None else []))
+        assert st == 0 and s.log and s.log[0][0] == 3 and words in s.log[0][1], (fn, s.log)
+    s.f.enterInitializationMode(None, 0.0, None)
+    s.f.setFloat64([vr["J"]], [-1.0])
+    s.status("exitInitializationMode")
+    assert "parameter J = -1.0 is out of range" in s.log[0][1]
+    assert s.status("doStep", 0.0, 1e-3)[0] == 3  # still in initialization mode
+    s.f.setFloat64([vr["J"]], [500.0])
+    assert s.status("exitInitializationMode")[0] == 0 and not s.log
+    for args in ((-1.0, 1e-3), (0.0, float("nan")), (0.0, -1.0)):
+        assert s.status("doStep", *args)[0] == 3, args
+    s.f.setFloat64([vr["tau_string"]], [float("nan")])
+    assert s.status("doStep", 0.0, 1e-3)[0] == 2 and "not finite" in s.log[0][1]
+    s.f.setFloat64([vr["tau_string"]], [100.0])
+    assert s.status("doStep", 0.0, 1e-3)[0] == 0
+    assert s.f.getFloat64([vr["time"]]) == [1e-3]
+    st, _ = s.status("setFMUState", s.f.deserializeFMUState(b"garbage" * 10))
+    assert st == 0 and "not a serialised fmu-drill FMU state" in s.log[0][1]
+    assert s.status("doStep", 1e-3, 1e-3)[0] == 0  # unchanged, still running
+    s.close()
+
+
+@pytest.mark.parametrize("name", ["DrillBit", "DrillString"])
+def test_state_save_restore_in_memory_and_serialised(fmus3, name):
+    """Saved mid-run, restored (in memory, and serialised into a fresh instance): the next
+    200 steps again, bit for bit."""
+    s = Slave3(fmus3[name], "a")
+    outs = [v.valueReference for v in s.md.modelVariables if v.causality == "output"
+            and v.type == "Float64" and not v.dimensions]
+    inputs = {"DrillBit": {}, "DrillString": {"omega_top": 6.5, "torque_bottom": 1800.0}}
+    s.start(**({"perturbation": 0.5} if name == "DrillBit" else
+               {"omega_init": 6.0, "torque_init": 1500.0}), **inputs[name])
+
+    def run(inst, k0, n):
+        rows = []
+        for k in range(k0, k0 + n):
+            inst.doStep(k * 1e-3, 1e-3)
+            rows.append(inst.getFloat64(outs))
+        return np.array(rows)
+
+    run(s.f, 0, 100)
+    state = s.f.getFMUState()
+    blob = s.f.serializeFMUState(state)
+    first = run(s.f, 100, 200)
+    s.f.setFMUState(state)
+    again = run(s.f, 100, 200)
+    assert np.array_equal(first, again)
+    t = Slave3(fmus3[name], "b")
+    t.start(**inputs[name])
+    t.f.setFMUState(t.f.deserializeFMUState(blob))
+    assert not [m for st, m in t.log if st >= 2], t.log
+    fresh = run(t.f, 100, 200)
+    assert np.array_equal(first, fresh)
+    assert np.ptp(first[:, 0]) > 0.0
+    s.f.freeFMUState(state)
+    s.close()
+    t.close()
+
+
+def test_the_fmi3_ssp_files_are_schema_valid_and_name_the_fmi3_fmus(fmus3, tmp_path):
+    files = write_fmi3_ssps(tmp_path, _dir(fmus3))
+    assert set(files) == {"DrillingSystem", "StringDrillingSystem", "StringOffBottomSystem"}
+    for name, path in files.items():
+        with zipfile.ZipFile(path) as z:
+            ssd = z.read("SystemStructure.ssd")
+            members = set(z.namelist())
+        assert first_violation(ssd) is None, name
+        fmus = {n for n in members if n.endswith(".fmu")}
+        assert fmus and all(n.endswith("_fmi3.fmu") for n in fmus), (name, fmus)
+        for n in fmus:
+            assert f'source="{n}"'.encode() in ssd
+
+
+def test_cli_build_fmi3_and_refuses_another_version(tmp_path):
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "fmu_drill", "build", "--fmi", "3", "--out",
+                        str(out)], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [fmu_file(n) for n in NAMES] + ["DrillingSystem_fmi3.ssp",
+                                        "StringDrillingSystem_fmi3.ssp",
+                                        "StringOffBottomSystem_fmi3.ssp"])
+    for v in ("1", "4", "2.0", "three"):
+        r = subprocess.run([sys.executable, "-m", "fmu_drill", "build", "--fmi", v, "--out",
+                            str(tmp_path / "no")], capture_output=True, text=True, timeout=300)
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert "--fmi" in r.stderr and "Traceback" not in r.stderr
+        assert not (tmp_path / "no").exists()
