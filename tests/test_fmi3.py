@@ -225,7 +225,7 @@ def test_profiles_along_md(fmus3):
             rows.append(s.f.getFloat64(tops))
         prof = np.array(s.f.getFloat64(vrs, 7 * len(vrs))).reshape(len(vrs), 7)
         top = s.f.getFloat64(tops)
-        assert s.status("setUInt64", [s.vr["profile_points"]], [9])[0] == 0
+        assert s.status("setUInt64", [s.vr["profile_points"]], [9])[0] == 3
         assert "can be set only before" in s.log[0][1]
         s.close()
         runs.append(np.array(rows))
@@ -245,7 +245,7 @@ def test_profile_points_range_and_default(fmus3):
     vr = s.vr["profile_points"]
     assert s.f.getUInt64([vr]) == [PROFILE_POINTS[3]]
     st, _ = s.status("setUInt64", [vr], [1])
-    assert st == 0 and "profile_points = 1 is out of range" in s.log[0][1]
+    assert st == 3 and "profile_points = 1 is out of range" in s.log[0][1]
     assert s.f.getUInt64([vr]) == [PROFILE_POINTS[3]]
     s.start()
     got = s.f.getFloat64([s.vr["omega_profile"]], PROFILE_POINTS[3])
@@ -254,9 +254,9 @@ def test_profile_points_range_and_default(fmus3):
 
 
 def test_wrong_calls_are_refused_never_fatal(fmus3):
-    """doStep refusals return fmi3Error, a step with a bad input fmi3Discard; a wrong get/set
-    is refused with its message logged at status error (pythonfmu3 returns fmi3OK from those
-    calls: docs/fmi.md, "FMI 3.0"); the instance keeps working."""
+    """Every wrong call returns fmi3Error with its message logged (the status guard,
+    fmi3_guard.c, raises pythonfmu3's fmi3OK to the worst status the slave logged), a step
+    with a bad input fmi3Discard; the instance keeps working."""
     s = Slave3(fmus3["TopDrive"])
     vr = s.vr
     assert s.status("doStep", 0.0, 1e-3)[0] == 3
@@ -267,10 +267,10 @@ def test_wrong_calls_are_refused_never_fatal(fmus3):
              ("getBoolean", [vr["J"]], None, "is Float64, not Boolean")]
     for fn, vrs, vals, words in cases:
         st, _ = s.status(fn, vrs, *([vals] if vals is not None else []))
-        assert st == 0 and s.log and s.log[0][0] == 3 and words in s.log[0][1], (fn, s.log)
+        assert st == 3 and s.log and s.log[0][0] == 3 and words in s.log[0][1], (fn, s.log)
     s.f.enterInitializationMode(None, 0.0, None)
     s.f.setFloat64([vr["J"]], [-1.0])
-    s.status("exitInitializationMode")
+    assert s.status("exitInitializationMode")[0] == 3
     assert "parameter J = -1.0 is out of range" in s.log[0][1]
     assert s.status("doStep", 0.0, 1e-3)[0] == 3  # still in initialization mode
     s.f.setFloat64([vr["J"]], [500.0])
@@ -283,9 +283,63 @@ def test_wrong_calls_are_refused_never_fatal(fmus3):
     assert s.status("doStep", 0.0, 1e-3)[0] == 0
     assert s.f.getFloat64([vr["time"]]) == [1e-3]
     st, _ = s.status("setFMUState", s.f.deserializeFMUState(b"garbage" * 10))
-    assert st == 0 and "not a serialised fmu-drill FMU state" in s.log[0][1]
+    assert st == 3 and "not a serialised fmu-drill FMU state" in s.log[0][1]
+    st, _ = s.status("setFloat64", [vr["J"]], [600.0])
+    assert st == 3 and "parameter J is fixed" in s.log[0][1]
     assert s.status("doStep", 1e-3, 1e-3)[0] == 0  # unchanged, still running
     s.close()
+
+
+_UNIMPLEMENTED = r"""
+import ctypes, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave
+path = sys.argv[1]
+md = read_model_description(path)
+log = []
+f = FMU3Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier="TopDrive",
+              instanceName="u")
+f.instantiate(loggingOn=True, logMessage=lambda e, s, c, m: log.append((s, m.decode())))
+f.enterInitializationMode(None, 0.0, None)
+f.exitInitializationMode()
+calls = [("getFloat32", ([1],)), ("setInt8", ([1], [1])), ("getUInt32", ([1],)),
+         ("getBinary", ([1],)), ("getClock", ([1],)),
+         ("getDirectionalDerivative", ([16], [14], [1.0]))]
+for name, args in calls:
+    log.clear()
+    try:
+        getattr(f, name)(*args)
+        print(name, 0)
+    except FMICallException as exc:
+        print(name, exc.status, log[-1][1] if log else "")
+lib = ctypes.CDLL(f.dll._name)  # the same library, without fmpy's argtypes
+for raw in ("fmi3GetNumberOfContinuousStates", "fmi3EnterEventMode", "fmi3SetTime"):
+    fn = getattr(lib, raw)
+    fn.restype = ctypes.c_int
+    print(raw, fn(ctypes.c_void_p(f.component), ctypes.c_double(0.0)))
+f.doStep(0.0, 1e-3)
+print("time", f.getFloat64([md.modelVariables[-1].valueReference])[0])
+f.terminate()
+f.freeInstance()
+"""
+
+
+def test_unimplemented_functions_are_refused_not_a_crash(fmus3):
+    """pythonfmu3 throws a C++ exception out of 34 functions (std::terminate: the host
+    aborts); through the guard each returns fmi3Error with a message, and the instance keeps
+    working (run in a fresh process: a regression would kill it)."""
+    r = subprocess.run([sys.executable, "-c", _UNIMPLEMENTED, str(fmus3["TopDrive"])],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    lines = dict(ln.split(" ", 1) for ln in r.stdout.strip().splitlines())
+    for name in ("getFloat32", "setInt8", "getUInt32", "getBinary", "getClock",
+                 "getDirectionalDerivative"):
+        assert lines[name].startswith("3 "), (name, lines[name])
+        assert "refused: this FMU" in lines[name], lines[name]
+    for raw in ("fmi3GetNumberOfContinuousStates", "fmi3EnterEventMode", "fmi3SetTime"):
+        assert lines[raw] == "3", (raw, lines[raw])
+    assert float(lines["time"]) == 1e-3
 
 
 @pytest.mark.parametrize("name", ["DrillBit", "DrillString"])

@@ -10,8 +10,10 @@ template copied in (:func:`render_script3`), under its own module name
 an FMI 3.0 FMU of one component run side by side in one host.
 
 The FMI 3.0 FMU also carries pythonfmu 0.7's Python files (``resources/pythonfmu``, no
-binaries): the FMI 2.0 slave class it wraps subclasses ``pythonfmu.Fmi2Slave``. It has no
-status guard (``fmi2_guard.c`` is FMI 2.0): see docs/fmi.md, "FMI 3.0", for what that means.
+binaries): the FMI 2.0 slave class it wraps subclasses ``pythonfmu.Fmi2Slave``. Its Linux
+binary is the FMI 3.0 status guard (``fmi3_guard.c``, compiled here, cached in
+``~/.cache/fmu-drill/guard3-<key>``) in front of pythonfmu3's library: fmi3Error for a refused
+call, unimplemented functions refused instead of aborting the host (docs/fmi.md, "FMI 3.0").
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ from .build import (
     aot_kernel,
     bundle_closures,
     bundle_modules,
+    c_library,
+    log,
     make_bundle,
     render_script,
     template_path,
@@ -40,6 +44,7 @@ from .bundle import ROOT, BuildError, Closure, closure
 TEMPLATE3 = "fmu3_slave_template.py"  # in models/ (package data fmu_drill_models)
 LOADER_END = "# pythonfmu 0.7 executes this script again"  # where the FMI 2.0 loader ends
 SUFFIX = "_fmi3"  # <Name>_fmi3.fmu
+GUARD3_SOURCE = Path(__file__).with_name("fmi3_guard.c")
 
 _CHILD3 = """
 import sys
@@ -112,6 +117,37 @@ def pythonfmu_files(dest: Path) -> Path:
     return out
 
 
+def guard3_library() -> Path | None:
+    """The FMI 3.0 status guard compiled for this platform (cached per source), or None with a
+    logged warning (the FMUs are then built without it: docs/fmi.md, "FMI 3.0")."""
+    lib, why = c_library(GUARD3_SOURCE, "guard3", ("-ldl", "-lpthread"))
+    if lib is None:
+        log.warning("the FMI 3.0 status guard is not built (%s): the FMI 3.0 FMUs return "
+                    "fmi3OK for refused calls and abort the host on unimplemented ones", why)
+    return lib
+
+
+def install_guard3(fmu: Path, model: str, guard: Path) -> None:
+    """Put ``guard`` in front of pythonfmu3's Linux binary inside ``fmu`` (rewritten in
+    place): ``binaries/x86_64-linux/<model>.so`` becomes ``<model>_pythonfmu3.so``."""
+    import zipfile
+
+    name = f"binaries/x86_64-linux/{model}.so"
+    core = f"binaries/x86_64-linux/{model}_pythonfmu3.so"
+    tmp = fmu.with_suffix(".fmu.part")
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        if name not in zin.namelist():
+            raise BuildError(f"{fmu.name} has no {name}")
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == name:
+                zout.writestr(core, data)
+                zout.write(guard, name)
+            elif item.filename != core:
+                zout.writestr(item, data)
+    os.replace(tmp, fmu)
+
+
 def build_fmus3(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SLAVES),
                 python: str | None = None, compiled_kernel: bool = True,
                 law: str = "rgd") -> dict[str, Path]:
@@ -125,6 +161,7 @@ def build_fmus3(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SLAVES
     out.mkdir(parents=True, exist_ok=True)
     exts = {name: aot_kernel(python, name, law) for name in names
             if compiled_kernel and name in AOT_FMUS}
+    guard = guard3_library()
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     result = {}
     with tempfile.TemporaryDirectory(prefix="fmu_drill_bundle3_") as tmp:
@@ -146,6 +183,8 @@ def build_fmus3(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SLAVES
             if proc.returncode != 0 or not built.exists():
                 raise BuildError(f"building {fmu_file(name)} failed:\n{proc.stdout}\n"
                                  f"{proc.stderr}")
+            if guard is not None:
+                install_guard3(built, name, guard)
             path = out / fmu_file(name)
             shutil.move(str(built), path)
             result[name] = path

@@ -114,6 +114,7 @@ class Fmi3Adapter(Fmi3Slave):
                                        unit="s", getter=lambda: inner.time,
                                        setter=lambda x: None), nested=False)
         self._vr_time = n
+        self._profiles: list | None = None
         self._points = PROFILE_POINTS[3]
         self._arrays: dict[int, int] = {}  # value reference -> index in profiles()
         if self.WITH_PROFILES:
@@ -175,9 +176,11 @@ class Fmi3Adapter(Fmi3Slave):
             if all(0 <= vr < n for vr in vrs):
                 return self.inner._get(vrs, kind, None if kind == "Real" else
                                        {"Integer": int, "Boolean": bool}[kind], bad)
-            out = []
+            out: list = []
+            self._profiles = None  # computed once per request (all five together)
             for vr in vrs:
                 out += self._get_extra(vr, kind, bad)
+            self._profiles = None
             return out
         except Exception as exc:  # noqa: BLE001 - never raise into pythonfmu3 (fmi3Fatal)
             self._internal(f"fmi3Get{_KIND3[kind]}", exc)
@@ -196,7 +199,9 @@ class Fmi3Adapter(Fmi3Slave):
             if core is None:
                 self._refuse(f"{call}: the profiles exist after fmi3ExitInitializationMode")
                 return [bad] * self._points
-            return profiles(core, self._points)[self._arrays[vr]].tolist()
+            if self._profiles is None:
+                self._profiles = profiles(core, self._points)
+            return self._profiles[self._arrays[vr]].tolist()
         self._refuse(self._unknown(call, vr, kind))
         return [bad] * self._size(vr)
 
