@@ -49,6 +49,9 @@ _CAUS = {"parameter": Fmi3Causality.parameter, "input": Fmi3Causality.input,
          "output": Fmi3Causality.output}
 _TYPE3 = {"Real": Float64, "Integer": Int32, "Boolean": Boolean}
 _KIND3 = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+_CAST = {"Real": None, "Integer": int, "Boolean": bool}  # FmuSlave._get's casts
+_SETTER = {"Real": "set_real", "Integer": "set_integer", "Boolean": "set_boolean"}
+_STEP_OK = Fmi3StepResult(status=Fmi3Status.ok)
 
 # DrillString's profiles: (name, unit, description); the family and quantity in profiles()
 PROFILE_POINTS = ("profile_points", 2, 100_000, 50)  # name, min, max, start
@@ -102,6 +105,7 @@ class Fmi3Adapter(Fmi3Slave):
         self.author, self.license = FmuSlave.author, FmuSlave.license
         self.description = getattr(type(inner), "description", None)
         self._worst = 0
+        self._scalar: set[tuple] = set()  # value-reference tuples of the slave's scalars only
         variables = inner.VARIABLES
         self._n = n = len(variables)
         units = sorted({v.unit for v in variables if v.unit} | {"s"}  # "s": time
@@ -165,6 +169,16 @@ class Fmi3Adapter(Fmi3Slave):
         self._refuse(f"{call} failed: {type(exc).__name__}: {exc}")
 
     # -- values ---------------------------------------------------------------------------
+    def _all_scalar(self, key: tuple) -> bool:
+        """Whether every reference of ``key`` is one of the slave's (remembered if so: a host
+        asks for the same references at every step)."""
+        n = self._n
+        if all(0 <= vr < n for vr in key):
+            if len(self._scalar) < 1024:
+                self._scalar.add(key)
+            return True
+        return False
+
     def _size(self, vr: int) -> int:
         return self._points if vr in self._arrays else 1
 
@@ -172,10 +186,9 @@ class Fmi3Adapter(Fmi3Slave):
         """Values of ``vrs`` of FMI 2.0 type ``kind``; always as many as the host expects (the
         C++ layer reads that many from the list): ``bad`` where a request is refused."""
         try:
-            n = self._n
-            if all(0 <= vr < n for vr in vrs):
-                return self.inner._get(vrs, kind, None if kind == "Real" else
-                                       {"Integer": int, "Boolean": bool}[kind], bad)
+            key = tuple(vrs)
+            if key in self._scalar or self._all_scalar(key):
+                return self.inner._get(vrs, kind, _CAST[kind], bad)
             out: list = []
             self._profiles = None  # computed once per request (all five together)
             for vr in vrs:
@@ -190,8 +203,7 @@ class Fmi3Adapter(Fmi3Slave):
         """One value reference of a mixed request (scalars of the slave, time, profiles)."""
         call = f"fmi3Get{_KIND3[kind]}"
         if 0 <= vr < self._n:
-            return self.inner._get([vr], kind, None if kind == "Real" else
-                                   {"Integer": int, "Boolean": bool}[kind], bad)
+            return self.inner._get([vr], kind, _CAST[kind], bad)
         if kind == "Real" and vr == self._vr_time:
             return [float(self.inner.time)]
         if kind == "Real" and vr in self._arrays:
@@ -214,9 +226,9 @@ class Fmi3Adapter(Fmi3Slave):
 
     def _set3(self, vrs, values, kind: str) -> None:
         try:
-            if all(0 <= vr < self._n for vr in vrs):
-                getattr(self.inner, {"Real": "set_real", "Integer": "set_integer",
-                                     "Boolean": "set_boolean"}[kind])(vrs, values)
+            key = tuple(vrs)
+            if key in self._scalar or self._all_scalar(key):
+                getattr(self.inner, _SETTER[kind])(vrs, values)
                 return
             call = f"fmi3Set{_KIND3[kind]}"
             bad = next(vr for vr in vrs if not 0 <= vr < self._n)
@@ -238,6 +250,9 @@ class Fmi3Adapter(Fmi3Slave):
         return self._get3(vrs, "Boolean", False)
 
     def set_float64(self, vrs, values):
+        if tuple(vrs) in self._scalar:  # the common case, straight to the slave
+            self.inner.set_real(vrs, values)
+            return
         self._set3(vrs, values, "Real")
 
     def set_int32(self, vrs, values):
@@ -306,9 +321,11 @@ class Fmi3Adapter(Fmi3Slave):
 
     def do_step(self, current_time, step_size):
         self._worst = 0
-        ok = self._call("fmi3DoStep", self.inner.do_step, current_time, step_size)
-        if ok:
-            return Fmi3StepResult(status=Fmi3Status.ok)
+        try:
+            if self.inner.do_step(current_time, step_size):
+                return _STEP_OK
+        except Exception as exc:  # noqa: BLE001 - never raise into pythonfmu3
+            self._internal("fmi3DoStep", exc)
         return Fmi3StepResult(status=Fmi3Status(max(self._worst, int(Fmi3Status.discard))))
 
     # -- FMU state: the FMI 2.0 slave's (deep, exact) -----------------------------------
