@@ -5,6 +5,7 @@ with fmi3Error (doStep) or a logged error, never fatal."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -408,3 +409,29 @@ def test_cli_build_fmi3_and_refuses_another_version(tmp_path):
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
         assert "--fmi" in r.stderr and "Traceback" not in r.stderr
         assert not (tmp_path / "no").exists()
+
+
+_HOST = r"""
+import sys
+from fmu_drill.cosim.master3 import cosimulate3, fmi3_specs
+from fmu_drill.cosim.string_system import CONNECTIONS, ORDER, RECORD, string_starts
+r = cosimulate3(fmi3_specs(string_starts("well-3km", "softspeed"), sys.argv[1]), CONNECTIONS,
+                0.05, 1e-3, ORDER, RECORD)
+print(r["drillbit.omega_bit"][-1])
+"""
+
+
+def test_fresh_hosts_exit_cleanly(fmus3):
+    """pythonfmu3 keeps its Python state as pythonfmu 0.7 did (reset in a library destructor,
+    which with pythonfmu 0.7 ran after exit's static destructors: heap corruption at exit in
+    some hosts); the guard resets it first. Eight fresh host processes running the three FMI
+    3.0 FMUs all exit with status 0 and the same answer. (Without the guard: 16 of 16 exited
+    cleanly too in this session's check; the reset is kept for the same code pattern.)"""
+    env = {**os.environ, "FMU_DRILL_NO_NUMBA": "1"}
+    outs = set()
+    for _ in range(8):
+        r = subprocess.run([sys.executable, "-c", _HOST, str(_dir(fmus3))], env=env,
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, (r.returncode, r.stderr[-1500:])
+        outs.add(r.stdout.strip())
+    assert len(outs) == 1, outs
