@@ -435,3 +435,37 @@ def test_fresh_hosts_exit_cleanly(fmus3):
         assert r.returncode == 0, (r.returncode, r.stderr[-1500:])
         outs.add(r.stdout.strip())
     assert len(outs) == 1, outs
+
+
+def test_fmi3_ssp_runs_as_the_fmi2_ssp(fmus2, fmus3, tmp_path):
+    """The three-FMU SSP file with the FMI 3.0 FMUs (run_ssp3: read and checked as cosim
+    --ssp reads a file) gives the FMI 2.0 SSP file's run (run_ssp) bit for bit; cosim --ssp
+    refuses it in one line pointing to run_ssp3; a value out of an FMI 3.0 FMU's range is
+    refused before any FMU starts."""
+    from fmu_drill.cosim.master3 import run_ssp3
+    from fmu_drill.cosim.ssp import system_description
+    from fmu_drill.cosim.ssp_reader import read_ssp, run_ssp
+    from fmu_drill.cosim.string_system import write_string_ssp
+    from fmu_drill.errors import ParameterError
+
+    files = write_fmi3_ssps(tmp_path, _dir(fmus3))
+    starts = string_starts("well-3km", "softspeed")
+    two = write_string_ssp(tmp_path / "fmi2.ssp", starts, _dir(fmus2))
+    got = run_ssp3(files["StringDrillingSystem"], 0.3, 1e-3, record=RECORD)
+    ref, _ = run_ssp(two, 0.3, 1e-3, record=RECORD, keep=None)
+    for k in RECORD:
+        assert np.array_equal(np.asarray(ref[k]), got[k]), k
+    r = subprocess.run([sys.executable, "-m", "fmu_drill", "cosim", "--ssp",
+                        str(files["DrillingSystem"]), "--t-end", "0.01"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "run_ssp3" in r.stderr and "FMI 2.0 co-simulation FMU" in r.stderr
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(bad, "w") as z:
+        z.writestr("SystemStructure.ssd", system_description(
+            {"topdrive": {"J": -5.0}}, 1.0, {"topdrive": fmu_file("TopDrive"),
+                                             "drillbit": fmu_file("DrillBit")}))
+        for n in ("TopDrive", "DrillBit"):
+            z.write(fmus3[n], f"resources/{fmu_file(n)}")
+    with pytest.raises(ParameterError, match=r"topdrive\.J = -5\.0.*min/max"):
+        read_ssp(bad, fmi="3.0")

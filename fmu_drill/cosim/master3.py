@@ -169,4 +169,24 @@ def fmi3_specs(starts: dict[str, dict], fmus_dir: str | Path) -> list[FmuSpec]:
             for inst, start in starts.items()]
 
 
-__all__ = ["Fmi3Instance", "cosimulate3", "fmi3_specs"]
+def run_ssp3(path: str | Path, t_end: float | None = None, step: float = 1e-3,
+             record: list[str] | None = None) -> dict[str, np.ndarray]:
+    """Run an SSP system of FMI 3.0 co-simulation FMUs (the ``*_fmi3.ssp`` files of ``build
+    --fmi 3``, or any): read and checked as ``cosim --ssp`` reads a file
+    (:func:`~.ssp_reader.read_ssp` with ``fmi="3.0"``: schema, FMUs, parameters,
+    connections, before any FMU starts), then :func:`cosimulate3` in the order of the file.
+    t_end: default the file's stopTime. Keeps every communication point: an API for
+    comparisons, not a command (its memory grows with the run)."""
+    from .ssp_reader import read_ssp
+
+    with read_ssp(path, fmi="3.0") as system:
+        if t_end is None:
+            if system.stop_time is None:
+                raise ParameterError("t_end", None, "given (the SSP file has no stopTime)")
+            t_end = system.stop_time - system.start_time
+        specs = [FmuSpec(c.name, c.path, c.start) for c in system.components]
+        return cosimulate3(specs, system.connections, system.start_time + t_end, step,
+                           record=record, t0=system.start_time)
+
+
+__all__ = ["Fmi3Instance", "cosimulate3", "fmi3_specs", "run_ssp3"]

@@ -49,6 +49,10 @@ def check_archive(z: zipfile.ZipFile, what: str, path) -> int:
     return total
 
 
+# FMI 3.0 types of the FMI 3.0 FMUs (fmu/slave3.py) -> the FMI 2.0 type an SSV value is checked as
+FMI3_TYPES = {"Float64": "Real", "Int32": "Integer", "UInt64": "Integer"}
+
+
 def _bad(path, what: str) -> ParameterError:
     return ParameterError("--ssp", str(path), f"a valid SSP 1.0 system file ({what})")
 
@@ -65,7 +69,7 @@ def _bound(v, name: str):
 
 def check_value(label: str, v, kind: str, value) -> None:
     """The SSV value ``value`` of SSV type ``kind`` bound to the FMU variable ``v``."""
-    want = v.type
+    want = FMI3_TYPES.get(v.type, v.type)  # an FMI 3.0 variable by its FMI 2.0 kind
     ok = {"Real": kind in ("Real", "Integer"),
           "Integer": kind in ("Integer", "Real"),
           "Enumeration": kind in ("Integer", "Enumeration"),
@@ -120,8 +124,8 @@ def check_connections(connections, mds: dict) -> None:
             if v.causality != want:
                 raise ParameterError("connection", key, f"an {want} of {inst} (it is "
                                      f"{v.causality})")
-            if v.type != "Real":
-                raise ParameterError("connection", key, "a Real variable")
+            if v.type not in ("Real", "Float64"):
+                raise ParameterError("connection", key, "a Real (FMI 3.0: Float64) variable")
         if a.partition(".")[0] == b.partition(".")[0]:
             raise ParameterError("connection", f"{a} -> {b}", "between two components (this "
                                  "one feeds its own input: a loop with nothing to break it, "

@@ -128,10 +128,12 @@ def _parse_xml(text: bytes, path, what: str):
         raise _bad(path, f"{what} is not well-formed XML: {exc}") from None
 
 
-def read_ssp(path: str | Path) -> SspSystem:
+def read_ssp(path: str | Path, fmi: str = "2.0") -> SspSystem:
     """Read (and for an archive, extract) an SSP system; check every FMU, parameter and
     connection (:mod:`.ssp_checks`). Extraction is capped by the sizes the archive declares
-    (refused before anything is written) and by the bytes actually written."""
+    (refused before anything is written) and by the bytes actually written. fmi: the FMI
+    version every FMU must have ("2.0" for :func:`run_ssp`; "3.0" for
+    :func:`fmu_drill.cosim.master3.run_ssp3`)."""
     path = Path(path)
     if not path.exists():
         raise ParameterError("--ssp", str(path), "an existing .ssp or .ssd file")
@@ -153,7 +155,7 @@ def read_ssp(path: str | Path) -> SspSystem:
     else:
         ssd, base = path, path.parent
     try:
-        return _read_ssd(ssd, base, path, workdir)
+        return _read_ssd(ssd, base, path, workdir, fmi)
     except BaseException:
         if workdir is not None:
             shutil.rmtree(workdir, ignore_errors=True)
@@ -210,7 +212,7 @@ def _schema_valid(data: bytes, path, what: str) -> None:
         raise _bad(path, why)
 
 
-def _read_ssd(ssd: Path, base: Path, path: Path, workdir) -> SspSystem:
+def _read_ssd(ssd: Path, base: Path, path: Path, workdir, fmi: str = "2.0") -> SspSystem:
     data = ssd.read_bytes()
     root = _parse_xml(data, path, ssd.name)
     if root.tag != f"{{{NS['ssd']}}}SystemStructureDescription":
@@ -237,7 +239,7 @@ def _read_ssd(ssd: Path, base: Path, path: Path, workdir) -> SspSystem:
         conns.append((f"{a[0]}.{a[1]}", f"{b[0]}.{b[1]}"))
     t0, t1 = _experiment(root.find("ssd:DefaultExperiment", NS), path)
     sys_ = SspSystem(system.get("name") or ssd.stem, comps, conns, t0, t1, workdir, path)
-    _check_variables(sys_, path)
+    _check_variables(sys_, path, fmi)
     return sys_
 
 
@@ -292,7 +294,7 @@ def _experiment(exp, path) -> tuple[float, float | None]:
     return t0, t1
 
 
-def _check_variables(system: SspSystem, path) -> None:
+def _check_variables(system: SspSystem, path, fmi: str = "2.0") -> None:
     """Every FMU readable (and not a zip bomb), every parameter and connection meaningful
     (:mod:`.ssp_checks`)."""
     from fmpy import read_model_description
@@ -303,11 +305,14 @@ def _check_variables(system: SspSystem, path) -> None:
         try:
             md = read_model_description(str(c.path))
         except Exception as exc:  # noqa: BLE001 - any unreadable FMU is the file's defect
+            why = f"{type(exc).__name__}: {exc}"
             raise ParameterError(f"component {c.name}", c.path.name,
-                                 f"a readable FMI 2.0 FMU ({type(exc).__name__}: {exc})") from None
-        if md.fmiVersion != "2.0" or md.coSimulation is None:
+                                 f"a readable FMI {fmi} FMU ({why})") from None
+        if md.fmiVersion != fmi or md.coSimulation is None:
+            hint = (" (an FMI 3.0 system runs through fmu_drill.cosim.master3.run_ssp3, not "
+                    "cosim --ssp)") if md.fmiVersion == "3.0" and fmi == "2.0" else ""
             raise ParameterError(f"component {c.name}", c.path.name,
-                                 "an FMI 2.0 co-simulation FMU")
+                                 f"an FMI {fmi} co-simulation FMU{hint}")
         c.md = md
         mds[c.name] = {v.name: v for v in md.modelVariables}
         check_parameters(c, mds[c.name], md.modelName)
