@@ -469,3 +469,30 @@ def test_fmi3_ssp_runs_as_the_fmi2_ssp(fmus2, fmus3, tmp_path):
             z.write(fmus3[n], f"resources/{fmu_file(n)}")
     with pytest.raises(ParameterError, match=r"topdrive\.J = -5\.0.*min/max"):
         read_ssp(bad, fmi="3.0")
+
+
+def test_each_fmi3_script_is_rendered_with_its_own_names(fmus3):
+    """The FMI 3.0 scripts: the FMI 3.0 template with the FMI 2.0 template's loader, module
+    and bundle names of their own (not the FMI 2.0 FMU's: both run in one host)."""
+    from fmu_drill.cosim.build import SLAVES
+    from fmu_drill.cosim.build3 import closures3, render_script3
+
+    seen = set()
+    for name, path in fmus3.items():
+        with zipfile.ZipFile(path) as z:
+            module = z.read("resources/slavemodule.txt").decode()
+            script = z.read(f"resources/{module}.py").decode()
+            names = set(z.namelist())
+        assert module == f"fmu_drill_{name.lower()}_slave3"
+        assert script == render_script3(name) and "__fmu_" not in script
+        runtime = f"_fmu_drill_rt3_{name.lower()}"
+        assert f'_RUNTIME = "{runtime}"' in script and SLAVES[name].runtime(name) not in script
+        assert f"\nclass {name}(Fmi3Slave):" in script
+        bundled = {n.removeprefix("resources/") for n in names
+                   if n.startswith("resources/fmu_drill/") and n.endswith(".py")}
+        assert bundled == set(closures3((name,))[name].relative())
+        assert "fmu_drill/fmu/slave3.py" in bundled
+        assert "resources/pythonfmu/fmi2slave.py" in names
+        assert f"binaries/x86_64-linux/{name}_pythonfmu3.so" in names  # the guard in front
+        seen.add((module, runtime))
+    assert len(seen) == 3

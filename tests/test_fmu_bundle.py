@@ -78,8 +78,10 @@ def test_no_fmu_carries_host_only_code(fmus):
 
 
 def test_each_fmu_script_is_the_template_rendered_with_its_own_names(fmus):
-    assert sorted(p.name for p in models_dir().glob("*.py")) == ["__init__.py",
-                                                                build.TEMPLATE]
+    from fmu_drill.cosim.build3 import TEMPLATE3  # the FMI 3.0 scripts' (tests/test_fmi3.py)
+
+    assert sorted(p.name for p in models_dir().glob("*.py")) == sorted(
+        ["__init__.py", build.TEMPLATE, TEMPLATE3])
     seen = set()
     for name, path in fmus.items():
         spec = build.SLAVES[name]
