@@ -449,6 +449,8 @@ def test_fmi3_ssp_runs_as_the_fmi2_ssp(fmus2, fmus3, tmp_path):
     from fmu_drill.errors import ParameterError
 
     files = write_fmi3_ssps(tmp_path, _dir(fmus3))
+    for path in files.values():  # every file's values and connections fit its FMUs
+        read_ssp(path, fmi="3.0").close()
     starts = string_starts("well-3km", "softspeed")
     two = write_string_ssp(tmp_path / "fmi2.ssp", starts, _dir(fmus2))
     got = run_ssp3(files["StringDrillingSystem"], 0.3, 1e-3, record=RECORD)

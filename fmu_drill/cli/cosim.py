@@ -125,7 +125,7 @@ def run_build(args) -> int:
             from ..cosim.build3 import build_fmus3, write_fmi3_ssps
 
             built = build_fmus3(tmp, law=args.law)
-            built.update(write_fmi3_ssps(tmp))
+            built.update(write_fmi3_ssps(tmp, law=args.law))
         else:
             built = build_fmus(tmp, law=args.law)
         paths = {}

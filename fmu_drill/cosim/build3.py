@@ -194,12 +194,14 @@ def build_fmus3(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SLAVES
 
 
 def write_fmi3_ssps(out_dir: str | Path, fmus_dir: str | Path | None = None,
-                    preset: str = "well-3km") -> dict[str, Path]:
+                    preset: str = "well-3km", law: str = "rgd") -> dict[str, Path]:
     """The SSP files of the systems with the FMI 3.0 FMUs (copied in): the two-FMU drilling
     system (SoftSpeed, the DrillBit's built-in field-like set, as ``cosim``), the three-FMU
     string system of ``preset`` on bottom and TopDrive + DrillString off bottom (as ``cosim
     --string``). SSP 1.0 (the SSD format does not depend on the FMI version; checked against
-    the schemas like every file this package writes)."""
+    the schemas like every file this package writes). With a DrillBit of another bit-rock
+    law than rgd the three-FMU file is not written (a string preset's start values are the
+    RGD bit's parameters; a warning is logged)."""
     from .ssp import write_system
     from .string_system import CONNECTIONS as STRING_CONNECTIONS
     from .string_system import string_starts
@@ -213,11 +215,15 @@ def write_fmi3_ssps(out_dir: str | Path, fmus_dir: str | Path | None = None,
     result = {"DrillingSystem": write_system(
         out / f"DrillingSystem{SUFFIX}.ssp", {k: files[k] for k in ("topdrive", "drillbit")},
         CONNECTIONS, two, 20.0, "DrillingSystem")}
-    on = string_starts(preset, "softspeed")
-    result["StringDrillingSystem"] = write_system(
-        out / f"StringDrillingSystem{SUFFIX}.ssp",
-        {k: files[k] for k in ("topdrive", "drillstring", "drillbit")}, STRING_CONNECTIONS,
-        on, 60.0, "StringDrillingSystem")
+    if law == "rgd":
+        on = string_starts(preset, "softspeed")
+        result["StringDrillingSystem"] = write_system(
+            out / f"StringDrillingSystem{SUFFIX}.ssp",
+            {k: files[k] for k in ("topdrive", "drillstring", "drillbit")},
+            STRING_CONNECTIONS, on, 60.0, "StringDrillingSystem")
+    else:
+        log.warning("no StringDrillingSystem%s.ssp for the bit-rock law %s: the string "
+                    "presets' start values are the RGD bit's", SUFFIX, law)
     off = string_starts(preset, "softspeed", off_bottom=True)
     result["StringOffBottomSystem"] = write_system(
         out / f"StringOffBottomSystem{SUFFIX}.ssp",
