@@ -71,7 +71,7 @@ SEMANTICS = [
 def test_an_ssp_whose_meaning_is_wrong_is_refused_before_any_fmu_starts(
         case, kw, message, fmus, tmp_path, capsys):
     path = write_system(tmp_path / "x.ssp", _two(fmus), kw.get("conns", CONNECTIONS),
-                        kw.get("start"), t_end=0.1)
+                        kw.get("start"), t_end=0.1, check=False)  # the huge integer: no xs:int
     before = _ssp_dirs()
     with pytest.raises(ParameterError) as exc:
         read_ssp(path)

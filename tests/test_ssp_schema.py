@@ -153,3 +153,18 @@ def test_cli_refuses_a_schema_violation_in_one_line(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
     assert "--ssp" in r.stderr and "element ssd:Connector" in r.stderr, r.stderr
     assert r.stdout == ""
+
+
+def test_the_writer_refuses_a_file_the_schemas_refuse(tmp_path):
+    """A non-finite Real is written in XML Schema's form (NaN, INF, -INF: valid, and refused
+    by the reader as not finite); an integer beyond 32 bits is no valid ssv:Integer: the
+    writer refuses it naming the element, and writes nothing."""
+    fmus = _fake_fmus(tmp_path / "fmus")
+    files = {"a": fmus / "TopDrive.fmu"}
+    for x, text in ((float("nan"), "NaN"), (float("inf"), "INF"), (-float("inf"), "-INF")):
+        p = write_system(tmp_path / "f.ssp", files, [], {"a": {"J": x}})
+        data = _ssd(p)
+        assert f'<ssv:Real value="{text}"/>'.encode() in data and first_violation(data) is None
+    with pytest.raises(ValueError, match=r"element ssv:Integer.*32-bit integer"):
+        write_system(tmp_path / "big.ssp", files, [], {"a": {"n": 2 ** 32 + 4}})
+    assert not (tmp_path / "big.ssp").exists() and not (tmp_path / "big.ssp.part").exists()

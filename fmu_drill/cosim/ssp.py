@@ -7,6 +7,7 @@ validates against the SSP 1.0.1 schemas (:mod:`.ssp_schema`; checked before it i
 
 from __future__ import annotations
 
+import math
 import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -25,7 +26,10 @@ def _param(name: str, value) -> str:
     elif isinstance(value, int):
         v = f'<ssv:Integer value="{value}"/>'
     else:
-        v = f'<ssv:Real value="{float(value)!r}"/>'
+        x = float(value)
+        # XML Schema's lexical forms of the non-finite doubles (repr gives nan, inf)
+        text = repr(x) if math.isfinite(x) else ("NaN" if x != x else "INF" if x > 0 else "-INF")
+        v = f'<ssv:Real value="{text}"/>'
     return f'<ssv:Parameter name={quoteattr(name)}>{v}</ssv:Parameter>'
 
 
@@ -73,12 +77,15 @@ def system_description(start: dict[str, dict], t_end: float,
 
 def write_system(path: str | Path, fmus: dict[str, str | Path],
                  connections: list[tuple[str, str]], start: dict[str, dict] | None = None,
-                 t_end: float = 10.0, name: str = "System") -> Path:
-    """Write an .ssp archive of any system: fmus = {instance: path of its .fmu}."""
+                 t_end: float = 10.0, name: str = "System", check: bool = True) -> Path:
+    """Write an .ssp archive of any system: fmus = {instance: path of its .fmu}. check: the
+    SystemStructure.ssd is validated against the SSP 1.0.1 schemas first (ValueError naming
+    the element, no file written); False only for tests that need a file the schemas refuse."""
     path = Path(path)
     files = {inst: Path(f).name for inst, f in fmus.items()}
     ssd = system_description(start or {}, t_end, files, connections, name)
-    check_ssd(ssd)  # the file this package writes is valid SSP 1.0 (ssp_schema), or none
+    if check:
+        check_ssd(ssd)  # the file this package writes is valid SSP 1.0 (ssp_schema), or none
     tmp = path.with_name(path.name + ".part")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", ssd)

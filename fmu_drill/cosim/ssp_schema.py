@@ -34,6 +34,10 @@ PREFIXES = {f"{_NS}SystemStructureDescription": "ssd",
             f"{_NS}SystemStructureParameterValues": "ssv",
             f"{_NS}SystemStructureParameterMapping": "ssm",
             f"{_NS}SystemStructureSignalDictionary": "ssb"}
+# what an XML Schema type violated means, added to its message
+HINTS = {"xs:int": "a 32-bit integer, in [-2147483648, 2147483647]",
+         "xs:double": "a number (NaN, INF and -INF for the non-finite ones)",
+         "xs:boolean": "true, false, 1 or 0"}
 _IMPORTED = ("SystemStructureDescription", "SystemStructureParameterValues",
              "SystemStructureParameterMapping", "SystemStructureSignalDictionary")
 
@@ -88,6 +92,9 @@ def first_violation(data: bytes, what: str = "SystemStructure.ssd") -> str | Non
     m = re.match(r"Element '([^']+)'(.*)", msg)
     if m:
         msg = f"element {m.group(1)}{m.group(2)}"
+    for xs_type, hint in HINTS.items():
+        if f"atomic type '{xs_type}'" in msg:
+            msg = f"{msg.rstrip('.')}: {hint}"
     return f"{what} line {err.line}: {msg} (SSP {RELEASES[version]} schema)"
 
 
