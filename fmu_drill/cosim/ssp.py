@@ -59,9 +59,11 @@ def system_description(start: dict[str, dict], t_end: float,
                    f'<ssv:ParameterSet version="1.0" name="{inst}"><ssv:Parameters>{params}'
                    "</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>"
                    "</ssd:ParameterBinding></ssd:ParameterBindings>") if params else ""
+        if connectors:  # (an empty ssd:Connectors is not valid SSP: it is left out)
+            connectors = f"<ssd:Connectors>{connectors}</ssd:Connectors>"
         comps.append(f'<ssd:Component name="{inst}" source="resources/{fname}" '
-                     f'type="application/x-fmu-sharedlibrary"><ssd:Connectors>{connectors}'
-                     f"</ssd:Connectors>{binding}</ssd:Component>")
+                     f'type="application/x-fmu-sharedlibrary">{connectors}'
+                     f"{binding}</ssd:Component>")
     links = "".join(
         f'<ssd:Connection startElement="{a.split(".", 1)[0]}" '
         f'startConnector="{a.split(".", 1)[1]}" '
@@ -69,8 +71,9 @@ def system_description(start: dict[str, dict], t_end: float,
         for a, b in links_)
     return (f'<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription {_NS} '
             f'version="1.0" name="{name}"><ssd:System name="{name}">'
-            f"<ssd:Elements>{''.join(comps)}</ssd:Elements><ssd:Connections>{links}"
-            f'</ssd:Connections></ssd:System><ssd:DefaultExperiment startTime="0" '
+            f"<ssd:Elements>{''.join(comps)}</ssd:Elements>"
+            f"{f'<ssd:Connections>{links}</ssd:Connections>' if links else ''}"
+            f'</ssd:System><ssd:DefaultExperiment startTime="0" '
             f'stopTime="{t_end!r}"/>'
             f"</ssd:SystemStructureDescription>\n")
 
