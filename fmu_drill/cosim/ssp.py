@@ -1,15 +1,18 @@
 """SSP 1.0 file of the drilling system: both FMUs, their parameters and connections.
 
 ``write_ssp(path, fmus_dir, ...)`` writes an .ssp archive (SystemStructure.ssd plus the FMUs in
-resources/) that a second tool loads (tests: libcosim through libcosimpy).
+resources/) that a second tool loads (tests: libcosim through libcosimpy). Every file written
+validates against the SSP 1.0.1 schemas (:mod:`.ssp_schema`; checked before it is written).
 """
 
 from __future__ import annotations
 
+import math
 import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from .ssp_schema import check_ssd
 from .system import CONNECTIONS
 
 _NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
@@ -23,7 +26,10 @@ def _param(name: str, value) -> str:
     elif isinstance(value, int):
         v = f'<ssv:Integer value="{value}"/>'
     else:
-        v = f'<ssv:Real value="{float(value)!r}"/>'
+        x = float(value)
+        # XML Schema's lexical forms of the non-finite doubles (repr gives nan, inf)
+        text = repr(x) if math.isfinite(x) else ("NaN" if x != x else "INF" if x > 0 else "-INF")
+        v = f'<ssv:Real value="{text}"/>'
     return f'<ssv:Parameter name={quoteattr(name)}>{v}</ssv:Parameter>'
 
 
@@ -53,9 +59,11 @@ def system_description(start: dict[str, dict], t_end: float,
                    f'<ssv:ParameterSet version="1.0" name="{inst}"><ssv:Parameters>{params}'
                    "</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>"
                    "</ssd:ParameterBinding></ssd:ParameterBindings>") if params else ""
+        if connectors:  # (an empty ssd:Connectors is not valid SSP: it is left out)
+            connectors = f"<ssd:Connectors>{connectors}</ssd:Connectors>"
         comps.append(f'<ssd:Component name="{inst}" source="resources/{fname}" '
-                     f'type="application/x-fmu-sharedlibrary"><ssd:Connectors>{connectors}'
-                     f"</ssd:Connectors>{binding}</ssd:Component>")
+                     f'type="application/x-fmu-sharedlibrary">{connectors}'
+                     f"{binding}</ssd:Component>")
     links = "".join(
         f'<ssd:Connection startElement="{a.split(".", 1)[0]}" '
         f'startConnector="{a.split(".", 1)[1]}" '
@@ -63,22 +71,27 @@ def system_description(start: dict[str, dict], t_end: float,
         for a, b in links_)
     return (f'<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription {_NS} '
             f'version="1.0" name="{name}"><ssd:System name="{name}">'
-            f"<ssd:Elements>{''.join(comps)}</ssd:Elements><ssd:Connections>{links}"
-            f'</ssd:Connections></ssd:System><ssd:DefaultExperiment startTime="0" '
+            f"<ssd:Elements>{''.join(comps)}</ssd:Elements>"
+            f"{f'<ssd:Connections>{links}</ssd:Connections>' if links else ''}"
+            f'</ssd:System><ssd:DefaultExperiment startTime="0" '
             f'stopTime="{t_end!r}"/>'
             f"</ssd:SystemStructureDescription>\n")
 
 
 def write_system(path: str | Path, fmus: dict[str, str | Path],
                  connections: list[tuple[str, str]], start: dict[str, dict] | None = None,
-                 t_end: float = 10.0, name: str = "System") -> Path:
-    """Write an .ssp archive of any system: fmus = {instance: path of its .fmu}."""
+                 t_end: float = 10.0, name: str = "System", check: bool = True) -> Path:
+    """Write an .ssp archive of any system: fmus = {instance: path of its .fmu}. check: the
+    SystemStructure.ssd is validated against the SSP 1.0.1 schemas first (ValueError naming
+    the element, no file written); False only for tests that need a file the schemas refuse."""
     path = Path(path)
     files = {inst: Path(f).name for inst, f in fmus.items()}
+    ssd = system_description(start or {}, t_end, files, connections, name)
+    if check:
+        check_ssd(ssd)  # the file this package writes is valid SSP 1.0 (ssp_schema), or none
     tmp = path.with_name(path.name + ".part")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd",
-                   system_description(start or {}, t_end, files, connections, name))
+        z.writestr("SystemStructure.ssd", ssd)
         for inst, f in fmus.items():
             if f"resources/{files[inst]}" not in z.namelist():
                 z.write(f, f"resources/{files[inst]}")

@@ -7,8 +7,10 @@ with the fmpy :class:`~fmu_drill.cosim.master.Master` (Gauss-Seidel in the order
 
 What is read: ``ssd:Component`` (``name``, ``source``), inline ``ssd:ParameterBinding`` values
 and external ``.ssv`` parameter files (``source=``), ``ssd:Connection`` (Real connectors),
-``ssd:DefaultExperiment`` (``startTime``, ``stopTime``). Nested systems, signal dictionaries
-and parameter mappings are refused with a message naming them.
+``ssd:DefaultExperiment`` (``startTime``, ``stopTime``). The .ssd and every .ssv are first
+checked against the SSP schemas of their version (1.0: release 1.0.1; 2.0;
+:mod:`.ssp_schema`): a violation is refused naming its line and element. Nested systems,
+signal dictionaries and parameter mappings are refused with a message naming them.
 
 Every defect of the file is a :class:`~fmu_drill.errors.ParameterError` naming the file, the
 element and what is wrong (a missing FMU, an unknown variable, a connector that is not an
@@ -39,6 +41,7 @@ from .ssp_checks import (
     check_parameters,
     extract_limit,
 )
+from .ssp_schema import first_violation
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
@@ -125,10 +128,12 @@ def _parse_xml(text: bytes, path, what: str):
         raise _bad(path, f"{what} is not well-formed XML: {exc}") from None
 
 
-def read_ssp(path: str | Path) -> SspSystem:
+def read_ssp(path: str | Path, fmi: str = "2.0") -> SspSystem:
     """Read (and for an archive, extract) an SSP system; check every FMU, parameter and
     connection (:mod:`.ssp_checks`). Extraction is capped by the sizes the archive declares
-    (refused before anything is written) and by the bytes actually written."""
+    (refused before anything is written) and by the bytes actually written. fmi: the FMI
+    version every FMU must have ("2.0" for :func:`run_ssp`; "3.0" for
+    :func:`fmu_drill.cosim.master3.run_ssp3`)."""
     path = Path(path)
     if not path.exists():
         raise ParameterError("--ssp", str(path), "an existing .ssp or .ssd file")
@@ -150,7 +155,7 @@ def read_ssp(path: str | Path) -> SspSystem:
     else:
         ssd, base = path, path.parent
     try:
-        return _read_ssd(ssd, base, path, workdir)
+        return _read_ssd(ssd, base, path, workdir, fmi)
     except BaseException:
         if workdir is not None:
             shutil.rmtree(workdir, ignore_errors=True)
@@ -199,10 +204,20 @@ def _copy_member(z, info, target: Path, budget: int, path) -> int:
             dst.write(block)
 
 
-def _read_ssd(ssd: Path, base: Path, path: Path, workdir) -> SspSystem:
-    root = _parse_xml(ssd.read_bytes(), path, ssd.name)
+def _schema_valid(data: bytes, path, what: str) -> None:
+    """The document against the SSP schemas of its version (:mod:`.ssp_schema`): the first
+    violation, naming the element, is the file's defect."""
+    why = first_violation(data, what)
+    if why is not None:
+        raise _bad(path, why)
+
+
+def _read_ssd(ssd: Path, base: Path, path: Path, workdir, fmi: str = "2.0") -> SspSystem:
+    data = ssd.read_bytes()
+    root = _parse_xml(data, path, ssd.name)
     if root.tag != f"{{{NS['ssd']}}}SystemStructureDescription":
         raise _bad(path, "the root element is not ssd:SystemStructureDescription")
+    _schema_valid(data, path, ssd.name)
     system = root.find("ssd:System", NS)
     if system is None:
         raise _bad(path, "no ssd:System")
@@ -224,7 +239,7 @@ def _read_ssd(ssd: Path, base: Path, path: Path, workdir) -> SspSystem:
         conns.append((f"{a[0]}.{a[1]}", f"{b[0]}.{b[1]}"))
     t0, t1 = _experiment(root.find("ssd:DefaultExperiment", NS), path)
     sys_ = SspSystem(system.get("name") or ssd.stem, comps, conns, t0, t1, workdir, path)
-    _check_variables(sys_, path)
+    _check_variables(sys_, path, fmi)
     return sys_
 
 
@@ -254,7 +269,10 @@ def _component(c, base: Path, path: Path) -> SspComponent:
             if not f.is_file():
                 raise ParameterError(f"component {name}", src,
                                      "an existing parameter file (.ssv)")
-            start.update(_param_values(_parse_xml(f.read_bytes(), path, src), path, kinds))
+            data = f.read_bytes()
+            root = _parse_xml(data, path, src)
+            _schema_valid(data, path, src)
+            start.update(_param_values(root, path, kinds))
         else:
             pv = b.find("ssd:ParameterValues", NS)
             if pv is not None:
@@ -276,7 +294,7 @@ def _experiment(exp, path) -> tuple[float, float | None]:
     return t0, t1
 
 
-def _check_variables(system: SspSystem, path) -> None:
+def _check_variables(system: SspSystem, path, fmi: str = "2.0") -> None:
     """Every FMU readable (and not a zip bomb), every parameter and connection meaningful
     (:mod:`.ssp_checks`)."""
     from fmpy import read_model_description
@@ -287,11 +305,14 @@ def _check_variables(system: SspSystem, path) -> None:
         try:
             md = read_model_description(str(c.path))
         except Exception as exc:  # noqa: BLE001 - any unreadable FMU is the file's defect
+            why = f"{type(exc).__name__}: {exc}"
             raise ParameterError(f"component {c.name}", c.path.name,
-                                 f"a readable FMI 2.0 FMU ({type(exc).__name__}: {exc})") from None
-        if md.fmiVersion != "2.0" or md.coSimulation is None:
+                                 f"a readable FMI {fmi} FMU ({why})") from None
+        if md.fmiVersion != fmi or md.coSimulation is None:
+            hint = (" (an FMI 3.0 system runs through fmu_drill.cosim.master3.run_ssp3, not "
+                    "cosim --ssp)") if md.fmiVersion == "3.0" and fmi == "2.0" else ""
             raise ParameterError(f"component {c.name}", c.path.name,
-                                 "an FMI 2.0 co-simulation FMU")
+                                 f"an FMI {fmi} co-simulation FMU{hint}")
         c.md = md
         mds[c.name] = {v.name: v for v in md.modelVariables}
         check_parameters(c, mds[c.name], md.modelName)
