@@ -67,6 +67,7 @@ NO_BASE |= {("presets",), ("build",), ("plugins",), ("laws",), ("run",), ("repor
 BASE[("string", "modes")] = ["--preset", "well-3km"]
 BASE[("well", "show")] = ["--preset", "well-j-2500"]
 BASE[("well", "torque-drag")] = ["--preset", "well-j-2500"]
+BASE[("stability",)] = ["--fmax", "5"]
 BASE[("sweep",)] = ["coupled", "--grid", "omega0=1:2:2", "--t-end", "1"]
 BASE[("regime-map",)] = ["{root}/sweep.jsonl"]  # placeholders: files of the fixture
 
@@ -312,6 +313,10 @@ RUNTIME = [
                 "1e-9"]),
     ("--count", ["string", "modes", "--preset", "well-3km", "--count", "100", "--cells", "1"]),
     ("--out", ["build", "--out", "{unwritable}"]),
+    # stability (issue 17 item 8): no steady drilling, conflicting options, no linearization
+    ("--wob", ["stability", "--wob", "2e4", "--fmax", "5"]),
+    ("--rotation", ["stability", "--rotation", "prescribed", "--family", "torsional"]),
+    ("--preset", ["stability", "--preset", "well-j-2500", "--fmax", "5"]),
 ]
 
 

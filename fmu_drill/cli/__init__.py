@@ -27,7 +27,7 @@ import threading
 from ..errors import FileFormatError, NumericalError, ParameterError
 
 COMMAND_MODULES = ("axial", "analyze", "coupled", "cosim", "plugins", "laws", "run",
-                   "continuation", "string", "sweep", "well")
+                   "continuation", "string", "sweep", "well", "stability")
 PROG = "fmu-drill"
 
 

@@ -233,8 +233,16 @@ def linear_from_preset(preset: str | StringPreset, controller: str = "softspeed"
         raise ParameterError("preset", p.name, "a preset without wall friction (its [well] "
                              "has friction_static > 0: the friction's linearization is not "
                              "in the stability analysis yet)")
-    _, string, bit, tdp = preset_system(p, controller, rpm, wob)
-    bit.to_dimensionless()  # the bit model's ranges (it refuses the same set)
+    try:
+        _, string, bit, tdp = preset_system(p, controller, rpm, wob)
+        bit.to_dimensionless()  # the bit model's ranges (it refuses the same set)
+    except ParameterError as exc:
+        if exc.name not in ("W0", "Omega0", "v0", "omega0"):
+            raise
+        w = p.bit.get("W0") if wob is None else wob
+        r = p.rpm if rpm is None else rpm
+        raise ParameterError("wob", w, f"a weight with a steady drilling at {r:g} rpm "
+                             f"(N; here {exc.name} = {exc.value!r}: {exc.allowed})") from None
     omega, v0 = bit.Omega0, bit.V0
     steady = {"omega": omega, "rpm": omega * 30.0 / math.pi, "rop": v0,
               "rop_m_per_h": v0 * 3600.0, "wob": bit.W0, "torque": bit.T0,

@@ -56,6 +56,23 @@ class RootSet:
     def rightmost(self) -> complex | None:
         return complex(self.roots[0]) if self.roots.size else None
 
+    def to_dict(self, max_roots: int = 20) -> dict:
+        """The JSON of issue 17: ``roots`` (objects with ``re`` [1/s], ``freq_hz`` [Hz],
+        ``newton_step`` [1/s], rightmost first, at most ``max_roots``), ``rightmost``,
+        ``unstable_count``, ``certified`` (and ``reason``), ``fmax_hz``, ``sigma_max``."""
+        def root(z, st):
+            return {"re": float(z.real), "freq_hz": float(z.imag / (2 * math.pi)),
+                    "im": float(z.imag), "newton_step": float(st)}
+
+        rows = [root(z, st) for z, st in zip(self.roots[:max_roots], self.steps[:max_roots],
+                                             strict=True)]
+        return {"roots": rows, "rightmost": rows[0] if rows else None,
+                "unstable_count": self.unstable_count, "certified": self.certified,
+                "reason": self.reason, "fmax_hz": self.omega_max / (2 * math.pi),
+                "sigma_max": self.sigma_max, "re_min": self.re_min,
+                "roots_found": int(self.roots.size), "contour_points": self.points,
+                "units": {"re": "1/s", "freq_hz": "Hz", "im": "rad/s", "sigma_max": "1/s"}}
+
 
 def _path(t: np.ndarray, sigma: float, wmax: float) -> np.ndarray:
     t = np.asarray(t, dtype=float)

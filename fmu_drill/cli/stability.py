@@ -1,0 +1,85 @@
+"""``fmu-drill stability``: linear stability of steady drilling (docs/stability.md)."""
+
+from __future__ import annotations
+
+from .common import PLOT_OUT, STRING_PRESET, Number, Outputs, print_json, print_table
+
+FMAX = Number(0.0, 1000.0, lo_open=True, unit="Hz")
+RE_MIN = Number(-1000.0, 0.0, hi_open=True, unit="1/s")
+
+
+def register(sub) -> None:
+    s = sub.add_parser(
+        "stability", help="linear stability of steady drilling: certified characteristic "
+        "roots (docs/stability.md)",
+        description="Linearizes steady drilling of the in-process system of a string preset "
+        "(the string's sections as exact transfer matrices with their damping, the bit's "
+        "RGD cutting stiffness with the delay t_N = 2 pi/(n Omega), the bit's mass and "
+        "inertia, the hook and the top drive's impedance) and prints the rightmost roots of "
+        "its characteristic function up to --fmax (Newton to a step < 1e-10 1/s) and the "
+        "number with Re s > 0 certified by the argument principle. SI units.")
+    s.add_argument("--preset", type=STRING_PRESET, default="well-3km",
+                   help="string preset (default well-3km)")
+    s.add_argument("--family", choices=("axial", "torsional", "coupled"), default="coupled",
+                   help="the loop: axial (rotation prescribed), torsional (axial motion held "
+                   "at the rate of penetration) or coupled (default)")
+    s.add_argument("--rotation", choices=("prescribed", "dynamic"), default="dynamic",
+                   help="prescribed: Omega fixed, so t_N fixed (the axial loop alone); "
+                   "dynamic (default)")
+    s.add_argument("--hook", choices=("load", "velocity"), default="load",
+                   help="axial top: the hook load held (default, as the simulator) or the "
+                   "hook velocity held")
+    s.add_argument("--controller", choices=("stiff", "softspeed", "ztorque"),
+                   default="softspeed", help="top-drive controller (default softspeed)")
+    s.add_argument("--rpm", type=Number(1.0, 400.0, unit="rpm"), default=None,
+                   help="surface speed in [1, 400] rpm (default: the preset's)")
+    s.add_argument("--wob", type=Number(0.0, 1e7, lo_open=True, unit="N"), default=None,
+                   help="weight on bit in (0, 1e7] N (default: the preset's); it must exceed "
+                   "the bit's contact force n a l sigma")
+    s.add_argument("--fmax", type=FMAX, default=20.0,
+                   help="frequency limit of the roots and of the count in (0, 1000] Hz "
+                   "(default 20)")
+    s.add_argument("--re-min", dest="re_min", type=RE_MIN, default=-2.0,
+                   help="leftmost real part of the roots listed in [-1000, 0) 1/s "
+                   "(default -2)")
+    s.add_argument("--roots", type=Number(1, 1000, integer=True), default=20,
+                   help="how many roots to list, integer in [1, 1000] (default 20)")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--plot", type=PLOT_OUT, default=None,
+                   help="the roots in the complex plane (.png, .pdf or .svg)")
+    s.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..numerics.stability import linear_from_preset
+    from ..physics.string import as_preset
+
+    preset = as_preset(args.preset)
+    lin = linear_from_preset(preset, args.controller, args.rpm, args.wob, args.family,
+                             args.rotation, args.hook)
+    rs = lin.roots(args.fmax, args.re_min)
+    out = {"preset": preset.name, "family": lin.family, "rotation": args.rotation,
+           "hook": args.hook, "controller": args.controller, "steady": lin.steady,
+           **rs.to_dict(args.roots)}
+    with Outputs() as o:
+        if args.plot:
+            from ..plotting.stability import plot_roots
+
+            plot_roots({**out, **rs.to_dict(rs.roots.size)}, o.path(args.plot),
+                       title=f"{preset.name}, {lin.family}, {args.controller}, "
+                       f"{lin.steady['rpm']:.0f} rpm, {lin.steady['wob'] / 1e3:.1f} kN")
+            out["plot"] = args.plot
+    if args.json:
+        print_json(out)
+        return 0
+    r = out["rightmost"]
+    print_table({"preset": out["preset"], "family": out["family"], "hook": out["hook"],
+                 "controller": out["controller"], "rpm": lin.steady["rpm"],
+                 "wob [N]": lin.steady["wob"], "rop [m/h]": lin.steady["rop_m_per_h"],
+                 "unstable_count": out["unstable_count"], "certified": out["certified"],
+                 "reason": out["reason"], "fmax [Hz]": out["fmax_hz"],
+                 "rightmost Re [1/s]": r["re"] if r else None,
+                 "rightmost f [Hz]": r["freq_hz"] if r else None})
+    for row in out["roots"]:
+        print(f"  Re {row['re']:+.6f} 1/s   f {row['freq_hz']:.6f} Hz")
+    return 0
