@@ -198,16 +198,37 @@ def _passivity(p: TopDriveParams) -> str | None:
     return None
 
 
+def _represented(string, dt: float):
+    """The (axial, torsional) lines of ``string`` with the lengths of its discretisation at
+    the cell travel time dt [s] (the stepper's own rounding)."""
+    from dataclasses import replace
+
+    from .string_kernel import DrillStringModel
+
+    m = DrillStringModel(string, dt=check_range("string_dt", dt, 1e-6, 1.0, unit="s"))
+    out = []
+    for model in (m.axial, m.torsion):
+        out.append(tuple(replace(ln, length=float(x)) for ln, x in
+                         zip(model.lines, model.represented_lengths, strict=True)))
+    return out[0], out[1]
+
+
 def linear_from_preset(preset: str | StringPreset, controller: str = "softspeed",
                        rpm: float | None = None, wob: float | None = None,
                        family: str = "coupled", rotation: str = "dynamic",
-                       hook: str = "load", top: str | None = None) -> LinearDrilling:
+                       hook: str = "load", top: str | None = None,
+                       string_dt: float | None = None) -> LinearDrilling:
     """The linearized system of a string preset at (rpm [rev/min], wob [N]) (defaults the
     preset's), through :func:`~fmu_drill.numerics.drilling_system.preset_system` (the
     system the simulator builds). ``rotation`` "prescribed" (Omega fixed, t_N fixed) is the
     axial loop alone (family "axial"); ``top`` "velocity" replaces the top drive by a held
     top speed. Raises ParameterError when steady drilling does not exist (weight not above
-    the contact force n a l sigma: no penetration) or is outside the bit model's ranges."""
+    the contact force n a l sigma: no penetration) or is outside the bit model's ranges.
+
+    ``string_dt`` [s]: linearize the discretised string of that cell travel time instead of
+    the continuum: each section with its represented length N_i c_i dt
+    (:attr:`~fmu_drill.numerics.string_kernel.StringModel.represented_lengths`, the true
+    length rounded to whole cells), as the simulator with ``string_dt`` steps it."""
     from .drilling_system import preset_system
 
     if family not in FAMILIES:
@@ -244,12 +265,15 @@ def linear_from_preset(preset: str | StringPreset, controller: str = "softspeed"
         raise ParameterError("wob", w, f"a weight with a steady drilling at {r:g} rpm "
                              f"(N; here {exc.name} = {exc.value!r}: {exc.allowed})") from None
     omega, v0 = bit.Omega0, bit.V0
+    axial, torsion = string.lines("axial"), string.lines("torsional")
+    if string_dt is not None:
+        axial, torsion = _represented(string, string_dt)
     steady = {"omega": omega, "rpm": omega * 30.0 / math.pi, "rop": v0,
               "rop_m_per_h": v0 * 3600.0, "wob": bit.W0, "torque": bit.T0,
               "depth_of_cut": bit.d0, "t_n": bit.t_n0,
               "contact_force": bit.n * bit.a * bit.l * bit.sigma}
     return LinearDrilling(
-        axial=string.lines("axial"), torsion=string.lines("torsional"), M=bit.M, I=bit.I,
+        axial=axial, torsion=torsion, M=bit.M, I=bit.I,
         C=bit.C, end_inertia=string.end_inertia, k_c=bit.n * bit.a * bit.zeta * bit.eps,
         k_t=bit.n * bit.a ** 2 * bit.eps / 2.0, rho=v0 / omega, t_n=bit.t_n0,
         top="velocity" if top == "velocity" else tdp, hook=hook, family=family,
