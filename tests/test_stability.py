@@ -160,7 +160,7 @@ def test_hook_velocity_and_controllers():
 
 
 @pytest.mark.parametrize("kw, name", [
-    ({"wob": 15e3}, "W0"),  # below the contact force n a l sigma = 31.1 kN
+    ({"wob": 15e3}, "wob"),  # below the contact force n a l sigma = 31.1 kN
     ({"rpm": 0.5}, "rpm"),
     ({"family": "lateral"}, "family"),
     ({"rotation": "prescribed", "family": "torsional"}, "rotation"),
