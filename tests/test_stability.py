@@ -24,6 +24,7 @@ from fmu_drill.physics.string import (
     Section,
     continuum_frequencies,
     controller_impedance,
+    load_string_preset,
 )
 from fmu_drill.physics.topdrive import CONTROLLERS, TopDriveParams
 
@@ -173,12 +174,32 @@ def test_no_steady_state_or_bad_option_is_refused(kw, name):
     assert e.value.name == name
 
 
-def test_bad_frequency_limit_and_friction_preset():
+def test_bad_frequency_limit():
     lin = linear_from_preset("well-2km")
     for f in (0.0, -1.0, math.inf, 5e3):
         with pytest.raises(ParameterError) as e:
             lin.roots(f)
         assert e.value.name == "fmax"
-    with pytest.raises(ParameterError) as e:
-        linear_from_preset("well-j-2500")
-    assert "friction" in str(e.value)
+
+
+def test_wall_friction_linearized():
+    """The J well: the sliding wall contact adds an axial drag mu n/|u| per length where the
+    well is inclined (none in its vertical part), nearly nothing in torsion without a
+    Stribeck slope; with one (v_s = 0.5 m/s) the torsional damping turns negative and the
+    bound is not proven, so the count is not certified."""
+    lin = linear_from_preset("well-j-2500")
+    assert lin.steady["wall"]["cross_ratio"] < 0.01
+    ks = np.array([ln.damping for ln in lin.axial])
+    assert ks[0] == pytest.approx(0.05) and ks.max() > 5.0
+    assert lin.axial[0].length >= 1450.0  # the vertical part in one piece (to 1475 m)
+    kt = np.array([ln.damping for ln in lin.torsion])
+    assert np.all(np.abs(kt - 0.05) < 1e-3)
+    assert lin.end_damping_axial > 1e3
+    rs = lin.roots(20.0)
+    assert rs.certified, rs.reason
+    p = load_string_preset("well-j-2500")
+    st = replace(p, well=replace(p.well, stribeck_speed=0.5))
+    lin_s = linear_from_preset(st)
+    assert min(ln.damping for ln in lin_s.torsion) < 0
+    rs = lin_s.roots(5.0)
+    assert not rs.certified and "Stribeck" in rs.reason

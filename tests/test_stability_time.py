@@ -26,17 +26,19 @@ def short_damped():
                    bit={**p.bit, "eps": 10e6}, name="short-damped")
 
 
-@pytest.mark.parametrize("case", ["unstable", "stable"])
+@pytest.mark.parametrize("case", ["unstable", "stable", "wall"])
 def test_perturbation_follows_the_rightmost_root(case):
     if case == "unstable":
         preset, window, pert, signal = "well-3km", (4.0, 6.5), 1e-7, "rop"
+    elif case == "wall":  # the J well with its wall friction (linear_wall)
+        preset, window, pert, signal = "well-j-2500", (4.0, 6.5), 1e-7, "rop"
     else:
         preset, window, pert, signal = short_damped(), (12.0, 20.0), 1e-3, "omega_bit"
     lin = linear_from_preset(preset, "softspeed", string_dt=STEP)
     rs = lin.roots(20.0)
     assert rs.certified, rs.reason
     s0 = rs.roots[0]
-    assert (s0.real > 0) == (case == "unstable") and s0.imag > 0
+    assert (s0.real > 0) == (case != "stable") and s0.imag > 0
     d = time_domain_check(preset, s0, window, "softspeed", signal=signal, step=STEP,
                           perturbation=pert)
     print(case, d)
@@ -44,6 +46,7 @@ def test_perturbation_follows_the_rightmost_root(case):
     assert d["re_error"] < 0.02 and d["freq_error"] < 0.005
     assert d["residual"] < 0.05
     grows = d["amplitude"][1] > d["amplitude"][0]
-    assert grows == (case == "unstable")
+    assert grows == (case != "stable")
     # measured: unstable 2.1389 + 3.2481 Hz against 2.1240 + 3.2401 Hz (0.70 %, 0.25 %);
-    # stable -0.7194 + 1.16406 Hz against -0.7214 + 1.16413 Hz (0.27 %, 0.006 %)
+    # stable -0.7194 + 1.16406 Hz against -0.7214 + 1.16413 Hz (0.27 %, 0.006 %);
+    # J well 1.9329 + 3.2501 Hz against 1.9128 + 3.2452 Hz (1.05 %, 0.15 %)

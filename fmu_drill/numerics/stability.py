@@ -88,6 +88,8 @@ class LinearDrilling:
     hook: str = "load"
     family: str = "coupled"
     steady: dict = field(default_factory=dict)
+    end_damping_axial: float = 0.0  # N s/m at the string's bottom (the wall, linearized)
+    end_damping_torsion: float = 0.0  # N m s/rad
 
     def __post_init__(self):
         if self.family not in FAMILIES:
@@ -101,14 +103,14 @@ class LinearDrilling:
     def _axial(self, s):
         """(A u_L, u_L): A = M s + Z_a times the axial string's bottom displacement."""
         u, g = propagate(s, self.axial, self.hook)
-        return self.M * s * u - g, u
+        return (self.M * s + self.end_damping_axial) * u - g, u
 
     def _torsional(self, s):
         """(B D_t, D_t): B = I s + Y_t times the denominator of Y_t."""
         u, g = propagate(s, self.torsion, self.top)
-        jb, c = self.end_inertia, self.C
-        den = (jb * s * s + c) * u - s * g
-        num = c * (jb * s * u - g)
+        jb, c, cw = self.end_inertia, self.C, self.end_damping_torsion
+        den = (jb * s * s + cw * s + c) * u - s * g
+        num = c * ((jb * s + cw) * u - g)
         return self.I * s * den + num, den
 
     def characteristic(self, s) -> np.ndarray:
@@ -147,6 +149,13 @@ class LinearDrilling:
         reason = None
         if self.family != "axial" and isinstance(self.top, TopDriveParams):
             reason = _passivity(self.top)
+        lines = (self.axial if self.family != "torsional" else ()) + (
+            self.torsion if self.family != "axial" else ())
+        ends = (self.end_damping_axial if self.family != "torsional" else 0.0,
+                self.end_damping_torsion if self.family != "axial" else 0.0)
+        if min((ln.damping for ln in lines), default=0.0) < 0 or min(ends) < 0:
+            reason = ("a negative damping (the Stribeck slope of the wall friction): the "
+                      "string is not passive, no bound on the real parts is proven")
         return sigma, reason
 
     def roots(self, fmax_hz: float, re_min: float = -2.0):
@@ -249,11 +258,6 @@ def linear_from_preset(preset: str | StringPreset, controller: str = "softspeed"
     if wob is not None:
         check_range("wob", wob, 0.0, 1e7, lo_open=True, unit="N")
     p = as_preset(preset)
-    well = p.well
-    if well is not None and not well.frictionless:
-        raise ParameterError("preset", p.name, "a preset without wall friction (its [well] "
-                             "has friction_static > 0: the friction's linearization is not "
-                             "in the stability analysis yet)")
     try:
         _, string, bit, tdp = preset_system(p, controller, rpm, wob)
         bit.to_dimensionless()  # the bit model's ranges (it refuses the same set)
@@ -265,19 +269,26 @@ def linear_from_preset(preset: str | StringPreset, controller: str = "softspeed"
         raise ParameterError("wob", w, f"a weight with a steady drilling at {r:g} rpm "
                              f"(N; here {exc.name} = {exc.value!r}: {exc.allowed})") from None
     omega, v0 = bit.Omega0, bit.V0
-    axial, torsion = string.lines("axial"), string.lines("torsional")
-    if string_dt is not None:
-        axial, torsion = _represented(string, string_dt)
     steady = {"omega": omega, "rpm": omega * 30.0 / math.pi, "rop": v0,
               "rop_m_per_h": v0 * 3600.0, "wob": bit.W0, "torque": bit.T0,
               "depth_of_cut": bit.d0, "t_n": bit.t_n0,
               "contact_force": bit.n * bit.a * bit.l * bit.sigma}
+    axial, torsion = string.lines("axial"), string.lines("torsional")
+    if string_dt is not None:
+        axial, torsion = _represented(string, string_dt)
+    end_a = end_t = 0.0
+    if p.well is not None and not p.well.frictionless:
+        from .linear_wall import wall_lines
+
+        axial, torsion, end_a, end_t, info = wall_lines(p, string, bit.W0, v0, omega, axial,
+                                                         torsion)
+        steady["wall"] = info
     return LinearDrilling(
         axial=axial, torsion=torsion, M=bit.M, I=bit.I,
         C=bit.C, end_inertia=string.end_inertia, k_c=bit.n * bit.a * bit.zeta * bit.eps,
         k_t=bit.n * bit.a ** 2 * bit.eps / 2.0, rho=v0 / omega, t_n=bit.t_n0,
         top="velocity" if top == "velocity" else tdp, hook=hook, family=family,
-        steady=steady)
+        steady=steady, end_damping_axial=end_a, end_damping_torsion=end_t)
 
 
 __all__ = ["LinearDrilling", "linear_from_preset", "FAMILIES", "ROTATIONS", "HOOKS"]

@@ -162,7 +162,7 @@ def _grid(re_min: float, sigma: float, wmax: float, dw: float, fine: float
 
 
 def search_roots(f, re_min: float, sigma: float, wmax: float, dw: float,
-                 fine: float = 0.05, tol: float = 1e-10):
+                 fine: float = 0.1, tol: float = 1e-10):
     """(roots, steps): Newton from the local minima of |f| on the grid (module docstring);
     roots in [re_min, sigma] x [0, wmax], merged, rightmost first."""
     re, im = _grid(re_min, sigma, wmax, dw, fine)
@@ -200,7 +200,7 @@ def certified_roots(f, sigma: float, wmax: float, re_min: float, dw: float,
     roots, steps = search_roots(f, re_min, sigma, wmax, dw, tol=tol)
     found = _count_found(roots, wmax)
     if count is not None and found != count:  # refine the search once
-        roots, steps = search_roots(f, re_min, sigma, wmax, dw / 3, fine=0.015, tol=tol)
+        roots, steps = search_roots(f, re_min, sigma, wmax, dw / 3, fine=0.02, tol=tol)
         found = _count_found(roots, wmax)
     if reason is None and sigma_reason is not None:
         reason = sigma_reason
