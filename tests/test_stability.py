@@ -203,3 +203,26 @@ def test_wall_friction_linearized():
     assert min(ln.damping for ln in lin_s.torsion) < 0
     rs = lin_s.roots(5.0)
     assert not rs.certified and "Stribeck" in rs.reason
+
+
+def test_loops_and_margins():
+    """1 + G_a + G_t vanishes at the coupled roots; the loops' gain margins are below 1 where
+    the loop alone has unstable roots (the axial loop; the stiff PI's torsional loop) and
+    above where it has none (ZTorque's torsional loop), and Im G = 0 at the phase
+    crossover."""
+    from fmu_drill.numerics.stability_loops import loop_gain, loop_gains
+
+    for ctrl, stable in (("stiff", False), ("ztorque", True)):
+        lin = linear_from_preset("well-3km", ctrl)
+        rs = lin.roots(20.0)
+        assert np.all(np.abs(1 + loop_gain(lin, rs.roots[:8], "coupled")) < 1e-10)
+        loops = loop_gains(lin, 20.0)
+        assert loops["axial"]["margins"]["gain_margin"] < 1.0
+        tors = loops["torsional"]["margins"]
+        n_t = linear_from_preset("well-3km", ctrl, family="torsional").roots(20.0)
+        assert (n_t.unstable_count == 0) == stable
+        assert (tors["gain_margin"] > 1.0) == stable
+        w = 2 * math.pi * tors["gain_margin_freq_hz"]
+        g = loop_gain(lin, np.array([1j * w]), "torsional")[0]
+        assert abs(g.imag) < 1e-9 * abs(g) and g.real == pytest.approx(
+            -1 / tors["gain_margin"], rel=1e-9)

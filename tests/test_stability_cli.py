@@ -11,8 +11,10 @@ from fmu_drill.numerics.stability import linear_from_preset
 
 def test_json_keys_and_values(capsys, tmp_path):
     png = tmp_path / "roots.png"
+    nyq = tmp_path / "nyquist.png"
     rc, out, err = run_cli(["stability", "--preset", "well-2km", "--fmax", "10", "--json",
-                            "--plot", str(png), "--roots", "5"], capsys)
+                            "--plot", str(png), "--roots", "5", "--nyquist", str(nyq)],
+                           capsys)
     assert rc == 0, err
     d = json.loads(out)
     for k in ("roots", "rightmost", "unstable_count", "certified", "fmax_hz"):
@@ -24,7 +26,8 @@ def test_json_keys_and_values(capsys, tmp_path):
     rs = linear_from_preset("well-2km").roots(10.0)
     assert d["unstable_count"] == rs.unstable_count
     assert abs(d["rightmost"]["re"] - rs.roots[0].real) < 1e-9
-    assert png.stat().st_size > 10_000
+    assert png.stat().st_size > 10_000 and nyq.stat().st_size > 10_000
+    assert set(d["margins"]) == {"axial", "torsional"}
 
 
 def test_text_output_and_families(capsys):

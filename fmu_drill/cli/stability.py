@@ -47,6 +47,9 @@ def register(sub) -> None:
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--plot", type=PLOT_OUT, default=None,
                    help="the roots in the complex plane (.png, .pdf or .svg)")
+    s.add_argument("--nyquist", type=PLOT_OUT, default=None,
+                   help="Nyquist diagrams of the axial and the torsional loop up to --fmax "
+                   "(.png, .pdf or .svg); their margins are in the output either way")
     s.set_defaults(func=run)
 
 
@@ -61,7 +64,18 @@ def run(args) -> int:
     out = {"preset": preset.name, "family": lin.family, "rotation": args.rotation,
            "hook": args.hook, "controller": args.controller, "steady": lin.steady,
            **rs.to_dict(args.roots)}
+    from ..numerics.stability_loops import loop_gains
+
+    loops = loop_gains(lin, args.fmax)
+    out["margins"] = {k: v["margins"] for k, v in loops.items()}
     with Outputs() as o:
+        if args.nyquist:
+            from ..plotting.stability import plot_nyquist
+
+            plot_nyquist(loops, o.path(args.nyquist), title=f"{preset.name}, "
+                         f"{args.controller}, {lin.steady['rpm']:.0f} rpm, "
+                         f"{lin.steady['wob'] / 1e3:.1f} kN")
+            out["nyquist"] = args.nyquist
         if args.plot:
             from ..plotting.stability import plot_roots
 
@@ -79,7 +93,9 @@ def run(args) -> int:
                  "unstable_count": out["unstable_count"], "certified": out["certified"],
                  "reason": out["reason"], "fmax [Hz]": out["fmax_hz"],
                  "rightmost Re [1/s]": r["re"] if r else None,
-                 "rightmost f [Hz]": r["freq_hz"] if r else None})
+                 "rightmost f [Hz]": r["freq_hz"] if r else None,
+                 "axial gain margin": out["margins"]["axial"]["gain_margin"],
+                 "torsional gain margin": out["margins"]["torsional"]["gain_margin"]})
     for row in out["roots"]:
         print(f"  Re {row['re']:+.6f} 1/s   f {row['freq_hz']:.6f} Hz")
     return 0

@@ -54,32 +54,43 @@ def plot_roots(result: dict, path, title: str = "") -> None:
 
 
 def plot_nyquist(loops: dict, path, title: str = "") -> None:
-    """``loops``: name -> dict(freq_hz, value (complex array), margins dict) of
-    :func:`fmu_drill.numerics.stability_loops.loop_gains`."""
-    fig, axes = plt.subplots(1, len(loops), figsize=(6.2 * len(loops), 5.4))
+    """``loops``: name -> dict(freq_hz, value (complex array), label, margins) of
+    :func:`fmu_drill.numerics.stability_loops.loop_gains`. Drawn in the compressed plane
+    G/(1 + |G|) (a radial map that keeps the encirclements: |G| = 1 is the circle of radius
+    1/2, the critical point -1 is at -1/2), coloured by frequency."""
+    fig, axes = plt.subplots(1, len(loops), figsize=(6.0 * len(loops), 5.6))
     axes = np.atleast_1d(axes)
+    th = np.linspace(0, 2 * np.pi, 400)
     for ax, (name, lp) in zip(axes, loops.items(), strict=True):
         g = np.asarray(lp["value"])
-        ax.plot(g.real, g.imag, color="tab:blue", lw=1.2, label="G(i w), w > 0")
-        ax.plot(g.real, -g.imag, color="tab:blue", lw=0.6, ls="--", alpha=0.6, label="w < 0")
-        ax.plot([-1], [0], "x", color="tab:red", ms=10, mew=2, label="-1")
+        f = np.asarray(lp["freq_hz"])
+        z = g / (1.0 + np.abs(g))
+        pts = np.column_stack([z.real, z.imag])
+        from matplotlib.collections import LineCollection
+
+        segs = np.stack([pts[:-1], pts[1:]], axis=1)
+        lc = LineCollection(segs, cmap="viridis", linewidths=0.9)
+        lc.set_array(f[:-1])
+        ax.add_collection(lc)
+        ax.plot(z.real, -z.imag, color="0.7", lw=0.4, zorder=0, label="w < 0 (mirror)")
+        ax.plot(0.5 * np.cos(th), 0.5 * np.sin(th), ":", color="0.4", lw=0.8, label="|G| = 1")
+        ax.plot([-0.5], [0], "x", color="tab:red", ms=11, mew=2.5, label="G = -1")
         m = lp["margins"]
-        gm = m.get("gain_margin")
-        pm = m.get("phase_margin_deg")
-        txt = (f"gain margin {gm:.3g}" if gm is not None and math.isfinite(gm) else
-               "no phase crossover") + ", " + (
-            f"phase margin {pm:.3g} deg" if pm is not None else "no gain crossover")
-        r = max(2.0, min(50.0, float(np.nanpercentile(np.abs(g), 90))))
-        ax.set_xlim(-r, r)
-        ax.set_ylim(-r, r)
+        gm, pm = m.get("gain_margin"), m.get("phase_margin_deg")
+        txt = ((f"gain margin {gm:.3g} at {m['gain_margin_freq_hz']:.3g} Hz"
+                if gm is not None and math.isfinite(gm) else "no phase crossover") + "\n" +
+               (f"phase margin {pm:.3g} deg at {m['phase_margin_freq_hz']:.3g} Hz"
+                if pm is not None else "no gain crossover"))
+        ax.set_xlim(-1.05, 1.05)
+        ax.set_ylim(-1.05, 1.05)
         ax.set_aspect("equal")
         ax.axhline(0, color="0.6", lw=0.6)
         ax.axvline(0, color="0.6", lw=0.6)
         ax.set_title(f"{name}: {lp['label']}\n{txt}", fontsize=9)
-        ax.set_xlabel("Re G")
-        ax.set_ylabel("Im G")
-        ax.legend(fontsize=8, loc="lower left")
-        ax.grid(alpha=0.3)
+        ax.set_xlabel("Re G/(1 + |G|)")
+        ax.set_ylabel("Im G/(1 + |G|)")
+        ax.legend(fontsize=7, loc="lower left")
+        fig.colorbar(lc, ax=ax, label="frequency [Hz]", shrink=0.8)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
