@@ -74,24 +74,24 @@ class RootSet:
                 "units": {"re": "1/s", "freq_hz": "Hz", "im": "rad/s", "sigma_max": "1/s"}}
 
 
-def _path(t: np.ndarray, sigma: float, wmax: float) -> np.ndarray:
-    t = np.asarray(t, dtype=float)
-    s = np.empty(t.shape, dtype=complex)
-    a = t <= 1.0
-    b = (t > 1.0) & (t <= 2.0)
-    c = t > 2.0
-    s[a] = sigma + 1j * wmax * t[a]
-    s[b] = sigma * (2.0 - t[b]) + 1j * wmax
-    s[c] = 1j * wmax * (3.0 - t[c])
-    return s
+def _polyline(corners) -> callable:
+    """t in [0, len(corners) - 1] -> the point on the polyline through ``corners``."""
+    c = np.asarray(corners, dtype=complex)
+
+    def path(t):
+        t = np.asarray(t, dtype=float)
+        k = np.minimum(np.floor(t).astype(int), c.size - 2)
+        return c[k] + (t - k) * (c[k + 1] - c[k])
+
+    return path
 
 
-def unstable_count(f, sigma: float, wmax: float, n0: int = 2000,
-                   max_points: int = 400_000) -> tuple[int | None, str | None, int]:
-    """(count, reason, samples): the argument principle on [0, sigma] x [-wmax, wmax]
-    (module docstring); count None with the reason when it cannot be certified."""
-    t = np.linspace(0.0, 3.0, n0)  # sigma -> sigma + i wmax -> i wmax -> 0
-    v = f(_path(t, sigma, wmax))
+def _argument(f, path, tmax: float, n0: int, max_points: int
+              ) -> tuple[float | None, str | None, int]:
+    """(change of the argument of f along path(t), t in [0, tmax], reason, samples): the
+    samples refined at the midpoints until every step is below pi/4 (module docstring)."""
+    t = np.linspace(0.0, tmax, n0)
+    v = f(path(t))
     for _ in range(60):
         if not np.all(np.isfinite(v)):
             return None, "the characteristic function is not finite on the contour", t.size
@@ -100,26 +100,48 @@ def unstable_count(f, sigma: float, wmax: float, n0: int = 2000,
         d = np.angle(v[1:] / v[:-1])
         bad = np.abs(d) > PHASE_STEP
         if not np.any(bad):
-            total = float(np.sum(d))
-            k = total / math.pi
-            if abs(k - round(k)) > 0.05:
-                return None, f"the change of argument ({k:.3f} pi) is not a multiple of pi", \
-                    t.size
-            return int(round(k)), None, t.size
-        if np.min(np.diff(t)[bad]) < 3e-9:
-            i = int(np.argmax(bad & (np.diff(t) < 3e-9)))
-            s0 = complex(_path(t[i:i + 1], sigma, wmax)[0])
+            return float(np.sum(d)), None, t.size
+        short = bad & (np.diff(t) < 1e-9 * tmax)
+        if np.any(short):
+            s0 = complex(path(t[int(np.argmax(short))]))
             return None, (f"the contour passes within 1e-9 of a root (near s = {s0.real:.4g} "
                           f"{s0.imag:+.4g}i 1/s)"), t.size
         if t.size + int(bad.sum()) > max_points:
             return None, f"the sampling did not resolve the argument in {max_points} points", \
                 t.size
         mid = 0.5 * (t[:-1][bad] + t[1:][bad])
-        vm = f(_path(mid, sigma, wmax))
+        vm = f(path(mid))
         order = np.argsort(np.concatenate([t, mid]), kind="stable")
         t = np.concatenate([t, mid])[order]
         v = np.concatenate([v, vm])[order]
     return None, "the sampling did not converge in 60 refinements", t.size
+
+
+def _whole(total: float | None, reason, per: float):
+    if total is None:
+        return None, reason
+    k = total / per
+    if abs(k - round(k)) > 0.05:
+        return None, f"the change of argument ({k:.3f} turns) is not whole"
+    return int(round(k)), None
+
+
+def unstable_count(f, sigma: float, wmax: float, n0: int = 2000,
+                   max_points: int = 400_000) -> tuple[int | None, str | None, int]:
+    """(count, reason, samples): the argument principle on [0, sigma] x [-wmax, wmax]
+    (module docstring); count None with the reason when it cannot be certified."""
+    path = _polyline([sigma, sigma + 1j * wmax, 1j * wmax, 0.0])  # the upper half
+    total, reason, n = _argument(f, path, 3.0, n0, max_points)
+    k, reason = _whole(total, reason, math.pi)
+    return k, reason, n
+
+
+def rectangle_count(f, x0: float, x1: float, y0: float, y1: float, n0: int = 400,
+                    max_points: int = 200_000) -> tuple[int | None, str | None]:
+    """The number of roots inside [x0, x1] x [y0, y1] (argument principle), or None and why."""
+    path = _polyline([x0 + 1j * y0, x1 + 1j * y0, x1 + 1j * y1, x0 + 1j * y1, x0 + 1j * y0])
+    total, reason, _ = _argument(f, path, 4.0, n0, max_points)
+    return _whole(total, reason, 2 * math.pi)
 
 
 def newton(f, z: np.ndarray, tol: float = 1e-10, maxit: int = 60
@@ -151,21 +173,26 @@ def newton(f, z: np.ndarray, tol: float = 1e-10, maxit: int = 60
     return z, step, conv
 
 
-def _grid(re_min: float, sigma: float, wmax: float, dw: float, fine: float
-          ) -> tuple[np.ndarray, np.ndarray]:
-    hi = min(sigma, 10.0)
-    re = np.linspace(re_min, hi, max(8, int(math.ceil((hi - re_min) / fine)) + 1))
-    if sigma > hi:
-        re = np.concatenate([re, np.linspace(hi, sigma, 41)[1:]])
-    im = np.linspace(0.0, wmax, max(8, int(math.ceil(wmax / dw)) + 1))
-    return re, im
+def _grid(re_min: float, sigma: float, wmax: float, dw: float, fine: float,
+          im_min: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Real parts: step ``fine`` up to Re 2, 5 fine steps up to 10, then 12 columns to
+    sigma (roots separate mostly in frequency; a root missed shows in the count)."""
+    a = min(sigma, 2.0)
+    re = [np.linspace(re_min, a, max(8, int(math.ceil((a - re_min) / fine)) + 1))]
+    if sigma > a:
+        b = min(sigma, 10.0)
+        re.append(np.linspace(a, b, max(2, int(math.ceil((b - a) / (5 * fine))) + 1))[1:])
+    if sigma > 10.0:
+        re.append(np.linspace(10.0, sigma, 13)[1:])
+    im = np.linspace(im_min, wmax, max(8, int(math.ceil((wmax - im_min) / dw)) + 1))
+    return np.concatenate(re), im
 
 
 def search_roots(f, re_min: float, sigma: float, wmax: float, dw: float,
-                 fine: float = 0.1, tol: float = 1e-10):
+                 fine: float = 0.1, tol: float = 1e-10, im_min: float = 0.0):
     """(roots, steps): Newton from the local minima of |f| on the grid (module docstring);
     roots in [re_min, sigma] x [0, wmax], merged, rightmost first."""
-    re, im = _grid(re_min, sigma, wmax, dw, fine)
+    re, im = _grid(re_min, sigma, wmax, dw, fine, im_min)
     S = re[None, :] + 1j * im[:, None]
     a = np.abs(f(S))
     a = np.where(np.isfinite(a), a, np.inf)
@@ -193,14 +220,44 @@ def _count_found(roots: np.ndarray, wmax: float) -> int:
     return int(sum(1 if z.imag == 0 else 2 for z in r))
 
 
+def _merge(roots, steps, more, msteps):
+    out, st = list(roots), list(steps)
+    for z, s in zip(more, msteps, strict=True):
+        if all(abs(z - w) > 1e-6 * (1 + abs(w)) for w in out):
+            out.append(complex(z))
+            st.append(float(s))
+    order = np.argsort(-np.array(out).real, kind="stable")
+    return np.array(out, dtype=complex)[order], np.array(st)[order]
+
+
+def _fill_bands(f, roots, steps, sigma: float, wmax: float, dw: float, tol: float):
+    """Count the roots with Re > 0 in frequency bands of 16 grid rows (argument principle on
+    each band's rectangle) and search again, 8 times finer, where fewer were found."""
+    width = 16 * dw
+    edges = np.arange(0.0, wmax + width, width)
+    edges[-1] = wmax
+    edges[0] = -0.5 * dw  # the first band holds the real axis
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        n, _ = rectangle_count(f, 0.0, sigma, lo, hi)
+        r = roots[roots.real > 0]
+        have = int(np.sum((r.imag >= lo) & (r.imag < hi))) + int(
+            np.sum((r.imag > 0) & (-r.imag >= lo)))  # a conjugate inside the first band
+        if n is None or n <= have:
+            continue
+        more, mst = search_roots(f, 0.0, sigma, hi, dw / 8, fine=0.02, tol=tol, im_min=max(
+            0.0, lo))
+        roots, steps = _merge(roots, steps, more, mst)
+    return roots, steps
+
+
 def certified_roots(f, sigma: float, wmax: float, re_min: float, dw: float,
                     sigma_reason: str | None = None, tol: float = 1e-10) -> RootSet:
     """The roots and the certified count (module docstring)."""
     count, reason, pts = unstable_count(f, sigma, wmax)
     roots, steps = search_roots(f, re_min, sigma, wmax, dw, tol=tol)
     found = _count_found(roots, wmax)
-    if count is not None and found != count:  # refine the search once
-        roots, steps = search_roots(f, re_min, sigma, wmax, dw / 3, fine=0.02, tol=tol)
+    if count is not None and found != count:  # find the missing ones band by band
+        roots, steps = _fill_bands(f, roots, steps, sigma, wmax, dw, tol)
         found = _count_found(roots, wmax)
     if reason is None and sigma_reason is not None:
         reason = sigma_reason
