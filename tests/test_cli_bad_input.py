@@ -68,6 +68,7 @@ BASE[("string", "modes")] = ["--preset", "well-3km"]
 BASE[("well", "show")] = ["--preset", "well-j-2500"]
 BASE[("well", "torque-drag")] = ["--preset", "well-j-2500"]
 BASE[("stability",)] = ["--fmax", "5"]
+BASE[("stability-map",)] = ["--x", "rpm=50:60:2", "--y", "wob=40000:45000:2", "--fmax", "2"]
 BASE[("sweep",)] = ["coupled", "--grid", "omega0=1:2:2", "--t-end", "1"]
 BASE[("regime-map",)] = ["{root}/sweep.jsonl"]  # placeholders: files of the fixture
 
@@ -313,10 +314,13 @@ RUNTIME = [
                 "1e-9"]),
     ("--count", ["string", "modes", "--preset", "well-3km", "--count", "100", "--cells", "1"]),
     ("--out", ["build", "--out", "{unwritable}"]),
-    # stability (issue 17 item 8): no steady drilling, conflicting options, no linearization
+    # stability (issue 17 item 8): no steady drilling, conflicting options, bad map axes
     ("--wob", ["stability", "--wob", "2e4", "--fmax", "5"]),
     ("--rotation", ["stability", "--rotation", "prescribed", "--family", "torsional"]),
-    ("--preset", ["stability", "--preset", "well-j-2500", "--fmax", "5"]),
+    ("--x", ["stability-map", "--x", "foo=1:2:2", "--fmax", "2"]),
+    ("--y", ["stability-map", "--x", "rpm=50:60:2", "--y", "rpm=40:50:2", "--fmax", "2"]),
+    ("--x", ["stability-map", "--x", "rpm=50:60:500", "--fmax", "2"]),
+    ("--x", ["stability-map", "--x", "rpm=50:60:0", "--fmax", "2"]),
 ]
 
 

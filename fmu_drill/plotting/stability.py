@@ -98,6 +98,11 @@ def plot_nyquist(loops: dict, path, title: str = "") -> None:
     plt.close(fig)
 
 
+REGIME_COLOURS = {"smooth": "tab:green", "oscillating": "gold", "stick-slip": "tab:red",
+                  "bit bouncing": "tab:purple", "lift-off (not modelled)": "0.6",
+                  "failed": "k"}
+
+
 def plot_stability_map(x, y, rmax, count, path, xlabel: str, ylabel: str,
                        title: str = "", regime=None) -> None:
     """The largest real part [1/s] and the number of unstable roots over the grid x (columns)
@@ -112,15 +117,20 @@ def plot_stability_map(x, y, rmax, count, path, xlabel: str, ylabel: str,
     ax[0].set_title("rightmost root (0: black line)", fontsize=9)
     c = np.asarray(count, dtype=float)
     im = ax[1].pcolormesh(x, y, c, cmap="viridis", shading="nearest")
-    fig.colorbar(im, ax=ax[1], label="roots with Re s > 0 (certified; NaN: not)")
+    fig.colorbar(im, ax=ax[1], label="roots with Re s > 0 (blank: not certified)")
     ax[1].set_title("number of unstable roots", fontsize=9)
     if regime is not None:
-        labels = sorted({str(v) for v in np.ravel(regime)})
+        from matplotlib.colors import ListedColormap
+
+        labels = [k for k in REGIME_COLOURS if k in {str(v) for v in np.ravel(regime)}]
+        labels += sorted({str(v) for v in np.ravel(regime)} - set(labels))
+        cols = [REGIME_COLOURS.get(k, "0.5") for k in labels]
         code = np.vectorize(lambda v: labels.index(str(v)))(regime)
-        im = ax[2].pcolormesh(x, y, code, cmap="tab10", vmin=0, vmax=9, shading="nearest")
-        for k, lab in enumerate(labels):
-            ax[2].plot([], [], "s", color=plt.cm.tab10(k), label=lab)
-        ax[2].legend(fontsize=7, loc="upper right")
+        ax[2].pcolormesh(x, y, code, cmap=ListedColormap(cols), vmin=-0.5,
+                         vmax=len(labels) - 0.5, shading="nearest")
+        for lab, c in zip(labels, cols, strict=True):
+            ax[2].plot([], [], "s", color=c, ms=9, label=lab)
+        ax[2].legend(fontsize=7, loc="upper right", framealpha=0.9)
         ax[2].set_title("regime of the simulation", fontsize=9)
     for a in ax:
         a.set_xlabel(xlabel)
