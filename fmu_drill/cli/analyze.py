@@ -16,6 +16,7 @@ from .common import (
     PLOT_OUT,
     POSITIVE,
     PRESET,
+    STRING_PRESET,
     InFile,
     Number,
     OutFile,
@@ -66,6 +67,11 @@ PLUGIN_TYPES = {
     "trajectory": InFile(".npz"),
     "hb_figure": OutFile(".png", ".pdf", ".svg"),
     "preset": PRESET,
+    # the stability analyzer (its ranges are checked again by the library)
+    "string_preset": STRING_PRESET,
+    "fmax": Number(0.0, 1000.0, lo_open=True, unit="Hz"),
+    "rpm": Number(1.0, 400.0, unit="rpm"),
+    "wob": Number(0.0, 1e7, lo_open=True, unit="N"),
 }
 
 
