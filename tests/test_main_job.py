@@ -20,7 +20,8 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["stages"]) == {"axial", "analyzers", "coupled", "regimes", "fmu",
-                                      "string", "continuation", "laws", "well"}
+                                      "string", "continuation", "laws", "well",
+                                      "stability"}
     assert all(st["ok"] for st in summary["stages"].values())
     for fig in ("fig2_anti_resonance.png", "fig4_axial_cycle.png", "fig7_analyzer.png",
                 "fig8_analyzer.png", "fig9_analyzer.png", "harmonic_balance_error_vs_K.png",
@@ -28,7 +29,8 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
                 "string_controllers.png", "continuation_branch.png", "continuation_fig9.png",
                 "continuation_coupled_branch.png", "law_comparison.png",
                 "well_trajectory.png", "well_torque_drag.png", "well_off_bottom.png",
-                "well_controllers.png", "well_regime_map.png"):
+                "well_controllers.png", "well_regime_map.png", "stability_roots.png",
+                "stability_nyquist.png", "stability_map.png"):
         assert (out / fig).stat().st_size > 10_000, fig
     job = MainJob.load(summary)  # the typed results, read back from summary.json
     assert abs(job.axial.period["filippov"] - 6.590452226) < 1e-8
@@ -47,6 +49,10 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
     assert wl.off_bottom["steady_rel_error"] < 1e-2
     assert wl.headline() in (out / "summary.md").read_text()
     assert 'id="well"' in (out / "index.html").read_text()
+    sb = job.stability  # steady drilling's roots (tests/test_stability*.py check them)
+    assert sb.certified and sb.unstable_count > 0 and sb.time_check["re_error"] < 0.02
+    assert sb.headline() in (out / "summary.md").read_text()
+    assert 'id="stability"' in (out / "index.html").read_text()
     # the report: every claim evaluated and reproduced
     rows = claims_table(job)
     bad = [r for r in rows if r["status"] != "reproduced"]

@@ -66,10 +66,11 @@ def time_domain_check(preset, s0: complex, window: tuple[float, float],
     ref = {"rop": system.bit_params.V0, "omega_bit": system.bit_params.Omega0}.get(signal, 0.0)
     y = res[signal][k] - ref
     s, rms = fit_mode(res.t[k], y, s0)
+    s0 = complex(s0)
     return {"fitted": {"re": s.real, "freq_hz": s.imag / (2 * math.pi)},
             "linear": {"re": s0.real, "freq_hz": s0.imag / (2 * math.pi)},
-            "re_error": abs(s.real - s0.real) / abs(s0.real),
-            "freq_error": abs(s.imag - s0.imag) / abs(s0.imag),
+            "re_error": float(abs(s.real - s0.real) / abs(s0.real)),
+            "freq_error": float(abs(s.imag - s0.imag) / abs(s0.imag)),
             "residual": rms, "window": [a, b], "signal": signal, "step": step,
             "vplus": bool(np.all(res["mode"][k] == 0)),
             "amplitude": [float(np.max(np.abs(y[:max(1, y.size // 10)]))),

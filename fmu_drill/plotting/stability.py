@@ -114,7 +114,7 @@ def plot_stability_map(x, y, rmax, count, path, xlabel: str, ylabel: str,
     im = ax[0].pcolormesh(x, y, rmax, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="nearest")
     ax[0].contour(x, y, rmax, levels=[0.0], colors="k", linewidths=1.2)
     fig.colorbar(im, ax=ax[0], label="largest Re s [1/s]")
-    ax[0].set_title("rightmost root (0: black line)", fontsize=9)
+    ax[0].set_title("largest real part (black line: Re s = 0)", fontsize=9)
     c = np.asarray(count, dtype=float)
     im = ax[1].pcolormesh(x, y, c, cmap="viridis", shading="nearest")
     fig.colorbar(im, ax=ax[1], label="roots with Re s > 0 (blank: not certified)")

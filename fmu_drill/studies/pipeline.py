@@ -40,6 +40,7 @@ from .results import (
     LawComparisonResult,
     MainJob,
     RegimesResult,
+    StabilityResult,
     StageRecord,
     StringResult,
     WellStudyResult,
@@ -353,9 +354,18 @@ def stage_well(out: Path) -> WellStudyResult:
     return WellStudyResult(**deviated_well_study(out))
 
 
+def stage_stability(out: Path) -> StabilityResult:
+    """Linear stability of steady drilling (issue 17): certified roots, Nyquist and margins,
+    the time-domain check, the lumped special case, a stability map beside the regimes."""
+    from .stability_study import stability_study
+
+    return StabilityResult(**stability_study(out))
+
+
 STAGES = {"axial": stage_axial, "analyzers": stage_analyzers, "coupled": stage_coupled,
           "regimes": stage_regimes, "fmu": stage_fmu, "string": stage_string,
-          "continuation": stage_continuation, "laws": stage_laws, "well": stage_well}
+          "continuation": stage_continuation, "laws": stage_laws, "well": stage_well,
+          "stability": stage_stability}
 
 
 def check_output_folder(path) -> Path:

@@ -225,6 +225,25 @@ CLAIMS: list[Claim] = [
           "MODEL.md 6, 8", "SSI softspeed and ztorque < SSI stiff",
           lambda r: [r.ssi["stiff"], r.ssi["softspeed"], r.ssi["ztorque"]],
           lambda v: v[1] < v[0] and v[2] < v[0], "{:.3f}"),
+    Claim(("stability",), "Steady drilling of the distributed string with the RGD bit is "
+          "linearly unstable in the typical range (the axial root), the unstable roots "
+          "counted by the argument principle", "issue 17; MODEL.md sections 2, 10",
+          "well-3km at 60 rpm: a certified count > 0 of roots with Re s > 0 below 20 Hz",
+          lambda r: [r.unstable_count, r.certified, r.rightmost["re"]],
+          lambda v: v[1] and v[0] > 0 and v[2] > 0, "{:.4g}"),
+    Claim(("stability",), "A small perturbation of steady drilling grows at the rightmost "
+          "root's rate and frequency before the nonlinearity takes over",
+          "issue 17 item 4", "in-process system, 0.5 ms: growth rate within 2 %, frequency "
+          "within 0.5 %, the bit in V+ throughout the window",
+          lambda r: [r.time_check["re_error"], r.time_check["freq_error"],
+                     r.time_check["vplus"]],
+          lambda v: v[0] < 0.02 and v[1] < 0.005 and v[2], "{:.2e}"),
+    Claim(("stability",), "The paper's lumped model (8)-(11) is the special case of the "
+          "distributed linearization (no string, top speed and weight held)",
+          "issue 17 item 3; docs/coupled-model.md section 4",
+          "the roots equal physics.coupled.characteristic_roots (field preset) to 1e-9",
+          lambda r: [r.lumped_max_difference, r.lumped_certified],
+          lambda v: v[0] < 1e-9 and v[1], "{:.1e}"),
 ]
 
 # figure file -> (section, caption); files not listed go to "Other figures"
@@ -281,6 +300,18 @@ CAPTIONS: dict[str, tuple[str, str]] = {
     "well_regime_map.png": ("Deviated well", "SSI of the stiff PI on the J well on bottom over "
                             "the wall friction coefficient (static 1.5 x dynamic) and the "
                             "surface speed; red: the bit sticks."),
+    "stability_roots.png": ("Stability", "Characteristic roots of steady drilling on "
+                            "well-3km (coupled loop, SoftSpeed, 60 rpm, 45 kN): real part "
+                            "against frequency up to 20 Hz, the certified count of unstable "
+                            "roots in the title."),
+    "stability_nyquist.png": ("Stability", "Nyquist diagrams of the axial loop G_a = g_a "
+                              "(K_a/s)(1 - exp(-t_N s)) and the torsional loop of the same "
+                              "system, drawn as G/(1 + |G|) (the critical point -1 at -1/2), "
+                              "with their gain and phase margins."),
+    "stability_map.png": ("Stability", "Stability map over rpm x weight on bit on well-3km "
+                          "(largest real part and the number of unstable roots below 10 Hz) "
+                          "beside the regime the in-process simulation reaches at each "
+                          "point."),
     "regime_map.png": ("Regime maps", "Regimes of the coupled model over omega0 x v0 (8 x 8 "
                        "sweep), colour by regime, contours of the stick-slip severity SSI."),
     "string_stick_slip_cycle.png": ("Drill string", "Three-FMU system (TopDrive, DrillString, "
@@ -308,7 +339,7 @@ def _caption(name: str) -> tuple[str, str]:
 
 
 SECTIONS = ("Axial equation", "Analyzers", "Continuation", "Coupled model", "Bit-rock laws",
-            "Regime maps",
+            "Regime maps", "Stability",
             "Co-simulation (FMUs)", "Drill string", "Deviated well", "Other figures")
 
 
@@ -386,6 +417,9 @@ def write_report(out: str | Path, job) -> Path:
     if job.well is not None:
         parts.append('<h2 id="well">Deviated well</h2>'
                      f"<p>{esc(job.well.headline())}</p>")
+    if job.stability is not None:
+        parts.append('<h2 id="stability">Stability of steady drilling</h2>'
+                     f"<p>{esc(job.stability.headline())}</p>")
     if job.laws is not None:
         parts.append('<h2 id="laws">Bit-rock laws compared</h2>'
                      f"<p>{esc(job.laws.headline())} Figure <code>law_comparison.png</code>."

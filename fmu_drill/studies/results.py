@@ -253,10 +253,43 @@ class WellStudyResult:
                 f"to {ssi(self.controllers):.2f} (stiff PI).")
 
 
+@dataclass
+class StabilityResult:
+    """Stage stability (studies/stability_study.py; 1/s, Hz, s as named): the certified root
+    set of steady drilling on well-3km, the loops' margins, the time-domain check, the lumped
+    special case and an 8 x 8 stability map beside the simulated regimes."""
+
+    preset: str
+    rightmost: dict
+    unstable_count: int | None
+    certified: bool
+    reason: str | None
+    roots: list
+    margins: dict
+    time_check: dict
+    lumped_max_difference: float
+    lumped_certified: bool
+    map: dict
+    seconds: float
+
+    def headline(self) -> str:
+        """One line for summary.md and the report."""
+        r, c = self.rightmost, self.time_check
+        return (f"Steady drilling of {self.preset} (SoftSpeed, 60 rpm) is linearly unstable: "
+                f"{self.unstable_count} roots with Re s > 0 below 20 Hz "
+                f"({'certified' if self.certified else 'NOT certified: ' + str(self.reason)}), "
+                f"the rightmost {r['re']:.4f} 1/s at {r['freq_hz']:.4f} Hz; a perturbed "
+                f"simulation grows at {c['fitted']['re']:.4f} 1/s, {c['fitted']['freq_hz']:.4f}"
+                f" Hz ({c['re_error']:.2%}, {c['freq_error']:.2%} from the root of the string "
+                f"as discretised). Gain margins: axial "
+                f"{self.margins['axial']['gain_margin']:.3g}, torsional "
+                f"{self.margins['torsional']['gain_margin']:.3g}.")
+
+
 RESULTS = {"axial": AxialResult, "analyzers": AnalyzersResult, "coupled": CoupledResult,
            "regimes": RegimesResult, "fmu": FmuResult, "string": StringResult,
            "continuation": ContinuationResult, "laws": LawComparisonResult,
-           "well": WellStudyResult}
+           "well": WellStudyResult, "stability": StabilityResult}
 
 
 def from_dict(cls, d: dict):
