@@ -226,3 +226,26 @@ def test_loops_and_margins():
         g = loop_gain(lin, np.array([1j * w]), "torsional")[0]
         assert abs(g.imag) < 1e-9 * abs(g) and g.real == pytest.approx(
             -1 / tors["gain_margin"], rel=1e-9)
+
+
+def test_a_preset_of_one_uniform_section(tmp_path):
+    """A preset with a single uniform section and no well: the axial loop's roots satisfy
+    MODEL.md 10's closed form with the preset's bit (velocity-held top: coth)."""
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "models/presets/strings/well-3km.toml").read_text()
+    a = text.index("[[section]]")
+    b = text.index("[[section]]", a + 5)
+    c = text.index("[string]")
+    path = tmp_path / "uniform.toml"
+    path.write_text(text[:b] + text[c:])
+    lin = linear_from_preset(str(path), family="axial", hook="velocity")
+    assert len(lin.axial) == 1
+    rs = lin.roots(10.0)
+    assert rs.certified, rs.reason
+    ln = lin.axial[0]
+    for s in rs.roots[:6]:
+        q = s * np.sqrt(1 + ln.damping / s)
+        terms = [lin.M * s * s, ln.Z * q / np.tanh(q * ln.travel_time),
+                 lin.k_c * (1 - np.exp(-s * lin.t_n))]
+        assert abs(sum(terms)) < 1e-9 * max(abs(t) for t in terms)
