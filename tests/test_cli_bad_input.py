@@ -68,6 +68,7 @@ BASE[("string", "modes")] = ["--preset", "well-3km"]
 BASE[("well", "show")] = ["--preset", "well-j-2500"]
 BASE[("well", "torque-drag")] = ["--preset", "well-j-2500"]
 BASE[("stability",)] = ["--fmax", "5"]
+BASE[("analyze", "stability")] = ["--fmax", "2"]
 BASE[("stability-map",)] = ["--x", "rpm=50:60:2", "--y", "wob=40000:45000:2", "--fmax", "2"]
 BASE[("sweep",)] = ["coupled", "--grid", "omega0=1:2:2", "--t-end", "1"]
 BASE[("regime-map",)] = ["{root}/sweep.jsonl"]  # placeholders: files of the fixture
