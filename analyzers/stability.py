@@ -65,7 +65,7 @@ def run(settings: dict) -> StabilityResult:
     hook = settings.get("hook") or "load"
     fmax = float(settings.get("fmax") or 20.0)
     lin = linear_from_preset(preset, ctrl, settings.get("rpm"), settings.get("wob"), fam,
-                             "dynamic", hook)
+                             None, hook)
     rs = lin.roots(fmax)
     diag = {"result": rs.to_dict(), "steady": lin.steady,
             "all_roots": rs.to_dict(rs.roots.size),

@@ -318,6 +318,7 @@ RUNTIME = [
     # stability (issue 17 item 8): no steady drilling, conflicting options, bad map axes
     ("--wob", ["stability", "--wob", "2e4", "--fmax", "5"]),
     ("--rotation", ["stability", "--rotation", "prescribed", "--family", "torsional"]),
+    ("--rotation", ["stability", "--rotation", "dynamic", "--family", "axial"]),
     ("--x", ["stability-map", "--x", "foo=1:2:2", "--fmax", "2"]),
     ("--y", ["stability-map", "--x", "rpm=50:60:2", "--y", "rpm=40:50:2", "--fmax", "2"]),
     ("--x", ["stability-map", "--x", "rpm=50:60:500", "--fmax", "2"]),

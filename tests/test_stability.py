@@ -165,6 +165,7 @@ def test_hook_velocity_and_controllers():
     ({"rpm": 0.5}, "rpm"),
     ({"family": "lateral"}, "family"),
     ({"rotation": "prescribed", "family": "torsional"}, "rotation"),
+    ({"rotation": "dynamic", "family": "axial"}, "rotation"),
     ({"hook": "free"}, "hook"),
     ({"controller": "pid"}, "controller"),
 ])

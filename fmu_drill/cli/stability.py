@@ -25,9 +25,10 @@ def register(sub) -> None:
     s.add_argument("--family", choices=("axial", "torsional", "coupled"), default="coupled",
                    help="the loop: axial (rotation prescribed), torsional (axial motion held "
                    "at the rate of penetration) or coupled (default)")
-    s.add_argument("--rotation", choices=("prescribed", "dynamic"), default="dynamic",
-                   help="prescribed: Omega fixed, so t_N fixed (the axial loop alone); "
-                   "dynamic (default)")
+    s.add_argument("--rotation", choices=("prescribed", "dynamic"), default=None,
+                   help="prescribed: Omega fixed, so t_N fixed (the axial loop alone: family "
+                   "axial); dynamic: the rotation follows (families torsional and coupled); "
+                   "default: the family's")
     s.add_argument("--hook", choices=("load", "velocity"), default="load",
                    help="axial top: the hook load held (default, as the simulator) or the "
                    "hook velocity held")
@@ -64,7 +65,8 @@ def run(args) -> int:
     lin = linear_from_preset(preset, args.controller, args.rpm, args.wob, args.family,
                              args.rotation, args.hook)
     rs = lin.roots(args.fmax, args.re_min)
-    out = {"preset": preset.name, "family": lin.family, "rotation": args.rotation,
+    rotation = "prescribed" if lin.family == "axial" else "dynamic"
+    out = {"preset": preset.name, "family": lin.family, "rotation": rotation,
            "hook": args.hook, "controller": args.controller, "steady": lin.steady,
            **rs.to_dict(args.roots)}
     from ..numerics.stability_loops import loop_gains
@@ -164,7 +166,7 @@ def run_map(args) -> int:
         axes.append(ax)
     preset = as_preset(args.preset)
     spec = MapSpec(preset, axes[0].name, axes[0].values, axes[1].name, axes[1].values,
-                   args.controller, args.family, "dynamic", args.hook, args.fmax,
+                   args.controller, args.family, None, args.hook, args.fmax,
                    simulate=args.simulate)
     m = stability_map(spec, workers=args.workers, scheduler=args.scheduler)
     out = {"preset": preset.name, "controller": args.controller, "family": args.family,

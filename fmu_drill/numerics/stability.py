@@ -224,13 +224,14 @@ def _represented(string, dt: float):
 
 def linear_from_preset(preset: str | StringPreset, controller: str = "softspeed",
                        rpm: float | None = None, wob: float | None = None,
-                       family: str = "coupled", rotation: str = "dynamic",
+                       family: str = "coupled", rotation: str | None = None,
                        hook: str = "load", top: str | None = None,
                        string_dt: float | None = None) -> LinearDrilling:
     """The linearized system of a string preset at (rpm [rev/min], wob [N]) (defaults the
     preset's), through :func:`~fmu_drill.numerics.drilling_system.preset_system` (the
     system the simulator builds). ``rotation`` "prescribed" (Omega fixed, t_N fixed) is the
-    axial loop alone (family "axial"); ``top`` "velocity" replaces the top drive by a held
+    axial loop alone (family "axial"; None: the family's own, prescribed for "axial" and
+    dynamic for the others); ``top`` "velocity" replaces the top drive by a held
     top speed. Raises ParameterError when steady drilling does not exist (weight not above
     the contact force n a l sigma: no penetration) or is outside the bit model's ranges.
 
@@ -242,8 +243,13 @@ def linear_from_preset(preset: str | StringPreset, controller: str = "softspeed"
 
     if family not in FAMILIES:
         raise ParameterError("family", family, "one of " + ", ".join(FAMILIES))
+    if rotation is None:  # the family's own: the axial loop has the rotation prescribed
+        rotation = "prescribed" if family == "axial" else "dynamic"
     if rotation not in ROTATIONS:
         raise ParameterError("rotation", rotation, "one of " + ", ".join(ROTATIONS))
+    if rotation == "dynamic" and family == "axial":
+        raise ParameterError("rotation", rotation, "'prescribed' with family axial (the "
+                             "axial loop with a dynamic rotation is family coupled)")
     if hook not in HOOKS:
         raise ParameterError("hook", hook, "one of " + ", ".join(HOOKS))
     if controller not in CONTROLLERS:

@@ -50,7 +50,7 @@ class MapSpec:
     ys: tuple
     controller: str = "softspeed"
     family: str = "coupled"
-    rotation: str = "dynamic"
+    rotation: str | None = None
     hook: str = "load"
     fmax: float = 10.0
     re_min: float = -1.0
