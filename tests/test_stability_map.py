@@ -52,3 +52,35 @@ def test_cli_map_json(capsys, tmp_path):
     assert all(isinstance(v, str) for row in d["regime"] for v in row)
     assert png.stat().st_size > 10_000
     assert math.isfinite(d["wall_time"])
+
+
+def test_sigterm_stops_the_map_and_its_workers():
+    """SIGTERM during a map on 2 workers: `fmu-drill: terminated`, exit 143, no traceback,
+    no worker left."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "fmu_drill", "stability-map", "--x",
+                             "rpm=40:160:40", "--y", "wob=35000:80000:40", "--workers", "2"],
+                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    workers = []
+    t0 = time.time()
+    while time.time() - t0 < 60 and len(workers) < 2:
+        time.sleep(0.5)
+        out = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True)
+        workers = [int(x) for x in out.stdout.split()]
+    assert len(workers) == 2
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143 and err.strip() == "fmu-drill: terminated", err
+    time.sleep(0.5)
+    for w in workers:
+        try:
+            os.kill(w, 0)
+            alive = True
+        except ProcessLookupError:
+            alive = False
+        assert not alive, w

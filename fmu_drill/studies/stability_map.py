@@ -21,6 +21,8 @@ section), ``pipe_length`` [m] (the first section) and the top drive's fields (``
 from __future__ import annotations
 
 import math
+import os
+import signal
 import time
 from dataclasses import dataclass, field, replace
 
@@ -149,6 +151,16 @@ def row(spec: MapSpec, j: int) -> list[dict]:
     return [point(spec, xv, spec.ys[j]) for xv in spec.xs]
 
 
+def _init_worker(parent: int) -> None:
+    """A map worker: Ctrl-C and SIGTERM are the parent's (it terminates the pool); the
+    worker ends with its parent (as the sweep's, :func:`.sweep_pool.die_with_parent`)."""
+    from .sweep_pool import die_with_parent
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    die_with_parent(parent)
+
+
 def stability_map(spec: MapSpec, workers: int = 1, scheduler: str | None = None) -> dict:
     """The map: arrays (rows y, columns x) rmax [1/s], freq_hz, count, certified, regime and
     the wall time [s]."""
@@ -163,10 +175,15 @@ def stability_map(spec: MapSpec, workers: int = 1, scheduler: str | None = None)
         finally:
             client.close()
     elif workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
+        import multiprocessing as mp
 
-        with ProcessPoolExecutor(max_workers=workers) as ex:
-            rows = list(ex.map(row, [spec] * ny, range(ny)))
+        # Pool's exit terminates the workers: Ctrl-C or an error leaves none running
+        with mp.get_context("fork").Pool(min(workers, ny), _init_worker,
+                                         (os.getpid(),)) as pool:
+            res = pool.starmap_async(row, [(spec, j) for j in range(ny)], chunksize=1)
+            while not res.ready():  # short waits: Ctrl-C and SIGTERM are seen at once
+                res.wait(0.2)
+            rows = res.get()
     else:
         rows = [row(spec, j) for j in range(ny)]
     grid = {k: np.array([[pt[k] for pt in r] for r in rows], dtype=object if k in (
