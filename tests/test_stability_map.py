@@ -7,6 +7,7 @@ import json
 import math
 
 import numpy as np
+import pytest
 from cli_checks import run_cli
 
 from fmu_drill.numerics.stability import linear_from_preset
@@ -84,3 +85,14 @@ def test_sigterm_stops_the_map_and_its_workers():
         except ProcessLookupError:
             alive = False
         assert not alive, w
+
+
+def test_dask_local_cluster_equals_one_process():
+    distributed = pytest.importorskip("distributed")
+    spec = MapSpec("well-2km", "rpm", (50.0, 90.0), "wob", (40e3, 50e3, 60e3), fmax=5.0)
+    local = stability_map(spec)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        remote = stability_map(spec, scheduler=cluster.scheduler_address)
+    np.testing.assert_array_equal(local["rmax"], remote["rmax"])
+    np.testing.assert_array_equal(local["count"], remote["count"])
