@@ -7,7 +7,7 @@ import numpy as np
 from .common import PLOT_OUT, STRING_PRESET, Number, Outputs, print_json, print_table
 
 FMAX = Number(0.0, 1000.0, lo_open=True, unit="Hz")
-RE_MIN = Number(-1000.0, 0.0, hi_open=True, unit="1/s")
+RE_MIN = Number(-50.0, 0.0, hi_open=True, unit="1/s")
 
 
 def register(sub) -> None:
@@ -43,7 +43,7 @@ def register(sub) -> None:
                    help="frequency limit of the roots and of the count in (0, 1000] Hz "
                    "(default 20)")
     s.add_argument("--re-min", dest="re_min", type=RE_MIN, default=-2.0,
-                   help="leftmost real part of the roots listed in [-1000, 0) 1/s "
+                   help="leftmost real part of the roots listed in [-50, 0) 1/s "
                    "(default -2)")
     s.add_argument("--roots", type=Number(1, 1000, integer=True), default=20,
                    help="how many roots to list, integer in [1, 1000] (default 20)")

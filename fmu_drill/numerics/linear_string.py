@@ -45,26 +45,24 @@ from ..physics.string import WaveLine
 from ..physics.topdrive import TopDriveParams
 
 TOP_KINDS = ("velocity", "load")
-_BIG = 30.0  # |Re x| above which cosh and sinh are taken from their exponentials
 
 
 def _cosh_shc_scaled(x: np.ndarray, ls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(cosh x, sinh(x)/x) times exp(ls) (ls = -s tau), for any complex x (Re x >= 0
-    chosen), without overflow where exp(x) alone would overflow."""
-    x = np.where(x.real < 0, -x, x)
-    big = x.real > _BIG
-    xs = np.where(big, 0.0, x)
-    small = np.abs(xs) < 1e-4
-    xq = np.where(small, 1.0, xs)
-    scale = np.exp(np.where(big, 0.0, ls))
-    ch = np.cosh(xs) * scale
-    sh = np.where(small, 1.0 + xs * xs / 6.0, np.sinh(xq) / xq) * scale
-    if np.any(big):  # exp(x - s tau) is bounded: x - s tau = O(k tau) for large s
-        xb, lb = x[big], ls[big]
-        ep = np.exp(xb + lb)
-        em = np.exp(-xb + lb)
-        ch[big] = 0.5 * (ep + em)
-        sh[big] = 0.5 * (ep - em) / xb
+    """(cosh x, sinh(x)/x) times exp(ls) (ls = -s tau), for x = tau sqrt(s (s + k)) with the
+    principal root (Re x >= 0): from exp(x + ls) and exp(-x + ls), which stay bounded where
+    exp(x) alone would overflow (x - s tau = O(k tau) for large s); the series of shc for
+    |x| < 1e-2 (no cancellation)."""
+    ep = np.exp(x + ls)
+    em = np.exp(-x + ls)
+    ch = 0.5 * (ep + em)
+    small = np.abs(x) < 1e-2
+    if np.any(small):
+        xq = np.where(small, 1.0, x)
+        x2 = x * x
+        ser = (1.0 + x2 / 6.0 * (1.0 + x2 / 20.0 * (1.0 + x2 / 42.0))) * np.exp(ls)
+        sh = np.where(small, ser, 0.5 * (ep - em) / xq)
+    else:
+        sh = 0.5 * (ep - em) / x
     return ch, sh
 
 

@@ -164,7 +164,7 @@ class LinearDrilling:
         from .stability_roots import certified_roots
 
         check_range("fmax", fmax_hz, 0.0, 1e3, lo_open=True, unit="Hz")
-        check_range("re_min", re_min, -1e3, 0.0, hi_open=True, unit="1/s")
+        check_range("re_min", re_min, -50.0, 0.0, hi_open=True, unit="1/s")
         sigma, why = self.sigma_bound()
         sigma = max(1.05 * sigma, 1.0)
         wmax = 2 * math.pi * fmax_hz

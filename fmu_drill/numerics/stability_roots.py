@@ -144,10 +144,11 @@ def rectangle_count(f, x0: float, x1: float, y0: float, y1: float, n0: int = 400
     return _whole(total, reason, 2 * math.pi)
 
 
-def newton(f, z: np.ndarray, tol: float = 1e-10, maxit: int = 60
+def newton(f, z: np.ndarray, tol: float = 1e-10, maxit: int = 40, box=None
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Newton from every start in ``z`` at once (derivative by central differences of
-    step 1e-6 (1 + |z|)): (roots, last step, converged)."""
+    step 1e-6 (1 + |z|)): (roots, last step, converged). ``box`` (re_lo, re_hi, im_lo,
+    im_hi): a start that leaves it is given up."""
     z = np.array(z, dtype=complex)
     step = np.full(z.shape, np.inf)
     done = np.zeros(z.shape, dtype=bool)
@@ -168,7 +169,12 @@ def newton(f, z: np.ndarray, tol: float = 1e-10, maxit: int = 60
         z[act] = np.where(np.isfinite(znew), znew, za)
         st = np.abs(dz)
         step[act] = st
-        done[act] = (st < tol) | ~np.isfinite(znew)
+        out = ~np.isfinite(znew)
+        if box is not None:
+            zz = z[act]
+            out |= ((zz.real < box[0]) | (zz.real > box[1]) | (zz.imag < box[2])
+                    | (zz.imag > box[3]))
+        done[act] = (st < tol) | out
     conv = step < tol
     return z, step, conv
 
@@ -201,7 +207,9 @@ def search_roots(f, re_min: float, sigma: float, wmax: float, dw: float,
     m = ((c <= p[:-2, 1:-1]) & (c <= p[2:, 1:-1]) & (c <= p[1:-1, :-2]) & (c <= p[1:-1, 2:])
          & np.isfinite(c))
     starts = S[m]
-    z, step, conv = newton(f, starts, tol=tol)
+    pad = 0.25 * (wmax - im_min) + 1.0
+    z, step, conv = newton(f, starts, tol=tol, box=(re_min - pad, sigma + pad, im_min - pad,
+                                                     wmax + pad))
     keep = conv & (z.real >= re_min - 1e-9) & (z.real <= sigma) & (z.imag >= -1e-7) & (
         z.imag <= wmax * (1 + 1e-9))
     z, step = z[keep], step[keep]
