@@ -87,8 +87,25 @@ def test_sigterm_stops_the_map_and_its_workers():
         assert not alive, w
 
 
-def test_dask_local_cluster_equals_one_process():
+def _without_fmu_bundles(monkeypatch):
+    """Drop the resources folders of FMUs loaded in this process from sys.path (as
+    tests/test_sweep.py does): dask's spawned workers inherit sys.path and would import an
+    FMU's bundled copy of fmu_drill (the suite's FMU tests load some before this one)."""
+    import sys
+    from pathlib import Path
+
+    import fmu_drill
+
+    real = Path(fmu_drill.__file__).resolve().parent
+    keep = [p for p in sys.path
+            if not ((Path(p or ".") / "fmu_drill").is_dir()
+                    and (Path(p or ".") / "fmu_drill").resolve() != real)]
+    monkeypatch.setattr(sys, "path", keep)
+
+
+def test_dask_local_cluster_equals_one_process(monkeypatch):
     distributed = pytest.importorskip("distributed")
+    _without_fmu_bundles(monkeypatch)
     spec = MapSpec("well-2km", "rpm", (50.0, 90.0), "wob", (40e3, 50e3, 60e3), fmax=5.0)
     local = stability_map(spec)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
