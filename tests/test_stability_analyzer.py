@@ -43,3 +43,31 @@ def test_cli(capsys, tmp_path):
     d = json.loads(out)
     assert d["analyzer"] == "stability" and d["converged"] is True
     assert "all_roots" not in d["diagnostics"] and png.stat().st_size > 10_000
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    from test_fmu_build import built_fmus
+
+    return built_fmus(tmp_path_factory)
+
+
+def test_the_jacobians_read_from_a_built_drillbit_fmu_agree(fmus):
+    """Through the FMU itself: its J_A_i_j, J_B_i_j outputs (read with fmpy at steady
+    drilling) give the RGD law's coefficients to 1e-10 and the in-process roots to 1e-9."""
+    path = str(fmus["DrillBit"])
+    res = analyze("stability", None, None, string_preset="well-2km", fmax=10.0, bit_fmu=path)
+    bj = res.diagnostics["bit_jacobians"]
+    assert bj["from"] == path
+    for k in ("k_c", "k_t", "rho", "C"):
+        assert bj["coefficients"][k] == pytest.approx(bj["law"][k], rel=1e-10)
+    assert bj["certified"] and bj["max_root_difference"] < 1e-9
+
+
+def test_the_cli_refuses_a_bit_fmu_that_is_not_one(capsys, tmp_path):
+    from cli_checks import assert_one_line
+
+    bad = tmp_path / "x.txt"
+    bad.write_text("no")
+    rc, out, err = run_cli(["analyze", "stability", "--bit-fmu", str(bad)], capsys)
+    assert_one_line(rc, err, "--bit-fmu")

@@ -72,6 +72,7 @@ PLUGIN_TYPES = {
     "fmax": Number(0.0, 1000.0, lo_open=True, unit="Hz"),
     "rpm": Number(1.0, 400.0, unit="rpm"),
     "wob": Number(0.0, 1e7, lo_open=True, unit="N"),
+    "bit_fmu": InFile(".fmu"),
 }
 
 
