@@ -137,3 +137,20 @@ def test_a_gentle_landing_rides_the_rock_with_the_contact_force_in_its_set():
     v_land = max(abs(r["rop"]) for r in rows)
     assert max(abs(r["depth_of_cut"]) for r in riding) < 2.0 * v_land / pull
     assert rows[-1]["wob"] == pytest.approx(0.3 * cap, rel=1e-12)
+
+
+def test_a_stuck_twisted_bit_pulled_up_turns_out_of_its_cut_without_a_zeno_loop():
+    """well-3km at 60 rpm and 75 kN (a stability-map point): the bit sticks in its cut, the
+    string pulls it up while twisted. It turns only when the string torque exceeds the
+    cutting torque of the rock still ahead of the blade (then it cuts, moving up) or once it
+    has risen out of its cut; before, stuck -> lifted -> turning off bottom -> landing ->
+    stuck repeated at one instant (a Zeno loop the integrator refused)."""
+    from fmu_drill.numerics.drilling_system import DrillingSystem
+    from fmu_drill.physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES
+
+    s = DrillingSystem.from_preset("well-3km", "softspeed", 60.0, 75e3, hook="load")
+    r = s.run(20.0, record_every=10)
+    import numpy as np
+
+    assert np.isin(r["mode"], STUCK_MODES).any() and np.isin(r["mode"], OFF_BOTTOM_MODES).any()
+    assert np.min(r["wob"]) >= 0.0

@@ -123,6 +123,7 @@ EV_COLS = 12  # t, from, to, type, u, u'(before), u'(after), phi, phi', phi_top,
 L = None  # the law's kernel module of an instance (see instance); the templates use it
 RIDE = -1  # the law's mode riding the rock (its motion from surface_motion), -1: none
 P_RIDE = 0  # its first P slot
+P_HELD = -1  # the law's slot for a held rotation's cut below the rock ahead, -1: none
 
 
 @njit
@@ -271,15 +272,18 @@ def evaluate(mode, t, u, up, phip, phi, phit, HT, HY, HFM, HFP, S, P):
     sig = solve_sigma(HT, HY, HFM, HFP, S, t, phi, P, L.DELAYED)
     if not math.isfinite(sig):
         return math.nan, math.nan, math.nan, sig
+    rho_d = _hval(HT, HY, HFM, HFP, S[S_SHINT], sig, np.int64(C_RHO))
     if L.held(mode) == 2:
         # the rotation held off bottom: the blade stays at one angle, over the surface the
         # last node left there (coupled_delay.surface_node), so the depth of cut is taken
         # from that surface, not from the one a blade earlier (they differ after the string
-        # pulled a stuck bit up out of its cut: it lands where it left)
+        # pulled a stuck bit up out of its cut: it lands where it left); how far that cut
+        # lies below the rock ahead goes to the law's slot (its slip rule)
         m = S[S_N] - 1
-        rho_d = HY[m, C_RHO] + P[P_V0] * (HT[m] - sig)
-    else:
-        rho_d = _hval(HT, HY, HFM, HFP, S[S_SHINT], sig, np.int64(C_RHO))
+        rho_own = HY[m, C_RHO] + P[P_V0] * (HT[m] - sig)
+        if P_HELD >= 0:
+            P[P_HELD] = rho_own - rho_d
+        rho_d = rho_own
     D = depth_offset(u, t - sig, rho_d, P)
     if mode == RIDE:  # the law's mode riding the rock surface: its motion into P
         _ride_motion(HT, HY, HFM, HFP, S[S_SHINT], sig, up, phip, phi - phit, D, P)
@@ -544,6 +548,7 @@ def instance(law) -> types.ModuleType:
     # motion, then u''), or none (-1)
     G.RIDE = int(getattr(law.kernel, "RIDE", -1))
     G.P_RIDE = int(getattr(law.kernel, "P_RIDE", 0))
+    G.P_HELD = int(getattr(law.kernel, "P_HELD", -1))  # (the held rotation's slot, or none)
     tag = f"{safe}_{source_key(*_SOURCES, *law_sources(law))}"
     for name, (fn, inline) in TEMPLATES.items():
         setattr(G, name, instantiate(fn, G.__dict__, tag, inline))

@@ -59,7 +59,12 @@ P_PSI, P_LAM, P_BETA = P_LAW, P_LAW + 1, P_LAW + 2
 # at (the contact force follows from it)
 P_RIDE = P_LAW + 3
 P_RA, P_RK, P_RD, P_RDD, P_RTW, P_RUPP = range(P_RIDE, P_RIDE + 6)
-N_P = P_LAW + 9
+# the rotation held off bottom (AIRSTICK): how far the bit's own cut lies below the rock
+# ahead of the blade (rho_own - rho~, perturbed like u; constant while it is held, written by
+# the coupled model): a stuck bit pulled up out of its cut cannot turn until it has risen
+# out of it or its string torque exceeds the cutting torque of the rock still ahead
+P_HELD = P_LAW + 9
+N_P = P_LAW + 10
 DELAYED = True  # the depth of cut reads the delayed rock surface
 
 
@@ -228,7 +233,9 @@ def net_torque(mode, D, phi, phit, P):
     so the bit slips exactly when its slip dynamics would accelerate it forward.
     """
     if mode == AIRSTICK:
-        return accelerations(np.int64(AIR), -P[P_V0], -P[P_OM0], phi, phit, D, P)[1]
+        a = accelerations(np.int64(AIR), -P[P_V0], -P[P_OM0], phi, phit, D, P)[1]
+        d_ahead = D + P[P_DELTA0] + P[P_HELD]  # the rock ahead of the blade, above its tip
+        return a - P[P_N] * d_ahead if d_ahead > 0.0 else a
     # (np.int64: a literal mode would compile accelerations once more for it)
     return accelerations(np.int64(SLIDE), -P[P_V0], -P[P_OM0], phi, phit, D, P)[1]
 
@@ -439,6 +446,8 @@ def transition(et, mode, method, up, D, P):
         return AIRSTICK, math.nan  # pulled up from rest: u' = -v0 (still), rotation held
     if et == E_SLIP:
         if mode == AIRSTICK:
+            if D + P[P_DELTA0] + P[P_HELD] > 0.0:  # still in its cut: it turns cutting
+                return contact_mode(method, up + P[P_V0], D + P[P_HELD], P), math.nan
             return AIR, math.nan
         return contact_mode(method, 0.0, D, P), math.nan
     if et == E_F0:
