@@ -27,13 +27,13 @@ def _bit():
 
 
 def _run(m, duration, omega_top, wob):
-    """Steps of H with the inputs held; the output rows."""
+    """Steps of H with the inputs held; the output rows, each with its time "t" [s]."""
     rows = []
     t = m.t
     for k in range(1, int(round(duration / H)) + 1):
         m.set_inputs(omega_top, wob)
         m.advance(t + k * H)
-        rows.append(m.outputs())
+        rows.append(m.outputs() | {"t": m.t})
     return rows
 
 
@@ -58,17 +58,6 @@ def test_a_stuck_bit_pulled_up_leaves_the_rock_and_lands_where_it_left():
     assert rows[-1]["rop"] > 0.0 and rows[-1]["wob"] > 0.0
 
 
-def _run_rows(m, duration, omega_top, wob):
-    """As :func:`_run`, with the time [s] in each row."""
-    rows = []
-    t = m.t
-    for k in range(1, int(round(duration / H)) + 1):
-        m.set_inputs(omega_top, wob)
-        m.advance(t + k * H)
-        rows.append(m.outputs() | {"t": m.t})
-    return rows
-
-
 def _surface_before(rows, t_lift, angle, n):
     """Absolute depth [m] of the rock surface at bit angle ``angle`` [rad] as the bit's path
     before ``t_lift`` [s] left it: the last pass of a blade (angle - j 2 pi/n), by cubic
@@ -91,15 +80,15 @@ def _surface_before(rows, t_lift, angle, n):
 def test_a_rotating_bit_pulled_up_lands_on_the_surface_it_left_revolutions_later():
     p, m = _bit()
     d = p.to_dimensionless()
-    before = _run_rows(m, 3.0, p.Omega0, p.W0)
-    rows = _run_rows(m, 0.4, p.Omega0, -0.3 * p.W0)  # picked up while rotating
+    before = _run(m, 3.0, p.Omega0, p.W0)
+    rows = _run(m, 0.4, p.Omega0, -0.3 * p.W0)  # picked up while rotating
     assert rows[-1]["mode"] == AIR and all(r["wob"] >= 0.0 for r in rows)
     _, ev = m.integrator.recorded()
     t_lift = float(ev[ev[:, 2] == AIR][-1, 0]) * p.t_star
     before += rows
-    rows = _run_rows(m, 2.0, p.Omega0, 0.0)  # off bottom, turning
+    rows = _run(m, 2.0, p.Omega0, 0.0)  # off bottom, turning
     assert {r["mode"] for r in rows} == {AIR}
-    rows = _run_rows(m, 6.0, p.Omega0, 0.3 * p.W0)  # lowered: tags bottom
+    rows = _run(m, 6.0, p.Omega0, 0.3 * p.W0)  # lowered: tags bottom
     assert any(r["wob"] > 0.0 for r in rows) and all(r["wob"] >= 0.0 for r in rows)
     _, ev = m.integrator.recorded()
     land = ev[(ev[:, 3] == E_LAND) & (ev[:, 0] * p.t_star > t_lift)][0]

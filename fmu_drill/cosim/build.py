@@ -234,14 +234,12 @@ def guard_library() -> Path | None:
     return lib
 
 
-def install_guard(fmu: Path, guard: Path) -> None:
-    """Put ``guard`` in front of pythonfmu's Linux binary inside ``fmu`` (rewritten in place)."""
-    name = f"binaries/linux64/{fmu.stem}.so"
-    core = f"binaries/linux64/{fmu.stem}_pythonfmu.so"
+def put_in_front(fmu: Path, guard: Path, name: str, core: str) -> None:
+    """Put the library ``guard`` in front of the binary ``name`` inside ``fmu`` (rewritten in
+    place): the binary moves to ``core``, the guard takes its name (it loads the core)."""
     tmp = fmu.with_suffix(".fmu.part")
     with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
-        names = zin.namelist()
-        if name not in names:
+        if name not in zin.namelist():
             raise BuildError(f"{fmu.name} has no {name}")
         for item in zin.infolist():
             data = zin.read(item)
@@ -251,6 +249,12 @@ def install_guard(fmu: Path, guard: Path) -> None:
             elif item.filename != core:
                 zout.writestr(item, data)
     os.replace(tmp, fmu)
+
+
+def install_guard(fmu: Path, guard: Path) -> None:
+    """Put ``guard`` in front of pythonfmu's Linux binary inside ``fmu`` (rewritten in place)."""
+    put_in_front(fmu, guard, f"binaries/linux64/{fmu.stem}.so",
+                 f"binaries/linux64/{fmu.stem}_pythonfmu.so")
 
 
 def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SLAVES),

@@ -36,6 +36,7 @@ from .build import (
     c_library,
     log,
     make_bundle,
+    put_in_front,
     render_script,
     template_path,
 )
@@ -130,22 +131,8 @@ def guard3_library() -> Path | None:
 def install_guard3(fmu: Path, model: str, guard: Path) -> None:
     """Put ``guard`` in front of pythonfmu3's Linux binary inside ``fmu`` (rewritten in
     place): ``binaries/x86_64-linux/<model>.so`` becomes ``<model>_pythonfmu3.so``."""
-    import zipfile
-
-    name = f"binaries/x86_64-linux/{model}.so"
-    core = f"binaries/x86_64-linux/{model}_pythonfmu3.so"
-    tmp = fmu.with_suffix(".fmu.part")
-    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
-        if name not in zin.namelist():
-            raise BuildError(f"{fmu.name} has no {name}")
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == name:
-                zout.writestr(core, data)
-                zout.write(guard, name)
-            elif item.filename != core:
-                zout.writestr(item, data)
-    os.replace(tmp, fmu)
+    put_in_front(fmu, guard, f"binaries/x86_64-linux/{model}.so",
+                 f"binaries/x86_64-linux/{model}_pythonfmu3.so")
 
 
 def build_fmus3(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SLAVES),

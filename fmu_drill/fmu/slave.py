@@ -134,6 +134,7 @@ class FmuSlave(Fmi2Slave):
             if v.causality == "input":
                 self._inputs.append(vr)
         self._input_set = frozenset(self._inputs)
+        self._tunable = frozenset(vr for vr, v in enumerate(self.VARIABLES) if v.tunable)
         self._input_ranges = {vr: (float(self._lo[vr]), float(self._hi[vr]))
                               for vr in self._inputs}
         resources = kwargs.get("resources")
@@ -201,11 +202,11 @@ class FmuSlave(Fmi2Slave):
     def _tunable_out_of_range(self, vrs, values, kind: str) -> str | None:
         """Why a tunable parameter's new value is refused in step mode (its range), or None
         (in initialization the parameters are checked together when it ends)."""
-        if self._mode != STEP:
+        if self._mode != STEP or not self._tunable:
             return None
         for vr, x in zip(vrs, values, strict=False):
-            v = self.VARIABLES[vr]
-            if v.causality == "parameter" and not (self._lo[vr] <= x <= self._hi[vr]):
+            if vr in self._tunable and not (self._lo[vr] <= x <= self._hi[vr]):
+                v = self.VARIABLES[vr]
                 return (f"fmi2Set{kind}: {v.name} = {x!r} is out of its range "
                         f"[{v.lo:g}, {v.hi:g}]; the value is unchanged")
         return None

@@ -300,9 +300,9 @@ class DrillingSystem:
             raise ParameterError("autodriller", mode, "a system built with an autodriller")
         if mode not in MODES:
             raise ParameterError("autodriller mode", mode, " or ".join(MODES))
-        ad_engage(self._ad, mode, check_finite("autodriller set-point", setpoint),
-                  wob_max if mode == "rop" and wob_max is not None else
-                  (1e6 if mode == "rop" else None),
+        if mode == "rop" and wob_max is None:
+            wob_max = 1e6  # (AutodrillerParams' default: no limit)
+        ad_engage(self._ad, mode, check_finite("autodriller set-point", setpoint), wob_max,
                   float(self._FX[F_WOB]) if self.axial is not None else 0.0,
                   float(self._ad[A_ROP]))
 
