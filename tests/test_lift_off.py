@@ -52,7 +52,7 @@ def test_a_stuck_bit_pulled_up_leaves_the_rock_and_lands_where_it_left():
     assert lift.shape[0] == 1 and int(lift[0, 1]) == STICK and int(lift[0, 2]) == AIRSTICK
     rows = _run(m, 3.0, 0.0, 0.2 * p.W0)  # lowered: it lands back in its own cut
     assert rows[-1]["mode"] == STICK
-    assert abs(rows[-1]["depth"] - depth_stuck) < 1e-12
+    assert abs(rows[-1]["depth"] - depth_stuck) < 1e-13  # (measured 1.3e-15 m)
     assert rows[-1]["wob"] == pytest.approx(0.2 * p.W0, rel=1e-12)  # held by the rock
     rows = _run(m, 3.0, p.Omega0, p.W0)  # and drills on
     assert rows[-1]["rop"] > 0.0 and rows[-1]["wob"] > 0.0
@@ -97,7 +97,7 @@ def test_a_rotating_bit_pulled_up_lands_on_the_surface_it_left_revolutions_later
     angle_lift = next(r["phi_bit"] for r in reversed(before) if r["t"] <= t_lift)
     assert (angle_land - angle_lift) / (2.0 * math.pi) > 2.0  # revolutions off bottom
     surface = _surface_before(before, t_lift, angle_land, p.n)
-    assert abs(depth_land - surface) < 1e-9 * (1.0 + abs(surface))
+    assert abs(depth_land - surface) < 1e-12 * (1.0 + abs(surface))  # (measured 1.2e-17 m)
 
 
 def test_a_law_without_lift_off_refuses_a_pulling_string():

@@ -32,7 +32,7 @@ def jwell():
 @pytest.mark.parametrize("text", [LIFT, OFF], ids=["pick-up-and-tag", "off-bottom"])
 def test_a_procedure_through_the_fmus_equals_the_one_in_process(text, jwell, fmus, tmp_path):
     """The same set-points at the same instants: the bit's modes (lift-off, landing, riding,
-    sticking) sample for sample, the rest within 1e-5 of its range (measured 5e-7 after the
+    sticking) sample for sample, the rest within 2e-6 of its range (measured 5.3e-7 after the
     52 s pick-up-and-tag procedure: the round-off of two codes of the same arithmetic)."""
     f = tmp_path / "p.toml"
     f.write_text(text)
@@ -43,7 +43,7 @@ def test_a_procedure_through_the_fmus_equals_the_one_in_process(text, jwell, fmu
     assert np.array_equal(a["mode"], b["mode"])
     for c in COLS:
         scale = float(np.max(np.abs(a[c]))) or 1.0
-        assert np.max(np.abs(a[c] - b[c])) < 1e-5 * scale, c
+        assert np.max(np.abs(a[c] - b[c])) < 2e-6 * scale, c
 
 
 def test_an_fmu_state_saved_mid_procedure_reruns_bit_for_bit(jwell, fmus, tmp_path):
