@@ -153,10 +153,12 @@ def row(spec: MapSpec, j: int) -> list[dict]:
 def _init_worker(parent: int) -> None:
     """A map worker: Ctrl-C and SIGTERM are the parent's (it terminates the pool); the
     worker ends with its parent (as the sweep's, :func:`.sweep_pool.die_with_parent`)."""
-    from .sweep_pool import die_with_parent
-
+    # the signals first: a SIGTERM while the import below runs would otherwise run the
+    # parent's handler inherited by the fork (a traceback in the worker)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    from .sweep_pool import die_with_parent
+
     die_with_parent(parent)
 
 
