@@ -89,19 +89,33 @@ def _face(x, y, cap, wl, wu, zs, izs):
     return x - 2.0 * d, y - 2.0 * d, w, f
 
 
-@njit(numpy_errors=True)  # (not inlined: compiled once for its two call sites)
+@njit(inline=True)  # (inlined: a call would pass its seven views with reference counts)
 def _run(Av, Bv, CAPS, CAPD, W, FF, VO, m, wl, wu, zs, izs, fself, fother, vs, hscale):
     """m faces whose crossing values are the contiguous Av[q] (a entering the lower cell)
     and Bv[q] (b entering the upper cell), with the same impedances and radius (one section,
     or one junction face): their capacities CAPS, CAPD and state W, FF, VO (views of the
-    rows of CP and CS). Returns the work per unit time."""
-    work = 0.0
-    for q in range(m):
-        if vs > 0.0:
+    rows of CP and CS). Returns the work per unit time.
+
+    The Coulomb loop has no branch and no reduction, so that it vectorises (SIMD: four
+    faces at a time with AVX2); the work is summed after it in four interleaved partial sums
+    (the same order compiled and as plain Python, no reassociation)."""
+    if vs > 0.0:
+        for q in range(m):
             cap = _cap(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother, vs) * hscale
-        else:
+            Av[q], Bv[q], W[q], FF[q] = _face(Av[q], Bv[q], cap, wl, wu, zs, izs)
+    else:
+        for q in range(m):
             cap = _cap_coulomb(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother) * hscale
-        Av[q], Bv[q], W[q], FF[q] = _face(Av[q], Bv[q], cap, wl, wu, zs, izs)
+            Av[q], Bv[q], W[q], FF[q] = _face(Av[q], Bv[q], cap, wl, wu, zs, izs)
+    m4 = m - m % 4
+    w0 = w1 = w2 = w3 = 0.0
+    for q in range(0, m4, 4):
+        w0 += FF[q] * W[q]
+        w1 += FF[q + 1] * W[q + 1]
+        w2 += FF[q + 2] * W[q + 2]
+        w3 += FF[q + 3] * W[q + 3]
+    work = (w0 + w1) + (w2 + w3)
+    for q in range(m4, m):
         work += FF[q] * W[q]
     return work
 
@@ -126,6 +140,7 @@ def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
     CP = F[cp0:cp0 + N_CP * n].reshape((N_CP, n))
     CS = F[cs0:cs0 + N_CS * n].reshape((N_CS, n))
     vs = CP[CP_ZW_L, 0]
+    j0 = int(CP[CP_MAP, 0])  # the first face in contact (faces above it carry nothing)
     work = 0.0
     ib_last = -1  # index in F of b of the last cell of the section above
     for k in range(nsec):
@@ -133,14 +148,13 @@ def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
         n1 = I[off + k + 1] - o
         r = I[ring + k] if ring >= 0 else 0
         ia = n1 - r if r > 0 else 0  # slot of a of local cell 0
-        if k > 0:  # the junction face: a of this section's first cell, b of the last above
-            work += _faces_from(F, CP, CS, o + ia, ib_last, o, 1, vs, hscale)
-        # faces jl = 1 .. n1-1: a of cell jl in slot (jl - r) mod n1, b of cell jl-1 in
+        if k > 0 and o >= j0:  # the junction face: a of this section's first cell, b of
+            work += _faces_from(F, CP, CS, o + ia, ib_last, o, 1, vs, hscale)  # the last above
+        # faces jl = 1 .. n1-1: a of cell jl in slot (jl + ia) mod n1, b of cell jl-1 in
         # (jl - 1 + r) mod n1
-        ja = ia + 1
-        ja = 0 if ja == n1 else ja
-        jb = r
-        jl = 1
+        jl = max(1, j0 - o)
+        ja = (ia + jl) % n1
+        jb = (jl - 1 + r) % n1
         while jl < n1:
             mm = min(n1 - ja, n1 - jb, n1 - jl)
             work += _faces_from(F, CP, CS, o + ja, n + o + jb, o + jl, mm, vs, hscale)
@@ -177,9 +191,9 @@ def exchange(Ft, nt, Fa, na, cpt, cst, cpa, csa):
     CSt = Ft[cst:cst + N_CS * nt].reshape((N_CS, nt))
     CPa = Fa[cpa:cpa + N_CP * na].reshape((N_CP, na))
     CSa = Fa[csa:csa + N_CS * na].reshape((N_CS, na))
-    for j in range(1, nt):
+    for j in range(max(1, int(CPt[CP_MAP, 0])), nt):  # (the faces in contact)
         CSt[CS_VO, j] = CSa[CS_W, int(CPt[CP_MAP, j])]
-    for j in range(1, na):
+    for j in range(max(1, int(CPa[CP_MAP, 0])), na):
         CSa[CS_VO, j] = CSt[CS_W, int(CPa[CP_MAP, j])]
 
 
@@ -205,10 +219,39 @@ def face_parameters(z_cells: np.ndarray, cap_static: np.ndarray, cap_kinetic: np
         v = np.asarray(v, dtype=float)
         P[row, 1:] = v[1:] if v.size == n else v
     P[CP_ZW_L, 0] = stribeck
+    P[CP_MAP, 0] = first_contact(P)
     return P
 
 
-__all__ = ["face_pass", "exchange", "end_friction", "face_parameters", "N_CP", "N_CS",
+def first_contact(P: np.ndarray, lo: float | None = None) -> float:
+    """The first face the face pass steps: the first with a static capacity > 0, the lowest
+    face (n - 1) at the latest (its speed tells whether the wall holds the string's bottom),
+    ``lo`` at the latest (a face the other family's faces in contact read). Faces above it
+    carry no capacity: stepped, they would leave the crossing values as they are (a force of
+    zero) and only record their speed, which nothing reads."""
+    n = P.shape[1]
+    if n < 2:
+        return 1.0
+    hit = np.flatnonzero(P[CP_CAPS, 1:] > 0.0)
+    j0 = min(int(hit[0]) + 1 if hit.size else n - 1, n - 1)
+    return float(j0 if lo is None else min(j0, int(lo)))
+
+
+def close_contacts(Pt: np.ndarray, Pa: np.ndarray) -> None:
+    """Both families' first faces (:func:`first_contact`, row CP_MAP column 0) lowered until
+    each family steps every face that the other's stepped faces read (their CP_MAP)."""
+    for _ in range(Pt.shape[1] + Pa.shape[1]):
+        jt, ja = int(Pt[CP_MAP, 0]), int(Pa[CP_MAP, 0])
+        lo_a = Pt[CP_MAP, jt:].min() if jt < Pt.shape[1] else ja
+        lo_t = Pa[CP_MAP, ja:].min() if ja < Pa.shape[1] else jt
+        Pt[CP_MAP, 0] = first_contact(Pt, lo_t)
+        Pa[CP_MAP, 0] = first_contact(Pa, lo_a)
+        if int(Pt[CP_MAP, 0]) == jt and int(Pa[CP_MAP, 0]) == ja:
+            return
+
+
+__all__ = ["face_pass", "exchange", "end_friction", "face_parameters", "first_contact",
+           "close_contacts", "N_CP", "N_CS",
            "CP_ZW_L", "CP_ZW_U",
            "CP_ZS", "CP_CAPS", "CP_CAPD", "CP_SELF", "CP_OTHER", "CP_MAP", "CP_IZS", "CS_W",
            "CS_FORCE", "CS_VO"]

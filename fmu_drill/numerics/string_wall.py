@@ -132,10 +132,12 @@ def set_wall_friction(strings: DrillStringModel, normal_force, mu_static: float,
         nr = np.asarray(normal_force(md), dtype=float) * _radius(tor, md)
         pr = float(np.sum(0.5 * (nr[1:] + nr[:-1]) * np.diff(md)))
         rows[SF.CP_CAPS, 0], rows[SF.CP_CAPD, 0] = mu_s * pr, mu_d * pr
-    tor.set_wall_friction(rows)
     Pa, _ = face_loads(ax, normal_force, lumped_length)
-    ax.set_wall_friction(SF.face_parameters(ax.Z, mu_s * Pa, mu_d * Pa, 1.0,
-                                            _radius(ax, md_a), map_a, stribeck))
+    rows_a = SF.face_parameters(ax.Z, mu_s * Pa, mu_d * Pa, 1.0, _radius(ax, md_a), map_a,
+                                stribeck)
+    SF.close_contacts(rows, rows_a)  # the faces in contact, and those they read
+    tor.set_wall_friction(rows)
+    ax.set_wall_friction(rows_a)
 
 
 @dataclass(frozen=True)
