@@ -347,6 +347,71 @@ def test_exchange_is_exported_by_the_compiled_stepper():
     assert callable(ext.exchange) and callable(ext.advance)
 
 
+def test_portable_and_avx2_builds_of_the_stepper_equal_the_jit_bit_for_bit():
+    """The DrillString FMU ships the stepper twice, portable and for x86-64-v3 (AVX2: the
+    face pass four faces at a time), and takes the AVX2 one where the CPU has it. On the J
+    well with the wall friction in both families (stick and slip, the exchange), the host's
+    JIT, both builds, and both lines stepped one by one or as one pair call give the same
+    state bit for bit (no fused multiply-add, no reassociation: the vector code is exact)."""
+    import importlib.util
+    import platform
+
+    from fmu_drill.cosim.build import aot_kernel, variant_files
+    from fmu_drill.numerics import string_aot as SA
+    from fmu_drill.numerics import string_stepper as W
+    from fmu_drill.numerics.drilling_system import DrillingSystem
+
+    path = aot_kernel(fmu="DrillString")
+    assert path is not None
+    builds = [path, *variant_files(path)]
+    if platform.machine().lower() in ("x86_64", "amd64"):
+        assert [f.name.split(".")[0] for f in builds] == [SA.EXT, SA.EXT_AVX2]
+    mods = []
+    for f in builds:
+        spec = importlib.util.spec_from_file_location(f.name.split(".")[0], f)
+        mod = importlib.util.module_from_spec(spec)
+        if f.name.startswith(SA.EXT_AVX2) and not SA.has_avx2():
+            continue  # (this CPU cannot run the AVX2 build: the FMU takes the portable one)
+        spec.loader.exec_module(mod)
+        mods.append(mod)
+    s = DrillingSystem.from_preset(load_string_preset("well-j-2500"), controller="stiff",
+                                   rpm=30.0)
+    s.run(2.0)  # a state with faces stuck and sliding
+    tor, ax = s.strings.torsion, s.strings.axial
+    rng = np.random.default_rng(5)
+    inputs = rng.normal(1.0, 0.3, (400, 2))
+
+    def run(step):
+        F = [tor.F.copy(), tor.I.copy(), ax.F.copy(), ax.I.copy()]
+        t = tor.t
+        for k, (a, b) in enumerate(inputs):
+            F[0][2 * tor.n + W.N_S + W.U_OMTOP] = 3.0 * a  # top speed [rad/s]
+            F[2][2 * ax.n + W.N_S + W.U_OMBOT] = 0.004 * b  # the bit's axial speed [m/s]
+            t += 1e-3 * (1 + k % 3)
+            step(*F, t)
+        return np.concatenate([F[0], F[2]])
+
+    def jit(Ft, It, Fa, Ia, t):
+        W.advance_to(Ft, It, t)
+        W.advance_to(Fa, Ia, t)
+        W.exchange_lines(Ft, It, Fa, Ia)
+
+    ref = run(jit)
+    assert np.any(ref != np.concatenate([tor.F, ax.F]))  # it moved
+    for mod in mods:
+        def pair(Ft, It, Fa, Ia, t, m=mod):
+            m.pair(Ft, It, Fa, Ia, t, 2)
+
+        def one_by_one(Ft, It, Fa, Ia, t, m=mod):
+            m.advance(Ft, It, t)
+            m.advance(Fa, Ia, t)
+            m.exchange(Ft, It, Fa, Ia)
+
+        assert np.array_equal(run(pair), ref), mod.__name__
+        assert np.array_equal(run(one_by_one), ref), mod.__name__
+    assert len(mods) == (2 if SA.has_avx2() else 1)
+
+
 def test_pycc_honours_the_numpy_error_model_of_a_called_kernel(tmp_path):
     """face_pass is ``fmu_drill.jit.njit(numpy_errors=True)`` and reached from the exported
     ``advance``: numba.pycc compiles a called dispatcher with its own error model (a division

@@ -39,7 +39,8 @@ from pathlib import Path
 from .bundle import ROOT, BuildError, Closure, closure
 
 __all__ = ["BuildError", "SLAVES", "TEMPLATE", "bundle_closures", "bundle_modules", "render_script",
-           "make_bundle", "build_fmus", "aot_kernel", "guard_library", "c_library"]
+           "make_bundle", "build_fmus", "aot_kernel", "guard_library", "c_library",
+           "variant_files", "ship_kernel"]
 
 
 @dataclass(frozen=True)
@@ -187,11 +188,28 @@ def aot_kernel(python: str | None = None, fmu: str = "DrillBit",
                         "pure-Python kernel", module.removesuffix("_aot"), err, fmu)
             return None
         cache.mkdir(parents=True, exist_ok=True)
-        dst = cache / files[0].name
-        part = cache / f".part-{os.getpid()}-{files[0].name}"  # not matched by the glob above
-        shutil.copy2(files[0], part)
-        os.replace(part, dst)  # atomic for concurrent builds
+        # the variants (an AVX2 build beside the portable one) first: the portable file
+        # found by the glob above then means that the whole set is there
+        for f in [*variant_files(files[0]), files[0]]:
+            dst = cache / f.name
+            part = cache / f".part-{os.getpid()}-{f.name}"  # not matched by the globs
+            shutil.copy2(f, part)
+            os.replace(part, dst)  # atomic for concurrent builds
     return dst
+
+
+def variant_files(ext: Path) -> list[Path]:
+    """The builds of the same kernel for other CPUs beside ``ext`` (``<module>_avx2.*``,
+    :data:`fmu_drill.numerics.string_aot.EXT_AVX2`): shipped with it in the FMU, the FMU
+    picks one at run time."""
+    stem = ext.name.split(".", 1)[0]
+    return sorted(ext.parent.glob(stem + "_avx2.*"))
+
+
+def ship_kernel(ext: Path, numerics: Path) -> None:
+    """Copy the compiled kernel ``ext`` and its variants into a bundle's ``numerics``."""
+    for f in [ext, *variant_files(ext)]:
+        shutil.copy2(f, numerics / f.name)
 
 
 GUARD_SOURCE = Path(__file__).with_name("fmi2_guard.c")
@@ -285,7 +303,7 @@ def build_fmus(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SLAVES)
             bundle = make_bundle(work, closures[name])
             ext = exts.get(name)
             if ext is not None:
-                shutil.copy2(ext, bundle / "numerics" / ext.name)
+                ship_kernel(ext, bundle / "numerics")
             script = work / SLAVES[name].script(name)
             script.write_text(render_script(name, bundle_modules(closures[name]), law),
                               encoding="utf-8")

@@ -38,6 +38,7 @@ from .build import (
     make_bundle,
     put_in_front,
     render_script,
+    ship_kernel,
     template_path,
 )
 from .bundle import ROOT, BuildError, Closure, closure
@@ -157,7 +158,7 @@ def build_fmus3(out_dir: str | Path = ".", names: tuple[str, ...] = tuple(SLAVES
             bundle = make_bundle(work, closures[name])
             ext = exts.get(name)
             if ext is not None:
-                shutil.copy2(ext, bundle / "numerics" / ext.name)
+                ship_kernel(ext, bundle / "numerics")
             pfmu = pythonfmu_files(work)
             script = work / f"fmu_drill_{name.lower()}_slave3.py"
             script.write_text(render_script3(name, bundle_modules(closures[name]), law),

@@ -310,13 +310,13 @@ class DrillStringSlave(FmuSlave):
                                                                       "false")
         self.core.torsion.use_kernel(kernel)
         self.core.axial.use_kernel(kernel)
-        self._exchange_fn = W.exchange_lines
+        self._pair_fn = W.advance_pair
         if kernel is not None:
-            from ..numerics.coupled_aot import load_extension
-            from ..numerics.string_aot import EXT
+            from ..numerics.string_aot import load_function
 
-            fn, _ = load_extension(EXT, "exchange")
-            self._exchange_fn = fn or W.exchange_lines
+            self._pair_fn = load_function("pair") or W.advance_pair
+        # what a step advances: the torsional line; the axial one on bottom; the exchange
+        self._pair_mode = 0 if self._off_bottom else (2 if self._exchange else 1)
         self._V = np.zeros(7)
         self.log(f"string stepper: {'compiled ahead of time, ' if kernel else 'plain Python ('}"
                  f"{where}{'' if kernel else ')'}; {self.core.torsion.cells} torsional and "
@@ -333,11 +333,10 @@ class DrillStringSlave(FmuSlave):
         ax.U[U_OMBOT] = vals[i2]
         if self._hook_velocity:
             ax.U[U_OMTOP] = vals[i3]
-        tor.advance(t_end)
-        if not self._off_bottom:  # off bottom the string hangs at rest axially
-            ax.advance(t_end)
-            if self._exchange:
-                self._exchange_fn(tor.F, tor.I, ax.F, ax.I)
+        tor.check_t_end(t_end)
+        # off bottom the string hangs at rest axially; on bottom with the wall friction the
+        # face speeds go to the other family's faces after the step (one compiled call)
+        self._pair_fn(tor.F, tor.I, ax.F, ax.I, t_end, self._pair_mode)
         return None
 
     def _outputs(self) -> None:

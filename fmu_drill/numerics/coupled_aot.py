@@ -89,16 +89,18 @@ def compile_extension(out_dir: str | Path, law: str = "rgd") -> Path:
 
 
 def pycc_compile(CC, ext: str, name: str, fn, signature: str, out_dir: str | Path,
-                 extra: tuple = ()) -> Path:
+                 extra: tuple = (), target_cpu: str = "") -> Path:
     """Compile the njit source ``fn`` with numba.pycc's ``CC`` into the extension module
     ``ext`` (exporting ``name`` with ``signature``, and each (name, fn, signature) of
     ``extra``) in ``out_dir``; return the file. Shared by the coupled kernel and the string
-    stepper."""
+    stepper. ``target_cpu``: LLVM's CPU name ("": numba.pycc's generic, portable code)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cc = CC(ext)
     cc.output_dir = str(out)
     cc.verbose = False
+    if target_cpu:
+        cc.target_cpu = target_cpu
     cc.export(name, signature)(fn)
     for n2, f2, sig2 in extra:
         cc.export(n2, sig2)(f2)

@@ -17,6 +17,8 @@ plain Python runs as it is (slower; docs/string.md gives the figures).
 from __future__ import annotations
 
 import hashlib
+import os
+import platform
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -24,11 +26,16 @@ from pathlib import Path
 from .coupled_aot import load_extension, pycc_compile
 
 EXT = "_string_aot_ext"
+EXT_AVX2 = EXT + "_avx2"
+"""The same entry points compiled for x86-64-v3 (AVX2: the wall friction's face pass four
+faces at a time), beside the portable build; :func:`load` takes it where the CPU has AVX2."""
+AVX2_CPU = "x86-64-v3"
 # (name in the extension, function of string_stepper, signature)
 EXPORTS = (("advance", "advance_to", "void(f8[::1], i8[::1], f8)"),
            ("outputs", "outputs", "void(f8[::1], i8[::1], f8[::1])"),
            ("logical", "to_logical", "void(f8[::1], i8[::1])"),
-           ("exchange", "exchange_lines", "void(f8[::1], i8[::1], f8[::1], i8[::1])"))
+           ("exchange", "exchange_lines", "void(f8[::1], i8[::1], f8[::1], i8[::1])"),
+           ("pair", "advance_pair", "void(f8[::1], i8[::1], f8[::1], i8[::1], f8, i8)"))
 _SOURCES = ("numerics/string_stepper.py", "numerics/string_friction.py",
             "numerics/string_aot.py", "jit.py")
 
@@ -62,18 +69,52 @@ def compile_extension(out_dir: str | Path) -> Path:
         raise RuntimeError("the string stepper is not numba-compiled in this process "
                            "(FMU_DRILL_NO_NUMBA set?): nothing to compile ahead of time")
     (name, fn, sig), *extra = fns
+    if platform.machine().lower() in ("x86_64", "amd64"):  # the AVX2 build first: the
+        pycc_compile(CC, EXT_AVX2, name, fn, sig, out_dir, extra=tuple(extra),  # portable
+                     target_cpu=AVX2_CPU)  # one's file then means that both exist
     return pycc_compile(CC, EXT, name, fn, sig, out_dir, extra=tuple(extra))
+
+
+def has_avx2() -> bool:
+    """Whether this CPU (and its OS) runs x86-64-v3 code: numpy's run-time CPU features."""
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as feats
+    except ImportError:  # pragma: no cover - numpy < 2
+        try:
+            from numpy.core._multiarray_umath import __cpu_features__ as feats
+        except ImportError:
+            return False
+    return all(feats.get(f, False) for f in ("AVX", "AVX2", "FMA3", "F16C"))
+
+
+def variant() -> str:
+    """The extension :func:`load` takes: :data:`EXT_AVX2` where the CPU has AVX2 and the FMU
+    carries it (``FMU_DRILL_PORTABLE_KERNEL=1`` forces the portable one), else :data:`EXT`."""
+    if os.environ.get("FMU_DRILL_PORTABLE_KERNEL", "").strip() not in ("", "0"):
+        return EXT
+    if has_avx2() and load_extension(EXT_AVX2, "advance")[0] is not None:
+        return EXT_AVX2
+    return EXT
 
 
 def load() -> tuple[tuple[Callable, Callable, Callable] | None, str]:
     """((advance, outputs, logical) compiled, where they came from), or (None, why not): the
     argument of ``StringModel.use_kernel``."""
-    fn, where = load_extension(EXT, "advance")
+    ext = variant()
+    fn, where = load_extension(ext, "advance")
     if fn is None:
         return None, where
-    out, _ = load_extension(EXT, "outputs")
-    logical, _ = load_extension(EXT, "logical")
+    out, _ = load_extension(ext, "outputs")
+    logical, _ = load_extension(ext, "logical")
     return (fn, out, logical), where
 
 
-__all__ = ["EXT", "EXPORTS", "source_key", "compile_extension", "load"]
+def load_function(name: str) -> Callable | None:
+    """Another entry point (``exchange``, ``pair``) of the extension :func:`load` takes."""
+    return load_extension(variant(), name)[0]
+
+
+__all__ = ["EXT", "EXT_AVX2", "AVX2_CPU", "EXPORTS", "source_key", "compile_extension", "load",
+           "load_function", "has_avx2", "variant"]

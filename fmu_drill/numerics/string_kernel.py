@@ -284,10 +284,14 @@ class StringModel:
         """Integrate to ``t_end`` [s] with the inputs held (steps of dt, then one of CFL < 1
         for a remainder; a span within 1e-6 dt of a whole number of steps is that number of
         exact steps, so the round-off of long times never adds a spurious partial step)."""
+        self.check_t_end(t_end)
+        self._advance(self.F, self.I, float(t_end))
+
+    def check_t_end(self, t_end: float) -> None:
+        """ParameterError unless ``t_end`` [s] is finite and not before the current time."""
         t = float(self.S[S_T])
         if not (math.isfinite(t_end) and t_end >= t - 1e-12 * (1.0 + abs(t))):
             raise ParameterError("t_end", t_end, f"finite and >= the current time {t:.12g} s")
-        self._advance(self.F, self.I, float(t_end))
 
     def torque_top(self) -> float:
         """Top torque [N m] now (the first output)."""

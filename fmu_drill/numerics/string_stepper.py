@@ -490,6 +490,18 @@ def exchange_lines(Ft, It, Fa, Ia):  # noqa: E741
 
 
 @njit
+def advance_pair(Ft, It, Fa, Ia, t_end, mode):  # noqa: E741
+    """Both families of a string to ``t_end`` in one call (the DrillString FMU's step):
+    ``mode`` 0 the torsional line only (off bottom: the string hangs at rest axially), 1 both,
+    2 both and then their face speeds exchanged (:func:`exchange_lines`)."""
+    advance_to(Ft, It, t_end)
+    if mode > 0:
+        advance_to(Fa, Ia, t_end)
+    if mode > 1:
+        exchange_lines(Ft, It, Fa, Ia)
+
+
+@njit
 def steps(F, I, nsteps):  # noqa: E741
     """``nsteps`` exact CFL-1 steps (:func:`ring_steps`) with the held inputs."""
     ring_steps(F, I, nsteps)
@@ -557,6 +569,7 @@ def new_line(sections_cells: np.ndarray, Z: np.ndarray, damping: np.ndarray, dt:
 __all__ = ["layout", "geometry", "new_line", "top_face", "junction", "bottom_speed",
            "bottom_speed_end", "cell_source", "cell_pass", "ring_steps", "partial_step",
            "to_logical", "advance_to", "outputs", "top_torque", "bottom_omega",
-           "bottom_torque", "top_b", "bottom_a", "steps", "exchange_lines", "I_FRIC",
+           "bottom_torque", "top_b", "bottom_a", "steps", "exchange_lines", "advance_pair",
+           "I_FRIC",
            "with_source", "TOP_VELOCITY",
            "TOP_TORQUE", "BOT_TORQUE", "BOT_VELOCITY"]
