@@ -134,6 +134,18 @@ def well_runs(fmus: dict, a) -> dict:
             "alone_off": alone_off}
 
 
+def contact_faces(preset: str) -> int:
+    """The faces the face pass steps in both families of ``preset``'s string (from the
+    first face in contact down: string_friction.first_contact), as the FMU builds them."""
+    from fmu_drill.numerics import string_friction as SF
+    from fmu_drill.numerics.drilling_system import DrillingSystem
+    from fmu_drill.physics.string import load_string_preset
+
+    s = DrillingSystem.from_preset(load_string_preset(preset))
+    return sum(m.n - int(m.cell_params[SF.CP_MAP, 0]) for m in (s.strings.torsion,
+                                                                  s.strings.axial))
+
+
 def report_well(w: dict, a) -> None:
     med = {k: statistics.median(v) for k, v in w["walls"].items()}
     rtf = {k: a.well_t_end / v for k, v in med.items()}
@@ -143,6 +155,8 @@ def report_well(w: dict, a) -> None:
         part = w["cells"].split("; ", 1)[-1].split(" cells")[0].split()
         faces = int(part[0]) - 1 + int(part[3]) - 1
     per_face = (w["alone_on"] - w["alone_off"]) / faces * 1e9 if faces else float("nan")
+    contact = contact_faces(WELL)
+    per_contact = (w["alone_on"] - w["alone_off"]) / contact * 1e9
     print(f"{WELL}, {a.controller}, {a.well_t_end:g} s at h = {a.step:g} s, {n} steps; "
           f"DrillString: {w['cells'].split('; ', 1)[-1] if w['cells'] else '?'}")
     for k, label in (("on", "wall friction on every face"), ("off", "friction off")):
@@ -151,7 +165,8 @@ def report_well(w: dict, a) -> None:
     print(f"  DrillString FMU alone per step: friction on {w['alone_on'] * 1e6:.1f} us, off "
           f"{w['alone_off'] * 1e6:.1f} us: the friction costs "
           f"{(w['alone_on'] - w['alone_off']) * 1e6:.1f} us a step, {per_face:.1f} ns per "
-          f"face ({faces} faces, both families, with the exchange)")
+          f"face ({faces} faces, both families, with the exchange), {per_contact:.1f} ns per "
+          f"face in contact ({contact} stepped: the vertical part has no normal force)")
     print(f"J WELL REAL-TIME FACTOR {rtf['on']:7.1f}x   (three FMUs, wall friction on; "
           f"without it {rtf['off']:.1f}x, ratio {rtf['on'] / rtf['off']:.2f}, same run; "
           f"target >= 40x: {'met' if rtf['on'] >= 40 else 'NOT met'})")

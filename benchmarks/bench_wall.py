@@ -64,10 +64,17 @@ def system(t_end: float, rounds: int) -> None:
             t = time.process_time()
             s.run(1.0 + t_end, record_every=10)
             best[name] = min(best.get(name, np.inf), time.process_time() - t)
-    cells = DrillingSystem.from_preset(p).strings.cells
+    strings = DrillingSystem.from_preset(p).strings
+    cells = strings.cells
+    contact = sum(m.n - int(m.cell_params[SF.CP_MAP, 0]) for m in (strings.torsion,
+                                                                     strings.axial))
     rf, rn = t_end / best["friction"], t_end / best["none"]
+    cost = (best["friction"] - best["none"]) / (t_end / 1e-3)
     print(f"J well on bottom, SoftSpeed 60 rpm, cells {cells}: with wall friction {rf:.0f}x "
-          f"real time (CPU), without {rn:.0f}x; ratio {rf / rn:.2f} (issue 16: >= 400x)")
+          f"real time (CPU), without {rn:.0f}x; ratio {rf / rn:.2f} (issue 16: >= 400x); "
+          f"the friction {cost * 1e6:.2f} us a step, {cost * 1e9 / contact:.2f} ns per face "
+          f"in contact ({contact} of {cells[0] + cells[1] - 2} faces stepped: the vertical "
+          f"part has no normal force), the exchange included")
 
 
 def off_bottom(rounds: int) -> None:
