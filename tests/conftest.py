@@ -45,3 +45,16 @@ def third_party(tmp_path, monkeypatch):
     _reset_registry()
     yield tmp_path
     _reset_registry()
+
+
+# The files that take minutes each (a whole main job, a wheel built and installed, cold numba
+# compiles and FMU builds in subprocesses, valgrind) are collected first: with two workers
+# (pytest-xdist, the README's command: files whole to one worker, --dist loadfile) they start
+# at once instead of leaving one worker with several of them at the end.
+SLOW_FIRST = ("test_main_job.py", "test_wheel.py", "test_jit_nrt.py", "test_fmu_errors.py",
+              "test_fmu_process.py", "test_laws.py")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: i for i, name in enumerate(SLOW_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # (stable)
