@@ -36,6 +36,17 @@ def _two(fmus) -> dict:
     return {"topdrive": fmus["TopDrive"], "drillbit": fmus["DrillBit"]}
 
 
+@pytest.fixture(autouse=True)
+def _private_tmp(tmp_path_factory, monkeypatch):
+    """A temporary folder of this test's own, for this process and its children: the SSP
+    reader's extraction folders are counted there, not among those of other tests that run
+    at the same time (two workers, or two suites)."""
+    d = tmp_path_factory.mktemp("tmpdir")
+    monkeypatch.setenv("TMPDIR", str(d))
+    monkeypatch.setattr(tempfile, "tempdir", str(d))
+    return d
+
+
 def _ssp_dirs() -> set:
     return {p.name for p in Path(tempfile.gettempdir()).glob("fmu-drill-ssp-*")}
 
