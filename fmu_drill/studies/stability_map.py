@@ -150,6 +150,9 @@ def row(spec: MapSpec, j: int) -> list[dict]:
     return [point(spec, xv, spec.ys[j]) for xv in spec.xs]
 
 
+_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
 def _init_worker(parent: int) -> None:
     """A map worker: Ctrl-C and SIGTERM are the parent's (it terminates the pool); the
     worker ends with its parent (as the sweep's, :func:`.sweep_pool.die_with_parent`)."""
@@ -157,6 +160,8 @@ def _init_worker(parent: int) -> None:
     # parent's handler inherited by the fork (a traceback in the worker)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    # (blocked by the parent from before the fork to here: one sent meanwhile acts now)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
     from .sweep_pool import die_with_parent
 
     die_with_parent(parent)
@@ -178,9 +183,14 @@ def stability_map(spec: MapSpec, workers: int = 1, scheduler: str | None = None)
     elif workers > 1:
         import multiprocessing as mp
 
-        # Pool's exit terminates the workers: Ctrl-C or an error leaves none running
-        with mp.get_context("fork").Pool(min(workers, ny), _init_worker,
-                                         (os.getpid(),)) as pool:
+        # Pool's exit terminates the workers: Ctrl-C or an error leaves none running. The
+        # signals are blocked while it forks them, until each worker's handlers are its own
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        try:
+            pool = mp.get_context("fork").Pool(min(workers, ny), _init_worker, (os.getpid(),))
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        with pool:
             res = pool.starmap_async(row, [(spec, j) for j in range(ny)], chunksize=1)
             while not res.ready():  # short waits: Ctrl-C and SIGTERM are seen at once
                 res.wait(0.2)
