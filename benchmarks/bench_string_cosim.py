@@ -18,9 +18,10 @@
    with the wall friction on every face (its survey and coefficients as DrillString
    parameters, issue 16 item 10: target >= 40x through the three FMUs), against the same
    three-FMU system with the friction off (friction_static = friction_dynamic = 0, the same
-   survey), interleaved A/B in the same run, ``--well-t-end`` s each (median of
-   ``--repeat``); and the DrillString FMU alone with and without friction: the cost of the
-   friction per step and per face.
+   survey), and with the friction on but the FMU's portable stepper instead of its AVX2
+   build (``FMU_DRILL_PORTABLE_KERNEL=1``), interleaved in the same run, ``--well-t-end`` s
+   each (median of ``--repeat``); and the DrillString FMU alone with and without friction:
+   the cost of the friction per step, per face and per face in contact.
 
 Run: python benchmarks/bench_string_cosim.py [--t-end 100] [--repeat 3] [--well-t-end 30]
 """
@@ -28,6 +29,7 @@ Run: python benchmarks/bench_string_cosim.py [--t-end 100] [--repeat 3] [--well-
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
@@ -118,15 +120,18 @@ def well_runs(fmus: dict, a) -> dict:
     on = string_starts(WELL, a.controller, step=a.step)
     off = {k: dict(v) for k, v in on.items()}
     off["drillstring"].update(friction_static=0.0, friction_dynamic=0.0)
-    walls = {"on": [], "off": []}
+    walls = {"on": [], "off": [], "portable": []}
     cells = ""
     for _ in range(a.repeat):
-        for key, st in (("on", on), ("off", off)):
+        for key, st in (("on", on), ("off", off), ("portable", on)):
+            # "portable": the DrillString FMU's portable stepper instead of its AVX2 build
+            os.environ["FMU_DRILL_PORTABLE_KERNEL"] = "1" if key == "portable" else "0"
             with _system(fmus, st) as m:
                 if not cells:
                     cells = next((msg for name, _, msg in m.log if name == "drillstring"
                                   and "cells" in msg), "")
                 walls[key].append(m.run(n * a.step, a.step).wall_time)
+    os.environ.pop("FMU_DRILL_PORTABLE_KERNEL")
     m_alone = min(n, 10000)
     alone_on = alone(fmus, on, "drillstring", "DrillString", m_alone, a.step)
     alone_off = alone(fmus, off, "drillstring", "DrillString", m_alone, a.step)
@@ -159,7 +164,8 @@ def report_well(w: dict, a) -> None:
     per_contact = (w["alone_on"] - w["alone_off"]) / contact * 1e9
     print(f"{WELL}, {a.controller}, {a.well_t_end:g} s at h = {a.step:g} s, {n} steps; "
           f"DrillString: {w['cells'].split('; ', 1)[-1] if w['cells'] else '?'}")
-    for k, label in (("on", "wall friction on every face"), ("off", "friction off")):
+    for k, label in (("on", "wall friction on every face"), ("off", "friction off"),
+                     ("portable", "wall friction on, the portable stepper (no AVX2)")):
         print(f"  three FMUs, {label}: wall "
               f"{', '.join(f'{x:.2f}' for x in w['walls'][k])} s (median {rtf[k]:.1f}x)")
     print(f"  DrillString FMU alone per step: friction on {w['alone_on'] * 1e6:.1f} us, off "

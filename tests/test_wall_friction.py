@@ -307,3 +307,56 @@ def test_stribeck_decay_at_the_sliding_speed(omega):
     assert m.torque_top() == pytest.approx(expected, rel=1e-12)
     m.advance(500 * DT)
     assert m.torque_top() == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("preset", ["well-j-2500", "well-h-3000"])
+def test_faces_above_the_first_contact_are_skipped_exactly(preset):
+    """The face pass steps from the first face in contact (or read by the other family's
+    faces) down: against the same lines with every face stepped, 3000 steps of drilling with
+    sticking and sliding faces and the exchange give the same cells, ends and faces in
+    contact bit for bit; the faces skipped carry no capacity; the friction work agrees to
+    round-off (its summation order)."""
+    from fmu_drill.numerics import string_stepper as W
+    from fmu_drill.numerics.drilling_system import DrillingSystem
+
+    s = DrillingSystem.from_preset(load_string_preset(preset), controller="stiff", rpm=30.0)
+    s.run(1.0)
+    lines = (s.strings.torsion, s.strings.axial)
+    j0 = [int(m.cell_params[SF.CP_MAP, 0]) for m in lines]
+    assert all(1 < j < m.n - 1 for j, m in zip(j0, lines, strict=True))  # some skipped
+    for m, j in zip(lines, j0, strict=True):
+        assert np.all(m.cell_params[SF.CP_CAPS, 1:j] == 0.0)
+        assert np.all(m.cell_params[SF.CP_CAPS, j:] > 0.0) or preset == "well-j-2500"
+        reads = lines[1 - lines.index(m)].cell_params[SF.CP_MAP]  # (the other's map)
+        assert reads[j0[1 - lines.index(m)]:].min() >= j
+    runs = []
+    for first in (None, 1):
+        F = [m.F.copy() for m in lines]
+        I = [m.I.copy() for m in lines]  # noqa: E741
+        if first is not None:
+            for m, f in zip(lines, F, strict=True):
+                g = W.geometry(m.I)
+                f[g[W.G_CP] + SF.CP_MAP * m.n] = first  # every face stepped
+        rng = np.random.default_rng(9)
+        t = lines[0].t
+        ws = W.geometry(lines[0].I)[W.G_CS] + SF.CS_W * lines[0].n
+        stuck = sliding = 0  # torsional faces in contact, counted over the steps
+        for k in range(3000):  # the top speed swings through zero: faces stick and slip
+            F[0][2 * lines[0].n + W.N_S + W.U_OMTOP] = 0.5 * math.sin(k / 200.0)
+            F[1][2 * lines[1].n + W.N_S + W.U_OMBOT] = 0.003 * (1.0 + rng.normal(0.0, 0.3))
+            t += 1e-3
+            W.advance_pair(F[0], I[0], F[1], I[1], t, 2)
+            w = F[0][ws + j0[0]:ws + lines[0].n]
+            stuck += int(np.sum(w == 0.0))
+            sliding += int(np.sum(w != 0.0))
+        assert stuck > 1000 and sliding > 1000, (stuck, sliding)
+        runs.append(F)
+    for m, j, a, b in zip(lines, j0, runs[0], runs[1], strict=True):
+        g = W.geometry(m.I)
+        cs = g[W.G_CS]
+        diff = np.flatnonzero(a != b)
+        skipped = [cs + row * m.n + c for row in range(SF.N_CS) for c in range(j)]
+        allowed = set(skipped) | {g[W.G_CP] + SF.CP_MAP * m.n}
+        assert set(diff.tolist()) <= allowed, sorted(set(diff.tolist()) - allowed)[:5]
+        work_a, work_b = a[cs + SF.CS_FORCE * m.n], b[cs + SF.CS_FORCE * m.n]
+        assert work_a > 0.0 and abs(work_a - work_b) <= 1e-12 * work_a
