@@ -272,3 +272,24 @@ STRING = _table(  # the distributed string (physics.string, the DrillString FMU,
     Range("velocity_hook", "m/s", -100.0, 100.0, 0.0, "hook velocity (down; used when "
           "hook = 1)"),
 )
+MOTOR = _table(  # the mud motor (physics.mud_motor, the MudMotor FMU, a preset's [motor])
+    Range("displacement", "m3", 0.0, 1.0, 0.0126, "displacement per revolution (m3/rev; "
+          "0.0126: 0.3 rev/gal, a 6.75 in motor)", lo_open=True),
+    Range("torque_max", "N.m", 0.0, 1e6, 7500.0, "motor torque at the maximum differential "
+          "pressure (the torque limit; <= displacement dp_max/(2 pi))", lo_open=True),
+    Range("dp_max", "Pa", 0.0, 1e9, 4.5e6, "maximum differential pressure of the power section "
+          "(the torque limit)", lo_open=True),
+    Range("leakage", "m3/(s.Pa)", 0.0, 1e-3, 1.1e-9, "leakage past the seal lines per "
+          "differential pressure (0: none)"),
+    Range("rotor_inertia", "kg.m2", 0.0, 1e5, 1.0, "rotor inertia (with the drive shaft)",
+          lo_open=True),
+    Range("motor_volume", "m3", 0.0, 100.0, 0.02, "volume of mud in the power section "
+          "(its compressibility makes dp a state)", lo_open=True),
+    Range("bulk_modulus", "Pa", 0.0, 1e11, 2e9, "bulk modulus of the mud", lo_open=True),
+    Range("flow_rate", "m3/s", 0.0, 10.0, 0.025, "mud flow rate through the motor (0.025: "
+          "400 gal/min)"),
+    Range("omega_stator", "rad/s", -1e3, 1e3, 0.0, "stator speed (the string's bottom)"),
+    Range("torque_load", "N.m", -1e9, 1e9, 0.0, "torque the bit takes from the rotor"),
+    Range("omega_rotor_init", "rad/s", -1e3, 1e3, 0.0, "initial rotor speed"),
+    Range("dp_init", "Pa", -1e10, 1e10, 0.0, "initial differential pressure"),
+)

@@ -1,4 +1,4 @@
-"""Build DrillBit.fmu, TopDrive.fmu and DrillString.fmu.
+"""Build DrillBit.fmu, TopDrive.fmu, DrillString.fmu and MudMotor.fmu.
 
 Each FMU carries, as resources, pythonfmu's runtime, its script and exactly the modules of
 ``fmu_drill`` its slave can import (:mod:`.bundle`: the import closure of
@@ -70,6 +70,9 @@ SLAVES = {
     "DrillString": SlaveDef("drillstring_slave", "DrillStringSlave",
                             "the distributed drill string, torsional and axial waves "
                             "(numerics.string_kernel.DrillStringModel)"),
+    "MudMotor": SlaveDef("mudmotor_slave", "MudMotorSlave",
+                         "a positive-displacement mud motor between the string's bottom and "
+                         "the bit (physics.mud_motor)"),
 }
 TEMPLATE = "fmu_slave_template.py"  # in models/ (package data fmu_drill_models)
 # FMUs that carry a kernel compiled ahead of time: FMU -> (module in numerics, cache prefix)

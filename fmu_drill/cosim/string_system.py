@@ -67,6 +67,29 @@ AXIAL_CONNECTIONS = [("topdrive.block_velocity", "drillstring.velocity_hook"),
                      ("drillbit.rop", "topdrive.rop_measured")]
 ORDER = ["topdrive", "drillstring", "drillbit"]
 FMUS = ("TopDrive", "DrillString", "DrillBit")
+# the four-FMU system: a MudMotor between the string's bottom and the bit (docs/motor.md)
+MOTOR_CONNECTIONS = [("topdrive.omega_top", "drillstring.omega_top"),
+                     ("drillstring.torque_top", "topdrive.tau_string"),
+                     ("drillstring.omega_bottom", "mudmotor.omega_stator"),
+                     ("mudmotor.torque_stator", "drillstring.torque_bottom"),
+                     ("mudmotor.omega_rotor", "drillbit.omega_top"),
+                     ("drillbit.torque_string", "mudmotor.torque_load"),
+                     ("drillstring.force_bottom", "drillbit.wob_in"),
+                     ("drillbit.rop", "drillstring.velocity_bottom")]
+# (variable, unit, direction, feedthrough of the output): the table in docs/motor.md
+MOTOR_CONNECTION_TABLE = [
+    ("omega_top", "rad/s", "TopDrive -> DrillString", "none (state)"),
+    ("torque_top -> tau_string", "N m", "DrillString -> TopDrive", "on omega_top"),
+    ("omega_bottom -> omega_stator", "rad/s", "DrillString -> MudMotor", "on torque_bottom"),
+    ("torque_stator -> torque_bottom", "N m", "MudMotor -> DrillString", "none (a min(dp, "
+     "dp_max), dp a state)"),
+    ("omega_rotor -> omega_top", "rad/s", "MudMotor -> DrillBit", "none (state)"),
+    ("torque_string -> torque_load", "N m", "DrillBit -> MudMotor", "none (state)"),
+    ("force_bottom -> wob_in", "N", "DrillString -> DrillBit", "on velocity_bottom"),
+    ("rop -> velocity_bottom", "m/s", "DrillBit -> DrillString", "none (state)")]
+MOTOR_ORDER = ["topdrive", "drillstring", "mudmotor", "drillbit"]
+MOTOR_FMUS = ("TopDrive", "DrillString", "MudMotor", "DrillBit")
+MOTOR_RECORD = ["mudmotor.dp", "mudmotor.omega_motor"]
 RECORD = ["topdrive.omega_top", "topdrive.tau_motor", "drillstring.torque_top",
           "drillstring.omega_bottom", "drillbit.omega_bit", "drillbit.torque_string",
           "drillbit.torque_bit", "drillbit.wob", "drillbit.rop", "drillbit.depth",
@@ -79,7 +102,8 @@ _AS_INPROCESS = {"omega_top": "topdrive.omega_top", "tau_motor": "topdrive.tau_m
                  "torque_bit": "drillbit.torque_bit", "wob": "drillbit.wob",
                  "rop": "drillbit.rop", "depth": "drillbit.depth", "mode": "drillbit.mode",
                  "force_bottom": "drillstring.force_bottom",
-                 "hook_load": "drillstring.hook_load"}
+                 "hook_load": "drillstring.hook_load", "motor_dp": "mudmotor.dp",
+                 "omega_motor": "mudmotor.omega_motor"}
 _TD_FIELDS = ("J", "tau_max", "Z", "kp_stiff", "ki_stiff", "k_soft", "f_t", "Jc", "k_zt",
               "f_hp")
 
@@ -126,7 +150,7 @@ def string_starts(preset: str | StringPreset = "well-3km", controller: str = "so
                   rpm: float | None = None, wob: float | None = None, step: float = 1e-3,
                   string: DrillString | None = None, topdrive: dict | None = None,
                   off_bottom: bool = False, start: str = "steady",
-                  autodriller=None) -> dict:
+                  autodriller=None, motor=None) -> dict:
     """Start values {"topdrive": ..., "drillstring": ..., "drillbit": ...} of a string preset.
 
     rpm: surface speed set-point (default the preset's); wob [N] (default the preset's);
@@ -147,13 +171,20 @@ def string_starts(preset: str | StringPreset = "well-3km", controller: str = "so
     TopDrive's axial channel moves the block (:data:`AXIAL_CONNECTIONS`, the DrillString's
     hook velocity held), taking over the steady block speed bumplessly, as
     ``DrillingSystem(autodriller=...)``.
+
+    motor: a :class:`~fmu_drill.physics.mud_motor.MotorParams` (on bottom, steady start): a
+    "mudmotor" entry (the four-FMU system, :func:`motor_values`), the bit turning at the
+    surface speed plus the motor's, as ``DrillingSystem(motor=...)``.
     """
     from ..numerics.drillbit_model import DrillBitModel
     if start not in ("steady", "rest"):
         raise ParameterError("start", start, "'steady' (drilling, or off bottom rotating at "
                              "the set-point) or 'rest'")
+    if motor is not None and (off_bottom or start != "steady"):
+        raise ParameterError("motor", "off bottom" if off_bottom else start,
+                             "a motor on bottom from steady drilling")
     p, string, bitp, tdp = preset_system(as_preset(preset), controller, rpm, wob, string,
-                                         topdrive)
+                                         topdrive, motor)
     omega = tdp.omega_sp
     h_bit = min(step, bitp.t_star)
     t0 = DrillBitModel(bitp, h=h_bit).output_values()[1]  # steady torque on the string
@@ -172,6 +203,8 @@ def string_starts(preset: str | StringPreset = "well-3km", controller: str = "so
     if not off_bottom:
         out["drillbit"] = {**{k: getattr(bitp, k) for k in SI_NAMES}, "friction": 0,
                            "h_internal": h_bit, "wob_from_input": True}
+    if motor is not None:
+        out["mudmotor"] = motor_values(motor, omega, bitp.Omega0, t0)
     if autodriller is not None:
         if off_bottom:
             raise ParameterError("autodriller", autodriller.mode, "on bottom (not off_bottom)")
@@ -185,6 +218,16 @@ def string_starts(preset: str | StringPreset = "well-3km", controller: str = "so
             "ad_filter_time": ad.filter_time, "block_speed": 0.0 if rest else bitp.V0,
             "ad_wob_init": bitp.W0, "ad_rop_init": 0.0 if rest else bitp.V0})
     return out
+
+
+def motor_values(motor, omega_s: float, omega_r: float, torque: float) -> dict:
+    """MudMotor FMU start values: the motor's parameters and flow rate, running steadily at
+    the rotor speed ``omega_r`` [rad/s] on a stator turning at ``omega_s`` [rad/s], carrying
+    ``torque`` [N m] (dp = torque / a), as ``DrillingSystem`` starts it."""
+    from ..physics.mud_motor import PARAMS
+
+    return {**{k: getattr(motor, k) for k in PARAMS}, "omega_stator": omega_s,
+            "torque_load": torque, "omega_rotor_init": omega_r, "dp_init": torque / motor.a}
 
 
 def make_string_master(starts: dict, fmus: str | Path | None = None,
@@ -201,13 +244,19 @@ def make_string_master(starts: dict, fmus: str | Path | None = None,
             rec.append("drillstring.bottom_stuck")
         return Master(specs, CONNECTIONS[:2], algorithm=algorithm, order=ORDER[:2],
                       record=rec)
+    order, conns = ORDER, CONNECTIONS
+    if "mudmotor" in starts:  # the four-FMU system
+        specs.append(FmuSpec("mudmotor", fmu_dir(fmus, MOTOR_FMUS) / "MudMotor.fmu",
+                             starts["mudmotor"]))
+        order, conns = MOTOR_ORDER, MOTOR_CONNECTIONS
+        if record is not None:
+            record = [*record, *(r for r in MOTOR_RECORD if r not in record)]
     specs.append(FmuSpec("drillbit", d / "DrillBit.fmu", starts["drillbit"]))
-    conns = CONNECTIONS
     if starts["drillstring"].get("hook") == 1:  # the TopDrive moves the block
-        conns = CONNECTIONS + AXIAL_CONNECTIONS
+        conns = conns + AXIAL_CONNECTIONS
         if record is not None and "topdrive.block_velocity" not in record:
             record = [*record, "topdrive.block_velocity"]
-    return Master(specs, conns, algorithm=algorithm, order=ORDER, record=record)
+    return Master(specs, conns, algorithm=algorithm, order=order, record=record)
 
 
 def as_system_result(res: CosimResult) -> SystemResult:
@@ -234,16 +283,18 @@ def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str =
                       fmus: str | Path | None = None, algorithm: str = "gauss-seidel",
                       progress=None, record_every: int = 1,
                       keep: float | None = None, off_bottom: bool = False,
-                      start: str = "steady") -> tuple[CosimResult, dict]:
+                      start: str = "steady", motor=None) -> tuple[CosimResult, dict]:
     """Run the three-FMU system (off_bottom: TopDrive + DrillString, :func:`string_starts`);
     return (record, summary: controller, ssi, stick_fraction, rop [m/s], mse [Pa],
     surface_torque_mean, surface_torque_max [N m], hook_load_mean [N], steps, wall_time [s],
     first_mode_hz, stick_slip_period [s] or None, friction_work [J], ...). Metrics over the
     second half of the kept record; record_every, keep [s]: what the record keeps (every K-th
-    point of the trailing window; None: all), so memory is bounded."""
+    point of the trailing window; None: all), so memory is bounded. motor: a
+    :class:`~fmu_drill.physics.mud_motor.MotorParams` (the four-FMU system) or None."""
     p = as_preset(preset)  # loaded once (a name), then passed on as the object
-    _, _, bitp, _ = preset_system(p, controller, rpm, wob)
-    starts = string_starts(p, controller, rpm, wob, step, off_bottom=off_bottom, start=start)
+    _, _, bitp, _ = preset_system(p, controller, rpm, wob, motor=motor)
+    starts = string_starts(p, controller, rpm, wob, step, off_bottom=off_bottom, start=start,
+                           motor=motor)
     with make_string_master(starts, fmus, algorithm) as m:
         res = m.run(t_end, step, progress=progress, record_every=record_every, keep=keep)
         ds = m.fmus["drillstring"]
@@ -268,7 +319,13 @@ def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str =
 def write_string_ssp(path: str | Path, starts: dict, fmus: str | Path | None = None,
                      t_end: float = 60.0) -> Path:
     """SSP 1.0 archive of the three-FMU system (the FMUs copied into it); of TopDrive +
-    DrillString when ``starts`` has no "drillbit" (off bottom)."""
+    DrillString when ``starts`` has no "drillbit" (off bottom); of the four-FMU system when
+    it has a "mudmotor"."""
+    if "mudmotor" in starts:
+        d = fmu_dir(fmus, MOTOR_FMUS)
+        files = {k: d / f"{n}.fmu" for k, n in zip(MOTOR_ORDER, MOTOR_FMUS, strict=True)}
+        return write_system(path, files, MOTOR_CONNECTIONS, starts, t_end,
+                            "StringMotorSystem")
     d = fmu_dir(fmus, FMUS)
     files = {"topdrive": d / "TopDrive.fmu", "drillstring": d / "DrillString.fmu"}
     if "drillbit" not in starts:
@@ -279,5 +336,7 @@ def write_string_ssp(path: str | Path, starts: dict, fmus: str | Path | None = N
 
 
 __all__ = ["CONNECTIONS", "AXIAL_CONNECTIONS", "CONNECTION_TABLE", "ORDER", "FMUS", "RECORD",
+           "MOTOR_CONNECTIONS", "MOTOR_CONNECTION_TABLE", "MOTOR_ORDER", "MOTOR_FMUS",
+           "MOTOR_RECORD", "motor_values",
            "string_values", "well_values", "string_starts", "make_string_master",
            "as_system_result", "cosimulate_string", "write_string_ssp"]

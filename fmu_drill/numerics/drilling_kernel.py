@@ -60,6 +60,7 @@ from ..physics.autodriller import (  # noqa: F401 (the record's layout, re-expor
 )
 from ..physics.coupled import P_OMTOP
 from ..physics.laws.rgd import AIR, AIRSTICK
+from ..physics.mud_motor import M_P, M_TL, M_W, M_WS, motor_step, motor_torque
 from ..physics.topdrive import topdrive_step
 from . import coupled_kernel as K
 from .drillbit_model import SC_TS, SC_W0, SC_WOB, SC_WSC, output_row
@@ -92,8 +93,10 @@ N_Q = 9
 # (their face speeds exchanged after each step), bit off bottom (no bit: the string's
 # bottom is free, its end inertia the lumped BHA, and the bit's columns of the record are
 # the string's bottom speed and zeros)
-I_K, I_PHASE, I_ROW, I_FROZEN, I_AXIAL, I_SAMPLE, I_WALL, I_OFFB = range(8)
-N_IS = 8
+# and a mud motor between the string's bottom and the bit (physics.mud_motor, its record MO:
+# the bit's top speed is the rotor's, the string's bottom torque the motor's)
+I_K, I_PHASE, I_ROW, I_FROZEN, I_AXIAL, I_SAMPLE, I_WALL, I_OFFB, I_MOTOR = range(9)
+N_IS = 9
 # coupling state FX: the string's top torque [N m], the bit's top-speed input [rad/s], its
 # weight input [N], the buoyed weight of the string [N] (the hook load is it minus the force
 # at the top)
@@ -104,7 +107,8 @@ ST_BAD_WOB = -100  # (no longer returned: the RGD bit lifts off when the string 
 # the bit's outputs used (drillbit_model.OUTPUT_UNITS): omega_bit, torque_string,
 # torque_bit, wob, rop, depth, mode
 O_OMEGA, O_TSTRING, O_TBIT, O_WOB, O_ROP, O_DEPTH, O_MODE = 0, 1, 2, 3, 5, 6, 12
-# the recorded columns (drilling_system.RECORD)
+# the recorded columns (drilling_system.RECORD), and with a motor two more
+# (drilling_system.MOTOR_RECORD: its differential pressure [Pa], its speed [rad/s])
 N_REC = 13
 
 
@@ -118,7 +122,7 @@ def _topdrive(X, Q, ctrl, h, tau_top):
 
 
 @njit(inline=True)
-def _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, wb, offb):
+def _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, wb, offb, MO, motor):
     """Sample r of the record REC (one row per column of :data:`.drilling_system.RECORD`)
     from the state now: the top drive's X, the strings (Ft, It), (Fa, Ia), the bit's
     current output row ROW (off bottom: no force on the bit, the hook load the string's
@@ -143,6 +147,9 @@ def _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, wb, offb):
     else:
         REC[11, r] = SC[SC_W0]
         REC[12, r] = math.nan
+    if motor:
+        REC[13, r] = MO[M_P]
+        REC[14, r] = MO[M_W] - MO[M_WS]  # (the stator speed of the last step)
 
 
 @njit(inline=True)
@@ -195,6 +202,27 @@ def _strings(X, Q, ctrl, h, t1, Ft, It, Fa, Ia, FX, P, ts, axial, wall):  # noqa
 
 
 @njit(inline=True)
+def _motor(motor, MO, FX, P, ts):
+    """With a motor, its step: the stator turns with the string's bottom (FX[F_OMBIT] now),
+    the bit's torque of the last step is its load; the rotor's speed is the bit's top
+    speed."""
+    if motor:
+        motor_step(MO, FX[F_OMBIT], MO[M_TL])
+        FX[F_OMBIT] = MO[M_W]
+        P[P_OMTOP] = FX[F_OMBIT] * ts
+
+
+@njit(inline=True)
+def _bottom_torque(motor, MO, ROW):
+    """The torque on the string's bottom: the bit's (ROW), or with a motor the motor's
+    reactive torque (the bit's torque becomes the rotor's load of the next step)."""
+    if motor:
+        MO[M_TL] = ROW[O_TSTRING]
+        return motor_torque(MO)
+    return ROW[O_TSTRING]
+
+
+@njit(inline=True)
 def _weight(FX, Fa, Ia, HT, HY, HFP, S, FS, P, SC):  # noqa: E741
     """The axial string's force on the bit as the bit's weight (< 0: the string pulls the bit
     up; the RGD bit leaves the rock: its lift-off events)."""
@@ -210,13 +238,14 @@ def _make(key: str):
     of the functions they call, so without it an edit of the bit kernel, the stepper or the
     physics would leave a stale loop cached)."""
 
-    def system_steps(nsteps, k0, h, every, td, tor, ax, bit, IS, FX, REC, TT, AD):
+    def system_steps(nsteps, k0, h, every, td, tor, ax, bit, IS, FX, REC, TT, AD, MO):
         """Communication steps IS[I_K] + 1 .. ``nsteps`` of a call that started after step
         ``k0`` (time (k0 + k) h), each the Gauss-Seidel step of the module docstring from
         phase IS[I_PHASE] on; a sample (a column of REC, an entry of TT) every ``every``
         steps (IS[I_ROW] next), and first one of the state now if IS[I_SAMPLE] is set.
         Returns ``ST_DONE`` at the end, :data:`ST_BAD_WOB`, or the bit kernel's status when
         its advance stops (phase 1 kept: the caller finishes it, sets phase 2, calls again).
+        MO: the motor's record (used when IS[I_MOTOR] is set).
         The records are unpacked once here: numba counts references per array each time a
         record is passed on."""
         if len(key) == 0:  # the cache key (see _make); never true
@@ -229,6 +258,7 @@ def _make(key: str):
         axial = IS[I_AXIAL] != 0
         wall = IS[I_WALL] != 0 and axial
         offb = IS[I_OFFB] != 0
+        motor = IS[I_MOTOR] != 0
         if IS[I_SAMPLE] != 0:  # a sample of the state now first: the bit's outputs now
             _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC)
         sample = IS[I_SAMPLE] != 0
@@ -238,7 +268,8 @@ def _make(key: str):
         while True:
             if sample:  # the bit's output row is current (phase 2 evaluates it)
                 r = IS[I_ROW]
-                _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, FX[F_WB], offb)
+                _record(REC, r, X, Ft, It, Fa, Ia, SC, ROW, axial, FX[F_WB], offb, MO,
+                        motor)
                 TT[r] = t_sample
                 IS[I_ROW] = r + 1
                 IS[I_SAMPLE] = 0
@@ -251,6 +282,7 @@ def _make(key: str):
                 if AD[A_ON] != 0.0 and axial:
                     _autodriller(AD, h, FX[F_WOB], AD[A_ROP], Fa, Ia)
                 _strings(X, Q, ctrl, h, t1, Ft, It, Fa, Ia, FX, P, ts, axial, wall)
+                _motor(motor, MO, FX, P, ts)
                 if axial and not offb:
                     status = _weight(FX, Fa, Ia, HT, HY, HFP, S, FS, P, SC)
                     if status != K.ST_DONE:
@@ -266,7 +298,7 @@ def _make(key: str):
             # top torque for the next step
             _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC)
             AD[A_ROP] = ROW[O_ROP]
-            Ft[It[I_N] * 2 + N_S + U_TBOT] = ROW[O_TSTRING]
+            Ft[It[I_N] * 2 + N_S + U_TBOT] = _bottom_torque(motor, MO, ROW)
             if axial:
                 Fa[Ia[I_N] * 2 + N_S + U_OMBOT] = ROW[O_ROP]
             FX[F_TAUTOP] = top_torque(Ft, It)
@@ -294,7 +326,7 @@ def kernel():
 
 
 __all__ = ["TopDriveRec", "BitRec", "kernel", "ST_BAD_WOB", "I_K", "I_PHASE", "I_ROW",
-           "I_FROZEN", "I_AXIAL", "I_SAMPLE", "I_WALL", "I_OFFB", "N_IS", "F_TAUTOP",
+           "I_FROZEN", "I_AXIAL", "I_SAMPLE", "I_WALL", "I_OFFB", "I_MOTOR", "N_IS", "F_TAUTOP",
            "F_OMBIT", "F_WOB", "F_WB", "N_AD", "A_ON", "A_MODE", "A_INT", "A_SP",
            "A_KP", "A_KI", "A_VMIN", "A_VMAX", "A_WMAX", "A_GW", "A_V", "A_ROP", "A_TF",
            "A_WF", "A_RF",

@@ -47,6 +47,7 @@ from ..physics.autodriller import (
     ad_start,
 )
 from ..physics.coupled import OFF_BOTTOM_MODES, STUCK_MODES, SIParams
+from ..physics.mud_motor import N_MO, MotorParams
 from ..physics.string import DrillString, StringPreset, as_preset
 from ..physics.topdrive import CONTROLLERS, TopDrive, TopDriveParams
 from ..physics.torque_drag import tension_static
@@ -62,6 +63,7 @@ from .drilling_kernel import (
     I_AXIAL,
     I_FROZEN,
     I_K,
+    I_MOTOR,
     I_OFFB,
     I_PHASE,
     I_ROW,
@@ -86,6 +88,10 @@ RECORD_UNITS = {"omega_top": "rad/s", "tau_motor": "N m", "torque_top": "N m",
                 "omega_string_bottom": "rad/s", "omega_bit": "rad/s", "torque_string": "N m",
                 "torque_bit": "N m", "wob": "N", "rop": "m/s", "depth": "m", "mode": "1",
                 "force_bottom": "N", "hook_load": "N"}
+# with a mud motor (physics.mud_motor) two more columns: its differential pressure and its
+# own speed (the rotor's relative to the stator, the string's bottom)
+MOTOR_RECORD = ("motor_dp", "omega_motor")
+MOTOR_UNITS = {"motor_dp": "Pa", "omega_motor": "rad/s"}
 
 
 @dataclass
@@ -105,13 +111,16 @@ class SystemResult:
 
 def preset_system(preset: str | StringPreset, controller: str = "softspeed",
                   rpm: float | None = None, wob: float | None = None,
-                  string: DrillString | None = None, topdrive: dict | None = None):
+                  string: DrillString | None = None, topdrive: dict | None = None,
+                  motor: MotorParams | None = None):
     """(preset, string, bit SIParams, TopDriveParams) of a string preset: the set-point from
     ``rpm`` [rev/min] (default the preset's), the weight ``wob`` [N] (default the preset's),
     SoftSpeed's f_t defaulting to the string's first mode (top clamped, the bit inertia I at
     the bottom) and the controllers' Z to the top section's impedance; ``string`` replaces the
-    preset's string, ``topdrive`` overrides controller settings. The one definition used by
-    the in-process system and the three-FMU system."""
+    preset's string, ``topdrive`` overrides controller settings; with a mud ``motor`` the
+    bit's steady speed is the surface speed plus the motor's at the bit's steady torque
+    (:meth:`MotorParams.speed`). The one definition used by the in-process system and the
+    three- and four-FMU systems."""
     p = as_preset(preset)
     if controller not in CONTROLLERS:
         raise ParameterError("controller", controller, "one of " + ", ".join(CONTROLLERS))
@@ -123,6 +132,8 @@ def preset_system(preset: str | StringPreset, controller: str = "softspeed",
     if wob is not None:
         bit["W0"] = wob
     bitp = SIParams(**bit)
+    if motor is not None:
+        bitp = SIParams(**{**bit, "Omega0": omega + motor.speed(bitp.T0)})
     td = dict(p.topdrive)
     td.setdefault("Z", string.sections[0].Z)
     if "f_t" not in td and string.length > 0:
@@ -185,7 +196,8 @@ class DrillingSystem:
                  perturbation: float = 0.0, axial: bool = True, hook: str = "load",
                  wall: WallContact | None = None, off_bottom: bool = False,
                  start: str = "steady", string_weight: float | None = None,
-                 autodriller: AutodrillerParams | None = None):
+                 autodriller: AutodrillerParams | None = None,
+                 motor: MotorParams | None = None):
         self.h = check_positive("step", step, "s")
         if not isinstance(bit, SIParams):
             raise ParameterError("bit", type(bit).__name__, "an SIParams")
@@ -195,6 +207,12 @@ class DrillingSystem:
         if wall is not None and not isinstance(wall, WallContact):
             raise ParameterError("wall", type(wall).__name__, "a WallContact or None")
         self.off_bottom = bool(off_bottom)
+        if motor is not None and not isinstance(motor, MotorParams):
+            raise ParameterError("motor", type(motor).__name__, "a MotorParams or None")
+        if motor is not None and (self.off_bottom or start != "steady"):
+            raise ParameterError("motor", "off bottom" if self.off_bottom else start,
+                                 "a motor on bottom from steady drilling")
+        self.motor = motor
         if self.off_bottom:  # the bit leaves the rock: the lumped BHA is the string's end
             string = string.with_(end_inertia=string.end_inertia + bit.I)
             axial = False  # the string hangs from the hook at rest axially
@@ -217,6 +235,8 @@ class DrillingSystem:
         self.axial = self.strings.axial if axial else None
         self.bit = DrillBitModel(bit, friction=friction, h=h_bit, perturbation=perturbation)
         omega0 = 0.0 if start == "rest" else bit.Omega0
+        if motor is not None:  # the string turns at the surface speed, the bit faster
+            omega0 = topdrive.omega_sp
         self.td = TopDrive(topdrive, omega0=omega0)
         self.bit_params = bit
         self.td_params = topdrive
@@ -235,6 +255,11 @@ class DrillingSystem:
         self._IS[I_AXIAL] = 1 if axial else 0
         self._IS[I_WALL] = 1 if wall is not None else 0
         self._IS[I_OFFB] = 1 if self.off_bottom else 0
+        self._IS[I_MOTOR] = 1 if motor is not None else 0
+        # the motor: the rotor at the bit's speed, dp carrying the bit's steady torque
+        self._mo = (np.zeros(N_MO) if motor is None else
+                    motor.record(self.h, bit.Omega0, t0 / motor.a, t0, omega0))
+        self.columns = RECORD + (MOTOR_RECORD if motor is not None else ())
         self._FX = np.zeros(N_FX)
         self._FX[[F_TAUTOP, F_OMBIT, F_WOB, F_WB]] = (
             self.string.output_values()[0], bit.Omega0, self.bit._wob,
@@ -249,7 +274,7 @@ class DrillingSystem:
         self._tdq = np.array([topdrive.omega_sp, topdrive.J, td.jc, td.kp, td.ki,
                               topdrive.tau_max, topdrive.Z, topdrive.k_zt, topdrive.f_hp])
         self._row = np.zeros(N_OUT)  # the bit's output row in the records
-        self._rec1 = np.zeros((len(RECORD), 1))
+        self._rec1 = np.zeros((len(self.columns), 1))
         self.t = 0.0
         self.k = 0  # communication steps taken (time = k h, no accumulated round-off)
 
@@ -259,8 +284,12 @@ class DrillingSystem:
                     **kw) -> DrillingSystem:
         """The system of a string preset (models/presets/strings; a name is loaded once);
         SoftSpeed's f_t defaults to the string's first mode (top clamped, the bit inertia I at
-        the bottom) and Z of the controllers to the top section's impedance."""
-        p, string, bitp, tdp = preset_system(preset, controller, rpm, wob)
+        the bottom) and Z of the controllers to the top section's impedance. ``motor``: the
+        preset's ``[motor]`` by default, None for none, or a :class:`MotorParams`."""
+        p = as_preset(preset)
+        if kw.get("motor", True) is True:  # the preset's motor (None: none)
+            kw["motor"] = p.motor
+        p, string, bitp, tdp = preset_system(p, controller, rpm, wob, motor=kw["motor"])
         kw.setdefault("h_bit", min(step, bitp.t_star))  # one bit step per communication step
         if "wall" not in kw:
             kw["wall"] = well_contact(p, 0.0 if kw.get("off_bottom") else bitp.W0)
@@ -340,7 +369,8 @@ class DrillingSystem:
         k0 = self.k
         while True:
             bitr = self._records()[3]  # the driver may have replaced its buffers
-            status = steps(n, k0, self.h, every, td, tor, ax, bitr, IS, FX, rec, tt, self._ad)
+            status = steps(n, k0, self.h, every, td, tor, ax, bitr, IS, FX, rec, tt, self._ad,
+                           self._mo)
             if status == K.ST_DONE:
                 break
             if status == ST_BAD_WOB:  # as the bit model refuses it (ParameterError)
@@ -380,7 +410,7 @@ class DrillingSystem:
                                  f"of the step {self.h:g} s")
         every = max(1, int(record_every))
         rows = n // every + 1
-        rec = np.zeros((len(RECORD), rows))  # a row per column: no copies at the end
+        rec = np.zeros((len(self.columns), rows))  # a row per column: no copies at the end
         tt = np.zeros(rows)
         w0 = time.perf_counter()
         if fused is None or fused:
@@ -392,8 +422,10 @@ class DrillingSystem:
                 if k % every == 0:
                     self._record(rec, tt, k // every)
         wall = time.perf_counter() - w0
-        data = dict(zip(RECORD, rec, strict=True))
-        return SystemResult(t=tt, data=data, step=self.h * every, steps=n, wall_time=wall)
+        data = dict(zip(self.columns, rec, strict=True))
+        units = dict(RECORD_UNITS) | (MOTOR_UNITS if self.motor is not None else {})
+        return SystemResult(t=tt, data=data, step=self.h * every, steps=n, wall_time=wall,
+                            units=units)
 
     def _record(self, rec: np.ndarray, tt: np.ndarray, r: int) -> None:
         """Sample r of rec (a row per column) and tt from the state now (the loop for no
@@ -404,10 +436,12 @@ class DrillingSystem:
     def get_state(self):
         ax = self.axial.get_state() if self.axial is not None else None
         return (self.td.get_state(), self.string.get_state(), self.bit.get_state(),
-                self._tau_top, self.t, self.k, ax, self._ad.copy(), float(self._FX[F_WOB]))
+                self._tau_top, self.t, self.k, ax, self._ad.copy(), float(self._FX[F_WOB]),
+                self._mo.copy())
 
     def set_state(self, s) -> None:
-        td, st, bit, tau_top, self.t, self.k, ax, ad, wob = s
+        td, st, bit, tau_top, self.t, self.k, ax, ad, wob, mo = s
+        self._mo[:] = mo
         self._ad[:] = ad
         self._FX[F_WOB] = wob
         self._FX[F_TAUTOP] = tau_top
@@ -451,4 +485,5 @@ def drilling_metrics(res: SystemResult, a: float, settle: float = 0.5) -> dict:
 
 
 __all__ = ["DrillingSystem", "SystemResult", "drilling_metrics", "first_mode_hz", "RECORD",
+           "MOTOR_RECORD",
            "preset_system", "run_window"]

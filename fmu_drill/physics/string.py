@@ -48,6 +48,7 @@ import numpy as np
 
 from ..errors import FileFormatError, ParameterError, check_finite, check_range, reading
 from ..ranges import STRING
+from .mud_motor import MotorParams
 from .topdrive import TopDriveParams
 from .well import Well, vertical_well, well_from_dict
 
@@ -420,6 +421,7 @@ class StringPreset:
     rpm: float = 60.0
     lumped_length: float = 0.0  # m of BHA lumped in the bit model (its I and C)
     well: Well | None = None  # the [well] table; None: vertical, frictionless, of length
+    motor: MotorParams | None = None  # the [motor] table: a mud motor above the bit
 
     def __post_init__(self):
         if self.well is None:
@@ -542,8 +544,11 @@ def load_string_preset(name: str) -> StringPreset:
             raise ParameterError(f"string preset {name} [well] survey (md of its last station)",
                                  well.length, f">= {length:g} m, the string's length "
                                  "(sections + lumped_length)")
+    motor = None
+    if "motor" in data:
+        motor = MotorParams.from_dict(dict(data["motor"]), f"string preset {name} [motor]")
     return StringPreset(name, str(meta.get("description", "")), string, bit, td, rpm, lumped,
-                        well)
+                        well, motor)
 
 
 def as_preset(preset: str | StringPreset) -> StringPreset:
