@@ -20,6 +20,7 @@ from .common import (
     time_grid,
 )
 from .keep import add_keep_options, check_kept
+from .string import add_motor_options
 
 RPM_RANGE = (1.0, 400.0)  # --rpm [rev/min]
 
@@ -91,6 +92,7 @@ def register(sub) -> None:
                    "its axial channel (the autodriller, or the block by hand) set at each "
                    "step; the summary per step and, with --plot, the procedure's figure; not "
                    "with --rpm, --wob, --off-bottom, --start, --t-end, --out")
+    add_motor_options(c)
     c.add_argument("--ssp", type=InFile(".ssp", ".ssd"), default=None, metavar="FILE",
                    help="run this SSP 1.0 system (.ssp archive or .ssd) of any FMI 2.0 "
                    "co-simulation FMUs instead of the built-in system; --t-end defaults to "
@@ -151,7 +153,7 @@ def run_build(args) -> int:
 
 # options of the built-in systems that an SSP file defines itself
 NOT_WITH_SSP = ("string", "controller", "preset", "algorithm", "rpm", "wob", "fmus",
-                "off_bottom", "start", "procedure")
+                "off_bottom", "start", "procedure", "flow", "no_motor")
 
 
 def check_combination(args) -> None:
@@ -173,7 +175,7 @@ def check_combination(args) -> None:
                                      "not given with --procedure (the file holds the "
                                      "set-points, the bottom and the durations)")
     if args.string is None:
-        for name in ("rpm", "wob", "off_bottom", "start", "procedure"):
+        for name in ("rpm", "wob", "off_bottom", "start", "procedure", "flow", "no_motor"):
             if getattr(args, name) is not None:
                 shown = name if name in ("rpm", "wob") else f"--{name.replace('_', '-')}"
                 raise ParameterError(shown, getattr(args, name), "given only with --string")
@@ -336,6 +338,13 @@ def check_string_args(args) -> None:
         raise ParameterError("--rpm", args.rpm, f"in [{lo:g}, {hi:g}] rpm for --string "
                              f"{args.string}{at} (the speeds whose steady rate of penetration "
                              "and rotation the bit model accepts)")
+    from .string import motor_of
+
+    args.motor = motor_of(args, args.string_preset, args.wob)  # the four-FMU system
+    if args.motor is not None and args.fmus is not None and not (
+            Path(args.fmus) / "MudMotor.fmu").is_file():
+        raise ParameterError("fmus", args.fmus, "a folder with MudMotor.fmu too for the motor "
+                             f"of --string {args.string} (`fmu-drill build --out DIR`)")
 
 
 def string_rpm_range(preset, wob: float | None) -> tuple[float, float]:
@@ -405,7 +414,8 @@ def run_string(args, t_end: float, step: float, bar, progress) -> int:
                                              algorithm=args.algorithm, progress=progress,
                                              record_every=args.record_every, keep=args.keep,
                                              off_bottom=bool(args.off_bottom),
-                                             start=args.start or "steady")
+                                             start=args.start or "steady",
+                                             motor=args.motor)
     except CosimError as exc:  # an FMU refused a step: reported naming --step (exit 2)
         raise NumericalError(str(exc)) from None
     finally:
@@ -422,7 +432,8 @@ def run_string(args, t_end: float, step: float, bar, progress) -> int:
                                title=f"{args.controller}, {args.string}, "
                                f"{'off bottom, ' if args.off_bottom else ''}"
                                f"{summary['rpm']:g} rpm "
-                               f"({'two' if args.off_bottom else 'three'} FMUs)")
+                               f"({'two' if args.off_bottom else 'four' if args.motor else 'three'}"
+                               " FMUs)")
             summary["plot"] = args.plot
     if args.json:
         print_json(summary)

@@ -6,7 +6,7 @@ import argparse
 import math
 
 from ..errors import ParameterError, check_finite, check_int
-from ..ranges import STRING
+from ..ranges import MOTOR, STRING
 from .common import (
     PLOT_OUT,
     STRING_PRESET,
@@ -102,6 +102,7 @@ def register(sub) -> None:
                    default=None,
                    help="the autodriller's weight limit in rop mode, in (0, 1e7] N "
                    "(default none)")
+    add_motor_options(r)
     add_keep_options(r, 100.0, "s", "communication point")
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.set_defaults(func=run_run)
@@ -204,6 +205,47 @@ def run_modes(args) -> int:
     return 0
 
 
+def add_motor_options(p) -> None:
+    """--flow and --no-motor: the mud motor of a preset's [motor] table (docs/motor.md)."""
+    p.add_argument("--flow", type=Number.of(MOTOR["flow_rate"]), default=None, metavar="Q",
+                   help="the mud motor's flow rate in [0, 10] m3/s (default: the preset's "
+                   "[motor] flow_rate; only with a preset that has a motor)")
+    p.add_argument("--no-motor", dest="no_motor", action="store_true", default=None,
+                   help="run the preset without its [motor] (the bit on the string's bottom)")
+
+
+def motor_of(args, preset, wob: float | None):
+    """The motor the run uses: the preset's [motor] with ``--flow``, None without one or with
+    ``--no-motor``; refused (one line) with options it cannot run with; a one-line warning
+    on stderr when its stall torque is below the bit's steady torque (the run goes on, the
+    motor stalls)."""
+    import sys
+
+    from ..numerics.drilling_system import preset_system
+    from ..physics.mud_motor import stall_warning
+
+    flow = getattr(args, "flow", None)
+    if preset.motor is None or getattr(args, "no_motor", None):
+        if flow is not None:
+            raise ParameterError("--flow", flow, "given only with a string preset that has a "
+                                 "[motor] table (e.g. well-3km-motor), without --no-motor")
+        return None
+    for name in ("off_bottom", "procedure", "autodriller"):
+        if getattr(args, name, None):
+            raise ParameterError(f"--{name.replace('_', '-')}", getattr(args, name), "not "
+                                 f"given with the motor of preset {preset.name} (--no-motor "
+                                 "runs it without)")
+    if getattr(args, "start", None) not in (None, "steady"):
+        raise ParameterError("--start", args.start, f"steady with the motor of preset "
+                             f"{preset.name} (--no-motor runs it without)")
+    motor = preset.motor if flow is None else preset.motor.with_(flow_rate=flow)
+    _, _, bit, _ = preset_system(preset, wob=wob)
+    msg = stall_warning(motor, bit.T0)
+    if msg:
+        print(f"fmu-drill: {msg}", file=sys.stderr)
+    return motor
+
+
 def run_run(args) -> int:
     from ..numerics.drilling_system import (
         DrillingSystem,
@@ -214,6 +256,7 @@ def run_run(args) -> int:
     from ..physics.string import load_string_preset
 
     if args.procedure is not None:
+        motor_of(args, load_string_preset(args.preset), None)  # (refused with a motor)
         return run_procedure_cli(args)
     t_end, step, _ = time_grid(args.t_end, args.step, 1e-5, 0.01)
     if args.rpm is not None and not 1.0 <= check_finite("rpm", args.rpm) <= 400.0:
@@ -243,10 +286,11 @@ def run_run(args) -> int:
         mode, value = args.autodriller
         ad = AutodrillerParams(mode, value / 3600.0 if mode == "rop" else value,
                                **({"wob_max": args.wob_max} if args.wob_max else {}))
+    motor = motor_of(args, preset, args.wob)
     sys_ = DrillingSystem.from_preset(preset, controller=args.controller, rpm=args.rpm,
                                       wob=args.wob, step=step, h_bit=min(step, 1e-3),
                                       off_bottom=args.off_bottom, start=args.start,
-                                      autodriller=ad)
+                                      autodriller=ad, motor=motor)
     res = run_window(sys_, t_end, args.record_every, args.keep)
     well = preset.well
     out = {"controller": args.controller, "preset": args.preset,
@@ -264,7 +308,8 @@ def run_run(args) -> int:
                "mode": ad.mode, "setpoint": args.autodriller[1],
                "setpoint_unit": "m/h" if ad.mode == "rop" else "N",
                "block_velocity_end": sys_.block_velocity, "wob_max": ad.wob_max},
-           "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf}
+           "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf,
+           **motor_summary(motor, res)}
     if args.plot:
         from ..plotting.string import plot_string_system
 
@@ -279,6 +324,24 @@ def run_run(args) -> int:
     else:
         print_table({k: ("" if v is None else v) for k, v in out.items()})
     return 0
+
+
+def motor_summary(motor, res) -> dict:
+    """The motor's figures of a run (second half): ssi_string_bottom (the SSI of the string's
+    bottom speed, the stator's), motor_dp_mean, motor_dp_max [Pa], omega_motor_mean [rad/s],
+    flow_rate [m3/s], stall_torque [N m]; {"motor": None} without a motor."""
+    import numpy as np
+
+    if motor is None:
+        return {"motor": None}
+    k = int(0.5 * (res.t.size - 1))
+    w = res["omega_string_bottom"][k:]
+    dp = res["motor_dp"][k:]
+    mw = float(w.mean())
+    return {"motor": "on", "flow_rate": motor.flow_rate, "stall_torque": motor.stall_torque,
+            "ssi_string_bottom": float(np.ptp(w) / (2 * mw)) if mw > 0 else math.inf,
+            "motor_dp_mean": float(dp.mean()), "motor_dp_max": float(dp.max()),
+            "omega_motor_mean": float(res["omega_motor"][k:].mean())}
 
 
 PROCEDURE_CONFLICTS = ("rpm", "wob", "autodriller", "wob_max")

@@ -179,7 +179,7 @@ class _InProcess:
         self.sys = DrillingSystem.from_preset(
             preset, controller=controller, rpm=rpm0 if proc.drilling else first_rpm,
             step=step, off_bottom=not proc.drilling,
-            start="steady" if proc.drilling else "rest", **kw)
+            start="steady" if proc.drilling else "rest", motor=None, **kw)  # (no motor)
 
     def set_rpm(self, rpm: float) -> None:
         self.sys._tdq[Q_SP] = rpm * math.pi / 30.0
