@@ -281,8 +281,8 @@ MOTOR = _table(  # the mud motor (physics.mud_motor, the MudMotor FMU, a preset'
           "(the torque limit)", lo_open=True),
     Range("leakage", "m3/(s.Pa)", 0.0, 1e-3, 1.1e-9, "leakage past the seal lines per "
           "differential pressure (0: none)"),
-    Range("rotor_inertia", "kg.m2", 0.0, 1e5, 1.0, "rotor inertia (with the drive shaft)",
-          lo_open=True),
+    Range("rotor_inertia", "kg.m2", 0.0, 1e5, 5.0, "rotor inertia (with the drive shaft and "
+          "the bearing mandrel)", lo_open=True),
     Range("motor_volume", "m3", 0.0, 100.0, 0.02, "volume of mud in the power section "
           "(its compressibility makes dp a state)", lo_open=True),
     Range("bulk_modulus", "Pa", 0.0, 1e11, 2e9, "bulk modulus of the mud", lo_open=True),

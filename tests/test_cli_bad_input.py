@@ -201,7 +201,18 @@ def files(tmp_path_factory) -> Files:
     Path(fs.flipped_ssp).write_bytes(_flip(data, 60))
     Path(fs.binary_jsonl).write_bytes(np.random.default_rng(2).bytes(3000))
     _schema_violations(fs)
+    _motor_presets(root)
     return fs
+
+
+def _motor_presets(root: Path) -> None:
+    """A user's string preset whose [motor] has a displacement of zero (issue 18 item 5)."""
+    from fmu_drill.physics.string import strings_dir
+
+    text = (strings_dir() / "well-3km-motor.toml").read_text()
+    assert "\ndisplacement = 0.0126" in text
+    (root / "motor-zero-displacement.toml").write_text(
+        text.replace("\ndisplacement = 0.0126", "\ndisplacement = 0.0"))
 
 
 # SSP files that violate the SSP schemas (issue 18, item 3): refused naming the element
@@ -339,6 +350,16 @@ RUNTIME = [
     ("--y", ["stability-map", "--x", "rpm=50:60:2", "--y", "rpm=40:50:2", "--fmax", "2"]),
     ("--x", ["stability-map", "--x", "rpm=50:60:500", "--fmax", "2"]),
     ("--x", ["stability-map", "--x", "rpm=50:60:0", "--fmax", "2"]),
+    # the mud motor (issue 18 items 1, 5): a displacement of zero in a user's preset, --flow
+    # without a motor, options a motor cannot run with (a flow < 0: the parser's cases)
+    ("displacement", ["string", "run", "--preset", "{root}/motor-zero-displacement.toml",
+                      "--t-end", "1"]),
+    ("displacement", ["cosim", "--string", "{root}/motor-zero-displacement.toml"]),
+    ("--flow", ["string", "run", "--preset", "well-3km", "--flow", "0.02", "--t-end", "1"]),
+    ("--flow", ["cosim", "--t-end", "0.01", "--flow", "0.02"]),
+    ("--flow", ["cosim", "--string", "well-3km-motor", "--no-motor", "--flow", "0.02"]),
+    ("--off-bottom", ["string", "run", "--preset", "well-3km-motor", "--off-bottom"]),
+    ("--start", ["cosim", "--string", "well-3km-motor", "--start", "rest"]),
 ]
 
 

@@ -1,0 +1,337 @@
+"""The mud motor (issue 18 items 1, 5): its step against the ODE, the speed-torque line and the
+stall torque, the in-process system, the MudMotor FMU (validation, state, bad input) and the
+four-FMU system (against the in-process run, its SSP file in libcosim and `cosim --ssp`), the
+motor between the string and the bit's stick-slip, the CLI's warning."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from cli_checks import run_cli
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+from test_fmu_build import built_fmus
+
+from fmu_drill.cosim.ssp_schema import check_ssd
+from fmu_drill.cosim.string_system import (
+    MOTOR_RECORD,
+    RECORD,
+    make_string_master,
+    string_starts,
+    write_string_ssp,
+)
+from fmu_drill.errors import ParameterError
+from fmu_drill.numerics.drilling_system import DrillingSystem
+from fmu_drill.physics.mud_motor import M_P, M_TL, M_W, MotorParams, motor_step
+from fmu_drill.physics.string import load_string_preset
+
+H = 1e-3
+M = MotorParams()
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    return built_fmus(tmp_path_factory)
+
+
+def _rk4(m: MotorParams, x, t_load, omega_s, h, n):
+    """The motor's ODE (physics.mud_motor) by RK4 with n substeps, inputs held."""
+    ch = m.motor_volume / m.bulk_modulus
+
+    def f(y):
+        tq = m.a * min(y[1], m.dp_max)
+        return np.array([(tq - t_load) / m.rotor_inertia,
+                         (m.flow_rate - m.b * (y[0] - omega_s) - m.leakage * y[1]) / ch])
+
+    y, d = np.array(x, float), h / n
+    for _ in range(n):
+        k1 = f(y)
+        k2 = f(y + d / 2 * k1)
+        k3 = f(y + d / 2 * k2)
+        k4 = f(y + d * k3)
+        y = y + d / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y
+
+
+@pytest.mark.parametrize("x0, t_load", [((20.0, 1e6), 2259.0), ((5.0, 5e6), 9000.0),
+                                        ((0.0, 0.0), 0.0)])
+def test_one_step_is_the_exact_solution_on_each_side_of_the_limit(x0, t_load):
+    """Below dp_max (a coupled oscillation at ~580 rad/s) and at it (constant torque): one
+    step of 1 ms against RK4 with 20000 substeps."""
+    mo = M.record(H, *x0, 0.0)
+    motor_step(mo, 6.28, t_load)
+    ref = _rk4(M, x0, t_load, 6.28, H, 20000)
+    assert abs(mo[M_W] - ref[0]) <= 1e-11 * max(1.0, abs(ref[0]))
+    assert abs(mo[M_P] - ref[1]) <= 1e-11 * abs(ref[1]) + 1e-6
+    assert mo[M_TL] == t_load
+
+
+def _settle(m: MotorParams, t_load: float, omega_s: float = 0.0, t: float = 5.0):
+    mo = m.record(H, omega_s, 0.0, 0.0)
+    for _ in range(int(t / H)):
+        motor_step(mo, omega_s, t_load)
+    return mo[M_W] - omega_s, mo[M_P]
+
+
+@pytest.mark.parametrize("frac", [0.0, 0.3, 0.6, 0.95])
+def test_the_speed_torque_line(frac):
+    """Steady under a held load T: motor speed 2 pi (Q - c_l T / a) / V and dp = T / a (the
+    closed form), from the free speed 2 pi Q / V at T = 0 down the line."""
+    t_load = frac * M.stall_torque
+    w, dp = _settle(M, t_load, omega_s=3.0)
+    line = 2 * math.pi * (M.flow_rate - M.leakage * t_load / M.a) / M.displacement
+    assert w == pytest.approx(line, rel=1e-9, abs=1e-9)
+    assert dp == pytest.approx(t_load / M.a, rel=1e-9, abs=1e-3)
+    assert M.speed(t_load) == pytest.approx(line, rel=1e-12)
+    if frac == 0.0:
+        assert w == pytest.approx(M.free_speed, rel=1e-9)
+
+
+def test_the_stall_torque_torque_limit_and_leakage():
+    """The stall torque: torque_max (the limit: a larger load decelerates the rotor at
+    (torque_max - T) / J while the pressure rises past dp_max), or, with a large leakage,
+    a Q / c_l (where the leakage takes the whole flow: motor speed 0)."""
+    assert M.stall_torque == M.torque_max
+    mo = M.record(H, 10.0, M.dp_max * 0.99, 0.0)
+    load = 1.2 * M.torque_max
+    for _ in range(200):  # into the limit
+        motor_step(mo, 0.0, load)
+    w0, p0 = mo[M_W], mo[M_P]
+    n = 100
+    for _ in range(n):
+        motor_step(mo, 0.0, load)
+    assert p0 > M.dp_max and mo[M_P] > p0  # the pressure spikes
+    assert (mo[M_W] - w0) / (n * H) == pytest.approx((M.torque_max - load) / M.rotor_inertia,
+                                                     rel=1e-9)
+    leaky = M.with_(leakage=2e-8)  # a Q / c_l = 2083 N m < torque_max
+    ts = leaky.a * leaky.flow_rate / leaky.leakage
+    assert leaky.stall_torque == pytest.approx(ts) and ts < leaky.torque_max
+    w, dp = _settle(leaky, ts, t=2.0)
+    assert abs(w) < 1e-9 and dp == pytest.approx(ts / leaky.a, rel=1e-9)
+
+
+def test_parameters_are_ranged_in_the_one_table():
+    with pytest.raises(ParameterError, match="displacement"):
+        MotorParams(displacement=0.0)
+    with pytest.raises(ParameterError, match="flow_rate"):
+        MotorParams(flow_rate=-0.01)
+    with pytest.raises(ParameterError, match="torque_max"):  # an efficiency above 1
+        MotorParams(torque_max=1e4)
+    with pytest.raises(ParameterError, match="unknown key"):
+        MotorParams.from_dict({"displacment": 0.01})
+    assert 0.8 < M.efficiency < 0.85
+
+
+def test_the_in_process_system_starts_steady_with_the_motor():
+    """well-3km-motor: the bit turns at the surface speed plus the motor's at the bit's
+    steady torque, the string carries that torque (the motor's reaction); 1 s stays steady."""
+    s = DrillingSystem.from_preset("well-3km-motor")
+    m = s.motor
+    assert s.bit_params.Omega0 == pytest.approx(2 * math.pi + m.speed(s.bit_params.T0))
+    r = s.run(1.0)
+    assert np.ptp(r["omega_bit"]) < 1e-3 * s.bit_params.Omega0
+    assert np.ptp(r["omega_top"]) < 1e-5
+    assert r["motor_dp"][0] == pytest.approx(s.bit_params.T0 / m.a, rel=1e-3)
+    assert r["omega_motor"][-1] == pytest.approx(m.speed(s.bit_params.T0), rel=1e-4)
+    assert set(MOTOR_RECORD) == {"mudmotor.dp", "mudmotor.omega_motor"}
+
+
+def test_the_motor_isolates_the_bit_from_the_strings_stick_slip():
+    """well-3km at 40 rpm, 60 kN, the stiff PI, perturbed bit, 40 s: without the motor the
+    bit sticks and slips (SSI at the bit 5.0, stuck 16 % of the time, the surface torque
+    swinging 27 kN m); with it the bit turns smoothly (SSI at the bit 0.041, never stuck) at
+    the surface speed plus the motor's, the surface torque swings 0.43 kN m."""
+    out = {}
+    for motor in (None, True):
+        s = DrillingSystem.from_preset("well-3km-motor", "stiff", rpm=40.0, wob=60e3,
+                                       perturbation=1.0, motor=motor)
+        r = s.run(40.0, record_every=10)
+        k = r.t.size // 2
+        w = r["omega_bit"][k:]
+        out[motor] = (np.ptp(w) / (2 * np.mean(w)), np.mean(np.isin(r["mode"][k:], (1, 3))),
+                      np.ptp(r["torque_top"][k:]), np.ptp(r["omega_top"][k:]))
+    print("SSI at the bit, stick fraction, surface torque and speed ranges:", out)
+    bare, motor = out[None], out[True]
+    assert bare[0] > 2.0 and bare[1] > 0.05  # stick-slip
+    assert motor[0] < 0.1 and motor[1] == 0.0  # the bit isolated
+    assert motor[2] < 0.1 * bare[2] and motor[3] < 0.1 * bare[3]
+
+
+# -- the MudMotor FMU -------------------------------------------------------------------------
+def _open(path, start=None, name="mm"):
+    md = read_model_description(str(path))
+    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    f.instantiate()
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    for k, v in (start or {}).items():
+        f.setReal([vr[k]], [v])
+    return f, vr
+
+
+def _run(f, vr, k0, n):
+    outs = [vr[k] for k in ("omega_rotor", "torque_stator", "dp", "omega_motor")]
+    rows = []
+    for k in range(k0, k0 + n):
+        f.setReal([vr["omega_stator"], vr["torque_load"], vr["flow_rate"]],
+                  [6.0 + 0.5 * ((k // 23) % 2), 2000.0 + 3000.0 * ((k // 41) % 2),
+                   0.025 - 0.005 * ((k // 59) % 2)])
+        f.doStep(k * H, H)
+        rows.append(f.getReal(outs))
+    return rows
+
+
+def test_mudmotor_fmu_validates_and_declares_no_feedthrough(fmus):
+    assert validate_fmu(str(fmus["MudMotor"])) == []
+    md = read_model_description(str(fmus["MudMotor"]))
+    outs = {u.variable.name: u.dependencies for u in md.outputs}
+    assert set(outs) == {"omega_rotor", "torque_stator", "dp", "omega_motor"}
+    assert all(d == [] for d in outs.values())
+
+
+def test_fmu_state_restored_reruns_bit_for_bit(fmus):
+    f, vr = _open(fmus["MudMotor"], {"omega_rotor_init": 18.0, "dp_init": 1.3e6})
+    f.exitInitializationMode()
+    _run(f, vr, 0, 150)
+    state = f.getFMUstate()
+    blob = f.serializeFMUstate(state)
+    first = _run(f, vr, 150, 200)
+    f.setFMUstate(state)
+    assert _run(f, vr, 150, 200) == first
+    g, vg = _open(fmus["MudMotor"], name="mm2")
+    g.exitInitializationMode()
+    g.setFMUstate(g.deSerializeFMUstate(blob))
+    assert _run(g, vg, 150, 200) == first
+    assert len({r[0] for r in first}) > 100  # the inputs move the state
+    for x in (f, g):
+        x.terminate()
+        x.freeInstance()
+
+
+def _status(fn, *args) -> int:
+    from fmpy.fmi1 import FMICallException
+
+    try:
+        fn(*args)
+        return 0
+    except FMICallException as e:
+        return e.status
+
+
+def test_fmu_bad_parameters_and_inputs_are_errors_not_fatal(fmus):
+    """A displacement of zero, an efficiency above 1: exitInitializationMode refused with
+    fmi2Error (3; never fmi2Fatal); a flow below zero: that step discarded (2), the input
+    corrected, the instance steps on."""
+    for bad in ({"displacement": 0.0}, {"torque_max": 1e5}):
+        f, vr = _open(fmus["MudMotor"], bad)
+        assert _status(f.exitInitializationMode) == 3, bad
+        f.terminate()
+        f.freeInstance()
+    f, vr = _open(fmus["MudMotor"])
+    f.exitInitializationMode()
+    st = _status(f.setReal, [vr["flow_rate"]], [-0.01])
+    assert st in (0, 3)
+    assert _status(f.doStep, 0.0, H) in (2, 3) if st == 0 else True
+    f.setReal([vr["flow_rate"]], [0.02])  # corrected: the instance steps on
+    assert _status(f.doStep, 0.0, H) == 0
+    f.terminate()
+    f.freeInstance()
+
+
+# -- the four-FMU system ------------------------------------------------------------------------
+def _motor_starts(rpm=50.0, perturbation=0.3):
+    p = load_string_preset("well-3km-motor")
+    st = string_starts(p, "ztorque", rpm=rpm, motor=p.motor)
+    st["drillbit"]["perturbation"] = perturbation
+    s = DrillingSystem.from_preset(p, controller="ztorque", rpm=rpm, perturbation=perturbation)
+    st["drillstring"]["torque_init"] = s.string.torque_bottom  # the perturbed bit's torque
+    return st, s
+
+
+def test_four_fmus_equal_the_in_process_system(fmus):
+    """Same models, same Gauss-Seidel order (TopDrive, DrillString, MudMotor, DrillBit):
+    every compared column agrees to 1e-11 of its size over 2 s (measured 2e-13)."""
+    st, s = _motor_starts()
+    with make_string_master(st, fmus["DrillString"].parent) as m:
+        r = m.run(2.0, H)
+    ref = s.run(2.0)
+    worst = 0.0
+    for col, var in [("omega_bit", "drillbit.omega_bit"), ("omega_top", "topdrive.omega_top"),
+                     ("torque_top", "drillstring.torque_top"), ("wob", "drillbit.wob"),
+                     ("rop", "drillbit.rop"), ("torque_string", "drillbit.torque_string"),
+                     ("motor_dp", "mudmotor.dp"), ("omega_motor", "mudmotor.omega_motor")]:
+        scale = np.max(np.abs(ref[col]))
+        err = np.max(np.abs(r[var] - ref[col])) / scale
+        worst = max(worst, err)
+        assert err <= 1e-11, col
+    assert np.ptp(ref["omega_bit"]) > 0.1 and np.ptp(ref["motor_dp"]) > 1e5
+    print(f"four FMUs = in process to {worst:.2g} of the size")
+
+
+def test_the_ssp_file_is_valid_and_libcosim_runs_it(fmus, tmp_path):
+    import zipfile
+
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+
+    n = 300
+    st, _ = _motor_starts(60.0, 1.0)
+    ssp = write_string_ssp(tmp_path / "motor.ssp", st, fmus["DrillString"].parent,
+                           t_end=n * H)
+    with zipfile.ZipFile(ssp) as z:
+        check_ssd(z.read("SystemStructure.ssd").decode())
+        assert "resources/MudMotor.fmu" in z.namelist()
+    ex = CosimExecution.from_ssp_file(str(ssp), step_size=1_000_000)
+    slaves = {s.name.decode(): s.index for s in ex.slave_infos()}
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    names = [("drillbit", "omega_bit"), ("mudmotor", "dp"), ("mudmotor", "omega_rotor"),
+             ("drillstring", "torque_top")]
+    refs = {k: {v.name.decode(): v.reference for v in ex.slave_variables(i)}
+            for k, i in slaves.items()}
+    got = []
+    for _ in range(n):
+        ex.step()
+        got.append([obs.last_real_values(slaves[i], [refs[i][v]])[0] for i, v in names])
+    with make_string_master(st, fmus["DrillString"].parent, algorithm="jacobi",
+                            record=RECORD + ["mudmotor.omega_rotor"]) as m:
+        r = m.run(n * H, H)
+    ref = np.column_stack([r[f"{i}.{v}"][1:] for i, v in names])
+    np.testing.assert_allclose(np.array(got), ref, rtol=1e-12, atol=1e-12)
+    assert np.ptp(ref[:, 1]) > 1e4
+
+
+def test_cosim_ssp_runs_the_four_fmu_file(fmus, tmp_path, capsys):
+    st, _ = _motor_starts(60.0, 1.0)
+    ssp = write_string_ssp(tmp_path / "motor.ssp", st, fmus["DrillString"].parent, t_end=0.2)
+    rc, out, err = run_cli(["cosim", "--ssp", str(ssp), "--json"], capsys)
+    assert rc == 0, err
+    summary = json.loads(out)
+    assert summary["steps"] == 200
+    with make_string_master(st, fmus["DrillString"].parent) as m:
+        ref = m.run(0.2, H)
+    assert summary["final"]["mudmotor.dp"] == pytest.approx(float(ref["mudmotor.dp"][-1]),
+                                                            rel=1e-12)
+
+
+def test_stall_warning_is_one_line_and_the_run_goes_on(tmp_path, capsys):
+    from fmu_drill.physics.string import strings_dir
+
+    text = (strings_dir() / "well-3km-motor.toml").read_text()
+    p = tmp_path / "weak-motor.toml"
+    p.write_text(text.replace("\ntorque_max = 7500.0", "\ntorque_max = 2000.0"))
+    rc, out, err = run_cli(["string", "run", "--preset", str(p), "--t-end", "2", "--json"],
+                           capsys)
+    assert rc == 0
+    assert err.count("\n") == 1 and err.startswith("fmu-drill: warning: ")
+    assert "stall torque 2000 N m" in err and "below the bit's steady torque" in err
+    r = json.loads(out)
+    assert r["omega_bit_mean"] < 0.05 and r["stick_fraction"] > 0.9  # the bit stops
+    assert r["motor_dp_max"] > 5 * 4.5e6  # the pressure spikes
+    assert r["omega_motor_mean"] < 0  # the string turns on, the rotor held by the bit
