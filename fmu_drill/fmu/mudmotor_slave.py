@@ -81,7 +81,9 @@ class MudMotorSlave(FmuSlave):
     def _step(self, t_end: float) -> str | None:
         mo = self.core
         h = t_end - self.time
-        if abs(h - mo[M_H]) > 1e-12 * h:  # a new step size: its propagators, the state kept
+        # a new step size: its propagators, the state kept (1e-9: the round-off of t_end -
+        # time at a large t is not a new step)
+        if abs(h - mo[M_H]) > 1e-9 * h:
             new = self.params.record(h, mo[M_W], mo[M_P], 0.0)
             new[M_W:] = mo[M_W:]
             self.core = mo = new
