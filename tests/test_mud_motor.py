@@ -335,3 +335,24 @@ def test_stall_warning_is_one_line_and_the_run_goes_on(tmp_path, capsys):
     assert r["omega_bit_mean"] < 0.05 and r["stick_fraction"] > 0.9  # the bit stops
     assert r["motor_dp_max"] > 5 * 4.5e6  # the pressure spikes
     assert r["omega_motor_mean"] < 0  # the string turns on, the rotor held by the bit
+
+
+def test_fmi3_four_fmu_ssp_runs_as_the_fmi2_one_bit_for_bit(fmus, tmp_path):
+    """The FMI 3.0 twins (``build --fmi 3``) in the four-FMU SSP file (``write_fmi3_ssps``'s
+    StringMotorSystem_fmi3.ssp) give the FMI 2.0 file's run bit for bit."""
+    from fmu_drill.cosim.build3 import build_fmus3, write_motor_ssp
+    from fmu_drill.cosim.master3 import run_ssp3
+    from fmu_drill.cosim.ssp_reader import run_ssp
+    from fmu_drill.cosim.string_system import MOTOR_FMUS, MOTOR_ORDER
+
+    f3 = build_fmus3(tmp_path / "fmi3", MOTOR_FMUS)
+    three = write_motor_ssp(tmp_path / "m3.ssp", {k: f3[n] for k, n in
+                                                  zip(MOTOR_ORDER, MOTOR_FMUS, strict=True)})
+    two = write_motor_ssp(tmp_path / "m2.ssp", {k: fmus[n] for k, n in
+                                                zip(MOTOR_ORDER, MOTOR_FMUS, strict=True)})
+    rec = RECORD + MOTOR_RECORD
+    got = run_ssp3(three, 0.2, H, record=rec)
+    ref, _ = run_ssp(two, 0.2, H, record=rec, keep=None)
+    for k in rec:
+        assert np.array_equal(np.asarray(ref[k]), got[k]), k
+    assert got["mudmotor.dp"][0] > 1e6

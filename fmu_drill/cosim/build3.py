@@ -185,10 +185,11 @@ def write_fmi3_ssps(out_dir: str | Path, fmus_dir: str | Path | None = None,
     """The SSP files of the systems with the FMI 3.0 FMUs (copied in): the two-FMU drilling
     system (SoftSpeed, the DrillBit's built-in field-like set, as ``cosim``), the three-FMU
     string system of ``preset`` on bottom and TopDrive + DrillString off bottom (as ``cosim
-    --string``). SSP 1.0 (the SSD format does not depend on the FMI version; checked against
-    the schemas like every file this package writes). With a DrillBit of another bit-rock
-    law than rgd the three-FMU file is not written (a string preset's start values are the
-    RGD bit's parameters; a warning is logged)."""
+    --string``) and the four-FMU system of ``well-3km-motor`` (with the MudMotor, as ``cosim
+    --string well-3km-motor``). SSP 1.0 (the SSD format does not depend on the FMI version;
+    checked against the schemas like every file this package writes). With a DrillBit of
+    another bit-rock law than rgd the three- and four-FMU files are not written (a string
+    preset's start values are the RGD bit's parameters; a warning is logged)."""
     from .ssp import write_system
     from .string_system import CONNECTIONS as STRING_CONNECTIONS
     from .string_system import string_starts
@@ -197,7 +198,7 @@ def write_fmi3_ssps(out_dir: str | Path, fmus_dir: str | Path | None = None,
     out = Path(out_dir)
     d = Path(fmus_dir) if fmus_dir is not None else out
     files = {"topdrive": d / fmu_file("TopDrive"), "drillbit": d / fmu_file("DrillBit"),
-             "drillstring": d / fmu_file("DrillString")}
+             "drillstring": d / fmu_file("DrillString"), "mudmotor": d / fmu_file("MudMotor")}
     two = {"topdrive": topdrive_start("softspeed", 6.283), "drillbit": drillbit_start(None)}
     result = {"DrillingSystem": write_system(
         out / f"DrillingSystem{SUFFIX}.ssp", {k: files[k] for k in ("topdrive", "drillbit")},
@@ -208,6 +209,8 @@ def write_fmi3_ssps(out_dir: str | Path, fmus_dir: str | Path | None = None,
             out / f"StringDrillingSystem{SUFFIX}.ssp",
             {k: files[k] for k in ("topdrive", "drillstring", "drillbit")},
             STRING_CONNECTIONS, on, 60.0, "StringDrillingSystem")
+        result["StringMotorSystem"] = write_motor_ssp(out / f"StringMotorSystem{SUFFIX}.ssp",
+                                                      files)
     else:
         log.warning("no StringDrillingSystem%s.ssp for the bit-rock law %s: the string "
                     "presets' start values are the RGD bit's", SUFFIX, law)
@@ -219,5 +222,18 @@ def write_fmi3_ssps(out_dir: str | Path, fmus_dir: str | Path | None = None,
     return result
 
 
-__all__ = ["TEMPLATE3", "fmu_file", "closures3", "render_script3", "build_fmus3",
+def write_motor_ssp(path: Path, files: dict, preset: str = "well-3km-motor") -> Path:
+    """The four-FMU SSP file of ``preset`` (its [motor]) with the FMUs ``files`` {instance:
+    path} (FMI 2.0 or 3.0: the same start values and connections)."""
+    from ..physics.string import load_string_preset
+    from .ssp import write_system
+    from .string_system import MOTOR_CONNECTIONS, MOTOR_ORDER, string_starts
+
+    p = load_string_preset(preset)
+    starts = string_starts(p, "softspeed", motor=p.motor)
+    return write_system(path, {k: files[k] for k in MOTOR_ORDER}, MOTOR_CONNECTIONS, starts,
+                        60.0, "StringMotorSystem")
+
+
+__all__ = ["TEMPLATE3", "write_motor_ssp", "fmu_file", "closures3", "render_script3", "build_fmus3",
            "pythonfmu_files", "write_fmi3_ssps"]
