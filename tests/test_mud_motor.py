@@ -356,3 +356,24 @@ def test_fmi3_four_fmu_ssp_runs_as_the_fmi2_one_bit_for_bit(fmus, tmp_path):
     for k in rec:
         assert np.array_equal(np.asarray(ref[k]), got[k]), k
     assert got["mudmotor.dp"][0] > 1e6
+
+
+def test_string_run_and_cosim_string_run_the_motor_alike(fmus, capsys):
+    """`string run` (in process) and `cosim --string` (four FMUs) of well-3km-motor: the same
+    metrics, the motor's among them, to 1e-9 (the FMUs' runs equal the in-process one to
+    round-off)."""
+    args = ["--t-end", "0.5", "--flow", "0.022", "--json"]
+    rc, out, err = run_cli(["string", "run", "--preset", "well-3km-motor", *args], capsys)
+    assert rc == 0, err
+    a = json.loads(out)
+    rc, out, err = run_cli(["cosim", "--string", "well-3km-motor", "--fmus",
+                            str(fmus["DrillString"].parent), *args], capsys)
+    assert rc == 0, err
+    b = json.loads(out)
+    assert a["motor"] == b["motor"] == "on" and a["flow_rate"] == 0.022
+    for k in ("omega_bit_mean", "motor_dp_mean", "omega_motor_mean", "rop",
+              "surface_torque_mean"):
+        assert b[k] == pytest.approx(a[k], rel=1e-9), k
+    m = load_string_preset("well-3km-motor").motor.with_(flow_rate=0.022)
+    # steady: on the speed-torque line at the mean pressure's torque
+    assert a["omega_motor_mean"] == pytest.approx(m.speed(m.a * a["motor_dp_mean"]), rel=1e-6)

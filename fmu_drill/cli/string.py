@@ -251,6 +251,7 @@ def run_run(args) -> int:
         DrillingSystem,
         drilling_metrics,
         first_mode_hz,
+        motor_metrics,
         run_window,
     )
     from ..physics.string import load_string_preset
@@ -309,7 +310,7 @@ def run_run(args) -> int:
                "setpoint_unit": "m/h" if ad.mode == "rop" else "N",
                "block_velocity_end": sys_.block_velocity, "wob_max": ad.wob_max},
            "real_time_factor": t_end / res.wall_time if res.wall_time > 0 else math.inf,
-           **motor_summary(motor, res)}
+           **motor_metrics(motor, res)}
     if args.plot:
         from ..plotting.string import plot_string_system
 
@@ -324,24 +325,6 @@ def run_run(args) -> int:
     else:
         print_table({k: ("" if v is None else v) for k, v in out.items()})
     return 0
-
-
-def motor_summary(motor, res) -> dict:
-    """The motor's figures of a run (second half): ssi_string_bottom (the SSI of the string's
-    bottom speed, the stator's), motor_dp_mean, motor_dp_max [Pa], omega_motor_mean [rad/s],
-    flow_rate [m3/s], stall_torque [N m]; {"motor": None} without a motor."""
-    import numpy as np
-
-    if motor is None:
-        return {"motor": None}
-    k = int(0.5 * (res.t.size - 1))
-    w = res["omega_string_bottom"][k:]
-    dp = res["motor_dp"][k:]
-    mw = float(w.mean())
-    return {"motor": "on", "flow_rate": motor.flow_rate, "stall_torque": motor.stall_torque,
-            "ssi_string_bottom": float(np.ptp(w) / (2 * mw)) if mw > 0 else math.inf,
-            "motor_dp_mean": float(dp.mean()), "motor_dp_max": float(dp.max()),
-            "omega_motor_mean": float(res["omega_motor"][k:].mean())}
 
 
 PROCEDURE_CONFLICTS = ("rpm", "wob", "autodriller", "wob_max")

@@ -38,6 +38,7 @@ from ..numerics.drilling_system import (
     SystemResult,
     drilling_metrics,
     first_mode_hz,
+    motor_metrics,
     preset_system,
 )
 from ..physics.laws.rgd import AIR, AIRSTICK
@@ -299,7 +300,8 @@ def cosimulate_string(preset: str | StringPreset = "well-3km", controller: str =
         res = m.run(t_end, step, progress=progress, record_every=record_every, keep=keep)
         ds = m.fmus["drillstring"]
         work = float(ds.call("getReal", [ds.vr("friction_work")])[0])
-    met = drilling_metrics(as_system_result(res), bitp.a)
+    rec = as_system_result(res)
+    met = {**drilling_metrics(rec, bitp.a), **motor_metrics(motor, rec)}
     f1 = first_mode_hz(p.string, end_inertia=bitp.I)
     w = p.well
     summary = {"controller": controller, "preset": p.name,

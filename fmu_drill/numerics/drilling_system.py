@@ -484,6 +484,23 @@ def drilling_metrics(res: SystemResult, a: float, settle: float = 0.5) -> dict:
             "torque_range": float(tq.max() - tq.min())}
 
 
-__all__ = ["DrillingSystem", "SystemResult", "drilling_metrics", "first_mode_hz", "RECORD",
-           "MOTOR_RECORD",
+def motor_metrics(motor: MotorParams | None, res: SystemResult, settle: float = 0.5) -> dict:
+    """The motor's figures over the last ``1 - settle`` of a run: ssi_string_bottom (the SSI
+    of the string's bottom speed, the stator's), motor_dp_mean, motor_dp_max [Pa],
+    omega_motor_mean [rad/s], flow_rate [m3/s], stall_torque [N m]; {"motor": None} without
+    a motor."""
+    if motor is None:
+        return {"motor": None}
+    k = int(settle * (res.t.size - 1))
+    w = res["omega_string_bottom"][k:]
+    dp = res["motor_dp"][k:]
+    mw = float(np.mean(w))
+    return {"motor": "on", "flow_rate": motor.flow_rate, "stall_torque": motor.stall_torque,
+            "ssi_string_bottom": float(np.ptp(w) / (2 * mw)) if mw > 0 else math.inf,
+            "motor_dp_mean": float(np.mean(dp)), "motor_dp_max": float(np.max(dp)),
+            "omega_motor_mean": float(np.mean(res["omega_motor"][k:]))}
+
+
+__all__ = ["DrillingSystem", "motor_metrics", "SystemResult", "drilling_metrics",
+           "first_mode_hz", "RECORD", "MOTOR_RECORD",
            "preset_system", "run_window"]
