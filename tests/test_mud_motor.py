@@ -26,6 +26,7 @@ from fmu_drill.cosim.string_system import (
 )
 from fmu_drill.errors import ParameterError
 from fmu_drill.numerics.drilling_system import DrillingSystem
+from fmu_drill.physics.coupled import STUCK_MODES
 from fmu_drill.physics.mud_motor import M_P, M_TL, M_W, MotorParams, motor_step
 from fmu_drill.physics.string import load_string_preset
 
@@ -142,7 +143,7 @@ def test_the_in_process_system_starts_steady_with_the_motor():
 
 def test_the_motor_isolates_the_bit_from_the_strings_stick_slip():
     """well-3km at 40 rpm, 60 kN, the stiff PI, perturbed bit, 40 s: without the motor the
-    bit sticks and slips (SSI at the bit 5.0, stuck 16 % of the time, the surface torque
+    bit sticks and slips (SSI at the bit 5.0, stuck 67 % of the time, the surface torque
     swinging 27 kN m); with it the bit turns smoothly (SSI at the bit 0.041, never stuck) at
     the surface speed plus the motor's, the surface torque swings 0.43 kN m."""
     out = {}
@@ -152,11 +153,11 @@ def test_the_motor_isolates_the_bit_from_the_strings_stick_slip():
         r = s.run(40.0, record_every=10)
         k = r.t.size // 2
         w = r["omega_bit"][k:]
-        out[motor] = (np.ptp(w) / (2 * np.mean(w)), np.mean(np.isin(r["mode"][k:], (1, 3))),
+        out[motor] = (np.ptp(w) / (2 * np.mean(w)), np.mean(np.isin(r["mode"][k:], STUCK_MODES)),
                       np.ptp(r["torque_top"][k:]), np.ptp(r["omega_top"][k:]))
     print("SSI at the bit, stick fraction, surface torque and speed ranges:", out)
     bare, motor = out[None], out[True]
-    assert bare[0] > 2.0 and bare[1] > 0.05  # stick-slip
+    assert bare[0] > 2.0 and bare[1] > 0.3  # stick-slip
     assert motor[0] < 0.1 and motor[1] == 0.0  # the bit isolated
     assert motor[2] < 0.1 * bare[2] and motor[3] < 0.1 * bare[3]
 
