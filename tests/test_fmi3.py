@@ -382,7 +382,8 @@ def test_state_save_restore_in_memory_and_serialised(fmus3, name):
 
 def test_the_fmi3_ssp_files_are_schema_valid_and_name_the_fmi3_fmus(fmus3, tmp_path):
     files = write_fmi3_ssps(tmp_path, _dir(fmus3))
-    assert set(files) == {"DrillingSystem", "StringDrillingSystem", "StringOffBottomSystem"}
+    assert set(files) == {"DrillingSystem", "StringDrillingSystem", "StringOffBottomSystem",
+                          "StringMotorSystem"}
     for name, path in files.items():
         with zipfile.ZipFile(path) as z:
             ssd = z.read("SystemStructure.ssd")
@@ -400,9 +401,9 @@ def test_cli_build_fmi3_and_refuses_another_version(tmp_path):
                         str(out)], capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [fmu_file(n) for n in NAMES] + ["DrillingSystem_fmi3.ssp",
-                                        "StringDrillingSystem_fmi3.ssp",
-                                        "StringOffBottomSystem_fmi3.ssp"])
+        [fmu_file(n) for n in (*NAMES, "MudMotor")] + [
+            "DrillingSystem_fmi3.ssp", "StringDrillingSystem_fmi3.ssp",
+            "StringOffBottomSystem_fmi3.ssp", "StringMotorSystem_fmi3.ssp"])
     for v in ("1", "4", "2.0", "three"):
         r = subprocess.run([sys.executable, "-m", "fmu_drill", "build", "--fmi", v, "--out",
                             str(tmp_path / "no")], capture_output=True, text=True, timeout=300)
@@ -497,4 +498,4 @@ def test_each_fmi3_script_is_rendered_with_its_own_names(fmus3):
         assert "resources/pythonfmu/fmi2slave.py" in names
         assert f"binaries/x86_64-linux/{name}_pythonfmu3.so" in names  # the guard in front
         seen.add((module, runtime))
-    assert len(seen) == 3
+    assert len(seen) == len(SLAVES)

@@ -95,7 +95,7 @@ def test_each_fmu_script_is_the_template_rendered_with_its_own_names(fmus):
         assert f"class {name}(_slave_base()):" in script
         assert f'if "{name}" in globals():' in script  # the class of the first import reused
         seen.add((module, spec.runtime(name)))
-    assert len({m for m, _ in seen}) == len({r for _, r in seen}) == len(fmus) == 3
+    assert len({m for m, _ in seen}) == len({r for _, r in seen}) == len(fmus) == len(build.SLAVES)
 
 
 def _tree(tmp_path: Path, files: dict[str, str]) -> Path:

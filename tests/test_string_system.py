@@ -137,7 +137,8 @@ def test_presets_lists_the_strings_with_their_length(capsys):
     out = json.loads(capsys.readouterr().out)
     strings = {p["name"]: p["length"] for p in out["presets"] if p["kind"] == "string"}
     assert strings == {"well-2km": 2000.0, "well-3km": 3000.0, "well-5km": 5000.0,
-                       "well-j-2500": 2500.0, "well-3d-3000": 3000.0, "well-h-3000": 3000.0}
+                       "well-j-2500": 2500.0, "well-3d-3000": 3000.0, "well-h-3000": 3000.0,
+                       "well-3km-motor": 3000.0}
 
 
 # -- one call of the loop for a run against one call per step --------------------------------
