@@ -27,7 +27,7 @@ from fmu_drill.cosim.string_system import (
 from fmu_drill.errors import ParameterError
 from fmu_drill.numerics.drilling_system import DrillingSystem
 from fmu_drill.physics.coupled import STUCK_MODES
-from fmu_drill.physics.mud_motor import M_P, M_TL, M_W, MotorParams, motor_step
+from fmu_drill.physics.mud_motor import M_H, M_P, M_TL, M_W, MotorParams, motor_step
 from fmu_drill.physics.string import load_string_preset
 
 H = 1e-3
@@ -378,3 +378,26 @@ def test_string_run_and_cosim_string_run_the_motor_alike(fmus, capsys):
     m = load_string_preset("well-3km-motor").motor.with_(flow_rate=0.022)
     # steady: on the speed-torque line at the mean pressure's torque
     assert a["omega_motor_mean"] == pytest.approx(m.speed(m.a * a["motor_dp_mean"]), rel=1e-6)
+
+
+def test_fmu_takes_a_changed_step_size_exactly(fmus):
+    """The FMU's propagators follow the communication step: steps of 1, 0.5, 0.25 and 2 ms give
+    the motor's own steps of those sizes (the same function, numba off) to round-off."""
+    f, vr = _open(fmus["MudMotor"], {"omega_rotor_init": 18.0, "dp_init": 1.3e6,
+                                     "torque_load": 2500.0, "omega_stator": 6.0})
+    f.exitInitializationMode()
+    mo = M.record(H, 18.0, 1.3e6, 2500.0, 6.0)
+    t = 0.0
+    for h in [1e-3] * 5 + [5e-4] * 4 + [2.5e-4] * 8 + [2e-3] * 3:
+        f.doStep(t, h)
+        t += h
+        if h != mo[M_H]:  # a new step size, the state kept
+            new = M.record(h, mo[M_W], mo[M_P], 0.0)
+            new[M_W:] = mo[M_W:]
+            mo = new
+        motor_step(mo, 6.0, 2500.0)
+        got = f.getReal([vr["omega_rotor"], vr["dp"]])
+        assert got[0] == pytest.approx(mo[M_W], rel=1e-13)
+        assert got[1] == pytest.approx(mo[M_P], rel=1e-13)
+    f.terminate()
+    f.freeInstance()

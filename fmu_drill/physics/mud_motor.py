@@ -127,11 +127,6 @@ class MotorParams:
             return 0.0
         return max(0.0, (self.flow_rate - self.leakage * dp) / self.b)
 
-    def steady(self, torque: float) -> tuple[float, float]:
-        """(motor speed [rad/s], dp [Pa]) of steady running at ``torque`` [N m] (beyond the
-        stall torque: speed 0 and dp = torque / a, the start of a stall)."""
-        return self.speed(torque), torque / self.a
-
     def record(self, h: float, omega_r: float, dp: float, t_load: float,
                omega_s: float = 0.0) -> np.ndarray:
         """The record MO for communication step ``h`` [s] and the state (omega_r [rad/s],
