@@ -257,7 +257,7 @@ def _motor_starts(rpm=50.0, perturbation=0.3):
 
 def test_four_fmus_equal_the_in_process_system(fmus):
     """Same models, same Gauss-Seidel order (TopDrive, DrillString, MudMotor, DrillBit):
-    every compared column agrees to 1e-11 of its size over 2 s (measured 2e-13)."""
+    every compared column agrees to 2e-12 of its size over 2 s (measured 1.8e-13)."""
     st, s = _motor_starts()
     with make_string_master(st, fmus["DrillString"].parent) as m:
         r = m.run(2.0, H)
@@ -270,7 +270,7 @@ def test_four_fmus_equal_the_in_process_system(fmus):
         scale = np.max(np.abs(ref[col]))
         err = np.max(np.abs(r[var] - ref[col])) / scale
         worst = max(worst, err)
-        assert err <= 1e-11, col
+        assert err <= 2e-12, col
     assert np.ptp(ref["omega_bit"]) > 0.1 and np.ptp(ref["motor_dp"]) > 1e5
     print(f"four FMUs = in process to {worst:.2g} of the size")
 

@@ -71,22 +71,29 @@ class MudMotorSlave(FmuSlave):
     def _create(self) -> None:
         self.params = MotorParams(**{k: float(self[k]) for k in _PARAMS},
                                   flow_rate=float(self["flow_rate"]))
-        self.core = self.params.record(1e-3, float(self["omega_rotor_init"]),
-                                       float(self["dp_init"]), float(self["torque_load"]),
-                                       float(self["omega_stator"]))
+        self._use(self.params.record(1e-3, float(self["omega_rotor_init"]),
+                                     float(self["dp_init"]), float(self["torque_load"]),
+                                     float(self["omega_stator"])))
         vr = self._vr
         self._vr_in = (vr["flow_rate"], vr["omega_stator"], vr["torque_load"])
         self._vr_out = (vr["omega_rotor"], vr["torque_stator"], vr["dp"], vr["omega_motor"])
 
+    def _use(self, record: np.ndarray) -> None:
+        """The record as the core; the step works on a memoryview of it (its elements are
+        Python floats: 1.3 us a step against 3.5 with numpy scalars), the same function."""
+        self.core = record
+        self._m = memoryview(record)
+
     def _step(self, t_end: float) -> str | None:
-        mo = self.core
+        mo = self._m
         h = t_end - self.time
         # a new step size: its propagators, the state kept (1e-9: the round-off of t_end -
         # time at a large t is not a new step)
         if abs(h - mo[M_H]) > 1e-9 * h:
             new = self.params.record(h, mo[M_W], mo[M_P], 0.0)
-            new[M_W:] = mo[M_W:]
-            self.core = mo = new
+            new[M_W:] = self.core[M_W:]
+            self._use(new)
+            mo = self._m
         mv = self._mv
         q, ws, tl = self._vr_in
         mo[M_Q] = mv[q]
@@ -94,7 +101,7 @@ class MudMotorSlave(FmuSlave):
         return None
 
     def _outputs(self) -> None:
-        mo, vals = self.core, self._mv
+        mo, vals = self._m, self._mv
         a, b, c, d = self._vr_out
         vals[a] = mo[M_W]
         vals[b] = motor_torque(mo)
@@ -105,7 +112,7 @@ class MudMotorSlave(FmuSlave):
         return self.core.copy()
 
     def _core_set_state(self, s) -> None:
-        self.core = np.array(s, dtype=float)
+        self._use(np.array(s, dtype=float))
 
     def _core_to_bytes(self) -> bytes:
         return self.core.astype("<f8").tobytes()
@@ -113,7 +120,7 @@ class MudMotorSlave(FmuSlave):
     def _core_from_bytes(self, b: bytes) -> None:
         if len(b) != 8 * N_MO:
             raise ValueError(f"a MudMotor state holds {8 * N_MO} bytes, not {len(b)}")
-        self.core = np.frombuffer(b, dtype="<f8").astype(float)
+        self._use(np.frombuffer(b, dtype="<f8").astype(float))
 
 
 __all__ = ["MudMotorSlave", "VARIABLES"]
