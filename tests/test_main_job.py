@@ -38,6 +38,7 @@ def test_fmu_drill_run_writes_every_stage_figures_and_summary(tmp_path):
     assert job.coupled.presets["anti-resonance"]["regime"] == "anti-resonance"
     assert all(v == "No problems found" for v in job.fmu.validation.values())
     assert (out / "fmus" / "DrillBit.fmu").is_file() and (out / "summary.md").is_file()
+    assert "MudMotor.fmu" in job.fmu.validation and (out / "motor_system.ssp").is_file()
     assert job.regimes.failed == 0 and (out / "regime_map.png").is_file()
     ct = job.continuation
     assert abs(ct.threshold_tau - 10.82711) < 5e-6  # (the threshold curve has a time budget)

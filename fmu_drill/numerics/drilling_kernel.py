@@ -8,7 +8,10 @@ bit's top-speed input from the string's bottom speed, the axial string with the 
 velocity of the last step and the bit's weight from the force of its lowest cell
 (``coupled_kernel.set_weight``), the bit (``coupled_kernel.advance``), then the bit's torque
 and axial velocity into the strings (``drillbit_model.output_row``) and the string's new top
-torque; it records every ``every``-th step. :class:`.drilling_system.DrillingSystem` calls
+torque; with a mud motor (``IS[I_MOTOR]``, its record MO: :mod:`fmu_drill.physics.mud_motor`)
+the motor steps after the strings with the string's bottom speed, the bit takes the rotor's
+speed, and the string's bottom takes the motor's torque instead of the bit's; it records
+every ``every``-th step. :class:`.drilling_system.DrillingSystem` calls
 that loop for a whole run (``run``) and for one step (``step_once``, and
 ``run(..., fused=False)`` step by step), so the coupling exists once.
 

@@ -25,7 +25,14 @@ that communication step's bit advance (flushing, growing, raising) and the loop 
 three-FMU system (:mod:`fmu_drill.cosim.string_system`) runs the same models through FMI with
 the same order; numba is never used inside an FMU.
 
-Metrics (MODEL.md section 7) over the settled part: :func:`drilling_metrics`.
+With a mud motor (``motor=MotorParams(...)``, a preset's ``[motor]`` table;
+:mod:`fmu_drill.physics.mud_motor`, docs/motor.md) the motor sits between the string's
+bottom and the bit: the string's bottom speed drives its stator, its rotor speed is the bit's
+top speed, the bit's string torque loads the rotor and the motor's reactive torque the
+string's bottom (the order of the four-FMU master: top drive, string, motor, bit).
+
+Metrics (MODEL.md section 7) over the settled part: :func:`drilling_metrics`; the motor's:
+:func:`motor_metrics`.
 """
 
 from __future__ import annotations

@@ -216,6 +216,7 @@ def stage_string(out: Path) -> StringResult:
 
     from ..cosim.string_system import (
         FMUS,
+        MOTOR_FMUS,
         as_system_result,
         cosimulate_string,
         string_starts,
@@ -263,6 +264,9 @@ def stage_string(out: Path) -> StringResult:
     plot_string_system(as_system_result(r), out / "string_cosim_stiff.png",
                        title=f"stiff PI, {preset.name}, {worst['rpm']:g} rpm (three FMUs)")
     write_string_ssp(out / "string_system.ssp", string_starts(preset, "softspeed"), fmus)
+    mp = load_string_preset("well-3km-motor")  # the four FMUs (docs/motor.md)
+    write_string_ssp(out / "motor_system.ssp", string_starts(mp, "softspeed", motor=mp.motor),
+                     fmu_dir(out / "fmus", MOTOR_FMUS))
     tuning = list(FREQS).index(0.2)
     return StringResult(
         preset.name, {c: d["max_abs_difference"] for c, d in reflection.items()},
