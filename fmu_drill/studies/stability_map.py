@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import time
 from dataclasses import dataclass, field, replace
 
@@ -150,20 +149,15 @@ def row(spec: MapSpec, j: int) -> list[dict]:
     return [point(spec, xv, spec.ys[j]) for xv in spec.xs]
 
 
-_SIGNALS = {signal.SIGINT, signal.SIGTERM}
-
-
 def _init_worker(parent: int) -> None:
     """A map worker: Ctrl-C and SIGTERM are the parent's (it terminates the pool); the
     worker ends with its parent (as the sweep's, :func:`.sweep_pool.die_with_parent`)."""
-    # the signals first: a SIGTERM while the import below runs would otherwise run the
-    # parent's handler inherited by the fork (a traceback in the worker)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    # (blocked by the parent from before the fork to here: one sent meanwhile acts now)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
-    from .sweep_pool import die_with_parent
+    # the signals first (blocked by the parent since before the fork, so that a SIGTERM
+    # meanwhile never runs the command line's handler inherited by the fork; one sent
+    # meanwhile acts now); sweep_pool is imported already, in the parent
+    from .sweep_pool import die_with_parent, worker_signals
 
+    worker_signals()
     die_with_parent(parent)
 
 
@@ -185,11 +179,10 @@ def stability_map(spec: MapSpec, workers: int = 1, scheduler: str | None = None)
 
         # Pool's exit terminates the workers: Ctrl-C or an error leaves none running. The
         # signals are blocked while it forks them, until each worker's handlers are its own
-        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
-        try:
+        from .sweep_pool import signals_blocked
+
+        with signals_blocked():
             pool = mp.get_context("fork").Pool(min(workers, ny), _init_worker, (os.getpid(),))
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         with pool:
             res = pool.starmap_async(row, [(spec, j) for j in range(ny)], chunksize=1)
             while not res.ready():  # short waits: Ctrl-C and SIGTERM are seen at once

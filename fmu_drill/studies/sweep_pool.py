@@ -18,7 +18,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterable, Iterator, Sequence
-from contextlib import ExitStack
+from contextlib import ExitStack, contextmanager
 
 from .sweep_models import SweepSpec, run_point, warm
 
@@ -57,9 +57,36 @@ def die_with_parent(parent: int, use_prctl: bool = True) -> bool:
     return armed
 
 
+_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextmanager
+def signals_blocked():
+    """SIGINT and SIGTERM blocked in this thread while the block runs, and in the processes
+    it forks until their initializer has set its handlers (:func:`worker_signals`): a signal
+    sent meanwhile waits instead of running the command line's handler in a fresh fork."""
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def worker_signals() -> None:
+    """A pool worker's signals: Ctrl-C is the parent's (it stops the pool), SIGTERM the
+    default (not the command line's handler: die); then unblocked (:func:`signals_blocked`:
+    one sent since the fork acts now)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+
+
 def _init_worker(parent: int, close_fds: tuple[int, ...]) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C: the parent stops the pool
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the command line's handler: die
+    worker_signals()
     for fd in close_fds:  # e.g. the sweep file's lock: held by the parent alone
         try:
             os.close(fd)
@@ -101,7 +128,8 @@ def _stream(ex, spec, points, todo: Iterator[int], pending: set, size: int
         for i in itertools.islice(todo, size - len(pending)):
             pending.add(ex.submit(run_point, spec, i, points[i]))
 
-    fill()
+    with signals_blocked():  # the first submit forks the workers (the fork context)
+        fill()
     while pending:
         done, _ = wait(pending, return_when=FIRST_COMPLETED)
         pending.difference_update(done)
