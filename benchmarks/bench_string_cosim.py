@@ -142,13 +142,11 @@ def well_runs(fmus: dict, a) -> dict:
 def contact_faces(preset: str) -> int:
     """The faces the face pass steps in both families of ``preset``'s string (from the
     first face in contact down: string_friction.first_contact), as the FMU builds them."""
-    from fmu_drill.numerics import string_friction as SF
     from fmu_drill.numerics.drilling_system import DrillingSystem
+    from fmu_drill.numerics.string_wall import faces_stepped
     from fmu_drill.physics.string import load_string_preset
 
-    s = DrillingSystem.from_preset(load_string_preset(preset))
-    return sum(m.n - int(m.cell_params[SF.CP_MAP, 0]) for m in (s.strings.torsion,
-                                                                  s.strings.axial))
+    return faces_stepped(DrillingSystem.from_preset(load_string_preset(preset)).strings)
 
 
 def report_well(w: dict, a) -> None:

@@ -26,7 +26,7 @@ import numpy as np
 from fmu_drill.numerics import string_friction as SF
 from fmu_drill.numerics.drilling_system import DrillingSystem, drilling_metrics
 from fmu_drill.numerics.string_kernel import StringModel
-from fmu_drill.numerics.string_wall import face_loads
+from fmu_drill.numerics.string_wall import face_loads, faces_stepped
 from fmu_drill.physics.string import load_string_preset
 from fmu_drill.physics.torque_drag import torque_drag
 from fmu_drill.physics.well import Well
@@ -66,8 +66,7 @@ def system(t_end: float, rounds: int) -> None:
             best[name] = min(best.get(name, np.inf), time.process_time() - t)
     strings = DrillingSystem.from_preset(p).strings
     cells = strings.cells
-    contact = sum(m.n - int(m.cell_params[SF.CP_MAP, 0]) for m in (strings.torsion,
-                                                                     strings.axial))
+    contact = faces_stepped(strings)
     rf, rn = t_end / best["friction"], t_end / best["none"]
     cost = (best["friction"] - best["none"]) / (t_end / 1e-3)
     print(f"J well on bottom, SoftSpeed 60 rpm, cells {cells}: with wall friction {rf:.0f}x "

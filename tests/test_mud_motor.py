@@ -14,6 +14,7 @@ from cli_checks import run_cli
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
+from libcosim_rows import libcosim_rows
 from test_fmu_build import built_fmus
 
 from fmu_drill.cosim.ssp_schema import check_ssd
@@ -278,9 +279,6 @@ def test_four_fmus_equal_the_in_process_system(fmus):
 def test_the_ssp_file_is_valid_and_libcosim_runs_it(fmus, tmp_path):
     import zipfile
 
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimObserver import CosimObserver
-
     n = 300
     st, _ = _motor_starts(60.0, 1.0)
     ssp = write_string_ssp(tmp_path / "motor.ssp", st, fmus["DrillString"].parent,
@@ -288,23 +286,14 @@ def test_the_ssp_file_is_valid_and_libcosim_runs_it(fmus, tmp_path):
     with zipfile.ZipFile(ssp) as z:
         check_ssd(z.read("SystemStructure.ssd").decode())
         assert "resources/MudMotor.fmu" in z.namelist()
-    ex = CosimExecution.from_ssp_file(str(ssp), step_size=1_000_000)
-    slaves = {s.name.decode(): s.index for s in ex.slave_infos()}
-    obs = CosimObserver.create_last_value()
-    ex.add_observer(obs)
     names = [("drillbit", "omega_bit"), ("mudmotor", "dp"), ("mudmotor", "omega_rotor"),
              ("drillstring", "torque_top")]
-    refs = {k: {v.name.decode(): v.reference for v in ex.slave_variables(i)}
-            for k, i in slaves.items()}
-    got = []
-    for _ in range(n):
-        ex.step()
-        got.append([obs.last_real_values(slaves[i], [refs[i][v]])[0] for i, v in names])
+    got = libcosim_rows(ssp, names, n, H)
     with make_string_master(st, fmus["DrillString"].parent, algorithm="jacobi",
                             record=RECORD + ["mudmotor.omega_rotor"]) as m:
         r = m.run(n * H, H)
     ref = np.column_stack([r[f"{i}.{v}"][1:] for i, v in names])
-    np.testing.assert_allclose(np.array(got), ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
     assert np.ptp(ref[:, 1]) > 1e4
 
 

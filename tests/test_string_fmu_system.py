@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from libcosim_rows import libcosim_rows
 from test_fmu_build import built_fmus
 
 from fmu_drill.cosim.master import FmuSpec, Master
@@ -63,29 +64,17 @@ def test_fmu_system_equals_the_in_process_system(fmus):
 
 
 def test_libcosim_runs_the_ssp_file_with_the_fmpy_masters_results(fmus, tmp_path):
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimObserver import CosimObserver
-
     n = 400
     st = string_starts("well-2km", "softspeed")
     st["drillbit"]["perturbation"] = 1.0
     ssp = write_string_ssp(tmp_path / "string.ssp", st, _dir(fmus), t_end=n * H)
-    ex = CosimExecution.from_ssp_file(str(ssp), step_size=1_000_000)
-    slaves = {s.name.decode(): s.index for s in ex.slave_infos()}
-    obs = CosimObserver.create_last_value()
-    ex.add_observer(obs)
     names = [("drillbit", "omega_bit"), ("drillstring", "torque_top"),
              ("drillstring", "omega_bottom"), ("topdrive", "omega_top")]
-    refs = {k: {v.name.decode(): v.reference for v in ex.slave_variables(i)}
-            for k, i in slaves.items()}
-    got = []
-    for _ in range(n):
-        ex.step()
-        got.append([obs.last_real_values(slaves[i], [refs[i][v]])[0] for i, v in names])
+    got = libcosim_rows(ssp, names, n, H)
     with make_string_master(st, _dir(fmus), algorithm="jacobi") as m:
         r = m.run(n * H, H)
     ref = np.column_stack([r[f"{i}.{v}"][1:] for i, v in names])
-    np.testing.assert_allclose(np.array(got), ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
     assert np.ptp(ref[:, 0]) > 1e-2
 
 

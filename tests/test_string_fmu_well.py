@@ -13,6 +13,7 @@ import pytest
 from cli_checks import assert_one_line, run_cli
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
+from libcosim_rows import libcosim_rows
 from test_fmu_build import built_fmus
 from test_string_fmu import _close, _open
 
@@ -161,9 +162,6 @@ def test_ssp_of_the_j_well_in_cosim_ssp_and_libcosim(fmus, tmp_path, capsys):
     """write_string_ssp of the J well (its survey and friction among the parameters) runs in
     `cosim --ssp` (= the fmpy master, Gauss-Seidel, bit for bit) and in libcosim (= the
     fmpy master, Jacobi, to 1e-12)."""
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimObserver import CosimObserver
-
     n = 400
     st = string_starts(J, "softspeed")
     st["drillbit"]["perturbation"] = 1.0
@@ -177,23 +175,14 @@ def test_ssp_of_the_j_well_in_cosim_ssp_and_libcosim(fmus, tmp_path, capsys):
     for _, var in COLS:
         assert np.array_equal(got[var.replace(".", "__")], ref[var]), var
     assert np.ptp(ref["drillbit.omega_bit"]) > 1e-2
-    ex = CosimExecution.from_ssp_file(str(ssp), step_size=1_000_000)
-    slaves = {s.name.decode(): s.index for s in ex.slave_infos()}
-    obs = CosimObserver.create_last_value()
-    ex.add_observer(obs)
     names = [("drillbit", "omega_bit"), ("drillstring", "torque_top"),
              ("drillstring", "friction_work"), ("topdrive", "omega_top")]
-    refs = {k: {v.name.decode(): v.reference for v in ex.slave_variables(i)}
-            for k, i in slaves.items()}
-    rows = []
-    for _ in range(n):
-        ex.step()
-        rows.append([obs.last_real_values(slaves[i], [refs[i][v]])[0] for i, v in names])
+    rows = libcosim_rows(ssp, names, n, H)
     with make_string_master(st, _dir(fmus), algorithm="jacobi",
                             record=[f"{i}.{v}" for i, v in names]) as m:
         rj = m.run(n * H, H)
     want = np.column_stack([rj[f"{i}.{v}"][1:] for i, v in names])
-    np.testing.assert_allclose(np.array(rows), want, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(rows, want, rtol=1e-12, atol=1e-12)
     assert want[-1, 2] > 1e3  # the wall friction is on in libcosim too
 
 

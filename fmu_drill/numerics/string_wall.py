@@ -32,7 +32,7 @@ from ..physics.string import StringPreset
 from ..physics.torque_drag import static_normal_force
 from . import string_friction as SF
 from .string_kernel import DrillStringModel, StringModel
-from .string_stepper import BOT_TORQUE
+from .string_stepper import BOT_TORQUE, I_FRIC
 
 
 def true_depth(model: StringModel, x) -> np.ndarray:
@@ -159,6 +159,14 @@ class WallContact:
                           self.friction_dynamic, self.stribeck_speed, self.lumped_length)
 
 
+def faces_stepped(strings: DrillStringModel) -> int:
+    """The faces the wall friction's pass steps in both families (each from its first face
+    in contact down: :func:`.string_friction.first_contact`); 0 without friction."""
+    return sum(m.n - int(m.cell_params[SF.CP_MAP, 0]) for m in (strings.torsion,
+                                                                  strings.axial)
+               if m.friction and m.I[I_FRIC])
+
+
 def _nearest(md_other: np.ndarray, md: np.ndarray) -> np.ndarray:
     """Index of the face of the other family (faces 1 .. n-1) nearest to each depth; 0 when
     the other family has no interior face."""
@@ -199,4 +207,4 @@ def along_hole_weight(preset: StringPreset) -> float:
 
 
 __all__ = ["well_contact", "along_hole_weight", "WallContact", "true_depth", "face_spans",
-           "face_loads", "face_depths", "set_wall_friction"]
+           "face_loads", "face_depths", "set_wall_friction", "faces_stepped"]
