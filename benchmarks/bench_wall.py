@@ -23,7 +23,9 @@ import time
 
 import numpy as np
 
+from fmu_drill.jit import njit
 from fmu_drill.numerics import string_friction as SF
+from fmu_drill.numerics import string_stepper as W
 from fmu_drill.numerics.drilling_system import DrillingSystem, drilling_metrics
 from fmu_drill.numerics.string_kernel import StringModel
 from fmu_drill.numerics.string_wall import face_loads, faces_stepped
@@ -98,6 +100,51 @@ def off_bottom(rounds: int) -> None:
           f"(break-off torque {ts:.0f} N m), ratio {swing / est:.2f}")
 
 
+@njit(numpy_errors=True, nrt=False)
+def _loop_alone(A, B, CAPS, CAPD, Wv, FF, VO, reps):
+    """The face pass's Coulomb loop (string_friction._run) over one run, ``reps`` times."""
+    work = 0.0
+    for _ in range(reps):
+        work += SF._run(A, B, CAPS, CAPD, Wv, FF, VO, A.size, 0.5, 0.5, 2.0, 0.5, 0.0635,
+                        1.0, 0.0, 1.0)
+    return work
+
+
+@njit(nrt=False)
+def _exchange_alone(Ft, It, Fa, Ia, reps):  # noqa: E741
+    for _ in range(reps):
+        W.exchange_lines(Ft, It, Fa, Ia)
+
+
+def floor(rounds: int) -> None:
+    rng = np.random.default_rng(1)
+    m, reps = 304, 20000
+    # sliding faces (speeds of either sign, the other family's speed nonzero), the capacity
+    # above or below the free force: both branches of every select
+    args = [rng.normal(size=m), rng.normal(size=m), np.full(m, 0.3), np.full(m, 0.2),
+            rng.normal(size=m), np.zeros(m), 0.1 * rng.normal(size=m)]
+    _loop_alone(*args, 10)
+    s = DrillingSystem.from_preset("well-j-2500", controller="softspeed", rpm=60.0)
+    s.run(1.0)
+    st = s.strings
+    lines = (st.torsion.F.copy(), st.torsion.I.copy(), st.axial.F.copy(), st.axial.I.copy())
+    _exchange_alone(*lines, 10)
+    best_loop = best_x = np.inf
+    for _ in range(rounds):
+        t = time.process_time()
+        _loop_alone(*args, reps)
+        best_loop = min(best_loop, (time.process_time() - t) / reps / m)
+        t = time.process_time()
+        _exchange_alone(*lines, reps)
+        best_x = min(best_x, (time.process_time() - t) / reps)
+    contact = faces_stepped(st)
+    print(f"floor: the Coulomb loop alone {best_loop * 1e9:.2f} ns per face (one run of {m}); "
+          f"the exchange alone {best_x * 1e6:.2f} us a step ({best_x * 1e9 / contact:.2f} ns "
+          f"per face in contact); J well, {contact} faces: "
+          f"{(best_loop * contact + best_x) * 1e6:.2f} us a step at the least (400x real "
+          f"time at 1 ms leaves 2.5 us a step for everything)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=20.0)
@@ -106,6 +153,7 @@ def main() -> None:
     stepper(a.rounds)
     system(a.t_end, a.rounds)
     off_bottom(max(1, a.rounds - 2))
+    floor(a.rounds)
 
 
 if __name__ == "__main__":

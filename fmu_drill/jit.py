@@ -75,20 +75,26 @@ def _renamed(fn, namespace: dict, qualname: str):
     return g
 
 
-def njit(fn=None, *, inline: bool = False, numpy_errors: bool = False):
+def njit(fn=None, *, inline: bool = False, numpy_errors: bool = False, nrt: bool = True):
     """Compile ``fn`` with numba (cached on disk) when available, else return it unchanged.
 
     ``@njit(inline=True)``: numba inlines the function into every compiled caller (in its
     IR: the same operations, no call). For a small function that a hot loop calls several
     times a step with arrays: each call of a compiled function that is not inlined passes its
     arrays with reference-count calls (the delay solve of the coupled kernel: 1.0 -> 0.8 us a
-    step, docs/coupled-model.md section 7)."""
+    step, docs/coupled-model.md section 7).
+
+    ``@njit(nrt=False)``: without numba's reference counting (as :func:`instantiate`), for a
+    function that works in place on arrays its caller owns and takes views of them (slices,
+    reshapes): each view would otherwise cost an atomic ``NRT_incref``/``NRT_decref`` pair.
+    Such a function must not allocate an array (numba refuses to compile that) nor return one
+    (tests/test_jit_nrt.py checks every compiled signature through :data:`NO_NRT`)."""
     if fn is None:
-        return lambda f: njit(f, inline=inline, numpy_errors=numpy_errors)
+        return lambda f: njit(f, inline=inline, numpy_errors=numpy_errors, nrt=nrt)
     if _numba is None or os.environ.get("FMU_DRILL_NO_NUMBA", "").strip() not in ("", "0"):
         return fn  # (read at each decoration too: a law plugin imported inside an FMU)
     return _compile(_renamed(fn, fn.__globals__, f"{fn.__qualname__}__k{kernel_key()}"),
-                    inline, numpy_errors)
+                    inline, numpy_errors, nrt)
 
 
 NO_NRT: list = []

@@ -1,4 +1,5 @@
-"""The template instances compiled without reference counting (fmu_drill/jit.py, instantiate).
+"""The functions compiled without reference counting (fmu_drill/jit.py: the template
+instances of ``instantiate``, and the string stepper's and the fused loop's ``njit(nrt=False)``).
 
 numba's ``_nrt=False`` drops the reference counts of the arrays a function passes around,
 which is safe only while the function neither allocates an array (numba refuses to compile
@@ -35,6 +36,15 @@ COLD = textwrap.dedent("""
     AxialIntegrator(AxialParams(4.5, 10.0, 1.0), MethodOptions(h=0.01)).advance(5.0)
     CoupledIntegrator(as_dimensionless(load_preset("anti-resonance"))).advance(5.0)
     DrillingSystem.from_preset("well-3km", "softspeed", step=1e-3).run(0.01)
+    # the string stepper with the wall friction (face pass, exchange), off bottom (the end
+    # inertia's contact) and a partial step
+    DrillingSystem.from_preset("well-j-2500", "softspeed", step=1e-3).run(0.01)
+    DrillingSystem.from_preset("well-j-2500", "stiff", step=1e-3, off_bottom=True,
+                               start="rest").run(0.01)
+    from fmu_drill.numerics.string_kernel import StringModel
+    from fmu_drill.physics.string import load_string_preset
+    StringModel(load_string_preset("well-j-2500").string, dt=1e-3,
+                friction=True).advance(0.0015)
     out = []
     for disp in jit.NO_NRT:
         for cres in disp.overloads.values():
@@ -84,3 +94,7 @@ def test_no_instance_compiled_without_nrt_returns_an_array(tmp_path):
     assert any(n.startswith("step__") for n in names) and any(n.startswith("locate__")
                                                             for n in names)
     assert len(names) >= 20
+    # and the string stepper's functions that take views of the lines (jit.njit(nrt=False))
+    for stem in ("face_pass__", "exchange__", "exchange_lines__", "ring_steps__",
+                 "partial_step__", "advance_to__", "_end_contact__", "system_steps__"):
+        assert any(stem in n for n in names), stem

@@ -360,3 +360,39 @@ def test_faces_above_the_first_contact_are_skipped_exactly(preset):
         assert set(diff.tolist()) <= allowed, sorted(set(diff.tolist()) - allowed)[:5]
         work_a, work_b = a[cs + SF.CS_FORCE * m.n], b[cs + SF.CS_FORCE * m.n]
         assert work_a > 0.0 and abs(work_a - work_b) <= 1e-12 * work_a
+
+
+def test_plain_python_path_equals_the_compiled_path_with_the_wall_friction():
+    """Both families of the J well with the wall friction, the faces sticking and sliding
+    (a rotation from rest with a torque step and an axial speed step) and their speeds
+    exchanged through the integer face map (string_stepper.face_map), run as plain Python
+    (FMU_DRILL_NO_NUMBA=1) and compiled: every float of both lines bit for bit."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import numpy as np\n"
+            "from fmu_drill.numerics.string_kernel import DrillStringModel\n"
+            "from fmu_drill.numerics.string_wall import well_contact\n"
+            "from fmu_drill.physics.string import load_string_preset\n"
+            "p = load_string_preset('well-j-2500')\n"
+            "s = DrillStringModel(p.string, dt=1e-3, friction=True)\n"
+            "well_contact(p).apply(s)\n"
+            "s.set_steady(0.0, 0.0, 0.0, 0.0)\n"
+            "s.set_inputs(omega_top=2.0, torque_bottom=500.0, velocity_bottom=0.01)\n"
+            "[s.advance(k * 1e-3) for k in range(1, 251)]\n"
+            "w = s.torsion.cell_state[1]\n"  # (CS_FORCE: the faces' friction forces)
+            "print(repr([float(x) for x in np.concatenate([s.torsion.F, s.axial.F])]))\n"
+            "print(repr([s.friction_work, int(np.count_nonzero(s.torsion.cell_state[0])),\n"
+            "            int(np.count_nonzero(w))]))\n")
+    out = []
+    for flag in ("1", "0"):
+        env = dict(os.environ, FMU_DRILL_NO_NUMBA=flag)
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           env=env, check=True, timeout=600)
+        out.append([eval(line) for line in r.stdout.splitlines()])
+    assert len(out[0][0]) == len(out[1][0]) > 2000
+    assert out[0] == out[1]
+    work, sliding, loaded = out[1][1]
+    # not a trivial equality: the friction worked, some faces slide, more carry a force
+    assert work > 0.0 and 0 < sliding < loaded

@@ -312,7 +312,7 @@ def _make(key: str):
             t_sample = t1
         return status
 
-    return njit(system_steps)
+    return njit(system_steps, nrt=False)
 
 
 _KERNELS: list = []

@@ -121,15 +121,19 @@ def _run(Av, Bv, CAPS, CAPD, W, FF, VO, m, wl, wu, zs, izs, fself, fother, vs, h
 
 
 @njit(inline=True)
-def _faces_from(F, CP, CS, ia, ib, j, m, vs, hscale):
-    """Faces j .. j+m-1 (the same impedances and radius), a at F[ia ...], b at F[ib ...]."""
-    return _run(F[ia:ia + m], F[ib:ib + m], CP[CP_CAPS, j:j + m], CP[CP_CAPD, j:j + m],
-                CS[CS_W, j:j + m], CS[CS_FORCE, j:j + m], CS[CS_VO, j:j + m], m,
-                CP[CP_ZW_L, j], CP[CP_ZW_U, j], CP[CP_ZS, j], CP[CP_IZS, j],
-                CP[CP_SELF, j], CP[CP_OTHER, j], vs, hscale)
+def _faces_from(F, cp0, cs0, n, ia, ib, j, m, vs, hscale):
+    """Faces j .. j+m-1 (the same impedances and radius), a at F[ia ...], b at F[ib ...];
+    the rows of CP start at F[cp0], those of CS at F[cs0] (n columns each)."""
+    c = cp0 + j
+    s = cs0 + j
+    return _run(F[ia:ia + m], F[ib:ib + m], F[c + CP_CAPS * n:c + CP_CAPS * n + m],
+                F[c + CP_CAPD * n:c + CP_CAPD * n + m], F[s + CS_W * n:s + CS_W * n + m],
+                F[s + CS_FORCE * n:s + CS_FORCE * n + m], F[s + CS_VO * n:s + CS_VO * n + m],
+                m, F[c + CP_ZW_L * n], F[c + CP_ZW_U * n], F[c + CP_ZS * n],
+                F[c + CP_IZS * n], F[c + CP_SELF * n], F[c + CP_OTHER * n], vs, hscale)
 
 
-@njit(numpy_errors=True)  # (divisors: a slip speed > 0)
+@njit(numpy_errors=True, nrt=False)  # (divisors: a slip speed > 0)
 def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
     """The friction of every interior face of a line, in logical order, after the
     transport of a step of length ``h`` [s] (``hscale``: the share of a full step's impulse,
@@ -137,10 +141,8 @@ def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
     ring offsets start (the logical layout: ``ring`` < 0), ``cp0``/``cs0``: where CP and CS
     start in F. Inside a section the faces go in runs of contiguous slots (at most three per
     section: the rings wrap), a junction face alone."""
-    CP = F[cp0:cp0 + N_CP * n].reshape((N_CP, n))
-    CS = F[cs0:cs0 + N_CS * n].reshape((N_CS, n))
-    vs = CP[CP_ZW_L, 0]
-    j0 = int(CP[CP_MAP, 0])  # the first face in contact (faces above it carry nothing)
+    vs = F[cp0 + CP_ZW_L * n]
+    j0 = int(F[cp0 + CP_MAP * n])  # the first face in contact (faces above it carry nothing)
     work = 0.0
     ib_last = -1  # index in F of b of the last cell of the section above
     for k in range(nsec):
@@ -149,7 +151,8 @@ def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
         r = I[ring + k] if ring >= 0 else 0
         ia = n1 - r if r > 0 else 0  # slot of a of local cell 0
         if k > 0 and o >= j0:  # the junction face: a of this section's first cell, b of
-            work += _faces_from(F, CP, CS, o + ia, ib_last, o, 1, vs, hscale)  # the last above
+            # the last cell above
+            work += _faces_from(F, cp0, cs0, n, o + ia, ib_last, o, 1, vs, hscale)
         # faces jl = 1 .. n1-1: a of cell jl in slot (jl + ia) mod n1, b of cell jl-1 in
         # (jl - 1 + r) mod n1
         jl = max(1, j0 - o)
@@ -157,14 +160,15 @@ def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
         jb = (jl - 1 + r) % n1
         while jl < n1:
             mm = min(n1 - ja, n1 - jb, n1 - jl)
-            work += _faces_from(F, CP, CS, o + ja, n + o + jb, o + jl, mm, vs, hscale)
+            work += _faces_from(F, cp0, cs0, n, o + ja, n + o + jb, o + jl, mm, vs,
+                                hscale)
             jl += mm
             ja += mm
             jb += mm
             ja = 0 if ja == n1 else ja
             jb = 0 if jb == n1 else jb
         ib_last = n + o + ((n1 - 1 + r) % n1)
-    CS[CS_FORCE, 0] += work * h
+    F[cs0 + CS_FORCE * n] += work * h
 
 
 @njit(inline=True)
@@ -182,19 +186,20 @@ def end_friction(num, den, w0, caps, capd):
     return w1, f
 
 
-@njit
-def exchange(Ft, nt, Fa, na, cpt, cst, cpa, csa):
+@njit(nrt=False)
+def exchange(Ft, nt, Fa, na, cpt, cst, cpa, csa, Mt, Ma):
     """The other family's face speed at each face of both lines (the torsional line's
-    ``Ft`` with ``nt`` cells, CP at ``cpt`` and CS at ``cst``; the axial one's likewise),
-    after both stepped: the lag of one step in the combined slip direction."""
-    CPt = Ft[cpt:cpt + N_CP * nt].reshape((N_CP, nt))
-    CSt = Ft[cst:cst + N_CS * nt].reshape((N_CS, nt))
-    CPa = Fa[cpa:cpa + N_CP * na].reshape((N_CP, na))
-    CSa = Fa[csa:csa + N_CS * na].reshape((N_CS, na))
-    for j in range(max(1, int(CPt[CP_MAP, 0])), nt):  # (the faces in contact)
-        CSt[CS_VO, j] = CSa[CS_W, int(CPt[CP_MAP, j])]
-    for j in range(max(1, int(CPa[CP_MAP, 0])), na):
-        CSa[CS_VO, j] = CSt[CS_W, int(CPa[CP_MAP, j])]
+    ``Ft`` with ``nt`` cells, CP at ``cpt`` and CS at ``cst``, ``Mt`` its map: the axial
+    face each of its faces reads; the axial one's likewise), after both stepped: the lag of
+    one step in the combined slip direction."""
+    Vt = Ft[cst + CS_VO * nt:cst + (CS_VO + 1) * nt]  # the rows (views, no reshape)
+    Wt = Ft[cst + CS_W * nt:cst + (CS_W + 1) * nt]
+    Va = Fa[csa + CS_VO * na:csa + (CS_VO + 1) * na]
+    Wa = Fa[csa + CS_W * na:csa + (CS_W + 1) * na]
+    for j in range(max(1, int(Ft[cpt + CP_MAP * nt])), nt):  # (the faces in contact)
+        Vt[j] = Wa[Mt[j]]
+    for j in range(max(1, int(Fa[cpa + CP_MAP * na])), na):
+        Va[j] = Wt[Ma[j]]
 
 
 def face_parameters(z_cells: np.ndarray, cap_static: np.ndarray, cap_kinetic: np.ndarray,

@@ -159,7 +159,8 @@ class StringModel:
             ncp, ncs = ncp + SF.N_CP, ncs + SF.N_CS
         self.F, self.I = W.new_line(cnt, [ln.Z for ln in self.lines],
                                     [ln.damping for ln in self.lines], self.dt, self.jb,
-                                    self.top_kind, self.bottom_kind, ncp, ncs)
+                                    self.top_kind, self.bottom_kind, ncp, ncs,
+                                    face_map=self.friction)
         g = W.geometry(self.I)
         # per-cell terms (string_stepper.cell_source): parameters and state per cell, in
         # logical order (rows x cells); none today
@@ -246,6 +247,11 @@ class StringModel:
         if params.shape != (SF.N_CP, self.n):
             raise ParameterError("params", params.shape, f"({SF.N_CP}, {self.n})")
         self.cell_params[:SF.N_CP] = params
+        m = params[SF.CP_MAP]
+        if self.n > 1 and not (np.all((m[1:] >= 0) & (m[1:] < 2**31)) and
+                               np.array_equal(m[1:], np.round(m[1:]))):
+            raise ParameterError("params", "the map row", "whole face indices >= 0")
+        W.face_map(self.I)[1:self.n] = m[1:].astype(np.uint32)  # (the exchange's integer map)
         self.cell_state[:SF.N_CS] = 0.0
         self.I[W.I_FRIC] = 1 if self.n > 1 else 0
 

@@ -65,10 +65,23 @@ HOOKED = False
 
 
 
-def layout(n: int, nsec: int, ncp: int = 0, ncs: int = 0) -> tuple[int, int]:
+def layout(n: int, nsec: int, ncp: int = 0, ncs: int = 0, face_map: bool = False
+           ) -> tuple[int, int]:
     """(len(F), len(I)) of a line of ``n`` cells in ``nsec`` sections with ``ncp`` rows of
-    per-cell parameters and ``ncs`` of per-cell state."""
-    return 2 * n + N_S + N_U + N_FP + N_SECROWS * nsec + (ncp + ncs) * n, I_OFF + 2 * nsec + 1
+    per-cell parameters and ``ncs`` of per-cell state; ``face_map``: I ends with the wall
+    friction's map of each face to the other family's (n uint32, two in an int64 slot)."""
+    return (2 * n + N_S + N_U + N_FP + N_SECROWS * nsec + (ncp + ncs) * n,
+            I_OFF + 2 * nsec + 1 + ((n + 1) // 2 if face_map else 0))
+
+
+@njit(inline=True)
+def face_map(I):  # noqa: E741
+    """The wall friction's map at the end of I (:func:`layout`): entry j the other family's
+    face that face j reads, as uint32 (a view of I's last (n + 1) // 2 slots). A separate
+    integer row: the exchange loads no float to convert, and its stores into F cannot be
+    its loads (measured 0.56 -> 0.28 us a step on the J well, benchmarks/bench_wall.py)."""
+    o = I_OFF + 2 * I[I_NSEC] + 1
+    return I[o:o + (I[I_N] + 1) // 2].view(np.uint32)
 
 
 # the geometry of a line, from its header (ints only: no array, so no reference counting
@@ -263,7 +276,7 @@ def _faces(F, I, g, top_val, t_bot):  # noqa: E741
     return w_top0, w_b0, a_n
 
 
-@njit  # (not inlined: compiled once, called only with an end inertia and friction on)
+@njit(nrt=False)  # (not inlined: compiled once, called only with an end inertia and friction on)
 def _end_contact(F, g, h, jb, w_b0, a_n, a_n1, t_bot, zb):
     """The end inertia's speed at the end of the step with its wall contact (capacities in
     column 0 of the friction rows), its work added to the line's."""
@@ -297,7 +310,7 @@ def _end(F, I, g, h, top_val, t_bot, w_top0, w_b0, a_n):  # noqa: E741
     F[S + S_T] += h
 
 
-@njit
+@njit(nrt=False)
 def ring_steps(F, I, nsteps):  # noqa: E741
     """``nsteps`` exact CFL-1 steps of a line with cells, the held inputs U."""
     g = geometry(I)
@@ -331,7 +344,7 @@ def _reverse(F, i, j):
         j -= 1
 
 
-@njit
+@njit(nrt=False)
 def to_logical(F, I):  # noqa: E741
     """Rotate the rings back to the logical layout (cell j in slot j); R becomes 0."""
     g = geometry(I)
@@ -352,7 +365,7 @@ def to_logical(F, I):  # noqa: E741
         I[g[G_R] + k] = 0
 
 
-@njit
+@njit(nrt=False)
 def partial_step(F, I, nu):  # noqa: E741
     """One upwind step of CFL ``nu`` < 1 (length nu dt, first order, it smears), in the
     logical layout; damping exp(-k nu dt)."""
@@ -380,7 +393,7 @@ def partial_step(F, I, nu):  # noqa: E741
     _end(F, I, g, nu * dt, top_val, t_bot, w_top0, w_b0, a_n)
 
 
-@njit
+@njit(nrt=False)
 def advance_to(F, I, t_end):  # noqa: E741
     """Integrate to ``t_end`` [s] (>= t, checked by the caller) with the inputs held: steps of
     dt, then one of CFL < 1 for a remainder; a span within 1e-6 dt of a whole number of steps
@@ -459,7 +472,7 @@ def bottom_torque(F, I):  # noqa: E741
     return _z(F, I, I[I_NSEC] - 1) * (bottom_a(F, I) - F[U + U_OMBOT])
 
 
-@njit
+@njit(nrt=False)
 def outputs(F, I, V):  # noqa: E741
     """V[0:7] = torque_top, omega_top, phi_top, omega_bottom, phi_bottom, torque_bottom,
     twist (:data:`.string_kernel.OUTPUT_NAMES`), from the state and the held inputs."""
@@ -480,16 +493,17 @@ def outputs(F, I, V):  # noqa: E741
     V[6] = F[S + S_PHIT] - F[S + S_PHIB]
 
 
-@njit
+@njit(nrt=False)
 def exchange_lines(Ft, It, Fa, Ia):  # noqa: E741
     """The wall friction's combined slip: each family's face speeds to the other's faces
     (:func:`.string_friction.exchange`; both lines with friction on)."""
     gt = geometry(It)
     ga = geometry(Ia)
-    exchange(Ft, gt[G_N], Fa, ga[G_N], gt[G_CP], gt[G_CS], ga[G_CP], ga[G_CS])
+    exchange(Ft, gt[G_N], Fa, ga[G_N], gt[G_CP], gt[G_CS], ga[G_CP], ga[G_CS], face_map(It),
+             face_map(Ia))
 
 
-@njit
+@njit(nrt=False)
 def advance_pair(Ft, It, Fa, Ia, t_end, mode):  # noqa: E741
     """Both families of a string to ``t_end`` in one call (the DrillString FMU's step):
     ``mode`` 0 the torsional line only (off bottom: the string hangs at rest axially), 1 both,
@@ -501,7 +515,7 @@ def advance_pair(Ft, It, Fa, Ia, t_end, mode):  # noqa: E741
         exchange_lines(Ft, It, Fa, Ia)
 
 
-@njit
+@njit(nrt=False)
 def steps(F, I, nsteps):  # noqa: E741
     """``nsteps`` exact CFL-1 steps (:func:`ring_steps`) with the held inputs."""
     ring_steps(F, I, nsteps)
@@ -535,15 +549,17 @@ def _jit(fn, inline: bool):
 
 
 def new_line(sections_cells: np.ndarray, Z: np.ndarray, damping: np.ndarray, dt: float,
-             jb: float, top: int, bottom: int, ncp: int = 0, ncs: int = 0):
+             jb: float, top: int, bottom: int, ncp: int = 0, ncs: int = 0,
+             face_map: bool = False):
     """(F, I) of a line: ``sections_cells`` cells per section, ``Z`` and ``damping`` [1/s]
     per section, step ``dt`` [s], end inertia ``jb``, the kinds of its ends; cells zero
-    (logical layout), inputs zero. The junction weights and the full step's damping factor
-    are computed here, with numpy, as before this module existed (bit for bit)."""
+    (logical layout), inputs zero (``face_map``: :func:`layout`). The junction weights and
+    the full step's damping factor are computed here, with numpy, as before this module
+    existed (bit for bit)."""
     cnt = np.asarray(sections_cells, dtype=np.int64)
     nsec = int(cnt.size)
     n = int(cnt.sum())
-    nf, ni = layout(n, nsec, ncp, ncs)
+    nf, ni = layout(n, nsec, ncp, ncs, face_map)
     F = np.zeros(nf)
     I = np.zeros(ni, dtype=np.int64)  # noqa: E741
     I[[I_N, I_NSEC, I_TOP, I_BOT, I_NCP, I_NCS]] = (n, nsec, top, bottom, ncp, ncs)
@@ -566,7 +582,7 @@ def new_line(sections_cells: np.ndarray, Z: np.ndarray, damping: np.ndarray, dt:
     return F, I
 
 
-__all__ = ["layout", "geometry", "new_line", "top_face", "junction", "bottom_speed",
+__all__ = ["layout", "face_map", "geometry", "new_line", "top_face", "junction", "bottom_speed",
            "bottom_speed_end", "cell_source", "cell_pass", "ring_steps", "partial_step",
            "to_logical", "advance_to", "outputs", "top_torque", "bottom_omega",
            "bottom_torque", "top_b", "bottom_a", "steps", "exchange_lines", "advance_pair",
