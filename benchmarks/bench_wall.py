@@ -110,6 +110,15 @@ def _loop_alone(A, B, CAPS, CAPD, Wv, FF, VO, reps):
     return work
 
 
+@njit(numpy_errors=True, nrt=False)
+def _loop_without_share(A, B, CAPS, CAPD, Wv, FF, VO, reps):
+    """The same loop with the kinetic capacity taken as it is (no combined-slip share: no
+    division, no square root): what they cost."""
+    for _ in range(reps):
+        for q in range(A.size):
+            A[q], B[q], Wv[q], FF[q] = SF._face(A[q], B[q], CAPD[q], 0.5, 0.5, 2.0, 0.5)
+
+
 @njit(nrt=False)
 def _exchange_alone(Ft, It, Fa, Ia, reps):  # noqa: E741
     for _ in range(reps):
@@ -124,21 +133,26 @@ def floor(rounds: int) -> None:
     args = [rng.normal(size=m), rng.normal(size=m), np.full(m, 0.3), np.full(m, 0.2),
             rng.normal(size=m), np.zeros(m), 0.1 * rng.normal(size=m)]
     _loop_alone(*args, 10)
+    _loop_without_share(*args, 10)
     s = DrillingSystem.from_preset("well-j-2500", controller="softspeed", rpm=60.0)
     s.run(1.0)
     st = s.strings
     lines = (st.torsion.F.copy(), st.torsion.I.copy(), st.axial.F.copy(), st.axial.I.copy())
     _exchange_alone(*lines, 10)
-    best_loop = best_x = np.inf
+    best_loop = best_x = best_bare = np.inf
     for _ in range(rounds):
         t = time.process_time()
         _loop_alone(*args, reps)
         best_loop = min(best_loop, (time.process_time() - t) / reps / m)
         t = time.process_time()
+        _loop_without_share(*args, reps)
+        best_bare = min(best_bare, (time.process_time() - t) / reps / m)
+        t = time.process_time()
         _exchange_alone(*lines, reps)
         best_x = min(best_x, (time.process_time() - t) / reps)
     contact = faces_stepped(st)
-    print(f"floor: the Coulomb loop alone {best_loop * 1e9:.2f} ns per face (one run of {m}); "
+    print(f"floor: the Coulomb loop alone {best_loop * 1e9:.2f} ns per face (one run of {m}; "
+          f"{best_bare * 1e9:.2f} ns without the combined-slip share's division and root); "
           f"the exchange alone {best_x * 1e6:.2f} us a step ({best_x * 1e9 / contact:.2f} ns "
           f"per face in contact); J well, {contact} faces: "
           f"{(best_loop * contact + best_x) * 1e6:.2f} us a step at the least (400x real "

@@ -390,3 +390,40 @@ def test_fmu_takes_a_changed_step_size_exactly(fmus):
         assert got[1] == pytest.approx(mo[M_P], rel=1e-13)
     f.terminate()
     f.freeInstance()
+
+
+def test_the_string_figure_draws_the_motor_panel(tmp_path):
+    """plot_string_system (string run --plot, cosim --string --plot): with a motor in the
+    record a fifth panel (its differential pressure and speed), without one four; the panel
+    shows the record's dp (its axis spans the recorded range)."""
+    import matplotlib.image as mpimg
+    import matplotlib.pyplot as plt
+
+    from fmu_drill.plotting import string as PS
+
+    runs = {}
+    for name in ("well-3km-motor", "well-3km"):
+        s = DrillingSystem.from_preset(name)
+        runs[name] = s.run(0.3)
+        assert ("motor_dp" in runs[name].data) == (name == "well-3km-motor")
+    axes = {}
+    real_close = plt.close
+
+    def keep(fig):  # the figure's panels, read before it is closed
+        axes[len(axes)] = fig.axes
+        real_close(fig)
+
+    PS.plt.close = keep
+    try:
+        for k, res in enumerate(runs.values()):
+            PS.plot_string_system(res, tmp_path / f"f{k}.png")
+    finally:
+        PS.plt.close = real_close
+    shapes = [mpimg.imread(tmp_path / f"f{k}.png").shape[0] for k in range(2)]
+    assert shapes == [round(11.5 * 110), round(9.5 * 110)]
+    motor_axes, bare_axes = axes[0], axes[1]
+    assert len(motor_axes) == 6 and len(bare_axes) == 4  # (5 panels + the speed's twin axis)
+    assert motor_axes[4].get_ylabel() == "motor dp [MPa]"
+    lo, hi = motor_axes[4].get_ylim()
+    dp = runs["well-3km-motor"]["motor_dp"] / 1e6
+    assert lo <= dp.min() and dp.max() <= hi and dp.max() > 0.5

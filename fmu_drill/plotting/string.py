@@ -26,12 +26,16 @@ def plot_string_system(res, path, title: str = "", window: tuple[float, float] |
 
     res: has ``t`` and ``res[column]`` for omega_top, omega_string_bottom, omega_bit,
     torque_top, torque_bit, tau_motor, wob, rop, mode, and optionally force_bottom (the axial
-    string's force on the bit); window: (t0, t1) to draw (default all).
+    string's force on the bit) and, with a mud motor, motor_dp and omega_motor (a fifth panel:
+    the motor's differential pressure and its speed); window: (t0, t1) to draw (default all).
     """
     t = np.asarray(res.t)
     sel = np.ones(t.size, bool) if window is None else (t >= window[0]) & (t <= window[1])
     t = t[sel]
-    fig, ax = plt.subplots(4, 1, figsize=(9, 9.5), sharex=True)
+    data = getattr(res, "data", {})
+    motor = "motor_dp" in data and "omega_motor" in data
+    fig, ax = plt.subplots(5 if motor else 4, 1, figsize=(9, 11.5 if motor else 9.5),
+                           sharex=True)
     rpm = 30.0 / np.pi
     ax[0].plot(t, res["omega_top"][sel] * rpm, lw=1.0, color="k", label="top drive")
     ax[0].plot(t, res["omega_string_bottom"][sel] * rpm, lw=0.8, color="C1",
@@ -40,12 +44,11 @@ def plot_string_system(res, path, title: str = "", window: tuple[float, float] |
     ax[0].set_ylabel("speed [rpm]")
     ax[0].legend(loc="upper right", fontsize=8)
     ax[1].plot(t, res["torque_top"][sel] / 1e3, lw=0.8, label="string at surface")
-    ax[1].plot(t, res["tau_motor"][sel] / 1e3, lw=0.8, label="motor")
+    ax[1].plot(t, res["tau_motor"][sel] / 1e3, lw=0.8, label="top-drive motor")
     ax[1].plot(t, res["torque_bit"][sel] / 1e3, lw=0.8, label="on bit")
     ax[1].set_ylabel("torque [kN m]")
     ax[1].legend(loc="upper right", fontsize=8)
     ax[2].plot(t, res["wob"][sel] / 1e3, lw=0.8, label="bit-rock force")
-    data = getattr(res, "data", {})
     if "force_bottom" in data:
         ax[2].plot(t, res["force_bottom"][sel] / 1e3, lw=0.8, label="string on bit")
     ax[2].set_ylabel("weight on bit [kN]")
@@ -58,7 +61,13 @@ def plot_string_system(res, path, title: str = "", window: tuple[float, float] |
                            color="r", alpha=0.12, lw=0, label="bit stuck" if a is ax[3] else None)
         ax[3].legend(loc="upper right", fontsize=8)
     ax[3].set_ylabel("ROP [m/h]")
-    ax[3].set_xlabel("time [s]")
+    if motor:  # the mud motor: its pressure drop (the torque it gives) and its speed
+        ax[4].plot(t, res["motor_dp"][sel] / 1e6, lw=0.8, color="C2")
+        ax[4].set_ylabel("motor dp [MPa]", color="C2")
+        tw = ax[4].twinx()
+        tw.plot(t, res["omega_motor"][sel] * rpm, lw=0.8, color="C4")
+        tw.set_ylabel("motor speed [rpm]", color="C4")
+    ax[-1].set_xlabel("time [s]")
     fig.suptitle("top drive + distributed string + bit" + (f": {title}" if title else ""))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
