@@ -4,13 +4,11 @@ energy, state (MODEL.md section 8; docs/string.md)."""
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from plain_python import plain_and_compiled
 
 from fmu_drill.errors import ParameterError
 from fmu_drill.jit import ENABLED as NUMBA
@@ -212,13 +210,8 @@ def test_plain_python_path_equals_the_compiled_path():
             "m.set_steady(6.0, 3000.0); m.set_inputs(omega_top=6.5)\n"
             "[m.advance(k * 1.3e-3) for k in range(1, 300)]\n"
             "print(repr(m.output_values() + (float(m.get_state().sum()),)))\n")
-    out = []
-    for flag in ("1", "0"):
-        env = dict(os.environ, FMU_DRILL_NO_NUMBA=flag)
-        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env=env, check=True)
-        out.append(eval(r.stdout))
-    assert out[0] == out[1]
+    out = plain_and_compiled(code)
+    assert len(out[0]) == 1 and out[0] == out[1]
 
 
 @pytest.mark.skipif(not NUMBA, reason="the hook is compiled into the stepper")

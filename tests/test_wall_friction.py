@@ -367,9 +367,7 @@ def test_plain_python_path_equals_the_compiled_path_with_the_wall_friction():
     (a rotation from rest with a torque step and an axial speed step) and their speeds
     exchanged through the integer face map (string_stepper.face_map), run as plain Python
     (FMU_DRILL_NO_NUMBA=1) and compiled: every float of both lines bit for bit."""
-    import os
-    import subprocess
-    import sys
+    from plain_python import plain_and_compiled
 
     code = ("import numpy as np\n"
             "from fmu_drill.numerics.string_kernel import DrillStringModel\n"
@@ -385,12 +383,7 @@ def test_plain_python_path_equals_the_compiled_path_with_the_wall_friction():
             "print(repr([float(x) for x in np.concatenate([s.torsion.F, s.axial.F])]))\n"
             "print(repr([s.friction_work, int(np.count_nonzero(s.torsion.cell_state[0])),\n"
             "            int(np.count_nonzero(w))]))\n")
-    out = []
-    for flag in ("1", "0"):
-        env = dict(os.environ, FMU_DRILL_NO_NUMBA=flag)
-        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env=env, check=True, timeout=600)
-        out.append([eval(line) for line in r.stdout.splitlines()])
+    out = plain_and_compiled(code)
     assert len(out[0][0]) == len(out[1][0]) > 2000
     assert out[0] == out[1]
     work, sliding, loaded = out[1][1]
