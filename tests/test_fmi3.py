@@ -5,6 +5,7 @@ with fmi3Error (doStep) or a logged error, never fatal."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -440,9 +441,10 @@ def test_fresh_hosts_exit_cleanly(fmus3):
 
 def test_fmi3_ssp_runs_as_the_fmi2_ssp(fmus2, fmus3, tmp_path):
     """The three-FMU SSP file with the FMI 3.0 FMUs (run_ssp3: read and checked as cosim
-    --ssp reads a file) gives the FMI 2.0 SSP file's run (run_ssp) bit for bit; cosim --ssp
-    refuses it in one line pointing to run_ssp3; a value out of an FMI 3.0 FMU's range is
-    refused before any FMU starts."""
+    --ssp reads a file) gives the FMI 2.0 SSP file's run (run_ssp) bit for bit; so does
+    ``cosim --ssp`` on it (run_system3: its summary's final values, every 5th point of the
+    last 0.1 s kept); run_ssp, which takes FMI 2.0 only, refuses it pointing to both; a value
+    out of an FMI 3.0 FMU's range is refused before any FMU starts."""
     from fmu_drill.cosim.master3 import run_ssp3
     from fmu_drill.cosim.ssp import system_description
     from fmu_drill.cosim.ssp_reader import read_ssp, run_ssp
@@ -459,10 +461,23 @@ def test_fmi3_ssp_runs_as_the_fmi2_ssp(fmus2, fmus3, tmp_path):
     for k in RECORD:
         assert np.array_equal(np.asarray(ref[k]), got[k]), k
     r = subprocess.run([sys.executable, "-m", "fmu_drill", "cosim", "--ssp",
-                        str(files["DrillingSystem"]), "--t-end", "0.01"],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
-    assert "run_ssp3" in r.stderr and "FMI 2.0 co-simulation FMU" in r.stderr
+                        str(files["StringDrillingSystem"]), "--t-end", "0.3", "--json",
+                        "--keep", "0.1", "--record-every", "5", "--out",
+                        str(tmp_path / "run3.npz")], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary["fmi"] == "3.0" and summary["steps"] == 300
+    for k in RECORD:
+        assert summary["final"][k] == float(ref[k][-1]), k
+    kept = summary["kept"]
+    assert kept["rows"] == 21 and kept["t_start"] == pytest.approx(0.2)
+    assert not kept["complete"]
+    saved = np.load(tmp_path / "run3.npz")
+    for k in RECORD:  # the kept points are the FMI 2.0 run's every 5th of the last 0.1 s
+        assert np.array_equal(saved[k.replace(".", "__")], np.asarray(ref[k])[200::5]), k
+    with pytest.raises(ParameterError, match=r"run_ssp3 or cosim --ssp"):
+        run_ssp(files["DrillingSystem"], 0.01)
     bad = tmp_path / "bad.ssp"
     with zipfile.ZipFile(bad, "w") as z:
         z.writestr("SystemStructure.ssd", system_description(
@@ -499,3 +514,27 @@ def test_each_fmi3_script_is_rendered_with_its_own_names(fmus3):
         assert f"binaries/x86_64-linux/{name}_pythonfmu3.so" in names  # the guard in front
         seen.add((module, runtime))
     assert len(seen) == len(SLAVES)
+
+
+def test_cosim_ssp_refuses_a_system_of_two_fmi_versions(fmus2, fmus3, tmp_path, capsys):
+    """An SSP file whose FMUs are FMI 2.0 and FMI 3.0: one line naming the second FMU and the
+    first's version, exit 2, before any FMU starts; a --record pattern that matches no
+    output of an FMI 3.0 system likewise."""
+    from cli_checks import assert_one_line, run_cli
+
+    from fmu_drill.cosim.ssp import system_description
+
+    mixed = tmp_path / "mixed.ssp"
+    with zipfile.ZipFile(mixed, "w") as z:
+        z.writestr("SystemStructure.ssd", system_description(
+            {"topdrive": {}}, 1.0, {"topdrive": fmus2["TopDrive"].name,
+                                    "drillbit": fmu_file("DrillBit")}))
+        z.write(fmus2["TopDrive"], f"resources/{fmus2['TopDrive'].name}")
+        z.write(fmus3["DrillBit"], f"resources/{fmu_file('DrillBit')}")
+    rc, out, err = run_cli(["cosim", "--ssp", str(mixed), "--t-end", "0.01"], capsys)
+    assert_one_line(rc, err, "component drillbit", "FMI 2.0 co-simulation FMU",
+                    "as topdrive is")
+    files = write_fmi3_ssps(tmp_path, _dir(fmus3))
+    rc, out, err = run_cli(["cosim", "--ssp", str(files["DrillingSystem"]), "--t-end",
+                            "0.01", "--record", "nosuch.*"], capsys)
+    assert_one_line(rc, err, "--record", "nosuch.*")

@@ -94,10 +94,11 @@ def register(sub) -> None:
                    "with --rpm, --wob, --off-bottom, --start, --t-end, --out")
     add_motor_options(c)
     c.add_argument("--ssp", type=InFile(".ssp", ".ssd"), default=None, metavar="FILE",
-                   help="run this SSP 1.0 system (.ssp archive or .ssd) of any FMI 2.0 "
-                   "co-simulation FMUs instead of the built-in system; --t-end defaults to "
-                   "the file's stopTime; a discarded step is rolled back and halved where the "
-                   "FMUs can save their state")
+                   help="run this SSP 1.0 system (.ssp archive or .ssd) of any FMI 2.0 or "
+                   "any FMI 3.0 co-simulation FMUs (all of one version) instead of the "
+                   "built-in system; --t-end defaults to the file's stopTime; FMI 2.0: a "
+                   "discarded step is rolled back and halved where the FMUs can save their "
+                   "state; FMI 3.0: Gauss-Seidel in the file's order, no rollback")
     c.add_argument("--record", type=Patterns(), default=None, metavar="PATTERNS",
                    help="with --ssp: comma-separated 'instance.variable' patterns (globs) of "
                    "the outputs to record (default: every output but exported Jacobians)")
@@ -252,12 +253,14 @@ def run_ssp_file(args) -> int:
     """``cosim --ssp FILE``: any SSP system; summary with the final value of every output.
     The file is read, checked and unpacked once (``read_ssp``) and that system is run."""
     from ..cosim.master import CosimError
+    from ..cosim.master3 import run_system3
     from ..cosim.ssp_reader import read_ssp, run_ssp
 
     step = check_finite("step", args.step)
     if not 1e-6 <= step <= 0.1:
         raise ParameterError("step", step, "in [1e-6, 0.1] s")
-    with read_ssp(args.ssp) as system:  # every defect of the file before any FMU starts
+    # every defect of the file before any FMU starts; its FMUs all FMI 2.0 or all 3.0
+    with read_ssp(args.ssp, fmi="any") as system:
         t_end = args.t_end if args.t_end is not None else (
             system.stop_time - system.start_time if system.stop_time is not None else None)
         if t_end is None:
@@ -269,8 +272,9 @@ def run_ssp_file(args) -> int:
                    what="communication point", context=f" at --step {step:g} s")
         try:
             with fmu_errors_once():
-                res, summary = run_ssp(system, t_end, step, record_every=args.record_every,
-                                       keep=args.keep, record=(
+                run = run_system3 if system.fmi == "3.0" else run_ssp
+                res, summary = run(system, t_end, step, record_every=args.record_every,
+                                   keep=args.keep, record=(
                     [p.strip() for p in args.record.split(",") if p.strip()]
                     if args.record else None))
         except CosimError as exc:  # the system failed while running: one line, status 1

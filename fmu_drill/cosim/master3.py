@@ -14,12 +14,14 @@ project's production path; the FMI 2.0 master is). A status above fmi3Warning is
 from __future__ import annotations
 
 import logging
+import time
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ParameterError, reading
 from .instance import LEVELS, STATUS, CosimError, FmuSpec
+from .record import Recorder
 
 LOG = logging.getLogger(__package__ + ".master3")
 
@@ -105,46 +107,83 @@ def cosimulate3(specs: list[FmuSpec], connections: list[tuple[str, str]], t_end:
     n = round((t_end - t0) / step)
     if n < 1:
         raise ParameterError("t_end", t_end, f"at least one step of {step} s after {t0} s")
+    t, data, _, _ = _run3(specs, connections, order, record, n, t0, step, Recorder(n, step, t0))
+    return {**data, "time": t}
+
+
+def _run3(specs, connections, order, record, n, t0, step, recorder, progress=None,
+          on_setup=None):
+    """Instantiate and initialise the FMUs at ``t0``, run ``n`` steps (:func:`_loop`), free
+    them: (times, {key: values}, kept, wall time [s]). on_setup: what a CosimError while the
+    FMUs are set up becomes (an exception made from it; None: it stays)."""
     log: list = []
     fmus: dict[str, Fmi3Instance] = {}
     try:
-        for s in specs:
-            fmus[s.name] = Fmi3Instance(s, log)
-        for s in specs:
-            f = fmus[s.name]
-            f.call("enterInitializationMode", None, t0, None)
-            f.set_start(s.start)
-        for f in fmus.values():
-            f.call("exitInitializationMode", t=t0)
-        return _loop(fmus, connections, order or [s.name for s in specs], record or [], n,
-                     t0, step)
+        try:
+            for s in specs:
+                fmus[s.name] = Fmi3Instance(s, log)
+            for s in specs:
+                f = fmus[s.name]
+                f.call("enterInitializationMode", None, t0, None)
+                f.set_start(s.start)
+            for f in fmus.values():
+                f.call("exitInitializationMode", t=t0)
+        except CosimError as exc:
+            if on_setup is None:
+                raise
+            raise on_setup(exc) from None
+        w0 = time.perf_counter()
+        t, data, kept = _loop(fmus, connections, order or [s.name for s in specs],
+                              record or [], n, t0, step, recorder, progress)
+        return t, data, kept, time.perf_counter() - w0
     finally:
         for f in fmus.values():
             f.close()
 
 
-def _loop(fmus, connections, order, record, n, t0, step) -> dict[str, np.ndarray]:
+def _loop(fmus, connections, order, record, n, t0, step, recorder, progress):
+    """The Gauss-Seidel steps; each communication point's values go to a working buffer of
+    ``Recorder.BLOCK`` rows, handed block by block to ``recorder`` (what it keeps: memory
+    bounded by its window whatever ``n``). Returns (times, {key: values}, kept)."""
     keys = list(dict.fromkeys([a for a, _ in connections] + list(record)))
+    col = {k: i for i, k in enumerate(keys)}
     split = {k: k.split(".", 1) for k in keys}
-    reads = {name: [(k, fmus[name].vr(v), fmus[name].vars[v].type) for k, (i, v) in
-                    split.items() if i == name] for name in fmus}
+    reads = {}  # per FMU: (getter, its value references, the keys, their columns)
+    for name in fmus:
+        mine = [(k, fmus[name].vr(v), fmus[name].vars[v].type) for k, (i, v) in split.items()
+                if i == name]
+        reads[name] = [(get, [vr for _, vr, _ in sel], [k for k, _, _ in sel],
+                        [col[k] for k, _, _ in sel])
+                       for get, sel in (("getFloat64", [m for m in mine if m[2] != "Boolean"]),
+                                        ("getBoolean", [m for m in mine if m[2] == "Boolean"]))
+                       if sel]
     feeds = {name: [] for name in fmus}
     for a, b in connections:
         (ia, _), (ib, vb) = a.split(".", 1), b.split(".", 1)
         feeds[ib].append((a, fmus[ib].vr(vb), ia))
     pos = {name: i for i, name in enumerate(order)}
-    out = {k: np.zeros(n + 1) for k in keys}
+    buf = np.zeros((Recorder.BLOCK, max(1, len(keys))))
+    nobool = np.zeros((Recorder.BLOCK, 1), dtype=np.int32)
     now = {}
+    row = [0, 0]  # (row in buf, communication point of buf's row 0)
 
-    def read(name, k):
+    def read(name):  # one call per FMU and type
         f = fmus[name]
-        for key, vr, typ in reads[name]:
-            v = f.call("getBoolean" if typ == "Boolean" else "getFloat64", [vr], t=t0)[0]
-            now[key] = float(v)
-            out[key][k] = float(v)
+        for get, vrs, ks, cols in reads[name]:
+            vals = [float(v) for v in f.call(get, vrs, t=t0)]
+            now.update(zip(ks, vals, strict=True))
+            buf[row[0], cols] = vals
+
+    def next_row():
+        row[0] += 1
+        if row[0] == Recorder.BLOCK:
+            recorder.add(buf, nobool, row[1], row[0])
+            row[1] += row[0]
+            row[0] = 0
 
     for name in order:
-        read(name, 0)
+        read(name)
+    next_row()
     for k in range(n):
         t = t0 + k * step
         old = dict(now)
@@ -154,9 +193,63 @@ def _loop(fmus, connections, order, record, n, t0, step) -> dict[str, np.ndarray
                 value = now[src] if pos[inst] < pos[name] else old[src]
                 f.call("setFloat64", [vr], [value], t=t)
             f.call("doStep", t, step, True, t=t)
-            read(name, k + 1)
-    out["time"] = t0 + step * np.arange(n + 1)
-    return out
+            read(name)
+        next_row()
+        if progress is not None and ((k + 1) % 1000 == 0 or k + 1 == n):
+            progress(k + 1, n)
+    if row[0]:
+        recorder.add(buf, nobool, row[1], row[0])
+    t, rec, _, kept = recorder.result(len(keys), 0)
+    return t, {k: rec[:, col[k]].copy() for k in keys}, kept
+
+
+def run_system3(system, t_end: float | None = None, step: float = 1e-3,
+                record: list[str] | None = None, progress=None, record_every: int = 1,
+                keep: float | None = 100.0):
+    """``cosim --ssp`` for an SSP system of FMI 3.0 FMUs (``read_ssp(path, fmi="any")``
+    read it): (CosimResult, summary) as :func:`~.ssp_reader.run_ssp` gives them for FMI 2.0,
+    with ``summary["fmi"] = "3.0"``. Gauss-Seidel in the file's order, no rollback (a step an
+    FMU discards is an error naming it). record: output patterns (``record_list``);
+    record_every, keep: every ``record_every``-th communication point of the trailing
+    ``keep`` seconds (None: the whole run), so memory is bounded for any ``t_end``."""
+    from .record import CosimResult
+    from .ssp_reader import record_list
+
+    if t_end is None:
+        if system.stop_time is None:
+            raise ParameterError("--t-end", None, "given (the SSP file has no stopTime)")
+        t_end = system.stop_time - system.start_time
+    n = int(round(t_end / step))
+    if n < 1 or abs(n * step - t_end) > 1e-9 * max(1.0, t_end):
+        raise ParameterError("--t-end", t_end, f"a positive multiple of the step {step:g} s")
+    rec = record_list(system, record)
+    specs = [FmuSpec(c.name, c.path, c.start) for c in system.components]
+    recorder = Recorder(n, step, system.start_time, record_every, keep)
+
+    def refused(exc):  # an FMU refuses its start values while it is set up: bad input
+        return ParameterError("--ssp", str(system.source), f"a system whose FMUs accept its "
+                              f"values ({' '.join(str(exc).split())})")
+
+    t, data, kept, wall = _run3(specs, system.connections, None, rec, n, system.start_time,
+                                step, recorder, progress, on_setup=refused)
+    units = {}
+    for c in system.components:
+        for v in c.md.modelVariables:
+            u = getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit",
+                                                    None)
+            units[f"{c.name}.{v.name}"] = u
+    res = CosimResult(t=t, data=data, units={k: units.get(k) for k in data}, steps=n,
+                      rejected=0, wall_time=wall, algorithm="gauss-seidel", step=step,
+                      meta={"ssp": str(system.source), "fmi": "3.0"}, kept=kept)
+    summary = {"system": system.name, "fmi": "3.0",
+               "components": [c.name for c in system.components],
+               "connections": len(system.connections), "t_end": t_end, "step": step,
+               "steps": n, "rejected": 0, "rollback": False, "wall_time": wall,
+               "real_time_factor": t_end / wall if wall > 0 else None,
+               "kept": {k: kept[k] for k in ("t_start", "t_end", "record_every", "keep",
+                                             "rows", "complete")},
+               "final": {k: float(v[-1]) for k, v in data.items()}}
+    return res, summary
 
 
 def fmi3_specs(starts: dict[str, dict], fmus_dir: str | Path) -> list[FmuSpec]:
@@ -189,4 +282,4 @@ def run_ssp3(path: str | Path, t_end: float | None = None, step: float = 1e-3,
                            record=record, t0=system.start_time)
 
 
-__all__ = ["Fmi3Instance", "cosimulate3", "fmi3_specs", "run_ssp3"]
+__all__ = ["Fmi3Instance", "cosimulate3", "fmi3_specs", "run_ssp3", "run_system3"]

@@ -73,6 +73,7 @@ class SspSystem:
     stop_time: float | None = None
     workdir: Path | None = None
     source: Path | None = None  # the file read
+    fmi: str = "2.0"  # the FMI version of its FMUs (read_ssp with fmi="any": theirs)
 
     def close(self) -> None:
         if self.workdir is not None:
@@ -133,7 +134,10 @@ def read_ssp(path: str | Path, fmi: str = "2.0") -> SspSystem:
     connection (:mod:`.ssp_checks`). Extraction is capped by the sizes the archive declares
     (refused before anything is written) and by the bytes actually written. fmi: the FMI
     version every FMU must have ("2.0" for :func:`run_ssp`; "3.0" for
-    :func:`fmu_drill.cosim.master3.run_ssp3`)."""
+    :func:`fmu_drill.cosim.master3.run_ssp3`; "any": the first FMU's, 2.0 or 3.0, and every
+    other the same, as ``cosim --ssp`` reads a file; ``SspSystem.fmi`` says which)."""
+    if fmi not in ("2.0", "3.0", "any"):
+        raise ParameterError("fmi", fmi, "'2.0', '3.0' or 'any'")
     path = Path(path)
     if not path.exists():
         raise ParameterError("--ssp", str(path), "an existing .ssp or .ssd file")
@@ -300,6 +304,7 @@ def _check_variables(system: SspSystem, path, fmi: str = "2.0") -> None:
     from fmpy import read_model_description
 
     mds = {}
+    first = None  # (fmi "any": the component whose version the others must have)
     for c in system.components:
         check_fmu_archive(c, path)
         try:
@@ -308,15 +313,21 @@ def _check_variables(system: SspSystem, path, fmi: str = "2.0") -> None:
             why = f"{type(exc).__name__}: {exc}"
             raise ParameterError(f"component {c.name}", c.path.name,
                                  f"a readable FMI {fmi} FMU ({why})") from None
+        if fmi == "any":  # the first FMU's version, and then every FMU the same
+            fmi = md.fmiVersion if md.fmiVersion in ("2.0", "3.0") else "2.0 or 3.0"
+            first = c.name
         if md.fmiVersion != fmi or md.coSimulation is None:
-            hint = (" (an FMI 3.0 system runs through fmu_drill.cosim.master3.run_ssp3, not "
+            hint = (" (an FMI 3.0 system runs through fmu_drill.cosim.master3.run_ssp3 or "
                     "cosim --ssp)") if md.fmiVersion == "3.0" and fmi == "2.0" else ""
+            if first is not None and c.name != first:
+                hint = f" as {first} is (every FMU of a system one FMI version)"
             raise ParameterError(f"component {c.name}", c.path.name,
                                  f"an FMI {fmi} co-simulation FMU{hint}")
         c.md = md
         mds[c.name] = {v.name: v for v in md.modelVariables}
         check_parameters(c, mds[c.name], md.modelName)
     check_connections(system.connections, mds)
+    system.fmi = fmi
 
 
 def _md(c: SspComponent):
@@ -345,15 +356,15 @@ DEFAULT_SKIP = ("*.J_*", "*.xdot_*")
 
 def record_list(system: SspSystem, patterns: list[str] | None = None) -> list[str]:
     """Outputs to record: those matching any of ``patterns`` ("instance.name" globs; default
-    every Real or Boolean output except DEFAULT_SKIP). Connected outputs are recorded in any
-    case: the master reads them to feed the inputs."""
+    every Real (FMI 3.0: Float64) or Boolean output except DEFAULT_SKIP). Connected outputs
+    are recorded in any case: the master reads them to feed the inputs."""
     from fnmatch import fnmatchcase
 
 
     names = []
     for c in system.components:
         for v in _md(c).modelVariables:
-            if v.causality == "output" and v.type in ("Real", "Boolean"):
+            if v.causality == "output" and v.type in ("Real", "Float64", "Boolean"):
                 names.append(f"{c.name}.{v.name}")
     if patterns is None:
         return [n for n in names if not any(fnmatchcase(n, p) for p in DEFAULT_SKIP)]
