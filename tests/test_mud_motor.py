@@ -427,3 +427,34 @@ def test_the_string_figure_draws_the_motor_panel(tmp_path):
     lo, hi = motor_axes[4].get_ylim()
     dp = runs["well-3km-motor"]["motor_dp"] / 1e6
     assert lo <= dp.min() and dp.max() <= hi and dp.max() > 0.5
+
+
+def test_the_autodriller_holds_its_weight_with_the_motor(capsys):
+    """string run --autodriller with a motor (in process): the weight settles at the
+    set-point (within 0.5 % over 50-60 s), the bit's torque at its steady value for that
+    weight, the motor on its speed-torque line at the torque its dp gives (1e-5); the stall
+    warning is taken at the weight the autodriller holds (a flow whose stall torque lies
+    between the bit's steady torques at 45 and 60 kN warns only with wob=60000)."""
+    from fmu_drill.numerics.drilling_system import preset_system
+    from fmu_drill.physics.autodriller import AutodrillerParams
+
+    p = load_string_preset("well-3km-motor")
+    m = p.motor
+    s = DrillingSystem.from_preset(p, autodriller=AutodrillerParams("wob", 60000.0))
+    r = s.run(60.0, record_every=10)
+    k = r.t > 50.0
+    t0 = preset_system(p, wob=60000.0)[2].T0
+    assert np.mean(r["wob"][k]) == pytest.approx(60000.0, rel=5e-3)
+    assert np.mean(r["torque_bit"][k]) == pytest.approx(t0, rel=5e-3)
+    dp = np.mean(r["motor_dp"][k])
+    assert np.mean(r["omega_motor"][k]) == pytest.approx(m.speed(m.a * dp), rel=1e-5)
+    lo, hi = (preset_system(p, wob=w)[2].T0 for w in (45000.0, 60000.0))
+    flow = 0.5 * (lo + hi) * m.leakage / m.a  # (below torque_max the stall torque is a Q/c_l)
+    assert lo < m.with_(flow_rate=flow).stall_torque < hi
+    base = ["string", "run", "--preset", "well-3km-motor", "--flow", f"{flow:.6g}",
+            "--t-end", "0.2", "--json"]
+    rc, out, err = run_cli(base, capsys)
+    assert rc == 0 and "stall" not in err
+    rc, out, err = run_cli(base + ["--autodriller", "wob=60000"], capsys)
+    assert rc == 0 and err.count("\n") == 1 and "stall torque" in err, err
+    assert json.loads(out)["autodriller"]["setpoint"] == 60000.0

@@ -217,8 +217,8 @@ def add_motor_options(p) -> None:
 def motor_of(args, preset, wob: float | None):
     """The motor the run uses: the preset's [motor] with ``--flow``, None without one or with
     ``--no-motor``; refused (one line) with options it cannot run with; a one-line warning
-    on stderr when its stall torque is below the bit's steady torque (the run goes on, the
-    motor stalls)."""
+    on stderr when its stall torque is below the bit's steady torque (with ``--autodriller
+    wob=N``: at the weight it holds; the run goes on, the motor stalls)."""
     import sys
 
     from ..numerics.drilling_system import preset_system
@@ -230,7 +230,7 @@ def motor_of(args, preset, wob: float | None):
             raise ParameterError("--flow", flow, "given only with a string preset that has a "
                                  "[motor] table (e.g. well-3km-motor), without --no-motor")
         return None
-    for name in ("off_bottom", "procedure", "autodriller"):
+    for name in ("off_bottom", "procedure"):
         if getattr(args, name, None):
             raise ParameterError(f"--{name.replace('_', '-')}", getattr(args, name), "not "
                                  f"given with the motor of preset {preset.name} (--no-motor "
@@ -239,6 +239,13 @@ def motor_of(args, preset, wob: float | None):
         raise ParameterError("--start", args.start, f"steady with the motor of preset "
                              f"{preset.name} (--no-motor runs it without)")
     motor = preset.motor if flow is None else preset.motor.with_(flow_rate=flow)
+    ad = getattr(args, "autodriller", None)
+    if ad is not None and ad[0] == "wob":  # the torque at the weight it will hold
+        try:
+            preset_system(preset, wob=ad[1])
+            wob = ad[1]
+        except ParameterError:  # (a weight the bit model refuses: the run says so)
+            pass
     _, _, bit, _ = preset_system(preset, wob=wob)
     msg = stall_warning(motor, bit.T0)
     if msg:
