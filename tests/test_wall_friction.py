@@ -264,6 +264,27 @@ def test_wall_contact_needs_the_rows():
     assert WallContact(N, 0.3, 0.2).friction_static == 0.3
 
 
+@pytest.mark.parametrize("bad", [-1.0, 1.5, math.nan, 2.0**31])
+def test_a_face_map_that_is_not_whole_indices_is_refused(bad):
+    """The rows' map of each face to the other family's (the exchange's integer map,
+    string_stepper.face_map): a negative, fractional, nan or too large index is refused
+    naming it, the rows and the map kept as they were."""
+    from fmu_drill.numerics import string_stepper as W
+
+    _, s = _string()
+    m = StringModel(s, dt=DT, friction=True)
+    rows = SF.face_parameters(m.Z, np.full(m.n, 1.0), np.full(m.n, 0.5), 1.0, 1.0,
+                              np.arange(m.n) % 7)
+    m.set_wall_friction(rows)
+    before, params = W.face_map(m.I).copy(), m.cell_params.copy()
+    assert list(before[1:m.n]) == list(np.arange(1, m.n) % 7)
+    rows[SF.CP_MAP, 3] = bad
+    with pytest.raises(ParameterError, match="map row"):
+        m.set_wall_friction(rows)
+    assert np.array_equal(W.face_map(m.I), before)
+    assert np.array_equal(m.cell_params, params)  # (nothing half written)
+
+
 def test_slack_off_hook_load_rises_with_rpm_on_the_j_well():
     """Lowering the J well's string at 0.3 m/s (bit off bottom, moving with it) while
     rotating: the hook load rises with rpm (rotation takes the axial share of the friction),

@@ -246,12 +246,11 @@ class StringModel:
         params = np.asarray(params, dtype=float)
         if params.shape != (SF.N_CP, self.n):
             raise ParameterError("params", params.shape, f"({SF.N_CP}, {self.n})")
-        self.cell_params[:SF.N_CP] = params
-        m = params[SF.CP_MAP]
-        if self.n > 1 and not (np.all((m[1:] >= 0) & (m[1:] < 2**31)) and
-                               np.array_equal(m[1:], np.round(m[1:]))):
+        m = params[SF.CP_MAP, 1:]  # (the exchange's integer map: whole indices >= 0)
+        if not np.array_equal(m, np.clip(np.round(m), 0, 2**31 - 1)):
             raise ParameterError("params", "the map row", "whole face indices >= 0")
-        W.face_map(self.I)[1:self.n] = m[1:].astype(np.uint32)  # (the exchange's integer map)
+        self.cell_params[:SF.N_CP] = params
+        W.face_map(self.I)[1:self.n] = m.astype(np.uint32)
         self.cell_state[:SF.N_CS] = 0.0
         self.I[W.I_FRIC] = 1 if self.n > 1 else 0
 
