@@ -50,7 +50,8 @@ N_U = 4
 # header of I: cells, sections, top kind, bottom kind, damped, per-cell source on, rows of
 # the per-cell parameters CP and of the per-cell state CS, wall friction on (its rows are the
 # first of CP and CS: string_friction); then the first cell of each section
-# and the total (nsec + 1 entries), then the ring offsets R (nsec)
+# and the total (nsec + 1 entries), then the ring offsets R (nsec), then with the wall
+# friction its face map (n uint32 in (n + 1) // 2 slots: face_map)
 I_N, I_NSEC, I_TOP, I_BOT, I_DAMPED, I_SRC, I_NCP, I_NCS, I_FRIC = range(9)
 I_OFF = 9
 # F: a (n), b (n), S, U, dt, J_B, then per section Z, the damping factor of a full step
@@ -79,7 +80,8 @@ def face_map(I):  # noqa: E741
     """The wall friction's map at the end of I (:func:`layout`): entry j the other family's
     face that face j reads, as uint32 (a view of I's last (n + 1) // 2 slots). A separate
     integer row: the exchange loads no float to convert, and its stores into F cannot be
-    its loads (measured 0.56 -> 0.28 us a step on the J well, benchmarks/bench_wall.py)."""
+    its loads (the exchange alone 0.56 -> 0.35-0.50 us a step on the J well,
+    benchmarks/bench_wall.py)."""
     o = I_OFF + 2 * I[I_NSEC] + 1
     return I[o:o + (I[I_N] + 1) // 2].view(np.uint32)
 
