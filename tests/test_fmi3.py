@@ -538,3 +538,32 @@ def test_cosim_ssp_refuses_a_system_of_two_fmi_versions(fmus2, fmus3, tmp_path, 
     rc, out, err = run_cli(["cosim", "--ssp", str(files["DrillingSystem"]), "--t-end",
                             "0.01", "--record", "nosuch.*"], capsys)
     assert_one_line(rc, err, "--record", "nosuch.*")
+
+
+@pytest.mark.parametrize("sig,rc,msg", [("INT", 130, "fmu-drill: interrupted\n"),
+                                        ("TERM", 143, "fmu-drill: terminated\n")])
+def test_a_signal_during_an_fmi3_ssp_run_is_taken_between_steps(fmus3, tmp_path, sig, rc,
+                                                                  msg):
+    """cosim --ssp of an FMI 3.0 file: Ctrl-C or SIGTERM is taken between two steps (never
+    inside an FMU's Python slave, where it broke the instance and ended in a traceback):
+    one line, exit 130 or 143, no partial --out, and nothing left in the temporary folder
+    (the SSP archive's and the FMUs' extractions removed)."""
+    import signal
+    import time
+
+    files = write_fmi3_ssps(tmp_path, _dir(fmus3))
+    work, tmp = tmp_path / "work", tmp_path / "tmp"
+    work.mkdir()
+    tmp.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "fmu_drill", "cosim", "--ssp",
+                             str(files["StringDrillingSystem"]), "--t-end", "1000", "--out",
+                             "run.npz"], cwd=work, env={**os.environ, "TMPDIR": str(tmp)},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(8.0)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(getattr(signal, f"SIG{sig}"))
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == rc and err == msg and out == "", err[-2000:]
+    assert list(work.iterdir()) == []
+    assert list(tmp.iterdir()) == []

@@ -9,6 +9,8 @@ the FMUs before it in the order at t + h, from the others at t), does its step a
 outputs read. No rollback, no C loop: it is plain Python over fmpy's calls (FMI 3.0 is not the
 project's production path; the FMI 2.0 master is). A status above fmi3Warning is a
 :class:`~.instance.CosimError` naming the FMU, the call, the time and the FMU's messages.
+Ctrl-C and SIGTERM are taken between steps (:class:`~.interrupt.DeferredSignals`, as the FMI
+2.0 master does): inside an FMU's Python slave a KeyboardInterrupt broke the instance.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 
 from ..errors import ParameterError, reading
 from .instance import LEVELS, STATUS, CosimError, FmuSpec
+from .interrupt import DeferredSignals
 from .record import Recorder
 
 LOG = logging.getLogger(__package__ + ".master3")
@@ -87,10 +90,16 @@ class Fmi3Instance:
             self.call(fn, [v.valueReference], [cast(value)])
 
     def close(self) -> None:
+        """Terminate (refused by a broken instance: it is freed all the same), free, and
+        remove the extracted folder; never raises for the FMU's status."""
         import shutil
+
+        from fmpy.fmi1 import FMICallException
 
         try:
             self.slave.terminate()
+        except FMICallException:
+            pass  # (its messages are in the log; freeInstance is allowed in every state)
         finally:
             self.slave.freeInstance()
             shutil.rmtree(self.dir, ignore_errors=True)
@@ -133,15 +142,16 @@ def _run3(specs, connections, order, record, n, t0, step, recorder, progress=Non
                 raise
             raise on_setup(exc) from None
         w0 = time.perf_counter()
-        t, data, kept = _loop(fmus, connections, order or [s.name for s in specs],
-                              record or [], n, t0, step, recorder, progress)
+        with DeferredSignals() as sig:  # Ctrl-C, SIGTERM: between steps, never inside an FMU
+            t, data, kept = _loop(fmus, connections, order or [s.name for s in specs],
+                                  record or [], n, t0, step, recorder, progress, sig)
         return t, data, kept, time.perf_counter() - w0
     finally:
         for f in fmus.values():
             f.close()
 
 
-def _loop(fmus, connections, order, record, n, t0, step, recorder, progress):
+def _loop(fmus, connections, order, record, n, t0, step, recorder, progress, sig):
     """The Gauss-Seidel steps; each communication point's values go to a working buffer of
     ``Recorder.BLOCK`` rows, handed block by block to ``recorder`` (what it keeps: memory
     bounded by its window whatever ``n``). Returns (times, {key: values}, kept)."""
@@ -195,6 +205,8 @@ def _loop(fmus, connections, order, record, n, t0, step, recorder, progress):
             f.call("doStep", t, step, True, t=t)
             read(name)
         next_row()
+        if sig.pending is not None:  # a noted signal, between two steps
+            sig.check()
         if progress is not None and ((k + 1) % 1000 == 0 or k + 1 == n):
             progress(k + 1, n)
     if row[0]:
