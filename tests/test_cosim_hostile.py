@@ -209,6 +209,19 @@ def test_the_rpm_range_shown_is_the_range_accepted(fmus, tmp_path, capsys):
     _one_line(rc, se, "--wob = 1000.0", "full contact force")
 
 
+def test_an_ssp_run_shows_its_progress_but_not_with_json(fmus, tmp_path, capsys):
+    """cosim --ssp: a bar of communication steps on stderr (tqdm, as cosim --string), none
+    with --json (stderr empty, stdout one JSON object)."""
+    import json
+
+    path = write_system(tmp_path / "ok.ssp", _two(fmus), CONNECTIONS, t_end=3.0)
+    rc, out, err = _cli(["cosim", "--ssp", str(path)], capsys)
+    assert rc == 0, err
+    assert "3000/3000" in err and "step" in err, err[-500:]
+    rc, out, err = _cli(["cosim", "--ssp", str(path), "--json"], capsys)
+    assert rc == 0 and err == "" and json.loads(out)["steps"] == 3000
+
+
 # -- Ctrl-C ------------------------------------------------------------------------------------
 def _interrupt(args, cwd, after: float):
     proc = subprocess.Popen([sys.executable, "-m", "fmu_drill", *args], cwd=cwd,

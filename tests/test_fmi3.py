@@ -556,8 +556,9 @@ def test_a_signal_during_an_fmi3_ssp_run_is_taken_between_steps(fmus3, tmp_path,
     work.mkdir()
     tmp.mkdir()
     proc = subprocess.Popen([sys.executable, "-m", "fmu_drill", "cosim", "--ssp",
-                             str(files["StringDrillingSystem"]), "--t-end", "1000", "--out",
-                             "run.npz"], cwd=work, env={**os.environ, "TMPDIR": str(tmp)},
+                             str(files["StringDrillingSystem"]), "--t-end", "1000", "--json",
+                             "--out", "run.npz"], cwd=work,
+                            env={**os.environ, "TMPDIR": str(tmp)},
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(8.0)

@@ -185,6 +185,27 @@ def check_combination(args) -> None:
                              "the bit)")
 
 
+def progress_bar(quiet: bool):
+    """(progress(k, total), bar()): a tqdm bar of communication steps on stderr, opened at
+    the first call (after the FMUs are open), none with ``quiet`` (--json) or without tqdm;
+    ``bar()`` is it or None."""
+    state = {"bar": None}
+
+    def progress(k, total):
+        if quiet:
+            return
+        if state["bar"] is None:
+            try:
+                from tqdm import tqdm
+            except ImportError:  # pragma: no cover
+                return
+            state["bar"] = tqdm(total=total, unit="step", leave=False)
+        state["bar"].n = k
+        state["bar"].refresh()
+
+    return progress, lambda: state["bar"]
+
+
 def run_cosim(args) -> int:
     from ..cosim.system import cosimulate
 
@@ -200,28 +221,15 @@ def run_cosim(args) -> int:
                what="communication point", context=f" at --step {step:g} s")
     if args.string:  # every input checked before any FMU is built or run
         check_string_args(args)
-    bar = None
-
-    def progress(k, total):  # the bar starts with the first step (after the FMUs are open)
-        nonlocal bar
-        if args.json:
-            return
-        if bar is None:
-            try:
-                from tqdm import tqdm
-            except ImportError:  # pragma: no cover
-                return
-            bar = tqdm(total=total, unit="step", leave=False)
-        bar.n = k
-        bar.refresh()
+    progress, bar = progress_bar(args.json)
 
     from ..cosim.master import CosimError
     from ..errors import NumericalError
 
     if args.string and args.procedure is not None:
-        return run_string_procedure(args, step, progress, lambda: bar)
+        return run_string_procedure(args, step, progress, bar)
     if args.string:
-        return run_string(args, t_end, step, lambda: bar, progress)
+        return run_string(args, t_end, step, bar, progress)
     try:
         with fmu_errors_once():
             res, summary = cosimulate(args.controller, args.preset, t_end, step,
@@ -230,8 +238,8 @@ def run_cosim(args) -> int:
     except CosimError as exc:  # an FMU refused a step: reported naming --step (exit 2)
         raise NumericalError(str(exc)) from None
     finally:
-        if bar is not None:
-            bar.close()
+        if bar() is not None:
+            bar().close()
     with Outputs() as out:
         if args.out:
             res.save(out.path(args.out))
@@ -270,11 +278,12 @@ def run_ssp_file(args) -> int:
             raise ParameterError("t-end", t_end, "in (0, 1e5] s")
         check_kept(args.keep, args.record_every, t_end, step, unit="s",
                    what="communication point", context=f" at --step {step:g} s")
+        progress, bar = progress_bar(args.json)
         try:
             with fmu_errors_once():
                 run = run_system3 if system.fmi == "3.0" else run_ssp
                 res, summary = run(system, t_end, step, record_every=args.record_every,
-                                   keep=args.keep, record=(
+                                   keep=args.keep, progress=progress, record=(
                     [p.strip() for p in args.record.split(",") if p.strip()]
                     if args.record else None))
         except CosimError as exc:  # the system failed while running: one line, status 1
@@ -283,6 +292,9 @@ def run_ssp_file(args) -> int:
             print(f"fmu-drill: error: {args.ssp}: {' '.join(str(exc).split())}",
                   file=sys.stderr)
             return 1
+        finally:
+            if bar() is not None:
+                bar().close()
     with Outputs() as out:
         if args.out:
             res.save(out.path(args.out))
