@@ -225,15 +225,9 @@ def run_system3(system, t_end: float | None = None, step: float = 1e-3,
     record_every, keep: every ``record_every``-th communication point of the trailing
     ``keep`` seconds (None: the whole run), so memory is bounded for any ``t_end``."""
     from .record import CosimResult
-    from .ssp_reader import record_list
+    from .ssp_reader import record_list, run_length
 
-    if t_end is None:
-        if system.stop_time is None:
-            raise ParameterError("--t-end", None, "given (the SSP file has no stopTime)")
-        t_end = system.stop_time - system.start_time
-    n = int(round(t_end / step))
-    if n < 1 or abs(n * step - t_end) > 1e-9 * max(1.0, t_end):
-        raise ParameterError("--t-end", t_end, f"a positive multiple of the step {step:g} s")
+    t_end, n = run_length(system, t_end, step)
     rec = record_list(system, record)
     specs = [FmuSpec(c.name, c.path, c.start) for c in system.components]
     recorder = Recorder(n, step, system.start_time, record_every, keep)

@@ -404,9 +404,9 @@ def run_ssp(path: str | Path | SspSystem, t_end: float | None = None, step: floa
                     record_every, keep)
 
 
-def _run(system, path, t_end, step, record, progress, max_halvings, chunk, record_every, keep):
-    from .master import FmuSpec
-
+def run_length(system: SspSystem, t_end: float | None, step: float) -> tuple[float, int]:
+    """(t_end [s], steps) of a run of ``system``: t_end default the file's stopTime, a
+    positive multiple of ``step``."""
     if t_end is None:
         if system.stop_time is None:
             raise ParameterError("--t-end", None, "given (the SSP file has no stopTime)")
@@ -414,6 +414,13 @@ def _run(system, path, t_end, step, record, progress, max_halvings, chunk, recor
     n = int(round(t_end / step))
     if n < 1 or abs(n * step - t_end) > 1e-9 * max(1.0, t_end):
         raise ParameterError("--t-end", t_end, f"a positive multiple of the step {step:g} s")
+    return t_end, n
+
+
+def _run(system, path, t_end, step, record, progress, max_halvings, chunk, record_every, keep):
+    from .master import FmuSpec
+
+    t_end, n = run_length(system, t_end, step)
     specs = [FmuSpec(c.name, c.path, c.start) for c in system.components]
     roll = not can_roll_back(system)
     record = record_list(system, record)
