@@ -4,8 +4,7 @@ memory and after serialise/deserialise into a fresh instance; bounded memory."""
 from __future__ import annotations
 
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmu2_open import open_fmu2
 from test_fmu_build import built_fmus
 
 H = 1e-3
@@ -17,17 +16,7 @@ def fmus(tmp_path_factory):
 
 
 def _open(path, name, start=None):
-    md = read_model_description(str(path))
-    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
-                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    f.instantiate()
-    f.setupExperiment(startTime=0.0)
-    f.enterInitializationMode()
-    for k, v in (start or {}).items():
-        f.setReal([vr[k]], [v])
-    f.exitInitializationMode()
-    return f, vr, md
+    return open_fmu2(path, name, start)
 
 
 def _outs(md):

@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 from cli_checks import run_cli
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from fmu2_open import open_fmu2
 from libcosim_rows import libcosim_rows
 from test_fmu_build import built_fmus
 
@@ -165,16 +165,8 @@ def test_the_motor_isolates_the_bit_from_the_strings_stick_slip():
 
 # -- the MudMotor FMU -------------------------------------------------------------------------
 def _open(path, start=None, name="mm"):
-    md = read_model_description(str(path))
-    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
-                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    f.instantiate()
-    f.setupExperiment(startTime=0.0)
-    f.enterInitializationMode()
-    for k, v in (start or {}).items():
-        f.setReal([vr[k]], [v])
-    return f, vr
+    """The MudMotor FMU left in initialization mode (the caller leaves it)."""
+    return open_fmu2(path, name, start, exit_init=False)[:2]
 
 
 def _run(f, vr, k0, n):
