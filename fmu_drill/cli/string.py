@@ -240,13 +240,12 @@ def motor_of(args, preset, wob: float | None):
                              f"{preset.name} (--no-motor runs it without)")
     motor = preset.motor if flow is None else preset.motor.with_(flow_rate=flow)
     ad = getattr(args, "autodriller", None)
-    if ad is not None and ad[0] == "wob":  # the torque at the weight it will hold
-        try:
-            preset_system(preset, wob=ad[1])
-            wob = ad[1]
-        except ParameterError:  # (a weight the bit model refuses: the run says so)
-            pass
-    _, _, bit, _ = preset_system(preset, wob=wob)
+    try:  # the bit's torque at the weight the autodriller will hold, else at the preset's
+        bit = preset_system(preset, wob=ad[1] if ad and ad[0] == "wob" else wob)[2]
+    except ParameterError:
+        if not (ad and ad[0] == "wob"):
+            raise
+        bit = preset_system(preset, wob=wob)[2]  # (a weight the bit refuses: the run says so)
     msg = stall_warning(motor, bit.T0)
     if msg:
         print(f"fmu-drill: {msg}", file=sys.stderr)
