@@ -75,7 +75,8 @@ def _renamed(fn, namespace: dict, qualname: str):
     return g
 
 
-def njit(fn=None, *, inline: bool = False, numpy_errors: bool = False, nrt: bool = True):
+def njit(fn=None, *, inline: bool = False, numpy_errors: bool = False, nrt: bool = True,
+         reassoc: bool = False):
     """Compile ``fn`` with numba (cached on disk) when available, else return it unchanged.
 
     ``@njit(inline=True)``: numba inlines the function into every compiled caller (in its
@@ -88,13 +89,20 @@ def njit(fn=None, *, inline: bool = False, numpy_errors: bool = False, nrt: bool
     function that works in place on arrays its caller owns and takes views of them (slices,
     reshapes): each view would otherwise cost an atomic ``NRT_incref``/``NRT_decref`` pair.
     Such a function must not allocate an array (numba refuses to compile that) nor return one
-    (tests/test_jit_nrt.py checks every compiled signature through :data:`NO_NRT`)."""
+    (tests/test_jit_nrt.py checks every compiled signature through :data:`NO_NRT`).
+
+    ``@njit(reassoc=True)``: floating-point sums may be reassociated (LLVM's ``reassoc``
+    flag only: no fused multiply-add, no other fast-math), so that a reduction vectorises;
+    for a sum whose order nothing else depends on (a result equal to the plain-Python sum
+    to round-off, not bit for bit). Not with ``inline`` (numba would inline it into its
+    caller's flags)."""
     if fn is None:
-        return lambda f: njit(f, inline=inline, numpy_errors=numpy_errors, nrt=nrt)
+        return lambda f: njit(f, inline=inline, numpy_errors=numpy_errors, nrt=nrt,
+                              reassoc=reassoc)
     if _numba is None or os.environ.get("FMU_DRILL_NO_NUMBA", "").strip() not in ("", "0"):
         return fn  # (read at each decoration too: a law plugin imported inside an FMU)
     return _compile(_renamed(fn, fn.__globals__, f"{fn.__qualname__}__k{kernel_key()}"),
-                    inline, numpy_errors, nrt)
+                    inline, numpy_errors, nrt, reassoc)
 
 
 NO_NRT: list = []
@@ -102,7 +110,8 @@ NO_NRT: list = []
 that none of them returns an array (tests/test_jit_nrt.py)."""
 
 
-def _compile(fn, inline: bool, numpy_errors: bool = False, nrt: bool = True):
+def _compile(fn, inline: bool, numpy_errors: bool = False, nrt: bool = True,
+             reassoc: bool = False):
     """``numpy_errors``: numba's error model "numpy" (a division by zero gives inf or nan
     instead of a check and an exception on every division); for functions whose divisors
     cannot be zero. ``nrt=False``: without reference counting (:func:`instantiate`)."""
@@ -115,6 +124,8 @@ def _compile(fn, inline: bool, numpy_errors: bool = False, nrt: bool = True):
         opts["error_model"] = "numpy"
     if not nrt:
         opts["_nrt"] = False
+    if reassoc:
+        opts["fastmath"] = {"reassoc"}
     out = _numba.njit(**opts)(fn)
     if not nrt:
         NO_NRT.append(out)

@@ -88,7 +88,8 @@ def test_drillstring_fmu_with_the_well_equals_the_core_bit_for_bit(fmus, compile
     """The J well's survey and wall friction as FMU parameters: the face loads computed at
     instantiation as the in-process system does (well_contact -> set_wall_friction), the
     face pass in the stepper compiled ahead of time (or plain), the face speeds exchanged
-    after each step: every output equals DrillStringModel stepped by the host's JIT."""
+    after each step: every output equals DrillStringModel stepped by the host's JIT (bit for
+    bit, but for the dissipated work: a reassociated sum, equal to round-off)."""
     p = load_string_preset(J)
     n = 1500 if compiled else 300
     f, vr, _, log = _open(fmus["DrillString"], {**_well_start(p), "compiled_kernel": compiled})
@@ -110,8 +111,9 @@ def test_drillstring_fmu_with_the_well_equals_the_core_bit_for_bit(fmus, compile
         ref.append([o["torque_top"], o["omega_bottom"], o["phi_bottom"], o["force_bottom"],
                     weight - m.axial.output_values()[0], o["velocity_top"], m.friction_work,
                     stuck])
-    assert rows == ref
-    r = np.array(ref, dtype=float)
+    got, r = np.array(rows, dtype=float), np.array(ref, dtype=float)
+    assert np.array_equal(np.delete(got, 6, axis=1), np.delete(r, 6, axis=1))
+    assert np.all(np.abs(got[:, 6] - r[:, 6]) <= 1e-13 * r[:, 6])
     assert r[-1, 6] > 0.0 and np.ptp(r[:, 3]) > 1e3  # friction works; the bit is loaded
     if compiled:  # the bottom face held by the wall, then sliding
         assert 0 < r[:, 7].sum() < n

@@ -387,10 +387,12 @@ def test_plain_python_path_equals_the_compiled_path_with_the_wall_friction():
     """Both families of the J well with the wall friction, the faces sticking and sliding
     (a rotation from rest with a torque step and an axial speed step) and their speeds
     exchanged through the integer face map (string_stepper.face_map), run as plain Python
-    (FMU_DRILL_NO_NUMBA=1) and compiled: every float of both lines bit for bit."""
+    (FMU_DRILL_NO_NUMBA=1) and compiled: every float of both lines bit for bit, but for the
+    dissipated work of each line, a vectorised (reassociated) sum: to round-off."""
     from plain_python import plain_and_compiled
 
     code = ("import numpy as np\n"
+            "from fmu_drill.numerics import string_friction as SF\n"
             "from fmu_drill.numerics.string_kernel import DrillStringModel\n"
             "from fmu_drill.numerics.string_wall import well_contact\n"
             "from fmu_drill.physics.string import load_string_preset\n"
@@ -403,10 +405,22 @@ def test_plain_python_path_equals_the_compiled_path_with_the_wall_friction():
             "w = s.torsion.cell_state[1]\n"  # (CS_FORCE: the faces' friction forces)
             "print(repr([float(x) for x in np.concatenate([s.torsion.F, s.axial.F])]))\n"
             "print(repr([s.friction_work, int(np.count_nonzero(s.torsion.cell_state[0])),\n"
-            "            int(np.count_nonzero(w))]))\n")
+            "            int(np.count_nonzero(w))]))\n"
+            "def work_slot(m, o=0):\n"  # (cell_state is a view of F: CS_FORCE column 0)
+            "    a = m.cell_state.__array_interface__['data'][0]\n"
+            "    return o + (a - m.F.__array_interface__['data'][0]) // 8 + SF.CS_FORCE * m.n\n"
+            "print(repr([work_slot(s.torsion), work_slot(s.axial, s.torsion.F.size)]))\n")
     out = plain_and_compiled(code)
     assert len(out[0][0]) == len(out[1][0]) > 2000
-    assert out[0] == out[1]
+    slots = out[1][2]
+    assert out[0][2] == slots
+    plain, compiled = np.array(out[0][0]), np.array(out[1][0])
+    for k in slots:  # the work: to round-off, and not trivially
+        assert compiled[k] > 0.0 and abs(plain[k] - compiled[k]) <= 1e-13 * compiled[k]
+    others = np.setdiff1d(np.arange(plain.size), slots)
+    assert np.array_equal(plain[others], compiled[others])  # (bit for bit: no nan in F)
+    assert out[0][1][1:] == out[1][1][1:]
+    assert abs(out[0][1][0] - out[1][1][0]) <= 1e-13 * out[1][1][0]
     work, sliding, loaded = out[1][1]
     # not a trivial equality: the friction worked, some faces slide, more carry a force
     assert work > 0.0 and 0 < sliding < loaded

@@ -97,8 +97,7 @@ def _run(Av, Bv, CAPS, CAPD, W, FF, VO, m, wl, wu, zs, izs, fself, fother, vs, h
     rows of CP and CS). Returns the work per unit time.
 
     The Coulomb loop has no branch and no reduction, so that it vectorises (SIMD: four
-    faces at a time with AVX2); the work is summed after it in four interleaved partial sums
-    (the same order compiled and as plain Python, no reassociation)."""
+    faces at a time with AVX2); the work is summed after it (:func:`_work`)."""
     if vs > 0.0:
         for q in range(m):
             cap = _cap(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother, vs) * hscale
@@ -107,15 +106,16 @@ def _run(Av, Bv, CAPS, CAPD, W, FF, VO, m, wl, wu, zs, izs, fself, fother, vs, h
         for q in range(m):
             cap = _cap_coulomb(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother) * hscale
             Av[q], Bv[q], W[q], FF[q] = _face(Av[q], Bv[q], cap, wl, wu, zs, izs)
-    m4 = m - m % 4
-    w0 = w1 = w2 = w3 = 0.0
-    for q in range(0, m4, 4):
-        w0 += FF[q] * W[q]
-        w1 += FF[q + 1] * W[q + 1]
-        w2 += FF[q + 2] * W[q + 2]
-        w3 += FF[q + 3] * W[q + 3]
-    work = (w0 + w1) + (w2 + w3)
-    for q in range(m4, m):
+    return _work(FF, W, m)
+
+
+@njit(nrt=False, reassoc=True)
+def _work(FF, W, m):
+    """sum(FF[q] W[q]) over the run: the work per unit time. Reassociated (a vectorised
+    reduction, 16 partial sums; 0.3 -> 0.1 ns a face): equal to the plain-Python sum to
+    round-off, not bit for bit; nothing in the dynamics reads it."""
+    work = 0.0
+    for q in range(m):
         work += FF[q] * W[q]
     return work
 
@@ -192,14 +192,18 @@ def exchange(Ft, nt, Fa, na, cpt, cst, cpa, csa, Mt, Ma):
     ``Ft`` with ``nt`` cells, CP at ``cpt`` and CS at ``cst``, ``Mt`` its map: the axial
     face each of its faces reads; the axial one's likewise), after both stepped: the lag of
     one step in the combined slip direction."""
-    Vt = Ft[cst + CS_VO * nt:cst + (CS_VO + 1) * nt]  # the rows (views, no reshape)
+    jt = max(1, int(Ft[cpt + CP_MAP * nt]))  # (the faces in contact)
+    ja = max(1, int(Fa[cpa + CP_MAP * na]))
+    Vt = Ft[cst + CS_VO * nt + jt:cst + (CS_VO + 1) * nt]  # (views, no reshape; indices
+    Va = Fa[csa + CS_VO * na + ja:csa + (CS_VO + 1) * na]  # from 0: no wraparound test)
     Wt = Ft[cst + CS_W * nt:cst + (CS_W + 1) * nt]
-    Va = Fa[csa + CS_VO * na:csa + (CS_VO + 1) * na]
     Wa = Fa[csa + CS_W * na:csa + (CS_W + 1) * na]
-    for j in range(max(1, int(Ft[cpt + CP_MAP * nt])), nt):  # (the faces in contact)
-        Vt[j] = Wa[Mt[j]]
-    for j in range(max(1, int(Fa[cpa + CP_MAP * na])), na):
-        Va[j] = Wt[Ma[j]]
+    Mt = Mt[jt:]
+    Ma = Ma[ja:]
+    for q in range(Vt.size):
+        Vt[q] = Wa[Mt[q]]
+    for q in range(Va.size):
+        Va[q] = Wt[Ma[q]]
 
 
 def face_parameters(z_cells: np.ndarray, cap_static: np.ndarray, cap_kinetic: np.ndarray,
