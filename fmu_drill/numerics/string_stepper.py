@@ -14,13 +14,16 @@ the DrillString FMU.
 
 Scheme (docs/string.md): Riemann invariants a = omega + T/Z (down, +c) and b = omega - T/Z
 (up, -c) on finite volumes aligned with the sections, upwind at CFL 1 in every section, so a
-step moves every wave by exactly one cell. With CFL 1 the cells of a section are *rings*:
-after s steps (counted from the logical layout, s = 0) a of logical cell j of a section of N
-cells sits in slot (j - s) mod N and b in (j + s) mod N (``R[k]`` = s mod N per section). A
-step moves no cell: each section receives one new a at its top and one new b at its bottom,
-written into the slots of the values that leave it (the faces: top boundary, exact junctions,
-bottom boundary). Then one per-cell pass walks every cell **in logical order** over at most
-three contiguous runs of slots per section: the distributed damping (omega times exp(-k dt),
+step moves every wave by exactly one cell. With CFL 1 the cells of a line are a *ring* (one
+for the whole line: every section steps one cell a step): after s steps (counted from the
+logical layout, s = 0) a of logical cell i of a line of n cells sits in slot (i - s) mod n
+and b in n + (i + s) mod n (``R[0]`` = s mod n; the other entries of R stay 0). A step moves
+no cell: each section receives one new a at its top and one new b at its bottom, written
+into the slots of the values that leave it (the faces: top boundary, exact junctions,
+bottom boundary; the value a section's top cell would receive from the section above is the
+one the junction replaces). Then one per-cell pass walks every cell **in logical order**
+over contiguous runs of slots, one per section but where the line's two wrap points (of a
+and of b) split one: the distributed damping (omega times exp(-k dt),
 a and b of a cell together, torque kept) and the per-cell source hook :func:`cell_source`
 (a no-op today; the wall friction of MODEL.md section 9 goes there, with its per-cell
 parameters ``CP`` and state ``CS`` in logical order: docs/string.md, "Per-cell terms").
@@ -36,7 +39,7 @@ from types import FunctionType, SimpleNamespace
 import numpy as np
 
 from ..jit import njit
-from .string_friction import CP_CAPD, CP_CAPS, CS_FORCE, end_friction, exchange, face_pass
+from .string_friction import CP_CAPD, CP_CAPS, CS_FORCE, end_friction, exchange, face_pass, wrap
 
 TOP_VELOCITY, TOP_TORQUE = 0, 1
 BOT_TORQUE, BOT_VELOCITY = 0, 1
@@ -49,8 +52,8 @@ U_OMTOP, U_TTOP, U_TBOT, U_OMBOT = range(4)
 N_U = 4
 # header of I: cells, sections, top kind, bottom kind, damped, per-cell source on, rows of
 # the per-cell parameters CP and of the per-cell state CS, wall friction on (its rows are the
-# first of CP and CS: string_friction); then the first cell of each section
-# and the total (nsec + 1 entries), then the ring offsets R (nsec), then with the wall
+# first of CP and CS: string_friction); then the first cell of each section and the total
+# (nsec + 1 entries), then the ring offset R (nsec entries: R[0] used), then with the wall
 # friction its face map (n uint32 in (n + 1) // 2 slots: face_map)
 I_N, I_NSEC, I_TOP, I_BOT, I_DAMPED, I_SRC, I_NCP, I_NCS, I_FRIC = range(9)
 I_OFF = 9
@@ -175,20 +178,19 @@ def bottom_value(F, g):
 @njit(inline=True)
 def top_b(F, I):  # noqa: E741
     """b of logical cell 0 (arriving at the top face)."""
-    return F[I[I_N] + I[I_OFF] + I[I_OFF + I[I_NSEC] + 1]]
+    return F[I[I_N] + I[I_OFF + I[I_NSEC] + 1]]
 
 
 @njit(inline=True)
 def bottom_a(F, I):  # noqa: E741
     """a of the last logical cell (arriving at the bottom face)."""
-    nsec = I[I_NSEC]
-    return F[I[I_OFF + nsec] - 1 - I[I_OFF + 2 * nsec]]
+    return F[I[I_N] - 1 - I[I_OFF + I[I_NSEC] + 1]]
 
 
 # -- the per-cell pass ----------------------------------------------------------------------
 @njit(inline=True)
 def _next_run(n1, j, ia, ib, m):
-    """After a run of m cells from logical cell j (a in slot ia, b in ib) of a section of n1
+    """After a run of m cells from logical cell j (a in slot ia, b in n + ib) of a line of n1
     cells: the next run's start (the slots wrap around the ring)."""
     ia += m
     ib += m
@@ -205,15 +207,15 @@ def _source_pass(F, I, g, hk0):  # noqa: E741
     for k in range(g[G_NSEC]):
         o = I[I_OFF + k]
         n1 = I[I_OFF + k + 1] - o
-        r1 = I[g[G_R] + k]
+        r1 = I[g[G_R]]
         hk = F[hk0 + k]
-        ia = n1 - r1 if r1 > 0 else 0  # slot of a of logical cell 0
-        ib = r1  # slot of b of logical cell 0
+        ia = wrap(o - r1, n)  # slot of a of the section's first cell
+        ib = wrap(o + r1, n)  # slot of its b, less n
         j = 0
         while j < n1:
-            m = min(n1 - ia, n1 - ib, n1 - j)
-            Av = F[o + ia:o + ia + m]
-            Bv = F[n + o + ib:n + o + ib + m]
+            m = min(n - ia, n - ib, n1 - j)
+            Av = F[ia:ia + m]
+            Bv = F[n + ib:n + ib + m]
             for q in range(m):
                 x = Av[q]
                 y = Bv[q]
@@ -222,7 +224,7 @@ def _source_pass(F, I, g, hk0):  # noqa: E741
                     x = x + w
                     y = y + w
                 Av[q], Bv[q] = cell_source(x, y, o + j + q, CP, CS)
-            j, ia, ib = _next_run(n1, j, ia, ib, m)
+            j, ia, ib = _next_run(n, j, ia, ib, m)
 
 
 @njit(inline=True)
@@ -239,22 +241,22 @@ def cell_pass(F, I, g, hk0):  # noqa: E741
     for k in range(g[G_NSEC]):
         o = I[I_OFF + k]
         n1 = I[I_OFF + k + 1] - o
-        r1 = I[g[G_R] + k]
+        r1 = I[g[G_R]]
         hk = F[hk0 + k]
-        ia = n1 - r1 if r1 > 0 else 0  # slot of a of logical cell 0
-        ib = r1  # slot of b of logical cell 0
+        ia = wrap(o - r1, n)  # slot of a of the section's first cell
+        ib = wrap(o + r1, n)  # slot of its b, less n
         j = 0
         while j < n1:  # runs of cells whose a and b slots are both contiguous
-            m = min(n1 - ia, n1 - ib, n1 - j)
-            Av = F[o + ia:o + ia + m]  # contiguous views: the loop vectorises
-            Bv = F[n + o + ib:n + o + ib + m]
+            m = min(n - ia, n - ib, n1 - j)
+            Av = F[ia:ia + m]  # contiguous views: the loop vectorises
+            Bv = F[n + ib:n + ib + m]
             for q in range(m):
                 x = Av[q]
                 y = Bv[q]
                 w = (x + y) * hk
                 Av[q] = x + w
                 Bv[q] = y + w
-            j, ia, ib = _next_run(n1, j, ia, ib, m)
+            j, ia, ib = _next_run(n, j, ia, ib, m)
 
 
 # -- steps ----------------------------------------------------------------------------------
@@ -270,7 +272,8 @@ def _faces(F, I, g, top_val, t_bot):  # noqa: E741
     for k in range(nsec - 1):
         j = I[I_OFF + k + 1]
         F[g[G_INA] + k + 1], F[g[G_INB] + k] = junction(
-            F[g[G_S1] + k + 1], F[g[G_S2] + k + 1], F[j - 1 - I[R + k]], F[n + j + I[R + k + 1]])
+            F[g[G_S1] + k + 1], F[g[G_S2] + k + 1], F[wrap(j - 1 - I[R], n)],
+            F[n + wrap(j + I[R], n)])
     a_n = bottom_a(F, I)
     w_b0 = bottom_speed(g[G_BOT], F[g[G_P] + F_JB], F[g[G_S] + S_OMB], a_n, t_bot,
                         F[g[G_Z] + nsec - 1])
@@ -323,14 +326,11 @@ def ring_steps(F, I, nsteps):  # noqa: E741
     dt = F[g[G_P] + F_DT]
     for _ in range(nsteps):
         w_top0, w_b0, a_n = _faces(F, I, g, top_val, t_bot)
+        r1 = I[R]
         for k in range(g[G_NSEC]):
-            lo = I[I_OFF + k]
-            hi = I[I_OFF + k + 1]
-            r1 = I[R + k]
-            F[hi - 1 - r1] = F[g[G_INA] + k]  # a: the slot of the new top cell
-            F[n + lo + r1] = F[g[G_INB] + k]  # b: the slot of the new bottom cell
-            r1 += 1
-            I[R + k] = 0 if r1 == hi - lo else r1
+            F[wrap(I[I_OFF + k] - 1 - r1, n)] = F[g[G_INA] + k]  # a: the new top cell's slot
+            F[n + wrap(I[I_OFF + k + 1] + r1, n)] = F[g[G_INB] + k]  # b: the new bottom cell's
+        I[R] = 0 if r1 + 1 == n else r1 + 1
         if g[G_FRIC] != 0:
             face_pass(F, n, g[G_NSEC], I_OFF, R, g[G_CP], g[G_CS], dt, 1.0, I)
         cell_pass(F, I, g, g[G_HK])
@@ -348,23 +348,20 @@ def _reverse(F, i, j):
 
 @njit(nrt=False)
 def to_logical(F, I):  # noqa: E741
-    """Rotate the rings back to the logical layout (cell j in slot j); R becomes 0."""
+    """Rotate the ring back to the logical layout (cell i in slot i); R[0] becomes 0."""
     g = geometry(I)
     n = g[G_N]
-    for k in range(g[G_NSEC]):
-        o = I[I_OFF + k]
-        e = I[I_OFF + k + 1]
-        r = I[g[G_R] + k]
-        if r == 0:
-            continue
-        # a of cell j sits in slot (j - r) mod N: rotate right by r; b: rotate left by r
-        _reverse(F, o, e)
-        _reverse(F, o, o + r)
-        _reverse(F, o + r, e)
-        _reverse(F, n + o, n + o + r)
-        _reverse(F, n + o + r, n + e)
-        _reverse(F, n + o, n + e)
-        I[g[G_R] + k] = 0
+    r = I[g[G_R]]
+    if r == 0:
+        return
+    # a of cell i sits in slot (i - r) mod n: rotate right by r; b: rotate left by r
+    _reverse(F, 0, n)
+    _reverse(F, 0, r)
+    _reverse(F, r, n)
+    _reverse(F, n, n + r)
+    _reverse(F, n + r, 2 * n)
+    _reverse(F, n, 2 * n)
+    I[g[G_R]] = 0
 
 
 @njit(nrt=False)
