@@ -102,11 +102,12 @@ def off_bottom(rounds: int) -> None:
 
 @njit(numpy_errors=True, nrt=False)
 def _loop_alone(A, B, CAPS, CAPD, Wv, FF, VO, reps):
-    """The face pass's Coulomb loop (string_friction._run) over one run, ``reps`` times."""
+    """The face pass's Coulomb loop (string_friction._run) over one run and its work sum
+    (string_friction._work), ``reps`` times."""
     work = 0.0
     for _ in range(reps):
-        work += SF._run(A, B, CAPS, CAPD, Wv, FF, VO, A.size, 0.5, 0.5, 2.0, 0.5, 0.0635,
-                        1.0, 0.0, 1.0)
+        SF._run(A, B, CAPS, CAPD, Wv, FF, VO, A.size, 0.5, 0.5, 2.0, 0.5, 0.0635, 1.0, 0.0, 1.0)
+        work += SF._work(FF, Wv, A.size)
     return work
 
 

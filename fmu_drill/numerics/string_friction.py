@@ -94,10 +94,10 @@ def _run(Av, Bv, CAPS, CAPD, W, FF, VO, m, wl, wu, zs, izs, fself, fother, vs, h
     """m faces whose crossing values are the contiguous Av[q] (a entering the lower cell)
     and Bv[q] (b entering the upper cell), with the same impedances and radius (one section,
     or one junction face): their capacities CAPS, CAPD and state W, FF, VO (views of the
-    rows of CP and CS). Returns the work per unit time.
+    rows of CP and CS).
 
     The Coulomb loop has no branch and no reduction, so that it vectorises (SIMD: four
-    faces at a time with AVX2); the work is summed after it (:func:`_work`)."""
+    faces at a time with AVX2); the work is summed once a line (:func:`_work`)."""
     if vs > 0.0:
         for q in range(m):
             cap = _cap(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother, vs) * hscale
@@ -106,14 +106,14 @@ def _run(Av, Bv, CAPS, CAPD, W, FF, VO, m, wl, wu, zs, izs, fself, fother, vs, h
         for q in range(m):
             cap = _cap_coulomb(CAPS[q], CAPD[q], W[q] * fself, VO[q] * fother) * hscale
             Av[q], Bv[q], W[q], FF[q] = _face(Av[q], Bv[q], cap, wl, wu, zs, izs)
-    return _work(FF, W, m)
 
 
 @njit(nrt=False, reassoc=True)
 def _work(FF, W, m):
-    """sum(FF[q] W[q]) over the run: the work per unit time. Reassociated (a vectorised
-    reduction, 16 partial sums; 0.3 -> 0.1 ns a face): equal to the plain-Python sum to
-    round-off, not bit for bit; nothing in the dynamics reads it."""
+    """sum(FF[q] W[q]) over the faces stepped (the rows in logical order, contiguous): the
+    work per unit time. Reassociated (a vectorised reduction, 16 partial sums; 0.3 -> 0.1 ns
+    a face): equal to the plain-Python sum to round-off, not bit for bit; nothing in the
+    dynamics reads it."""
     work = 0.0
     for q in range(m):
         work += FF[q] * W[q]
@@ -126,7 +126,7 @@ def _faces_from(F, cp0, cs0, n, ia, ib, j, m, vs, hscale):
     the rows of CP start at F[cp0], those of CS at F[cs0] (n columns each)."""
     c = cp0 + j
     s = cs0 + j
-    return _run(F[ia:ia + m], F[ib:ib + m], F[c + CP_CAPS * n:c + CP_CAPS * n + m],
+    _run(F[ia:ia + m], F[ib:ib + m], F[c + CP_CAPS * n:c + CP_CAPS * n + m],
                 F[c + CP_CAPD * n:c + CP_CAPD * n + m], F[s + CS_W * n:s + CS_W * n + m],
                 F[s + CS_FORCE * n:s + CS_FORCE * n + m], F[s + CS_VO * n:s + CS_VO * n + m],
                 m, F[c + CP_ZW_L * n], F[c + CP_ZW_U * n], F[c + CP_ZS * n],
@@ -150,13 +150,12 @@ def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
     vs = F[cp0 + CP_ZW_L * n]
     j0 = int(F[cp0 + CP_MAP * n])  # the first face in contact (faces above it carry nothing)
     r = I[ring] if ring >= 0 else 0
-    work = 0.0
     for k in range(nsec):
         o = I[off + k]
         n1 = I[off + k + 1] - o
         if k > 0 and o >= j0:  # the junction face: a of this section's first cell, b of
             # the last cell above
-            work += _faces_from(F, cp0, cs0, n, wrap(o - r, n), n + wrap(o - 1 + r, n), o, 1,
+            _faces_from(F, cp0, cs0, n, wrap(o - r, n), n + wrap(o - 1 + r, n), o, 1,
                                 vs, hscale)
         # faces o + jl, jl = 1 .. n1-1: a of cell o + jl in slot (o + jl - r) mod n, b of
         # cell o + jl - 1 in n + (o + jl - 1 + r) mod n
@@ -165,13 +164,15 @@ def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
         jb = wrap(o + jl - 1 + r, n)
         while jl < n1:
             mm = min(n - ja, n - jb, n1 - jl)
-            work += _faces_from(F, cp0, cs0, n, ja, n + jb, o + jl, mm, vs, hscale)
+            _faces_from(F, cp0, cs0, n, ja, n + jb, o + jl, mm, vs, hscale)
             jl += mm
             ja += mm
             jb += mm
             ja = 0 if ja == n else ja
             jb = 0 if jb == n else jb
-    F[cs0 + CS_FORCE * n] += work * h
+    jw = max(1, j0)  # the work of the faces stepped (those above carry no force)
+    F[cs0 + CS_FORCE * n] += _work(F[cs0 + CS_FORCE * n + jw:cs0 + (CS_FORCE + 1) * n],
+                                   F[cs0 + CS_W * n + jw:cs0 + (CS_W + 1) * n], n - jw) * h
 
 
 @njit(inline=True)
