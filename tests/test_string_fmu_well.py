@@ -376,8 +376,8 @@ def test_portable_and_avx2_builds_of_the_stepper_equal_the_jit_bit_for_bit():
         F = [tor.F.copy(), tor.I.copy(), ax.F.copy(), ax.I.copy()]
         t = tor.t
         for k, (a, b) in enumerate(inputs):
-            F[0][2 * tor.n + W.N_S + W.U_OMTOP] = 3.0 * a  # top speed [rad/s]
-            F[2][2 * ax.n + W.N_S + W.U_OMBOT] = 0.004 * b  # the bit's axial speed [m/s]
+            F[0][W.N_AB * tor.n + W.N_S + W.U_OMTOP] = 3.0 * a  # top speed [rad/s]
+            F[2][W.N_AB * ax.n + W.N_S + W.U_OMBOT] = 0.004 * b  # the bit's axial speed [m/s]
             t += 1e-3 * (1 + k % 3)
             step(*F, t)
         return np.concatenate([F[0], F[2]])

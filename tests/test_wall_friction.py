@@ -363,8 +363,8 @@ def test_faces_above_the_first_contact_are_skipped_exactly(preset):
         ws = W.geometry(lines[0].I)[W.G_CS] + SF.CS_W * lines[0].n
         stuck = sliding = 0  # torsional faces in contact, counted over the steps
         for k in range(3000):  # the top speed swings through zero: faces stick and slip
-            F[0][2 * lines[0].n + W.N_S + W.U_OMTOP] = 0.5 * math.sin(k / 200.0)
-            F[1][2 * lines[1].n + W.N_S + W.U_OMBOT] = 0.003 * (1.0 + rng.normal(0.0, 0.3))
+            F[0][W.N_AB * lines[0].n + W.N_S + W.U_OMTOP] = 0.5 * math.sin(k / 200.0)
+            F[1][W.N_AB * lines[1].n + W.N_S + W.U_OMBOT] = 0.003 * (1.0 + rng.normal(0.0, 0.3))
             t += 1e-3
             W.advance_pair(F[0], I[0], F[1], I[1], t, 2)
             w = F[0][ws + j0[0]:ws + lines[0].n]

@@ -72,6 +72,7 @@ from .string_stepper import (
     G_CS,
     I_FRIC,
     I_N,
+    N_AB,
     N_S,
     U_OMBOT,
     U_OMTOP,
@@ -184,7 +185,7 @@ def _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC):  # noqa: E741
 def _autodriller(AD, h, wob, rop, Fa, Ia):  # noqa: E741
     """The block speed of this step from the last step's weight and ROP (low-passed), into
     the axial string's top (hook velocity held over the step)."""
-    Fa[Ia[I_N] * 2 + N_S + U_OMTOP] = ad_step(AD, h, wob, rop)
+    Fa[Ia[I_N] * N_AB + N_S + U_OMTOP] = ad_step(AD, h, wob, rop)
 
 
 @njit(inline=True)
@@ -194,7 +195,7 @@ def _strings(X, Q, ctrl, h, t1, Ft, It, Fa, Ia, FX, P, ts, axial, wall):  # noqa
     axial string with the bit's last axial velocity, the face speeds of the wall friction
     exchanged."""
     _topdrive(X, Q, ctrl, h, FX[F_TAUTOP])
-    Ft[It[I_N] * 2 + N_S + U_OMTOP] = X[0]
+    Ft[It[I_N] * N_AB + N_S + U_OMTOP] = X[0]
     advance_to(Ft, It, t1)
     FX[F_OMBIT] = bottom_omega(Ft, It)
     P[P_OMTOP] = FX[F_OMBIT] * ts
@@ -301,9 +302,9 @@ def _make(key: str):
             # top torque for the next step
             _bit_row(offb, ROW, Ft, It, HT, HY, FS, S, EV, P, SC)
             AD[A_ROP] = ROW[O_ROP]
-            Ft[It[I_N] * 2 + N_S + U_TBOT] = _bottom_torque(motor, MO, ROW)
+            Ft[It[I_N] * N_AB + N_S + U_TBOT] = _bottom_torque(motor, MO, ROW)
             if axial:
-                Fa[Ia[I_N] * 2 + N_S + U_OMBOT] = ROW[O_ROP]
+                Fa[Ia[I_N] * N_AB + N_S + U_OMBOT] = ROW[O_ROP]
             FX[F_TAUTOP] = top_torque(Ft, It)
             IS[I_PHASE] = 0
             k += 1

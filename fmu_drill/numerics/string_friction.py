@@ -133,43 +133,28 @@ def _faces_from(F, cp0, cs0, n, ia, ib, j, m, vs, hscale):
                 F[c + CP_IZS * n], F[c + CP_SELF * n], F[c + CP_OTHER * n], vs, hscale)
 
 
-@njit(inline=True)
-def wrap(x, n):
-    """x mod n for -n <= x < 2 n: a slot of a line's ring (string_stepper)."""
-    return x + n if x < 0 else (x - n if x >= n else x)
-
-
 @njit(numpy_errors=True, nrt=False)  # (divisors: a slip speed > 0)
 def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
     """The friction of every interior face of a line, in logical order, after the
     transport of a step of length ``h`` [s] (``hscale``: the share of a full step's impulse,
     1 for a CFL-1 step). ``off``: where the section offsets start in I, ``ring``: where the
-    ring offset is in I (the logical layout: ``ring`` < 0), ``cp0``/``cs0``: where CP and CS
-    start in F. Inside a section the faces go in runs of contiguous slots (one, or two or
-    three where the line's ring wraps a or b inside it), a junction face alone."""
+    window offset s is in I (the logical layout: ``ring`` < 0, s = 0; a of cell i in slot
+    n - s + i, b in 2 n + s + i: string_stepper), ``cp0``/``cs0``: where CP and CS start in F.
+    The faces of a section in contact are one contiguous run, a junction face alone."""
     vs = F[cp0 + CP_ZW_L * n]
     j0 = int(F[cp0 + CP_MAP * n])  # the first face in contact (faces above it carry nothing)
     r = I[ring] if ring >= 0 else 0
+    ia = n - r  # a of cell i in slot ia + i, b in ib + i
+    ib = 2 * n + r
     for k in range(nsec):
         o = I[off + k]
-        n1 = I[off + k + 1] - o
+        e = I[off + k + 1]
         if k > 0 and o >= j0:  # the junction face: a of this section's first cell, b of
             # the last cell above
-            _faces_from(F, cp0, cs0, n, wrap(o - r, n), n + wrap(o - 1 + r, n), o, 1,
-                                vs, hscale)
-        # faces o + jl, jl = 1 .. n1-1: a of cell o + jl in slot (o + jl - r) mod n, b of
-        # cell o + jl - 1 in n + (o + jl - 1 + r) mod n
-        jl = max(1, j0 - o)
-        ja = wrap(o + jl - r, n)
-        jb = wrap(o + jl - 1 + r, n)
-        while jl < n1:
-            mm = min(n - ja, n - jb, n1 - jl)
-            _faces_from(F, cp0, cs0, n, ja, n + jb, o + jl, mm, vs, hscale)
-            jl += mm
-            ja += mm
-            jb += mm
-            ja = 0 if ja == n else ja
-            jb = 0 if jb == n else jb
+            _faces_from(F, cp0, cs0, n, ia + o, ib + o - 1, o, 1, vs, hscale)
+        j = max(o + 1, j0)  # faces j .. e-1: a of cell j, b of cell j - 1
+        if j < e:
+            _faces_from(F, cp0, cs0, n, ia + j, ib + j - 1, j, e - j, vs, hscale)
     jw = max(1, j0)  # the work of the faces stepped (those above carry no force)
     F[cs0 + CS_FORCE * n] += _work(F[cs0 + CS_FORCE * n + jw:cs0 + (CS_FORCE + 1) * n],
                                    F[cs0 + CS_W * n + jw:cs0 + (CS_W + 1) * n], n - jw) * h

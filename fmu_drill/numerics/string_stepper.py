@@ -14,21 +14,23 @@ the DrillString FMU.
 
 Scheme (docs/string.md): Riemann invariants a = omega + T/Z (down, +c) and b = omega - T/Z
 (up, -c) on finite volumes aligned with the sections, upwind at CFL 1 in every section, so a
-step moves every wave by exactly one cell. With CFL 1 the cells of a line are a *ring* (one
-for the whole line: every section steps one cell a step): after s steps (counted from the
-logical layout, s = 0) a of logical cell i of a line of n cells sits in slot (i - s) mod n
-and b in n + (i + s) mod n (``R[0]`` = s mod n; the other entries of R stay 0). A step moves
-no cell: each section receives one new a at its top and one new b at its bottom, written
-into the slots of the values that leave it (the faces: top boundary, exact junctions,
-bottom boundary; the value a section's top cell would receive from the section above is the
-one the junction replaces). Then one per-cell pass walks every cell **in logical order**
-over contiguous runs of slots, one per section but where the line's two wrap points (of a
-and of b) split one: the distributed damping (omega times exp(-k dt),
+step moves every wave by exactly one cell. With CFL 1 a step moves no cell: the cells of a
+line are two *sliding windows* (one for the whole line: every section steps one cell a
+step) over regions of 2 n slots: after s steps (counted from the logical layout, s = 0) a
+of logical cell i of a line of n cells sits in slot n - s + i and b in 2 n + s + i (``R[0]``
+= s; the other entries of R stay 0; ``N_AB`` n slots in all). Each section receives one new
+a at its top and one new b at its bottom, written into the slots next to its window (the
+faces: top boundary, exact junctions, bottom boundary; the value a section's top cell would
+receive from the section above is the one the junction replaces). When s reaches n both
+windows are copied back to the logical layout (2 n values every n steps) and s = 0: the
+cells of a line, of a section and the faces between them are contiguous slots at every step
+(no wrap splits a loop). Then one per-cell pass walks every cell **in logical order**, one
+contiguous run per section: the distributed damping (omega times exp(-k dt),
 a and b of a cell together, torque kept) and the per-cell source hook :func:`cell_source`
 (a no-op today; the wall friction of MODEL.md section 9 goes there, with its per-cell
 parameters ``CP`` and state ``CS`` in logical order: docs/string.md, "Per-cell terms").
 A step of CFL nu < 1 (a remainder of a communication step that is not a multiple of dt)
-rotates the rings back to the logical layout first and smears (first order).
+moves the windows back to the logical layout first and smears (first order).
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ from types import FunctionType, SimpleNamespace
 import numpy as np
 
 from ..jit import njit
-from .string_friction import CP_CAPD, CP_CAPS, CS_FORCE, end_friction, exchange, face_pass, wrap
+from .string_friction import CP_CAPD, CP_CAPS, CS_FORCE, end_friction, exchange, face_pass
 
 TOP_VELOCITY, TOP_TORQUE = 0, 1
 BOT_TORQUE, BOT_VELOCITY = 0, 1
@@ -53,13 +55,15 @@ N_U = 4
 # header of I: cells, sections, top kind, bottom kind, damped, per-cell source on, rows of
 # the per-cell parameters CP and of the per-cell state CS, wall friction on (its rows are the
 # first of CP and CS: string_friction); then the first cell of each section and the total
-# (nsec + 1 entries), then the ring offset R (nsec entries: R[0] used), then with the wall
+# (nsec + 1 entries), then the window offset R (nsec entries: R[0] used), then with the wall
 # friction its face map (n uint32 in (n + 1) // 2 slots: face_map)
 I_N, I_NSEC, I_TOP, I_BOT, I_DAMPED, I_SRC, I_NCP, I_NCS, I_FRIC = range(9)
 I_OFF = 9
-# F: a (n), b (n), S, U, dt, J_B, then per section Z, the damping factor of a full step
-# (exp(-k dt) - 1)/2, k [1/s], the junction weights Z1/(Z1+Z2), Z2/(Z1+Z2) at its top (entry
-# 0 unused), two face work rows; then CP (ncp x n) and CS (ncs x n)
+N_AB = 4  # F starts with the a and b windows' regions, 2 n slots each (N_AB n in all)
+# F: a (2 n: the window and its room), b (2 n), S, U, dt, J_B, then per section Z, the
+# damping factor of a full step (exp(-k dt) - 1)/2, k [1/s], the junction weights
+# Z1/(Z1+Z2), Z2/(Z1+Z2) at its top (entry 0 unused), two face work rows; then CP (ncp x n)
+# and CS (ncs x n)
 F_DT, F_JB = 0, 1
 N_FP = 2
 N_SECROWS = 7
@@ -74,7 +78,7 @@ def layout(n: int, nsec: int, ncp: int = 0, ncs: int = 0, face_map: bool = False
     """(len(F), len(I)) of a line of ``n`` cells in ``nsec`` sections with ``ncp`` rows of
     per-cell parameters and ``ncs`` of per-cell state; ``face_map``: I ends with the wall
     friction's map of each face to the other family's (n uint32, two in an int64 slot)."""
-    return (2 * n + N_S + N_U + N_FP + N_SECROWS * nsec + (ncp + ncs) * n,
+    return (N_AB * n + N_S + N_U + N_FP + N_SECROWS * nsec + (ncp + ncs) * n,
             I_OFF + 2 * nsec + 1 + ((n + 1) // 2 if face_map else 0))
 
 
@@ -102,9 +106,9 @@ def geometry(I):  # noqa: E741 - I is the int record
     """The :data:`G_N` ... tuple of a line (offsets into F and I)."""
     n = I[I_N]
     nsec = I[I_NSEC]
-    o = 2 * n + N_S + N_U + N_FP
+    o = N_AB * n + N_S + N_U + N_FP
     q = o + N_SECROWS * nsec
-    return (n, nsec, 2 * n, 2 * n + N_S, 2 * n + N_S + N_U, o, o + nsec, o + 2 * nsec,
+    return (n, nsec, N_AB * n, N_AB * n + N_S, N_AB * n + N_S + N_U, o, o + nsec, o + 2 * nsec,
             o + 3 * nsec, o + 4 * nsec, o + 5 * nsec, o + 6 * nsec, q, q + I[I_NCP] * n,
             I_OFF + nsec + 1, I[I_TOP], I[I_BOT], I[I_DAMPED], I[I_SRC], I[I_FRIC])
 
@@ -178,25 +182,16 @@ def bottom_value(F, g):
 @njit(inline=True)
 def top_b(F, I):  # noqa: E741
     """b of logical cell 0 (arriving at the top face)."""
-    return F[I[I_N] + I[I_OFF + I[I_NSEC] + 1]]
+    return F[2 * I[I_N] + I[I_OFF + I[I_NSEC] + 1]]
 
 
 @njit(inline=True)
 def bottom_a(F, I):  # noqa: E741
     """a of the last logical cell (arriving at the bottom face)."""
-    return F[I[I_N] - 1 - I[I_OFF + I[I_NSEC] + 1]]
+    return F[2 * I[I_N] - 1 - I[I_OFF + I[I_NSEC] + 1]]
 
 
 # -- the per-cell pass ----------------------------------------------------------------------
-@njit(inline=True)
-def _next_run(n1, j, ia, ib, m):
-    """After a run of m cells from logical cell j (a in slot ia, b in n + ib) of a line of n1
-    cells: the next run's start (the slots wrap around the ring)."""
-    ia += m
-    ib += m
-    return j + m, 0 if ia == n1 else ia, 0 if ib == n1 else ib
-
-
 @njit
 def _source_pass(F, I, g, hk0):  # noqa: E741
     """Damping (if on) and :func:`cell_source`, every cell once in logical order."""
@@ -209,29 +204,22 @@ def _source_pass(F, I, g, hk0):  # noqa: E741
         n1 = I[I_OFF + k + 1] - o
         r1 = I[g[G_R]]
         hk = F[hk0 + k]
-        ia = wrap(o - r1, n)  # slot of a of the section's first cell
-        ib = wrap(o + r1, n)  # slot of its b, less n
-        j = 0
-        while j < n1:
-            m = min(n - ia, n - ib, n1 - j)
-            Av = F[ia:ia + m]
-            Bv = F[n + ib:n + ib + m]
-            for q in range(m):
-                x = Av[q]
-                y = Bv[q]
-                if damped:
-                    w = (x + y) * hk
-                    x = x + w
-                    y = y + w
-                Av[q], Bv[q] = cell_source(x, y, o + j + q, CP, CS)
-            j, ia, ib = _next_run(n, j, ia, ib, m)
+        Av = F[n - r1 + o:n - r1 + o + n1]  # the section's a and b
+        Bv = F[2 * n + r1 + o:2 * n + r1 + o + n1]
+        for q in range(n1):
+            x = Av[q]
+            y = Bv[q]
+            if damped:
+                w = (x + y) * hk
+                x = x + w
+                y = y + w
+            Av[q], Bv[q] = cell_source(x, y, o + q, CP, CS)
 
 
 @njit(inline=True)
 def cell_pass(F, I, g, hk0):  # noqa: E741
     """Damping (factors F[hk0 + k] per section) and the per-cell source, every cell once in
-    logical order, over at most three contiguous runs of slots per section (the loops
-    vectorise)."""
+    logical order, one contiguous run of slots per section (the loops vectorise)."""
     if HOOKED and g[G_SRC] != 0:  # (HOOKED: a constant, the branch compiled only when set)
         _source_pass(F, I, g, hk0)
         return
@@ -243,20 +231,14 @@ def cell_pass(F, I, g, hk0):  # noqa: E741
         n1 = I[I_OFF + k + 1] - o
         r1 = I[g[G_R]]
         hk = F[hk0 + k]
-        ia = wrap(o - r1, n)  # slot of a of the section's first cell
-        ib = wrap(o + r1, n)  # slot of its b, less n
-        j = 0
-        while j < n1:  # runs of cells whose a and b slots are both contiguous
-            m = min(n - ia, n - ib, n1 - j)
-            Av = F[ia:ia + m]  # contiguous views: the loop vectorises
-            Bv = F[n + ib:n + ib + m]
-            for q in range(m):
-                x = Av[q]
-                y = Bv[q]
-                w = (x + y) * hk
-                Av[q] = x + w
-                Bv[q] = y + w
-            j, ia, ib = _next_run(n, j, ia, ib, m)
+        Av = F[n - r1 + o:n - r1 + o + n1]  # contiguous views: the loop vectorises
+        Bv = F[2 * n + r1 + o:2 * n + r1 + o + n1]
+        for q in range(n1):
+            x = Av[q]
+            y = Bv[q]
+            w = (x + y) * hk
+            Av[q] = x + w
+            Bv[q] = y + w
 
 
 # -- steps ----------------------------------------------------------------------------------
@@ -272,8 +254,7 @@ def _faces(F, I, g, top_val, t_bot):  # noqa: E741
     for k in range(nsec - 1):
         j = I[I_OFF + k + 1]
         F[g[G_INA] + k + 1], F[g[G_INB] + k] = junction(
-            F[g[G_S1] + k + 1], F[g[G_S2] + k + 1], F[wrap(j - 1 - I[R], n)],
-            F[n + wrap(j + I[R], n)])
+            F[g[G_S1] + k + 1], F[g[G_S2] + k + 1], F[n - I[R] + j - 1], F[2 * n + I[R] + j])
     a_n = bottom_a(F, I)
     w_b0 = bottom_speed(g[G_BOT], F[g[G_P] + F_JB], F[g[G_S] + S_OMB], a_n, t_bot,
                         F[g[G_Z] + nsec - 1])
@@ -328,40 +309,31 @@ def ring_steps(F, I, nsteps):  # noqa: E741
         w_top0, w_b0, a_n = _faces(F, I, g, top_val, t_bot)
         r1 = I[R]
         for k in range(g[G_NSEC]):
-            F[wrap(I[I_OFF + k] - 1 - r1, n)] = F[g[G_INA] + k]  # a: the new top cell's slot
-            F[n + wrap(I[I_OFF + k + 1] + r1, n)] = F[g[G_INB] + k]  # b: the new bottom cell's
-        I[R] = 0 if r1 + 1 == n else r1 + 1
+            F[n - r1 - 1 + I[I_OFF + k]] = F[g[G_INA] + k]  # a: the new top cell's slot
+            F[2 * n + r1 + I[I_OFF + k + 1]] = F[g[G_INB] + k]  # b: the new bottom cell's
+        I[R] = r1 + 1
+        if r1 + 1 == n:  # the windows at the ends of their regions: back to the logical slots
+            to_logical(F, I)
         if g[G_FRIC] != 0:
             face_pass(F, n, g[G_NSEC], I_OFF, R, g[G_CP], g[G_CS], dt, 1.0, I)
         cell_pass(F, I, g, g[G_HK])
         _end(F, I, g, dt, top_val, t_bot, w_top0, w_b0, a_n)
 
 
-@njit(inline=True)
-def _reverse(F, i, j):
-    j -= 1
-    while i < j:
-        F[i], F[j] = F[j], F[i]
-        i += 1
-        j -= 1
-
-
 @njit(nrt=False)
 def to_logical(F, I):  # noqa: E741
-    """Rotate the ring back to the logical layout (cell i in slot i); R[0] becomes 0."""
-    g = geometry(I)
-    n = g[G_N]
-    r = I[g[G_R]]
+    """Move the windows back to the logical layout (a of cell i in slot n + i, b in 2 n + i);
+    R[0] becomes 0."""
+    n = I[I_N]
+    R = I_OFF + I[I_NSEC] + 1
+    r = I[R]
     if r == 0:
         return
-    # a of cell i sits in slot (i - r) mod n: rotate right by r; b: rotate left by r
-    _reverse(F, 0, n)
-    _reverse(F, 0, r)
-    _reverse(F, r, n)
-    _reverse(F, n, n + r)
-    _reverse(F, n + r, 2 * n)
-    _reverse(F, n, 2 * n)
-    I[g[G_R]] = 0
+    for i in range(n - 1, -1, -1):  # a moves up the region (from the end: they overlap)
+        F[n + i] = F[n - r + i]
+    for i in range(n):  # b moves down
+        F[2 * n + i] = F[2 * n + r + i]
+    I[R] = 0
 
 
 @njit(nrt=False)
@@ -377,12 +349,12 @@ def partial_step(F, I, nu):  # noqa: E741
     for k in range(g[G_NSEC]):  # a moves down (upstream: the cell above), b up
         lo = I[I_OFF + k]
         hi = I[I_OFF + k + 1]
-        for i in range(hi - 1, lo, -1):
+        for i in range(n + hi - 1, n + lo, -1):
             F[i] += nu * (F[i - 1] - F[i])
-        F[lo] += nu * (F[g[G_INA] + k] - F[lo])
-        for i in range(n + lo, n + hi - 1):
+        F[n + lo] += nu * (F[g[G_INA] + k] - F[n + lo])
+        for i in range(2 * n + lo, 2 * n + hi - 1):
             F[i] += nu * (F[i + 1] - F[i])
-        F[n + hi - 1] += nu * (F[g[G_INB] + k] - F[n + hi - 1])
+        F[2 * n + hi - 1] += nu * (F[g[G_INB] + k] - F[2 * n + hi - 1])
     dt = F[g[G_P] + F_DT]
     if g[G_FRIC] != 0:  # the wall friction's impulse of a step of nu dt (first order)
         face_pass(F, n, g[G_NSEC], I_OFF, -1, g[G_CP], g[G_CS], nu * dt, nu, I)
@@ -398,7 +370,7 @@ def advance_to(F, I, t_end):  # noqa: E741
     dt, then one of CFL < 1 for a remainder; a span within 1e-6 dt of a whole number of steps
     is that number of exact steps (the round-off of long times adds no spurious partial
     step). A line without cells passes through (both angles advance with the speed)."""
-    S = 2 * I[I_N]
+    S = N_AB * I[I_N]
     U = S + N_S
     span = t_end - F[S + S_T]
     if span <= 0.0:
@@ -426,13 +398,13 @@ def advance_to(F, I, t_end):  # noqa: E741
 @njit(inline=True)
 def _u(I):  # noqa: E741
     """Where the held inputs U start in F."""
-    return 2 * I[I_N] + N_S
+    return N_AB * I[I_N] + N_S
 
 
 @njit(inline=True)
 def _z(F, I, k):  # noqa: E741
     """Z of section k."""
-    return F[2 * I[I_N] + N_S + N_U + N_FP + k]
+    return F[N_AB * I[I_N] + N_S + N_U + N_FP + k]
 
 
 @njit(inline=True)
@@ -455,7 +427,7 @@ def bottom_omega(F, I):  # noqa: E741
     if I[I_N] == 0:
         return F[U + U_OMTOP]
     if F[U + N_U + F_JB] > 0.0:
-        return F[2 * I[I_N] + S_OMB]
+        return F[N_AB * I[I_N] + S_OMB]
     return bottom_a(F, I) - F[U + U_TBOT] / _z(F, I, I[I_NSEC] - 1)
 
 
@@ -476,7 +448,7 @@ def outputs(F, I, V):  # noqa: E741
     """V[0:7] = torque_top, omega_top, phi_top, omega_bottom, phi_bottom, torque_bottom,
     twist (:data:`.string_kernel.OUTPUT_NAMES`), from the state and the held inputs."""
     U = _u(I)
-    S = 2 * I[I_N]
+    S = N_AB * I[I_N]
     if I[I_N] == 0:
         wt = bottom_omega(F, I) if I[I_BOT] == BOT_VELOCITY else F[U + U_OMTOP]
     elif I[I_TOP] == TOP_VELOCITY:
@@ -566,7 +538,7 @@ def new_line(sections_cells: np.ndarray, Z: np.ndarray, damping: np.ndarray, dt:
     zc = np.repeat(np.asarray(Z, dtype=float), cnt)  # per cell
     kc = np.repeat(np.asarray(damping, dtype=float), cnt)
     I[I_DAMPED] = 1 if bool(np.any(kc > 0)) else 0
-    o = 2 * n + N_S + N_U
+    o = N_AB * n + N_S + N_U
     F[o + F_DT] = dt
     F[o + F_JB] = jb
     o += N_FP
@@ -585,6 +557,6 @@ __all__ = ["layout", "face_map", "geometry", "new_line", "top_face", "junction",
            "bottom_speed_end", "cell_source", "cell_pass", "ring_steps", "partial_step",
            "to_logical", "advance_to", "outputs", "top_torque", "bottom_omega",
            "bottom_torque", "top_b", "bottom_a", "steps", "exchange_lines", "advance_pair",
-           "I_FRIC",
+           "I_FRIC", "N_AB",
            "with_source", "TOP_VELOCITY",
            "TOP_TORQUE", "BOT_TORQUE", "BOT_VELOCITY"]
