@@ -167,11 +167,8 @@ class StringModel:
         self.cell_params = self.F[g[W.G_CP]:g[W.G_CS]].reshape(ncp, n)
         self.cell_state = self.F[g[W.G_CS]:g[W.G_CS] + ncs * n].reshape(ncs, n)
         self.damped = bool(np.any(self.k > 0))
-        # the logical slots of a and b (string_stepper: the windows are there after _logical)
-        self.A, self.B = self.F[n:2 * n], self.F[2 * n:3 * n]
-        o = W.N_AB * n
-        self.S = self.F[o:o + N_S]
-        self.U = self.F[o + N_S:o + N_S + N_U]
+        self.A, self.B = self.F[n:2 * n], self.F[2 * n:3 * n]  # (logical after _logical)
+        self.S, self.U = np.split(self.F[W.N_AB * n:W.N_AB * n + N_S + N_U], [N_S])
         self.R = self.I[W.I_OFF + len(cnt) + 1:W.I_OFF + 2 * len(cnt) + 1]
         self._V = np.zeros(len(OUTPUT_NAMES))
         self.use_kernel(None)
