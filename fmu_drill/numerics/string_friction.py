@@ -133,6 +133,22 @@ def _faces_from(F, cp0, cs0, n, ia, ib, j, m, vs, hscale):
                 F[c + CP_IZS * n], F[c + CP_SELF * n], F[c + CP_OTHER * n], vs, hscale)
 
 
+@njit(inline=True)
+def _face_at(F, cp0, cs0, n, ia, ib, j, vs, hscale):
+    """Face j alone (a junction face: its own impedances and radius), a at F[ia], b at
+    F[ib]: :func:`_run` of one face without the views and the loop's set-up."""
+    c = cp0 + j
+    s = cs0 + j
+    u_own = F[s + CS_W * n] * F[c + CP_SELF * n]
+    u_oth = F[s + CS_VO * n] * F[c + CP_OTHER * n]
+    caps, capd = F[c + CP_CAPS * n], F[c + CP_CAPD * n]
+    cap = (_cap(caps, capd, u_own, u_oth, vs) if vs > 0.0
+           else _cap_coulomb(caps, capd, u_own, u_oth)) * hscale
+    F[ia], F[ib], F[s + CS_W * n], F[s + CS_FORCE * n] = _face(
+        F[ia], F[ib], cap, F[c + CP_ZW_L * n], F[c + CP_ZW_U * n], F[c + CP_ZS * n],
+        F[c + CP_IZS * n])
+
+
 @njit(numpy_errors=True, nrt=False)  # (divisors: a slip speed > 0)
 def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
     """The friction of every interior face of a line, in logical order, after the
@@ -151,7 +167,7 @@ def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
         e = I[off + k + 1]
         if k > 0 and o >= j0:  # the junction face: a of this section's first cell, b of
             # the last cell above
-            _faces_from(F, cp0, cs0, n, ia + o, ib + o - 1, o, 1, vs, hscale)
+            _face_at(F, cp0, cs0, n, ia + o, ib + o - 1, o, vs, hscale)
         j = max(o + 1, j0)  # faces j .. e-1: a of cell j, b of cell j - 1
         if j < e:
             _faces_from(F, cp0, cs0, n, ia + j, ib + j - 1, j, e - j, vs, hscale)
