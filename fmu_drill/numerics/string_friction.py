@@ -127,10 +127,10 @@ def _faces_from(F, cp0, cs0, n, ia, ib, j, m, vs, hscale):
     c = cp0 + j
     s = cs0 + j
     _run(F[ia:ia + m], F[ib:ib + m], F[c + CP_CAPS * n:c + CP_CAPS * n + m],
-                F[c + CP_CAPD * n:c + CP_CAPD * n + m], F[s + CS_W * n:s + CS_W * n + m],
-                F[s + CS_FORCE * n:s + CS_FORCE * n + m], F[s + CS_VO * n:s + CS_VO * n + m],
-                m, F[c + CP_ZW_L * n], F[c + CP_ZW_U * n], F[c + CP_ZS * n],
-                F[c + CP_IZS * n], F[c + CP_SELF * n], F[c + CP_OTHER * n], vs, hscale)
+         F[c + CP_CAPD * n:c + CP_CAPD * n + m], F[s + CS_W * n:s + CS_W * n + m],
+         F[s + CS_FORCE * n:s + CS_FORCE * n + m], F[s + CS_VO * n:s + CS_VO * n + m],
+         m, F[c + CP_ZW_L * n], F[c + CP_ZW_U * n], F[c + CP_ZS * n],
+         F[c + CP_IZS * n], F[c + CP_SELF * n], F[c + CP_OTHER * n], vs, hscale)
 
 
 @njit(inline=True)
