@@ -343,7 +343,8 @@ def test_portable_and_avx2_builds_of_the_stepper_equal_the_jit_bit_for_bit():
     face pass four faces at a time), and takes the AVX2 one where the CPU has it. On the J
     well with the wall friction in both families (stick and slip, the exchange), the host's
     JIT, both builds, and both lines stepped one by one or as one pair call give the same
-    state bit for bit (no fused multiply-add, no reassociation: the vector code is exact)."""
+    state bit for bit (no fused multiply-add, no reassociation but in the friction work's
+    sum: the vector code is exact, and the work's vectorised order the same)."""
     import importlib.util
     import platform
 

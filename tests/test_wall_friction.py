@@ -21,6 +21,7 @@ from fmu_drill.numerics.string_wall import (
     face_loads,
     face_spans,
     set_wall_friction,
+    well_contact,
 )
 from fmu_drill.physics.string import load_string_preset
 
@@ -424,3 +425,42 @@ def test_plain_python_path_equals_the_compiled_path_with_the_wall_friction():
     work, sliding, loaded = out[1][1]
     # not a trivial equality: the friction worked, some faces slide, more carry a force
     assert work > 0.0 and 0 < sliding < loaded
+
+
+def test_sliding_windows_copied_back_equal_stepping_from_the_logical_layout():
+    """A line's cells are two sliding windows, copied back to the logical slots every n steps
+    (string_stepper): the J well with the wall friction (both families, faces sticking and
+    sliding, the exchange after every step) stepped over 2.5 travel times of its torsional
+    line (two copy-backs of each line) equals the same system with its layout made logical
+    after every step (reading ``a``): every state bit for bit. A 0.4 s advance of the
+    torsional line alone (its copy-backs inside one call) equals 400 advances of a step."""
+    p = load_string_preset("well-j-2500")
+
+    def model():
+        s = DrillStringModel(p.string, dt=1e-3, friction=True)
+        well_contact(p).apply(s)
+        s.set_steady(0.0, 0.0, 0.0, 0.0)
+        s.set_inputs(omega_top=2.0, torque_bottom=500.0, velocity_bottom=0.01)
+        return s
+
+    sliding, logical = model(), model()
+    n = sliding.torsion.n
+    seen = set()
+    for k in range(1, int(2.5 * n) + 1):
+        sliding.advance(k * 1e-3)
+        seen.add(int(sliding.torsion.R[0]))
+        logical.advance(k * 1e-3)
+        for line in (logical.torsion, logical.axial):
+            assert line.a is line.A and line.R[0] == 0  # (the logical slots, copied back)
+    assert seen == set(range(n))  # the torsional windows slid through every offset
+    for a, b in ((sliding.torsion, logical.torsion), (sliding.axial, logical.axial)):
+        assert np.array_equal(a.get_state(), b.get_state())
+    assert sliding.friction_work > 0.0
+    j0 = int(sliding.torsion.cell_params[SF.CP_MAP, 0])  # the faces in contact: some stick
+    assert 0 < np.count_nonzero(sliding.torsion.cell_state[SF.CS_W, j0:]) < n - j0
+    one, many = sliding.torsion, logical.torsion  # one line alone: one call against many
+    t0 = one.t
+    one.advance(t0 + 0.4)
+    for k in range(1, 401):
+        many.advance(t0 + k * 1e-3)
+    assert np.array_equal(one.get_state(), many.get_state())
