@@ -111,9 +111,10 @@ def _run(Av, Bv, CAPS, CAPD, W, FF, VO, m, wl, wu, zs, izs, fself, fother, vs, h
 @njit(nrt=False, reassoc=True)
 def _work(FF, W, m):
     """sum(FF[q] W[q]) over the faces stepped (the rows in logical order, contiguous): the
-    work per unit time. Reassociated (a vectorised reduction, 16 partial sums; 0.3 -> 0.1 ns
-    a face): equal to the plain-Python sum to round-off, not bit for bit; nothing in the
-    dynamics reads it."""
+    work per unit time. Reassociated (a vectorised reduction: four AVX2 accumulators, 16
+    partial sums; about 0.14 ns a face in a scratch loop, against about 0.3 for the scalar
+    sum a run it replaced, one-off): equal to the plain-Python sum to round-off, not bit for
+    bit; nothing in the dynamics reads it."""
     work = 0.0
     for q in range(m):
         work += FF[q] * W[q]
@@ -150,16 +151,16 @@ def _face_at(F, cp0, cs0, n, ia, ib, j, vs, hscale):
 
 
 @njit(numpy_errors=True, nrt=False)  # (divisors: a slip speed > 0)
-def face_pass(F, n, nsec, off, ring, cp0, cs0, h, hscale, I):  # noqa: E741
+def face_pass(F, n, nsec, off, woff, cp0, cs0, h, hscale, I):  # noqa: E741
     """The friction of every interior face of a line, in logical order, after the
     transport of a step of length ``h`` [s] (``hscale``: the share of a full step's impulse,
-    1 for a CFL-1 step). ``off``: where the section offsets start in I, ``ring``: where the
-    window offset s is in I (the logical layout: ``ring`` < 0, s = 0; a of cell i in slot
+    1 for a CFL-1 step). ``off``: where the section offsets start in I, ``woff``: where the
+    window offset s is in I (the logical layout: ``woff`` < 0, s = 0; a of cell i in slot
     n - s + i, b in 2 n + s + i: string_stepper), ``cp0``/``cs0``: where CP and CS start in F.
     The faces of a section in contact are one contiguous run, a junction face alone."""
     vs = F[cp0 + CP_ZW_L * n]
     j0 = int(F[cp0 + CP_MAP * n])  # the first face in contact (faces above it carry nothing)
-    r = I[ring] if ring >= 0 else 0
+    r = I[woff] if woff >= 0 else 0
     ia = n - r  # a of cell i in slot ia + i, b in ib + i
     ib = 2 * n + r
     for k in range(nsec):

@@ -169,7 +169,7 @@ class StringModel:
         self.damped = bool(np.any(self.k > 0))
         self.A, self.B = self.F[n:2 * n], self.F[2 * n:3 * n]  # (logical after _logical)
         self.S, self.U = np.split(self.F[W.N_AB * n:W.N_AB * n + N_S + N_U], [N_S])
-        self.R = self.I[W.I_OFF + len(cnt) + 1:W.I_OFF + 2 * len(cnt) + 1]
+        self.R = self.I[g[W.G_R]:g[W.G_R] + 1]  # (the windows' offset)
         self._V = np.zeros(len(OUTPUT_NAMES))
         self.use_kernel(None)
 

@@ -17,8 +17,8 @@ Scheme (docs/string.md): Riemann invariants a = omega + T/Z (down, +c) and b = o
 step moves every wave by exactly one cell. With CFL 1 a step moves no cell: the cells of a
 line are two *sliding windows* (one for the whole line: every section steps one cell a
 step) over regions of 2 n slots: after s steps (counted from the logical layout, s = 0) a
-of logical cell i of a line of n cells sits in slot n - s + i and b in 2 n + s + i (``R[0]``
-= s; the other entries of R stay 0; ``N_AB`` n slots in all). Each section receives one new
+of logical cell i of a line of n cells sits in slot n - s + i and b in 2 n + s + i (the
+offset ``R`` in I = s; ``N_AB`` n slots in all). Each section receives one new
 a at its top and one new b at its bottom, written into the slots next to its window (the
 faces: top boundary, exact junctions, bottom boundary; the value a section's top cell would
 receive from the section above is the one the junction replaces). When s reaches n both
@@ -55,8 +55,8 @@ N_U = 4
 # header of I: cells, sections, top kind, bottom kind, damped, per-cell source on, rows of
 # the per-cell parameters CP and of the per-cell state CS, wall friction on (its rows are the
 # first of CP and CS: string_friction); then the first cell of each section and the total
-# (nsec + 1 entries), then the window offset R (nsec entries: R[0] used), then with the wall
-# friction its face map (n uint32 in (n + 1) // 2 slots: face_map)
+# (nsec + 1 entries), then the window offset R (one entry), then with the wall friction its
+# face map (n uint32 in (n + 1) // 2 slots: face_map)
 I_N, I_NSEC, I_TOP, I_BOT, I_DAMPED, I_SRC, I_NCP, I_NCS, I_FRIC = range(9)
 I_OFF = 9
 N_AB = 4  # F starts with the a and b windows' regions, 2 n slots each (N_AB n in all)
@@ -79,7 +79,7 @@ def layout(n: int, nsec: int, ncp: int = 0, ncs: int = 0, face_map: bool = False
     per-cell parameters and ``ncs`` of per-cell state; ``face_map``: I ends with the wall
     friction's map of each face to the other family's (n uint32, two in an int64 slot)."""
     return (N_AB * n + N_S + N_U + N_FP + N_SECROWS * nsec + (ncp + ncs) * n,
-            I_OFF + 2 * nsec + 1 + ((n + 1) // 2 if face_map else 0))
+            I_OFF + nsec + 2 + ((n + 1) // 2 if face_map else 0))
 
 
 @njit(inline=True)
@@ -89,7 +89,7 @@ def face_map(I):  # noqa: E741
     integer row: the exchange loads no float to convert, and its stores into F cannot be
     its loads (the exchange alone 0.56 -> 0.35-0.50 us a step on the J well,
     benchmarks/bench_wall.py)."""
-    o = I_OFF + 2 * I[I_NSEC] + 1
+    o = I_OFF + I[I_NSEC] + 2
     return I[o:o + (I[I_N] + 1) // 2].view(np.uint32)
 
 
@@ -323,7 +323,7 @@ def ring_steps(F, I, nsteps):  # noqa: E741
 @njit(nrt=False)
 def to_logical(F, I):  # noqa: E741
     """Move the windows back to the logical layout (a of cell i in slot n + i, b in 2 n + i);
-    R[0] becomes 0."""
+    R becomes 0."""
     n = I[I_N]
     R = I_OFF + I[I_NSEC] + 1
     r = I[R]
